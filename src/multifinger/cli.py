@@ -1,0 +1,131 @@
+"""The ``multifinger`` command line.
+
+Subcommands are dispatched from :data:`COMMANDS`; :func:`main` returns the exit
+code (0 success, 2 bad input) so it can be tested without a subprocess. Any
+:class:`~multifinger.exceptions.MultifingerError` becomes one line on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, NoReturn
+
+import numpy as np
+
+from multifinger.exceptions import MultifingerError, SpecError
+from multifinger.spec import PRESETS, HandSpec, load_spec, preset
+
+if TYPE_CHECKING:
+    from multifinger.model import HandModel
+
+log = logging.getLogger(__name__)
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose usage errors are one line and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def resolve_spec(name_or_path: str) -> HandSpec:
+    """Return a preset by name, or the spec in a TOML file.
+
+    Raises:
+        SpecError: If ``name_or_path`` is neither a preset nor an existing path
+            or ``.toml`` file name.
+        SpecFileError: If the file cannot be read or parsed.
+    """
+    if name_or_path in PRESETS:
+        return preset(name_or_path)
+    p = Path(name_or_path)
+    if p.suffix.lower() == ".toml" or p.exists():
+        return load_spec(p)
+    raise SpecError(
+        "SPEC",
+        name_or_path,
+        f"must be a preset ({', '.join(PRESETS)}) or a TOML specification file",
+    )
+
+
+def _cmd_urdf(args: argparse.Namespace) -> int:
+    from multifinger.urdf import urdf_string
+
+    text = urdf_string(resolve_spec(args.spec))
+    if args.output is None or args.output == "-":
+        sys.stdout.write(text)
+    else:
+        Path(args.output).write_text(text, encoding="utf-8")
+        log.info("wrote %s", args.output)
+    return 0
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from multifinger.model import HandModel
+
+    spec = resolve_spec(args.spec)
+    print(model_summary(HandModel.from_spec(spec)))
+    return 0
+
+
+def model_summary(hand: HandModel) -> str:
+    """A human-readable summary of a hand model at q = 0."""
+    q = hand.neutral()
+    lines = [
+        f"hand: {hand.model.name}   fingers: {hand.n_fingers}   joints: {hand.nq}",
+        f"gravity in hand frame [m/s^2]: {np.array2string(hand.gravity_vector, precision=4)}",
+        "joints: " + ", ".join(hand.joint_names),
+        "fingertips at q = 0 [mm]:",
+    ]
+    for name, p in zip(hand.tip_frames, hand.fingertip_positions(q)):
+        lines.append(f"  {name}: ({p[0] * 1e3:8.2f}, {p[1] * 1e3:8.2f}, {p[2] * 1e3:8.2f})")
+    m = hand.mass_matrix(q)
+    lines.append("diag M(0) [g mm^2]: " + " ".join(f"{x * 1e9:.1f}" for x in np.diag(m)))
+    lines.append("G(0) [N mm]: " + " ".join(f"{x * 1e3:.4f}" for x in hand.gravity_torques(q)))
+    return "\n".join(lines)
+
+
+#: Subcommand name -> (handler, one-line help).
+COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
+    "urdf": (_cmd_urdf, "write the URDF of a preset or TOML hand specification"),
+    "info": (_cmd_info, "print a summary of a hand model (masses, tips, M, G at q = 0)"),
+}
+
+
+def get_argument_parser() -> argparse.ArgumentParser:
+    """The command-line parser (one subparser per entry of :data:`COMMANDS`)."""
+    parser = _Parser(prog="multifinger", description=__doc__.splitlines()[0])
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    spec_help = f"a preset ({', '.join(PRESETS)}) or a TOML specification file"
+    p = sub.add_parser("urdf", help=COMMANDS["urdf"][1])
+    p.add_argument("spec", metavar="SPEC", help=spec_help)
+    p.add_argument("-o", "--output", metavar="OUT.urdf", help="output file (default stdout)")
+    p = sub.add_parser("info", help=COMMANDS["info"][1])
+    p.add_argument("spec", metavar="SPEC", help=spec_help)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit code."""
+    args = get_argument_parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    try:
+        return COMMANDS[args.command][0](args)
+    except MultifingerError as e:
+        print(f"multifinger {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:  # e.g. an output directory that does not exist
+        print(f"multifinger {args.command}: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,138 @@
+"""Exceptions raised by multifinger.
+
+Every error the package raises on purpose derives from :class:`MultifingerError`,
+so a caller (or the CLI) can catch one type. Each subclass carries the evidence
+as structured fields and a message that says how to fix the problem.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class MultifingerError(Exception):
+    """Base class of every error raised by multifinger."""
+
+
+class SpecError(MultifingerError, ValueError):
+    """A hand specification field holds an invalid value.
+
+    Attributes:
+        field: Dotted path of the offending field, e.g.
+            ``fingers[1].phalanges[0].length``.
+        value: The value that was rejected.
+        valid: Human-readable description of the valid range or type.
+        source: File the value came from, if any.
+        line: 1-based line in ``source``, if it could be located.
+    """
+
+    def __init__(
+        self,
+        field: str,
+        value: Any,
+        valid: str,
+        *,
+        source: str | None = None,
+        line: int | None = None,
+    ) -> None:
+        self.field = field
+        self.value = value
+        self.valid = valid
+        self.source = source
+        self.line = line
+        super().__init__(self._format())
+
+    def _format(self) -> str:
+        where = ""
+        if self.source is not None:
+            where = f"{self.source}:{self.line}: " if self.line else f"{self.source}: "
+        return f"{where}{self.field} = {self.value!r} is invalid: {self.valid}"
+
+    def within(self, prefix: str) -> SpecError:
+        """Return the same error with ``prefix`` prepended to its field path."""
+        field = f"{prefix}.{self.field}" if self.field else prefix
+        return SpecError(field, self.value, self.valid, source=self.source, line=self.line)
+
+    def located(self, source: str, line: int | None) -> SpecError:
+        """Return the same error attributed to a file and line."""
+        return SpecError(self.field, self.value, self.valid, source=source, line=line)
+
+
+class SpecFileError(MultifingerError):
+    """A specification file cannot be read or parsed (missing, empty, bad TOML).
+
+    Attributes:
+        source: Path of the file.
+        line: 1-based line of a syntax error, if known.
+        reason: What went wrong.
+    """
+
+    def __init__(self, source: str, reason: str, line: int | None = None) -> None:
+        self.source = source
+        self.reason = reason
+        self.line = line
+        where = f"{source}:{line}" if line else source
+        super().__init__(f"{where}: {reason}")
+
+
+class FrameNotFoundError(MultifingerError, KeyError):
+    """A frame name (e.g. a fingertip frame) does not exist in the model.
+
+    Attributes:
+        frame: The requested name.
+        available: Names of the frames the model has.
+    """
+
+    def __init__(self, frame: str, available: list[str]) -> None:
+        self.frame = frame
+        self.available = available
+        shown = ", ".join(available[:40]) + (" ..." if len(available) > 40 else "")
+        super().__init__(f"frame {frame!r} not found in the model; available frames: {shown}")
+
+    def __str__(self) -> str:  # KeyError would otherwise quote the message
+        return str(self.args[0])
+
+
+class ModelError(MultifingerError):
+    """A robot model cannot be used as a multi-finger hand (structure, URDF)."""
+
+
+class UnreachableTargetError(MultifingerError, ValueError):
+    """An inverse-kinematics target is out of the finger's reach.
+
+    Attributes:
+        target: The requested fingertip position [m].
+        reason: Why no solution exists, with the reachable range where known.
+    """
+
+    def __init__(self, target: Any, reason: str) -> None:
+        self.target = target
+        self.reason = reason
+        super().__init__(f"target {target} is out of reach: {reason}")
+
+
+class ShapeError(MultifingerError, ValueError):
+    """An array argument has the wrong shape.
+
+    Attributes:
+        name: Argument name.
+        shape: The shape received.
+        expected: The shape expected.
+    """
+
+    def __init__(self, name: str, shape: tuple[int, ...], expected: tuple[int, ...]) -> None:
+        self.name = name
+        self.shape = shape
+        self.expected = expected
+        super().__init__(f"{name} has shape {shape}, expected {expected}")
+
+
+__all__ = [
+    "FrameNotFoundError",
+    "ModelError",
+    "MultifingerError",
+    "ShapeError",
+    "SpecError",
+    "SpecFileError",
+    "UnreachableTargetError",
+]

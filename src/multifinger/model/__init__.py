@@ -1,0 +1,14 @@
+"""Hand models on Pinocchio."""
+
+from multifinger.model.allegro import ALLEGRO_TIP_FRAMES, allegro_hand, example_robot_data_file
+from multifinger.model.hand_model import HandModel
+from multifinger.model.orientation import STANDARD_GRAVITY, Orientation
+
+__all__ = [
+    "ALLEGRO_TIP_FRAMES",
+    "STANDARD_GRAVITY",
+    "HandModel",
+    "Orientation",
+    "allegro_hand",
+    "example_robot_data_file",
+]

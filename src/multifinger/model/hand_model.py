@@ -1,0 +1,337 @@
+"""A multi-finger hand on Pinocchio: dynamics, fingertip kinematics, Jacobians.
+
+One class, :class:`HandModel`, wraps a fixed-base ``pinocchio.Model`` and the
+names of its fingertip frames. It is built from a :class:`~multifinger.spec.HandSpec`
+(through the generated URDF) or from any URDF whose fingertip frames the user
+names, such as the Allegro hand of example-robot-data.
+
+All quantities are in SI units and in the hand base frame (the URDF root).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import pinocchio as pin
+
+from multifinger.exceptions import FrameNotFoundError, ModelError, ShapeError, SpecError
+from multifinger.model.orientation import STANDARD_GRAVITY, Orientation
+from multifinger.spec.hand import HandSpec
+from multifinger.urdf.generator import urdf_string
+
+_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class HandModel:
+    """Rigid-body model of a fixed-base hand with named fingertips.
+
+    Args:
+        model: A fixed-base Pinocchio model (``nq == nv``: revolute/prismatic
+            joints only).
+        tip_frames: Names of the fingertip frames, one per finger, in finger
+            order. Each finger's joints are the ones that move its tip.
+        orientation: Hand orientation with respect to the earth; sets the
+            gravity direction (eq. 1).
+        gravity: Gravity magnitude [m/s^2].
+        spec: The specification the model was built from, if any (enables
+            :meth:`inverse_kinematics`).
+
+    Raises:
+        ModelError: If the model has a floating base or continuous joints, or a
+            joint moves more than one fingertip.
+        FrameNotFoundError: If a tip frame does not exist.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        tip_frames: Sequence[str],
+        *,
+        orientation: Orientation | None = None,
+        gravity: float = STANDARD_GRAVITY,
+        spec: HandSpec | None = None,
+    ) -> None:
+        if model.nq != model.nv:
+            raise ModelError(
+                f"model {model.name!r} has nq = {model.nq} != nv = {model.nv}: multifinger "
+                "supports fixed-base hands with revolute or prismatic joints only "
+                "(no floating base, no continuous joints)"
+            )
+        if isinstance(tip_frames, str) or len(tip_frames) < 1:
+            raise ModelError("tip_frames must be a non-empty list of frame names")
+        self.model = model
+        self.data = model.createData()
+        self.spec = spec
+        self.tip_frames: tuple[str, ...] = tuple(tip_frames)
+        names = [f.name for f in model.frames]
+        self.tip_frame_ids: tuple[int, ...] = tuple(
+            self._frame_id(name, names) for name in self.tip_frames
+        )
+        self.finger_slices: tuple[slice, ...] = self._finger_slices()
+        self.orientation = Orientation()
+        self.gravity = STANDARD_GRAVITY
+        self.set_gravity(orientation or Orientation(), gravity)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_spec(
+        cls,
+        spec: HandSpec,
+        *,
+        orientation: Orientation | None = None,
+        gravity: float = STANDARD_GRAVITY,
+    ) -> HandModel:
+        """Build the model of a specified hand (via its generated URDF).
+
+        Args:
+            spec: The hand.
+            orientation: Hand orientation with respect to the earth.
+            gravity: Gravity magnitude [m/s^2].
+        """
+        model = pin.buildModelFromXML(urdf_string(spec))
+        return cls(model, spec.tip_frames(), orientation=orientation, gravity=gravity, spec=spec)
+
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | Path,
+        tip_frames: Sequence[str],
+        *,
+        orientation: Orientation | None = None,
+        gravity: float = STANDARD_GRAVITY,
+    ) -> HandModel:
+        """Load any fixed-base URDF and name its fingertip frames.
+
+        Args:
+            path: URDF file.
+            tip_frames: Fingertip frame (or link) names, one per finger.
+            orientation: Hand orientation with respect to the earth.
+            gravity: Gravity magnitude [m/s^2].
+
+        Raises:
+            ModelError: If the file cannot be read or parsed by Pinocchio.
+        """
+        p = Path(path)
+        if not p.is_file():
+            raise ModelError(f"{p}: no such URDF file")
+        try:
+            model = pin.buildModelFromUrdf(str(p))
+        except (RuntimeError, ValueError) as e:
+            raise ModelError(f"{p}: Pinocchio cannot load the URDF: {e}") from e
+        return cls(model, tip_frames, orientation=orientation, gravity=gravity)
+
+    def _frame_id(self, name: str, names: list[str]) -> int:
+        if name not in names:
+            raise FrameNotFoundError(name, names)
+        return names.index(name)
+
+    def _finger_slices(self) -> tuple[slice, ...]:
+        owner: dict[int, str] = {}
+        slices = []
+        for name, fid in zip(self.tip_frames, self.tip_frame_ids):
+            joint = self.model.frames[fid].parentJoint
+            dofs: list[int] = []
+            for j in self.model.supports[joint]:
+                if j == 0:
+                    continue
+                idx, nv = self.model.joints[j].idx_v, self.model.joints[j].nv
+                for k in range(idx, idx + nv):
+                    if k in owner:
+                        raise ModelError(
+                            f"joint {self.model.names[j]!r} moves both {owner[k]!r} and "
+                            f"{name!r}: each joint must belong to one finger"
+                        )
+                    owner[k] = name
+                    dofs.append(k)
+            if not dofs:
+                raise ModelError(f"fingertip frame {name!r} is not moved by any joint")
+            dofs.sort()
+            if dofs != list(range(dofs[0], dofs[-1] + 1)):
+                raise ModelError(f"the joints of finger {name!r} are not contiguous in q ({dofs})")
+            slices.append(slice(dofs[0], dofs[-1] + 1))
+        return tuple(slices)
+
+    def set_gravity(self, orientation: Orientation, gravity: float = STANDARD_GRAVITY) -> None:
+        """Set the hand orientation (eq. 1) and gravity magnitude [m/s^2]."""
+        self.orientation = orientation
+        self.gravity = gravity
+        self.model.gravity.linear = orientation.gravity_in_hand(gravity)
+
+    # ------------------------------------------------------------------ sizes and names
+    @property
+    def nq(self) -> int:
+        """Number of joint coordinates."""
+        return int(self.model.nq)
+
+    @property
+    def nv(self) -> int:
+        """Number of joint velocities (equals ``nq``)."""
+        return int(self.model.nv)
+
+    @property
+    def n_fingers(self) -> int:
+        """Number of fingers (fingertip frames)."""
+        return len(self.tip_frames)
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the joints in q order."""
+        return [self.model.names[j] for j in range(1, self.model.njoints)]
+
+    @property
+    def gravity_vector(self) -> np.ndarray:
+        """Gravity acceleration in the hand base frame [m/s^2]."""
+        return np.array(self.model.gravity.linear)
+
+    def neutral(self) -> np.ndarray:
+        """The zero configuration (all fingers stretched, for generated hands)."""
+        return np.zeros(self.nq)
+
+    # ------------------------------------------------------------------ argument checks
+    def _vec(self, x: np.ndarray | Sequence[float], name: str) -> np.ndarray:
+        a = np.asarray(x, dtype=float)
+        if a.shape != (self.nq,):
+            raise ShapeError(name, a.shape, (self.nq,))
+        if not np.all(np.isfinite(a)):
+            raise SpecError(name, a.tolist(), "must be finite (no NaN or inf)")
+        return a
+
+    # ------------------------------------------------------------------ dynamics
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Joint-space inertia matrix M(q) [kg m^2], symmetric (n x n)."""
+        m = pin.crba(self.model, self.data, self._vec(q, "q"))
+        return np.triu(m) + np.triu(m, 1).T
+
+    def coriolis_matrix(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Coriolis/centrifugal matrix C(q, v) (Christoffel form: Mdot - 2C skew)."""
+        return pin.computeCoriolisMatrix(
+            self.model, self.data, self._vec(q, "q"), self._vec(v, "v")
+        ).copy()
+
+    def coriolis_vector(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Coriolis/centrifugal torques h = C(q, v) v [N m] (the paper's D q̇)."""
+        return self.nonlinear_effects(q, v) - self.gravity_torques(q)
+
+    def gravity_torques(self, q: np.ndarray) -> np.ndarray:
+        """Generalized gravity G(q) [N m] (the paper's -Q, eqs 25-27)."""
+        return pin.computeGeneralizedGravity(self.model, self.data, self._vec(q, "q")).copy()
+
+    def nonlinear_effects(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """H + G = C(q, v) v + G(q) [N m]."""
+        return pin.nonLinearEffects(
+            self.model, self.data, self._vec(q, "q"), self._vec(v, "v")
+        ).copy()
+
+    def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Joint torques for an acceleration: M a + C v + G [N m] (RNEA)."""
+        return pin.rnea(
+            self.model, self.data, self._vec(q, "q"), self._vec(v, "v"), self._vec(a, "a")
+        ).copy()
+
+    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Joint accelerations under torques ``tau``: M^-1 (tau - C v - G) (ABA)."""
+        return pin.aba(
+            self.model, self.data, self._vec(q, "q"), self._vec(v, "v"), self._vec(tau, "tau")
+        ).copy()
+
+    def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
+        """Kinetic energy ½ vᵀ M(q) v [J]."""
+        return float(
+            pin.computeKineticEnergy(self.model, self.data, self._vec(q, "q"), self._vec(v, "v"))
+        )
+
+    def potential_energy(self, q: np.ndarray) -> float:
+        """Gravitational potential energy [J] (zero at the hand base origin)."""
+        return float(pin.computePotentialEnergy(self.model, self.data, self._vec(q, "q")))
+
+    # ------------------------------------------------------------------ fingertips
+    def fingertip_positions(self, q: np.ndarray) -> np.ndarray:
+        """Fingertip contact points in the hand base frame, (n_fingers, 3) [m]."""
+        pin.framesForwardKinematics(self.model, self.data, self._vec(q, "q"))
+        return np.array([self.data.oMf[f].translation for f in self.tip_frame_ids])
+
+    def fingertip_velocities(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Fingertip linear velocities in hand-base axes, (n_fingers, 3) [m/s]."""
+        pin.forwardKinematics(self.model, self.data, self._vec(q, "q"), self._vec(v, "v"))
+        return np.array(
+            [
+                pin.getFrameVelocity(self.model, self.data, f, _WORLD_ALIGNED).linear
+                for f in self.tip_frame_ids
+            ]
+        )
+
+    def fingertip_jacobians(self, q: np.ndarray) -> np.ndarray:
+        """Linear fingertip Jacobians in hand-base axes, (n_fingers, 3, nv) [m/rad].
+
+        Row block k maps joint velocities to the velocity of fingertip k; its
+        columns outside finger k's slice are zero.
+        """
+        pin.computeJointJacobians(self.model, self.data, self._vec(q, "q"))
+        pin.updateFramePlacements(self.model, self.data)
+        return np.array(
+            [
+                pin.getFrameJacobian(self.model, self.data, f, _WORLD_ALIGNED)[:3]
+                for f in self.tip_frame_ids
+            ]
+        )
+
+    def fingertip_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """The stacked hand Jacobian (eq. 9), (3 n_fingers, nv) [m/rad]."""
+        return self.fingertip_jacobians(q).reshape(3 * self.n_fingers, self.nv)
+
+    # ------------------------------------------------------------------ inverse kinematics
+    def inverse_kinematics(
+        self,
+        finger: int,
+        target: Sequence[float] | np.ndarray,
+        phi: float,
+        elbow: Literal["down", "up"] = "down",
+    ) -> np.ndarray:
+        """Joint angles of one finger that put its tip on a target (eqs 4-6).
+
+        Only for hands built from a :class:`HandSpec` (planar fingers). The
+        target is moved into the finger's base frame, then the planar
+        three-link problem is solved for the wrist (DIP) point.
+
+        Args:
+            finger: 0-based finger index.
+            target: Fingertip position in the hand base frame [m].
+            phi: Absolute angle of the distal phalanx in the finger plane,
+                θ1 + θ2 + θ3 [rad].
+            elbow: ``"down"`` for θ2 >= 0 (normal flexion), ``"up"`` otherwise.
+
+        Returns:
+            The finger's three joint angles [rad].
+
+        Raises:
+            ModelError: If the model has no spec.
+            UnreachableTargetError: If the target is off the finger's plane or
+                out of reach for this ``phi`` (the message gives the φ range
+                for which it is reachable).
+        """
+        from multifinger.reference.kinematics import solve_planar_3r
+
+        if self.spec is None:
+            raise ModelError(
+                "inverse_kinematics needs a hand built from a HandSpec (planar fingers); "
+                "for a URDF hand use a numerical IK such as pink or mink"
+            )
+        if not 0 <= finger < self.n_fingers:
+            raise SpecError("finger", finger, f"must be in [0, {self.n_fingers - 1}]")
+        f = self.spec.fingers[finger]
+        p = np.asarray(target, dtype=float)
+        if p.shape != (3,):
+            raise ShapeError("target", p.shape, (3,))
+        local = f.base_rotation().T @ (p - np.asarray(f.base_position))
+        if abs(local[2]) > 1e-9:
+            from multifinger.exceptions import UnreachableTargetError
+
+            raise UnreachableTargetError(
+                tuple(p),
+                f"it lies {local[2] * 1e3:.3g} mm off the plane of finger {finger + 1} "
+                "(its fingertip moves in that plane only)",
+            )
+        return solve_planar_3r(local[0], local[1], f.lengths, phi, elbow)

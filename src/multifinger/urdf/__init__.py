@@ -1,0 +1,11 @@
+"""URDF generation and validation for hand specifications."""
+
+from multifinger.urdf.generator import (
+    ROOT_LINK,
+    hand_to_urdf,
+    urdf_string,
+    validate_urdf,
+    write_urdf,
+)
+
+__all__ = ["ROOT_LINK", "hand_to_urdf", "urdf_string", "validate_urdf", "write_urdf"]

@@ -1,0 +1,40 @@
+"""The public API: every ``__all__`` name resolves, and ``__all__`` is sorted."""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+
+import pytest
+
+import multifinger
+
+MODULES = sorted(
+    {"multifinger"}
+    | {m.name for m in pkgutil.walk_packages(multifinger.__path__, "multifinger.")}
+    - {"multifinger.__main__"}
+)
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_all_names_resolve(name: str) -> None:
+    module = importlib.import_module(name)
+    exported = getattr(module, "__all__", None)
+    if exported is None:
+        return
+    assert len(set(exported)) == len(exported), f"duplicates in {name}.__all__"
+    for attr in exported:
+        assert hasattr(module, attr), f"{name}.__all__ lists {attr!r}, which does not exist"
+
+
+def test_packages_define_all() -> None:
+    for name in MODULES:
+        module = importlib.import_module(name)
+        if hasattr(module, "__path__"):  # a subpackage
+            assert hasattr(module, "__all__"), f"{name} has no __all__"
+
+
+def test_version() -> None:
+    from importlib.metadata import version
+
+    assert multifinger.__version__ == version("multifinger")

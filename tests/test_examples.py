@@ -1,0 +1,35 @@
+"""Every example runs (in a subprocess, as a user would run it) and succeeds."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+#: Extra arguments that keep an example short and inside the test's tmp dir.
+ARGS: dict[str, list[str]] = {
+    "custom_hand.py": ["--out", "{tmp}"],
+}
+
+
+def test_every_example_is_listed_in_the_index() -> None:
+    index = (EXAMPLES / "README.md").read_text()
+    for script in EXAMPLES.glob("*.py"):
+        assert f"`{script.name}`" in index, f"{script.name} missing from examples/README.md"
+
+
+@pytest.mark.parametrize("script", sorted(p.name for p in EXAMPLES.glob("*.py")))
+def test_example_runs(script: str, tmp_path: Path) -> None:
+    args = [a.format(tmp=tmp_path) for a in ARGS.get(script, [])]
+    done = subprocess.run(
+        [sys.executable, str(EXAMPLES / script), *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "Traceback" not in done.stderr
