@@ -24,7 +24,7 @@
     <inertial>
       <origin xyz="0.0225 0.0 0.0" rpy="0.0 0.0 0.0"/>
       <mass value="0.027"/>
-      <inertia ixx="3.375e-07" ixy="0.0" ixz="0.0" iyy="4.55625e-06" iyz="0.0" izz="4.55625e-06"/>
+      <inertia ixx="3.375e-07" ixy="0.0" ixz="0.0" iyy="4.725e-06" iyz="0.0" izz="4.725e-06"/>
     </inertial>
     <visual name="f1_proximal_visual">
       <geometry>
@@ -44,7 +44,7 @@
     <inertial>
       <origin xyz="0.0125 0.0 0.0" rpy="0.0 0.0 0.0"/>
       <mass value="0.015"/>
-      <inertia ixx="1.875e-07" ixy="0.0" ixz="0.0" iyy="7.8125e-07" iyz="0.0" izz="7.8125e-07"/>
+      <inertia ixx="1.875e-07" ixy="0.0" ixz="0.0" iyy="8.750000000000001e-07" iyz="0.0" izz="8.750000000000001e-07"/>
     </inertial>
     <visual name="f1_intermediate_visual">
       <geometry>
@@ -64,7 +64,7 @@
     <inertial>
       <origin xyz="0.009 0.0 0.0" rpy="0.0 0.0 0.0"/>
       <mass value="0.010799999999999999"/>
-      <inertia ixx="1.35e-07" ixy="0.0" ixz="0.0" iyy="2.9159999999999994e-07" iyz="0.0" izz="2.9159999999999994e-07"/>
+      <inertia ixx="1.35e-07" ixy="0.0" ixz="0.0" iyy="3.590999999999999e-07" iyz="0.0" izz="3.590999999999999e-07"/>
     </inertial>
     <visual name="f1_distal_visual">
       <geometry>
@@ -98,7 +98,7 @@
     <inertial>
       <origin xyz="0.025 0.0 0.0" rpy="0.0 0.0 0.0"/>
       <mass value="0.03"/>
-      <inertia ixx="3.75e-07" ixy="0.0" ixz="0.0" iyy="6.25e-06" iyz="0.0" izz="6.25e-06"/>
+      <inertia ixx="3.75e-07" ixy="0.0" ixz="0.0" iyy="6.437500000000001e-06" iyz="0.0" izz="6.437500000000001e-06"/>
     </inertial>
     <visual name="f2_proximal_visual">
       <geometry>
@@ -118,7 +118,7 @@
     <inertial>
       <origin xyz="0.015 0.0 0.0" rpy="0.0 0.0 0.0"/>
       <mass value="0.018"/>
-      <inertia ixx="2.25e-07" ixy="0.0" ixz="0.0" iyy="1.3499999999999998e-06" iyz="0.0" izz="1.3499999999999998e-06"/>
+      <inertia ixx="2.25e-07" ixy="0.0" ixz="0.0" iyy="1.4624999999999998e-06" iyz="0.0" izz="1.4624999999999998e-06"/>
     </inertial>
     <visual name="f2_intermediate_visual">
       <geometry>
@@ -138,7 +138,7 @@
     <inertial>
       <origin xyz="0.01 0.0 0.0" rpy="0.0 0.0 0.0"/>
       <mass value="0.012"/>
-      <inertia ixx="1.5000000000000002e-07" ixy="0.0" ixz="0.0" iyy="4.0000000000000003e-07" iyz="0.0" izz="4.0000000000000003e-07"/>
+      <inertia ixx="1.5000000000000002e-07" ixy="0.0" ixz="0.0" iyy="4.7500000000000006e-07" iyz="0.0" izz="4.7500000000000006e-07"/>
     </inertial>
     <visual name="f2_distal_visual">
       <geometry>
@@ -172,7 +172,7 @@
     <inertial>
       <origin xyz="0.0235 0.0 0.0" rpy="0.0 0.0 0.0"/>
       <mass value="0.0282"/>
-      <inertia ixx="3.525e-07" ixy="0.0" ixz="0.0" iyy="5.191149999999999e-06" iyz="0.0" izz="5.191149999999999e-06"/>
+      <inertia ixx="3.525e-07" ixy="0.0" ixz="0.0" iyy="5.3674e-06" iyz="0.0" izz="5.3674e-06"/>
     </inertial>
     <visual name="f3_proximal_visual">
       <geometry>
@@ -192,7 +192,7 @@
     <inertial>
       <origin xyz="0.014 0.0 0.0" rpy="0.0 0.0 0.0"/>
       <mass value="0.0168"/>
-      <inertia ixx="2.1e-07" ixy="0.0" ixz="0.0" iyy="1.0976e-06" iyz="0.0" izz="1.0976e-06"/>
+      <inertia ixx="2.1e-07" ixy="0.0" ixz="0.0" iyy="1.2026e-06" iyz="0.0" izz="1.2026e-06"/>
     </inertial>
     <visual name="f3_intermediate_visual">
       <geometry>
@@ -212,7 +212,7 @@
     <inertial>
       <origin xyz="0.0095 0.0 0.0" rpy="0.0 0.0 0.0"/>
       <mass value="0.011399999999999999"/>
-      <inertia ixx="1.4249999999999999e-07" ixy="0.0" ixz="0.0" iyy="3.4295e-07" iyz="0.0" izz="3.4295e-07"/>
+      <inertia ixx="1.4249999999999999e-07" ixy="0.0" ixz="0.0" iyy="4.1419999999999994e-07" iyz="0.0" izz="4.1419999999999994e-07"/>
     </inertial>
     <visual name="f3_distal_visual">
       <geometry>
@@ -246,7 +246,7 @@
     <inertial>
       <origin xyz="0.019 0.0 0.0" rpy="0.0 0.0 0.0"/>
       <mass value="0.022799999999999997"/>
-      <inertia ixx="2.8499999999999997e-07" ixy="0.0" ixz="0.0" iyy="2.7436e-06" iyz="0.0" izz="2.7436e-06"/>
+      <inertia ixx="2.8499999999999997e-07" ixy="0.0" ixz="0.0" iyy="2.8860999999999994e-06" iyz="0.0" izz="2.8860999999999994e-06"/>
     </inertial>
     <visual name="f4_proximal_visual">
       <geometry>
@@ -266,7 +266,7 @@
     <inertial>
       <origin xyz="0.011 0.0 0.0" rpy="0.0 0.0 0.0"/>
       <mass value="0.013199999999999998"/>
-      <inertia ixx="1.6499999999999998e-07" ixy="0.0" ixz="0.0" iyy="5.323999999999999e-07" iyz="0.0" izz="5.323999999999999e-07"/>
+      <inertia ixx="1.6499999999999998e-07" ixy="0.0" ixz="0.0" iyy="6.148999999999998e-07" iyz="0.0" izz="6.148999999999998e-07"/>
     </inertial>
     <visual name="f4_intermediate_visual">
       <geometry>
@@ -286,7 +286,7 @@
     <inertial>
       <origin xyz="0.008 0.0 0.0" rpy="0.0 0.0 0.0"/>
       <mass value="0.0096"/>
-      <inertia ixx="1.2e-07" ixy="0.0" ixz="0.0" iyy="2.0479999999999995e-07" iyz="0.0" izz="2.0479999999999995e-07"/>
+      <inertia ixx="1.2e-07" ixy="0.0" ixz="0.0" iyy="2.648e-07" iyz="0.0" izz="2.648e-07"/>
     </inertial>
     <visual name="f4_distal_visual">
       <geometry>
@@ -320,7 +320,7 @@
     <inertial>
       <origin xyz="0.02 0.0 0.0" rpy="0.0 0.0 0.0"/>
       <mass value="0.024"/>
-      <inertia ixx="3.0000000000000004e-07" ixy="0.0" ixz="0.0" iyy="3.2000000000000003e-06" iyz="0.0" izz="3.2000000000000003e-06"/>
+      <inertia ixx="3.0000000000000004e-07" ixy="0.0" ixz="0.0" iyy="3.35e-06" iyz="0.0" izz="3.35e-06"/>
     </inertial>
     <visual name="f5_proximal_visual">
       <geometry>
@@ -340,7 +340,7 @@
     <inertial>
       <origin xyz="0.015 0.0 0.0" rpy="0.0 0.0 0.0"/>
       <mass value="0.018"/>
-      <inertia ixx="2.25e-07" ixy="0.0" ixz="0.0" iyy="1.3499999999999998e-06" iyz="0.0" izz="1.3499999999999998e-06"/>
+      <inertia ixx="2.25e-07" ixy="0.0" ixz="0.0" iyy="1.4624999999999998e-06" iyz="0.0" izz="1.4624999999999998e-06"/>
     </inertial>
     <visual name="f5_intermediate_visual">
       <geometry>
@@ -360,7 +360,7 @@
     <inertial>
       <origin xyz="0.0125 0.0 0.0" rpy="0.0 0.0 0.0"/>
       <mass value="0.015"/>
-      <inertia ixx="1.875e-07" ixy="0.0" ixz="0.0" iyy="7.8125e-07" iyz="0.0" izz="7.8125e-07"/>
+      <inertia ixx="1.875e-07" ixy="0.0" ixz="0.0" iyy="8.750000000000001e-07" iyz="0.0" izz="8.750000000000001e-07"/>
     </inertial>
     <visual name="f5_distal_visual">
       <geometry>

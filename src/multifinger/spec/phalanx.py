@@ -76,19 +76,20 @@ class Inertia:
         )
 
     @classmethod
-    def rod(cls, mass: float, length: float, radius: float) -> Inertia:
-        r"""Inertia of a slender rod along x about its COM.
+    def cylinder(cls, mass: float, length: float, radius: float) -> Inertia:
+        r"""Inertia of a solid cylinder along x about its COM.
 
-        :math:`I_{yy} = I_{zz} = m L^2 / 12` (the slender-rod value the paper's
-        Table 1 uses), :math:`I_{xx} = m r^2 / 2` (a cylinder of radius ``r``
-        about its own axis), which keeps the tensor physically valid.
+        :math:`I_{yy} = I_{zz} = m (3 r^2 + L^2) / 12`,
+        :math:`I_{xx} = m r^2 / 2`: a real body, so the tensor is always valid.
+        For a slender phalanx (r << L) this tends to the slender-rod value
+        :math:`m L^2 / 12` that the paper's Table 1 uses.
 
         Args:
             mass: Link mass [kg].
             length: Link length [m].
             radius: Link radius [m].
         """
-        izz = mass * length**2 / 12.0
+        izz = mass * (3.0 * radius**2 + length**2) / 12.0
         return cls(ixx=mass * radius**2 / 2.0, iyy=izz, izz=izz)
 
 

@@ -60,7 +60,7 @@ def _paper_phalanges() -> tuple[Phalanx, Phalanx, Phalanx]:
 
 
 def _rod_phalanges(lengths_mm: Sequence[float], linear_density: float) -> tuple[Phalanx, ...]:
-    """Phalanges of uniform rods: mass = density * length, COM at mid-length.
+    """Phalanges of uniform solid cylinders: mass = density * length, COM at mid-length.
 
     Args:
         lengths_mm: Phalanx lengths [mm].
@@ -75,7 +75,7 @@ def _rod_phalanges(lengths_mm: Sequence[float], linear_density: float) -> tuple[
                 length=length,
                 mass=mass,
                 com=length / 2,
-                inertia=Inertia.rod(mass, length, PRESET_RADIUS),
+                inertia=Inertia.cylinder(mass, length, PRESET_RADIUS),
                 radius=PRESET_RADIUS,
             )
         )
@@ -152,7 +152,7 @@ def five_finger_hand() -> HandSpec:
     edge at z = -b/2 + (-27, -9, 9, 27) mm, pointing +x; the thumb sits on the
     -x edge at z = -b/2, pointing -x (mirrored like the paper's finger 2), so it
     closes against the other four. Phalanx lengths follow human proportions;
-    each phalanx is a uniform rod of 0.6 g/mm (the paper's phalanges weigh
+    each phalanx is a uniform solid cylinder of 0.6 g/mm (the paper's phalanges weigh
     0.5-0.68 g/mm).
     """
     palm = PalmSpec(length=mm(80), height=mm(100), width=mm(80))
