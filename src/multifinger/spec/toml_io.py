@@ -26,18 +26,22 @@ indices as in the file), the value, the valid range and the line.
 from __future__ import annotations
 
 import dataclasses
-import re
 from pathlib import Path
 from typing import Any
 
 import tomli_w
-import tomllib
 
-from multifinger.exceptions import SpecError, SpecFileError
 from multifinger.spec.finger import FingerSpec
 from multifinger.spec.hand import HandSpec
 from multifinger.spec.palm import PalmSpec
 from multifinger.spec.phalanx import Inertia, JointLimits, Phalanx
+from multifinger.tomlio import (
+    array_builder,
+    dataclass_builder,
+    loads_document,
+    locate_field,
+    read_document,
+)
 
 HEADER = (
     "# multifinger hand specification (SI units: m, kg, kg m^2, rad).\n"
@@ -46,63 +50,12 @@ HEADER = (
 
 
 # --------------------------------------------------------------------------- dict -> spec
-def _table(data: Any, path: str, cls: type, nested: dict[str, Any]) -> dict[str, Any]:
-    """Check ``data`` is a table with only ``cls``'s fields; build nested fields."""
-    if not isinstance(data, dict):
-        raise SpecError(path, data, "must be a table")
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - set(fields))
-    if unknown:
-        key = unknown[0]
-        raise SpecError(
-            _join(path, key), data[key], f"unknown key; valid keys: {', '.join(fields)}"
-        )
-    kwargs: dict[str, Any] = {}
-    for key, f in fields.items():
-        if key not in data:
-            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-                raise SpecError(_join(path, key), "<missing>", "this key is required")
-            continue
-        value = data[key]
-        if key in nested:
-            value = nested[key](value, _join(path, key))
-        kwargs[key] = value
-    return kwargs
-
-
-def _construct(cls: type, kwargs: dict[str, Any], path: str) -> Any:
-    try:
-        return cls(**kwargs)
-    except SpecError as e:
-        raise e.within(path) if path else e from None
-
-
-def _inertia(data: Any, path: str) -> Inertia:
-    return _construct(Inertia, _table(data, path, Inertia, {}), path)
-
-
-def _joint(data: Any, path: str) -> JointLimits:
-    return _construct(JointLimits, _table(data, path, JointLimits, {}), path)
-
-
-def _phalanx(data: Any, path: str) -> Phalanx:
-    kwargs = _table(data, path, Phalanx, {"inertia": _inertia, "joint": _joint})
-    return _construct(Phalanx, kwargs, path)
-
-
-def _array(data: Any, path: str, item: Any) -> tuple[Any, ...]:
-    if not isinstance(data, list):
-        raise SpecError(path, data, "must be an array of tables")
-    return tuple(item(x, f"{path}[{i}]") for i, x in enumerate(data))
-
-
-def _finger(data: Any, path: str) -> FingerSpec:
-    kwargs = _table(data, path, FingerSpec, {"phalanges": lambda d, p: _array(d, p, _phalanx)})
-    return _construct(FingerSpec, kwargs, path)
-
-
-def _palm(data: Any, path: str) -> PalmSpec:
-    return _construct(PalmSpec, _table(data, path, PalmSpec, {}), path)
+_inertia = dataclass_builder(Inertia)
+_joint = dataclass_builder(JointLimits)
+_phalanx = dataclass_builder(Phalanx, {"inertia": _inertia, "joint": _joint})
+_finger = dataclass_builder(FingerSpec, {"phalanges": array_builder(_phalanx)})
+_palm = dataclass_builder(PalmSpec)
+_hand = dataclass_builder(HandSpec, {"palm": _palm, "fingers": array_builder(_finger)})
 
 
 def spec_from_dict(data: dict[str, Any]) -> HandSpec:
@@ -111,14 +64,7 @@ def spec_from_dict(data: dict[str, Any]) -> HandSpec:
     Raises:
         SpecError: Naming the first invalid, unknown or missing field.
     """
-    kwargs = _table(
-        data, "", HandSpec, {"palm": _palm, "fingers": lambda d, p: _array(d, p, _finger)}
-    )
-    return _construct(HandSpec, kwargs, "")
-
-
-def _join(path: str, key: str) -> str:
-    return f"{path}.{key}" if path else key
+    return _hand(data, "")
 
 
 # --------------------------------------------------------------------------- spec -> dict
@@ -146,7 +92,7 @@ def save_spec(spec: HandSpec, path: str | Path) -> None:
 
 
 # --------------------------------------------------------------------------- text -> spec
-_LINE_RE = re.compile(r"at line (\d+)")
+_WHAT = "a TOML hand specification"
 
 
 def loads_spec(text: str, source: str = "<string>") -> HandSpec:
@@ -160,20 +106,7 @@ def loads_spec(text: str, source: str = "<string>") -> HandSpec:
         SpecFileError: Empty text or a TOML syntax error (with its line).
         SpecError: An invalid field, located to its line where possible.
     """
-    if not text.strip():
-        raise SpecFileError(source, "the file is empty; expected a TOML hand specification")
-    try:
-        data = tomllib.loads(text)
-    except ValueError as e:  # TOMLDecodeError, or an integer literal over Python's digit limit
-        match = _LINE_RE.search(str(e))
-        reason = _LINE_RE.sub("", str(e)).replace("(, ", "(").replace(" ()", "").strip()
-        raise SpecFileError(
-            source, f"TOML syntax error: {reason}", int(match.group(1)) if match else None
-        ) from None
-    try:
-        return spec_from_dict(data)
-    except SpecError as e:
-        raise e.located(source, locate_field(text, e.field)) from None
+    return loads_document(text, source, _WHAT, spec_from_dict)
 
 
 def load_spec(path: str | Path) -> HandSpec:
@@ -183,83 +116,7 @@ def load_spec(path: str | Path) -> HandSpec:
         SpecFileError: The file is missing, unreadable, empty or not TOML.
         SpecError: An invalid field, with its line.
     """
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SpecFileError(str(p), "no such file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise SpecFileError(str(p), f"cannot read the file ({e})") from None
-    return loads_spec(text, str(p))
-
-
-# --------------------------------------------------------------------------- locating lines
-_SEGMENT_RE = re.compile(r"([A-Za-z0-9_]+)(?:\[(\d+)\])?")
-_HEADER_RE = re.compile(r"^\s*(\[\[?)\s*([A-Za-z0-9_.\s\"']+?)\s*\]\]?\s*(#.*)?$")
-_KEY_RE = re.compile(r"^\s*([A-Za-z0-9_.\"'\s]+?)\s*=")
-
-
-def _split_field(field: str) -> list[str | int]:
-    out: list[str | int] = []
-    for part in field.split("."):
-        m = _SEGMENT_RE.fullmatch(part)
-        if not m:
-            return out
-        out.append(m.group(1))
-        if m.group(2) is not None:
-            out.append(int(m.group(2)))
-    return out
-
-
-def locate_field(text: str, field: str) -> int | None:
-    """Best-effort 1-based line number of a field path in a TOML document.
-
-    Tracks table headers (``[palm]``, ``[[fingers]]``, ``[[fingers.phalanges]]``)
-    and keys, and returns the line whose path shares the longest prefix with
-    ``field``; None if nothing matches.
-    """
-    target = _split_field(field)
-    table: list[str | int] = []
-    counters: dict[tuple[str | int, ...], int] = {}
-    best, best_len = None, 0
-    for lineno, line in enumerate(text.splitlines(), start=1):
-        header = _HEADER_RE.match(line)
-        if header:
-            names = [n.strip().strip("\"'") for n in header.group(2).split(".")]
-            path: list[str | int] = []
-            # Resolve each array-of-tables prefix to its current element.
-            for i, n in enumerate(names):
-                path.append(n)
-                key = tuple(path)
-                last = i == len(names) - 1
-                if header.group(1) == "[[" and last:
-                    counters[key] = counters.get(key, -1) + 1
-                    # A new element resets the counters of its sub-arrays.
-                    for k in [k for k in counters if len(k) > len(key) and k[: len(key)] == key]:
-                        del counters[k]
-                    path.append(counters[key])
-                elif key in counters:
-                    path.append(counters[key])
-            table = path
-            candidate = table
-        else:
-            keym = _KEY_RE.match(line)
-            if not keym or line.lstrip().startswith("#"):
-                continue
-            candidate = table + [k.strip().strip("\"'") for k in keym.group(1).split(".")]
-        n = _common_prefix(candidate, target)
-        if n == len(candidate) and n >= best_len and n > 0:
-            best, best_len = lineno, n
-    return best
-
-
-def _common_prefix(a: list[Any], b: list[Any]) -> int:
-    n = 0
-    for x, y in zip(a, b):
-        if x != y:
-            break
-        n += 1
-    return n
+    return loads_spec(read_document(path), str(path))
 
 
 __all__ = [
