@@ -271,7 +271,7 @@ def test_ik_rejects_off_plane_and_out_of_reach_targets(paper_model: HandModel) -
 
     with pytest.raises(UnreachableTargetError, match="off the plane of finger 1"):
         paper_model.inverse_kinematics(0, [0.115, 0.1537, 0.0], phi=0.5)
-    with pytest.raises(UnreachableTargetError, match="reachable"):
+    with pytest.raises(UnreachableTargetError, match=r"\(0\.115, 0\.1537, -0\.025\).*reachable"):
         paper_model.inverse_kinematics(0, [0.115, 0.1537, -0.025], phi=math.radians(90))
     q = paper_model.inverse_kinematics(0, [0.115, 0.1537, -0.025], phi=math.radians(49.4))
     assert np.allclose(

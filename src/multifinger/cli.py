@@ -1,4 +1,4 @@
-"""The ``multifinger`` command line.
+"""The multifinger command line: hand models, simulations, the paper's experiments.
 
 Subcommands are dispatched from :data:`COMMANDS`; :func:`main` returns the exit
 code (0 success, 2 bad input) so it can be tested without a subprocess. Any

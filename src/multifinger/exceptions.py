@@ -111,6 +111,42 @@ class UnreachableTargetError(MultifingerError, ValueError):
         super().__init__(f"target {target} is out of reach: {reason}")
 
 
+class UnstableGainsError(MultifingerError, ValueError):
+    """Controller gains violate a stability condition of Section 3.
+
+    Attributes:
+        gain: Name of the offending gain.
+        value: Its value.
+        condition: The condition it violates, with the paper's equation.
+    """
+
+    def __init__(self, gain: str, value: float, condition: str) -> None:
+        self.gain = gain
+        self.value = value
+        self.condition = condition
+        super().__init__(f"gain {gain} = {value!r} violates the stability condition {condition}")
+
+
+class SimulationDivergedError(MultifingerError, RuntimeError):
+    """A simulation's state became non-finite or exploded.
+
+    Attributes:
+        step: Index of the first bad step.
+        time: Its time [s].
+        reason: What was detected.
+    """
+
+    def __init__(self, step: int, time: float, reason: str) -> None:
+        self.step = step
+        self.time = time
+        self.reason = reason
+        super().__init__(
+            f"simulation diverged at step {step} (t = {time:.4f} s): {reason}. Try a smaller "
+            "time step (dt) or more plant substeps, a softer contact stiffness, or smaller "
+            "controller gains"
+        )
+
+
 class ShapeError(MultifingerError, ValueError):
     """An array argument has the wrong shape.
 
@@ -132,7 +168,9 @@ __all__ = [
     "ModelError",
     "MultifingerError",
     "ShapeError",
+    "SimulationDivergedError",
     "SpecError",
     "SpecFileError",
     "UnreachableTargetError",
+    "UnstableGainsError",
 ]

@@ -17,7 +17,13 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 
-from multifinger.exceptions import FrameNotFoundError, ModelError, ShapeError, SpecError
+from multifinger.exceptions import (
+    FrameNotFoundError,
+    ModelError,
+    ShapeError,
+    SpecError,
+    UnreachableTargetError,
+)
 from multifinger.model.orientation import STANDARD_GRAVITY, Orientation
 from multifinger.spec.hand import HandSpec
 from multifinger.urdf.generator import urdf_string
@@ -71,6 +77,11 @@ class HandModel:
             self._frame_id(name, names) for name in self.tip_frames
         )
         self.finger_slices: tuple[slice, ...] = self._finger_slices()
+        # Buffers of tip_kinematics (the simulation's hot path).
+        n = len(self.tip_frames)
+        self._tip_pos = np.zeros((n, 3))
+        self._tip_vel = np.zeros((n, 3))
+        self._tip_jac = np.zeros((3 * n, model.nv))
         self.orientation = Orientation()
         self.gravity = STANDARD_GRAVITY
         self.set_gravity(orientation or Orientation(), gravity)
@@ -278,6 +289,32 @@ class HandModel:
             ]
         )
 
+    def tip_kinematics(
+        self, q: np.ndarray, v: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Fingertip positions, velocities and stacked Jacobian in one kinematics pass.
+
+        The simulation's hot path: no argument checks, and the returned arrays
+        are internal buffers that the next call overwrites (copy to keep).
+
+        Args:
+            q: Joint positions (nq,) [rad], finite.
+            v: Joint velocities (nv,) [rad/s], finite.
+
+        Returns:
+            Positions (n_fingers, 3) [m], velocities (n_fingers, 3) [m/s] and the
+            stacked Jacobian (3 n_fingers, nv) [m/rad], all in hand-base axes.
+        """
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        jac, pos = self._tip_jac, self._tip_pos
+        for k, fid in enumerate(self.tip_frame_ids):
+            jac[3 * k : 3 * k + 3] = pin.getFrameJacobian(model, data, fid, _WORLD_ALIGNED)[:3]
+            pos[k] = data.oMf[fid].translation
+        np.dot(jac, v, out=self._tip_vel.reshape(-1))
+        return pos, self._tip_vel, jac
+
     def fingertip_jacobian(self, q: np.ndarray) -> np.ndarray:
         """The stacked hand Jacobian (eq. 9), (3 n_fingers, nv) [m/rad]."""
         return self.fingertip_jacobians(q).reshape(3 * self.n_fingers, self.nv)
@@ -327,11 +364,14 @@ class HandModel:
             raise ShapeError("target", p.shape, (3,))
         local = f.base_rotation().T @ (p - np.asarray(f.base_position))
         if abs(local[2]) > 1e-9:
-            from multifinger.exceptions import UnreachableTargetError
-
             raise UnreachableTargetError(
                 tuple(p),
                 f"it lies {local[2] * 1e3:.3g} mm off the plane of finger {finger + 1} "
                 "(its fingertip moves in that plane only)",
             )
-        return solve_planar_3r(local[0], local[1], f.lengths, phi, elbow)
+        try:
+            return solve_planar_3r(local[0], local[1], f.lengths, phi, elbow)
+        except UnreachableTargetError as e:  # report the caller's target, not the local one
+            raise UnreachableTargetError(
+                tuple(float(x) for x in p), f"finger {finger + 1}: {e.reason}"
+            ) from None

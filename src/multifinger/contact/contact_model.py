@@ -1,0 +1,43 @@
+"""The contact-model interface: fingertip positions and velocities in, forces out."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+
+class ContactModel(ABC):
+    """Force law between the fingertips and a fixed grasped object.
+
+    A model returns, for each fingertip, the force the fingertip exerts *on the
+    object* (the paper's :math:`F_{tip_i}`, eqs 10-12) in hand-base axes [N].
+    The finger feels the reaction: the plant's joint torques get
+    :math:`-J^T F` (eqs 15-16).
+
+    Subclasses implement :meth:`forces`; adding a contact law is one file.
+    """
+
+    #: Number of fingertips the model expects.
+    n_fingers: int
+
+    @abstractmethod
+    def forces(self, positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+        """Forces exerted by the fingertips on the object.
+
+        Args:
+            positions: Fingertip positions, (n_fingers, 3) [m].
+            velocities: Fingertip velocities, (n_fingers, 3) [m/s].
+
+        Returns:
+            Forces, (n_fingers, 3) [N]; a new array.
+        """
+
+    @property
+    @abstractmethod
+    def stiffness_scale(self) -> float:
+        """A representative stiffness [N/m], used by eq. (74)'s stability check."""
+
+    @abstractmethod
+    def reference_points(self) -> np.ndarray:
+        """Where each fingertip meets the object, (n_fingers, 3) [m] (metrics, views)."""

@@ -1,0 +1,73 @@
+"""The paper's contact: a linear spring from each fingertip to an object point."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from multifinger.contact.contact_model import ContactModel
+from multifinger.exceptions import SpecError
+from multifinger.spec import _validate as v
+
+#: Default object stiffness [N/m]. The paper gives no value; see docs/control.md.
+DEFAULT_OBJECT_STIFFNESS = 50.0
+
+
+@dataclass(frozen=True)
+class LinearSpring(ContactModel):
+    r"""Eqs (10)-(12): :math:`F_{tip_i} = k_{object}\,(X_{tip_i} - X_{object_i})`.
+
+    A bilateral spring that acts at all times, as the paper writes it: the
+    fingertip is tied to its object point, pulled towards it from afar and
+    pushed back once past it. A fingertip whose anchor is None has no spring
+    (the paper's Test 2 gives an object point for fingertip 1 only).
+
+    Args:
+        stiffness: :math:`k_{object}` [N/m], > 0.
+        anchors: Object point of each fingertip [m], or None for no spring.
+    """
+
+    stiffness: float
+    anchors: tuple[tuple[float, float, float] | None, ...]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "stiffness", v.positive(self.stiffness, "stiffness", "N/m"))
+        anchors = self.anchors
+        if isinstance(anchors, np.ndarray):
+            anchors = anchors.tolist()
+        if not isinstance(anchors, Sequence) or len(anchors) < 1:
+            raise SpecError("anchors", anchors, "must be a list of one 3-vector per fingertip")
+        object.__setattr__(
+            self,
+            "anchors",
+            tuple(
+                None if a is None else v.vector(a, f"anchors[{i}]", 3, "m")
+                for i, a in enumerate(anchors)
+            ),
+        )
+        if all(a is None for a in self.anchors):
+            raise SpecError("anchors", anchors, "at least one fingertip needs an object point")
+        active = np.array([a is not None for a in self.anchors], dtype=float)[:, None]
+        points = np.array([a if a is not None else (0.0, 0.0, 0.0) for a in self.anchors])
+        object.__setattr__(self, "_anchor_array", points)
+        object.__setattr__(self, "_gain", self.stiffness * active)  # k per tip, 0 if none
+
+    @property
+    def n_fingers(self) -> int:  # type: ignore[override]
+        """Number of fingertips."""
+        return len(self.anchors)
+
+    @property
+    def stiffness_scale(self) -> float:
+        """:math:`k_{object}` [N/m]."""
+        return self.stiffness
+
+    def forces(self, positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+        """Eqs (10)-(12) for every fingertip [N]."""
+        return self._gain * (positions - self._anchor_array)  # type: ignore[attr-defined]
+
+    def reference_points(self) -> np.ndarray:
+        """The object points [m] (zeros for fingertips without a spring)."""
+        return self._anchor_array.copy()  # type: ignore[attr-defined]

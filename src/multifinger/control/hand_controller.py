@@ -1,0 +1,161 @@
+"""Computed torque + impedance: how the two loops of the paper's Figure 3 compose."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from multifinger.control.computed_torque import ComputedTorque
+from multifinger.control.gains import NO_IMPEDANCE, PAPER_JOINT_GAINS, ImpedanceGains, JointPDGains
+from multifinger.control.impedance import Impedance
+from multifinger.model.hand_model import HandModel
+
+
+class HandController:
+    r"""The paper's overall controller: eq. (34) plus eq. (56), summed as torques.
+
+    .. math::
+        \tau = \underbrace{\mathrm{RNEA}(q, \dot q, \ddot q_d + K_v\dot e + K_p e)
+               + J^T F}_{\text{eq. (34)}}
+             + \underbrace{J^T (K'_P \Delta X_D + K'_V \Delta\dot X_D)}_{\text{eq. (56)}}
+
+    The joint loop (inner, Figure 4) tracks :math:`q_d`; the impedance loop
+    (outer) adds a task-space force that yields to the measured contact force
+    :math:`F` (through :math:`K_{F1}, K_{F2}`) and damps the fingertip
+    (:math:`K'_V`). Summing torques is the composition eqs (34) and (56) both
+    being torques implies, and with all impedance gains zero it reduces to the
+    paper's "without impedance" controller. See ``docs/control.md``.
+
+    Args:
+        model: The controller's model of the hand.
+        joint_gains: PD gains of eq. (33) (default the paper's 100, 20).
+        impedance_gains: Gains of eqs (54)-(56) (default off).
+        contact_stiffness: :math:`k_e` [N/m] for eq. (74)'s check (needed when
+            the impedance loop is on).
+        compensate_contact: Include eq. (34)'s :math:`J^T F` feed-forward.
+
+    Raises:
+        UnstableGainsError: If the gains violate Section 3's conditions.
+    """
+
+    def __init__(
+        self,
+        model: HandModel,
+        joint_gains: JointPDGains = PAPER_JOINT_GAINS,
+        impedance_gains: ImpedanceGains = NO_IMPEDANCE,
+        *,
+        contact_stiffness: float = 0.0,
+        compensate_contact: bool = True,
+    ) -> None:
+        self.model = model
+        self.joint = ComputedTorque(model, joint_gains, compensate_contact=compensate_contact)
+        self.impedance = Impedance(impedance_gains, contact_stiffness)
+        g = impedance_gains
+        # Hot-path constants: the task-space force per fingertip is
+        #   w = c_f F + (K'_P X_D + K'_V Xdot_D) - K'_P X - K'_V Xdot,
+        # with c_f = 1 (feed-forward) - K'_P K_F1 - K'_V K_F2.
+        self._force_coeff = float(compensate_contact) - g.kp * g.kf1 - g.kv * g.kf2
+        self._kp_task, self._kv_task = g.kp, g.kv
+        self._kp, self._kv = joint_gains.kp, joint_gains.kv
+
+    @property
+    def joint_gains(self) -> JointPDGains:
+        """PD gains of the joint loop."""
+        return self.joint.gains
+
+    @property
+    def impedance_gains(self) -> ImpedanceGains:
+        """Gains of the impedance loop."""
+        return self.impedance.gains
+
+    def reference_terms(
+        self,
+        q_d: np.ndarray,
+        v_d: np.ndarray,
+        a_d: np.ndarray,
+        x_d: np.ndarray,
+        xdot_d: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        r"""Precompute the reference-only parts of the control law.
+
+        Args:
+            q_d: Desired joint positions (K, n) [rad].
+            v_d: Desired joint velocities (K, n) [rad/s].
+            a_d: Desired joint accelerations (K, n) [rad/s^2].
+            x_d: Desired fingertip positions (K, N, 3) [m].
+            xdot_d: Desired fingertip velocities (K, N, 3) [m/s].
+
+        Returns:
+            :math:`\ddot q_d + K_v \dot q_d + K_p q_d` (K, n) and
+            :math:`K'_P X_D + K'_V \dot X_D` flattened to (K, 3 N).
+        """
+        joint = a_d + self._kv * v_d + self._kp * q_d
+        task = (self._kp_task * x_d + self._kv_task * xdot_d).reshape(len(x_d), -1)
+        return joint, task
+
+    def torque_step(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        joint_ref: np.ndarray,
+        task_ref: np.ndarray,
+        x: np.ndarray,
+        xdot: np.ndarray,
+        jacobian: np.ndarray,
+        force: np.ndarray,
+    ) -> np.ndarray:
+        """The control law from precomputed reference terms (the simulator's hot path).
+
+        Equal to :meth:`torque`; no argument checks.
+
+        Args:
+            q: Measured joint positions (n,) [rad].
+            v: Measured joint velocities (n,) [rad/s].
+            joint_ref: Row of :meth:`reference_terms`' joint term (n,).
+            task_ref: Row of :meth:`reference_terms`' task term (3 N,).
+            x: Fingertip positions seen by the controller (N, 3) [m].
+            xdot: Fingertip velocities seen by the controller (N, 3) [m/s].
+            jacobian: Stacked fingertip Jacobian of the controller's model (3 N, n).
+            force: Measured fingertip forces (N, 3) [N].
+
+        Returns:
+            Joint torques (n,) [N m].
+        """
+        a = joint_ref - self._kv * v - self._kp * q
+        m = self.model
+        tau = pin.rnea(m.model, m.data, q, v, a)
+        w = self._force_coeff * force.reshape(-1) + task_ref
+        if self._kp_task:
+            w -= self._kp_task * x.reshape(-1)
+        if self._kv_task:
+            w -= self._kv_task * xdot.reshape(-1)
+        return tau + jacobian.T @ w
+
+    def torque(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        q_d: np.ndarray,
+        v_d: np.ndarray,
+        a_d: np.ndarray,
+        x_d: np.ndarray,
+        xdot_d: np.ndarray,
+        force: np.ndarray,
+    ) -> np.ndarray:
+        """Joint torques of the composed controller, eq. (34) + eq. (56) [N m].
+
+        Computes the controller model's fingertip kinematics itself.
+
+        Args:
+            q: Measured joint positions (n,) [rad].
+            v: Measured joint velocities (n,) [rad/s].
+            q_d: Desired joint positions (n,) [rad].
+            v_d: Desired joint velocities (n,) [rad/s].
+            a_d: Desired joint accelerations (n,) [rad/s^2].
+            x_d: Desired fingertip positions (N, 3) [m].
+            xdot_d: Desired fingertip velocities (N, 3) [m/s].
+            force: Measured fingertip forces on the object (N, 3) [N].
+        """
+        x, xdot, jac = self.model.tip_kinematics(q, v)
+        tau = self.joint.torque(q, v, q_d, v_d, a_d, jac, force)
+        return tau + self.impedance.torque(jac, x, xdot, x_d, xdot_d, force)

@@ -1,0 +1,16 @@
+"""Closed-loop simulation of hands, controllers and contacts."""
+
+from multifinger.simulation.mismatch import mismatched_model, scaled_spec
+from multifinger.simulation.noise import ForceNoise
+from multifinger.simulation.result import SimulationResult
+from multifinger.simulation.simulator import DEFAULT_DT, Simulator, simulate
+
+__all__ = [
+    "DEFAULT_DT",
+    "ForceNoise",
+    "SimulationResult",
+    "Simulator",
+    "mismatched_model",
+    "scaled_spec",
+    "simulate",
+]

@@ -1,0 +1,159 @@
+"""The typed record of a simulation run, saveable as .npz and CSV."""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from multifinger.exceptions import SpecFileError
+
+#: Array fields of :class:`SimulationResult`, in file order.
+ARRAY_FIELDS = (
+    "t",
+    "q",
+    "v",
+    "tau",
+    "q_ref",
+    "v_ref",
+    "tip_positions",
+    "tip_velocities",
+    "tip_ref",
+    "tip_vel_ref",
+    "contact_force",
+    "measured_force",
+)
+
+
+@dataclass
+class SimulationResult:
+    """Time series of one run, sampled at the control rate.
+
+    Row k of every array is the state at ``t[k]`` and what the controller
+    computed from it. Shapes: K samples, n joints, N fingertips.
+
+    Attributes:
+        t: Time (K,) [s].
+        q: Joint positions (K, n) [rad].
+        v: Joint velocities (K, n) [rad/s].
+        tau: Commanded joint torques (K, n) [N m].
+        q_ref: Desired joint positions (K, n) [rad].
+        v_ref: Desired joint velocities (K, n) [rad/s].
+        tip_positions: Fingertip positions (K, N, 3) [m], hand base frame.
+        tip_velocities: Fingertip velocities (K, N, 3) [m/s].
+        tip_ref: Desired fingertip positions (K, N, 3) [m].
+        tip_vel_ref: Desired fingertip velocities (K, N, 3) [m/s].
+        contact_force: True force of each fingertip on the object (K, N, 3) [N].
+        measured_force: The force the controller measured (with noise) (K, N, 3) [N].
+        joint_names: Names of the n joints.
+        tip_frames: Names of the N fingertip frames.
+        metadata: Free-form JSON-serialisable description of the run.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    q_ref: np.ndarray
+    v_ref: np.ndarray
+    tip_positions: np.ndarray
+    tip_velocities: np.ndarray
+    tip_ref: np.ndarray
+    tip_vel_ref: np.ndarray
+    contact_force: np.ndarray
+    measured_force: np.ndarray
+    joint_names: list[str]
+    tip_frames: list[str]
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples K."""
+        return len(self.t)
+
+    @property
+    def joint_error(self) -> np.ndarray:
+        """Joint error e = q_ref - q (K, n) [rad] (eq. 31)."""
+        return self.q_ref - self.q
+
+    def save_npz(self, path: str | Path) -> Path:
+        """Write all series and names to a compressed ``.npz`` file."""
+        p = Path(path)
+        np.savez_compressed(
+            p,
+            **{name: getattr(self, name) for name in ARRAY_FIELDS},
+            joint_names=np.array(self.joint_names),
+            tip_frames=np.array(self.tip_frames),
+            metadata=np.array(json.dumps(self.metadata)),
+        )
+        return p
+
+    @classmethod
+    def load_npz(cls, path: str | Path) -> SimulationResult:
+        """Read a result written by :meth:`save_npz`.
+
+        Raises:
+            SpecFileError: If the file is missing or not a multifinger result.
+        """
+        p = Path(path)
+        try:
+            with np.load(p, allow_pickle=False) as data:
+                arrays = {name: data[name] for name in ARRAY_FIELDS}
+                names = [str(x) for x in data["joint_names"]]
+                tips = [str(x) for x in data["tip_frames"]]
+                meta = json.loads(str(data["metadata"]))
+        except FileNotFoundError:
+            raise SpecFileError(str(p), "no such file") from None
+        except (KeyError, ValueError, OSError) as e:
+            raise SpecFileError(str(p), f"not a multifinger result file ({e})") from None
+        return cls(**arrays, joint_names=names, tip_frames=tips, metadata=meta)
+
+    def save_csv(self, path: str | Path) -> Path:
+        """Write one row per sample: t, then every joint and fingertip series.
+
+        Columns: ``t``, ``q_<joint>``, ``v_<joint>``, ``tau_<joint>``,
+        ``q_ref_<joint>``, ``v_ref_<joint>``, then for each fingertip and axis
+        ``<tip>_x``, ``<tip>_vx``, ``<tip>_ref_x``, ``<tip>_vref_x``, ``<tip>_f_x``,
+        ``<tip>_fmeas_x`` (SI units).
+        """
+        p = Path(path)
+        header, columns = ["t"], [self.t[:, None]]
+        for prefix, arr in (
+            ("q", self.q),
+            ("v", self.v),
+            ("tau", self.tau),
+            ("q_ref", self.q_ref),
+            ("v_ref", self.v_ref),
+        ):
+            header += [f"{prefix}_{j}" for j in self.joint_names]
+            columns.append(arr)
+        for suffix, arr in (
+            ("", self.tip_positions),
+            ("v", self.tip_velocities),
+            ("ref_", self.tip_ref),
+            ("vref_", self.tip_vel_ref),
+            ("f_", self.contact_force),
+            ("fmeas_", self.measured_force),
+        ):
+            header += [f"{tip}_{suffix}{ax}" for tip in self.tip_frames for ax in "xyz"]
+            columns.append(arr.reshape(len(self.t), -1))
+        table = np.hstack(columns)
+        with p.open("w", newline="", encoding="utf-8") as f:
+            writer = csv.writer(f)
+            writer.writerow(header)
+            writer.writerows(table.tolist())
+        return p
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, SimulationResult):
+            return NotImplemented
+        return all(
+            np.array_equal(getattr(self, f.name), getattr(other, f.name))
+            if f.name in ARRAY_FIELDS
+            else getattr(self, f.name) == getattr(other, f.name)
+            for f in fields(self)
+        )
