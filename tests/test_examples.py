@@ -12,6 +12,8 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 #: Extra arguments that keep an example short and inside the test's tmp dir.
 ARGS: dict[str, list[str]] = {
     "custom_hand.py": ["--out", "{tmp}"],
+    "two_finger_paper.py": ["--out", "{tmp}", "--duration-scale", "0.25"],
+    "three_finger_grasp.py": ["--out", "{tmp}", "--duration", "0.5"],
 }
 
 

@@ -89,10 +89,75 @@ def model_summary(hand: HandModel) -> str:
     return "\n".join(lines)
 
 
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive finite number")
+    return value
+
+
+def _cmd_paper(args: argparse.Namespace) -> int:
+    from multifinger.paper import reproduce, results_table
+
+    results = reproduce(args.out, duration_scale=args.duration_scale, figures=not args.no_figures)
+    print(results_table(results))
+    print(
+        f"simulated {results['simulated_s']:.1f} s in {results['wall_s']:.2f} s; "
+        f"wrote {Path(args.out) / 'results.json'}"
+    )
+    return 0
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    import dataclasses
+    import json
+
+    from multifinger.scenarios import scenario
+
+    sc = scenario(args.scenario)
+    if args.duration is not None:
+        sc = dataclasses.replace(sc, duration=args.duration)
+    result = sc.run()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    npz = result.save_npz(out / f"{sc.name}.npz")
+    result.save_csv(out / f"{sc.name}.csv")
+    tips = result.tip_positions[-1] * 1e3
+    summary = {
+        "scenario": sc.name,
+        "hand": sc.hand,
+        "duration_s": sc.duration,
+        "samples": result.n_samples,
+        "max_abs_joint_error_rad": float(np.abs(result.joint_error).max()),
+        "final_abs_joint_error_rad": float(np.abs(result.joint_error[-1]).max()),
+        "final_tip_mm": dict(zip(result.tip_frames, tips.tolist())),
+        "final_tip_error_mm": dict(
+            zip(
+                result.tip_frames,
+                (
+                    np.linalg.norm(result.tip_positions[-1] - result.tip_ref[-1], axis=1) * 1e3
+                ).tolist(),
+            )
+        ),
+        "max_contact_force_N": float(np.linalg.norm(result.contact_force, axis=2).max()),
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    print(
+        f"{sc.name}: {result.n_samples} samples, max |e| = "
+        f"{summary['max_abs_joint_error_rad']:.3g} rad; wrote {npz} (+ .csv, summary.json)"
+    )
+    return 0
+
+
 #: Subcommand name -> (handler, one-line help).
 COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
     "urdf": (_cmd_urdf, "write the URDF of a preset or TOML hand specification"),
     "info": (_cmd_info, "print a summary of a hand model (masses, tips, M, G at q = 0)"),
+    "simulate": (_cmd_simulate, "simulate a scenario (built-in name or TOML file)"),
+    "paper": (_cmd_paper, "reproduce the paper's Tests 1-3: table, figures, results.json"),
 }
 
 
@@ -107,6 +172,27 @@ def get_argument_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", metavar="OUT.urdf", help="output file (default stdout)")
     p = sub.add_parser("info", help=COMMANDS["info"][1])
     p.add_argument("spec", metavar="SPEC", help=spec_help)
+    p = sub.add_parser("simulate", help=COMMANDS["simulate"][1])
+    p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or TOML file")
+    p.add_argument("--out", default="results/simulate", metavar="DIR", help="output folder")
+    p.add_argument(
+        "--duration", type=_positive_float, metavar="S", help="override the simulated time [s]"
+    )
+    p = sub.add_parser("paper", help=COMMANDS["paper"][1])
+    p.add_argument(
+        "--out",
+        default="results/two_finger_paper",
+        metavar="DIR",
+        help="output folder (default results/two_finger_paper)",
+    )
+    p.add_argument(
+        "--duration-scale",
+        type=_positive_float,
+        default=1.0,
+        metavar="X",
+        help="scale every run's duration (e.g. 0.25 for a quick look)",
+    )
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     return parser
 
 

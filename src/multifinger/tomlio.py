@@ -23,7 +23,11 @@ Builder = Callable[[Any, str], Any]
 
 
 def table_kwargs(
-    data: Any, path: str, cls: type, nested: dict[str, Builder] | None = None
+    data: Any,
+    path: str,
+    cls: type,
+    nested: dict[str, Builder] | None = None,
+    exclude: tuple[str, ...] = (),
 ) -> dict[str, Any]:
     """Check ``data`` is a table holding only ``cls``'s fields; build nested ones.
 
@@ -32,6 +36,7 @@ def table_kwargs(
         path: Field path of ``data`` ("" for the document root).
         cls: A dataclass whose fields are the valid keys.
         nested: Key -> builder ``(value, path) -> object`` for non-scalar fields.
+        exclude: Fields that are not read from files (set by the caller).
 
     Raises:
         SpecError: For a non-table, an unknown key (listing the valid ones) or a
@@ -40,7 +45,7 @@ def table_kwargs(
     nested = nested or {}
     if not isinstance(data, dict):
         raise SpecError(path, data, "must be a table")
-    fields = {f.name: f for f in dataclasses.fields(cls) if not f.name.startswith("_")}
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.name not in exclude}
     unknown = sorted(set(data) - set(fields))
     if unknown:
         key = unknown[0]

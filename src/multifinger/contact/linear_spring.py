@@ -12,7 +12,7 @@ from multifinger.exceptions import SpecError
 from multifinger.spec import _validate as v
 
 #: Default object stiffness [N/m]. The paper gives no value; see docs/control.md.
-DEFAULT_OBJECT_STIFFNESS = 50.0
+DEFAULT_OBJECT_STIFFNESS = 1.0
 
 
 @dataclass(frozen=True)

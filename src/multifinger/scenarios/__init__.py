@@ -1,0 +1,43 @@
+"""Scenarios: named, file-described closed-loop simulations (the paper's Tests 1-3 and more)."""
+
+from multifinger.scenarios.references import (
+    PointToPointReference,
+    SineReference,
+    StepReference,
+    TipReference,
+    TipTarget,
+)
+from multifinger.scenarios.scenario import (
+    JointGainsSpec,
+    LinearSpringSpec,
+    MismatchSpec,
+    NoiseSpec,
+    Scenario,
+    SpringDamperSpec,
+)
+from multifinger.scenarios.toml_io import (
+    load_scenario,
+    loads_scenario,
+    named_scenarios,
+    scenario,
+    scenario_from_dict,
+)
+
+__all__ = [
+    "JointGainsSpec",
+    "LinearSpringSpec",
+    "MismatchSpec",
+    "NoiseSpec",
+    "PointToPointReference",
+    "Scenario",
+    "SineReference",
+    "SpringDamperSpec",
+    "StepReference",
+    "TipReference",
+    "TipTarget",
+    "load_scenario",
+    "loads_scenario",
+    "named_scenarios",
+    "scenario",
+    "scenario_from_dict",
+]

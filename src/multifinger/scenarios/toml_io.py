@@ -1,0 +1,157 @@
+"""Scenario files: TOML in, :class:`Scenario` out, with located errors.
+
+A scenario file (all keys in SI units; see ``docs/scenarios.md``)::
+
+    name = "my-grasp"
+    hand = "paper"              # preset, "allegro" or a hand TOML path
+    duration = 3.0              # [s]
+
+    [reference]
+    type = "tip"                # sine | step | point_to_point | tip
+    [[reference.targets]]
+    tip = "f1_tip"
+    position = [0.115, 0.1537, -0.025]
+
+    [impedance]
+    kf1 = 1.8089
+    kf2 = 1.0
+    kp = 1.0
+    kv = 1.0
+
+    [contact]
+    model = "linear_spring"     # or "spring_damper"
+    stiffness = 1.0
+    anchors = { f1_tip = [0.118, 0.1527, -0.025] }
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from multifinger.control import ImpedanceGains
+from multifinger.exceptions import SpecError
+from multifinger.model import Orientation
+from multifinger.scenarios.references import REFERENCE_TYPES, TipTarget
+from multifinger.scenarios.scenario import (
+    JointGainsSpec,
+    LinearSpringSpec,
+    MismatchSpec,
+    NoiseSpec,
+    Scenario,
+    SpringDamperSpec,
+)
+from multifinger.spec import _validate as v
+from multifinger.tomlio import (
+    array_builder,
+    construct,
+    dataclass_builder,
+    loads_document,
+    read_document,
+    table_kwargs,
+)
+
+_CONTACT_TYPES: dict[str, type] = {
+    "linear_spring": LinearSpringSpec,
+    "spring_damper": SpringDamperSpec,
+}
+
+
+def _dispatch(key: str, types: dict[str, type], nested: dict[str, dict[str, Any]]):
+    """A builder choosing the dataclass by the table's ``key`` (e.g. ``type``)."""
+
+    def build(data: Any, path: str) -> Any:
+        if not isinstance(data, dict):
+            raise SpecError(path, data, "must be a table")
+        kind = data.get(key)
+        if kind not in types:
+            raise SpecError(
+                f"{path}.{key}",
+                kind if key in data else "<missing>",
+                f"must be one of {', '.join(types)}",
+            )
+        cls = types[kind]
+        return construct(cls, table_kwargs(data, path, cls, nested.get(kind)), path)
+
+    return build
+
+
+def _anchors(data: Any, path: str) -> dict[str, tuple[float, ...]]:
+    if not isinstance(data, dict) or not data:
+        raise SpecError(path, data, "must be a table of fingertip = [x, y, z] [m]")
+    return {k: v.vector(x, f"{path}.{k}", 3, "m") for k, x in data.items()}
+
+
+def _q0(data: Any, path: str) -> tuple[float, ...]:
+    if not isinstance(data, list):
+        raise SpecError(path, data, "must be a list of joint angles [rad]")
+    return tuple(v.number(x, f"{path}[{i}]", "rad") for i, x in enumerate(data))
+
+
+_reference = _dispatch(
+    "type", REFERENCE_TYPES, {"tip": {"targets": array_builder(dataclass_builder(TipTarget))}}
+)
+_contact = _dispatch("model", _CONTACT_TYPES, {"linear_spring": {"anchors": _anchors}})
+_NESTED = {
+    "reference": _reference,
+    "orientation": dataclass_builder(Orientation),
+    "joint_gains": dataclass_builder(JointGainsSpec),
+    "impedance": dataclass_builder(ImpedanceGains),
+    "contact": _contact,
+    "noise": dataclass_builder(NoiseSpec),
+    "mismatch": dataclass_builder(MismatchSpec),
+    "q0": _q0,
+}
+_WHAT = "a TOML scenario"
+
+
+def scenario_from_dict(data: dict[str, Any], base_dir: str | Path = ".") -> Scenario:
+    """Build a :class:`Scenario` from a parsed TOML document.
+
+    Args:
+        data: The document.
+        base_dir: Directory against which a relative ``hand`` path is resolved.
+
+    Raises:
+        SpecError: Naming the first invalid, unknown or missing field.
+    """
+    kwargs = table_kwargs(data, "", Scenario, _NESTED, exclude=("base_dir",))
+    return construct(Scenario, {**kwargs, "base_dir": str(base_dir)}, "")
+
+
+def loads_scenario(text: str, source: str = "<string>", base_dir: str | Path = ".") -> Scenario:
+    """Parse scenario TOML text (errors carry ``source`` and the line)."""
+    return loads_document(text, source, _WHAT, lambda d: scenario_from_dict(d, base_dir))
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read a scenario file; a relative ``hand`` path is taken from the file's folder."""
+    p = Path(path)
+    return loads_scenario(read_document(p), str(p), p.parent)
+
+
+def named_scenarios() -> list[str]:
+    """Names of the built-in scenarios (the paper's tests and examples)."""
+    folder = resources.files("multifinger.scenarios") / "data"
+    return sorted(
+        f.name.removesuffix(".toml") for f in folder.iterdir() if f.name.endswith(".toml")
+    )
+
+
+def scenario(name_or_path: str | Path) -> Scenario:
+    """A built-in scenario by name, or a scenario file by path.
+
+    Raises:
+        SpecError: If ``name_or_path`` is neither (listing the built-in names).
+    """
+    name = str(name_or_path)
+    if name in named_scenarios():
+        res = resources.files("multifinger.scenarios") / "data" / f"{name}.toml"
+        return loads_scenario(res.read_text(encoding="utf-8"), f"<scenario {name}>")
+    p = Path(name)
+    if p.suffix.lower() == ".toml" or p.exists():
+        return load_scenario(p)
+    raise SpecError(
+        "SCENARIO", name, f"must be a scenario file or one of {', '.join(named_scenarios())}"
+    )
