@@ -33,6 +33,13 @@ class ContactModel(ABC):
             Forces, (n_fingers, 3) [N]; a new array.
         """
 
+    def forces_into(self, positions: np.ndarray, velocities: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`forces` written into ``out`` (n_fingers, 3) (the simulator's hot path).
+
+        Override to avoid the temporary array; the default copies.
+        """
+        out[...] = self.forces(positions, velocities)
+
     @property
     @abstractmethod
     def stiffness_scale(self) -> float:

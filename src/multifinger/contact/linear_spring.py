@@ -68,6 +68,11 @@ class LinearSpring(ContactModel):
         """Eqs (10)-(12) for every fingertip [N]."""
         return self._gain * (positions - self._anchor_array)  # type: ignore[attr-defined]
 
+    def forces_into(self, positions: np.ndarray, velocities: np.ndarray, out: np.ndarray) -> None:
+        """Eqs (10)-(12) written into ``out``."""
+        np.subtract(positions, self._anchor_array, out=out)  # type: ignore[attr-defined]
+        out *= self._gain  # type: ignore[attr-defined]
+
     def reference_points(self) -> np.ndarray:
         """The object points [m] (zeros for fingertips without a spring)."""
         return self._anchor_array.copy()  # type: ignore[attr-defined]

@@ -48,15 +48,23 @@ class HandController:
         compensate_contact: bool = True,
     ) -> None:
         self.model = model
+        self._pin_model, self._pin_data = model.model, model.data
         self.joint = ComputedTorque(model, joint_gains, compensate_contact=compensate_contact)
         self.impedance = Impedance(impedance_gains, contact_stiffness)
         g = impedance_gains
-        # Hot-path constants: the task-space force per fingertip is
-        #   w = c_f F + (K'_P X_D + K'_V Xdot_D) - K'_P X - K'_V Xdot,
-        # with c_f = 1 (feed-forward) - K'_P K_F1 - K'_V K_F2.
+        # Hot-path constants. Per fingertip the task-space force is
+        #   w = (K'_P X_D + K'_V Xdot_D) - K'_P X - K'_V Xdot + c_F F,
+        # with c_F = 1 (eq. 34's feed-forward) - K'_P K_F1 - K'_V K_F2, so that
+        # tau = RNEA(q, v, qdd_d + K_v(v_d - v) + K_p(q_d - q)) + J^T w.
         self._force_coeff = float(compensate_contact) - g.kp * g.kf1 - g.kv * g.kf2
         self._kp_task, self._kv_task = g.kp, g.kv
         self._kp, self._kv = joint_gains.kp, joint_gains.kv
+        n, nf = model.nq, model.n_fingers
+        eye_n, eye_t = np.eye(n), np.eye(3 * nf)
+        #: Acts on the stacked joint state [q; v].
+        self._state_gain = np.hstack([joint_gains.kp * eye_n, joint_gains.kv * eye_n])
+        #: Acts on the stacked fingertip state [X; Xdot; F] (flattened).
+        self._tip_gain = np.hstack([-g.kp * eye_t, -g.kv * eye_t, self._force_coeff * eye_t])
 
     @property
     def joint_gains(self) -> JointPDGains:
@@ -75,8 +83,9 @@ class HandController:
         a_d: np.ndarray,
         x_d: np.ndarray,
         xdot_d: np.ndarray,
+        force_noise: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        r"""Precompute the reference-only parts of the control law.
+        r"""Precompute the parts of the control law that do not depend on the state.
 
         Args:
             q_d: Desired joint positions (K, n) [rad].
@@ -84,52 +93,49 @@ class HandController:
             a_d: Desired joint accelerations (K, n) [rad/s^2].
             x_d: Desired fingertip positions (K, N, 3) [m].
             xdot_d: Desired fingertip velocities (K, N, 3) [m/s].
+            force_noise: Noise added to the measured force (K, N, 3) [N]; it
+                enters the law linearly, through :math:`c_F`.
 
         Returns:
             :math:`\ddot q_d + K_v \dot q_d + K_p q_d` (K, n) and
-            :math:`K'_P X_D + K'_V \dot X_D` flattened to (K, 3 N).
+            :math:`K'_P X_D + K'_V \dot X_D + c_F n` flattened to (K, 3 N).
         """
         joint = a_d + self._kv * v_d + self._kp * q_d
-        task = (self._kp_task * x_d + self._kv_task * xdot_d).reshape(len(x_d), -1)
-        return joint, task
+        task = self._kp_task * x_d + self._kv_task * xdot_d
+        if force_noise is not None:
+            task = task + self._force_coeff * force_noise
+        return joint, task.reshape(len(x_d), -1)
 
     def torque_step(
         self,
+        state: np.ndarray,
         q: np.ndarray,
         v: np.ndarray,
         joint_ref: np.ndarray,
         task_ref: np.ndarray,
-        x: np.ndarray,
-        xdot: np.ndarray,
-        jacobian: np.ndarray,
-        force: np.ndarray,
+        tip_state: np.ndarray,
+        jacobian_t: np.ndarray,
     ) -> np.ndarray:
-        """The control law from precomputed reference terms (the simulator's hot path).
+        """The control law from precomputed terms (the simulator's hot path).
 
         Equal to :meth:`torque`; no argument checks.
 
         Args:
-            q: Measured joint positions (n,) [rad].
-            v: Measured joint velocities (n,) [rad/s].
+            state: Measured joint state [q; v] (2 n,) [rad, rad/s].
+            q: ``state[:n]`` (a view, passed to avoid re-slicing).
+            v: ``state[n:]``.
             joint_ref: Row of :meth:`reference_terms`' joint term (n,).
             task_ref: Row of :meth:`reference_terms`' task term (3 N,).
-            x: Fingertip positions seen by the controller (N, 3) [m].
-            xdot: Fingertip velocities seen by the controller (N, 3) [m/s].
-            jacobian: Stacked fingertip Jacobian of the controller's model (3 N, n).
-            force: Measured fingertip forces (N, 3) [N].
+            tip_state: Fingertip positions, velocities and the (noise-free)
+                measured forces seen by the controller, flattened (9 N,).
+            jacobian_t: Transposed stacked fingertip Jacobian of the
+                controller's model (n, 3 N).
 
         Returns:
             Joint torques (n,) [N m].
         """
-        a = joint_ref - self._kv * v - self._kp * q
-        m = self.model
-        tau = pin.rnea(m.model, m.data, q, v, a)
-        w = self._force_coeff * force.reshape(-1) + task_ref
-        if self._kp_task:
-            w -= self._kp_task * x.reshape(-1)
-        if self._kv_task:
-            w -= self._kv_task * xdot.reshape(-1)
-        return tau + jacobian.T @ w
+        tau = pin.rnea(self._pin_model, self._pin_data, q, v, joint_ref - self._state_gain @ state)
+        return tau + jacobian_t @ (task_ref + self._tip_gain @ tip_state)
 
     def torque(
         self,

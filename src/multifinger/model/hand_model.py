@@ -79,9 +79,12 @@ class HandModel:
         self.finger_slices: tuple[slice, ...] = self._finger_slices()
         # Buffers of tip_kinematics (the simulation's hot path).
         n = len(self.tip_frames)
-        self._tip_pos = np.zeros((n, 3))
-        self._tip_vel = np.zeros((n, 3))
+        self._tip_state = np.zeros((2, n, 3))  # positions, velocities
         self._tip_jac = np.zeros((3 * n, model.nv))
+        self._tip_jac_t = self._tip_jac.T
+        # Views of data.oMf[i].translation: Pinocchio updates them in place, and
+        # reading a view is ~3x cheaper than indexing data.oMf every step.
+        self._tip_translations = [self.data.oMf[f].translation for f in self.tip_frame_ids]
         self.orientation = Orientation()
         self.gravity = STANDARD_GRAVITY
         self.set_gravity(orientation or Orientation(), gravity)
@@ -290,30 +293,43 @@ class HandModel:
         )
 
     def tip_kinematics(
-        self, q: np.ndarray, v: np.ndarray
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        out: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Fingertip positions, velocities and stacked Jacobian in one kinematics pass.
 
-        The simulation's hot path: no argument checks, and the returned arrays
-        are internal buffers that the next call overwrites (copy to keep).
+        The simulation's hot path: no argument checks, and without ``out`` the
+        returned arrays are internal buffers that the next call overwrites.
 
         Args:
             q: Joint positions (nq,) [rad], finite.
             v: Joint velocities (nv,) [rad/s], finite.
+            out: Optional (2, n_fingers, 3) array receiving positions and
+                velocities (e.g. a row of a log), to avoid a copy.
 
         Returns:
-            Positions (n_fingers, 3) [m], velocities (n_fingers, 3) [m/s] and the
-            stacked Jacobian (3 n_fingers, nv) [m/rad], all in hand-base axes.
+            Positions (n_fingers, 3) [m], velocities (n_fingers, 3) [m/s] (views
+            of ``out`` when given) and the stacked Jacobian (3 n_fingers, nv)
+            [m/rad], all in hand-base axes.
         """
         model, data = self.model, self.data
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
-        jac, pos = self._tip_jac, self._tip_pos
+        jac = self._tip_jac
+        buf = self._tip_state if out is None else out
+        pos = buf[0]
         for k, fid in enumerate(self.tip_frame_ids):
             jac[3 * k : 3 * k + 3] = pin.getFrameJacobian(model, data, fid, _WORLD_ALIGNED)[:3]
-            pos[k] = data.oMf[fid].translation
-        np.dot(jac, v, out=self._tip_vel.reshape(-1))
-        return pos, self._tip_vel, jac
+            pos[k] = self._tip_translations[k]
+        np.dot(jac, v, out=buf[1].reshape(-1))
+        return pos, buf[1], jac
+
+    @property
+    def tip_jacobian_transpose(self) -> np.ndarray:
+        """A view, (nv, 3 n_fingers), of the Jacobian buffer :meth:`tip_kinematics` fills."""
+        return self._tip_jac_t
 
     def fingertip_jacobian(self, q: np.ndarray) -> np.ndarray:
         """The stacked hand Jacobian (eq. 9), (3 n_fingers, nv) [m/rad]."""

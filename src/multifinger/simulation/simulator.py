@@ -44,9 +44,12 @@ class Simulator:
        :math:`\tau` held (zero-order hold) and :math:`F` re-evaluated at each
        substep.
 
-    Semi-implicit Euler is first-order accurate and symplectic: with no
-    control and no gravity the energy error stays bounded instead of drifting
-    (``docs/simulation.md`` reports the measured accuracy).
+    Semi-implicit Euler is first-order accurate (halving ``dt`` halves the
+    error; measured against the closed-form closed loop in
+    ``tests/test_simulation.py``). With a configuration-dependent mass matrix
+    it is not exactly symplectic: in free motion without gravity the energy
+    drifts by about 0.1 % per second at dt = 1 ms, also first order
+    (``docs/simulation.md``).
 
     Args:
         plant: The true hand.
@@ -124,7 +127,8 @@ class Simulator:
         t = np.arange(steps) * dt
         q_d, v_d, a_d = self.reference.sample(t)
         x_d, xdot_d = fingertip_reference(ctrl.model, self.reference, t)
-        joint_ref, task_ref = ctrl.reference_terms(q_d, v_d, a_d, x_d, xdot_d)
+        noise = self.noise.sample(steps, nf) if self.noise is not None else None
+        joint_ref, task_ref = ctrl.reference_terms(q_d, v_d, a_d, x_d, xdot_d, noise)
 
         q = np.array(q_d[0] if q0 is None else q0, dtype=float)
         vel = np.zeros(n) if v0 is None else np.array(v0, dtype=float)
@@ -134,58 +138,68 @@ class Simulator:
             if not np.all(np.isfinite(arr)):
                 raise SpecError(name, arr.tolist(), "must be finite")
 
-        # Preallocated logs.
-        q_log = np.empty((steps, n))
-        v_log = np.empty((steps, n))
+        # Preallocated logs. The state lives in its log: row k is [q_k; v_k],
+        # integrated straight into row k + 1 (one spare row at the end); row k
+        # of tip_log holds the fingertip positions, velocities and forces.
+        x_log = np.empty((steps + 1, 2 * n))
+        x_log[0, :n], x_log[0, n:] = q, vel
+        q_rows = list(x_log[:, :n])  # per-row views, built once
+        v_rows = list(x_log[:, n:])
         tau_log = np.empty((steps, n))
-        pos_log = np.empty((steps, nf, 3))
-        vel_log = np.empty((steps, nf, 3))
-        f_log = np.zeros((steps, nf, 3))
-        fm_log = np.zeros((steps, nf, 3))
-        noise = self.noise.sample(steps, nf) if self.noise is not None else None
+        tip_log = np.zeros((steps, 3, nf, 3))
+        tip_flat = tip_log.reshape(steps, -1)
 
         shared = ctrl.model is plant
         contact = self.contact
         model, data = plant.model, plant.data
-        h = dt / self.substeps
-        zero_force = np.zeros((nf, 3))
+        jac_t = plant.tip_jacobian_transpose
+        ctrl_tip = np.zeros((3, nf, 3))  # the controller's own view when models differ
+        ctrl_flat = ctrl_tip.reshape(-1)
+        substeps, h = self.substeps, dt / self.substeps
         limit = self.velocity_limit
         check_from = 0
+        torque_step = ctrl.torque_step
         with np.errstate(all="ignore"):  # divergence is detected and reported below
             for k in range(steps):
-                pos, tipv, jac = plant.tip_kinematics(q, vel)
-                pos_log[k] = pos
-                vel_log[k] = tipv
-                q_log[k] = q
-                v_log[k] = vel
+                x, q, vel, tip = x_log[k], q_rows[k], v_rows[k], tip_log[k]
+                plant.tip_kinematics(q, vel, tip)
                 if contact is not None:
-                    force = contact.forces(pos, tipv)
-                    f_log[k] = force
-                else:
-                    force = zero_force
-                measured = force if noise is None else force + noise[k]
-                fm_log[k] = measured
+                    contact.forces_into(tip[0], tip[1], tip[2])
                 if shared:
-                    tau = ctrl.torque_step(
-                        q, vel, joint_ref[k], task_ref[k], pos, tipv, jac, measured
-                    )
+                    tau = torque_step(x, q, vel, joint_ref[k], task_ref[k], tip_flat[k], jac_t)
                 else:
-                    cx, cxd, cj = ctrl.model.tip_kinematics(q, vel)
-                    tau = ctrl.torque_step(q, vel, joint_ref[k], task_ref[k], cx, cxd, cj, measured)
+                    ctrl.model.tip_kinematics(q, vel, ctrl_tip)
+                    ctrl_tip[2] = tip[2]
+                    tau = torque_step(
+                        x,
+                        q,
+                        vel,
+                        joint_ref[k],
+                        task_ref[k],
+                        ctrl_flat,
+                        ctrl.model.tip_jacobian_transpose,
+                    )
                 tau_log[k] = tau
-                for s in range(self.substeps):
-                    if s > 0 and contact is not None:
-                        pos, tipv, jac = plant.tip_kinematics(q, vel)
-                        force = contact.forces(pos, tipv)
-                    plant_tau = tau - jac.T @ force.reshape(-1) if contact is not None else tau
+                q_next, v_next = q_rows[k + 1], v_rows[k + 1]
+                force = tip[2].reshape(-1)
+                for s in range(substeps):
+                    if s > 0:
+                        q, vel = q_next.copy(), v_next.copy()
+                        if contact is not None:
+                            sub = plant.tip_kinematics(q, vel)
+                            force = contact.forces(sub[0], sub[1]).reshape(-1)
+                    plant_tau = tau - jac_t @ force if contact is not None else tau
                     acc = pin.aba(model, data, q, vel, plant_tau)
-                    vel = vel + acc * h
-                    q = q + vel * h
+                    np.add(vel, acc * h, out=v_next)
+                    np.add(q, v_next * h, out=q_next)
                 if k - check_from >= CHECK_EVERY or k == steps - 1:
-                    self._check(v_log, q_log, check_from, k + 1, t, limit, vel)
+                    self._check(x_log, n, check_from, k + 2, t, limit)
                     check_from = k + 1
                     if progress is not None and k % 1000 < CHECK_EVERY:
                         progress(k, steps)
+        q_log, v_log = x_log[:steps, :n], x_log[:steps, n:]
+        f_log = tip_log[:, 2]
+        fm_log = f_log if noise is None else f_log + noise
         return SimulationResult(
             t=t,
             q=q_log,
@@ -193,8 +207,8 @@ class Simulator:
             tau=tau_log,
             q_ref=q_d,
             v_ref=v_d,
-            tip_positions=pos_log,
-            tip_velocities=vel_log,
+            tip_positions=tip_log[:, 0],
+            tip_velocities=tip_log[:, 1],
             tip_ref=x_d,
             tip_vel_ref=xdot_d,
             contact_force=f_log,
@@ -206,26 +220,20 @@ class Simulator:
 
     @staticmethod
     def _check(
-        v_log: np.ndarray,
-        q_log: np.ndarray,
-        start: int,
-        stop: int,
-        t: np.ndarray,
-        limit: float,
-        v_next: np.ndarray,
+        x_log: np.ndarray, n: int, start: int, stop: int, t: np.ndarray, limit: float
     ) -> None:
-        block_v, block_q = v_log[start:stop], q_log[start:stop]
-        ok = np.isfinite(block_q).all(axis=1) & (np.abs(block_v) < limit).all(axis=1)
-        if ok.all() and np.all(np.abs(v_next) < limit):
+        """Raise if any state in rows [start, stop) is non-finite or too fast."""
+        block = x_log[start:stop]
+        ok = np.isfinite(block).all(axis=1) & (np.abs(block[:, n:]) < limit).all(axis=1)
+        if ok.all():
             return
-        bad = int(np.argmin(ok)) if not ok.all() else stop - start
-        step = start + bad
-        time = t[step] if step < len(t) else t[-1]
-        if step < len(t) and not np.isfinite(block_q[min(bad, len(block_q) - 1)]).all():
+        step = start + int(np.argmin(ok))
+        time = float(t[min(step, len(t) - 1)]) if step < len(t) else float(t[-1] + t[1] - t[0])
+        if not np.isfinite(x_log[step]).all():
             reason = "the joint state is not finite"
         else:
             reason = f"a joint speed exceeds {limit:g} rad/s"
-        raise SimulationDivergedError(step, float(time), reason)
+        raise SimulationDivergedError(step, time, reason)
 
 
 def simulate(

@@ -382,13 +382,18 @@ def fingertip_reference(
             f"must equal the model's nq = {model.nq}",
         )
     q, qd, _ = trajectory.sample(check_times(t))
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+        raise SpecError("trajectory", "<non-finite samples>", "must be finite at every time")
     k = q.shape[0]
-    x = np.empty((k, model.n_fingers, 3))
-    xd = np.empty((k, model.n_fingers, 3))
-    for j in range(k):  # Pinocchio evaluates one configuration at a time
-        x[j] = model.fingertip_positions(q[j])
-        xd[j] = model.fingertip_jacobians(q[j]) @ qd[j]
-    return x, xd
+    out = np.empty((k, 2, model.n_fingers, 3))
+    # Pinocchio evaluates one configuration at a time; a held reference (steps,
+    # the hold before and after a move) repeats rows, which are copied.
+    for j in range(k):
+        if j and np.array_equal(q[j], q[j - 1]) and np.array_equal(qd[j], qd[j - 1]):
+            out[j] = out[j - 1]
+        else:
+            model.tip_kinematics(q[j], qd[j], out[j])
+    return out[:, 0], out[:, 1]
 
 
 __all__ = [
