@@ -112,9 +112,11 @@ def build(workdir: Path) -> Path | None:
     src.write_text(PROGRAM)
     cmd = [
         cxx,
-        "-O3",
+        # -O2, not -O3, and no -march=native: against this wheel's
+        # libpinocchio_default, -O3 -DNDEBUG aborts with boost::bad_get and
+        # -march=native changes Eigen's alignment (an ABI mismatch).
+        "-O2",
         "-DNDEBUG",
-        "-march=native",
         "-std=c++17",
         str(src),
         "-o",

@@ -213,7 +213,7 @@ def _hot_path(
     torque_step is the simulator's internal hot path; its arguments are matched by
     name (the stacked layouts are the ones its docstring gives).
     """
-    joint_ref, task_ref = ctrl.reference_terms(
+    reference = ctrl.reference_terms(
         r["q_d"][None], r["v_d"][None], r["a_d"][None], r["x_d"][None], r["xdot_d"][None]
     )
     model = ctrl.model
@@ -221,19 +221,15 @@ def _hot_path(
     xdot = model.fingertip_velocities(q, v)
     jac = model.fingertip_jacobian(q)
     f = r["force"]
-    state = np.concatenate([q, v])
+    # The stacked state row [q; v; X; Xdot; F] that the docstring describes.
+    row = np.concatenate([q, v, x.ravel(), xdot.ravel(), f.ravel()])
     known = {
-        "state": state,
-        "q": state[: model.nq],
-        "v": state[model.nq :],
-        "joint_ref": joint_ref[0],
-        "task_ref": task_ref[0],
-        "x": x,
-        "xdot": xdot,
-        "jacobian": jac,
+        "row": row,
+        "q": row[: model.nq],
+        "v": row[model.nq : 2 * model.nq],
+        "reference": reference[0],
         "jacobian_t": np.ascontiguousarray(jac.T),
-        "force": f,
-        "tip_state": np.concatenate([x.ravel(), xdot.ravel(), f.ravel()]),
+        "out": None,
     }
     names = list(inspect.signature(ctrl.torque_step).parameters)
     missing = [n for n in names if n not in known]

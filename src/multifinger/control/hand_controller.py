@@ -61,10 +61,16 @@ class HandController:
         self._kp, self._kv = joint_gains.kp, joint_gains.kv
         n, nf = model.nq, model.n_fingers
         eye_n, eye_t = np.eye(n), np.eye(3 * nf)
-        #: Acts on the stacked joint state [q; v].
-        self._state_gain = np.hstack([joint_gains.kp * eye_n, joint_gains.kv * eye_n])
-        #: Acts on the stacked fingertip state [X; Xdot; F] (flattened).
-        self._tip_gain = np.hstack([-g.kp * eye_t, -g.kv * eye_t, self._force_coeff * eye_t])
+        # The state-dependent part of [a; w] is one product with the stacked
+        # state row [q; v; X; Xdot; F] (2 n + 9 N,): a = ref_a - K_p q - K_v v,
+        # w = ref_w - K'_P X - K'_V Xdot + c_F F.
+        zeros = np.zeros
+        self._row_gain = np.block(
+            [
+                [-joint_gains.kp * eye_n, -joint_gains.kv * eye_n, zeros((n, 9 * nf))],
+                [zeros((3 * nf, 2 * n)), -g.kp * eye_t, -g.kv * eye_t, self._force_coeff * eye_t],
+            ]
+        )
 
     @property
     def joint_gains(self) -> JointPDGains:
@@ -84,7 +90,7 @@ class HandController:
         x_d: np.ndarray,
         xdot_d: np.ndarray,
         force_noise: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
+    ) -> np.ndarray:
         r"""Precompute the parts of the control law that do not depend on the state.
 
         Args:
@@ -97,45 +103,46 @@ class HandController:
                 enters the law linearly, through :math:`c_F`.
 
         Returns:
-            :math:`\ddot q_d + K_v \dot q_d + K_p q_d` (K, n) and
-            :math:`K'_P X_D + K'_V \dot X_D + c_F n` flattened to (K, 3 N).
+            (K, n + 3 N): per row, :math:`\ddot q_d + K_v \dot q_d + K_p q_d`
+            then :math:`K'_P X_D + K'_V \dot X_D + c_F n` (flattened).
         """
         joint = a_d + self._kv * v_d + self._kp * q_d
         task = self._kp_task * x_d + self._kv_task * xdot_d
         if force_noise is not None:
             task = task + self._force_coeff * force_noise
-        return joint, task.reshape(len(x_d), -1)
+        return np.hstack([joint, task.reshape(len(x_d), -1)])
 
     def torque_step(
         self,
-        state: np.ndarray,
+        row: np.ndarray,
         q: np.ndarray,
         v: np.ndarray,
-        joint_ref: np.ndarray,
-        task_ref: np.ndarray,
-        tip_state: np.ndarray,
+        reference: np.ndarray,
         jacobian_t: np.ndarray,
+        out: np.ndarray | None = None,
     ) -> np.ndarray:
         """The control law from precomputed terms (the simulator's hot path).
 
         Equal to :meth:`torque`; no argument checks.
 
         Args:
-            state: Measured joint state [q; v] (2 n,) [rad, rad/s].
-            q: ``state[:n]`` (a view, passed to avoid re-slicing).
-            v: ``state[n:]``.
-            joint_ref: Row of :meth:`reference_terms`' joint term (n,).
-            task_ref: Row of :meth:`reference_terms`' task term (3 N,).
-            tip_state: Fingertip positions, velocities and the (noise-free)
-                measured forces seen by the controller, flattened (9 N,).
+            row: Stacked state seen by the controller, [q; v; X; Xdot; F]
+                (2 n + 9 N,): joint positions and velocities, fingertip
+                positions and velocities, and the (noise-free) measured forces.
+            q: ``row[:n]`` (a view, passed to avoid re-slicing).
+            v: ``row[n:2n]``.
+            reference: A row of :meth:`reference_terms` (n + 3 N,).
             jacobian_t: Transposed stacked fingertip Jacobian of the
                 controller's model (n, 3 N).
+            out: Optional (n,) array receiving the torques.
 
         Returns:
-            Joint torques (n,) [N m].
+            Joint torques (n,) [N m] (``out`` when given).
         """
-        tau = pin.rnea(self._pin_model, self._pin_data, q, v, joint_ref - self._state_gain @ state)
-        return tau + jacobian_t @ (task_ref + self._tip_gain @ tip_state)
+        y = reference + self._row_gain @ row
+        n = len(q)
+        tau = pin.rnea(self._pin_model, self._pin_data, q, v, y[:n])
+        return np.add(tau, jacobian_t @ y[n:], out=out)
 
     def torque(
         self,

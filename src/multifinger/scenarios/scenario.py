@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -22,6 +23,17 @@ from multifinger.spec import PRESETS, load_spec, preset
 from multifinger.spec import _validate as v
 
 log = logging.getLogger(__name__)
+
+
+@contextmanager
+def _field_prefix(prefix: str) -> Iterator[None]:
+    """Prefix the field of a :class:`SpecError` raised inside with ``prefix``."""
+    try:
+        yield
+    except SpecError as e:
+        if e.source is not None:  # located in another file (e.g. a hand TOML)
+            raise
+        raise e.within(prefix) from None
 
 
 @dataclass(frozen=True)
@@ -42,7 +54,12 @@ class JointGainsSpec:
 
     def __post_init__(self) -> None:
         if (self.kp is None) != (self.kv is None):
-            raise SpecError("kp/kv", (self.kp, self.kv), "give both kp and kv, or neither")
+            given, other = ("kp", "kv") if self.kv is None else ("kv", "kp")
+            raise SpecError(
+                given,
+                getattr(self, given),
+                f"needs {other} as well: give both kp and kv, or neither",
+            )
 
     def gains(self) -> JointPDGains:
         """The resolved gains."""
@@ -226,25 +243,35 @@ class Scenario:
         return HandModel.from_spec(load_spec(path), orientation=orientation, gravity=g)
 
     def build(self, plant: HandModel | None = None) -> tuple[Simulator, np.ndarray]:
-        """The simulator (without noise) and the initial joint angles."""
+        """The simulator (without noise) and the initial joint angles.
+
+        Raises:
+            SpecError: Naming the scenario field (``contact.stiffness``,
+                ``reference.targets[0].tip``, ...) of a value the hand rejects.
+        """
         plant = plant or self.plant()
         q0 = np.zeros(plant.nq) if self.q0 is None else np.array(self.q0, dtype=float)
         if q0.shape != (plant.nq,):
-            raise SpecError("q0", list(q0), f"must have {plant.nq} joint angles [rad]")
-        contact = self.contact.build(plant) if self.contact is not None else None
+            raise SpecError("q0", q0.tolist(), f"must have {plant.nq} joint angles [rad]")
+        with _field_prefix("contact"):
+            contact = self.contact.build(plant) if self.contact is not None else None
         mm = self.mismatch
         model = plant
         if mm.mass_fraction or mm.length_fraction:
-            model = mismatched_model(plant, mm.mass_fraction, mm.length_fraction)
+            with _field_prefix("mismatch"):
+                model = mismatched_model(plant, mm.mass_fraction, mm.length_fraction)
         if model.spec is None and self.reference.type == "tip":
             raise ModelError("fingertip references need a hand built from a spec (planar IK)")
+        with _field_prefix("joint_gains"):
+            joint_gains = self.joint_gains.gains()
         controller = HandController(
             model,
-            self.joint_gains.gains(),
+            joint_gains,
             self.impedance,
             contact_stiffness=contact.stiffness_scale if contact is not None else 0.0,
         )
-        reference = self.reference.build(model, q0)
+        with _field_prefix("reference"):
+            reference = self.reference.build(model, q0)
         sim = Simulator(plant, controller, reference, contact, dt=self.dt, substeps=self.substeps)
         return sim, q0
 

@@ -120,9 +120,27 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str | Path = ".") -> Scen
     return construct(Scenario, {**kwargs, "base_dir": str(base_dir)}, "")
 
 
+def _checked_scenario(data: dict[str, Any], base_dir: str | Path) -> Scenario:
+    """:func:`scenario_from_dict`, then build the scenario once.
+
+    Values only the hand can check (fingertip names, contact parameters, gains,
+    q0) then fail at load time, located to their line.
+    """
+    sc = scenario_from_dict(data, base_dir)
+    sc.build()
+    return sc
+
+
 def loads_scenario(text: str, source: str = "<string>", base_dir: str | Path = ".") -> Scenario:
-    """Parse scenario TOML text (errors carry ``source`` and the line)."""
-    return loads_document(text, source, _WHAT, lambda d: scenario_from_dict(d, base_dir))
+    """Parse scenario TOML text (errors carry ``source`` and the line).
+
+    The scenario is built once (hand, contact, controller, reference), so an
+    unknown fingertip, a bad contact parameter, unstable gains
+    (:class:`~multifinger.exceptions.UnstableGainsError`) or an unreachable
+    target (:class:`~multifinger.exceptions.UnreachableTargetError`) is
+    reported when the file is loaded.
+    """
+    return loads_document(text, source, _WHAT, lambda d: _checked_scenario(d, base_dir))
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -128,7 +128,7 @@ class Simulator:
         q_d, v_d, a_d = self.reference.sample(t)
         x_d, xdot_d = fingertip_reference(ctrl.model, self.reference, t)
         noise = self.noise.sample(steps, nf) if self.noise is not None else None
-        joint_ref, task_ref = ctrl.reference_terms(q_d, v_d, a_d, x_d, xdot_d, noise)
+        reference = ctrl.reference_terms(q_d, v_d, a_d, x_d, xdot_d, noise)
 
         q = np.array(q_d[0] if q0 is None else q0, dtype=float)
         vel = np.zeros(n) if v0 is None else np.array(v0, dtype=float)
@@ -138,66 +138,80 @@ class Simulator:
             if not np.all(np.isfinite(arr)):
                 raise SpecError(name, arr.tolist(), "must be finite")
 
-        # Preallocated logs. The state lives in its log: row k is [q_k; v_k],
-        # integrated straight into row k + 1 (one spare row at the end); row k
-        # of tip_log holds the fingertip positions, velocities and forces.
-        x_log = np.empty((steps + 1, 2 * n))
-        x_log[0, :n], x_log[0, n:] = q, vel
-        q_rows = list(x_log[:, :n])  # per-row views, built once
-        v_rows = list(x_log[:, n:])
+        # Preallocated log, one row per sample: [q; v; X; Xdot; F] (2 n + 9 N).
+        # The state lives in it: row k is integrated straight into row k + 1
+        # (one spare row at the end), the kinematics and the contact write
+        # their outputs into it, and the controller reads the whole row.
+        width = 2 * n + 9 * nf
+        log_ = np.zeros((steps + 1, width))
+        log_[0, :n], log_[0, n : 2 * n] = q, vel
         tau_log = np.empty((steps, n))
-        tip_log = np.zeros((steps, 3, nf, 3))
-        tip_flat = tip_log.reshape(steps, -1)
-
         shared = ctrl.model is plant
         contact = self.contact
         model, data = plant.model, plant.data
         jac_t = plant.tip_jacobian_transpose
-        ctrl_tip = np.zeros((3, nf, 3))  # the controller's own view when models differ
-        ctrl_flat = ctrl_tip.reshape(-1)
+        ctrl_row = np.zeros(width)  # the controller's own view when models differ
+        ctrl_tip = ctrl_row[2 * n :].reshape(3, nf, 3)
         substeps, h = self.substeps, dt / self.substeps
+        # Semi-implicit Euler on the stacked state: x' = A x + B a, i.e.
+        # v' = v + h a, q' = q + h v' = q + h v + h^2 a.
+        eye = np.eye(n)
+        step_a = np.block([[eye, h * eye], [np.zeros((n, n)), eye]])
+        step_b = np.vstack([h * h * eye, h * eye])
+        # Per-row views, built once: list indexing is cheaper than numpy's.
+        rows = list(log_)
+        x_rows = list(log_[:, : 2 * n])
+        q_rows, v_rows = list(log_[:, :n]), list(log_[:, n : 2 * n])
+        tip_rows = [r[2 * n :].reshape(3, nf, 3) for r in rows]
+        force_rows = [r[2 * n + 6 * nf :] for r in rows]
+        ref_rows, tau_rows = list(reference), list(tau_log)
         limit = self.velocity_limit
         check_from = 0
         torque_step = ctrl.torque_step
+        kinematics = plant.tip_kinematics
+        forces_into = contact.forces_into if contact is not None else None
         with np.errstate(all="ignore"):  # divergence is detected and reported below
             for k in range(steps):
-                x, q, vel, tip = x_log[k], q_rows[k], v_rows[k], tip_log[k]
-                plant.tip_kinematics(q, vel, tip)
-                if contact is not None:
-                    contact.forces_into(tip[0], tip[1], tip[2])
+                q, vel, tip = q_rows[k], v_rows[k], tip_rows[k]
+                kinematics(q, vel, tip)
+                if forces_into is not None:
+                    forces_into(tip[0], tip[1], tip[2])
+                tau_row = tau_rows[k]
                 if shared:
-                    tau = torque_step(x, q, vel, joint_ref[k], task_ref[k], tip_flat[k], jac_t)
+                    tau = torque_step(rows[k], q, vel, ref_rows[k], jac_t, tau_row)
                 else:
+                    ctrl_row[: 2 * n] = x_rows[k]
                     ctrl.model.tip_kinematics(q, vel, ctrl_tip)
                     ctrl_tip[2] = tip[2]
                     tau = torque_step(
-                        x,
-                        q,
-                        vel,
-                        joint_ref[k],
-                        task_ref[k],
-                        ctrl_flat,
-                        ctrl.model.tip_jacobian_transpose,
+                        ctrl_row, q, vel, ref_rows[k], ctrl.model.tip_jacobian_transpose, tau_row
                     )
-                tau_log[k] = tau
-                q_next, v_next = q_rows[k + 1], v_rows[k + 1]
-                force = tip[2].reshape(-1)
-                for s in range(substeps):
-                    if s > 0:
-                        q, vel = q_next.copy(), v_next.copy()
-                        if contact is not None:
-                            sub = plant.tip_kinematics(q, vel)
-                            force = contact.forces(sub[0], sub[1]).reshape(-1)
+                if tau is not tau_row:  # a controller that ignores ``out``
+                    tau_row[:] = tau
+                force = force_rows[k]
+                if substeps == 1:
                     plant_tau = tau - jac_t @ force if contact is not None else tau
                     acc = pin.aba(model, data, q, vel, plant_tau)
-                    np.add(vel, acc * h, out=v_next)
-                    np.add(q, v_next * h, out=q_next)
+                    np.add(step_a @ x_rows[k], step_b @ acc, out=x_rows[k + 1])
+                else:
+                    q_next, v_next = q_rows[k + 1], v_rows[k + 1]
+                    for s in range(substeps):
+                        if s > 0:
+                            q, vel = q_next.copy(), v_next.copy()
+                            if contact is not None:
+                                sub = plant.tip_kinematics(q, vel)
+                                force = contact.forces(sub[0], sub[1]).reshape(-1)
+                        plant_tau = tau - jac_t @ force if contact is not None else tau
+                        acc = pin.aba(model, data, q, vel, plant_tau)
+                        np.add(vel, acc * h, out=v_next)
+                        np.add(q, v_next * h, out=q_next)
                 if k - check_from >= CHECK_EVERY or k == steps - 1:
-                    self._check(x_log, n, check_from, k + 2, t, limit)
+                    self._check(log_, n, check_from, k + 2, t, limit)
                     check_from = k + 1
                     if progress is not None and k % 1000 < CHECK_EVERY:
                         progress(k, steps)
-        q_log, v_log = x_log[:steps, :n], x_log[:steps, n:]
+        q_log, v_log = log_[:steps, :n], log_[:steps, n : 2 * n]
+        tip_log = log_[:steps, 2 * n :].reshape(steps, 3, nf, 3)
         f_log = tip_log[:, 2]
         fm_log = f_log if noise is None else f_log + noise
         return SimulationResult(
@@ -223,13 +237,13 @@ class Simulator:
         x_log: np.ndarray, n: int, start: int, stop: int, t: np.ndarray, limit: float
     ) -> None:
         """Raise if any state in rows [start, stop) is non-finite or too fast."""
-        block = x_log[start:stop]
+        block = x_log[start:stop, : 2 * n]
         ok = np.isfinite(block).all(axis=1) & (np.abs(block[:, n:]) < limit).all(axis=1)
         if ok.all():
             return
         step = start + int(np.argmin(ok))
         time = float(t[min(step, len(t) - 1)]) if step < len(t) else float(t[-1] + t[1] - t[0])
-        if not np.isfinite(x_log[step]).all():
+        if not np.isfinite(x_log[step, : 2 * n]).all():
             reason = "the joint state is not finite"
         else:
             reason = f"a joint speed exceeds {limit:g} rad/s"

@@ -386,13 +386,18 @@ def fingertip_reference(
         raise SpecError("trajectory", "<non-finite samples>", "must be finite at every time")
     k = q.shape[0]
     out = np.empty((k, 2, model.n_fingers, 3))
+    if k == 0:
+        return out[:, 0], out[:, 1]
     # Pinocchio evaluates one configuration at a time; a held reference (steps,
-    # the hold before and after a move) repeats rows, which are copied.
-    for j in range(k):
-        if j and np.array_equal(q[j], q[j - 1]) and np.array_equal(qd[j], qd[j - 1]):
-            out[j] = out[j - 1]
-        else:
-            model.tip_kinematics(q[j], qd[j], out[j])
+    # the hold before and after a move) repeats rows: evaluate each distinct
+    # run once and forward-fill.
+    new = np.ones(k, dtype=bool)
+    new[1:] = np.any(q[1:] != q[:-1], axis=1) | np.any(qd[1:] != qd[:-1], axis=1)
+    rows = np.flatnonzero(new)
+    for j in rows:
+        model.tip_kinematics(q[j], qd[j], out[j])
+    source = rows[np.cumsum(new) - 1]
+    out[:] = out[source]
     return out[:, 0], out[:, 1]
 
 

@@ -1,0 +1,615 @@
+"""Scenarios: the built-in ones, the paper's numbers, TOML round trips and located errors."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from multifinger.exceptions import (
+    MultifingerError,
+    SpecError,
+    UnreachableTargetError,
+    UnstableGainsError,
+)
+from multifinger.model import HandModel
+from multifinger.scenarios import (
+    JointGainsSpec,
+    LinearSpringSpec,
+    Scenario,
+    SineReference,
+    StepReference,
+    TipReference,
+    load_scenario,
+    loads_scenario,
+    named_scenarios,
+    scenario,
+)
+from multifinger.simulation import mismatched_model
+from multifinger.spec import preset
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "src" / "multifinger" / "scenarios" / "data"
+THREE_TOML = ROOT / "robots" / "three_finger" / "three_finger.toml"
+
+PAPER_SCENARIOS = (
+    "paper-test1-sine",
+    "paper-test1-step",
+    "paper-test2",
+    "paper-test2-no-impedance",
+    "paper-test3",
+)
+#: The paper's Test 2 (Section 4.2), in metres.
+TIP1_START = (0.135, 0.100, -0.025)
+TIP1_TARGET = (0.115, 0.1537, -0.025)
+OBJECT_POINT = (0.118, 0.1527, -0.025)
+
+
+def line_of(text: str, fragment: str, occurrence: int = 1) -> int:
+    """1-based number of the ``occurrence``-th line of ``text`` containing ``fragment``."""
+    hits = [i for i, line in enumerate(text.splitlines(), start=1) if fragment in line]
+    assert len(hits) >= occurrence, (fragment, occurrence)
+    return hits[occurrence - 1]
+
+
+# --------------------------------------------------------------------------- built-ins
+def test_named_scenarios_are_the_data_files():
+    assert named_scenarios() == sorted(p.stem for p in DATA.glob("*.toml"))
+    assert set(PAPER_SCENARIOS) <= set(named_scenarios())
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in DATA.glob("*.toml")))
+def test_every_builtin_scenario_loads_and_runs(name):
+    sc = scenario(name)
+    assert isinstance(sc, Scenario)
+    assert sc.name == name
+    assert sc.duration > 0 and sc.description
+    # the same file, read by path, gives the same scenario
+    by_path = scenario(DATA / f"{name}.toml")
+    assert dataclasses.replace(by_path, base_dir=".") == sc
+    short = dataclasses.replace(sc, duration=0.02)
+    r = short.run()
+    assert r.n_samples == round(0.02 / sc.dt) + 1
+    assert np.isfinite(r.q).all() and np.isfinite(r.tau).all()
+    assert r.metadata["scenario"] == name
+
+
+# --------------------------------------------------------------------------- paper numbers
+def test_paper_joint_gains_are_time_constant_0_1():
+    for name in PAPER_SCENARIOS:
+        sc = scenario(name)
+        assert sc.hand == "paper"
+        assert sc.q0 is None  # starts at theta = 0
+        assert sc.joint_gains.time_constant == 0.1
+        assert sc.joint_gains.damping_ratio == 1.0
+        g = sc.joint_gains.gains()
+        # omega_n = 1/T = 10 rad/s: kp = omega_n^2, kv = 2 zeta omega_n
+        assert g.kp == pytest.approx(100.0, rel=1e-12)
+        assert g.kv == pytest.approx(20.0, rel=1e-12)
+
+
+def test_paper_test1_sine_encodes_0_2_sin_pi_t():
+    sc = scenario("paper-test1-sine")
+    ref = sc.reference
+    assert isinstance(ref, SineReference)
+    assert ref.amplitude == 0.2
+    assert ref.angular_frequency == pytest.approx(math.pi, abs=1e-15)
+    assert ref.offset == 0.0 and ref.phase == 0.0
+    r = dataclasses.replace(sc, duration=0.3).run()
+    # all six joints, starting at rest at theta = 0
+    assert r.q_ref.shape[1] == 6
+    np.testing.assert_allclose(r.q_ref, 0.2 * np.sin(np.pi * r.t)[:, None] * np.ones(6), atol=1e-12)
+    np.testing.assert_array_equal(r.q[0], np.zeros(6))
+    np.testing.assert_array_equal(r.v[0], np.zeros(6))
+
+
+def test_paper_test1_step_is_20_degrees_on_all_joints():
+    sc = scenario("paper-test1-step")
+    ref = sc.reference
+    assert isinstance(ref, StepReference)
+    assert ref.final == pytest.approx(0.349066, abs=5e-7)
+    assert ref.final == pytest.approx(math.radians(20.0), rel=1e-15)
+    assert ref.time == 0.0
+    r = dataclasses.replace(sc, duration=0.05).run()
+    np.testing.assert_allclose(r.q_ref[1:], math.radians(20.0), rtol=1e-15)
+    np.testing.assert_array_equal(r.q[0], np.zeros(6))
+
+
+def test_paper_fingertip_1_starts_at_135_100_minus_25_mm():
+    tips = HandModel.from_spec(preset("paper")).fingertip_positions(np.zeros(6))
+    np.testing.assert_allclose(tips[0], TIP1_START, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("name", "gains"),
+    [
+        ("paper-test2", (1.8089, 1.0, 1.0, 1.0)),
+        ("paper-test3", (1.8089, 1.0, 1.0, 1.0)),
+        ("paper-test2-no-impedance", (0.0, 0.0, 0.0, 0.0)),
+    ],
+)
+def test_paper_test2_target_object_and_gains(name, gains):
+    sc = scenario(name)
+    ref = sc.reference
+    assert isinstance(ref, TipReference)
+    assert len(ref.targets) == 1
+    assert ref.targets[0].tip == "f1_tip"
+    assert ref.targets[0].position == pytest.approx(TIP1_TARGET, abs=1e-15)
+    assert isinstance(sc.contact, LinearSpringSpec)
+    assert set(sc.contact.anchors) == {"f1_tip"}
+    assert sc.contact.anchors["f1_tip"] == pytest.approx(OBJECT_POINT, abs=1e-15)
+    imp = sc.impedance
+    assert (imp.kf1, imp.kf2, imp.kp, imp.kv) == gains
+    assert imp.enabled == any(gains)
+    # the joint goal puts fingertip 1 on the target (closed-form IK); finger 2 holds
+    r = dataclasses.replace(sc, duration=0.01).run()
+    np.testing.assert_allclose(r.tip_ref[-1, 0], TIP1_TARGET, atol=1e-9)
+    np.testing.assert_allclose(r.tip_positions[0, 0], TIP1_START, atol=1e-12)
+    np.testing.assert_array_equal(r.q_ref[-1, 3:], np.zeros(3))
+
+
+def test_paper_test2_variants_differ_only_where_the_paper_says():
+    with_imp, without, noisy = (
+        scenario(n) for n in ("paper-test2", "paper-test2-no-impedance", "paper-test3")
+    )
+    keep = {"name", "description", "impedance", "noise"}
+    for f in dataclasses.fields(Scenario):
+        if f.name not in keep:
+            assert getattr(with_imp, f.name) == getattr(without, f.name), f.name
+            assert getattr(with_imp, f.name) == getattr(noisy, f.name), f.name
+    assert without.impedance != with_imp.impedance
+    assert noisy.impedance == with_imp.impedance
+    assert with_imp.noise is None and without.noise is None
+    assert noisy.noise is not None
+    assert noisy.noise.signal_power == "measured"
+    assert noisy.noise.snr_db > 0
+
+
+# --------------------------------------------------------------------------- round trip
+ROUND_TRIP = """\
+# a three-finger sine test with a hand file next to this one
+name = "round-trip"
+description = "sine on a hand read from a relative TOML path"
+hand = "three_finger.toml"
+duration = 0.3
+dt = 0.002
+substeps = 2
+q0 = [0.0, 0.1, 0.0, 0.0, 0.1, 0.0, 0.0, 0.1, 0.0]
+
+[reference]
+type = "sine"
+amplitude = [0.1, 0.2, 0.05, 0.1, 0.2, 0.05, 0.1, 0.2, 0.05]
+angular_frequency = 2.0
+offset = 0.1
+phase = 0.5
+
+[joint_gains]
+kp = 64.0
+kv = 16.0
+
+[orientation]
+roll = 0.0
+pitch = 0.0
+yaw = 0.0
+"""
+
+
+def test_round_trip_with_relative_hand_path(tmp_path, monkeypatch):
+    folder = tmp_path / "scenarios"
+    folder.mkdir()
+    shutil.copy(THREE_TOML, folder / "three_finger.toml")
+    path = folder / "round_trip.toml"
+    path.write_text(ROUND_TRIP, encoding="utf-8")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)  # the hand path is relative to the file, not the cwd
+
+    sc = load_scenario(path)
+    assert scenario(str(path)) == sc
+    assert sc.name == "round-trip"
+    assert sc.hand == "three_finger.toml"
+    assert Path(sc.base_dir) == folder
+    assert sc.duration == 0.3 and sc.dt == 0.002 and sc.substeps == 2
+    assert sc.q0 == (0.0, 0.1, 0.0, 0.0, 0.1, 0.0, 0.0, 0.1, 0.0)
+    assert sc.reference == SineReference(
+        amplitude=(0.1, 0.2, 0.05) * 3, angular_frequency=2.0, offset=0.1, phase=0.5
+    )
+    assert sc.joint_gains == JointGainsSpec(kp=64.0, kv=16.0)
+    assert sc.contact is None and sc.noise is None
+
+    r = sc.run()
+    assert r.n_samples == 151
+    assert len(r.joint_names) == 9 and len(r.tip_frames) == 3
+    amp = np.array([0.1, 0.2, 0.05] * 3)
+    np.testing.assert_allclose(r.q_ref, 0.1 + amp * np.sin(2.0 * r.t[:, None] + 0.5), atol=1e-12)
+    np.testing.assert_array_equal(r.q[0], sc.q0)
+    assert r.metadata["joint_gains"] == {"kp": 64.0, "kv": 16.0}
+
+    # the same scenario written in Python, on the three-finger preset (the file's hand)
+    same = Scenario(
+        name="round-trip",
+        hand="three",
+        duration=0.3,
+        dt=0.002,
+        substeps=2,
+        q0=sc.q0,
+        reference=SineReference(amplitude=tuple(amp), angular_frequency=2.0, offset=0.1, phase=0.5),
+        joint_gains=JointGainsSpec(kp=64.0, kv=16.0),
+    )
+    r2 = same.run()
+    np.testing.assert_array_equal(r2.q, r.q)
+    np.testing.assert_array_equal(r2.tau, r.tau)
+    np.testing.assert_array_equal(r2.tip_positions, r.tip_positions)
+
+
+def test_missing_relative_hand_file_is_a_package_error(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(ROUND_TRIP, encoding="utf-8")  # no three_finger.toml next to it
+    with pytest.raises(MultifingerError, match=r"three_finger\.toml"):
+        load_scenario(path)
+
+
+# --------------------------------------------------------------------------- bad files
+STEP_BASE = """\
+# a joint step scenario
+name = "bad"
+hand = "paper"
+duration = 0.5
+
+[reference]
+type = "step"
+final = 0.2
+"""
+
+TIP_BASE = """\
+name = "bad"
+hand = "paper"
+duration = 0.5
+
+[reference]
+type = "tip"
+motion = "step"
+[[reference.targets]]
+tip = "f1_tip"
+position = [0.115, 0.1537, -0.025]
+
+[impedance]
+kf1 = 1.8089
+kf2 = 1.0
+kp = 1.0
+kv = 1.0
+
+[contact]
+model = "linear_spring"
+stiffness = 1.0
+anchors = { f1_tip = [0.118, 0.1527, -0.025] }
+"""
+
+#: id -> (base, old line, new line(s), field, fragments of the message, fragment of the bad line)
+BAD = {
+    "unknown key": (
+        STEP_BASE,
+        "final = 0.2",
+        "final = 0.2\nfinall = 0.3",
+        "reference.finall",
+        ["unknown key", "final", "time", "type"],
+        "finall",
+    ),
+    "unknown top-level key": (
+        STEP_BASE,
+        "duration = 0.5",
+        "duration = 0.5\ndurration = 1.0",
+        "durration",
+        ["unknown key", "duration", "reference"],
+        "durration",
+    ),
+    "unknown reference type": (
+        STEP_BASE,
+        'type = "step"',
+        'type = "spline"',
+        "reference.type",
+        ["spline", "sine", "step", "point_to_point", "tip"],
+        'type = "spline"',
+    ),
+    "wrong tip name": (
+        TIP_BASE,
+        'tip = "f1_tip"',
+        'tip = "f3_tip"',
+        "reference.targets[0].tip",
+        ["f3_tip", "f1_tip", "f2_tip"],
+        'tip = "f3_tip"',
+    ),
+    "wrong second tip name": (
+        TIP_BASE,
+        "position = [0.115, 0.1537, -0.025]",
+        'position = [0.115, 0.1537, -0.025]\n[[reference.targets]]\ntip = "thumb"\n'
+        "position = [-0.115, 0.1537, -0.025]",
+        "reference.targets[1].tip",
+        ["thumb", "f1_tip", "f2_tip"],
+        'tip = "thumb"',
+    ),
+    "wrong anchor tip": (
+        TIP_BASE,
+        "anchors = { f1_tip",
+        "anchors = { f9_tip",
+        "contact.anchors.f9_tip",
+        ["f9_tip", "f1_tip", "f2_tip"],
+        "anchors =",
+    ),
+    "negative duration": (
+        STEP_BASE,
+        "duration = 0.5",
+        "duration = -0.5",
+        "duration",
+        ["-0.5", "[s]"],
+        "duration = -0.5",
+    ),
+    "string where number": (
+        STEP_BASE,
+        "final = 0.2",
+        'final = "0.2"',
+        "reference.final",
+        ["number"],
+        'final = "0.2"',
+    ),
+    "string stiffness": (
+        TIP_BASE,
+        "stiffness = 1.0",
+        'stiffness = "stiff"',
+        "contact.stiffness",
+        ["number", "N/m"],
+        'stiffness = "stiff"',
+    ),
+    "kp without kv": (
+        STEP_BASE,
+        "final = 0.2",
+        "final = 0.2\n\n[joint_gains]\nkp = 100.0",
+        "joint_gains.kp",
+        ["kv"],
+        "kp = 100.0",
+    ),
+    "kv without kp": (
+        STEP_BASE,
+        "final = 0.2",
+        "final = 0.2\n\n[joint_gains]\nkv = 20.0",
+        "joint_gains.kv",
+        ["kp"],
+        "kv = 20.0",
+    ),
+    "negative time constant": (
+        STEP_BASE,
+        "final = 0.2",
+        "final = 0.2\n\n[joint_gains]\ntime_constant = -0.1",
+        "joint_gains.time_constant",
+        ["> 0"],
+        "time_constant",
+    ),
+    "unknown contact model": (
+        TIP_BASE,
+        'model = "linear_spring"',
+        'model = "magnet"',
+        "contact.model",
+        ["magnet", "linear_spring", "spring_damper"],
+        'model = "magnet"',
+    ),
+    "zero stiffness": (
+        TIP_BASE,
+        "stiffness = 1.0",
+        "stiffness = 0.0",
+        "contact.stiffness",
+        ["> 0", "N/m"],
+        "stiffness = 0.0",
+    ),
+    "negative spring-damper stiffness": (
+        STEP_BASE,
+        "final = 0.2",
+        'final = 0.2\n\n[contact]\nmodel = "spring_damper"\ncenter = [0.0, 0.165, -0.035]\n'
+        "radius = 0.025\nstiffness = -200.0",
+        "contact.stiffness",
+        ["> 0"],
+        "stiffness = -200.0",
+    ),
+    "negative impedance gain": (
+        TIP_BASE,
+        "kf2 = 1.0",
+        "kf2 = -1.0",
+        "impedance.kf2",
+        [">= 0"],
+        "kf2 = -1.0",
+    ),
+    "q0 of the wrong length": (
+        STEP_BASE,
+        "duration = 0.5",
+        "duration = 0.5\nq0 = [0.0, 0.1]",
+        "q0",
+        ["6 joint angles"],
+        "q0 =",
+    ),
+}
+
+
+def _edit(base: str, old: str, new: str) -> str:
+    assert base.count(old) == 1, old
+    return base.replace(old, new)
+
+
+@pytest.mark.parametrize("case", BAD, ids=list(BAD))
+def test_bad_scenario_file_names_field_file_and_line(tmp_path, case):
+    base, old, new, field, fragments, bad_line = BAD[case]
+    text = _edit(base, old, new)
+    path = tmp_path / "bad_scenario.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(SpecError) as info:
+        load_scenario(path)
+    e = info.value
+    assert e.field == field
+    assert e.source == str(path)
+    assert e.line == line_of(text, bad_line)
+    msg = str(e)
+    assert msg.startswith(f"{path}:{e.line}: {field} = ")
+    for fragment in fragments:
+        assert fragment in msg, (fragment, msg)
+    assert "\n" not in msg
+    # the same error from text, with the source name given
+    with pytest.raises(SpecError) as again:
+        loads_scenario(text, "given-name.toml")
+    assert str(again.value) == msg.replace(str(path), "given-name.toml", 1)
+
+
+def test_missing_reference_names_the_file(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('name = "x"\nhand = "paper"\nduration = 1.0\n', encoding="utf-8")
+    with pytest.raises(SpecError, match="reference") as info:
+        load_scenario(path)
+    assert info.value.source == str(path)
+    assert "required" in str(info.value)
+
+
+def test_zero_kv_with_other_impedance_gains_is_unstable(tmp_path):
+    text = _edit(TIP_BASE, "kv = 1.0", "kv = 0.0")
+    path = tmp_path / "s.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(UnstableGainsError) as info:
+        load_scenario(path).run()
+    assert info.value.gain == "kv"
+    assert info.value.value == 0.0
+    assert "eq. 74" in str(info.value)
+    assert "kv" in str(info.value)
+
+
+def test_all_impedance_gains_zero_is_the_loop_off(tmp_path):
+    text = TIP_BASE
+    for g in ("kf1 = 1.8089", "kf2 = 1.0", "kp = 1.0", "kv = 1.0"):
+        text = _edit(text, g, g.split("=")[0] + "= 0.0")
+    sc = loads_scenario(text)
+    assert not sc.impedance.enabled
+    sc.build()  # no UnstableGainsError
+
+
+def test_unreachable_tip_target(tmp_path):
+    text = _edit(TIP_BASE, "position = [0.115, 0.1537, -0.025]", "position = [0.4, 0.4, -0.025]")
+    path = tmp_path / "s.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(UnreachableTargetError) as info:
+        load_scenario(path).run()
+    assert tuple(info.value.target) == pytest.approx((0.4, 0.4, -0.025))
+    assert "out of reach" in str(info.value)
+
+
+def test_unknown_scenario_name_lists_the_builtins():
+    with pytest.raises(SpecError) as info:
+        scenario("paper-test9")
+    for name in named_scenarios():
+        assert name in str(info.value)
+
+
+# --------------------------------------------------------------------------- behaviour
+def test_measured_noise_power_is_the_mean_square_of_the_noiseless_force():
+    sc = dataclasses.replace(scenario("paper-test3"), duration=1.0)
+    noisy = sc.run()
+    clean = dataclasses.replace(sc, noise=None).run()
+    # only fingertip 1 touches the object; its per-component mean-square force
+    assert np.abs(clean.contact_force[:, 1]).max() == 0.0
+    power = float(np.mean(clean.contact_force[:, 0, :] ** 2))
+    assert power > 0
+    meta = noisy.metadata["noise"]
+    assert meta["signal_power"] == pytest.approx(power, rel=1e-12)
+    assert meta["snr_db"] == sc.noise.snr_db
+    # the applied noise has the variance P_s / 10^(SNR/10)
+    noise = noisy.measured_force - noisy.contact_force
+    sigma = math.sqrt(power / 10 ** (sc.noise.snr_db / 10))
+    assert np.std(noise) == pytest.approx(sigma, rel=0.05)
+    assert abs(np.mean(noise)) < 0.1 * sigma
+    # the noiseless run measures the true force
+    np.testing.assert_array_equal(clean.measured_force, clean.contact_force)
+
+
+def test_given_noise_power_is_used_as_is():
+    sc = dataclasses.replace(scenario("paper-test3"), duration=0.2)
+    noise = dataclasses.replace(sc.noise, signal_power=4e-4, snr_db=10.0)
+    r = dataclasses.replace(sc, noise=noise).run()
+    assert r.metadata["noise"]["signal_power"] == 4e-4
+    assert np.std(r.measured_force - r.contact_force) == pytest.approx(
+        math.sqrt(4e-4 / 10.0), rel=0.05
+    )
+
+
+MISMATCH = """\
+name = "mass-mismatch"
+hand = "paper"
+duration = 2.0
+
+[reference]
+type = "step"
+final = 0.3
+
+[mismatch]
+mass_fraction = 0.1
+"""
+
+
+def test_mass_mismatch_still_converges():
+    sc = loads_scenario(MISMATCH)
+    assert sc.mismatch.mass_fraction == 0.1
+    r = sc.run()
+    assert np.isfinite(r.q).all()
+    # settled: at rest, and no drift over the last half second
+    assert np.abs(r.v[-1]).max() < 1e-4
+    half = np.searchsorted(r.t, r.t[-1] - 0.5)
+    assert np.abs(r.q[-1] - r.q[half]).max() < 1e-4
+    # at the equilibrium of the computed-torque law with a 10 % heavier model,
+    # M_hat kp e = G(q) - G_hat(q), so e = M_hat^-1 (G - G_hat) / kp
+    plant = sc.plant()
+    believed = mismatched_model(plant, 0.1, 0.0)
+    q = r.q[-1]
+    expected = (
+        np.linalg.solve(
+            believed.mass_matrix(q), plant.gravity_torques(q) - believed.gravity_torques(q)
+        )
+        / sc.joint_gains.gains().kp
+    )
+    np.testing.assert_allclose(r.joint_error[-1], expected, atol=1e-5)
+    assert np.abs(expected).max() > 1e-3  # the mismatch matters
+    # a perfect model tracks the step exactly
+    exact = loads_scenario(MISMATCH.replace("mass_fraction = 0.1", "mass_fraction = 0.0")).run()
+    assert np.abs(exact.joint_error[-1]).max() < 1e-4
+
+
+def test_point_to_point_tip_reference_ends_at_the_target():
+    hand = HandModel.from_spec(preset("paper"))
+    q = np.array([0.0, 0.0, 0.0, 0.3, 0.4, 0.0])  # DIP at its start angle, as the IK keeps it
+    target = [float(x) for x in hand.fingertip_positions(q)[1]]
+    text = f"""\
+name = "p2p"
+hand = "paper"
+duration = 1.0
+
+[reference]
+type = "tip"
+motion = "point_to_point"
+duration = 0.5
+start_time = 0.1
+[[reference.targets]]
+tip = "f2_tip"
+position = [{target[0]!r}, {target[1]!r}, {target[2]!r}]
+"""
+    sc = loads_scenario(text)
+    assert sc.reference.motion == "point_to_point"
+    r = sc.run()
+    # the reference ends exactly on the target; the fingertip gets there
+    np.testing.assert_allclose(r.tip_ref[-1, 1], target, atol=1e-9)
+    np.testing.assert_allclose(r.q_ref[-1], q, atol=1e-9)
+    assert np.linalg.norm(r.tip_positions[-1, 1] - target) < 1e-5  # 0.01 mm
+    # minimum jerk: at rest before the start, halfway at mid-move
+    before = r.t < 0.1
+    np.testing.assert_array_equal(r.q_ref[before], np.zeros((before.sum(), 6)))
+    mid = int(np.argmin(np.abs(r.t - 0.35)))
+    np.testing.assert_allclose(r.q_ref[mid], q / 2, atol=1e-9)
+    # the finger without a target holds its start
+    np.testing.assert_allclose(
+        r.tip_positions[:, 0], np.tile(TIP1_START, (r.n_samples, 1)), atol=1e-9
+    )
