@@ -227,7 +227,8 @@ def test_paper_quick_without_figures(tmp_path, capsys):
     results = json.loads((out_dir / "results.json").read_text())
     for key in ("test1", "test2", "test3", "paper"):
         assert key in results
-    assert results["simulated_s"] == pytest.approx(0.25 * 20.0)
+    # sine 6 s + step 2 s + three Test 2 runs of 3 s (scenario durations)
+    assert results["simulated_s"] == pytest.approx(0.25 * (6.0 + 2.0 + 3 * 3.0))
     assert not list(out_dir.glob("*.png"))
     assert "figures" not in results
     assert len(list((out_dir / "runs").glob("*.npz"))) == 5

@@ -25,9 +25,9 @@ SCALE = 0.5
 DURATIONS = {
     "paper-test1-sine": 6.0,
     "paper-test1-step": 2.0,
-    "paper-test2": 4.0,
-    "paper-test2-no-impedance": 4.0,
-    "paper-test3": 4.0,
+    "paper-test2": 3.0,
+    "paper-test2-no-impedance": 3.0,
+    "paper-test3": 3.0,
 }
 REQUIRED_KEYS = (
     "test1.sine.max_abs_error_rad",

@@ -26,11 +26,12 @@ class ContactModel(ABC):
         """Forces exerted by the fingertips on the object.
 
         Args:
-            positions: Fingertip positions, (n_fingers, 3) [m].
-            velocities: Fingertip velocities, (n_fingers, 3) [m/s].
+            positions: Fingertip positions, (n_fingers, 3) [m], or a batch
+                (..., n_fingers, 3) (the batched simulator's lockstep runs).
+            velocities: Fingertip velocities, same shape [m/s].
 
         Returns:
-            Forces, (n_fingers, 3) [N]; a new array.
+            Forces, same shape as ``positions`` [N]; a new array.
         """
 
     def forces_into(self, positions: np.ndarray, velocities: np.ndarray, out: np.ndarray) -> None:

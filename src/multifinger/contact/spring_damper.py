@@ -76,10 +76,10 @@ class SpringDamper(ContactModel):
     def forces(self, positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
         """Unilateral contact forces of every fingertip [N]."""
         d = positions - self._center  # type: ignore[attr-defined]
-        dist = np.sqrt(np.einsum("ij,ij->i", d, d))
-        n = d / np.maximum(dist, 1e-12)[:, None]
+        dist = np.sqrt(np.sum(d * d, axis=-1))
+        n = d / np.maximum(dist, 1e-12)[..., None]
         delta = self.radius + self.tip_radius - dist
-        rate = -np.einsum("ij,ij->i", velocities, n)
+        rate = -np.sum(velocities * n, axis=-1)
         pressing = delta > 0.0
         depth = np.where(pressing, delta, 0.0)
         if self.law == "linear":
@@ -88,7 +88,7 @@ class SpringDamper(ContactModel):
             dp = depth**self.exponent
             lam = self.stiffness * dp + self.damping * dp * rate
         lam = np.where(pressing, np.maximum(lam, 0.0), 0.0)
-        return -lam[:, None] * n
+        return -lam[..., None] * n
 
     def reference_points(self) -> np.ndarray:
         """The object centre for every fingertip [m]."""

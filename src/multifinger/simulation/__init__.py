@@ -1,5 +1,6 @@
 """Closed-loop simulation of hands, controllers and contacts."""
 
+from multifinger.simulation.batch import BatchResult, BatchSimulator, PlanarFingers
 from multifinger.simulation.mismatch import mismatched_model, scaled_spec
 from multifinger.simulation.noise import ForceNoise
 from multifinger.simulation.result import SimulationResult
@@ -7,7 +8,10 @@ from multifinger.simulation.simulator import DEFAULT_DT, Simulator, simulate
 
 __all__ = [
     "DEFAULT_DT",
+    "BatchResult",
+    "BatchSimulator",
     "ForceNoise",
+    "PlanarFingers",
     "SimulationResult",
     "Simulator",
     "mismatched_model",

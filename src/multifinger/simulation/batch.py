@@ -1,0 +1,273 @@
+"""Lockstep simulation of many controller variants at once (the GA's inner loop).
+
+A genetic algorithm evaluates a whole population of impedance gains on the
+same scenario. :class:`BatchSimulator` advances all P closed loops together:
+the rigid-body dynamics go through Pinocchio's batched ``rneaInParallel`` and
+``abaInParallel`` over a :class:`pinocchio.ModelPool`, and the fingertip
+kinematics of the planar fingers are vectorised over the batch in numpy from
+the model's joint placements. The physics are those of :class:`Simulator`
+(same control law, contact, noise and semi-implicit Euler step); a test holds
+the two equal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from multifinger.contact.contact_model import ContactModel
+from multifinger.control.gains import IMPEDANCE_GAIN_NAMES, JointPDGains
+from multifinger.exceptions import ModelError, SpecError
+from multifinger.model.hand_model import HandModel
+from multifinger.simulation.noise import ForceNoise
+from multifinger.simulation.simulator import CHECK_EVERY, DEFAULT_DT, DEFAULT_VELOCITY_LIMIT
+from multifinger.spec import _validate as v
+from multifinger.trajectory import JointTrajectory, fingertip_reference
+
+_TOL = 1e-12
+#: Turns the reversed first Jacobian column (jy0, jx0) into the tip (jy0, -jx0).
+_TURN = np.array([[1.0], [-1.0]])
+#: cos(φ + π/2) = -sin φ: both rows of (-sin φ, cos φ) from one cosine.
+_QUARTER = np.array([[np.pi / 2], [0.0]])
+
+
+@dataclass(frozen=True)
+class PlanarFingers:
+    """Geometry of a hand whose fingers are planar chains of three z-revolutes.
+
+    Read from the Pinocchio model's joint and frame placements (not from a
+    spec), so it describes exactly what the single-run simulator simulates.
+
+    Attributes:
+        lengths: Joint-to-joint and joint-to-tip distances (N, 3) [m].
+        origins: MCP joint positions in the hand base frame (N, 3) [m].
+        x_axes: Each finger's stretched direction in the hand base frame (N, 3).
+        y_axes: Each finger's flexion direction in the hand base frame (N, 3).
+    """
+
+    lengths: np.ndarray
+    origins: np.ndarray
+    x_axes: np.ndarray
+    y_axes: np.ndarray
+
+    @classmethod
+    def from_model(cls, hand: HandModel) -> PlanarFingers:
+        """Extract the planar geometry, or raise if the hand is not of that kind.
+
+        Raises:
+            ModelError: If a finger is not three z-revolutes in a row whose
+                placements are pure translations along the previous link's x,
+                ending in a tip frame on that axis.
+        """
+        m = hand.model
+        lengths, origins, xs, ys = [], [], [], []
+        for name, fid, sl in zip(hand.tip_frames, hand.tip_frame_ids, hand.finger_slices):
+            joints = [j for j in range(1, m.njoints) if sl.start <= m.joints[j].idx_v < sl.stop]
+            ok = len(joints) == 3 and all(m.joints[j].shortname() == "JointModelRZ" for j in joints)
+            ok = ok and m.parents[joints[1]] == joints[0] and m.parents[joints[2]] == joints[1]
+            ok = ok and m.frames[fid].parentJoint == joints[2]
+            placements = [m.jointPlacements[joints[1]], m.jointPlacements[joints[2]]]
+            placements.append(m.frames[fid].placement)
+            for p in placements if ok else []:
+                t = p.translation
+                ok = ok and np.allclose(p.rotation, np.eye(3), atol=_TOL)
+                ok = ok and abs(t[1]) < _TOL and abs(t[2]) < _TOL and t[0] > 0.0
+            if not ok or m.parents[joints[0]] != 0:
+                raise ModelError(
+                    f"finger {name!r} is not a planar chain of three z-revolutes with its tip "
+                    "on the last link's x axis: the batched simulator supports generated "
+                    "hands (HandModel.from_spec); use the single-run Simulator instead"
+                )
+            base = m.jointPlacements[joints[0]]
+            lengths.append([p.translation[0] for p in placements])
+            origins.append(base.translation.copy())
+            xs.append(base.rotation[:, 0].copy())
+            ys.append(base.rotation[:, 1].copy())
+        return cls(np.array(lengths), np.array(origins), np.array(xs), np.array(ys))
+
+
+@dataclass
+class BatchResult:
+    """Time series of P lockstep runs (K samples, n joints, N fingertips).
+
+    Attributes:
+        t: Time (K,) [s].
+        q: Joint positions (P, K, n) [rad].
+        tip_positions: (P, K, N, 3) [m].
+        tip_velocities: (P, K, N, 3) [m/s].
+        measured_force: Force the controller measured (P, K, N, 3) [N].
+        tip_ref: Desired fingertip positions (K, N, 3) [m].
+        tip_vel_ref: Desired fingertip velocities (K, N, 3) [m/s].
+        diverged: Which runs diverged (P,); their series after the divergence
+            are not meaningful.
+        steps: Simulated steps per run.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    tip_positions: np.ndarray
+    tip_velocities: np.ndarray
+    measured_force: np.ndarray
+    tip_ref: np.ndarray
+    tip_vel_ref: np.ndarray
+    diverged: np.ndarray
+    steps: int
+
+
+class BatchSimulator:
+    """P closed loops that differ only in their impedance gains, advanced together.
+
+    The controller's model is the plant (no mismatch): the batched evaluation
+    is for tuning on a known hand.
+
+    Args:
+        plant: The hand (generated: planar fingers).
+        joint_gains: Joint PD gains (shared by all runs).
+        reference: Joint reference (shared).
+        contact: Contact model (shared), or None.
+        contact_stiffness: k_e of eq. (74), for the caller's stability checks.
+        dt: Control period [s].
+        noise: Noise on the measured force (the same sequence for every run), or None.
+        compensate_contact: Include eq. (34)'s J^T F feed-forward.
+        velocity_limit: Joint speed that marks a run as diverged [rad/s].
+    """
+
+    def __init__(
+        self,
+        plant: HandModel,
+        joint_gains: JointPDGains,
+        reference: JointTrajectory,
+        contact: ContactModel | None = None,
+        *,
+        dt: float = DEFAULT_DT,
+        noise: ForceNoise | None = None,
+        compensate_contact: bool = True,
+        velocity_limit: float = DEFAULT_VELOCITY_LIMIT,
+    ) -> None:
+        self.plant = plant
+        self.fingers = PlanarFingers.from_model(plant)
+        self.joint_gains = joint_gains
+        self.reference = reference
+        self.contact = contact
+        self.dt = v.in_range(dt, "dt", 1e-6, 0.1, "s")
+        self.noise = noise
+        self.compensate_contact = compensate_contact
+        self.velocity_limit = v.positive(velocity_limit, "velocity_limit", "rad/s")
+        if reference.n_joints != plant.nq:
+            raise SpecError(
+                "reference", f"<{reference.n_joints} joints>", f"must have {plant.nq} joints"
+            )
+        self._pools: dict[int, pin.ModelPool] = {}
+
+    def _pool(self, size: int) -> pin.ModelPool:
+        if size not in self._pools:
+            self._pools[size] = pin.ModelPool(self.plant.model, size)
+        return self._pools[size]
+
+    def run(self, gains: np.ndarray, duration: float, q0: np.ndarray | None = None) -> BatchResult:
+        """Simulate one run per row of ``gains`` from ``q0`` at rest.
+
+        Args:
+            gains: Impedance gains (P, 4) in the order ``kf1, kf2, kp, kv``.
+            duration: Simulated time [s]; ``round(duration/dt) + 1`` samples.
+            q0: Initial joint angles (default the reference at t = 0).
+
+        Returns:
+            The series of every run.
+        """
+        g = np.asarray(gains, dtype=float)
+        if g.ndim != 2 or g.shape[1] != len(IMPEDANCE_GAIN_NAMES) or len(g) < 1:
+            raise SpecError("gains", g.shape, f"must be (P, 4) in the order {IMPEDANCE_GAIN_NAMES}")
+        duration = v.in_range(duration, "duration", 0.0, 1e5, "s")
+        plant, fingers = self.plant, self.fingers
+        n, nf, batch, dt = plant.nq, plant.n_fingers, len(g), self.dt
+        steps = round(duration / dt) + 1
+        t = np.arange(steps) * dt
+        q_d, v_d, a_d = self.reference.sample(t)
+        x_d, xdot_d = fingertip_reference(plant, self.reference, t)
+        kp, kv = self.joint_gains.kp, self.joint_gains.kv
+        joint_ref = a_d + kv * v_d + kp * q_d  # (K, n), as HandController.reference_terms
+        kf1, kf2, kpt, kvt = (g[:, i].reshape(batch, 1, 1) for i in range(4))
+        force_coeff = float(self.compensate_contact) - kpt * kf1 - kvt * kf2  # (P, 1, 1)
+        noise = self.noise.sample(steps, nf) if self.noise is not None else None
+
+        q = np.empty((batch, n))
+        q[:] = q_d[0] if q0 is None else np.asarray(q0, dtype=float)
+        vel = np.zeros((batch, n))
+        acc = np.zeros((batch, n))
+        tau = np.zeros((batch, n))
+        rnea_out = np.zeros((batch, n))
+        q_log = np.empty((batch, steps, n))
+        pos_log = np.empty((batch, steps, nf, 3))
+        vel_log = np.empty((batch, steps, nf, 3))
+        f_log = np.zeros((batch, steps, nf, 3))
+        diverged = np.zeros(batch, dtype=bool)
+
+        pool = self._pool(batch)
+        lengths = fingers.lengths[:, None, :]  # (N, 1, 3)
+        origin = fingers.origins  # (N, 3)
+        # Each finger's plane axes as columns (N, 3, 2): hand = E @ plane.
+        axes = np.stack([fingers.x_axes, fingers.y_axes], axis=2)
+        contact = self.contact
+        h, limit = dt, self.velocity_limit
+        # Reference parts of the task force, per run: K'_P X_D + K'_V Xdot_D
+        # (+ c_F n with noise); the contact's reaction -F joins c_F F below.
+        task_ref = kpt[None] * x_d[:, None] + kvt[None] * xdot_d[:, None]  # (K, P, N, 3)
+        if noise is not None:
+            task_ref += force_coeff[None] * noise[:, None]
+        reaction_coeff = force_coeff - 1.0  # c_F F_meas - F, without noise
+        a_cmd = np.empty((batch, n))
+        q_t, v_t, a_t, tau_t, acc_t, rnea_t = q.T, vel.T, a_cmd.T, tau.T, acc.T, rnea_out.T
+        with np.errstate(all="ignore"):
+            for k in range(steps):
+                # Planar kinematics of every finger of every run: absolute link
+                # angles φ, then the in-plane Jacobian columns
+                # dp/dθ_j = Σ_{i>=j} L_i (-sin φ_i, cos φ_i), whose first column
+                # is the tip position turned by 90 degrees.
+                phi = np.cumsum(q.reshape(batch, nf, 1, 3), axis=3)
+                cs = np.cos(phi + _QUARTER)  # (P, N, 2, 3): (-sin φ, cos φ)
+                cs *= lengths
+                jac_plane = np.cumsum(cs[..., ::-1], axis=3)[..., ::-1]  # (P, N, 2, 3)
+                tip_plane = jac_plane[..., ::-1, 0:1] * _TURN  # (P, N, 2, 1): (jy0, -jx0)
+                vel_plane = jac_plane @ vel.reshape(batch, nf, 3, 1)  # (P, N, 2, 1)
+                pos = np.add(origin, (axes @ tip_plane)[..., 0], out=pos_log[:, k])
+                tipv = np.matmul(axes, vel_plane, out=vel_log[:, k, :, :, None])[..., 0]
+                jac = axes @ jac_plane  # (P, N, 3, 3): hand-frame Jacobian blocks
+                q_log[:, k] = q
+                if contact is not None:
+                    force = contact.forces(pos, tipv)
+                    f_log[:, k] = force
+                    w = task_ref[k] - kpt * pos - kvt * tipv + reaction_coeff * force
+                else:
+                    w = task_ref[k] - kpt * pos - kvt * tipv
+                # Control (eq. 34 + eq. 56) and plant, as Simulator's step:
+                # tau_plant = RNEA(q, v, a_cmd) + J^T (w_controller - F).
+                np.subtract(joint_ref[k], kp * q + kv * vel, out=a_cmd)
+                pin.rneaInParallel(1, pool, q_t, v_t, a_t, rnea_t)
+                jtw = (w[:, :, None, :] @ jac).reshape(batch, n)  # J^T w, finger by finger
+                np.add(rnea_out, jtw, out=tau)
+                pin.abaInParallel(1, pool, q_t, v_t, tau_t, acc_t)
+                vel += acc * h
+                q += vel * h
+                if k % CHECK_EVERY == 0 or k == steps - 1:
+                    bad = ~(np.isfinite(q).all(axis=1) & (np.abs(vel) < limit).all(axis=1))
+                    if bad.any():  # park diverged runs so NaN does not spread
+                        diverged |= bad
+                        q[bad], vel[bad] = q_d[0], 0.0
+        if noise is not None:
+            measured_log = f_log + noise[None]
+        else:
+            measured_log = f_log
+        return BatchResult(
+            t=t,
+            q=q_log,
+            tip_positions=pos_log,
+            tip_velocities=vel_log,
+            measured_force=measured_log,
+            tip_ref=x_d,
+            tip_vel_ref=xdot_d,
+            diverged=diverged,
+            steps=steps,
+        )

@@ -1,0 +1,95 @@
+"""The batched lockstep simulator is the single-run simulator, many times over."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from multifinger import HandModel, preset
+from multifinger.control import ImpedanceGains
+from multifinger.exceptions import ModelError, SpecError
+from multifinger.model import allegro_hand
+from multifinger.scenarios import scenario
+from multifinger.simulation import BatchSimulator, ForceNoise, PlanarFingers
+
+GAINS = np.array(
+    [[1.8089, 1.0, 1.0, 1.0], [0.0, 0.0, 0.0, 0.0], [5.0, 2.0, 3.0, 4.0], [0.5, 0.1, 10.0, 2.0]]
+)
+
+
+def _batch_for(name: str, **changes):
+    sc = dataclasses.replace(scenario(name), **changes)
+    sim, q0 = sc.build()
+    batch = BatchSimulator(
+        sim.plant,
+        sim.controller.joint_gains,
+        sim.reference,
+        sim.contact,
+        dt=sim.dt,
+        noise=sim.noise,
+    )
+    return sc, batch, q0
+
+
+@pytest.mark.parametrize("name", ["paper-test2", "tripod-grasp"])
+def test_batch_equals_single_runs(name: str) -> None:
+    sc, batch, q0 = _batch_for(name, duration=0.8)
+    result = batch.run(GAINS, sc.duration, q0)
+    assert not result.diverged.any()
+    for i, g in enumerate(GAINS):
+        single = dataclasses.replace(sc, impedance=ImpedanceGains(*g)).run()
+        assert np.allclose(result.q[i], single.q, rtol=0, atol=1e-11)
+        assert np.allclose(result.tip_positions[i], single.tip_positions, atol=1e-13)
+        assert np.allclose(result.tip_velocities[i], single.tip_velocities, atol=1e-11)
+        assert np.allclose(result.measured_force[i], single.measured_force, atol=1e-12)
+    assert np.array_equal(result.t, single.t)
+
+
+def test_batch_with_noise_equals_single_run() -> None:
+    sc, _, q0 = _batch_for("paper-test2", duration=0.5)
+    sim, q0 = sc.build()
+    noise = ForceNoise(20.0, 1e-4, seed=3)
+    sim.noise = noise
+    single = sim.run(0.5, q0)
+    batch = BatchSimulator(
+        sim.plant, sim.controller.joint_gains, sim.reference, sim.contact, noise=noise
+    )
+    result = batch.run(GAINS[:1], 0.5, q0)
+    assert np.allclose(result.q[0], single.q, atol=1e-11)
+    assert np.allclose(result.measured_force[0], single.measured_force, atol=1e-12)
+
+
+def test_rows_do_not_depend_on_batch_composition() -> None:
+    """Row i of a batch is the same whatever else runs beside it (serial = parallel)."""
+    sc, batch, q0 = _batch_for("paper-test2", duration=0.3)
+    full = batch.run(GAINS, sc.duration, q0)
+    for i in range(len(GAINS)):
+        alone = batch.run(GAINS[i : i + 1], sc.duration, q0)
+        assert np.array_equal(alone.q[0], full.q[i])
+
+
+def test_diverging_runs_are_flagged_not_raised() -> None:
+    sc, batch, q0 = _batch_for("paper-test2", duration=0.3)
+    gains = np.array([[1.8089, 1.0, 1.0, 1.0], [0.0, 0.0, 1e9, 1e9]])
+    result = batch.run(gains, sc.duration, q0)
+    assert result.diverged.tolist() == [False, True]
+    assert np.isfinite(result.q[0]).all()
+
+
+def test_planar_geometry_comes_from_the_model() -> None:
+    hand = HandModel.from_spec(preset("five"))
+    fingers = PlanarFingers.from_model(hand)
+    for i, f in enumerate(hand.spec.fingers):
+        assert np.allclose(fingers.lengths[i], f.lengths, atol=1e-15)
+        assert np.allclose(fingers.origins[i], f.base_position, atol=1e-15)
+        assert np.allclose(fingers.x_axes[i], f.base_rotation()[:, 0], atol=1e-15)
+    with pytest.raises(ModelError, match="planar chain"):
+        PlanarFingers.from_model(allegro_hand())
+
+
+def test_bad_gain_shape_is_rejected() -> None:
+    _, batch, q0 = _batch_for("paper-test2", duration=0.1)
+    with pytest.raises(SpecError, match=r"gains .* must be \(P, 4\)"):
+        batch.run(np.ones((3, 3)), 0.1, q0)
