@@ -104,7 +104,7 @@ def compute_results(exp: Experiments) -> dict[str, Any]:
     final = float(step.q_ref[-1, j])
     sm = metrics.step_metrics(step.t, step.q[:, j], float(step.q[0, j]), final)
     wn = math.sqrt(sc["step"].joint_gains.gains().kp)
-    settle_sine = sine.t >= 5.0 / wn  # after the start-up transient (5 time constants)
+    settle_sine = sine.t >= 10.0 / wn  # after the start-up transient (10 time constants)
     noisy, clean = res["noisy"], res["with_impedance"]
     noise = noisy.metadata.get("noise", {})
     out: dict[str, Any] = {

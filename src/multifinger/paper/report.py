@@ -91,7 +91,7 @@ def results_table(results: dict[str, Any], markdown: bool = False) -> str:
     ]
     if markdown:
         lines = ["| quantity | ours | paper | unit |", "|---|---:|---:|---|"]
-        lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+        lines += [f"| {a.replace('|', chr(92) + '|')} | {b} | {c} | {d} |" for a, b, c, d in rows]
         return "\n".join(lines)
     w = max(len(r[0]) for r in rows)
     lines = [f"{'quantity':<{w}}  {'ours':>10}  {'paper':>8}  unit", "-" * (w + 30)]
