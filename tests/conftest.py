@@ -11,6 +11,56 @@ from multifinger.spec import PRESETS, preset
 PRESET_NAMES = tuple(PRESETS)
 
 
+def paper_test2_toml(name: str, duration: float) -> str:
+    """A scenario file like the paper's Test 2 (fingertip 1 onto the object)."""
+    return f"""\
+name = "{name}"
+hand = "paper"
+duration = {duration}
+
+[reference]
+type = "tip"
+motion = "step"
+[[reference.targets]]
+tip = "f1_tip"
+position = [0.115, 0.1537, -0.025]
+
+[impedance]
+kf1 = 1.8089
+kf2 = 1.0
+kp = 1.0
+kv = 1.0
+
+[contact]
+model = "linear_spring"
+stiffness = 1.0
+anchors = {{ f1_tip = [0.118, 0.1527, -0.025] }}
+"""
+
+
+def cli_error_line(args: list[str], cwd) -> str:
+    """Run ``python -m multifinger ARGS`` for real; assert it failed cleanly; its one line.
+
+    Checks exit code 2, nothing on stdout, no traceback and exactly one line on stderr.
+    """
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "multifinger", *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=cwd,
+    )
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert proc.stdout == ""
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1, proc.stderr
+    return lines[0]
+
+
 @pytest.fixture(scope="session")
 def paper_model() -> HandModel:
     return HandModel.from_spec(preset("paper"))

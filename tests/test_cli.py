@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from conftest import cli_error_line
 from multifinger.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -350,19 +349,8 @@ def test_subprocess_bad_spec_has_no_traceback(tmp_path):
     spec = tmp_path / "bad.toml"
     spec.write_text(text, encoding="utf-8")
     out_file = tmp_path / "bad.urdf"
-    proc = subprocess.run(
-        [sys.executable, "-m", "multifinger", "urdf", str(spec), "-o", str(out_file)],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        cwd=tmp_path,
-    )
-    assert proc.returncode == 2
-    assert "Traceback" not in proc.stderr
-    assert proc.stdout == ""
-    lines = proc.stderr.splitlines()
-    assert len(lines) == 1, proc.stderr
-    assert lines[0] == (
+    error = cli_error_line(["urdf", str(spec), "-o", str(out_file)], tmp_path)
+    assert error == (
         f"multifinger urdf: error: {spec}:{line}: fingers[1].phalanges[1].length = -0.03 "
         "is invalid: must be > 0 [m]"
     )

@@ -5,12 +5,11 @@ from __future__ import annotations
 import csv
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
+from conftest import cli_error_line, paper_test2_toml
 from multifinger.cli import main
 from multifinger.scenarios import named_scenarios
 from multifinger.simulation import SimulationResult
@@ -26,28 +25,7 @@ amplitude = 0.1
 angular_frequency = 2.0
 """
 
-TIP = """\
-name = "cli-tip"
-hand = "paper"
-duration = 0.1
-
-[reference]
-type = "tip"
-[[reference.targets]]
-tip = "f1_tip"
-position = [0.115, 0.1537, -0.025]
-
-[impedance]
-kf1 = 1.8089
-kf2 = 1.0
-kp = 1.0
-kv = 1.0
-
-[contact]
-model = "linear_spring"
-stiffness = 1.0
-anchors = { f1_tip = [0.118, 0.1527, -0.025] }
-"""
+TIP = paper_test2_toml("cli-tip", 0.1)
 
 
 def run(capsys, argv):
@@ -196,19 +174,8 @@ def test_subprocess_bad_file_has_no_traceback(tmp_path):
     text = TIP.replace('tip = "f1_tip"', 'tip = "f7_tip"')
     path = tmp_path / "bad.toml"
     path.write_text(text, encoding="utf-8")
-    proc = subprocess.run(
-        [sys.executable, "-m", "multifinger", "simulate", str(path), "--out", str(tmp_path / "o")],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        cwd=tmp_path,
-    )
-    assert proc.returncode == 2
-    assert "Traceback" not in proc.stderr
-    assert proc.stdout == ""
-    lines = proc.stderr.splitlines()
-    assert len(lines) == 1, proc.stderr
-    assert lines[0] == (
+    line = cli_error_line(["simulate", str(path), "--out", str(tmp_path / "o")], tmp_path)
+    assert line == (
         f"multifinger simulate: error: {path}:{line_of(text, 'f7_tip')}: "
         "reference.targets[0].tip = 'f7_tip' is invalid: must be one of f1_tip, f2_tip"
     )

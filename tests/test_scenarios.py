@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import paper_test2_toml
 from multifinger.exceptions import (
     MultifingerError,
     SpecError,
@@ -265,29 +266,7 @@ type = "step"
 final = 0.2
 """
 
-TIP_BASE = """\
-name = "bad"
-hand = "paper"
-duration = 0.5
-
-[reference]
-type = "tip"
-motion = "step"
-[[reference.targets]]
-tip = "f1_tip"
-position = [0.115, 0.1537, -0.025]
-
-[impedance]
-kf1 = 1.8089
-kf2 = 1.0
-kp = 1.0
-kv = 1.0
-
-[contact]
-model = "linear_spring"
-stiffness = 1.0
-anchors = { f1_tip = [0.118, 0.1527, -0.025] }
-"""
+TIP_BASE = paper_test2_toml("bad", 0.5)
 
 #: id -> (base, old line, new line(s), field, fragments of the message, fragment of the bad line)
 BAD = {
