@@ -31,6 +31,10 @@ _TOL = 1e-12
 _TURN = np.array([[1.0], [-1.0]])
 #: cos(φ + π/2) = -sin φ: both rows of (-sin φ, cos φ) from one cosine.
 _QUARTER = np.array([[np.pi / 2], [0.0]])
+#: θ @ _UPPER is the cumulative sum (absolute link angles); c @ _LOWER the
+#: reversed one (Σ over the links from j to the tip).
+_UPPER = np.triu(np.ones((3, 3)))
+_LOWER = np.tril(np.ones((3, 3)))
 
 
 @dataclass(frozen=True)
@@ -102,6 +106,9 @@ class BatchResult:
         tip_vel_ref: Desired fingertip velocities (K, N, 3) [m/s].
         diverged: Which runs diverged (P,); their series after the divergence
             are not meaningful.
+        diverged_step: First bad step of each diverged run (-1 if none): the
+            step :class:`Simulator` would name in its SimulationDivergedError
+            (same check schedule).
         steps: Simulated steps per run.
     """
 
@@ -113,6 +120,7 @@ class BatchResult:
     tip_ref: np.ndarray
     tip_vel_ref: np.ndarray
     diverged: np.ndarray
+    diverged_step: np.ndarray
     steps: int
 
 
@@ -193,69 +201,93 @@ class BatchSimulator:
         force_coeff = float(self.compensate_contact) - kpt * kf1 - kvt * kf2  # (P, 1, 1)
         noise = self.noise.sample(steps, nf) if self.noise is not None else None
 
-        q = np.empty((batch, n))
-        q[:] = q_d[0] if q0 is None else np.asarray(q0, dtype=float)
-        vel = np.zeros((batch, n))
+        # Joint state (2, P, n): positions then velocities, so that the PD term
+        # K_p q + K_v v is one product (2,) @ (2, P n).
+        state = np.empty((2, batch, n))
+        state[0] = q_d[0] if q0 is None else np.asarray(q0, dtype=float)
+        state[1] = 0.0
+        q, vel = state[0], state[1]
+        state_flat = state.reshape(2, -1)
+        pd_gains = np.array([kp, kv])
         acc = np.zeros((batch, n))
         tau = np.zeros((batch, n))
         rnea_out = np.zeros((batch, n))
-        q_log = np.empty((batch, steps, n))
-        pos_log = np.empty((batch, steps, nf, 3))
-        vel_log = np.empty((batch, steps, nf, 3))
-        f_log = np.zeros((batch, steps, nf, 3))
+        a_cmd = np.empty((batch, n))
+        # Logs, step-major so that each step writes contiguous blocks: the joint
+        # state (K, 2, P, n) and the fingertips (K, P, 3, N, 3) = positions,
+        # velocities, contact forces; the task force is one weighted sum of the
+        # latter.
+        state_log = np.empty((steps, 2, batch, n))
+        tip_log = np.zeros((steps, batch, 3, nf, 3))
         diverged = np.zeros(batch, dtype=bool)
+        diverged_step = np.full(batch, -1)
+        check_from = 0
 
         pool = self._pool(batch)
         lengths = fingers.lengths[:, None, :]  # (N, 1, 3)
         origin = fingers.origins  # (N, 3)
-        # Each finger's plane axes as columns (N, 3, 2): hand = E @ plane.
+        # Each finger's plane axes as columns, E (N, 3, 2): hand = E @ plane;
+        # stacked with E R90 (the tip is the first Jacobian column turned by
+        # 90 degrees), one product gives the Jacobian blocks and the tips.
         axes = np.stack([fingers.x_axes, fingers.y_axes], axis=2)
+        axes_tip = np.concatenate([axes, axes @ np.array([[0.0, 1.0], [-1.0, 0.0]])], axis=1)
         contact = self.contact
         h, limit = dt, self.velocity_limit
         # Reference parts of the task force, per run: K'_P X_D + K'_V Xdot_D
-        # (+ c_F n with noise); the contact's reaction -F joins c_F F below.
+        # (+ c_F n with noise). The state-dependent part is
+        # -K'_P X - K'_V Xdot + (c_F - 1) F: c_F F_meas for the controller and
+        # -F, the contact's reaction on the plant.
         task_ref = kpt[None] * x_d[:, None] + kvt[None] * xdot_d[:, None]  # (K, P, N, 3)
         if noise is not None:
             task_ref += force_coeff[None] * noise[:, None]
-        reaction_coeff = force_coeff - 1.0  # c_F F_meas - F, without noise
-        a_cmd = np.empty((batch, n))
+        task_ref = task_ref.reshape(steps, batch, 1, 3 * nf)
+        tip_coeff = np.concatenate([-kpt, -kvt, force_coeff - 1.0], axis=2)  # (P, 1, 3)
+        if contact is None:
+            tip_coeff[..., 2] = 0.0
         q_t, v_t, a_t, tau_t, acc_t, rnea_t = q.T, vel.T, a_cmd.T, tau.T, acc.T, rnea_out.T
         with np.errstate(all="ignore"):
             for k in range(steps):
+                state_log[k] = state
                 # Planar kinematics of every finger of every run: absolute link
-                # angles φ, then the in-plane Jacobian columns
-                # dp/dθ_j = Σ_{i>=j} L_i (-sin φ_i, cos φ_i), whose first column
-                # is the tip position turned by 90 degrees.
-                phi = np.cumsum(q.reshape(batch, nf, 1, 3), axis=3)
+                # angles φ (a cumulative sum, as a triangular product), then the
+                # in-plane Jacobian columns dp/dθ_j = Σ_{i>=j} L_i (-sin φ_i, cos φ_i).
+                phi = q.reshape(batch, nf, 1, 3) @ _UPPER
                 cs = np.cos(phi + _QUARTER)  # (P, N, 2, 3): (-sin φ, cos φ)
                 cs *= lengths
-                jac_plane = np.cumsum(cs[..., ::-1], axis=3)[..., ::-1]  # (P, N, 2, 3)
-                tip_plane = jac_plane[..., ::-1, 0:1] * _TURN  # (P, N, 2, 1): (jy0, -jx0)
-                vel_plane = jac_plane @ vel.reshape(batch, nf, 3, 1)  # (P, N, 2, 1)
-                pos = np.add(origin, (axes @ tip_plane)[..., 0], out=pos_log[:, k])
-                tipv = np.matmul(axes, vel_plane, out=vel_log[:, k, :, :, None])[..., 0]
-                jac = axes @ jac_plane  # (P, N, 3, 3): hand-frame Jacobian blocks
-                q_log[:, k] = q
+                jac_plane = cs @ _LOWER  # (P, N, 2, 3)
+                blocks = axes_tip @ jac_plane  # (P, N, 6, 3)
+                jac = blocks[:, :, :3]  # hand-frame Jacobian blocks (P, N, 3, 3)
+                tips = tip_log[k]
+                pos = np.add(origin, blocks[:, :, 3:, 0], out=tips[:, 0])
+                tipv = np.matmul(jac, vel.reshape(batch, nf, 3, 1), out=tips[:, 1, :, :, None])
+                tipv = tipv[..., 0]
                 if contact is not None:
-                    force = contact.forces(pos, tipv)
-                    f_log[:, k] = force
-                    w = task_ref[k] - kpt * pos - kvt * tipv + reaction_coeff * force
-                else:
-                    w = task_ref[k] - kpt * pos - kvt * tipv
+                    contact.forces_into(pos, tipv, tips[:, 2])
+                w = task_ref[k] + tip_coeff @ tips.reshape(batch, 3, 3 * nf)  # (P, 1, 3N)
                 # Control (eq. 34 + eq. 56) and plant, as Simulator's step:
                 # tau_plant = RNEA(q, v, a_cmd) + J^T (w_controller - F).
-                np.subtract(joint_ref[k], kp * q + kv * vel, out=a_cmd)
+                np.subtract(joint_ref[k], (pd_gains @ state_flat).reshape(batch, n), out=a_cmd)
                 pin.rneaInParallel(1, pool, q_t, v_t, a_t, rnea_t)
-                jtw = (w[:, :, None, :] @ jac).reshape(batch, n)  # J^T w, finger by finger
+                jtw = (w.reshape(batch, nf, 1, 3) @ jac).reshape(batch, n)  # J^T w per finger
                 np.add(rnea_out, jtw, out=tau)
                 pin.abaInParallel(1, pool, q_t, v_t, tau_t, acc_t)
                 vel += acc * h
                 q += vel * h
-                if k % CHECK_EVERY == 0 or k == steps - 1:
-                    bad = ~(np.isfinite(q).all(axis=1) & (np.abs(vel) < limit).all(axis=1))
+                if k - check_from >= CHECK_EVERY or k == steps - 1:
+                    # Simulator's schedule: rows check_from..k of the log and
+                    # the new state (row k + 1) are checked together.
+                    block = np.concatenate([state_log[check_from : k + 1], state[None]])
+                    ok = np.isfinite(block).all(axis=(1, 3))
+                    ok &= (np.abs(block[:, 1]) < limit).all(axis=2)  # (rows, P)
+                    bad = ~ok.all(axis=0) & ~diverged
                     if bad.any():  # park diverged runs so NaN does not spread
+                        diverged_step[bad] = check_from + np.argmin(ok[:, bad], axis=0)
                         diverged |= bad
                         q[bad], vel[bad] = q_d[0], 0.0
+                    check_from = k + 1
+        q_log = state_log[:, 0].transpose(1, 0, 2)  # (P, K, n)
+        tip_log = tip_log.transpose(1, 0, 2, 3, 4)  # (P, K, 3, N, 3)
+        pos_log, vel_log, f_log = tip_log[:, :, 0], tip_log[:, :, 1], tip_log[:, :, 2]
         if noise is not None:
             measured_log = f_log + noise[None]
         else:
@@ -269,5 +301,6 @@ class BatchSimulator:
             tip_ref=x_d,
             tip_vel_ref=xdot_d,
             diverged=diverged,
+            diverged_step=diverged_step,
             steps=steps,
         )

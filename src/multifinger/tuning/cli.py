@@ -1,0 +1,173 @@
+"""The ``multifinger tune`` subcommand (wired into :mod:`multifinger.cli` by :func:`add_parser`).
+
+Usage::
+
+    multifinger tune --scenario paper-test2 [--generations 80] [--population 30]
+        [--seed S] [--workers N] [--scheduler ADDRESS] [--checkpoint DIR]
+        [--resume] [--duration S] [--gains kf1,kf2,kp,kv] [--bound NAME=LOW:HIGH]
+        --out DIR
+
+Writes ``DIR/tuning.json`` and ``DIR/convergence.png``; the checkpoint goes
+to ``--checkpoint`` (default ``DIR/checkpoint``). Errors are
+:class:`~multifinger.exceptions.MultifingerError` subclasses, which the main
+command line prints as one line (exit code 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+from typing import Any
+
+from multifinger.exceptions import SpecError
+from multifinger.tuning.ga import PAPER_GENERATIONS, PAPER_POPULATION, TuningInterrupted, tune
+
+HELP = "tune the impedance gains with a genetic algorithm (the paper's Section 3.3)"
+
+
+def _count(low: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"{text!r} must be >= {low}")
+        return value
+
+    return parse
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive finite number")
+    return value
+
+
+def add_parser(subparsers: Any) -> None:
+    """Add the ``tune`` parser to ``subparsers`` (``handler`` default: :func:`run_cli`)."""
+    p = subparsers.add_parser("tune", help=HELP, description=HELP)
+    p.add_argument(
+        "--scenario",
+        default="paper-test2",
+        metavar="SCENARIO",
+        help="built-in scenario name or TOML file (default paper-test2)",
+    )
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument(
+        "--generations",
+        type=_count(1),
+        default=PAPER_GENERATIONS,
+        metavar="G",
+        help=f"generations, the initial population being the first (default {PAPER_GENERATIONS})",
+    )
+    p.add_argument(
+        "--population",
+        type=_count(2),
+        default=PAPER_POPULATION,
+        metavar="P",
+        help=f"population size (default {PAPER_POPULATION})",
+    )
+    p.add_argument("--seed", type=_count(0), default=0, metavar="S", help="random seed (default 0)")
+    p.add_argument(
+        "--duration",
+        type=_seconds,
+        metavar="S",
+        help="simulated time per evaluation [s] (default the scenario's)",
+    )
+    p.add_argument(
+        "--workers",
+        type=_count(1),
+        default=1,
+        metavar="N",
+        help="local worker processes (default 1: this process); with --scheduler, chunks "
+        "per generation",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="evaluate on a Dask cluster, e.g. tcp://10.0.0.5:8786",
+    )
+    p.add_argument(
+        "--checkpoint",
+        metavar="DIR",
+        help="checkpoint folder, written after every generation (default OUT/checkpoint)",
+    )
+    p.add_argument(
+        "--resume", action="store_true", help="continue from the checkpoint's last generation"
+    )
+    p.add_argument(
+        "--gains", metavar="NAMES", help="comma-separated gains to tune (default kf1,kf2,kp,kv)"
+    )
+    p.add_argument(
+        "--bound",
+        action="append",
+        default=[],
+        metavar="NAME=LOW:HIGH",
+        help="bounds of a tuned gain (repeatable; default 0:50 for each)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(handler=run_cli)
+
+
+def parse_bounds(items: list[str]) -> dict[str, tuple[float, float]]:
+    """``["kf1=0:50", ...]`` -> ``{"kf1": (0.0, 50.0)}``.
+
+    Raises:
+        SpecError: Naming ``--bound`` for text not of the form NAME=LOW:HIGH.
+    """
+    out: dict[str, tuple[float, float]] = {}
+    for item in items:
+        name, sep, rng = item.partition("=")
+        low, sep2, high = rng.partition(":")
+        try:
+            if not (sep and sep2 and name.strip()):
+                raise ValueError
+            out[name.strip()] = (float(low), float(high))
+        except ValueError:
+            raise SpecError("--bound", item, "must be NAME=LOW:HIGH, e.g. kf1=0:50") from None
+    return out
+
+
+def run_cli(args: argparse.Namespace) -> int:
+    """Run ``multifinger tune``; return the exit code (errors raise MultifingerError)."""
+    out = Path(args.out)
+    checkpoint = Path(args.checkpoint) if args.checkpoint else out / "checkpoint"
+    names = None
+    if args.gains is not None:
+        names = [n.strip() for n in args.gains.split(",") if n.strip()]
+    try:
+        result = tune(
+            args.scenario,
+            gains=names,
+            bounds=parse_bounds(args.bound),
+            generations=args.generations,
+            population=args.population,
+            seed=args.seed,
+            duration=args.duration,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            checkpoint=checkpoint,
+            resume=args.resume,
+            progress=not args.quiet,
+        )
+    except KeyboardInterrupt:
+        raise TuningInterrupted("interrupted; resume with --resume") from None
+    json_path, png_path = result.write(out)
+    gains = ", ".join(f"{k} = {v:.6g}" for k, v in result.best_gains.items())
+    ref = result.reference_fitness.get("scenario", {}).get("fitness")
+    ref_text = f" (scenario's gains: {ref:.6g})" if ref is not None else ""
+    print(
+        f"{result.scenario}: best fitness {result.best_fitness:.6g}{ref_text} at {gains}; "
+        f"{result.evaluations} evaluations, {result.sim_steps_total} steps in "
+        f"{result.wall_s:.1f} s; wrote {json_path} and {png_path.name}"
+    )
+    return 0
+
+
+__all__ = ["add_parser", "parse_bounds", "run_cli"]

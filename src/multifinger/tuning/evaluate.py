@@ -1,0 +1,333 @@
+"""The evaluator: gains in, eq. (75) fitness out (the seam with a batched simulator).
+
+:func:`evaluate_population` is the one function the GA calls (through a
+runner, see :mod:`multifinger.tuning.runners`). It runs one closed-loop
+simulation per individual with the existing :class:`~multifinger.simulation.Simulator`
+and scores each with :func:`score_run`, which is :func:`~multifinger.tuning.fitness.score_series`
+on one run. A batched lockstep simulator may replace the loop as long as it
+returns the same numbers (``tests/test_tuning.py`` holds the two equal).
+
+Tuning runs are noise-free: a scenario's ``noise`` section is ignored (the
+GA compares gains on the same clean plant, as the paper's GA does).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pickle
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from multifinger.control import (
+    IMPEDANCE_GAIN_NAMES,
+    NO_IMPEDANCE,
+    ImpedanceGains,
+    check_impedance_gains,
+)
+from multifinger.exceptions import (
+    ModelError,
+    ShapeError,
+    SimulationDivergedError,
+    SpecError,
+    UnstableGainsError,
+)
+from multifinger.scenarios import Scenario
+from multifinger.simulation import BatchSimulator, SimulationResult
+from multifinger.tuning.fitness import (
+    FitnessWeights,
+    divergence_penalty,
+    score_series,
+    unstable_penalty,
+)
+
+GainsLike = ImpedanceGains | Mapping[str, float] | Sequence[float] | np.ndarray
+
+
+@dataclass(frozen=True)
+class TuningTarget:
+    """What the fitness looks at in a scenario: one fingertip and its finger.
+
+    Attributes:
+        tip: Fingertip frame name (the scenario's first fingertip target).
+        tip_index: Its index in the hand's fingertips.
+        finger_slice: Its finger's joints in q (the error signals j = 1..3).
+        q0: Start angles (n,) [rad].
+        q_goal: Goal angles (n,) [rad] (the reference's final value).
+        contact_stiffness: k_e [N/m] of eq. (74) (0 without contact).
+    """
+
+    tip: str
+    tip_index: int
+    finger_slice: slice
+    q0: np.ndarray
+    q_goal: np.ndarray
+    contact_stiffness: float
+
+
+def tuning_target(scenario: Scenario) -> TuningTarget:
+    """The fingertip, finger, start and goal the fitness of ``scenario`` uses.
+
+    Raises:
+        SpecError: If the scenario has no fingertip reference (``type = "tip"``).
+    """
+    ref = scenario.reference
+    if getattr(ref, "type", None) != "tip":
+        raise SpecError(
+            "reference.type",
+            getattr(ref, "type", ref),
+            'gain tuning needs a fingertip reference (type = "tip"): eq. (75) scores '
+            "a fingertip's approach to its target",
+        )
+    sim, q0 = dataclasses.replace(scenario, impedance=NO_IMPEDANCE).build()
+    tip = ref.targets[0].tip  # type: ignore[union-attr]
+    index = sim.plant.tip_frames.index(tip)
+    final = getattr(sim.reference, "final", None)  # Step and PointToPoint
+    goal = np.array(final if final is not None else sim.reference.sample(np.array([1e9]))[0][0])
+    contact = sim.contact
+    return TuningTarget(
+        tip=tip,
+        tip_index=index,
+        finger_slice=sim.plant.finger_slices[index],
+        q0=np.array(q0, dtype=float),
+        q_goal=goal.astype(float),
+        contact_stiffness=contact.stiffness_scale if contact is not None else 0.0,
+    )
+
+
+def gains_vector(gains: GainsLike) -> np.ndarray:
+    """Gains as a (4,) array in :data:`IMPEDANCE_GAIN_NAMES` order."""
+    if isinstance(gains, ImpedanceGains):
+        return np.array([getattr(gains, n) for n in IMPEDANCE_GAIN_NAMES])
+    if isinstance(gains, Mapping):
+        return np.array([float(gains[n]) for n in IMPEDANCE_GAIN_NAMES])
+    arr = np.asarray(gains, dtype=float)
+    if arr.shape != (len(IMPEDANCE_GAIN_NAMES),):
+        raise ShapeError("gains", arr.shape, (len(IMPEDANCE_GAIN_NAMES),))
+    return arr
+
+
+def stability_deficit(gains: np.ndarray, stiffness: float) -> float:
+    """How far gains (kf1, kf2, kp, kv) miss eq. (74)'s conditions (0 when they hold)."""
+    kf1, kf2, kp, kv = (float(x) for x in gains)
+    negative = sum(max(0.0, -g) for g in (kf1, kf2, kp, kv))
+    bound = 2 * kp + 2 * kp * kf1 * stiffness + 2 * kv * kf2 * stiffness + 2 * stiffness
+    return negative + max(0.0, -kv) + max(0.0, -bound)
+
+
+def score_run(
+    result: SimulationResult,
+    gains: GainsLike,
+    scenario: Scenario,
+    weights: FitnessWeights | None = None,
+    *,
+    target: TuningTarget | None = None,
+) -> float:
+    """Eq. (75) of one finished run, from the result's arrays only.
+
+    Args:
+        result: The run.
+        gains: Its impedance gains (K_F1, K_F2 enter ΔX_D and ΔẊ_D).
+        scenario: The scenario it ran (fixes the tuned fingertip and goal).
+        weights: Eq. (75)'s weights (default the paper's).
+        target: :func:`tuning_target` of ``scenario``, if already computed.
+    """
+    tg = target if target is not None else tuning_target(scenario)
+    g = gains_vector(gains)
+    i = tg.tip_index
+    force = result.measured_force[:, i]
+    d_x = result.tip_ref[:, i] - result.tip_positions[:, i] - g[0] * force
+    d_v = result.tip_vel_ref[:, i] - result.tip_velocities[:, i] - g[1] * force
+    return float(
+        score_series(
+            result.t,
+            result.q[None],
+            tg.q0,
+            tg.q_goal,
+            tg.finger_slice,
+            d_x[None],
+            d_v[None],
+            np.zeros(1, dtype=bool),
+            weights,
+        )[0]
+    )
+
+
+def _inadmissible_penalty(
+    scenario: Scenario, gains: np.ndarray, target: TuningTarget
+) -> float | None:
+    """The penalty of gains that may not be simulated (eq. 74, invalid values), else None."""
+    try:
+        imp = ImpedanceGains(*(float(x) for x in gains))
+        check_impedance_gains(imp, target.contact_stiffness)
+    except UnstableGainsError:
+        return unstable_penalty(stability_deficit(gains, target.contact_stiffness))
+    except SpecError:
+        if all(np.isfinite(gains)) and all(gains >= 0):
+            raise  # not the gains' fault
+        return unstable_penalty(stability_deficit(np.nan_to_num(gains, nan=-1e300), 0.0))
+    return None
+
+
+def evaluate_one(
+    scenario: Scenario,
+    gains: np.ndarray,
+    weights: FitnessWeights | None = None,
+    *,
+    target: TuningTarget | None = None,
+) -> tuple[float, int]:
+    """Simulate and score one individual with the single-run simulator.
+
+    Returns ``(fitness, simulated control steps)``. Unstable gains (eq. 74)
+    score :func:`~multifinger.tuning.fitness.unstable_penalty` without
+    simulating; a diverging run scores
+    :func:`~multifinger.tuning.fitness.divergence_penalty` at its divergence time.
+    """
+    tg = target if target is not None else tuning_target(scenario)
+    g = np.asarray(gains, dtype=float)
+    penalty = _inadmissible_penalty(scenario, g, tg)
+    if penalty is not None:
+        return penalty, 0
+    imp = ImpedanceGains(*(float(x) for x in g))
+    sim, q0 = dataclasses.replace(scenario, impedance=imp, noise=None).build()
+    try:
+        result = sim.run(scenario.duration, q0)
+    except SimulationDivergedError as e:
+        fitness = divergence_penalty(min(e.time, scenario.duration), scenario.duration)
+        return float(fitness), int(e.step)
+    return score_run(result, g, scenario, weights, target=tg), len(result.t)
+
+
+#: Per-process cache: scenario (pickled) -> (tuning target, lockstep simulator and q0).
+#: A GA calls the evaluator once per generation and worker with the same scenario.
+_CACHE: dict[bytes, tuple[TuningTarget, tuple[BatchSimulator, np.ndarray] | None]] = {}
+_CACHE_SIZE = 8
+
+
+def _prepared(
+    scenario: Scenario, batched: bool
+) -> tuple[TuningTarget, tuple[BatchSimulator, np.ndarray] | None]:
+    """The tuning target and lockstep simulator of a scenario, built once per process."""
+    key = pickle.dumps((scenario, batched))
+    if key not in _CACHE:
+        if len(_CACHE) >= _CACHE_SIZE:
+            _CACHE.pop(next(iter(_CACHE)))
+        _CACHE[key] = (tuning_target(scenario), batch_simulator(scenario) if batched else None)
+    return _CACHE[key]
+
+
+def batch_simulator(scenario: Scenario) -> tuple[BatchSimulator, np.ndarray] | None:
+    """The lockstep simulator of a scenario, or None where it does not apply.
+
+    It applies to generated hands (planar fingers) with the controller's model
+    equal to the plant (no mismatch) and one plant step per control period.
+    """
+    sim, q0 = dataclasses.replace(scenario, impedance=NO_IMPEDANCE, noise=None).build()
+    if sim.controller.model is not sim.plant or sim.substeps != 1:
+        return None
+    try:
+        batch = BatchSimulator(
+            sim.plant,
+            sim.controller.joint_gains,
+            sim.reference,
+            sim.contact,
+            dt=sim.dt,
+            compensate_contact=sim.controller.joint.compensate_contact,
+            velocity_limit=sim.velocity_limit,
+        )
+    except ModelError:
+        return None
+    return batch, q0
+
+
+def evaluate_population(
+    scenario: Scenario,
+    gains: np.ndarray,
+    weights: FitnessWeights | None = None,
+    *,
+    batched: bool = True,
+) -> tuple[np.ndarray, int]:
+    """Fitness of P individuals and the simulated control steps they took.
+
+    The admissible individuals run in lockstep on the
+    :class:`~multifinger.simulation.BatchSimulator` (same numbers as one
+    :func:`evaluate_one` each; ``tests/test_tuning.py`` holds them equal);
+    scenarios it does not cover fall back to the single-run loop.
+
+    Args:
+        scenario: The scenario (its duration, reference, contact; its
+            impedance gains are replaced by each individual's).
+        gains: (P, 4) gains in :data:`~multifinger.control.IMPEDANCE_GAIN_NAMES`
+            order (kf1, kf2, kp, kv).
+        weights: Eq. (75)'s weights (default the paper's).
+        batched: Use the lockstep simulator where it applies.
+
+    Returns:
+        ``(fitness (P,), sim_steps)``: one score per row, in row order, and
+        the total number of control periods simulated (a diverged run counts
+        up to its first bad step, an unstable one 0).
+    """
+    g = np.asarray(gains, dtype=float)
+    if g.ndim != 2 or g.shape[1] != len(IMPEDANCE_GAIN_NAMES):
+        raise ShapeError("gains", g.shape, (-1, len(IMPEDANCE_GAIN_NAMES)))
+    target, lockstep = _prepared(scenario, batched)
+    fitness = np.empty(len(g))
+    steps = 0
+    admissible = []
+    for i, row in enumerate(g):
+        penalty = _inadmissible_penalty(scenario, row, target)
+        if penalty is None:
+            admissible.append(i)
+        else:
+            fitness[i] = penalty
+    if lockstep is None or not admissible:
+        for i in admissible:
+            fitness[i], n = evaluate_one(scenario, g[i], weights, target=target)
+            steps += n
+        return fitness, steps
+    batch, q0 = lockstep
+    rows = g[admissible]
+    res = batch.run(rows, scenario.duration, q0)
+    tip = target.tip_index
+    force = res.measured_force[:, :, tip]
+    d_x = res.tip_ref[None, :, tip] - res.tip_positions[:, :, tip] - rows[:, 0, None, None] * force
+    d_v = (
+        res.tip_vel_ref[None, :, tip]
+        - res.tip_velocities[:, :, tip]
+        - rows[:, 1, None, None] * force
+    )
+    scores = score_series(
+        res.t,
+        res.q,
+        target.q0,
+        target.q_goal,
+        target.finger_slice,
+        d_x,
+        d_v,
+        res.diverged,
+        weights,
+    )
+    dt = res.t[1] - res.t[0] if len(res.t) > 1 else 0.0
+    for j, i in enumerate(admissible):
+        if res.diverged[j]:
+            step = int(res.diverged_step[j])
+            time = float(res.t[step]) if step < len(res.t) else float(res.t[-1] + dt)
+            fitness[i] = divergence_penalty(min(time, scenario.duration), scenario.duration)
+            steps += step
+        else:
+            fitness[i] = scores[j]
+            steps += res.steps
+    return fitness, steps
+
+
+__all__ = [
+    "TuningTarget",
+    "batch_simulator",
+    "evaluate_one",
+    "evaluate_population",
+    "gains_vector",
+    "score_run",
+    "stability_deficit",
+    "tuning_target",
+]

@@ -1,0 +1,314 @@
+r"""The GA's fitness, eq. (75) of Section 3.3, with every quantity defined.
+
+.. math::
+    \mathrm{Error}_{tracking} = w_X \overline{|\Delta X_D|}
+        + w_{\dot X} \overline{|\Delta\dot X_D|}
+        + \sum_{j=1}^{3} \left(w_r t_{r_j} + w_s t_{s_j} + w_o d_{o_j}\right)
+
+with the paper's weights :math:`w_X = w_{\dot X} = 0.05`,
+:math:`w_r = w_s = w_o = 0.1`. The paper names the quantities but defines none
+of them; ``docs/tuning.md`` gives the definitions this module implements:
+
+* :math:`\Delta X_D = X_D - X - K_{F1} F` and
+  :math:`\Delta\dot X_D = \dot X_D - \dot X - K_{F2} F` (eq. 56) of the tuned
+  fingertip, with :math:`F` the *measured* force; their terms are the time
+  averages (arithmetic mean over the uniformly spaced samples) of the
+  Euclidean norm, in **mm** and **mm/s**.
+* The "error signals" j are the joints of the tuned finger; each is scored on
+  its response :math:`q_j(t)` from its start :math:`q_{0,j}` to its goal
+  :math:`q^*_j`: 10-90 % rise time and 2 % settling time [s] (as
+  :mod:`multifinger.metrics.step_response` defines them), overshoot [%]. A
+  level never reached, or a signal still outside the band at the last
+  sample, scores the run duration :math:`T = t_{K-1} - t_0`.
+* A joint with no step (:math:`|q^*_j - q_{0,j}| \le` :data:`HOLD_TOLERANCE`,
+  e.g. Test 2's DIP joint, whose goal is its start angle) must *hold*: its
+  scale is the finger's largest joint step :math:`S`; its rise time is 0,
+  its overshoot :math:`100 \max_k |q_j - q^*_j| / S` and its settling time
+  the time after which :math:`|q_j - q^*_j| \le 0.02 S` holds.
+* Runs that diverge or whose gains break eq. (74) score a finite penalty
+  (:func:`divergence_penalty`, :func:`unstable_penalty`) above every
+  ordinary score the GA meets in practice, never NaN and never an exception.
+
+:func:`score_series` scores P runs at once from their arrays; it is what the
+serial evaluator uses (with P = 1) and what a batched simulator can call
+directly. Each row is reduced on its own, so a run's score does not depend
+on which batch it was scored in.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from multifinger.exceptions import SpecError
+from multifinger.metrics.step_response import (
+    DEFAULT_RISE_HIGH,
+    DEFAULT_RISE_LOW,
+    DEFAULT_SETTLING_BAND,
+)
+
+#: Base of the penalties [fitness units]; every penalty is >= this.
+PENALTY = 1.0e4
+#: A joint whose goal is within this of its start [rad] is a "hold" joint.
+HOLD_TOLERANCE = 1.0e-9
+
+
+@dataclass(frozen=True)
+class FitnessWeights:
+    r"""Weights of eq. (75) (the paper's values by default).
+
+    Args:
+        position: :math:`w_X`, per mm of mean :math:`|\Delta X_D|`.
+        velocity: :math:`w_{\dot X}`, per mm/s of mean :math:`|\Delta\dot X_D|`.
+        rise: :math:`w_r`, per second of each joint's rise time.
+        settling: :math:`w_s`, per second of each joint's settling time.
+        overshoot: :math:`w_o`, per percent of each joint's overshoot.
+    """
+
+    position: float = 0.05
+    velocity: float = 0.05
+    rise: float = 0.1
+    settling: float = 0.1
+    overshoot: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name, value in asdict(self).items():
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+                or value < 0
+            ):
+                raise SpecError(f"weights.{name}", value, "must be a finite number >= 0")
+            object.__setattr__(self, name, float(value))
+
+    def as_dict(self) -> dict[str, float]:
+        """Weight name -> value."""
+        return asdict(self)
+
+
+def divergence_penalty(time: np.ndarray | float, duration: float) -> np.ndarray | float:
+    """Penalty of a run that diverged at ``time`` [s]: ``PENALTY * (2 - time / duration)``.
+
+    In [PENALTY, 2 PENALTY]: the earlier the divergence, the worse. An unknown
+    time (NaN) counts as divergence at the start (2 PENALTY).
+    """
+    time = np.asarray(time, dtype=float)
+    if duration > 0:
+        frac = np.clip(np.nan_to_num(time / duration, nan=0.0), 0.0, 1.0)
+    else:
+        frac = np.zeros_like(time)
+    out = PENALTY * (2.0 - frac)
+    return float(out) if out.ndim == 0 else out
+
+
+def unstable_penalty(deficit: float = 0.0) -> float:
+    """Penalty of gains that violate eq. (74): ``3 PENALTY + min(deficit, PENALTY)``.
+
+    ``deficit`` >= 0 is how far the violated condition misses (0 for
+    :math:`K'_V = 0`, the only violation the non-negative bounds allow).
+    """
+    d = float(deficit) if math.isfinite(deficit) else PENALTY
+    return 3.0 * PENALTY + min(max(d, 0.0), PENALTY)
+
+
+def _first_crossing(t: np.ndarray, p: np.ndarray, level: float) -> np.ndarray:
+    """First time the piecewise-linear ``p`` (R, K) reaches ``level``; inf if never."""
+    hits = p >= level
+    k = hits.argmax(axis=1)
+    rows = np.arange(p.shape[0])
+    km1 = np.maximum(k - 1, 0)
+    p0, p1 = p[rows, km1], p[rows, k]
+    fraction = (level - p0) / (p1 - p0)
+    out = t[km1] + fraction * (t[k] - t[km1])
+    out = np.where(k == 0, t[0], out)
+    return np.where(hits.any(axis=1), out, np.inf)
+
+
+def _settling(t: np.ndarray, y: np.ndarray, final: np.ndarray, tol: np.ndarray) -> np.ndarray:
+    """Settling time from t[0] of rows ``y`` (R, K) into ``final ± tol``; inf if unsettled."""
+    outside = np.abs(y - final[:, None]) > tol[:, None]
+    n = y.shape[1]
+    any_out = outside.any(axis=1)
+    j = n - 1 - outside[:, ::-1].argmax(axis=1)
+    rows = np.arange(y.shape[0])
+    j1 = np.minimum(j + 1, n - 1)
+    yj, yj1 = y[rows, j], y[rows, j1]
+    edge = final + np.copysign(tol, yj - final)
+    fraction = (yj - edge) / (yj - yj1)
+    out = t[j] + fraction * (t[j1] - t[j]) - t[0]
+    out = np.where(j == n - 1, np.inf, out)
+    return np.where(any_out, out, 0.0)
+
+
+def joint_terms(
+    t: np.ndarray, y: np.ndarray, start: np.ndarray, goal: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rise time, settling time [s] and overshoot [%] of each joint response.
+
+    Args:
+        t: Sample times (K,) [s].
+        y: Joint responses (P, K, m) [rad].
+        start: Start angles (m,) [rad].
+        goal: Goal angles (m,) [rad].
+
+    Returns:
+        Three (P, m) arrays; a never reached level or an unsettled signal
+        scores the duration ``t[-1] - t[0]`` (see the module docstring).
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return _joint_terms(t, y, start, goal)
+
+
+def _joint_terms(
+    t: np.ndarray, y: np.ndarray, start: np.ndarray, goal: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    p_runs, k, m = y.shape
+    duration = float(t[-1] - t[0])
+    step = goal - start
+    moving = np.abs(step) > HOLD_TOLERANCE
+    scale = float(np.max(np.abs(step))) if moving.any() else 0.0
+    if scale == 0.0:
+        raise SpecError("goal", goal.tolist(), "must differ from the start in some joint")
+    # rows = (run, joint) pairs, one signal each
+    rows = np.ascontiguousarray(y.transpose(0, 2, 1)).reshape(p_runs * m, k)
+    start_r, goal_r = np.tile(start, p_runs), np.tile(goal, p_runs)
+    step_r, moving_r = np.tile(step, p_runs), np.tile(moving, p_runs)
+    size_r = np.where(moving_r, np.abs(step_r), scale)
+    # rise (moving joints): progress from start to goal
+    progress = (rows - start_r[:, None]) / np.where(moving_r, step_r, 1.0)[:, None]
+    t_low = _first_crossing(t, progress, DEFAULT_RISE_LOW)
+    t_high = _first_crossing(t, progress, DEFAULT_RISE_HIGH)
+    rise = np.where(np.isinf(t_high), np.inf, t_high - t_low)
+    rise = np.where(moving_r, rise, 0.0)
+    settle = _settling(t, rows, goal_r, DEFAULT_SETTLING_BAND * size_r)
+    # overshoot: past the goal in the step direction (moving), either way (hold)
+    excess = (rows - goal_r[:, None]) * np.where(moving_r, np.sign(step_r), 1.0)[:, None]
+    peak = np.where(moving_r, excess.max(axis=1), np.abs(excess).max(axis=1))
+    over = 100.0 * np.maximum(peak, 0.0) / size_r
+    rise = np.where(np.isfinite(rise), rise, duration)
+    settle = np.where(np.isfinite(settle), settle, duration)
+    shape = (p_runs, m)
+    return rise.reshape(shape), settle.reshape(shape), over.reshape(shape)
+
+
+def _row_norm_mean(a: np.ndarray) -> np.ndarray:
+    """Mean over K of the Euclidean norm of (P, K, 3) rows, one row at a time."""
+    return np.array([np.mean(np.sqrt(np.sum(row * row, axis=1))) for row in a])
+
+
+def score_series(
+    t: np.ndarray,
+    q: np.ndarray,
+    q0: np.ndarray,
+    q_goal: np.ndarray,
+    finger_slice: slice,
+    dX: np.ndarray,
+    dXdot: np.ndarray,
+    diverged: np.ndarray,
+    weights: FitnessWeights | None = None,
+    *,
+    diverged_at: np.ndarray | None = None,
+) -> np.ndarray:
+    r"""Eq. (75) of P runs from their time series.
+
+    Args:
+        t: Sample times (K,) [s], uniformly spaced.
+        q: Joint positions (P, K, n) [rad].
+        q0: Start angles (n,) [rad].
+        q_goal: Goal angles (n,) [rad] (the reference's final value).
+        finger_slice: The tuned finger's joints in ``q`` (its 3 error signals).
+        dX: :math:`\Delta X_D` of the tuned fingertip (P, K, 3) [m].
+        dXdot: :math:`\Delta\dot X_D` (P, K, 3) [m/s].
+        diverged: (P,) True for runs that diverged; their arrays are ignored.
+        weights: Eq. (75)'s weights (default the paper's).
+        diverged_at: Optional (P,) divergence times [s] for the penalty
+            (unknown: the run counts as diverged at t[0]).
+
+    Returns:
+        (P,) fitness; diverged or non-finite rows get
+        :func:`divergence_penalty` (a row with non-finite samples diverged at
+        its first such sample).
+    """
+    w = weights if weights is not None else FitnessWeights()
+    t = np.asarray(t, dtype=float)
+    q = np.asarray(q, dtype=float)
+    d_x = np.asarray(dX, dtype=float)
+    d_v = np.asarray(dXdot, dtype=float)
+    p_runs = q.shape[0]
+    bad = np.array(diverged, dtype=bool).reshape(p_runs).copy()
+    when = (
+        np.full(p_runs, np.nan)
+        if diverged_at is None
+        else np.array(diverged_at, dtype=float).reshape(p_runs)
+    )
+    finite_k = np.isfinite(q).all(axis=2) & np.isfinite(d_x).all(axis=2) & np.isfinite(d_v).all(2)
+    nonfinite = ~finite_k.all(axis=1) & ~bad
+    if nonfinite.any():
+        first = (~finite_k[nonfinite]).argmax(axis=1)
+        when[nonfinite] = t[first]
+        bad |= nonfinite
+    duration = float(t[-1] - t[0])
+    out = np.empty(p_runs)
+    if bad.any():
+        out[bad] = divergence_penalty(when[bad], duration)
+    good = ~bad
+    if good.any():
+        qf = q[good][:, :, finger_slice]
+        start = np.asarray(q0, float)[finger_slice]
+        goal = np.asarray(q_goal, float)[finger_slice]
+        rise, settle, over = joint_terms(t, qf, start, goal)
+        pos = _row_norm_mean(d_x[good] * 1e3)
+        vel = _row_norm_mean(d_v[good] * 1e3)
+        out[good] = (
+            w.position * pos
+            + w.velocity * vel
+            + w.rise * rise.sum(axis=1)
+            + w.settling * settle.sum(axis=1)
+            + w.overshoot * over.sum(axis=1)
+        )
+    return out
+
+
+def fitness_terms(
+    t: np.ndarray,
+    q: np.ndarray,
+    q0: np.ndarray,
+    q_goal: np.ndarray,
+    finger_slice: slice,
+    dX: np.ndarray,
+    dXdot: np.ndarray,
+) -> dict[str, object]:
+    """The unweighted terms of eq. (75) for one run (K, n) / (K, 3), for reports.
+
+    Returns:
+        ``position_mm`` and ``velocity_mm_s`` (time-averaged norms), and per
+        joint of the finger ``rise_s``, ``settling_s``, ``overshoot_pct``.
+    """
+    rise, settle, over = joint_terms(
+        np.asarray(t, float),
+        np.asarray(q, float)[None][:, :, finger_slice],
+        np.asarray(q0, float)[finger_slice],
+        np.asarray(q_goal, float)[finger_slice],
+    )
+    return {
+        "position_mm": float(_row_norm_mean(np.asarray(dX, float)[None] * 1e3)[0]),
+        "velocity_mm_s": float(_row_norm_mean(np.asarray(dXdot, float)[None] * 1e3)[0]),
+        "rise_s": rise[0].tolist(),
+        "settling_s": settle[0].tolist(),
+        "overshoot_pct": over[0].tolist(),
+    }
+
+
+__all__ = [
+    "HOLD_TOLERANCE",
+    "PENALTY",
+    "FitnessWeights",
+    "divergence_penalty",
+    "fitness_terms",
+    "joint_terms",
+    "score_series",
+    "unstable_penalty",
+]

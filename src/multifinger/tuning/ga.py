@@ -1,0 +1,509 @@
+"""Tune the impedance gains with pymoo's genetic algorithm (Section 3.3).
+
+:func:`tune` runs pymoo's single-objective :class:`~pymoo.algorithms.soo.nonconvex.ga.GA`
+on a whole-population :class:`GainProblem`: every generation's population is
+handed to a runner (this process, local processes, or a Dask cluster) that
+calls :func:`~multifinger.tuning.evaluate.evaluate_population`. The run is
+seeded (pymoo keeps its random generator in the algorithm) and checkpointed
+with dill after every generation, so an interrupted run resumed from its
+checkpoint ends with exactly the result of an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pymoo.core.problem import Problem
+
+from multifinger.control import (
+    IMPEDANCE_GAIN_NAMES,
+    NO_IMPEDANCE,
+    PAPER_IMPEDANCE_GAINS,
+    ImpedanceGains,
+)
+from multifinger.exceptions import MultifingerError, SpecError
+from multifinger.scenarios import Scenario
+from multifinger.scenarios import scenario as load_named_scenario
+from multifinger.tuning.fitness import PENALTY, FitnessWeights
+from multifinger.tuning.runners import Runner, SerialRunner, make_runner
+from multifinger.tuning.space import GainSpace, gains_dict
+
+#: The paper's GA settings (Section 3.3).
+PAPER_GENERATIONS = 80
+PAPER_POPULATION = 30
+#: File name of the checkpoint inside the checkpoint folder.
+CHECKPOINT_NAME = "tuning.ckpt"
+CHECKPOINT_FORMAT = "multifinger-tuning-checkpoint/1"
+#: Gains scored beside the GA's result in every report ("untuned" references).
+REFERENCE_GAINS: dict[str, ImpedanceGains] = {
+    "paper": PAPER_IMPEDANCE_GAINS,
+    "all_ones": ImpedanceGains(kf1=1.0, kf2=1.0, kp=1.0, kv=1.0),
+    "off": NO_IMPEDANCE,
+}
+
+
+class TuningError(MultifingerError):
+    """A tuning checkpoint cannot be read or does not match the run asked for."""
+
+
+class TuningInterrupted(MultifingerError):
+    """The run was interrupted; its last completed generation is checkpointed."""
+
+
+class GainProblem(Problem):
+    """Whole-population pymoo problem: X (P, n_var) -> F (P, 1) through a runner.
+
+    It also keeps the run's bookkeeping (every individual, the per-generation
+    history, counters), so that one dill pickle of the algorithm holds it all.
+    The runner is dropped when pickled and re-attached by :func:`tune`.
+    """
+
+    def __init__(
+        self, scenario: Scenario, space: GainSpace, weights: FitnessWeights, runner: Runner
+    ) -> None:
+        super().__init__(
+            n_var=space.n_var,
+            n_obj=1,
+            xl=np.array(space.lower, dtype=float),
+            xu=np.array(space.upper, dtype=float),
+        )
+        self.scenario = scenario
+        self.space = space
+        self.weights = weights
+        self.runner: Runner | None = runner
+        self.generation = 0  # the generation being evaluated (1-based)
+        self.individuals: list[dict[str, Any]] = []
+        self.history: list[dict[str, Any]] = []
+        self.evaluations = 0
+        self.sim_steps = 0
+        self.wall_s = 0.0
+
+    def _evaluate(self, x: np.ndarray, out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
+        if self.runner is None:
+            raise TuningError("the problem has no runner (attach one after loading a checkpoint)")
+        gains = self.space.full(x)
+        fitness, steps = self.runner.evaluate(self.scenario, gains, self.weights)
+        fitness = np.asarray(fitness, dtype=float).reshape(len(gains))
+        out["F"] = fitness[:, None]
+        self.evaluations += len(gains)
+        self.sim_steps += int(steps)
+        for row, f in zip(gains, fitness):
+            self.individuals.append(
+                {"generation": self.generation, "gains": gains_dict(row), "fitness": float(f)}
+            )
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(super().__getstate__())
+        state["runner"] = None  # pools and clients cannot be pickled
+        return state
+
+
+@dataclass
+class TuningResult:
+    """The outcome of :func:`tune` (JSON via :meth:`to_dict`).
+
+    Attributes:
+        scenario: Scenario name.
+        duration: Simulated time per evaluation [s].
+        space: Tuned gains with bounds, and the fixed ones.
+        generations: Generations run (pymoo counts the initial population as 1).
+        population: Population size.
+        seed: Random seed.
+        weights: Eq. (75)'s weights.
+        best_gains: All four gains of the best individual.
+        best_fitness: Its fitness.
+        history: Per generation: ``generation``, ``evaluations`` (cumulative),
+            ``best`` (best so far) and ``mean`` (mean over the surviving population).
+        individuals: Every evaluated individual: ``generation``, ``gains``, ``fitness``.
+        reference_fitness: Fitness of the scenario's own gains and of
+            :data:`REFERENCE_GAINS` (evaluated once, not counted below).
+        evaluations: GA evaluations.
+        sim_steps_total: Control periods simulated over those evaluations.
+        wall_s: Wall time of the GA over all sessions (resumes add up) [s].
+        runner: How the last session evaluated.
+    """
+
+    scenario: str
+    duration: float
+    space: dict[str, Any]
+    generations: int
+    population: int
+    seed: int
+    weights: dict[str, float]
+    best_gains: dict[str, float]
+    best_fitness: float
+    history: list[dict[str, Any]]
+    individuals: list[dict[str, Any]]
+    reference_fitness: dict[str, dict[str, Any]]
+    evaluations: int
+    sim_steps_total: int
+    wall_s: float
+    runner: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (``penalty`` documents the penalty base)."""
+        d = dataclasses.asdict(self)
+        d["penalty"] = PENALTY
+        d["evaluations_per_s"] = self.evaluations / self.wall_s if self.wall_s > 0 else None
+        return d
+
+    def write_json(self, path: str | Path) -> Path:
+        """Write :meth:`to_dict` as JSON."""
+        p = Path(path)
+        p.write_text(json.dumps(self.to_dict(), indent=1) + "\n", encoding="utf-8")
+        return p
+
+    def plot(self, path: str | Path) -> Path:
+        """Convergence plot (best and mean fitness per generation), PNG."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        gen = [h["generation"] for h in self.history]
+        fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=110)
+        ax.semilogy(gen, [h["best"] for h in self.history], "o-", ms=3, label="best")
+        ax.semilogy(gen, [h["mean"] for h in self.history], "s--", ms=3, label="population mean")
+        labels: dict[float, list[str]] = {}
+        for name, ref in self.reference_fitness.items():
+            labels.setdefault(ref["fitness"], []).append(name)
+        for k, (value, names) in enumerate(sorted(labels.items())):
+            color = f"C{k + 2}"
+            ax.axhline(value, lw=0.9, ls=":", color=color)
+            ax.annotate(
+                f"{' = '.join(names)} gains: {value:.4g}",
+                (gen[-1] if gen else 1, value),
+                ha="right",
+                va="bottom",
+                fontsize=8,
+                color=color,
+            )
+        ax.set_xlabel("generation")
+        ax.set_ylabel("fitness, eq. (75)")
+        ax.set_title(f"GA on {self.scenario}: population {self.population}, seed {self.seed}")
+        ax.grid(True, which="both", lw=0.3)
+        ax.legend()
+        fig.tight_layout()
+        p = Path(path)
+        fig.savefig(p)
+        plt.close(fig)
+        return p
+
+    def write(self, out: str | Path) -> tuple[Path, Path]:
+        """Write ``tuning.json`` and ``convergence.png`` into folder ``out``."""
+        folder = Path(out)
+        folder.mkdir(parents=True, exist_ok=True)
+        return self.write_json(folder / "tuning.json"), self.plot(folder / "convergence.png")
+
+
+def _count(value: Any, name: str, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise SpecError(name, value, f"must be an integer >= {low}")
+    return int(value)
+
+
+def resolve_scenario(sc: Scenario | str | Path, duration: float | None = None) -> Scenario:
+    """A scenario by name, path or object, with its duration optionally overridden.
+
+    Raises:
+        SpecError: For an unknown scenario (from :func:`multifinger.scenarios.scenario`)
+            or a duration that is not a positive finite number.
+    """
+    out = sc if isinstance(sc, Scenario) else load_named_scenario(sc)
+    if duration is not None:
+        if (
+            isinstance(duration, bool)
+            or not isinstance(duration, (int, float))
+            or not math.isfinite(duration)
+            or duration <= 0
+        ):
+            raise SpecError("duration", duration, "must be a positive finite number [s]")
+        out = dataclasses.replace(out, duration=float(duration))
+    return out
+
+
+def _write_atomic(path: Path, blob: bytes) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        f.write(blob)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _config(
+    sc: Scenario, space: GainSpace, population: int, seed: int, weights: FitnessWeights
+) -> dict[str, Any]:
+    return {
+        "scenario": sc,
+        "space": space,
+        "population": population,
+        "seed": seed,
+        "weights": weights,
+    }
+
+
+def _load_checkpoint(path: Path) -> dict[str, Any]:
+    import dill
+
+    try:
+        with open(path, "rb") as f:
+            state = dill.load(f)
+    except FileNotFoundError:
+        raise TuningError(
+            f"{path}: no checkpoint to resume; run without --resume to start a new tuning"
+        ) from None
+    except Exception as e:  # a truncated or foreign file
+        raise TuningError(f"{path}: not a readable tuning checkpoint ({e})") from None
+    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+        raise TuningError(f"{path}: not a multifinger tuning checkpoint")
+    return state
+
+
+def _check_same(saved: dict[str, Any], wanted: dict[str, Any], path: Path) -> None:
+    for key, value in wanted.items():
+        old = saved[key]
+        if old != value:
+            show_old = f"{old.name} ({old.duration:g} s)" if isinstance(old, Scenario) else old
+            show_new = (
+                f"{value.name} ({value.duration:g} s)" if isinstance(value, Scenario) else value
+            )
+            if show_old == show_new:
+                show_old, show_new = "<another scenario>", "<this scenario>"
+            raise SpecError(
+                key,
+                show_new,
+                f"the checkpoint {path} was written with {key} = {show_old}; resume with the "
+                "same settings, or use another --checkpoint folder",
+            )
+
+
+def reference_fitness(
+    sc: Scenario, weights: FitnessWeights, runner: Runner | None = None
+) -> dict[str, dict[str, Any]]:
+    """Fitness of the scenario's own gains and of :data:`REFERENCE_GAINS`."""
+    named = {"scenario": sc.impedance, **REFERENCE_GAINS}
+    rows = np.array([[getattr(g, n) for n in IMPEDANCE_GAIN_NAMES] for g in named.values()])
+    fitness, _ = (runner or SerialRunner()).evaluate(sc, rows, weights)
+    return {
+        name: {"gains": gains_dict(row), "fitness": float(f)}
+        for name, row, f in zip(named, rows, fitness)
+    }
+
+
+def tune(
+    scenario: Scenario | str | Path = "paper-test2",
+    *,
+    gains: Iterable[str] | None = None,
+    bounds: Mapping[str, Any] | None = None,
+    generations: int = PAPER_GENERATIONS,
+    population: int = PAPER_POPULATION,
+    seed: int = 0,
+    weights: FitnessWeights | None = None,
+    duration: float | None = None,
+    workers: int = 1,
+    scheduler: Any = None,
+    runner: Runner | None = None,
+    checkpoint: str | Path | None = None,
+    resume: bool = False,
+    progress: bool = False,
+) -> TuningResult:
+    """Tune impedance gains with pymoo's GA (the paper's Section 3.3).
+
+    Args:
+        scenario: Scenario object, built-in name or TOML path (default Test 2).
+        gains: Gain names to tune (default all four, ``kf1, kf2, kp, kv``);
+            the others stay at the scenario's values.
+        bounds: Name -> (low, high) overriding the defaults (all [0, 50]).
+        generations: Generations, >= 1 (pymoo counts the random initial
+            population as generation 1; the paper: 80).
+        population: Population size, >= 2 (the paper: 30).
+        seed: Random seed, >= 0: the same seed gives the same run.
+        weights: Eq. (75)'s weights (default the paper's).
+        duration: Override the scenario's simulated time [s].
+        workers: Local processes (> 1: a process pool), or with ``scheduler``
+            the chunks per generation.
+        scheduler: Dask scheduler address (``tcp://host:port``) or a client.
+        runner: An explicit runner (overrides ``workers`` and ``scheduler``;
+            not closed here).
+        checkpoint: Folder for ``tuning.ckpt`` (written after every
+            generation and on KeyboardInterrupt); None: no checkpoint.
+        resume: Continue the checkpoint in ``checkpoint`` (same scenario,
+            gains, bounds, population, seed and weights; ``generations`` may
+            grow).
+        progress: Show a tqdm bar on stderr (generation, best, evaluations/s).
+
+    Returns:
+        The :class:`TuningResult`.
+
+    Raises:
+        SpecError: Bad gain names, bounds, counts, duration, unknown scenario,
+            or a checkpoint written for other settings.
+        TuningError: A missing (with ``resume``) or unreadable checkpoint.
+        KeyboardInterrupt: Re-raised after the checkpoint is saved.
+    """
+    from pymoo.algorithms.soo.nonconvex.ga import GA
+    from pymoo.termination.max_gen import MaximumGenerationTermination
+    from tqdm import tqdm
+
+    sc = resolve_scenario(scenario, duration)
+    w = weights if weights is not None else FitnessWeights()
+    space = GainSpace.create(gains, bounds, sc.impedance)
+    generations = _count(generations, "generations", 1)
+    population = _count(population, "population", 2)
+    seed = _count(seed, "seed", 0)
+    config = _config(sc, space, population, seed, w)
+    from multifinger.tuning.evaluate import tuning_target
+
+    tuning_target(sc)  # fail early on a scenario the fitness cannot score
+
+    ckpt: Path | None = None
+    if checkpoint is not None:
+        folder = Path(checkpoint)
+        ckpt = folder / CHECKPOINT_NAME
+        if not resume and ckpt.exists():
+            raise SpecError(
+                "checkpoint",
+                str(folder),
+                f"already holds a checkpoint ({CHECKPOINT_NAME}): pass --resume to continue "
+                "it, or choose another folder",
+            )
+        if not resume:
+            folder.mkdir(parents=True, exist_ok=True)
+    elif resume:
+        raise SpecError("checkpoint", None, "--resume needs the checkpoint folder")
+
+    own_runner = runner is None
+    run = runner if runner is not None else make_runner(workers, scheduler)
+    try:
+        if resume:
+            assert ckpt is not None
+            state = _load_checkpoint(ckpt)
+            _check_same(state["config"], config, ckpt)
+            algorithm = state["algorithm"]
+            done = int(state["done"])
+            if generations < done:
+                raise SpecError(
+                    "generations",
+                    generations,
+                    f"must be >= {done}: the checkpoint {ckpt} already holds {done} generations",
+                )
+            problem = algorithm.problem
+        else:
+            problem = GainProblem(sc, space, w, run)
+            algorithm = GA(pop_size=population, n_offsprings=population, eliminate_duplicates=True)
+            algorithm.setup(
+                problem,
+                termination=MaximumGenerationTermination(generations),
+                seed=seed,
+                verbose=False,
+            )
+            done = 0
+        problem.runner = run
+        algorithm.termination = MaximumGenerationTermination(generations)
+        if done:
+            algorithm.termination.update(algorithm)
+
+        def snapshot() -> bytes:
+            import dill
+
+            return dill.dumps(
+                {
+                    "format": CHECKPOINT_FORMAT,
+                    "config": config,
+                    "algorithm": algorithm,
+                    "done": done,
+                }
+            )
+
+        blob = snapshot() if ckpt is not None else b""
+        if ckpt is not None and not resume:
+            _write_atomic(ckpt, blob)
+        started, evals0 = time.perf_counter(), problem.evaluations
+        wall0 = problem.wall_s
+        bar = tqdm(
+            total=generations,
+            initial=done,
+            desc=f"tune {sc.name}",
+            unit="gen",
+            file=sys.stderr,
+            disable=not progress,
+            dynamic_ncols=True,
+        )
+        try:
+            with bar:
+                while done < generations:
+                    problem.generation = done + 1
+                    algorithm.next()
+                    done += 1
+                    pop_f = algorithm.pop.get("F")[:, 0]
+                    best = float(algorithm.opt.get("F")[:, 0].min())
+                    problem.history.append(
+                        {
+                            "generation": done,
+                            "evaluations": problem.evaluations,
+                            "best": best,
+                            "mean": float(np.mean(pop_f)),
+                        }
+                    )
+                    elapsed = time.perf_counter() - started
+                    problem.wall_s = wall0 + elapsed
+                    if ckpt is not None:
+                        blob = snapshot()
+                        _write_atomic(ckpt, blob)
+                    rate = (problem.evaluations - evals0) / elapsed if elapsed > 0 else 0.0
+                    bar.set_postfix(best=f"{best:.5g}", evals_per_s=f"{rate:.1f}", refresh=False)
+                    bar.update(1)
+        except KeyboardInterrupt:
+            if ckpt is not None and blob:
+                _write_atomic(ckpt, blob)  # the last completed generation
+            raise
+        opt = algorithm.opt[0]
+        best_row = space.full(np.asarray(opt.X, dtype=float)[None])[0]
+        refs = reference_fitness(sc, w)
+        return TuningResult(
+            scenario=sc.name,
+            duration=sc.duration,
+            space=space.as_dict(),
+            generations=done,
+            population=population,
+            seed=seed,
+            weights=w.as_dict(),
+            best_gains=gains_dict(best_row),
+            best_fitness=float(opt.F[0]),
+            history=list(problem.history),
+            individuals=list(problem.individuals),
+            reference_fitness=refs,
+            evaluations=problem.evaluations,
+            sim_steps_total=problem.sim_steps,
+            wall_s=problem.wall_s,
+            runner=run.describe(),
+        )
+    finally:
+        if own_runner:
+            run.close()
+
+
+__all__ = [
+    "CHECKPOINT_NAME",
+    "PAPER_GENERATIONS",
+    "PAPER_POPULATION",
+    "REFERENCE_GAINS",
+    "GainProblem",
+    "TuningError",
+    "TuningInterrupted",
+    "TuningResult",
+    "reference_fitness",
+    "resolve_scenario",
+    "tune",
+]

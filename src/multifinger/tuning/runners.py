@@ -1,0 +1,251 @@
+"""Where the population is evaluated: in this process, a process pool, or a Dask cluster.
+
+A runner splits the (P, 4) gains of one generation into contiguous chunks,
+evaluates each chunk with :func:`multifinger.tuning.evaluate.evaluate_population`
+(looked up at call time, so a faster evaluator swapped in there is used) and
+concatenates the results in the original order. The evaluation of an
+individual does not depend on its chunk, so every runner gives the same
+fitness for the same population.
+
+Runners hold live resources (a pool, a client) that cannot be pickled:
+:meth:`Runner.__getstate__` drops them, and they are created again on first
+use after loading (or :meth:`Runner.attach` does it explicitly).
+"""
+
+from __future__ import annotations
+
+import logging
+from concurrent.futures import Executor, ProcessPoolExecutor
+from typing import Any
+
+import numpy as np
+
+from multifinger.exceptions import MultifingerError, SpecError
+from multifinger.scenarios import Scenario
+from multifinger.tuning.fitness import FitnessWeights
+
+log = logging.getLogger(__name__)
+
+
+class RunnerError(MultifingerError):
+    """A pool or cluster cannot be started or reached."""
+
+
+def evaluate_chunk(
+    scenario: Scenario, gains: np.ndarray, weights: FitnessWeights
+) -> tuple[np.ndarray, int]:
+    """Evaluate one chunk (runs in a worker): the current ``evaluate_population``."""
+    from multifinger.tuning import evaluate
+
+    return evaluate.evaluate_population(scenario, gains, weights)
+
+
+def _merge(parts: list[tuple[np.ndarray, int]]) -> tuple[np.ndarray, int]:
+    fitness = np.concatenate([np.asarray(f, dtype=float) for f, _ in parts])
+    return fitness, int(sum(int(n) for _, n in parts))
+
+
+class Runner:
+    """Evaluates a population; the base class runs everything in this process."""
+
+    #: Shown in reports.
+    kind = "serial"
+
+    def evaluate(
+        self, scenario: Scenario, gains: np.ndarray, weights: FitnessWeights
+    ) -> tuple[np.ndarray, int]:
+        """Fitness (P,) of the rows of ``gains`` and the simulated steps."""
+        return evaluate_chunk(scenario, np.asarray(gains, dtype=float), weights)
+
+    def attach(self) -> None:
+        """(Re)create the live resources, if any."""
+
+    def close(self) -> None:
+        """Release the live resources, if any."""
+
+    def describe(self) -> dict[str, Any]:
+        """JSON description."""
+        return {"kind": self.kind}
+
+    def __enter__(self) -> Runner:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class SerialRunner(Runner):
+    """The whole population as one call, in this process."""
+
+
+class ProcessRunner(Runner):
+    """Local processes (:class:`concurrent.futures.ProcessPoolExecutor`).
+
+    Args:
+        workers: Number of processes (and chunks per generation), >= 1.
+    """
+
+    kind = "processes"
+
+    def __init__(self, workers: int) -> None:
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise SpecError("workers", workers, "must be an integer >= 1")
+        self.workers = workers
+        self._pool: Executor | None = None
+
+    def attach(self) -> None:
+        """Start the pool (if not running)."""
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(max_workers=self.workers)
+
+    def evaluate(
+        self, scenario: Scenario, gains: np.ndarray, weights: FitnessWeights
+    ) -> tuple[np.ndarray, int]:
+        """One chunk per worker, results in row order."""
+        gains = np.asarray(gains, dtype=float)
+        if len(gains) == 0:
+            return np.zeros(0), 0
+        self.attach()
+        assert self._pool is not None
+        chunks = np.array_split(gains, min(self.workers, len(gains)))
+        futures = [self._pool.submit(evaluate_chunk, scenario, c, weights) for c in chunks]
+        try:
+            return _merge([f.result() for f in futures])
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
+
+    def close(self) -> None:
+        """Shut the pool down."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def describe(self) -> dict[str, Any]:
+        """JSON description."""
+        return {"kind": self.kind, "workers": self.workers}
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_pool"] = None
+        return state
+
+
+class DaskRunner(Runner):
+    """A Dask distributed cluster (``dask scheduler`` + ``dask worker``).
+
+    Args:
+        scheduler: Scheduler address such as ``tcp://10.0.0.5:8786``, or a
+            :class:`distributed.Client` (not closed by :meth:`close`).
+        chunks: Chunks per generation (default: the cluster's worker threads).
+        timeout: Seconds to wait for the scheduler.
+    """
+
+    kind = "dask"
+
+    def __init__(self, scheduler: Any, chunks: int | None = None, timeout: float = 10.0) -> None:
+        if chunks is not None and (
+            isinstance(chunks, bool) or not isinstance(chunks, int) or chunks < 1
+        ):
+            raise SpecError("workers", chunks, "must be an integer >= 1")
+        self.chunks = chunks
+        self.timeout = timeout
+        if isinstance(scheduler, str):
+            self.address: str | None = scheduler
+            self._client: Any = None
+            self._own = True
+        else:
+            try:
+                self.address = scheduler.scheduler.address
+            except AttributeError:
+                self.address = None
+            self._client = scheduler
+            self._own = False
+
+    def attach(self) -> None:
+        """Connect to the scheduler (if not connected).
+
+        Raises:
+            RunnerError: If the scheduler cannot be reached.
+        """
+        if self._client is not None:
+            return
+        if not self.address:
+            raise RunnerError("no Dask scheduler address to connect to")
+        try:
+            from distributed import Client
+        except ImportError as e:  # pragma: no cover - distributed is installed here
+            raise RunnerError(f"--scheduler needs the 'distributed' package ({e})") from None
+        try:
+            self._client = Client(self.address, timeout=self.timeout)
+        except (OSError, TimeoutError, ValueError) as e:
+            raise RunnerError(f"cannot reach the Dask scheduler at {self.address}: {e}") from None
+        self._own = True
+
+    def _n_chunks(self, population: int) -> int:
+        if self.chunks is not None:
+            return min(self.chunks, population)
+        threads = sum(self._client.nthreads().values()) if self._client is not None else 1
+        return max(1, min(threads, population))
+
+    def evaluate(
+        self, scenario: Scenario, gains: np.ndarray, weights: FitnessWeights
+    ) -> tuple[np.ndarray, int]:
+        """One task per chunk on the cluster, results in row order."""
+        gains = np.asarray(gains, dtype=float)
+        if len(gains) == 0:
+            return np.zeros(0), 0
+        self.attach()
+        client = self._client
+        chunks = np.array_split(gains, self._n_chunks(len(gains)))
+        futures = [client.submit(evaluate_chunk, scenario, c, weights, pure=False) for c in chunks]
+        try:
+            return _merge(client.gather(futures))
+        except BaseException:
+            client.cancel(futures)
+            raise
+
+    def close(self) -> None:
+        """Close the client if this runner opened it."""
+        if self._client is not None and self._own:
+            self._client.close()
+        self._client = None if self._own else self._client
+
+    def describe(self) -> dict[str, Any]:
+        """JSON description."""
+        return {"kind": self.kind, "scheduler": self.address, "chunks": self.chunks}
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_client"] = None
+        state["_own"] = True
+        return state
+
+
+def make_runner(workers: int = 1, scheduler: Any = None) -> Runner:
+    """The runner for ``--workers`` / ``--scheduler``.
+
+    Args:
+        workers: Local processes (1: in this process); with a scheduler, the
+            number of chunks per generation (1: one per cluster thread).
+        scheduler: Dask scheduler address or client, or None.
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise SpecError("workers", workers, "must be an integer >= 1")
+    if scheduler is not None:
+        return DaskRunner(scheduler, chunks=workers if workers > 1 else None)
+    if workers > 1:
+        return ProcessRunner(workers)
+    return SerialRunner()
+
+
+__all__ = [
+    "DaskRunner",
+    "ProcessRunner",
+    "Runner",
+    "RunnerError",
+    "SerialRunner",
+    "evaluate_chunk",
+    "make_runner",
+]

@@ -1,0 +1,488 @@
+"""Gain tuning by GA: fitness (eq. 75), evaluator, pymoo GA, checkpoints, runners, CLI."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import pickle
+from pathlib import Path
+
+import dill
+import numpy as np
+import pytest
+
+from multifinger.control import IMPEDANCE_GAIN_NAMES, PAPER_IMPEDANCE_GAINS, ImpedanceGains
+from multifinger.exceptions import MultifingerError, SpecError
+from multifinger.metrics import overshoot_pct, rise_time, settling_time
+from multifinger.scenarios import scenario
+from multifinger.tuning import (
+    CHECKPOINT_NAME,
+    PENALTY,
+    FitnessWeights,
+    GainSpace,
+    ProcessRunner,
+    SerialRunner,
+    TuningError,
+    TuningInterrupted,
+    divergence_penalty,
+    evaluate_population,
+    score_run,
+    score_series,
+    tune,
+    tuning_target,
+    unstable_penalty,
+)
+from multifinger.tuning import evaluate as evaluate_module
+from multifinger.tuning.cli import add_parser, run_cli
+from multifinger.tuning.fitness import joint_terms
+from multifinger.tuning.runners import DaskRunner
+
+#: A short Test 2 keeps every GA here to a fraction of a second per generation.
+SHORT = 0.5
+#: A small box in which most gains are stable (the paper's [0, 50] mostly diverges
+#: at dt = 1 ms, see docs/tuning.md), so a tiny GA makes progress.
+SMALL_BOX = {n: (0.0, 1.0) for n in IMPEDANCE_GAIN_NAMES}
+ALL_ONES = ImpedanceGains(kf1=1.0, kf2=1.0, kp=1.0, kv=1.0)
+
+
+@pytest.fixture(scope="module")
+def test2():
+    return dataclasses.replace(scenario("paper-test2"), duration=SHORT)
+
+
+def _row(g: ImpedanceGains) -> list[float]:
+    return [getattr(g, n) for n in IMPEDANCE_GAIN_NAMES]
+
+
+def _comparable(result) -> dict:
+    d = result.to_dict()
+    return {
+        k: d[k]
+        for k in (
+            "best_gains",
+            "best_fitness",
+            "history",
+            "individuals",
+            "evaluations",
+            "sim_steps_total",
+        )
+    }
+
+
+# --------------------------------------------------------------------------- fitness
+
+
+def test_weights_default_to_the_papers_and_reject_bad_values() -> None:
+    w = FitnessWeights()
+    assert (w.position, w.velocity, w.rise, w.settling, w.overshoot) == (0.05, 0.05, 0.1, 0.1, 0.1)
+    with pytest.raises(SpecError, match=r"weights\.rise"):
+        FitnessWeights(rise=-1.0)
+    with pytest.raises(SpecError, match=r"weights\.position"):
+        FitnessWeights(position=math.nan)
+
+
+def test_joint_terms_agree_with_the_step_response_metrics(rng: np.random.Generator) -> None:
+    t = np.linspace(0.0, 2.0, 401)
+    start, goal = np.array([0.1, -0.2, 0.3]), np.array([0.6, -0.9, 0.8])
+    y = np.empty((5, len(t), 3))
+    for p in range(5):
+        for j in range(3):
+            zeta, wn = rng.uniform(0.2, 1.5), rng.uniform(2.0, 12.0)
+            wd = wn * math.sqrt(abs(1 - zeta**2)) + 1e-9
+            decay = np.exp(-zeta * wn * t)
+            shape = 1 - decay * (np.cos(wd * t) + zeta * wn / wd * np.sin(wd * t))
+            y[p, :, j] = start[j] + (goal[j] - start[j]) * shape
+    y[4, :, 0] = start[0] + 0.5 * (goal[0] - start[0]) * (1 - np.exp(-t))  # never reaches 90 %
+    rise, settle, over = joint_terms(t, y, start, goal)
+    for p in range(5):
+        for j in range(3):
+            tr = rise_time(t, y[p, :, j], start[j], goal[j])
+            ts = settling_time(t, y[p, :, j], start[j], goal[j])
+            assert rise[p, j] == pytest.approx(tr if math.isfinite(tr) else 2.0, abs=1e-12)
+            assert settle[p, j] == pytest.approx(ts if math.isfinite(ts) else 2.0, abs=1e-12)
+            assert over[p, j] == pytest.approx(overshoot_pct(y[p, :, j], start[j], goal[j]))
+    assert rise[4, 0] == settle[4, 0] == 2.0  # the run duration
+
+
+def test_a_joint_without_a_step_must_hold_scaled_by_the_largest_step() -> None:
+    t = np.linspace(0.0, 1.0, 101)
+    start, goal = np.zeros(2), np.array([0.5, 0.0])
+    y = np.zeros((1, len(t), 2))
+    y[0, :, 0] = 0.5 * np.minimum(t / 0.5, 1.0)
+    y[0, :, 1] = np.where(t < 0.3, 0.05 * np.sin(np.pi * t / 0.3), 0.0)  # bump of 0.05 rad
+    rise, settle, over = joint_terms(t, y, start, goal)
+    assert rise[0, 1] == 0.0
+    assert over[0, 1] == pytest.approx(100 * 0.05 / 0.5, rel=1e-3)  # 10 % of S = 0.5 rad
+    # inside 2 % of S = 0.01 rad once the bump's tail is below it
+    assert 0.25 < settle[0, 1] < 0.3
+
+
+def test_score_series_scores_each_row_independently_of_the_batch(rng: np.random.Generator) -> None:
+    t = np.arange(300) * 1e-3
+    q = rng.normal(size=(4, len(t), 6)).cumsum(axis=1) * 0.01
+    d_x, d_v = rng.normal(size=(4, len(t), 3)), rng.normal(size=(4, len(t), 3))
+    q0, goal = np.zeros(6), np.array([0.3, 0.5, 0.0, 0, 0, 0])
+    diverged = np.array([False, True, False, False])
+    all_rows = score_series(t, q, q0, goal, slice(0, 3), d_x, d_v, diverged)
+    one_by_one = [
+        score_series(
+            t,
+            q[i : i + 1],
+            q0,
+            goal,
+            slice(0, 3),
+            d_x[i : i + 1],
+            d_v[i : i + 1],
+            diverged[i : i + 1],
+        )[0]
+        for i in range(4)
+    ]
+    np.testing.assert_array_equal(all_rows, one_by_one)
+    assert all_rows[1] == divergence_penalty(math.nan, float(t[-1])) == 2 * PENALTY
+
+
+def test_non_finite_series_score_the_divergence_penalty_never_nan() -> None:
+    t = np.arange(101) * 0.01
+    q = np.zeros((2, len(t), 3))
+    q[:, :, 0] = np.linspace(0, 1, len(t))
+    d = np.zeros((2, len(t), 3))
+    q[1, 50:] = np.nan  # diverged half-way
+    f = score_series(t, q, np.zeros(3), np.array([1.0, 0, 0]), slice(0, 3), d, d, np.zeros(2, bool))
+    assert np.all(np.isfinite(f))
+    assert f[0] < PENALTY
+    assert f[1] == pytest.approx(PENALTY * 1.5)
+    assert divergence_penalty(0.0, 1.0) > divergence_penalty(0.9, 1.0) >= PENALTY
+
+
+# --------------------------------------------------------------------------- evaluator
+
+
+def test_batched_evaluation_equals_single_runs_scored_one_by_one(test2) -> None:
+    gains = np.array(
+        [
+            _row(PAPER_IMPEDANCE_GAINS),
+            _row(ALL_ONES),
+            [0.0, 0.0, 0.0, 0.0],  # loop off
+            [0.3, 2.0, 0.5, 0.2],
+            [1.0, 1.0, 1.0, 0.0],  # K'_V = 0 with the loop on: unstable (eq. 74)
+            [50.0, 50.0, 50.0, 50.0],  # diverges at dt = 1 ms
+        ]
+    )
+    batched, steps = evaluate_population(test2, gains, FitnessWeights())
+    assert batched.shape == (len(gains),)
+    target = tuning_target(test2)
+    single = []
+    single_steps = 0
+    for row in gains:
+        sc = dataclasses.replace(test2, impedance=ImpedanceGains(*row))
+        try:
+            sim, q0 = sc.build()
+        except MultifingerError:
+            single.append(unstable_penalty(0.0))
+            continue
+        try:
+            result = sim.run(sc.duration, q0)
+        except MultifingerError as e:
+            single.append(divergence_penalty(e.time, sc.duration))  # type: ignore[attr-defined]
+            single_steps += e.step  # type: ignore[attr-defined]
+            continue
+        single.append(score_run(result, row, test2, target=target))
+        single_steps += len(result.t)
+    np.testing.assert_allclose(batched, single, rtol=1e-9, atol=0)
+    assert steps == single_steps
+    assert batched[4] == unstable_penalty(0.0) == 3 * PENALTY
+    assert PENALTY <= batched[5] <= 2 * PENALTY
+    assert np.all(batched[:4] < 100.0)
+
+
+def test_kv_zero_with_the_loop_on_and_a_diverging_run_are_penalised(test2) -> None:
+    f, steps = evaluate_population(test2, np.array([[1.0, 1.0, 1.0, 0.0]]), FitnessWeights())
+    assert f[0] == 3 * PENALTY and steps == 0
+    f, steps = evaluate_population(test2, np.array([[0.0, 0.0, 40.0, 40.0]]), FitnessWeights())
+    assert PENALTY <= f[0] <= 2 * PENALTY
+    assert 0 < steps < round(SHORT / test2.dt) + 1
+
+
+def test_a_scenario_without_a_fingertip_target_cannot_be_tuned() -> None:
+    with pytest.raises(SpecError, match=r"reference\.type.*fingertip reference"):
+        tuning_target(scenario("paper-test1-step"))
+
+
+# --------------------------------------------------------------------------- search space
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        (
+            {"names": ["kf1", "kx"]},
+            r"gains = 'kx' is invalid: unknown gain; valid: kf1, kf2, kp, kv",
+        ),
+        ({"names": []}, r"gains .*at least one"),
+        ({"bounds": {"kv": (5.0, 5.0)}}, r"bounds\.kv .*0 <= low < high"),
+        ({"bounds": {"kp": (3.0, 1.0)}}, r"bounds\.kp .*low >= high"),
+        ({"bounds": {"kf1": (-1.0, 1.0)}}, r"bounds\.kf1 .*>= 0"),
+        ({"bounds": {"kf2": (0.0, math.inf)}}, r"bounds\.kf2 .*finite"),
+        ({"bounds": {"kz": (0.0, 1.0)}}, r"bounds\.kz .*unknown gain"),
+        ({"names": ["kf1"], "bounds": {"kv": (0.0, 1.0)}}, r"bounds\.kv .*not tuned"),
+    ],
+)
+def test_bad_gain_names_and_bounds_are_spec_errors(kwargs: dict, match: str) -> None:
+    with pytest.raises(SpecError, match=match):
+        GainSpace.create(**kwargs)
+
+
+def test_untuned_gains_stay_at_the_scenarios_values() -> None:
+    space = GainSpace.create(["kv", "kf1"], {"kv": (0.0, 2.0)}, PAPER_IMPEDANCE_GAINS)
+    assert space.names == ("kf1", "kv")
+    full = space.full(np.array([[3.0, 0.5]]))
+    np.testing.assert_array_equal(full, [[3.0, 1.0, 1.0, 0.5]])
+    assert space.upper == (50.0, 2.0)
+
+
+def test_tune_rejects_an_unknown_scenario_and_bad_settings(tmp_path: Path) -> None:
+    with pytest.raises(SpecError, match=r"SCENARIO = 'no-such-scenario'.*paper-test2"):
+        tune("no-such-scenario", generations=1, population=2)
+    with pytest.raises(SpecError, match=r"population = 1"):
+        tune("paper-test2", generations=1, population=1, duration=SHORT)
+    with pytest.raises(SpecError, match=r"duration"):
+        tune("paper-test2", generations=1, population=2, duration=-1.0)
+    with pytest.raises(SpecError, match=r"gains = 'kq'"):
+        tune("paper-test2", gains=["kq"], generations=1, population=2, duration=SHORT)
+
+
+# --------------------------------------------------------------------------- the GA
+
+
+def test_a_short_ga_beats_the_untuned_all_ones_gains(tmp_path: Path) -> None:
+    result = tune(
+        "paper-test2", bounds=SMALL_BOX, generations=3, population=6, seed=0, duration=SHORT
+    )
+    untuned = result.reference_fitness["all_ones"]["fitness"]
+    assert result.best_fitness < untuned
+    assert result.best_fitness < result.reference_fitness["paper"]["fitness"]
+    best = [h["best"] for h in result.history]
+    assert best == sorted(best, reverse=True)  # elitist: never worse
+    assert result.best_fitness == min(i["fitness"] for i in result.individuals)
+    assert result.evaluations == len(result.individuals) <= 3 * 6
+    json_path, png = result.write(tmp_path)
+    data = json.loads(json_path.read_text())
+    for key in (
+        "best_gains",
+        "best_fitness",
+        "evaluations",
+        "sim_steps_total",
+        "wall_s",
+        "history",
+        "individuals",
+    ):
+        assert key in data
+    assert set(data["best_gains"]) == set(IMPEDANCE_GAIN_NAMES)
+    assert png.stat().st_size > 1000 and png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_same_seed_same_run_other_seed_other_run() -> None:
+    kw = dict(bounds=SMALL_BOX, generations=2, population=4, duration=SHORT)
+    a, b = tune("paper-test2", seed=3, **kw), tune("paper-test2", seed=3, **kw)
+    c = tune("paper-test2", seed=4, **kw)
+    assert _comparable(a) == _comparable(b)
+    assert _comparable(a)["individuals"] != _comparable(c)["individuals"]
+
+
+def test_an_interrupted_run_resumed_equals_the_uninterrupted_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    kw = dict(bounds=SMALL_BOX, population=5, seed=11, duration=SHORT)
+    whole = tune("paper-test2", generations=4, checkpoint=tmp_path / "whole", **kw)
+
+    real = evaluate_module.evaluate_population
+    calls = {"n": 0}
+
+    def interrupted(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 3:  # during generation 3
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(evaluate_module, "evaluate_population", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        tune("paper-test2", generations=4, checkpoint=tmp_path / "cut", **kw)
+    monkeypatch.setattr(evaluate_module, "evaluate_population", real)
+    saved = dill.load(open(tmp_path / "cut" / CHECKPOINT_NAME, "rb"))
+    assert saved["done"] == 2
+    resumed = tune("paper-test2", generations=4, checkpoint=tmp_path / "cut", resume=True, **kw)
+    assert _comparable(resumed) == _comparable(whole)
+
+
+def test_a_finished_run_extended_by_resume_equals_a_longer_run(tmp_path: Path) -> None:
+    kw = dict(bounds=SMALL_BOX, population=5, seed=2, duration=SHORT)
+    whole = tune("paper-test2", generations=4, **kw)
+    tune("paper-test2", generations=2, checkpoint=tmp_path, **kw)
+    more = tune("paper-test2", generations=4, checkpoint=tmp_path, resume=True, **kw)
+    assert _comparable(more) == _comparable(whole)
+
+
+def test_checkpoints_guard_against_lost_or_mismatched_work(tmp_path: Path) -> None:
+    kw = dict(bounds=SMALL_BOX, generations=1, population=3, seed=0, duration=SHORT)
+    tune("paper-test2", checkpoint=tmp_path, **kw)
+    with pytest.raises(SpecError, match=r"already holds a checkpoint.*--resume"):
+        tune("paper-test2", checkpoint=tmp_path, **kw)
+    with pytest.raises(SpecError, match=r"seed .*written with seed = 0"):
+        tune("paper-test2", checkpoint=tmp_path, resume=True, **{**kw, "seed": 1})
+    tune("paper-test2", checkpoint=tmp_path, resume=True, **{**kw, "generations": 2})
+    with pytest.raises(SpecError, match=r"generations = 1 .*must be >= 2.*already holds 2"):
+        tune("paper-test2", checkpoint=tmp_path, resume=True, **kw)
+    with pytest.raises(TuningError, match=r"no checkpoint to resume"):
+        tune("paper-test2", checkpoint=tmp_path / "empty", resume=True, **kw)
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / CHECKPOINT_NAME).write_bytes(b"not a pickle")
+    with pytest.raises(TuningError, match=r"not a readable tuning checkpoint"):
+        tune("paper-test2", checkpoint=tmp_path / "bad", resume=True, **kw)
+
+
+# --------------------------------------------------------------------------- runners
+
+
+def test_runners_drop_their_pool_when_pickled(test2) -> None:
+    gains = np.array([_row(ALL_ONES), [0.2, 0.1, 0.5, 0.5], [0.0, 0.0, 0.0, 0.0]])
+    with ProcessRunner(2) as runner:
+        first = runner.evaluate(test2, gains, FitnessWeights())
+        clone = pickle.loads(pickle.dumps(runner))
+    assert clone._pool is None
+    with clone:
+        again = clone.evaluate(test2, gains, FitnessWeights())  # re-attached on use
+    serial = SerialRunner().evaluate(test2, gains, FitnessWeights())
+    np.testing.assert_array_equal(first[0], serial[0])
+    np.testing.assert_array_equal(again[0], serial[0])
+    assert first[1] == again[1] == serial[1]
+    dask = pickle.loads(pickle.dumps(DaskRunner("tcp://127.0.0.1:1")))
+    assert dask._client is None and dask.address == "tcp://127.0.0.1:1"
+
+
+def test_serial_process_pool_and_dask_give_identical_runs() -> None:
+    distributed = pytest.importorskip("distributed")
+    kw = dict(bounds=SMALL_BOX, generations=2, population=6, seed=5, duration=SHORT)
+    serial = tune("paper-test2", **kw)
+    pooled = tune("paper-test2", workers=2, **kw)
+    assert pooled.runner == {"kind": "processes", "workers": 2}
+    with distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:
+        dask = tune("paper-test2", scheduler=cluster.scheduler_address, **kw)
+    assert dask.runner["kind"] == "dask"
+    assert _comparable(serial) == _comparable(pooled) == _comparable(dask)
+
+
+def test_an_unreachable_scheduler_is_one_clear_error() -> None:
+    pytest.importorskip("distributed")
+    runner = DaskRunner("tcp://127.0.0.1:9", timeout=1.0)
+    with pytest.raises(MultifingerError, match=r"cannot reach the Dask scheduler"):
+        runner.attach()
+
+
+# --------------------------------------------------------------------------- CLI
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="multifinger")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_parser(sub)
+    return parser
+
+
+def test_cli_tune_writes_json_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / "out"
+    args = _parser().parse_args(
+        [
+            "tune",
+            "--scenario",
+            "paper-test2",
+            "--generations",
+            "2",
+            "--population",
+            "4",
+            "--seed",
+            "1",
+            "--duration",
+            str(SHORT),
+            "--out",
+            str(out),
+            *[f"--bound={n}=0:1" for n in IMPEDANCE_GAIN_NAMES],
+        ]
+    )
+    assert args.handler is run_cli
+    assert run_cli(args) == 0
+    data = json.loads((out / "tuning.json").read_text())
+    for key in ("best_gains", "best_fitness", "evaluations", "sim_steps_total", "wall_s"):
+        assert key in data
+    assert data["evaluations"] == len(data["individuals"])
+    assert data["sim_steps_total"] > 0 and data["wall_s"] > 0
+    assert (out / "convergence.png").exists()
+    assert (out / "checkpoint" / CHECKPOINT_NAME).exists()
+    printed = capsys.readouterr()
+    assert "best fitness" in printed.out
+    assert "tune paper-test2" in printed.err  # the progress bar
+    # --resume of the finished run reproduces it
+    again = _parser().parse_args([*args_list(args), "--resume", "--quiet"])
+    assert run_cli(again) == 0
+    assert json.loads((out / "tuning.json").read_text())["individuals"] == data["individuals"]
+
+
+def args_list(args: argparse.Namespace) -> list[str]:
+    out = [
+        "tune",
+        "--scenario",
+        args.scenario,
+        "--generations",
+        str(args.generations),
+        "--population",
+        str(args.population),
+        "--seed",
+        str(args.seed),
+        "--duration",
+        str(args.duration),
+        "--out",
+        args.out,
+    ]
+    return out + [f"--bound={b}" for b in args.bound]
+
+
+def test_cli_errors_are_multifinger_errors(tmp_path: Path, monkeypatch) -> None:
+    parser = _parser()
+    base = [
+        "tune",
+        "--out",
+        str(tmp_path),
+        "--generations",
+        "1",
+        "--population",
+        "2",
+        "--duration",
+        str(SHORT),
+        "--quiet",
+    ]
+    with pytest.raises(SpecError, match=r"SCENARIO = 'nope'"):
+        run_cli(parser.parse_args([*base, "--scenario", "nope"]))
+    with pytest.raises(SpecError, match=r"--bound = 'kf1=3'"):
+        run_cli(parser.parse_args([*base, "--bound", "kf1=3"]))
+    with pytest.raises(SpecError, match=r"bounds\.kv .*low >= high"):
+        run_cli(parser.parse_args([*base, "--bound", "kv=2:1"]))
+    with pytest.raises(SpecError, match=r"gains = 'kk'"):
+        run_cli(parser.parse_args([*base, "--gains", "kf1,kk"]))
+
+    def stop(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(evaluate_module, "evaluate_population", stop)
+    with pytest.raises(TuningInterrupted, match=r"^interrupted; resume with --resume$"):
+        run_cli(parser.parse_args([*base, "--out", str(tmp_path / "cut")]))
+    assert (tmp_path / "cut" / "checkpoint" / CHECKPOINT_NAME).exists()
+    with pytest.raises(SystemExit) as exit_info:  # argparse: usage error, exit 2
+        parser.parse_args([*base, "--workers", "0"])
+    assert exit_info.value.code == 2
