@@ -14,6 +14,8 @@ ARGS: dict[str, list[str]] = {
     "custom_hand.py": ["--out", "{tmp}"],
     "two_finger_paper.py": ["--out", "{tmp}", "--duration-scale", "0.25"],
     "three_finger_grasp.py": ["--out", "{tmp}", "--duration", "0.5"],
+    "tune_paper_gains.py": ["--out", "{tmp}"],
+    "allegro_hand.py": ["--out", "{tmp}", "--duration", "1.0"],
 }
 
 

@@ -193,7 +193,38 @@ def get_argument_parser() -> argparse.ArgumentParser:
         help="scale every run's duration (e.g. 0.25 for a quick look)",
     )
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument(
+        "--view",
+        action="store_true",
+        help="also stream Test 2 live to a Meshcat viewer on localhost",
+    )
+    for module, command, extra in PLUGGED_COMMANDS:
+        _add_plugged(sub, module, command, extra)
     return parser
+
+
+#: Subcommands that live with their feature: (module with add_parser/run_cli, command,
+#: the pip extra its optional dependencies come with, or None if they are core).
+PLUGGED_COMMANDS = (
+    ("multifinger.tuning.cli", "tune", None),
+    ("multifinger.viz.cli", "view", "viz"),
+)
+
+
+def _add_plugged(
+    sub: argparse._SubParsersAction, module: str, command: str, extra: str | None
+) -> None:
+    """Let ``module`` add its subcommand (naming the pip extra if a dependency is missing)."""
+    import importlib
+
+    try:
+        importlib.import_module(module).add_parser(sub)
+    except ModuleNotFoundError as e:
+        if extra is None or (e.name or "").startswith("multifinger"):
+            raise
+        hint = f"pip install 'multifinger[{extra}]'"
+        p = sub.add_parser(command, help=f"(needs: {hint})")
+        p.set_defaults(handler=None, missing=f"{e}; install it with {hint}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -204,7 +235,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         format="%(levelname)s %(name)s: %(message)s",
     )
     try:
-        return COMMANDS[args.command][0](args)
+        if args.command in COMMANDS:
+            return COMMANDS[args.command][0](args)
+        if getattr(args, "handler", None) is None:
+            print(f"multifinger {args.command}: error: {args.missing}", file=sys.stderr)
+            return 2
+        return args.handler(args)
     except MultifingerError as e:
         print(f"multifinger {args.command}: error: {e}", file=sys.stderr)
         return 2

@@ -1,0 +1,358 @@
+"""Live views: Meshcat's server on localhost, and a simulation streamed to it as it runs.
+
+:func:`stream_scenario` starts Meshcat's server (``meshcat.Visualizer()``
+launches it as a subprocess listening on 127.0.0.1 only: ZeroMQ from port
+6000, the page from port 7000), draws the hand and the object, then runs the
+scenario in short chunks (:class:`ChunkedRun`, 0.1 s of simulated time each)
+and sends a frame every ``speed / fps`` simulated seconds, paced so that the
+browser sees the motion at real time times ``speed``. Everything is bounded:
+``max_seconds`` caps the streaming wall time, ``wait_for_browser`` and
+``hold`` are timeouts, and the server is shut down at the end.
+
+Chunking reproduces :meth:`Scenario.run` (each chunk starts from the last
+state, with the reference shifted by the chunk's start time) up to rounding in
+the sample times. Scenarios with force noise (Test 3) are simulated whole
+first (the noise is drawn for the whole run), then streamed at the same pace.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import logging
+import math
+import threading
+import time
+import webbrowser
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from multifinger.scenarios import Scenario, scenario
+from multifinger.simulation import SimulationResult, Simulator
+from multifinger.simulation.result import ARRAY_FIELDS
+from multifinger.trajectory import JointTrajectory
+from multifinger.trajectory.joint_trajectory import check_times
+from multifinger.viz.viewer import ForceScale, HandViewer, ViewerError
+
+log = logging.getLogger(__name__)
+
+#: Simulated time per chunk of a live run [s].
+DEFAULT_CHUNK = 0.1
+
+
+@dataclass
+class StreamStats:
+    """What a live stream did.
+
+    Attributes:
+        url: The page that showed it.
+        frames: Frames sent.
+        sim_time: Simulated time shown [s].
+        wall_time: Wall time of the streaming [s].
+        completed: Whether the whole run was shown (False if ``max_seconds`` cut it).
+        result: The run (the part simulated so far when cut).
+    """
+
+    url: str | None
+    frames: int
+    sim_time: float
+    wall_time: float
+    completed: bool
+    result: SimulationResult | None = None
+
+
+# ---------------------------------------------------------------------- chunked run
+class _Shifted(JointTrajectory):
+    """A joint reference seen from ``t0`` on: ``sample(t) = inner.sample(t + t0)``."""
+
+    def __init__(self, inner: JointTrajectory, t0: float) -> None:
+        self.inner, self.t0 = inner, float(t0)
+
+    @property
+    def n_joints(self) -> int:
+        return self.inner.n_joints
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.inner.sample(check_times(t) + self.t0)
+
+
+class ChunkedRun:
+    """A scenario simulated in chunks, so that it can be shown while it runs.
+
+    Iterating yields the pieces (absolute times; each piece after the first
+    starts one sample after the previous one ended); :meth:`result` joins what
+    has been simulated into one :class:`SimulationResult`.
+
+    Args:
+        sc: The scenario (without noise; see the module docstring).
+        chunk: Simulated time per chunk [s].
+        duration: Override of the scenario's duration [s].
+    """
+
+    def __init__(self, sc: Scenario, chunk: float = DEFAULT_CHUNK, duration: float | None = None):
+        self.scenario = sc
+        self.plant = sc.plant()
+        self.simulator, self.q0 = sc.build(self.plant)
+        self.duration = float(sc.duration if duration is None else duration)
+        self.chunk_steps = max(1, round(chunk / self.simulator.dt))
+        self.pieces: list[SimulationResult] = []
+
+    def __iter__(self) -> Iterator[SimulationResult]:
+        sim = self.simulator
+        dt = sim.dt
+        total = round(self.duration / dt)
+        q, v = np.array(self.q0, dtype=float), np.zeros(self.plant.nv)
+        k = 0
+        while True:
+            m = min(self.chunk_steps, total - k)
+            t0 = k * dt
+            piece_sim = Simulator(
+                self.plant,
+                sim.controller,
+                _Shifted(sim.reference, t0),
+                sim.contact,
+                dt=dt,
+                substeps=sim.substeps,
+            )
+            r = piece_sim.run(m * dt, q, v)
+            first = 0 if k == 0 else 1  # the first row repeats the previous piece's last
+            arrays = {name: np.array(getattr(r, name)[first:]) for name in ARRAY_FIELDS}
+            arrays["t"] = arrays["t"] + t0
+            piece = SimulationResult(
+                **arrays, joint_names=r.joint_names, tip_frames=r.tip_frames, metadata={}
+            )
+            self.pieces.append(piece)
+            yield piece
+            q, v = np.array(r.q[-1]), np.array(r.v[-1])
+            k += m
+            if k >= total:
+                return
+
+    def result(self) -> SimulationResult:
+        """The run so far, with :meth:`Scenario.run`'s metadata."""
+        if not self.pieces:
+            raise ViewerError("nothing has been simulated yet")
+        arrays = {
+            name: np.concatenate([getattr(p, name) for p in self.pieces]) for name in ARRAY_FIELDS
+        }
+        sc, sim = self.scenario, self.simulator
+        meta = {
+            "dt": sim.dt,
+            "substeps": sim.substeps,
+            "duration": float(arrays["t"][-1]),
+            "scenario": sc.name,
+            "hand": sc.hand,
+            "impedance": sc.impedance.as_dict(),
+            "joint_gains": {
+                "kp": sim.controller.joint_gains.kp,
+                "kv": sim.controller.joint_gains.kv,
+            },
+            "streamed": True,
+        }
+        first = self.pieces[0]
+        return SimulationResult(
+            **arrays, joint_names=first.joint_names, tip_frames=first.tip_frames, metadata=meta
+        )
+
+
+# ---------------------------------------------------------------------- the server
+class _ServerWatch:
+    """Reads the Meshcat server's stderr: notices a browser connecting, keeps the pipe drained."""
+
+    def __init__(self, viewer: HandViewer) -> None:
+        self.connected = threading.Event()
+        proc = getattr(viewer.vis.window, "server_proc", None)
+        self._threads = []
+        if proc is None:
+            return
+        for stream, watch in ((proc.stderr, True), (proc.stdout, False)):
+            if stream is None:
+                continue
+            t = threading.Thread(target=self._read, args=(stream, watch), daemon=True)
+            t.start()
+            self._threads.append(t)
+
+    def _read(self, stream, watch: bool) -> None:  # type: ignore[no-untyped-def]
+        with contextlib.suppress(Exception):
+            for line in iter(stream.readline, b""):
+                if watch and line.startswith(b"opened:"):
+                    self.connected.set()
+
+
+def _sleep_until(deadline: float, clock: Callable[[], float]) -> None:
+    delay = deadline - clock()
+    if delay > 0:
+        time.sleep(delay)
+
+
+def _force_scale_guess(viewer: HandViewer, sc: Scenario) -> ForceScale:
+    # Forces are not known before the run: guess from the contact stiffness and
+    # a 5 mm deflection; the stream rescales if the forces grow past it.
+    k = 0.0
+    if sc.contact is not None:
+        k = float(getattr(sc.contact, "stiffness", 0.0))
+    return ForceScale.for_max_force(k * 0.005, 0.25 * viewer._size())
+
+
+class _Streamer:
+    """Sends frames at ``fps``, each ``speed / fps`` simulated seconds apart, paced by wall time."""
+
+    def __init__(
+        self,
+        viewer: HandViewer,
+        *,
+        speed: float,
+        fps: float,
+        max_seconds: float | None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if not (speed > 0 and math.isfinite(speed)):
+            raise ViewerError(f"speed = {speed!r} must be a positive number")
+        if not (fps > 0 and math.isfinite(fps)):
+            raise ViewerError(f"fps = {fps!r} must be a positive number")
+        self.viewer, self.speed, self.fps = viewer, speed, fps
+        self.max_seconds = max_seconds
+        self.clock = clock
+        self.start = clock()
+        self.frames = 0
+        self.sim_time = 0.0
+        self.cut = False
+        self.max_force = 0.0
+
+    def wall(self) -> float:
+        return self.clock() - self.start
+
+    def feed(self, piece: SimulationResult, t_origin: float) -> bool:
+        """Send the frames that fall in ``piece``; False once ``max_seconds`` is reached."""
+        t = piece.t
+        viewer = self.viewer
+        while True:
+            t_sim = t_origin + self.frames * self.speed / self.fps
+            if t_sim > t[-1] + 1e-9:
+                return True
+            due = self.frames / self.fps
+            if self.max_seconds is not None and due > self.max_seconds:
+                self.cut = True
+                return False
+            _sleep_until(self.start + due, self.clock)
+            i = int(np.clip(np.searchsorted(t, t_sim - 1e-12), 0, len(t) - 1))
+            force = piece.contact_force[i]
+            fmax = float(np.linalg.norm(force, axis=1).max(initial=0.0))
+            if fmax > self.max_force:
+                self.max_force = fmax
+                scale = viewer.force_scale
+                wanted = ForceScale.for_max_force(fmax, 0.25 * viewer._size())
+                if scale is None or wanted.newtons_per_cm > scale.newtons_per_cm:
+                    viewer._ensure_arrows(wanted)
+            viewer.draw_state(
+                piece.q[i], forces=force, targets=piece.tip_ref[i], tips=piece.tip_positions[i]
+            )
+            self.frames += 1
+            self.sim_time = float(t[i] - t_origin)
+
+
+def stream_result(
+    viewer: HandViewer,
+    result: SimulationResult,
+    *,
+    speed: float = 1.0,
+    fps: float = 30.0,
+    max_seconds: float | None = None,
+) -> StreamStats:
+    """Replay a finished run to a live viewer at real time times ``speed``."""
+    viewer.check_result(result)
+    streamer = _Streamer(viewer, speed=speed, fps=fps, max_seconds=max_seconds)
+    done = streamer.feed(result, float(result.t[0]))
+    return StreamStats(
+        viewer.url, streamer.frames, streamer.sim_time, streamer.wall(), done, result
+    )
+
+
+def stream_scenario(
+    scenario_name: str | Scenario,
+    speed: float = 1.0,
+    open_browser: bool = False,
+    max_seconds: float | None = None,
+    *,
+    fps: float = 30.0,
+    duration: float | None = None,
+    chunk: float = DEFAULT_CHUNK,
+    viewer: HandViewer | None = None,
+    wait_for_browser: float = 0.0,
+    hold: float = 0.0,
+    on_ready: Callable[[str | None], None] | None = None,
+) -> StreamStats:
+    """Show a scenario in the browser while it is simulated (e.g. the paper's Test 2).
+
+    Args:
+        scenario_name: A built-in scenario (``paper-test2``, ``tripod-grasp``,
+            ...), a scenario TOML, or a :class:`Scenario`.
+        speed: Playback speed (1 = real time, 0.5 = slow motion).
+        open_browser: Open the page in the default browser.
+        max_seconds: Stop streaming after this much wall time [s] (None: the
+            whole run).
+        fps: Frames per second sent to the browser.
+        duration: Override the scenario's simulated time [s].
+        chunk: Simulated time per simulation chunk [s].
+        viewer: A viewer to draw into (live or offline); default a new live
+            one, closed at the end.
+        wait_for_browser: Wait up to this long [s] for a browser to connect
+            before starting (0: start at once).
+        hold: Keep the final state on show this long [s] before returning.
+        on_ready: Called with the page's URL once the scene is drawn, before
+            the run starts.
+
+    Returns:
+        What was streamed, with the run.
+    """
+    sc = scenario_name if isinstance(scenario_name, Scenario) else scenario(scenario_name)
+    if duration is not None:
+        sc = dataclasses.replace(sc, duration=duration)
+    own = viewer is None
+    if viewer is None:
+        viewer = HandViewer(sc.plant(), orientation=sc.orientation, live=True, title=sc.name)
+    try:
+        watch = _ServerWatch(viewer) if viewer.live else None
+        if sc.contact is not None:
+            viewer.add_object(sc.contact)
+        if sc.noise is not None:
+            run: ChunkedRun | None = None
+            whole = sc.run()
+            pieces: Iterator[SimulationResult] = iter([whole])
+            framing = list(whole.q[:: max(1, len(whole.q) // 10)])
+        else:
+            run = ChunkedRun(sc, chunk=chunk)
+            pieces = iter(run)
+            ref = run.simulator.reference
+            times = np.linspace(0.0, run.duration, 9)
+            framing = [run.q0, *ref.sample(times)[0]]
+        viewer.frame_camera(framing)
+        viewer._ensure_arrows(_force_scale_guess(viewer, sc))
+        url = viewer.url
+        if url is not None:
+            log.info("live view of %s at %s", sc.name, url)
+        if open_browser and url is not None:
+            webbrowser.open(url, new=2)
+        if on_ready is not None:
+            on_ready(url)
+        if watch is not None and wait_for_browser > 0:
+            watch.connected.wait(wait_for_browser)
+        streamer = _Streamer(viewer, speed=speed, fps=fps, max_seconds=max_seconds)
+        completed = True
+        last: SimulationResult | None = None
+        for piece in pieces:
+            last = piece
+            if not streamer.feed(piece, 0.0):
+                completed = False
+                break
+        result = run.result() if run is not None else last
+        if hold > 0:
+            time.sleep(hold)
+        return StreamStats(
+            url, streamer.frames, streamer.sim_time, streamer.wall(), completed, result
+        )
+    finally:
+        if own:
+            viewer.close()

@@ -1,0 +1,949 @@
+"""Meshcat views of a hand: the hand, the object, fingertip targets, contacts, force arrows.
+
+:class:`HandViewer` draws a :class:`~multifinger.model.HandModel` through
+Pinocchio's ``MeshcatVisualizer`` (the visual ``GeometryModel`` is built from
+the hand's URDF: the generated one for a spec, the file for a URDF hand), adds
+the grasped object, the fingertip targets, the contact points and the
+contact-force arrows, and plays a :class:`~multifinger.simulation.SimulationResult`
+back as a Meshcat animation with time controls.
+
+Two back ends, one API:
+
+* offline (default): the scene is recorded in this process
+  (:class:`~multifinger.viz._recorder.SceneRecorder`) and :meth:`HandViewer.to_html`
+  gives ONE standalone page (Meshcat's JavaScript embedded, no network, no
+  server);
+* live (``live=True``): Meshcat's own server (a subprocess on 127.0.0.1)
+  serves the scene to a browser and every update is streamed to it
+  (see :mod:`multifinger.viz.live`).
+
+Scene layout (Meshcat is z-up): everything drawn hangs under ``/meshcat/multifinger``,
+whose transform turns the hand base frame so that the earth's up (the paper's
+``y_e``, from the hand's :class:`~multifinger.model.Orientation`) is Meshcat's
+``z`` and puts the centre of the hand's bounding box at the origin, where the
+orbit controls look; the camera is placed from that box (see
+:meth:`HandViewer.frame_camera`), the grid is scaled to the hand and laid under
+it. Colours: targets green wire spheres, contact points dark red, force arrows
+red (length = force, the scale is in the legend and in the scene-tree name
+``force arrows: 1 cm = X mN``), object translucent amber (a sphere) or purple
+points (the paper's spring anchors).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import meshcat
+import meshcat.geometry as mg
+import numpy as np
+import pinocchio as pin
+from meshcat.animation import Animation, AnimationFrameVisualizer
+from pinocchio.visualize import MeshcatVisualizer
+
+from multifinger.contact import LinearSpring, SpringDamper
+from multifinger.exceptions import ModelError, SpecError
+from multifinger.model import HandModel, Orientation, allegro_hand, example_robot_data_file
+from multifinger.simulation import SimulationResult
+from multifinger.spec import PRESETS, load_spec, preset
+from multifinger.urdf import urdf_string
+from multifinger.viz._errors import ViewerError
+from multifinger.viz._recorder import SceneRecorder
+
+log = logging.getLogger(__name__)
+
+
+#: The Allegro hand palm up (its palm normal, hand +x, along the earth's up):
+#: gravity is along -x of the hand base frame. Used by ``examples/allegro_hand.py``
+#: and by ``multifinger view allegro``.
+ALLEGRO_PALM_UP = Orientation(yaw=math.pi / 2)
+#: The camera direction for the palm-up Allegro hand (view frame, z up): from
+#: the thumb side, above the palm, so the object and all four tips are seen.
+ALLEGRO_VIEW_DIRECTION = (1.0, -0.5, 0.7)
+
+#: Colours (0xRRGGBB).
+FORCE_COLOR = 0xD62728
+CONTACT_COLOR = 0x8B0000
+TARGET_COLOR = 0x2CA02C
+OBJECT_COLOR = 0xF2B134
+ANCHOR_COLOR = 0x9467BD
+
+ROOT = "multifinger"
+HAND_NODE = f"{ROOT}/hand"
+#: Meshcat's camera; its position is in the "rotated" (y-up) frame.
+CAMERA_PATH = ("Cameras", "default", "rotated", "<object>")
+#: Meshcat's perspective camera: PerspectiveCamera(75, aspect, 0.01, 100).
+CAMERA_FOV_DEG = 75.0
+#: A hidden marker is scaled by this (animation tracks cannot switch objects off).
+_HIDDEN = 1e-6
+#: Meshcat is z-up; the paper's earth frame is y-up: Rx(+90 deg) maps y_e to z.
+_EARTH_TO_MESHCAT = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+
+# ---------------------------------------------------------------------- the object
+@dataclass(frozen=True)
+class ViewObject:
+    """What is drawn as the grasped object.
+
+    Attributes:
+        kind: ``"sphere"`` (centre, radius) or ``"points"`` (one object point
+            per fingertip, the paper's spring anchors).
+        center: Sphere centre in the hand base frame [m].
+        radius: Sphere radius [m].
+        anchors: Fingertip frame -> object point [m].
+    """
+
+    kind: str
+    center: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    radius: float = 0.0
+    anchors: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+
+    @classmethod
+    def sphere(cls, center: Sequence[float], radius: float) -> ViewObject:
+        """A sphere [m]."""
+        c = np.asarray(center, dtype=float)
+        if c.shape != (3,) or not np.all(np.isfinite(c)):
+            raise SpecError("object.center", list(center), "must be 3 finite numbers [m]")
+        if not (radius > 0 and math.isfinite(radius)):
+            raise SpecError("object.radius", radius, "must be a positive number [m]")
+        return cls("sphere", (float(c[0]), float(c[1]), float(c[2])), float(radius))
+
+    @classmethod
+    def points(cls, anchors: Mapping[str, Sequence[float]]) -> ViewObject:
+        """Object points, one per fingertip frame [m]."""
+        return cls("points", anchors={k: tuple(map(float, v)) for k, v in anchors.items()})  # type: ignore[misc]
+
+    @classmethod
+    def from_any(cls, obj: Any, tip_frames: Sequence[str] = ()) -> ViewObject:
+        """From a contact spec or model, a metadata dict, or a ViewObject.
+
+        Accepts :class:`~multifinger.scenarios.SpringDamperSpec`,
+        :class:`~multifinger.scenarios.LinearSpringSpec`, :class:`SpringDamper`,
+        :class:`LinearSpring` (needs ``tip_frames``), or a dict
+        ``{"model": "spring_damper", "center": [...], "radius": r}`` /
+        ``{"model": "linear_spring", "anchors": {tip: [...]}}`` (as stored in a
+        result's ``metadata["object"]``).
+        """
+        if isinstance(obj, ViewObject):
+            return obj
+        if isinstance(obj, SpringDamper):
+            return cls.sphere(obj.center, obj.radius)
+        if isinstance(obj, LinearSpring):
+            if len(tip_frames) != len(obj.anchors):
+                raise ViewerError("a LinearSpring needs the hand's fingertip names")
+            return cls.points({t: a for t, a in zip(tip_frames, obj.anchors) if a is not None})
+        if isinstance(obj, Mapping):
+            model = obj.get("model")
+            if model == "spring_damper" or "radius" in obj:
+                return cls.sphere(obj["center"], float(obj["radius"]))
+            if model == "linear_spring" or "anchors" in obj:
+                return cls.points(obj["anchors"])
+            raise SpecError("object", dict(obj), "needs model 'spring_damper' or 'linear_spring'")
+        model = getattr(obj, "model", None)
+        if model == "spring_damper":
+            return cls.sphere(obj.center, obj.radius)
+        if model == "linear_spring":
+            return cls.points(obj.anchors)
+        raise SpecError("object", type(obj).__name__, "must be a contact spec, model or dict")
+
+    def as_dict(self) -> dict[str, Any]:
+        """The JSON form stored in a result's ``metadata["object"]``."""
+        if self.kind == "sphere":
+            return {"model": "spring_damper", "center": list(self.center), "radius": self.radius}
+        return {"model": "linear_spring", "anchors": {k: list(v) for k, v in self.anchors.items()}}
+
+    def contact_points(self, tips: np.ndarray, tip_frames: Sequence[str]) -> np.ndarray:
+        """Where each fingertip's force acts on the object, (N, 3) [m].
+
+        Sphere: the surface point under the fingertip; points: the tip's anchor
+        (the fingertip itself when it has none).
+        """
+        if self.kind == "sphere":
+            c = np.asarray(self.center)
+            d = tips - c
+            n = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-12)
+            return c + self.radius * n
+        out = np.array(tips, dtype=float, copy=True)
+        for k, name in enumerate(tip_frames):
+            if name in self.anchors:
+                out[..., k, :] = self.anchors[name]
+        return out
+
+    def bounds_points(self) -> np.ndarray:
+        """Points whose box contains the object [m]."""
+        if self.kind == "sphere":
+            c, r = np.asarray(self.center), self.radius
+            return np.array([c - r, c + r])
+        return np.array(list(self.anchors.values())).reshape(-1, 3)
+
+
+# ---------------------------------------------------------------------- hands
+def resolve_hand(
+    name_or_path: str | Path | HandModel,
+    tips: Sequence[str] | None = None,
+    *,
+    orientation: Orientation | None = None,
+) -> tuple[HandModel, Path | None]:
+    """A hand model and its URDF file (None for a generated hand).
+
+    Args:
+        name_or_path: A :class:`HandModel`; a preset (``paper``, ``three``,
+            ``five``); ``allegro``; a hand TOML; or a ``.urdf`` file (then
+            ``tips`` names its fingertip frames).
+        tips: Fingertip frames of a URDF hand.
+        orientation: Hand orientation (gravity, and the view's up direction);
+            ignored for a :class:`HandModel`, which keeps its own.
+
+    Raises:
+        SpecError: If the name is none of these.
+        ModelError: If a URDF has no ``tips`` or cannot be loaded.
+    """
+    if isinstance(name_or_path, HandModel):
+        return name_or_path, None
+    name = str(name_or_path)
+    if name in PRESETS:
+        return HandModel.from_spec(preset(name), orientation=orientation), None
+    if name == "allegro":
+        hand = allegro_hand(orientation=orientation or ALLEGRO_PALM_UP)
+        return hand, allegro_urdf()
+    p = Path(name)
+    if p.suffix.lower() == ".urdf":
+        if not p.is_file():
+            raise ModelError(f"{p}: no such URDF file")
+        if not tips:
+            raise ModelError(
+                f"{p}: a URDF hand needs its fingertip frames: --tips NAME,NAME,... "
+                "(e.g. link_3.0_tip,link_7.0_tip,link_11.0_tip,link_15.0_tip for the Allegro hand)"
+            )
+        return HandModel.from_urdf(p, tips, orientation=orientation), p
+    if p.suffix.lower() == ".toml" or p.exists():
+        return HandModel.from_spec(load_spec(p), orientation=orientation), None
+    raise SpecError(
+        "SPEC_OR_URDF",
+        name,
+        f"must be a preset ({', '.join(PRESETS)}), 'allegro', a hand TOML file or a .urdf file",
+    )
+
+
+def allegro_urdf(side: str = "right") -> Path:
+    """The Allegro URDF shipped by example-robot-data."""
+    return example_robot_data_file(f"allegro_hand_description/urdf/allegro_{side}_hand.urdf")
+
+
+def _package_dirs(urdf: Path, extra: Sequence[str | Path] | None) -> list[str]:
+    # ``package://pkg/...`` resolves against any listed folder that holds pkg/:
+    # every ancestor of the URDF covers the usual layouts (example-robot-data's
+    # share/example-robot-data/robots/..., a ROS package's share/pkg/urdf/...).
+    dirs = [str(Path(d)) for d in (extra or ())]
+    dirs += [str(a) for a in urdf.resolve().parents]
+    return dirs
+
+
+def visual_model(
+    hand: HandModel,
+    urdf: str | Path | None = None,
+    package_dirs: Sequence[str | Path] | None = None,
+) -> pin.GeometryModel:
+    """The visual :class:`pinocchio.GeometryModel` of a hand.
+
+    Generated hands take it from :func:`~multifinger.urdf.urdf_string` of
+    their spec; URDF hands from ``urdf`` (the Allegro hand is found by its
+    model name when ``urdf`` is None).
+
+    Raises:
+        ModelError: If the geometry cannot be loaded.
+    """
+    try:
+        if urdf is None and hand.spec is not None:
+            return pin.buildGeomFromUrdfString(
+                hand.model, urdf_string(hand.spec), pin.GeometryType.VISUAL
+            )
+        if urdf is None and hand.model.name.startswith("allegro_hand_"):
+            urdf = allegro_urdf(hand.model.name.removeprefix("allegro_hand_"))
+        if urdf is None:
+            raise ModelError(
+                f"hand {hand.model.name!r} was loaded from a URDF: pass urdf=PATH to draw it"
+            )
+        path = Path(urdf)
+        return pin.buildGeomFromUrdf(
+            hand.model,
+            str(path),
+            pin.GeometryType.VISUAL,
+            package_dirs=_package_dirs(path, package_dirs),
+        )
+    except (RuntimeError, ValueError) as e:
+        raise ModelError(f"cannot load the hand's visual geometry: {e}") from e
+
+
+def geometry_bounds(
+    model: pin.Model, geom: pin.GeometryModel, qs: Sequence[np.ndarray]
+) -> np.ndarray:
+    """Corners of every visual geometry's box at each configuration, (K, 3) [m], hand frame."""
+    data, gdata = model.createData(), geom.createData()
+    local = []
+    for obj in geom.geometryObjects:
+        g = obj.geometry
+        g.computeLocalAABB()
+        lo, hi = np.array(g.aabb_local.min_), np.array(g.aabb_local.max_)
+        corners = np.array(
+            [
+                [(lo, hi)[i][0], (lo, hi)[j][1], (lo, hi)[k][2]]
+                for i in (0, 1)
+                for j in (0, 1)
+                for k in (0, 1)
+            ]
+        )
+        local.append(corners * np.asarray(obj.meshScale))
+    pts = []
+    for q in qs:
+        pin.forwardKinematics(model, data, np.asarray(q, dtype=float))
+        pin.updateGeometryPlacements(model, data, geom, gdata)
+        for i, corners in enumerate(local):
+            m = gdata.oMg[i]
+            pts.append(corners @ np.asarray(m.rotation).T + np.asarray(m.translation))
+    return np.vstack(pts) if pts else np.zeros((1, 3))
+
+
+# ---------------------------------------------------------------------- force scale
+@dataclass(frozen=True)
+class ForceScale:
+    """Arrow length per newton, chosen so that 1 cm is a round force.
+
+    Attributes:
+        newtons_per_cm: The force drawn as a 1 cm arrow [N].
+    """
+
+    newtons_per_cm: float
+
+    @property
+    def metres_per_newton(self) -> float:
+        """Arrow length per newton [m/N]."""
+        return 0.01 / self.newtons_per_cm
+
+    @property
+    def label(self) -> str:
+        """E.g. ``force arrows: 1 cm = 20 mN``."""
+        return f"force arrows: 1 cm = {_format_force(self.newtons_per_cm)}"
+
+    @classmethod
+    def for_max_force(cls, max_force: float, longest: float) -> ForceScale:
+        """The round scale (1, 2 or 5 x 10^k N per cm) drawing ``max_force`` <= ``longest`` m."""
+        if not (max_force > 0 and math.isfinite(max_force)) or not longest > 0:
+            return cls(0.1)
+        raw = max_force * 0.01 / longest
+        exp = math.floor(math.log10(raw))
+        for m in (1.0, 2.0, 5.0, 10.0):
+            if m * 10**exp >= raw * (1 - 1e-9):
+                return cls(float(f"{m * 10**exp:.3g}"))
+        return cls(10.0 ** (exp + 1))  # pragma: no cover
+
+
+def _format_force(newtons: float) -> str:
+    if newtons >= 1.0:
+        return f"{newtons:g} N"
+    if newtons >= 1e-3:
+        return f"{newtons * 1e3:g} mN"
+    return f"{newtons * 1e6:g} µN"
+
+
+def _fit_distance(points: np.ndarray, direction: np.ndarray, aspect: float = 1.2) -> float:
+    """Camera distance along ``direction`` (unit, from the target) that keeps ``points`` in view.
+
+    The camera looks at the origin with Meshcat's 75° vertical field of view;
+    each point must project inside 90 % of it, horizontally for a window at
+    least ``aspect`` times wider than tall, and lie 1 cm or more in front.
+    """
+    forward = -direction
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    if np.linalg.norm(right) < 1e-9:  # looking straight down or up
+        right = np.array([1.0, 0.0, 0.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    tan_v = 0.9 * math.tan(math.radians(CAMERA_FOV_DEG / 2))
+    tan_h = tan_v * aspect
+    along = points @ direction  # toward the camera
+    need = np.maximum(np.abs(points @ up) / tan_v, np.abs(points @ right) / tan_h)
+    return float(max(np.max(along + need), np.max(along) + 0.01, 0.05))
+
+
+def _rotation_y_to(d: np.ndarray) -> np.ndarray:
+    """A rotation that maps the y axis (three.js cylinders) onto the unit vector ``d``."""
+    y = np.array([0.0, 1.0, 0.0])
+    c = float(np.dot(y, d))
+    if c > 1 - 1e-12:
+        return np.eye(3)
+    if c < -1 + 1e-12:
+        return np.diag([1.0, -1.0, -1.0])
+    axis = np.cross(y, d)
+    s = np.linalg.norm(axis)
+    k = axis / s
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    angle = math.atan2(s, c)
+    return np.eye(3) + math.sin(angle) * kx + (1 - math.cos(angle)) * kx @ kx
+
+
+def _set_pose(
+    node: Any, rotation: np.ndarray, position: np.ndarray, scale: Sequence[float] = (1, 1, 1)
+) -> None:
+    """Place a node: a live/recorded path, or one animation frame (tracks)."""
+    if isinstance(node, AnimationFrameVisualizer):
+        t = np.eye(4)
+        t[:3, :3], t[:3, 3] = rotation, position
+        node.set_transform(t)  # position + quaternion tracks
+        node.set_property("scale", "vector3", [float(s) for s in scale])
+    else:
+        t = np.eye(4)
+        t[:3, :3] = rotation * np.asarray(scale, dtype=float)[None, :]
+        t[:3, 3] = position
+        node.set_transform(t)
+
+
+# ---------------------------------------------------------------------- the viewer
+class HandViewer:
+    """A Meshcat view of a hand, offline (one HTML page) or live (served on localhost).
+
+    Args:
+        hand: A :class:`HandModel`, or what :func:`resolve_hand` accepts (preset,
+            ``allegro``, hand TOML, ``.urdf`` path).
+        tips: Fingertip frames when ``hand`` is a URDF path.
+        urdf: The URDF of a HandModel that was loaded from one (the Allegro
+            hand is found by itself).
+        package_dirs: Extra folders for ``package://`` mesh paths.
+        orientation: Which way is up in the view (default the hand's own
+            orientation; a HandModel's gravity is left unchanged).
+        live: Serve the scene with Meshcat's server (a subprocess on
+            127.0.0.1) and stream every update; call :meth:`close` at the end.
+        title: Legend and page title (default the hand's name).
+        view_direction: Direction from the hand to the camera in the view
+            frame (z up), or None to choose it from the hand's shape.
+
+    Raises:
+        ModelError, SpecError: If the hand or its geometry cannot be loaded.
+    """
+
+    def __init__(
+        self,
+        hand: HandModel | str | Path,
+        *,
+        tips: Sequence[str] | None = None,
+        urdf: str | Path | None = None,
+        package_dirs: Sequence[str | Path] | None = None,
+        orientation: Orientation | None = None,
+        live: bool = False,
+        title: str | None = None,
+        view_direction: Sequence[float] | None = None,
+    ) -> None:
+        self.hand, found_urdf = resolve_hand(hand, tips, orientation=orientation)
+        self.urdf = Path(urdf) if urdf is not None else found_urdf
+        self.visual_model = visual_model(self.hand, self.urdf, package_dirs)
+        self.live = live
+        self.title = title or self.hand.model.name
+        self.view_direction = None if view_direction is None else np.asarray(view_direction, float)
+        if live:
+            with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
+                self.vis = meshcat.Visualizer()
+            self.recorder: SceneRecorder | None = None
+        else:
+            self.recorder = SceneRecorder()
+            self.vis = meshcat.Visualizer(window=self.recorder)
+        self.viz = MeshcatVisualizer(self.hand.model, None, self.visual_model)
+        self.viz.initViewer(viewer=self.vis)
+        self.viz.loadViewerModel(rootNodeName=HAND_NODE)
+        self.object: ViewObject | None = None
+        self.force_scale: ForceScale | None = None
+        self.animation: Animation | None = None
+        self.n_frames = 0
+        self.frame_times: np.ndarray = np.zeros(0)
+        self._targets_drawn = False
+        self._arrows_drawn = False
+        self._q = np.clip(
+            self.hand.neutral(),
+            self.hand.model.lowerPositionLimit,
+            self.hand.model.upperPositionLimit,
+        )
+        self._extra_bounds: list[np.ndarray] = []
+        self.orientation = orientation or self.hand.orientation
+        self._view_rotation = _EARTH_TO_MESHCAT @ self.orientation.rotation()
+        self._center_view = np.zeros(3)
+        self._half_extent = np.full(3, 0.05)
+        self.camera_position = np.zeros(3)  # in the view frame (z up), from the hand centre
+        self._stage()
+        self.show(self._q)
+
+    # ------------------------------------------------------------------ basics
+    @property
+    def url(self) -> str | None:
+        """The live page's address (None offline)."""
+        return None if not self.live else self.vis.url()
+
+    @property
+    def tip_frames(self) -> tuple[str, ...]:
+        """The hand's fingertip frames."""
+        return self.hand.tip_frames
+
+    def _node(self, path: str, target: Any = None) -> Any:
+        return (target if target is not None else self.vis)[path]
+
+    def _stage(self) -> None:
+        self.vis["/Background"].set_property("top_color", [0.97, 0.97, 0.98])
+        self.vis["/Background"].set_property("bottom_color", [0.78, 0.80, 0.84])
+
+    def show(self, q: Sequence[float] | np.ndarray | None = None, *, frame: bool = True) -> None:
+        """Draw the hand at ``q`` [rad] (default the last shown, first the zero pose).
+
+        Args:
+            q: Joint positions.
+            frame: Re-frame the camera on the hand at ``q``.
+        """
+        if q is not None:
+            q = np.asarray(q, dtype=float)
+            if q.shape != (self.hand.nq,):
+                raise ViewerError(f"q has {q.size} entries; the hand has {self.hand.nq} joints")
+            self._q = q
+        self.viz.display(self._q)
+        if frame:
+            self.frame_camera([self._q])
+
+    # ------------------------------------------------------------------ markers
+    def _marker_size(self) -> float:
+        spec = self.hand.spec
+        if spec is not None:
+            return float(spec.fingers[0].tip_radius) * 1.15
+        if self.hand.model.name.startswith("allegro_hand_"):
+            return 0.0125  # the Allegro fingertip sphere (r = 12 mm)
+        return 0.006
+
+    def add_object(self, obj: Any) -> ViewObject:
+        """Draw the grasped object (see :meth:`ViewObject.from_any`)."""
+        view = ViewObject.from_any(obj, self.tip_frames)
+        self.object = view
+        self.vis[f"{ROOT}/object"].delete()
+        if view.kind == "sphere":
+            mat = mg.MeshPhongMaterial(color=OBJECT_COLOR, opacity=0.45, transparent=True)
+            node = self.vis[f"{ROOT}/object/sphere (r = {view.radius * 1e3:.3g} mm)"]
+            node.set_object(mg.Sphere(view.radius), mat)
+            _set_pose(node, np.eye(3), np.asarray(view.center))
+        else:
+            r = 0.5 * self._marker_size()
+            for tip, point in view.anchors.items():
+                node = self.vis[f"{ROOT}/object/point {tip}"]
+                node.set_object(mg.Sphere(r), mg.MeshPhongMaterial(color=ANCHOR_COLOR))
+                _set_pose(node, np.eye(3), np.asarray(point))
+        self._extra_bounds.append(view.bounds_points())
+        self.frame_camera([self._q])
+        return view
+
+    def add_targets(
+        self, targets: np.ndarray | Sequence[Sequence[float]] | Mapping[str, Sequence[float]]
+    ) -> None:
+        """Draw fingertip targets (green wire spheres), (N, 3) or {tip: point} [m]."""
+        pts = self._per_tip(targets, "targets")
+        self._draw_targets(pts)
+        self._extra_bounds.append(pts[np.isfinite(pts).all(axis=1)])
+        self.frame_camera([self._q])
+
+    def add_forces(
+        self,
+        forces: np.ndarray | Sequence[Sequence[float]],
+        points: np.ndarray | None = None,
+        *,
+        scale: ForceScale | None = None,
+    ) -> None:
+        """Draw contact-force arrows (N, 3) [N] at ``points`` (default: the contact points)."""
+        f = np.asarray(forces, dtype=float).reshape(self.hand.n_fingers, 3)
+        tips = self.hand.fingertip_positions(self._q)
+        if points is None:
+            points = self._contact_points(tips)
+        self._ensure_arrows(
+            scale
+            or ForceScale.for_max_force(float(np.linalg.norm(f, axis=1).max()), 0.25 * self._size())
+        )
+        self._draw_forces(None, np.asarray(points, dtype=float), f)
+
+    def _per_tip(self, values: Any, name: str) -> np.ndarray:
+        n = self.hand.n_fingers
+        if isinstance(values, Mapping):
+            out = np.full((n, 3), np.nan)
+            for tip, p in values.items():
+                if tip not in self.tip_frames:
+                    raise SpecError(
+                        f"{name}.{tip}",
+                        p,
+                        f"unknown fingertip; valid: {', '.join(self.tip_frames)}",
+                    )
+                out[self.tip_frames.index(tip)] = p
+            return out
+        a = np.asarray(values, dtype=float)
+        if a.shape != (n, 3):
+            raise ViewerError(f"{name} must be ({n}, 3), one point per fingertip; got {a.shape}")
+        return a
+
+    def _draw_targets(self, pts: np.ndarray, target: Any = None) -> None:
+        r = self._marker_size()
+        for k, tip in enumerate(self.tip_frames):
+            node = self._node(f"{ROOT}/targets/{tip}", target)
+            if target is None and not self._targets_drawn:
+                mat = mg.MeshBasicMaterial(color=TARGET_COLOR, wireframe=True, opacity=0.8)
+                node.set_object(mg.Sphere(r), mat)
+            ok = bool(np.isfinite(pts[k]).all())
+            _set_pose(
+                node, np.eye(3), pts[k] if ok else np.zeros(3), (1, 1, 1) if ok else (_HIDDEN,) * 3
+            )
+        if target is None:
+            self._targets_drawn = True
+
+    def _contact_points(self, tips: np.ndarray) -> np.ndarray:
+        if self.object is None:
+            return tips
+        return self.object.contact_points(tips, self.tip_frames)
+
+    def _arrow_root(self) -> str:
+        assert self.force_scale is not None
+        return f"{ROOT}/{self.force_scale.label}"
+
+    def _arrow_dims(self) -> tuple[float, float, float]:
+        r = max(0.0006, 0.005 * self._size())
+        return r, 4.5 * r, 2.4 * r  # shaft radius, head length, head radius
+
+    def _ensure_arrows(self, scale: ForceScale) -> None:
+        if self._arrows_drawn and self.force_scale == scale:
+            return
+        if self.force_scale is not None:
+            self.vis[self._arrow_root()].delete()
+            self.vis[f"{ROOT}/contacts"].delete()
+        self.force_scale = scale
+        r, hl, hr = self._arrow_dims()
+        red = mg.MeshPhongMaterial(color=FORCE_COLOR)
+        for tip in self.tip_frames:
+            base = f"{self._arrow_root()}/{tip}"
+            shaft = self.vis[f"{base}/shaft/cylinder"]
+            shaft.set_object(mg.Cylinder(1.0, r), red)
+            _set_pose(shaft, np.eye(3), np.array([0.0, 0.5, 0.0]))
+            head = self.vis[f"{base}/head/cone"]
+            head.set_object(mg.Cylinder(hl, radiusTop=0.0, radiusBottom=hr), red)
+            _set_pose(head, np.eye(3), np.array([0.0, 0.5 * hl, 0.0]))
+            dot = self.vis[f"{ROOT}/contacts/{tip}"]
+            dot.set_object(mg.Sphere(1.6 * r), mg.MeshPhongMaterial(color=CONTACT_COLOR))
+        self._arrows_drawn = True
+
+    def _draw_forces(self, target: Any, points: np.ndarray, forces: np.ndarray) -> None:
+        assert self.force_scale is not None
+        _, hl, _ = self._arrow_dims()
+        per_newton = self.force_scale.metres_per_newton
+        for k, tip in enumerate(self.tip_frames):
+            f = forces[k]
+            mag = float(np.linalg.norm(f))
+            length = mag * per_newton
+            base = f"{self._arrow_root()}/{tip}"
+            shown = mag > 1e-12 and length > 1e-5
+            rot = _rotation_y_to(f / mag) if shown else np.eye(3)
+            p = points[k] if np.isfinite(points[k]).all() else np.zeros(3)
+            _set_pose(self._node(base, target), rot, p)
+            shaft_len = max(length - hl, 0.0)
+            head_scale = min(1.0, length / hl) if shown else _HIDDEN
+            _set_pose(
+                self._node(f"{base}/shaft", target),
+                np.eye(3),
+                np.zeros(3),
+                (1.0, max(shaft_len, _HIDDEN), 1.0) if shown and shaft_len > 0 else (_HIDDEN,) * 3,
+            )
+            _set_pose(
+                self._node(f"{base}/head", target),
+                np.eye(3),
+                np.array([0.0, shaft_len, 0.0]),
+                (head_scale,) * 3,
+            )
+            _set_pose(
+                self._node(f"{ROOT}/contacts/{tip}", target),
+                np.eye(3),
+                p,
+                (1, 1, 1) if shown else (_HIDDEN,) * 3,
+            )
+
+    # ------------------------------------------------------------------ one frame
+    def draw_state(
+        self,
+        q: np.ndarray,
+        *,
+        forces: np.ndarray | None = None,
+        targets: np.ndarray | None = None,
+        tips: np.ndarray | None = None,
+        target: Any = None,
+    ) -> None:
+        """Draw one state: hand at ``q``, force arrows, targets (live or one animation frame).
+
+        Args:
+            q: Joint positions [rad].
+            forces: Fingertip forces on the object (N, 3) [N], or None.
+            targets: Fingertip targets (N, 3) [m], or None.
+            tips: Fingertip positions (N, 3) [m] (default from ``q``).
+            target: An :class:`AnimationFrameVisualizer` to record into, or
+                None to draw now.
+        """
+        if target is None:
+            self._q = np.asarray(q, dtype=float)
+            self.viz.display(self._q)
+        else:
+            saved = self.viz.viewer
+            self.viz.viewer = target
+            try:
+                self.viz.display(q)
+            finally:
+                self.viz.viewer = saved
+        if targets is not None:
+            self._draw_targets(np.asarray(targets, dtype=float), target)
+        if forces is not None:
+            if tips is None:
+                tips = self.hand.fingertip_positions(q)
+            if self.force_scale is None:
+                self._ensure_arrows(ForceScale(0.1))
+            self._draw_forces(target, self._contact_points(np.asarray(tips)), np.asarray(forces))
+
+    # ------------------------------------------------------------------ playback
+    def frame_indices(
+        self, result: SimulationResult, fps: float = 30.0, speed: float = 1.0
+    ) -> np.ndarray:
+        """Sample indices of the animation frames: one every ``speed / fps`` s of simulated time."""
+        if not (fps > 0 and speed > 0):
+            raise ViewerError("fps and speed must be positive")
+        t = np.asarray(result.t)
+        if t.size == 0:
+            raise ViewerError("the result has no samples")
+        span = float(t[-1] - t[0])
+        n = math.floor(span * fps / speed + 1e-9) + 1
+        times = t[0] + np.arange(n) * speed / fps
+        idx = np.clip(np.searchsorted(t, times - 1e-12), 0, t.size - 1)
+        return idx
+
+    def check_result(self, result: SimulationResult) -> None:
+        """Raise :class:`ViewerError` if ``result`` is not a run of this hand."""
+        if result.q.ndim != 2 or result.q.shape[1] != self.hand.nq:
+            raise ViewerError(
+                f"the result has {result.q.shape[-1]} joints but hand {self.hand.model.name!r} "
+                f"has {self.hand.nq}: give the hand it was run on"
+            )
+        if list(result.tip_frames) != list(self.tip_frames):
+            raise ViewerError(
+                f"the result's fingertips {list(result.tip_frames)} are not the hand's "
+                f"{list(self.tip_frames)}"
+            )
+
+    def play(
+        self,
+        result: SimulationResult,
+        *,
+        fps: float = 30.0,
+        speed: float = 1.0,
+        autoplay: bool | None = None,
+        force_scale: ForceScale | None = None,
+        at: float | None = None,
+    ) -> Animation:
+        """Play a run back as a Meshcat animation (play / pause / reset / time slider / timeScale).
+
+        Frames are taken every ``speed / fps`` seconds of simulated time and
+        shown at ``fps``: ``speed`` 0.5 is slow motion. The static scene is left
+        at the last frame, the camera frames the whole motion, and the force
+        scale is chosen from the run's largest force (or ``force_scale``).
+
+        Args:
+            result: The run (of this hand).
+            fps: Animation frame rate.
+            speed: Simulated seconds per animation second.
+            autoplay: Start playing when the page opens (default: unless ``at``).
+            force_scale: Arrow scale (default from the largest force).
+            at: Show the frame nearest this simulated time [s] as the still
+                scene (default the last frame).
+
+        Returns:
+            The animation (also sent to the viewer).
+        """
+        self.check_result(result)
+        idx = self.frame_indices(result, fps, speed)
+        q = np.asarray(result.q)[idx]
+        tips = np.asarray(result.tip_positions)[idx]
+        forces = np.asarray(result.contact_force)[idx]
+        targets = np.asarray(result.tip_ref)[idx]
+        self._extra_bounds.append(targets.reshape(-1, 3))
+        sample = q[np.unique(np.linspace(0, len(q) - 1, min(len(q), 12)).astype(int))]
+        self.frame_camera(list(sample))
+        max_force = float(np.linalg.norm(np.asarray(result.contact_force), axis=2).max(initial=0.0))
+        self._ensure_arrows(force_scale or ForceScale.for_max_force(max_force, 0.25 * self._size()))
+        anim = Animation(default_framerate=fps)
+        for k in range(len(idx)):
+            with anim.at_frame(self.vis, k) as frame:
+                self.draw_state(
+                    q[k], forces=forces[k], targets=targets[k], tips=tips[k], target=frame
+                )
+        # The still scene (shown until play is pressed, and without JavaScript
+        # animation): the last frame, or the one nearest ``at``.
+        times = np.asarray(result.t)[idx]
+        j = len(idx) - 1 if at is None else int(np.argmin(np.abs(times - at)))
+        self.draw_state(q[j], forces=forces[j], targets=targets[j], tips=tips[j])
+        if autoplay is None:
+            autoplay = at is None
+        self.vis.set_animation(anim, play=autoplay, repetitions=1)
+        self.animation = anim
+        self.n_frames = len(idx)
+        self.frame_times = times
+        self._result_info = (float(result.t[-1] - result.t[0]), fps, speed)
+        return anim
+
+    # ------------------------------------------------------------------ camera
+    def _size(self) -> float:
+        return float(max(np.linalg.norm(2 * self._half_extent), 1e-3))
+
+    def frame_camera(self, qs: Sequence[np.ndarray] | None = None) -> np.ndarray:
+        """Centre the view on the hand (at ``qs``, plus object and targets) and place the camera.
+
+        The bounding box of the hand's visual geometry at each configuration
+        (and of the object and targets) is computed in the view frame (z up);
+        the scene root is moved so that the box centre is at the origin (the
+        orbit controls' target), and the camera is set back along the view
+        direction just far enough for every corner of the box to project
+        inside 90 % of Meshcat's 75° field of view (see :func:`_fit_distance`).
+
+        Returns:
+            The camera position relative to the hand centre, view frame [m].
+        """
+        qs = [self._q] if not qs else qs
+        pts = geometry_bounds(self.hand.model, self.visual_model, qs)
+        extra = [b for b in self._extra_bounds if b.size]
+        if extra:
+            pts = np.vstack([pts, *extra])
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        view = pts @ self._view_rotation.T
+        lo, hi = view.min(axis=0), view.max(axis=0)
+        center = 0.5 * (lo + hi)
+        half = 0.5 * (hi - lo)
+        self._center_view, self._half_extent = center, half
+        root = np.eye(4)
+        root[:3, :3] = self._view_rotation
+        root[:3, 3] = -center
+        self.vis[ROOT].set_transform(root)
+        radius = max(float(np.linalg.norm(half)), 0.01)
+        direction = self._camera_direction(half)
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        distance = _fit_distance(corners * half, direction)
+        cam = direction * distance
+        self.camera_position = cam
+        # The camera lives in Meshcat's y-up "rotated" frame: (x, y, z) -> (x, z, -y).
+        self.vis["/Cameras/default/rotated/<object>"].set_property(
+            "position", [float(cam[0]), float(cam[2]), float(-cam[1])]
+        )
+        # Grid: 40 cells over ~3 hand sizes, just under the hand; axes: the hand base frame.
+        span = 3.0 * 2 * radius
+        grid = np.diag([span / 20.0] * 3 + [1.0])
+        grid[2, 3] = -half[2] - 1e-4
+        self.vis["/Grid"].set_transform(grid)
+        self.vis["/Grid/<object>"].set_property("color", [1.0, 1.0, 1.0, 0.35])  # fainter lines
+        axes = np.eye(4)
+        axes[:3, :3] = self._view_rotation * (0.25 * radius / 0.5)
+        axes[:3, 3] = -center
+        self.vis["/Axes"].set_transform(axes)
+        return cam
+
+    def _camera_direction(self, half: np.ndarray) -> np.ndarray:
+        d = self.view_direction
+        if d is None and self.hand.model.name.startswith("allegro_hand_"):
+            if self.orientation == ALLEGRO_PALM_UP:
+                d = np.array(ALLEGRO_VIEW_DIRECTION)
+        if d is not None:
+            return d / np.linalg.norm(d)
+        # Look across the hand's thinner horizontal side, from 30 deg aside, 25 deg above.
+        axis = 0 if half[0] < half[1] else 1
+        base = np.zeros(3)
+        base[axis] = -1.0
+        az, el = math.radians(30.0), math.radians(25.0)
+        c, s = math.cos(az), math.sin(az)
+        horiz = np.array([c * base[0] - s * base[1], s * base[0] + c * base[1], 0.0])
+        return np.array([horiz[0] * math.cos(el), horiz[1] * math.cos(el), math.sin(el)])
+
+    # ------------------------------------------------------------------ output
+    def _legend_html(self) -> str:
+        head = f"<b>{_esc(self.title)}</b>"
+        if self.animation is not None:
+            dur, fps, speed = self._result_info
+            head += f" &middot; playback of {dur:g} s: {self.n_frames} frames at {fps:g} fps" + (
+                f", speed &times;{speed:g}" if speed != 1 else ""
+            )
+        items = []
+        if self._targets_drawn:
+            items.append(("#2ca02c", "fingertip targets"))
+        if self.force_scale is not None:
+            items.append(("#d62728", _esc(self.force_scale.label)))
+            items.append(("#8b0000", "contact points"))
+        if self.object is not None:
+            items.append(
+                ("#f2b134", "object")
+                if self.object.kind == "sphere"
+                else ("#9467bd", "object points (springs)")
+            )
+        swatches = " &nbsp; ".join(
+            f'<span class="mf-swatch" style="background:{c}"></span>{t}' for c, t in items
+        )
+        tail = "drag: orbit &middot; scroll: zoom &middot; right-drag: pan"
+        if self.animation is not None:
+            tail = "time controls: Open Controls &rarr; Animations &middot; " + tail
+        rows = [head] + ([swatches] if swatches else []) + [tail]
+        return '<div id="mf-legend">' + "<br>".join(rows) + "</div>"
+
+    def _extra_js(self) -> str:
+        # Meshcat's controls (dat.GUI) start closed, so that they do not cover
+        # the hand: "Open Controls" (top right) -> Animations has the time controls.
+        return ""
+
+    def to_html(self, *, content: bool = True) -> str:
+        """One standalone HTML page of the scene (no network, no server needed).
+
+        Args:
+            content: False gives the same page with nothing drawn (camera,
+                grid and background only), e.g. to compare screenshots.
+        """
+        from multifinger.viz._recorder import scene_html
+
+        if self.recorder is None:  # live: ask Meshcat's server, add the legend
+            page = self.vis.static_html()
+            return page.replace("</body>", self._legend_html() + "\n</body>", 1)
+        return scene_html(
+            self.recorder.commands(content=content),
+            title=self.title,
+            overlay_html=self._legend_html() if content else "",
+            extra_js=self._extra_js() if content else "",
+        )
+
+    def save_html(self, path: str | Path, *, content: bool = True) -> Path:
+        """Write :meth:`to_html` to ``path``."""
+        p = Path(path)
+        p.write_text(self.to_html(content=content), encoding="utf-8")
+        return p
+
+    def close(self) -> None:
+        """Stop the live server (a no-op offline)."""
+        if not self.live:
+            return
+        window = self.vis.window
+        proc = getattr(window, "server_proc", None)
+        with contextlib.suppress(Exception):
+            window.zmq_socket.close(linger=0)
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+            with contextlib.suppress(Exception):
+                proc.wait(timeout=10)
+
+    def __enter__(self) -> HandViewer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _esc(text: str) -> str:
+    import html
+
+    return html.escape(text)

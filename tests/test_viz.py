@@ -1,0 +1,380 @@
+"""The viewer for real: Meshcat pages rendered by headless Chromium, the live server, the CLI.
+
+Screenshots are test artefacts (under pytest's tmp dir); with
+MULTIFINGER_UPDATE_SCREENSHOTS=1 they are also copied to docs/screenshots/
+(the ones docs/visual-tour.md shows). Without Chromium the browser tests skip
+(scripts/install_chromium.sh installs it; CI runs it).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("meshcat")
+
+from multifinger.model import ALLEGRO_TIP_FRAMES, HandModel
+from multifinger.scenarios import scenario
+from multifinger.spec import preset
+from multifinger.viz import ForceScale, HandViewer, ViewObject
+from multifinger.viz import cli as viz_cli
+from multifinger.viz.browser import changed_fraction, find_chromium, load_rgb, screenshot
+from multifinger.viz.live import ChunkedRun, stream_scenario
+from multifinger.viz.viewer import allegro_urdf, geometry_bounds
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS_SHOTS = ROOT / "docs" / "screenshots"
+UPDATE = os.environ.get("MULTIFINGER_UPDATE_SCREENSHOTS") == "1"
+needs_chromium = pytest.mark.skipif(
+    find_chromium() is None,
+    reason="no Chromium: run scripts/install_chromium.sh (CI does)",
+)
+
+#: The docs' scenes: name -> CLI arguments (docs/visual-tour.md shows the same commands).
+SCENES = {
+    "paper-test2": ["paper", "--scenario", "paper-test2", "--at", "0.2"],
+    "tripod-grasp": ["three", "--scenario", "tripod-grasp", "--at", "0.9"],
+    "allegro-grasp": ["--result", "{allegro}/allegro_grasp.npz", "--at", "2.5"],
+}
+#: Central region compared between a scene and its empty stage (the legend and
+#: Meshcat's "Open Controls" bar are outside it).
+CROP = (0.05, 0.06, 0.95, 0.84)
+
+
+def _view(*args: str) -> int:
+    return viz_cli.main(["view", *args])
+
+
+@pytest.fixture(scope="module")
+def allegro_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """examples/allegro_hand.py run as a user would (default duration)."""
+    out = tmp_path_factory.mktemp("allegro")
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "allegro_hand.py"), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=out,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    return out
+
+
+@pytest.fixture(scope="module")
+def shots(
+    tmp_path_factory: pytest.TempPathFactory, allegro_run: Path
+) -> dict[str, dict[str, Path]]:
+    """Each scene's page and screenshot, and its empty stage's (same viewer, nothing drawn)."""
+    if find_chromium() is None:
+        pytest.skip("no Chromium: run scripts/install_chromium.sh (CI does)")
+    out = tmp_path_factory.mktemp("screenshots")
+    pages: dict[str, dict[str, Path]] = {}
+    for name, template in SCENES.items():
+        args = [a.format(allegro=allegro_run) for a in template]
+        entry = {}
+        for kind, extra in (("scene", []), ("empty", ["--empty"])):
+            html, png = out / f"{name}-{kind}.html", out / f"{name}-{kind}.png"
+            assert _view(*args, *extra, "--html", str(html), "--screenshot", str(png)) == 0
+            entry[f"{kind}_html"], entry[kind] = html, png
+        pages[name] = entry
+        if UPDATE:
+            DOCS_SHOTS.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(entry["scene"], DOCS_SHOTS / f"{name}.png")
+    return pages
+
+
+# ---------------------------------------------------------------------- browser
+@needs_chromium
+@pytest.mark.parametrize("name", list(SCENES))
+def test_screenshot_shows_the_hand(shots: dict[str, dict[str, Path]], name: str) -> None:
+    scene, empty = shots[name]["scene"], shots[name]["empty"]
+    img = load_rgb(scene)
+    assert img.shape == (600, 800, 3)
+    # The empty stage rendered (WebGL ran): its background gradient is there, not black.
+    stage = load_rgb(empty)
+    assert stage[5, 5].min() > 200 and stage.std() > 2
+    share = changed_fraction(scene, empty, crop=CROP)
+    assert share > 0.03, f"{name}: only {share:.1%} of the view differs from the empty stage"
+
+
+@needs_chromium
+def test_page_is_self_contained(shots: dict[str, dict[str, Path]]) -> None:
+    # The screenshots were taken with every host name unresolvable; here the
+    # page text itself: no external script, style, image or fetch.
+    for entry in shots.values():
+        text = entry["scene_html"].read_text(encoding="utf-8")
+        assert not re.search(r"""(src|href)\s*=\s*["']?\s*(https?:)?//""", text, re.I)
+        assert not re.search(r"""(fetch|import)\s*\(\s*["'`]https?:""", text)
+        assert not re.search(r"url\(\s*['\"]?https?:", text)
+        # The only http strings left are XML namespace names inside three.js.
+        others = {m for m in re.findall(r"https?://[^\s\"'<>)]*", text)} - {
+            "http://www.w3.org/1999/xhtml",
+            "http://www.w3.org/2000/svg",
+        }
+        assert not others, others
+
+
+def test_screenshot_needs_a_page(tmp_path: Path) -> None:
+    with pytest.raises(Exception, match=r"no such page|no Chromium"):
+        screenshot(tmp_path / "missing.html", tmp_path / "x.png")
+
+
+# ---------------------------------------------------------------------- scene content
+def _animation_keys(viewer: HandViewer) -> dict[str, int]:
+    cmd = viewer.recorder.animation_command
+    assert cmd is not None
+    return {
+        a["path"]: {len(t["keys"]) for t in a["clip"]["tracks"]}.pop() for a in cmd["animations"]
+    }
+
+
+@pytest.mark.parametrize(("fps", "speed"), [(30.0, 1.0), (30.0, 2.0), (10.0, 0.5)])
+def test_animation_has_the_right_number_of_frames(fps: float, speed: float) -> None:
+    sc = scenario("paper-test2")
+    result = ChunkedRun(sc, duration=1.0)
+    for _ in result:
+        pass
+    run = result.result()
+    viewer = HandViewer(sc.plant())
+    viewer.add_object(sc.contact)
+    viewer.play(run, fps=fps, speed=speed)
+    expected = math.floor(1.0 * fps / speed + 1e-9) + 1
+    assert viewer.n_frames == expected
+    keys = _animation_keys(viewer)
+    hand_nodes = [p for p in keys if "/hand/visuals/" in p]
+    assert len(hand_nodes) == len(viewer.visual_model.geometryObjects)
+    assert set(keys.values()) == {expected}  # every track: one key per frame
+    assert any("force arrows: 1 cm = " in p for p in keys)
+    assert np.allclose(np.diff(viewer.frame_times), speed / fps, atol=1.5e-3)
+
+
+def test_camera_frames_the_hand() -> None:
+    hand = HandModel.from_spec(preset("paper"))
+    q = np.array([0.3, 0.5, 0.3, -0.3, -0.5, -0.3])
+    viewer = HandViewer(hand)
+    viewer.show(q)
+    rec = viewer.recorder
+    # The scene root puts the hand's bounding-box centre at the origin...
+    root = np.array(rec.transform(["meshcat", "multifinger"])).reshape(4, 4).T
+    pts = geometry_bounds(hand.model, viewer.visual_model, [q])
+    view = pts @ root[:3, :3].T + root[:3, 3]
+    assert np.allclose(0.5 * (view.min(axis=0) + view.max(axis=0)), 0.0, atol=1e-9)
+    radius = float(np.linalg.norm(0.5 * (view.max(axis=0) - view.min(axis=0))))
+    # ...and the camera sits a couple of hand sizes away, above it, not 3 m off.
+    x, y, z = rec.properties(["Cameras", "default", "rotated", "<object>"])["position"]
+    cam = np.array([x, -z, y])  # back from Meshcat's y-up camera frame
+    assert radius < np.linalg.norm(cam) < 3 * radius
+    assert cam[2] > 0
+    assert np.allclose(cam, viewer.camera_position)
+    # Meshcat's default camera (3, 1, 0) would be ~25 hand sizes away.
+    assert np.linalg.norm(cam) < 0.2 * np.linalg.norm([3.0, 1.0, 0.0])
+
+
+def test_markers_and_legend() -> None:
+    viewer = HandViewer("three")
+    sc = scenario("tripod-grasp")
+    viewer.add_object(sc.contact)
+    tips = viewer.hand.fingertip_positions(viewer.hand.neutral())
+    viewer.add_targets(tips)
+    viewer.add_forces(np.tile([0.0, 0.0, -0.02], (3, 1)))
+    paths = viewer.recorder.paths()
+    assert any(p.startswith("/meshcat/multifinger/object/sphere") for p in paths)
+    assert sum(p.startswith("/meshcat/multifinger/targets/") for p in paths) == 3
+    label = viewer.force_scale.label
+    assert label == "force arrows: 1 cm = 5 mN"
+    assert sum(p.startswith(f"/meshcat/multifinger/{label}/") for p in paths) == 6
+    page = viewer.to_html()
+    assert label in page and "fingertip targets" in page
+    empty = viewer.to_html(content=False)
+    assert "multifinger/hand" not in str(viewer.recorder.commands(content=False))
+    assert len(empty) < len(page)
+
+
+def test_force_scale_is_round() -> None:
+    assert ForceScale.for_max_force(0.055, 0.1).newtons_per_cm == 0.01
+    assert ForceScale.for_max_force(3.0, 0.05).label == "force arrows: 1 cm = 1 N"
+    assert ForceScale.for_max_force(0.0, 0.1).newtons_per_cm == 0.1
+
+
+def test_object_from_result_metadata() -> None:
+    obj = ViewObject.sphere((0.1, 0.0, 0.02), 0.025)
+    assert ViewObject.from_any(obj.as_dict()) == obj
+    springs = ViewObject.from_any(scenario("paper-test2").contact)
+    assert springs.kind == "points" and "f1_tip" in springs.anchors
+
+
+# ---------------------------------------------------------------------- CLI
+def _one_line_error(capsys: pytest.CaptureFixture[str], *args: str) -> str:
+    assert _view(*args) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1, err
+    return err
+
+
+def test_cli_errors_exit_2_with_one_line(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    assert "SPEC_OR_URDF" in _one_line_error(capsys, "no-such-hand")
+    assert "no such file" in _one_line_error(capsys, "paper", "--result", str(tmp_path / "x.npz"))
+    assert "--tips" in _one_line_error(capsys, str(allegro_urdf()))
+    assert "positive" in _one_line_error(capsys, "paper", "--speed", "0")
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a result")
+    assert "not a multifinger result" in _one_line_error(capsys, "paper", "--result", str(bad))
+    run = tmp_path / "tripod.npz"
+    scenario("tripod-grasp").run().save_npz(run)
+    assert "joints" in _one_line_error(capsys, "paper", "--result", str(run))
+
+
+def test_cli_wired_into_multifinger(capsys: pytest.CaptureFixture[str]) -> None:
+    from multifinger import cli
+
+    try:
+        cli.get_argument_parser().parse_args(["view", "paper", "--html", "x.html"])
+    except SystemExit:
+        pytest.skip("`view` is not wired into multifinger.cli yet")
+    capsys.readouterr()
+    assert cli.main(["view", "no-such-hand"]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_cli_writes_a_playback_page(tmp_path: Path) -> None:
+    run = tmp_path / "run.npz"
+    sc = scenario("paper-test2")
+    ChunkedRun(sc, duration=0.5)  # builds
+    result = sc.run()
+    result.save_npz(run)
+    out = tmp_path / "out.html"
+    assert _view("paper", "--result", str(run), "--html", str(out), "--fps", "10") == 0
+    text = out.read_text(encoding="utf-8")
+    assert "mfCommands" in text and "force arrows: 1 cm =" in text
+    assert f"{math.floor(result.t[-1] * 10 + 1e-9) + 1} frames" in text
+
+
+def test_cli_views_a_urdf_with_named_tips(tmp_path: Path) -> None:
+    out = tmp_path / "allegro.html"
+    tips = ",".join(ALLEGRO_TIP_FRAMES)
+    assert _view(str(allegro_urdf()), "--tips", tips, "--html", str(out)) == 0
+    assert out.stat().st_size > 1e6  # the STL meshes are embedded
+    assert _view(str(allegro_urdf()), "--tips", "allegro", "--html", str(out)) == 0  # shortcut
+
+
+# ---------------------------------------------------------------------- live
+def _websocket_counter(url: str) -> dict:
+    """Connect to Meshcat's websocket like a browser; count the messages it gets."""
+    import tornado.websocket
+
+    ws_url = url.replace("http://", "ws://").split("/static")[0] + "/"
+    state: dict = {"messages": 0, "connected": threading.Event()}
+
+    async def listen() -> None:
+        conn = await tornado.websocket.websocket_connect(ws_url)
+        state["connected"].set()
+        while await conn.read_message() is not None:
+            state["messages"] += 1
+
+    def run() -> None:
+        try:
+            asyncio.run(asyncio.wait_for(listen(), 30))
+        except Exception as e:  # the server going away ends the read
+            state["error"] = e
+
+    state["thread"] = threading.Thread(target=run, daemon=True)
+    state["thread"].start()
+    assert state["connected"].wait(10), "no websocket connection to the live server"
+    return state
+
+
+def test_live_server_streams_frames_then_stops() -> None:
+    t0 = time.monotonic()
+    sc = scenario("paper-test2")
+    viewer = HandViewer(sc.plant(), live=True)
+    proc = viewer.vis.window.server_proc
+    assert viewer.url.startswith("http://127.0.0.1:")
+    client: dict = {}
+    try:
+        stats = stream_scenario(
+            sc,
+            speed=2.0,
+            max_seconds=1.0,
+            viewer=viewer,
+            on_ready=lambda url: client.setdefault("ws", _websocket_counter(url)),
+        )
+    finally:
+        viewer.close()
+    assert proc.poll() is not None  # the server process is gone
+    client["ws"]["thread"].join(10)
+    assert stats.frames >= 20 and not stats.completed  # 1 s at 30 fps, cut by max_seconds
+    assert 0.9 < stats.wall_time < 3.0
+    assert stats.sim_time == pytest.approx(2.0 * (stats.frames - 1) / 30, abs=0.01)
+    # The browser got the scene and then every frame's updates.
+    assert client["ws"]["messages"] > 5 * stats.frames
+    assert time.monotonic() - t0 < 30
+
+
+def test_live_cli_stops_by_itself(tmp_path: Path) -> None:
+    t0 = time.monotonic()
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "multifinger.viz.cli",
+            "view",
+            "paper",
+            "--live",
+            "--speed",
+            "4",
+            "--max-seconds",
+            "2",
+            "--html",
+            str(tmp_path / "live.html"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=tmp_path,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "live view: http://127.0.0.1:" in done.stdout
+    assert "streamed paper-test2" in done.stdout
+    assert (tmp_path / "live.html").stat().st_size > 1e5
+    assert time.monotonic() - t0 < 30
+
+
+def test_chunked_run_matches_the_scenario_run() -> None:
+    import dataclasses
+
+    sc = dataclasses.replace(scenario("tripod-grasp"), duration=0.6)
+    run = ChunkedRun(sc, chunk=0.07)
+    pieces = list(run)
+    assert len(pieces) == math.ceil(0.6 / 0.07)
+    streamed, whole = run.result(), sc.run()
+    assert streamed.n_samples == whole.n_samples
+    assert np.allclose(streamed.t, whole.t, atol=1e-12)
+    assert np.allclose(streamed.q, whole.q, atol=1e-10)
+    assert np.allclose(streamed.contact_force, whole.contact_force, atol=1e-10)
+
+
+# ---------------------------------------------------------------------- the Allegro hand
+def test_allegro_example_grasps_the_sphere(allegro_run: Path) -> None:
+    summary = json.loads((allegro_run / "allegro_grasp.json").read_text())
+    assert summary["tip_frames"] == list(ALLEGRO_TIP_FRAMES)
+    # Every tip ends on the object, pressing, about the 2 mm press from its target.
+    assert summary["max_final_tip_error_mm"] < 3.0
+    assert all(f > 0 for f in summary["final_contact_force_N"].values())
+    assert all(-1.0 < d <= 0 for d in summary["final_surface_distance_mm"].values())
+    assert summary["wall_s"] < 30
+    page = (allegro_run / "allegro_grasp.html").read_text(encoding="utf-8")
+    assert "allegro" in page.lower() and "mfCommands" in page
