@@ -15,6 +15,7 @@ import dataclasses
 import json
 import math
 import os
+import pickle
 import sys
 import time
 from collections.abc import Iterable, Mapping
@@ -267,6 +268,7 @@ def _load_checkpoint(path: Path) -> dict[str, Any]:
         raise TuningError(f"{path}: not a readable tuning checkpoint ({e})") from None
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise TuningError(f"{path}: not a multifinger tuning checkpoint")
+    state["algorithm"].problem.individuals = pickle.loads(state.pop("individuals"))
     return state
 
 
@@ -417,14 +419,23 @@ def tune(
         def snapshot() -> bytes:
             import dill
 
-            return dill.dumps(
-                {
-                    "format": CHECKPOINT_FORMAT,
-                    "config": config,
-                    "algorithm": algorithm,
-                    "done": done,
-                }
-            )
+            # The record of every individual grows to thousands of plain dicts:
+            # dill's pure-Python pickler takes ~30 ms for them at the end of a
+            # paper run, the C pickler 0.5 ms, so they travel beside the algorithm.
+            individuals = problem.individuals
+            problem.individuals = []
+            try:
+                return dill.dumps(
+                    {
+                        "format": CHECKPOINT_FORMAT,
+                        "config": config,
+                        "algorithm": algorithm,
+                        "done": done,
+                        "individuals": pickle.dumps(individuals, protocol=pickle.HIGHEST_PROTOCOL),
+                    }
+                )
+            finally:
+                problem.individuals = individuals
 
         blob = snapshot() if ckpt is not None else b""
         if ckpt is not None and not resume:
