@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -83,10 +84,10 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--workers",
         type=_count(1),
-        default=1,
+        default=os.cpu_count() or 1,
         metavar="N",
-        help="local worker processes (default 1: this process); with --scheduler, chunks "
-        "per generation",
+        help="local worker processes (default: one per core; 1 evaluates in this process); "
+        "with --scheduler, chunks per generation",
     )
     p.add_argument(
         "--scheduler",
