@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, NoReturn
 
 import numpy as np
 
+from multifinger.cli_types import positive_float
 from multifinger.exceptions import MultifingerError, SpecError
 from multifinger.spec import PRESETS, HandSpec, load_spec, preset
 
@@ -87,16 +88,6 @@ def model_summary(hand: HandModel) -> str:
     lines.append("diag M(0) [g mm^2]: " + " ".join(f"{x * 1e9:.1f}" for x in np.diag(m)))
     lines.append("G(0) [N mm]: " + " ".join(f"{x * 1e3:.4f}" for x in hand.gravity_torques(q)))
     return "\n".join(lines)
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a positive finite number")
-    return value
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
@@ -176,7 +167,7 @@ def get_argument_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or TOML file")
     p.add_argument("--out", default="results/simulate", metavar="DIR", help="output folder")
     p.add_argument(
-        "--duration", type=_positive_float, metavar="S", help="override the simulated time [s]"
+        "--duration", type=positive_float, metavar="S", help="override the simulated time [s]"
     )
     p = sub.add_parser("paper", help=COMMANDS["paper"][1])
     p.add_argument(
@@ -187,7 +178,7 @@ def get_argument_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--duration-scale",
-        type=_positive_float,
+        type=positive_float,
         default=1.0,
         metavar="X",
         help="scale every run's duration (e.g. 0.25 for a quick look)",

@@ -16,38 +16,15 @@ command line prints as one line (exit code 2).
 from __future__ import annotations
 
 import argparse
-import math
 import os
 from pathlib import Path
 from typing import Any
 
+from multifinger.cli_types import count, positive_float
 from multifinger.exceptions import SpecError
 from multifinger.tuning.ga import PAPER_GENERATIONS, PAPER_POPULATION, TuningInterrupted, tune
 
 HELP = "tune the impedance gains with a genetic algorithm (the paper's Section 3.3)"
-
-
-def _count(low: int):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-        if value < low:
-            raise argparse.ArgumentTypeError(f"{text!r} must be >= {low}")
-        return value
-
-    return parse
-
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a positive finite number")
-    return value
 
 
 def add_parser(subparsers: Any) -> None:
@@ -62,28 +39,28 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument(
         "--generations",
-        type=_count(1),
+        type=count(1),
         default=PAPER_GENERATIONS,
         metavar="G",
         help=f"generations, the initial population being the first (default {PAPER_GENERATIONS})",
     )
     p.add_argument(
         "--population",
-        type=_count(2),
+        type=count(2),
         default=PAPER_POPULATION,
         metavar="P",
         help=f"population size (default {PAPER_POPULATION})",
     )
-    p.add_argument("--seed", type=_count(0), default=0, metavar="S", help="random seed (default 0)")
+    p.add_argument("--seed", type=count(0), default=0, metavar="S", help="random seed (default 0)")
     p.add_argument(
         "--duration",
-        type=_seconds,
+        type=positive_float,
         metavar="S",
         help="simulated time per evaluation [s] (default the scenario's)",
     )
     p.add_argument(
         "--workers",
-        type=_count(1),
+        type=count(1),
         default=os.cpu_count() or 1,
         metavar="N",
         help="local worker processes (default: one per core; 1 evaluates in this process); "

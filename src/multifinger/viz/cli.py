@@ -26,31 +26,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from multifinger.cli_types import non_negative_float, positive_float
 from multifinger.exceptions import MultifingerError
 
 log = logging.getLogger(__name__)
 
 HELP = "see a hand in the browser: offline HTML page or live view, result playback"
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a positive finite number")
-    return value
-
-
-def _non_negative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (value >= 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number >= 0")
-    return value
 
 
 def _floats(n: int | None, what: str):  # type: ignore[no-untyped-def]
@@ -132,7 +113,7 @@ def add_parser(subparsers: Any) -> None:
         help="built-in scenario or TOML: its object; without --result it is simulated and played",
     )
     p.add_argument(
-        "--duration", type=_positive_float, metavar="S", help="override the scenario's time [s]"
+        "--duration", type=positive_float, metavar="S", help="override the scenario's time [s]"
     )
     p.add_argument(
         "--sphere",
@@ -156,20 +137,20 @@ def add_parser(subparsers: Any) -> None:
         "--screenshot", metavar="OUT.png", help="also save a headless-Chromium screenshot of it"
     )
     p.add_argument(
-        "--at", type=_non_negative_float, metavar="T", help="still frame at T s (no autoplay)"
+        "--at", type=non_negative_float, metavar="T", help="still frame at T s (no autoplay)"
     )
     p.add_argument(
-        "--fps", type=_positive_float, default=30.0, metavar="N", help="frames per second (30)"
+        "--fps", type=positive_float, default=30.0, metavar="N", help="frames per second (30)"
     )
     p.add_argument(
         "--speed",
-        type=_positive_float,
+        type=positive_float,
         default=1.0,
         metavar="X",
         help="playback speed: simulated seconds per second (1 = real time)",
     )
     p.add_argument(
-        "--force-scale", type=_positive_float, metavar="N_PER_CM", help="force per cm of arrow [N]"
+        "--force-scale", type=positive_float, metavar="N_PER_CM", help="force per cm of arrow [N]"
     )
     p.add_argument(
         "--live",
@@ -179,7 +160,7 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument(
         "--max-seconds",
-        type=_positive_float,
+        type=positive_float,
         metavar="S",
         help="live: stop after S s of wall time (default: replay until Ctrl-C)",
     )
