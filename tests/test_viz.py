@@ -378,3 +378,30 @@ def test_allegro_example_grasps_the_sphere(allegro_run: Path) -> None:
     assert summary["wall_s"] < 30
     page = (allegro_run / "allegro_grasp.html").read_text(encoding="utf-8")
     assert "allegro" in page.lower() and "mfCommands" in page
+
+
+def test_paper_example_view_streams_test2(tmp_path: Path) -> None:
+    """``examples/two_finger_paper.py --view`` serves Test 2 live and returns by itself."""
+    root = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "BROWSER": "true"}  # webbrowser runs `true URL`: no window
+    t0 = time.monotonic()
+    done = subprocess.run(
+        [
+            sys.executable,
+            str(root / "examples" / "two_finger_paper.py"),
+            "--out",
+            str(tmp_path),
+            "--duration-scale",
+            "0.1",
+            "--no-figures",
+            "--view",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "live view of Test 2: http://127.0.0.1:" in done.stdout
+    assert "streamed Test 2: 9" in done.stdout  # 3 s at 30 fps: 90 or 91 frames
+    assert time.monotonic() - t0 < 60

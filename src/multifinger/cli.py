@@ -99,6 +99,23 @@ def _cmd_paper(args: argparse.Namespace) -> int:
         f"simulated {results['simulated_s']:.1f} s in {results['wall_s']:.2f} s; "
         f"wrote {Path(args.out) / 'results.json'}"
     )
+    if args.view:
+        try:
+            from multifinger.viz.live import stream_scenario
+        except ModuleNotFoundError as e:
+            print(
+                f"multifinger paper: error: --view needs meshcat ({e}): "
+                "pip install 'multifinger[viz]'",
+                file=sys.stderr,
+            )
+            return 2
+        stats = stream_scenario(
+            "paper-test2",
+            speed=1.0,
+            open_browser=True,
+            on_ready=lambda url: print(f"live view of Test 2: {url}", flush=True),
+        )
+        print(f"streamed Test 2: {stats.frames} frames, {stats.sim_time:.2f} s simulated")
     return 0
 
 

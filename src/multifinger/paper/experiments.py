@@ -111,8 +111,11 @@ def compute_results(exp: Experiments) -> dict[str, Any]:
         "test1": {
             "sine": {
                 "max_abs_error_rad": float(np.abs(sine.joint_error).max()),
-                "max_abs_error_after_transient_rad": float(
-                    np.abs(sine.joint_error[settle_sine]).max()
+                # null when the run is shorter than the start-up transient
+                "max_abs_error_after_transient_rad": (
+                    float(np.abs(sine.joint_error[settle_sine]).max())
+                    if settle_sine.any()
+                    else None
                 ),
                 "final_abs_error_rad": float(np.abs(sine.joint_error[-1]).max()),
             },
