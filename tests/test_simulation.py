@@ -59,8 +59,12 @@ NORMAL = (TARGET - OBJ) / np.linalg.norm(TARGET - OBJ)
 class ZeroTorque(HandController):
     """No control at all: the plant moves freely (for energy checks)."""
 
-    def torque_step(self, *args: object, **kwargs: object) -> np.ndarray:  # type: ignore[override]
-        return np.zeros(self.model.nq)
+    def torque_kernel(self, *args: object, **kwargs: object):  # type: ignore[override]
+        def kernel(reference: np.ndarray, out: np.ndarray) -> np.ndarray:
+            out[:] = 0.0
+            return out
+
+        return kernel
 
 
 def hold(q: np.ndarray) -> Step:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 
 import numpy as np
 
@@ -40,6 +41,13 @@ class ContactModel(ABC):
         Override to avoid the temporary array; the default copies.
         """
         out[...] = self.forces(positions, velocities)
+
+    def forces_kernel(
+        self, positions: np.ndarray, velocities: np.ndarray, out: np.ndarray
+    ) -> Callable[[], None]:
+        """:meth:`forces_into` bound to fixed buffers: a call ``f()`` updates ``out``."""
+        forces_into = self.forces_into
+        return lambda: forces_into(positions, velocities, out)
 
     @property
     @abstractmethod

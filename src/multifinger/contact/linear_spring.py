@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,6 +72,19 @@ class LinearSpring(ContactModel):
         """Eqs (10)-(12) written into ``out``."""
         np.subtract(positions, self._anchor_array, out=out)  # type: ignore[attr-defined]
         out *= self._gain  # type: ignore[attr-defined]
+
+    def forces_kernel(
+        self, positions: np.ndarray, velocities: np.ndarray, out: np.ndarray
+    ) -> Callable[[], None]:
+        """Eqs (10)-(12) into ``out`` from the bound ``positions`` (a call costs two ufuncs)."""
+        anchors, gain = self._anchor_array, self._gain  # type: ignore[attr-defined]
+        subtract, multiply = np.subtract, np.multiply
+
+        def kernel() -> None:
+            subtract(positions, anchors, out=out)
+            multiply(out, gain, out=out)
+
+        return kernel
 
     def reference_points(self) -> np.ndarray:
         """The object points [m] (zeros for fingertips without a spring)."""

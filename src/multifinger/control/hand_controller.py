@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pinocchio as pin
 
@@ -121,9 +123,10 @@ class HandController:
         jacobian_t: np.ndarray,
         out: np.ndarray | None = None,
     ) -> np.ndarray:
-        """The control law from precomputed terms (the simulator's hot path).
+        """The control law from precomputed terms, without argument checks.
 
-        Equal to :meth:`torque`; no argument checks.
+        Equal to :meth:`torque`. The simulator calls the same law through
+        :meth:`torque_kernel`, bound once to its buffers.
 
         Args:
             row: Stacked state seen by the controller, [q; v; X; Xdot; F]
@@ -139,10 +142,27 @@ class HandController:
         Returns:
             Joint torques (n,) [N m] (``out`` when given).
         """
-        y = reference + self._row_gain @ row
-        n = len(q)
-        tau = pin.rnea(self._pin_model, self._pin_data, q, v, y[:n])
-        return np.add(tau, jacobian_t @ y[n:], out=out)
+        return self.torque_kernel(row, q, v, jacobian_t)(reference, out)
+
+    def torque_kernel(
+        self, row: np.ndarray, q: np.ndarray, v: np.ndarray, jacobian_t: np.ndarray
+    ) -> Callable[[np.ndarray, np.ndarray | None], np.ndarray]:
+        """:meth:`torque_step` bound to fixed buffers: ``f(reference, out) -> tau``.
+
+        Args:
+            row: The stacked state buffer [q; v; X; Xdot; F] the controller reads.
+            q: ``row[:n]``.
+            v: ``row[n:2n]``.
+            jacobian_t: The transposed Jacobian buffer of the controller's model.
+        """
+        gain, n = self._row_gain, len(q)
+        model, data, rnea, add = self._pin_model, self._pin_data, pin.rnea, np.add
+
+        def kernel(reference: np.ndarray, out: np.ndarray | None) -> np.ndarray:
+            y = reference + gain @ row
+            return add(rnea(model, data, q, v, y[:n]), jacobian_t @ y[n:], out=out)
+
+        return kernel
 
     def torque(
         self,

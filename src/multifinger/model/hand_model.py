@@ -10,7 +10,7 @@ All quantities are in SI units and in the hand base frame (the URDF root).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Literal
 
@@ -314,17 +314,42 @@ class HandModel:
             of ``out`` when given) and the stacked Jacobian (3 n_fingers, nv)
             [m/rad], all in hand-base axes.
         """
-        model, data = self.model, self.data
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        jac = self._tip_jac
         buf = self._tip_state if out is None else out
-        pos = buf[0]
-        for k, fid in enumerate(self.tip_frame_ids):
-            jac[3 * k : 3 * k + 3] = pin.getFrameJacobian(model, data, fid, _WORLD_ALIGNED)[:3]
-            pos[k] = self._tip_translations[k]
-        np.dot(jac, v, out=buf[1].reshape(-1))
-        return pos, buf[1], jac
+        self.kinematics_kernel(buf)(q, v)
+        return buf[0], buf[1], self._tip_jac
+
+    def kinematics_kernel(self, out: np.ndarray) -> Callable[[np.ndarray, np.ndarray], None]:
+        """A function ``f(q, v)`` doing :meth:`tip_kinematics` into fixed buffers.
+
+        The simulator's hot path: every name the step needs is bound once, so a
+        call costs the Pinocchio calls and little else.
+
+        Args:
+            out: (2, n_fingers, 3) array (or larger along the first axis)
+                receiving positions and velocities; the Jacobian goes to the
+                buffer :attr:`tip_jacobian_transpose` views.
+        """
+        model, data = self.model, self.data
+        joint_jacobians, frame_placements = pin.computeJointJacobians, pin.updateFramePlacements
+        frame_jacobian = pin.getFrameJacobian
+        jac = self._tip_jac
+        pos, vel_flat = out[0], out[1].reshape(-1)
+        # (jacobian rows, position row, frame id, translation view) per fingertip
+        tips = [
+            (jac[3 * k : 3 * k + 3], pos[k], fid, self._tip_translations[k])
+            for k, fid in enumerate(self.tip_frame_ids)
+        ]
+        dot = np.dot
+
+        def kernel(q: np.ndarray, v: np.ndarray) -> None:
+            joint_jacobians(model, data, q)
+            frame_placements(model, data)
+            for rows, position, fid, translation in tips:
+                rows[...] = frame_jacobian(model, data, fid, _WORLD_ALIGNED)[:3]
+                position[...] = translation
+            dot(jac, v, out=vel_flat)
+
+        return kernel
 
     @property
     def tip_jacobian_transpose(self) -> np.ndarray:

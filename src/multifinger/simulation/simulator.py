@@ -138,74 +138,66 @@ class Simulator:
             if not np.all(np.isfinite(arr)):
                 raise SpecError(name, arr.tolist(), "must be finite")
 
-        # Preallocated log, one row per sample: [q; v; X; Xdot; F] (2 n + 9 N).
-        # The state lives in it: row k is integrated straight into row k + 1
-        # (one spare row at the end), the kinematics and the contact write
-        # their outputs into it, and the controller reads the whole row.
+        # One row per sample: [q; v; X; Xdot; F] (2 n + 9 N). The step works in
+        # a single row buffer (the kinematics, the contact and the controller
+        # read and write fixed views of it) that is copied into the log once
+        # per step; the state is integrated in place.
         width = 2 * n + 9 * nf
         log_ = np.zeros((steps + 1, width))
-        log_[0, :n], log_[0, n : 2 * n] = q, vel
+        row = np.zeros(width)
+        row[:n], row[n : 2 * n] = q, vel
+        x, q, vel = row[: 2 * n], row[:n], row[n : 2 * n]
+        tip = row[2 * n :].reshape(3, nf, 3)
+        force = row[2 * n + 6 * nf :]
         tau_log = np.empty((steps, n))
         shared = ctrl.model is plant
         contact = self.contact
-        model, data = plant.model, plant.data
+        model, data, aba, add = plant.model, plant.data, pin.aba, np.add
         jac_t = plant.tip_jacobian_transpose
-        ctrl_row = np.zeros(width)  # the controller's own view when models differ
-        ctrl_tip = ctrl_row[2 * n :].reshape(3, nf, 3)
+        kinematics = plant.kinematics_kernel(tip)
+        contact_forces = contact.forces_kernel(tip[0], tip[1], tip[2]) if contact else None
+        if shared:
+            torque = ctrl.torque_kernel(row, q, vel, jac_t)
+        else:  # the controller sees its own model's fingertips and the measured force
+            ctrl_row = np.zeros(width)
+            ctrl_tip = ctrl_row[2 * n :].reshape(3, nf, 3)
+            ctrl_kinematics = ctrl.model.kinematics_kernel(ctrl_tip)
+            torque = ctrl.torque_kernel(
+                ctrl_row, ctrl_row[:n], ctrl_row[n : 2 * n], ctrl.model.tip_jacobian_transpose
+            )
         substeps, h = self.substeps, dt / self.substeps
         # Semi-implicit Euler on the stacked state: x' = A x + B a, i.e.
         # v' = v + h a, q' = q + h v' = q + h v + h^2 a.
         eye = np.eye(n)
         step_a = np.block([[eye, h * eye], [np.zeros((n, n)), eye]])
         step_b = np.vstack([h * h * eye, h * eye])
-        # Per-row views, built once: list indexing is cheaper than numpy's.
-        rows = list(log_)
-        x_rows = list(log_[:, : 2 * n])
-        q_rows, v_rows = list(log_[:, :n]), list(log_[:, n : 2 * n])
-        tip_rows = [r[2 * n :].reshape(3, nf, 3) for r in rows]
-        force_rows = [r[2 * n + 6 * nf :] for r in rows]
-        ref_rows, tau_rows = list(reference), list(tau_log)
         limit = self.velocity_limit
         check_from = 0
-        torque_step = ctrl.torque_step
-        kinematics = plant.tip_kinematics
-        forces_into = contact.forces_into if contact is not None else None
         with np.errstate(all="ignore"):  # divergence is detected and reported below
             for k in range(steps):
-                q, vel, tip = q_rows[k], v_rows[k], tip_rows[k]
-                kinematics(q, vel, tip)
-                if forces_into is not None:
-                    forces_into(tip[0], tip[1], tip[2])
-                tau_row = tau_rows[k]
-                if shared:
-                    tau = torque_step(rows[k], q, vel, ref_rows[k], jac_t, tau_row)
-                else:
-                    ctrl_row[: 2 * n] = x_rows[k]
-                    ctrl.model.tip_kinematics(q, vel, ctrl_tip)
+                kinematics(q, vel)
+                if contact_forces is not None:
+                    contact_forces()
+                log_[k] = row
+                if not shared:
+                    ctrl_row[: 2 * n] = x
+                    ctrl_kinematics(q, vel)
                     ctrl_tip[2] = tip[2]
-                    tau = torque_step(
-                        ctrl_row, q, vel, ref_rows[k], ctrl.model.tip_jacobian_transpose, tau_row
-                    )
-                if tau is not tau_row:  # a controller that ignores ``out``
-                    tau_row[:] = tau
-                force = force_rows[k]
+                tau = torque(reference[k], tau_log[k])
                 if substeps == 1:
                     plant_tau = tau - jac_t @ force if contact is not None else tau
-                    acc = pin.aba(model, data, q, vel, plant_tau)
-                    np.add(step_a @ x_rows[k], step_b @ acc, out=x_rows[k + 1])
+                    add(step_a @ x, step_b @ aba(model, data, q, vel, plant_tau), out=x)
                 else:
-                    q_next, v_next = q_rows[k + 1], v_rows[k + 1]
                     for s in range(substeps):
-                        if s > 0:
-                            q, vel = q_next.copy(), v_next.copy()
-                            if contact is not None:
-                                sub = plant.tip_kinematics(q, vel)
-                                force = contact.forces(sub[0], sub[1]).reshape(-1)
+                        if s > 0 and contact is not None:
+                            kinematics(q, vel)
+                            contact_forces()
                         plant_tau = tau - jac_t @ force if contact is not None else tau
-                        acc = pin.aba(model, data, q, vel, plant_tau)
-                        np.add(vel, acc * h, out=v_next)
-                        np.add(q, v_next * h, out=q_next)
+                        acc = aba(model, data, q, vel, plant_tau)
+                        vel += acc * h
+                        q += vel * h
                 if k - check_from >= CHECK_EVERY or k == steps - 1:
+                    log_[k + 1, : 2 * n] = x  # the new state, checked with its block
                     self._check(log_, n, check_from, k + 2, t, limit)
                     check_from = k + 1
                     if progress is not None and k % 1000 < CHECK_EVERY:
