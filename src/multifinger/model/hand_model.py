@@ -85,6 +85,7 @@ class HandModel:
         # Views of data.oMf[i].translation: Pinocchio updates them in place, and
         # reading a view is ~3x cheaper than indexing data.oMf every step.
         self._tip_translations = [self.data.oMf[f].translation for f in self.tip_frame_ids]
+        self._default_kernel: Callable[[np.ndarray, np.ndarray], None] | None = None
         self.orientation = Orientation()
         self.gravity = STANDARD_GRAVITY
         self.set_gravity(orientation or Orientation(), gravity)
@@ -314,9 +315,13 @@ class HandModel:
             of ``out`` when given) and the stacked Jacobian (3 n_fingers, nv)
             [m/rad], all in hand-base axes.
         """
-        buf = self._tip_state if out is None else out
-        self.kinematics_kernel(buf)(q, v)
-        return buf[0], buf[1], self._tip_jac
+        if out is None:
+            if self._default_kernel is None:
+                self._default_kernel = self.kinematics_kernel(self._tip_state)
+            self._default_kernel(q, v)
+            return self._tip_state[0], self._tip_state[1], self._tip_jac
+        self.kinematics_kernel(out)(q, v)
+        return out[0], out[1], self._tip_jac
 
     def kinematics_kernel(self, out: np.ndarray) -> Callable[[np.ndarray, np.ndarray], None]:
         """A function ``f(q, v)`` doing :meth:`tip_kinematics` into fixed buffers.

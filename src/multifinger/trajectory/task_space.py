@@ -394,8 +394,11 @@ def fingertip_reference(
     new = np.ones(k, dtype=bool)
     new[1:] = np.any(q[1:] != q[:-1], axis=1) | np.any(qd[1:] != qd[:-1], axis=1)
     rows = np.flatnonzero(new)
+    buffer = np.empty((2, model.n_fingers, 3))
+    kinematics = model.kinematics_kernel(buffer)
     for j in rows:
-        model.tip_kinematics(q[j], qd[j], out[j])
+        kinematics(np.ascontiguousarray(q[j]), np.ascontiguousarray(qd[j]))
+        out[j] = buffer
     source = rows[np.cumsum(new) - 1]
     out[:] = out[source]
     return out[:, 0], out[:, 1]
