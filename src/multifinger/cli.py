@@ -227,11 +227,12 @@ def _add_plugged(
 
     try:
         importlib.import_module(module).add_parser(sub)
-    except ModuleNotFoundError as e:
-        if extra is None or (e.name or "").startswith("multifinger"):
+    except ImportError as e:  # ModuleNotFoundError, or a feature's own "needs X"
+        if extra is None or (getattr(e, "name", None) or "").startswith("multifinger"):
             raise
         hint = f"pip install 'multifinger[{extra}]'"
         p = sub.add_parser(command, help=f"(needs: {hint})")
+        p.add_argument("arguments", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
         p.set_defaults(handler=None, missing=f"{e}; install it with {hint}")
 
 

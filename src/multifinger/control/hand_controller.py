@@ -50,7 +50,6 @@ class HandController:
         compensate_contact: bool = True,
     ) -> None:
         self.model = model
-        self._pin_model, self._pin_data = model.model, model.data
         self.joint = ComputedTorque(model, joint_gains, compensate_contact=compensate_contact)
         self.impedance = Impedance(impedance_gains, contact_stiffness)
         g = impedance_gains
@@ -156,7 +155,7 @@ class HandController:
             jacobian_t: The transposed Jacobian buffer of the controller's model.
         """
         gain, n = self._row_gain, len(q)
-        model, data, rnea, add = self._pin_model, self._pin_data, pin.rnea, np.add
+        model, data, rnea, add = self.model.model, self.model.data, pin.rnea, np.add
 
         def kernel(reference: np.ndarray, out: np.ndarray | None) -> np.ndarray:
             y = reference + gain @ row

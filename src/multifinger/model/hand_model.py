@@ -69,7 +69,6 @@ class HandModel:
         if isinstance(tip_frames, str) or len(tip_frames) < 1:
             raise ModelError("tip_frames must be a non-empty list of frame names")
         self.model = model
-        self.data = model.createData()
         self.spec = spec
         self.tip_frames: tuple[str, ...] = tuple(tip_frames)
         names = [f.name for f in model.frames]
@@ -77,18 +76,34 @@ class HandModel:
             self._frame_id(name, names) for name in self.tip_frames
         )
         self.finger_slices: tuple[slice, ...] = self._finger_slices()
-        # Buffers of tip_kinematics (the simulation's hot path).
+        self._make_buffers()
+        self.orientation = Orientation()
+        self.gravity = STANDARD_GRAVITY
+        self.set_gravity(orientation or Orientation(), gravity)
+
+    def _make_buffers(self) -> None:
+        """Pinocchio data and the buffers of :meth:`tip_kinematics` (the hot path)."""
+        self.data = self.model.createData()
         n = len(self.tip_frames)
         self._tip_state = np.zeros((2, n, 3))  # positions, velocities
-        self._tip_jac = np.zeros((3 * n, model.nv))
+        self._tip_jac = np.zeros((3 * n, self.model.nv))
         self._tip_jac_t = self._tip_jac.T
         # Views of data.oMf[i].translation: Pinocchio updates them in place, and
         # reading a view is ~3x cheaper than indexing data.oMf every step.
         self._tip_translations = [self.data.oMf[f].translation for f in self.tip_frame_ids]
         self._default_kernel: Callable[[np.ndarray, np.ndarray], None] | None = None
-        self.orientation = Orientation()
-        self.gravity = STANDARD_GRAVITY
-        self.set_gravity(orientation or Orientation(), gravity)
+
+    def __getstate__(self) -> dict[str, object]:
+        # The buffers are views into Pinocchio's data (and into each other):
+        # a copy or a pickle would detach them, so they are rebuilt instead.
+        buffers = ("data", "_tip_state", "_tip_jac", "_tip_jac_t", "_tip_translations")
+        state = {k: v for k, v in self.__dict__.items() if k not in buffers}
+        state["_default_kernel"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+        self._make_buffers()
 
     # ------------------------------------------------------------------ construction
     @classmethod

@@ -287,6 +287,13 @@ class Scenario:
         if self.noise is not None and self.noise.signal_power == "measured":
             clean = sim.run(self.duration, q0, progress=progress)
             power = ForceNoise.signal_power_of(clean.contact_force[:, self._noisy_tips(clean)])
+            if not power > 0.0:
+                raise SpecError(
+                    "noise.signal_power",
+                    "measured",
+                    "the noiseless run has no contact force to measure: give the power in "
+                    "N^2 (e.g. signal_power = 1e-4)",
+                )
             log.info("%s: measured contact-force power %.4g N^2", self.name, power)
         if self.noise is not None:
             sim.noise = self.noise.resolve(power)

@@ -22,7 +22,12 @@ from multifinger.control.gains import IMPEDANCE_GAIN_NAMES, JointPDGains
 from multifinger.exceptions import ModelError, SpecError
 from multifinger.model.hand_model import HandModel
 from multifinger.simulation.noise import ForceNoise
-from multifinger.simulation.simulator import CHECK_EVERY, DEFAULT_DT, DEFAULT_VELOCITY_LIMIT
+from multifinger.simulation.simulator import (
+    CHECK_EVERY,
+    DEFAULT_DT,
+    DEFAULT_VELOCITY_LIMIT,
+    MAX_STEPS,
+)
 from multifinger.spec import _validate as v
 from multifinger.trajectory import JointTrajectory, fingertip_reference
 
@@ -167,12 +172,14 @@ class BatchSimulator:
             raise SpecError(
                 "reference", f"<{reference.n_joints} joints>", f"must have {plant.nq} joints"
             )
-        self._pools: dict[int, pin.ModelPool] = {}
+        self._pools: dict[tuple[int, tuple[float, ...]], pin.ModelPool] = {}
 
     def _pool(self, size: int) -> pin.ModelPool:
-        if size not in self._pools:
-            self._pools[size] = pin.ModelPool(self.plant.model, size)
-        return self._pools[size]
+        """A pool of ``size`` model copies, made again if the plant's gravity changed."""
+        key = (size, tuple(self.plant.gravity_vector))
+        if key not in self._pools:
+            self._pools[key] = pin.ModelPool(self.plant.model, size)
+        return self._pools[key]
 
     def run(self, gains: np.ndarray, duration: float, q0: np.ndarray | None = None) -> BatchResult:
         """Simulate one run per row of ``gains`` from ``q0`` at rest.
@@ -192,6 +199,12 @@ class BatchSimulator:
         plant, fingers = self.plant, self.fingers
         n, nf, batch, dt = plant.nq, plant.n_fingers, len(g), self.dt
         steps = round(duration / dt) + 1
+        if steps * batch > MAX_STEPS:
+            raise SpecError(
+                "duration",
+                duration,
+                f"must be <= {MAX_STEPS / batch * dt:g} s for {batch} runs at dt = {dt:g} s",
+            )
         t = np.arange(steps) * dt
         q_d, v_d, a_d = self.reference.sample(t)
         x_d, xdot_d = fingertip_reference(plant, self.reference, t)
@@ -237,7 +250,8 @@ class BatchSimulator:
         # (+ c_F n with noise). The state-dependent part is
         # -K'_P X - K'_V Xdot + (c_F - 1) F: c_F F_meas for the controller and
         # -F, the contact's reaction on the plant.
-        task_ref = kpt[None] * x_d[:, None] + kvt[None] * xdot_d[:, None]  # (K, P, N, 3)
+        with np.errstate(over="ignore", invalid="ignore"):  # huge gains diverge, flagged below
+            task_ref = kpt[None] * x_d[:, None] + kvt[None] * xdot_d[:, None]  # (K, P, N, 3)
         if noise is not None:
             task_ref += force_coeff[None] * noise[:, None]
         task_ref = task_ref.reshape(steps, batch, 1, 3 * nf)

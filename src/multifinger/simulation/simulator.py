@@ -23,6 +23,8 @@ log = logging.getLogger(__name__)
 DEFAULT_DT = 1e-3
 #: Joint speed above which a run counts as diverged [rad/s].
 DEFAULT_VELOCITY_LIMIT = 1e3
+#: Most samples one run may hold (about 2 GB of log for a 5-finger hand).
+MAX_STEPS = 10_000_000
 #: How often the state is checked for divergence [steps].
 CHECK_EVERY = 64
 
@@ -124,6 +126,13 @@ class Simulator:
         plant, ctrl = self.plant, self.controller
         n, nf, dt = plant.nq, plant.n_fingers, self.dt
         steps = round(duration / dt) + 1
+        if steps > MAX_STEPS:
+            raise SpecError(
+                "duration",
+                duration,
+                f"must be <= {MAX_STEPS * dt:g} s at dt = {dt:g} s ({MAX_STEPS:.0e} samples "
+                "at most; each holds the whole state)",
+            )
         t = np.arange(steps) * dt
         q_d, v_d, a_d = self.reference.sample(t)
         x_d, xdot_d = fingertip_reference(ctrl.model, self.reference, t)
@@ -198,7 +207,7 @@ class Simulator:
                         q += vel * h
                 if k - check_from >= CHECK_EVERY or k == steps - 1:
                     log_[k + 1, : 2 * n] = x  # the new state, checked with its block
-                    self._check(log_, n, check_from, k + 2, t, limit)
+                    self._check(log_, n, check_from, k + 2, dt, limit)
                     check_from = k + 1
                     if progress is not None and k % 1000 < CHECK_EVERY:
                         progress(k, steps)
@@ -225,16 +234,14 @@ class Simulator:
         )
 
     @staticmethod
-    def _check(
-        x_log: np.ndarray, n: int, start: int, stop: int, t: np.ndarray, limit: float
-    ) -> None:
+    def _check(x_log: np.ndarray, n: int, start: int, stop: int, dt: float, limit: float) -> None:
         """Raise if any state in rows [start, stop) is non-finite or too fast."""
         block = x_log[start:stop, : 2 * n]
         ok = np.isfinite(block).all(axis=1) & (np.abs(block[:, n:]) < limit).all(axis=1)
         if ok.all():
             return
         step = start + int(np.argmin(ok))
-        time = float(t[min(step, len(t) - 1)]) if step < len(t) else float(t[-1] + t[1] - t[0])
+        time = step * dt  # the bad state may be the one after the last sample
         if not np.isfinite(x_log[step, : 2 * n]).all():
             reason = "the joint state is not finite"
         else:

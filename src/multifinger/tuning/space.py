@@ -13,6 +13,7 @@ from multifinger.exceptions import SpecError
 
 #: The paper's K_F1, K_F2 in [0, 50] (Section 3.3); K'_P, K'_V in [0, 50] is
 #: our choice (the paper prints only the lower bounds, both 0).
+
 DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
     "kf1": (0.0, 50.0),
     "kf2": (0.0, 50.0),
@@ -23,9 +24,13 @@ DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
 _VALID_NAMES = ", ".join(IMPEDANCE_GAIN_NAMES)
 
 
+#: Largest upper bound a gain may have.
+MAX_GAIN = 1e6
+
+
 def _bound(name: str, value: object) -> tuple[float, float]:
     field = f"bounds.{name}"
-    valid = "must be (low, high): finite numbers with 0 <= low < high"
+    valid = f"must be (low, high): finite numbers with 0 <= low < high <= {MAX_GAIN:g}"
     try:
         low, high = value  # type: ignore[misc]
         low, high = float(low), float(high)
@@ -37,6 +42,8 @@ def _bound(name: str, value: object) -> tuple[float, float]:
         raise SpecError(field, value, f"{valid} (the gains are >= 0)")
     if not low < high:
         raise SpecError(field, value, f"{valid} (got low >= high)")
+    if high > MAX_GAIN:
+        raise SpecError(field, value, f"{valid} (larger gains only diverge at any useful dt)")
     return low, high
 
 
