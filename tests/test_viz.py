@@ -405,3 +405,12 @@ def test_paper_example_view_streams_test2(tmp_path: Path) -> None:
     assert "live view of Test 2: http://127.0.0.1:" in done.stdout
     assert "streamed Test 2: 9" in done.stdout  # 3 s at 30 fps: 90 or 91 frames
     assert time.monotonic() - t0 < 60
+
+
+def test_view_rejects_a_scenario_of_another_hand_before_simulating(capsys) -> None:
+    from multifinger.cli import main
+
+    code = main(["view", "paper", "--scenario", "tripod-grasp", "--html", "/nonexistent/x.html"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1
+    assert "scenario 'tripod-grasp' runs a hand with 9 joints" in err[0]

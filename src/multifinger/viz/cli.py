@@ -258,11 +258,20 @@ def run_cli(args: argparse.Namespace) -> int:
     force_scale = ForceScale(args.force_scale) if args.force_scale else None
     if args.live:
         return _run_live(args, inputs, force_scale)
+    viewer = _build_viewer(args, inputs, live=False)
     if result is None and sc is not None:
+        plant = sc.plant()
+        if plant.nq != viewer.hand.nq:  # say so before simulating, not after
+            from multifinger.viz._errors import ViewerError
+
+            raise ViewerError(
+                f"scenario {sc.name!r} runs a hand with {plant.nq} joints but hand "
+                f"{viewer.hand.model.name!r} has {viewer.hand.nq}: view the scenario's hand "
+                f"({sc.hand!r})"
+            )
         t0 = time.perf_counter()
         result = sc.run()
         print(f"simulated {sc.name}: {result.t[-1]:g} s in {time.perf_counter() - t0:.2f} s")
-    viewer = _build_viewer(args, inputs, live=False)
     if result is not None:
         viewer.play(result, fps=args.fps, speed=args.speed, force_scale=force_scale, at=args.at)
     elif args.q is not None:
