@@ -27,6 +27,7 @@ from multifinger.simulation.simulator import (
     DEFAULT_DT,
     DEFAULT_VELOCITY_LIMIT,
     MAX_STEPS,
+    healthy,
 )
 from multifinger.spec import _validate as v
 from multifinger.trajectory import JointTrajectory, fingertip_reference
@@ -291,8 +292,7 @@ class BatchSimulator:
                     # Simulator's schedule: rows check_from..k of the log and
                     # the new state (row k + 1) are checked together.
                     block = np.concatenate([state_log[check_from : k + 1], state[None]])
-                    ok = np.isfinite(block).all(axis=(1, 3))
-                    ok &= (np.abs(block[:, 1]) < limit).all(axis=2)  # (rows, P)
+                    ok = healthy(block[:, 0], block[:, 1], limit)  # (rows, P)
                     bad = ~ok.all(axis=0) & ~diverged
                     if bad.any():  # park diverged runs so NaN does not spread
                         diverged_step[bad] = check_from + np.argmin(ok[:, bad], axis=0)

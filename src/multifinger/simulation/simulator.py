@@ -237,7 +237,7 @@ class Simulator:
     def _check(x_log: np.ndarray, n: int, start: int, stop: int, dt: float, limit: float) -> None:
         """Raise if any state in rows [start, stop) is non-finite or too fast."""
         block = x_log[start:stop, : 2 * n]
-        ok = np.isfinite(block).all(axis=1) & (np.abs(block[:, n:]) < limit).all(axis=1)
+        ok = healthy(block[:, :n], block[:, n:], limit)
         if ok.all():
             return
         step = start + int(np.argmin(ok))
@@ -247,6 +247,22 @@ class Simulator:
         else:
             reason = f"a joint speed exceeds {limit:g} rad/s"
         raise SimulationDivergedError(step, time, reason)
+
+
+def healthy(q: np.ndarray, v: np.ndarray, limit: float) -> np.ndarray:
+    """The divergence rule: a state is healthy if finite and every joint speed < ``limit``.
+
+    Args:
+        q: Joint positions (..., n).
+        v: Joint velocities (..., n).
+        limit: Joint speed that counts as divergence [rad/s].
+
+    Returns:
+        Boolean array over the leading axes.
+    """
+    return (
+        np.isfinite(q).all(axis=-1) & np.isfinite(v).all(axis=-1) & (np.abs(v) < limit).all(axis=-1)
+    )
 
 
 def simulate(
