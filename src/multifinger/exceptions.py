@@ -163,8 +163,67 @@ class ShapeError(MultifingerError, ValueError):
         super().__init__(f"{name} has shape {shape}, expected {expected}")
 
 
+class ArgumentError(MultifingerError, ValueError):
+    """A Python API function was called with an invalid argument (API misuse).
+
+    :class:`SpecError` is for the content of a specification or scenario
+    (a field of a file or dataclass); this is for direct calls.
+
+    Attributes:
+        name: Argument name.
+        value: The value received.
+        valid: Description of the valid range or type.
+    """
+
+    def __init__(self, name: str, value: Any, valid: str) -> None:
+        self.name = name
+        self.value = value
+        self.valid = valid
+        super().__init__(f"argument {name} = {value!r} is invalid: {valid}")
+
+
+class InfeasibleGraspError(MultifingerError, ValueError):
+    """No contact forces satisfy the wrench, friction and normal-force constraints.
+
+    Attributes:
+        constraint: Which constraint binds, e.g. ``"friction"``,
+            ``"max_normal_force"``, ``"wrench"`` (the grasp matrix cannot
+            produce the wrench at all).
+        detail: What was found, with numbers where known.
+    """
+
+    def __init__(self, constraint: str, detail: str) -> None:
+        self.constraint = constraint
+        self.detail = detail
+        super().__init__(f"no feasible contact forces ({constraint}): {detail}")
+
+
+class ContactStiffnessError(MultifingerError, ValueError):
+    """A contact is too stiff for the time step of an explicit integrator.
+
+    Attributes:
+        field: The stiffness field, e.g. ``contact.stiffness``.
+        stiffness: The requested stiffness [N/m].
+        max_stiffness: The largest stable stiffness at this time step [N/m].
+        substeps: Plant substeps that would make ``stiffness`` stable.
+    """
+
+    def __init__(self, field: str, stiffness: float, max_stiffness: float, substeps: int) -> None:
+        self.field = field
+        self.stiffness = stiffness
+        self.max_stiffness = max_stiffness
+        self.substeps = substeps
+        super().__init__(
+            f"{field} = {stiffness:g} N/m is too stiff for the time step: the largest stable "
+            f"stiffness is {max_stiffness:.4g} N/m; lower it, or use substeps >= {substeps}"
+        )
+
+
 __all__ = [
+    "ArgumentError",
+    "ContactStiffnessError",
     "FrameNotFoundError",
+    "InfeasibleGraspError",
     "ModelError",
     "MultifingerError",
     "ShapeError",
