@@ -24,7 +24,7 @@ def _batch_for(name: str, **changes):
     sim, q0 = sc.build()
     batch = BatchSimulator(
         sim.plant,
-        sim.controller.joint_gains,
+        sim.controller,
         sim.reference,
         sim.contact,
         dt=sim.dt,
@@ -53,9 +53,7 @@ def test_batch_with_noise_equals_single_run() -> None:
     noise = ForceNoise(20.0, 1e-4, seed=3)
     sim.noise = noise
     single = sim.run(0.5, q0)
-    batch = BatchSimulator(
-        sim.plant, sim.controller.joint_gains, sim.reference, sim.contact, noise=noise
-    )
+    batch = BatchSimulator(sim.plant, sim.controller, sim.reference, sim.contact, noise=noise)
     result = batch.run(GAINS[:1], 0.5, q0)
     assert np.allclose(result.q[0], single.q, atol=1e-11)
     assert np.allclose(result.measured_force[0], single.measured_force, atol=1e-12)

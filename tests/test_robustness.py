@@ -61,7 +61,7 @@ def test_batch_follows_a_change_of_gravity() -> None:
     """The model pool is rebuilt when the plant's gravity changes (not a stale copy)."""
     sc = dataclasses.replace(scenario("paper-test2"), duration=0.2)
     sim, q0 = sc.build()
-    batch = BatchSimulator(sim.plant, sim.controller.joint_gains, sim.reference, sim.contact)
+    batch = BatchSimulator(sim.plant, sim.controller, sim.reference, sim.contact)
     gains = np.array([[1.8089, 1.0, 1.0, 1.0]])
     batch.run(gains, 0.2, q0)
     sim.plant.set_gravity(sim.plant.orientation, 2.0)

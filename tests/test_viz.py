@@ -362,9 +362,10 @@ def test_chunked_run_matches_the_scenario_run() -> None:
     assert len(pieces) == math.ceil(0.6 / 0.07)
     streamed, whole = run.result(), sc.run()
     assert streamed.n_samples == whole.n_samples
-    assert np.allclose(streamed.t, whole.t, atol=1e-12)
-    assert np.allclose(streamed.q, whole.q, atol=1e-10)
-    assert np.allclose(streamed.contact_force, whole.contact_force, atol=1e-10)
+    # One simulator recording chunk after chunk: exactly the whole run.
+    assert np.array_equal(streamed.t, whole.t)
+    assert np.array_equal(streamed.q, whole.q)
+    assert np.array_equal(streamed.contact_force, whole.contact_force)
 
 
 # ---------------------------------------------------------------------- the Allegro hand

@@ -219,6 +219,19 @@ class ContactStiffnessError(MultifingerError, ValueError):
         )
 
 
+class NotBatchableError(MultifingerError):
+    """A scenario or controller cannot run in the batched lockstep simulator.
+
+    The batched simulator runs exactly the controller the single-run simulator
+    would; what it cannot batch it refuses with this error, never silently
+    tuning a different law.
+    """
+
+
+class SimulationStateError(MultifingerError, RuntimeError):
+    """A simulator was asked to step or record before it was given a state (reset)."""
+
+
 __all__ = [
     "ArgumentError",
     "ContactStiffnessError",
@@ -226,8 +239,10 @@ __all__ = [
     "InfeasibleGraspError",
     "ModelError",
     "MultifingerError",
+    "NotBatchableError",
     "ShapeError",
     "SimulationDivergedError",
+    "SimulationStateError",
     "SpecError",
     "SpecFileError",
     "UnreachableTargetError",

@@ -1,6 +1,12 @@
-"""Controllers: computed torque (eq. 34), impedance (eqs 54-56), their composition."""
+"""Controllers: the interface, computed torque (eq. 34), impedance (eqs 54-56), composed."""
 
 from multifinger.control.computed_torque import ComputedTorque
+from multifinger.control.controller import (
+    BatchControlIO,
+    ControlIO,
+    Controller,
+    ControlPlan,
+)
 from multifinger.control.gains import (
     IMPEDANCE_GAIN_NAMES,
     NO_IMPEDANCE,
@@ -18,7 +24,11 @@ __all__ = [
     "NO_IMPEDANCE",
     "PAPER_IMPEDANCE_GAINS",
     "PAPER_JOINT_GAINS",
+    "BatchControlIO",
     "ComputedTorque",
+    "ControlIO",
+    "ControlPlan",
+    "Controller",
     "HandController",
     "Impedance",
     "ImpedanceGains",

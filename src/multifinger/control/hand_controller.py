@@ -2,18 +2,31 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 import pinocchio as pin
 
 from multifinger.control.computed_torque import ComputedTorque
-from multifinger.control.gains import NO_IMPEDANCE, PAPER_JOINT_GAINS, ImpedanceGains, JointPDGains
+from multifinger.control.controller import (
+    BatchControlIO,
+    BatchControlKernel,
+    ControlIO,
+    ControlKernel,
+    Controller,
+    ControlPlan,
+)
+from multifinger.control.gains import (
+    IMPEDANCE_GAIN_NAMES,
+    NO_IMPEDANCE,
+    PAPER_JOINT_GAINS,
+    ImpedanceGains,
+    JointPDGains,
+)
 from multifinger.control.impedance import Impedance
+from multifinger.exceptions import ShapeError
 from multifinger.model.hand_model import HandModel
 
 
-class HandController:
+class HandController(Controller):
     r"""The paper's overall controller: eq. (34) plus eq. (56), summed as torques.
 
     .. math::
@@ -90,7 +103,6 @@ class HandController:
         a_d: np.ndarray,
         x_d: np.ndarray,
         xdot_d: np.ndarray,
-        force_noise: np.ndarray | None = None,
     ) -> np.ndarray:
         r"""Precompute the parts of the control law that do not depend on the state.
 
@@ -100,18 +112,25 @@ class HandController:
             a_d: Desired joint accelerations (K, n) [rad/s^2].
             x_d: Desired fingertip positions (K, N, 3) [m].
             xdot_d: Desired fingertip velocities (K, N, 3) [m/s].
-            force_noise: Noise added to the measured force (K, N, 3) [N]; it
-                enters the law linearly, through :math:`c_F`.
 
         Returns:
             (K, n + 3 N): per row, :math:`\ddot q_d + K_v \dot q_d + K_p q_d`
-            then :math:`K'_P X_D + K'_V \dot X_D + c_F n` (flattened).
+            then :math:`K'_P X_D + K'_V \dot X_D` (flattened).
         """
         joint = a_d + self._kv * v_d + self._kp * q_d
         task = self._kp_task * x_d + self._kv_task * xdot_d
-        if force_noise is not None:
-            task = task + self._force_coeff * force_noise
         return np.hstack([joint, task.reshape(len(x_d), -1)])
+
+    def bind(self, plan: ControlPlan, io: ControlIO) -> ControlKernel:
+        """Eq. (34) + eq. (56) as a kernel over ``plan``, reading ``io``.
+
+        The state-independent terms are precomputed for the whole block
+        (:meth:`reference_terms`); a step is then one product of the gain
+        matrix with the measurement row, one RNEA call and one
+        Jacobian-transpose product.
+        """
+        reference = self.reference_terms(plan.q_d, plan.v_d, plan.a_d, plan.x_d, plan.xdot_d)
+        return self.torque_kernel(io.row, io.q, io.v, io.jacobian_t, reference)
 
     def torque_step(
         self,
@@ -124,13 +143,13 @@ class HandController:
     ) -> np.ndarray:
         """The control law from precomputed terms, without argument checks.
 
-        Equal to :meth:`torque`. The simulator calls the same law through
-        :meth:`torque_kernel`, bound once to its buffers.
+        Equal to :meth:`torque`; the simulator calls the same law through
+        :meth:`bind`.
 
         Args:
             row: Stacked state seen by the controller, [q; v; X; Xdot; F]
                 (2 n + 9 N,): joint positions and velocities, fingertip
-                positions and velocities, and the (noise-free) measured forces.
+                positions and velocities, and the measured forces.
             q: ``row[:n]`` (a view, passed to avoid re-slicing).
             v: ``row[n:2n]``.
             reference: A row of :meth:`reference_terms` (n + 3 N,).
@@ -141,27 +160,89 @@ class HandController:
         Returns:
             Joint torques (n,) [N m] (``out`` when given).
         """
-        return self.torque_kernel(row, q, v, jacobian_t)(reference, out)
+        return self.torque_kernel(row, q, v, jacobian_t, reference[None])(0, out)
 
     def torque_kernel(
-        self, row: np.ndarray, q: np.ndarray, v: np.ndarray, jacobian_t: np.ndarray
-    ) -> Callable[[np.ndarray, np.ndarray | None], np.ndarray]:
-        """:meth:`torque_step` bound to fixed buffers: ``f(reference, out) -> tau``.
+        self,
+        row: np.ndarray,
+        q: np.ndarray,
+        v: np.ndarray,
+        jacobian_t: np.ndarray,
+        reference: np.ndarray,
+    ) -> ControlKernel:
+        """The law bound to fixed buffers and reference rows: ``f(i, out) -> tau``.
 
         Args:
             row: The stacked state buffer [q; v; X; Xdot; F] the controller reads.
             q: ``row[:n]``.
             v: ``row[n:2n]``.
             jacobian_t: The transposed Jacobian buffer of the controller's model.
+            reference: Rows of :meth:`reference_terms` (K, n + 3 N).
         """
         gain, n = self._row_gain, len(q)
         model, data, rnea, add = self.model.model, self.model.data, pin.rnea, np.add
 
-        def kernel(reference: np.ndarray, out: np.ndarray | None) -> np.ndarray:
-            y = reference + gain @ row
+        def kernel(i: int, out: np.ndarray | None) -> np.ndarray:
+            y = reference[i] + gain @ row
             return add(rnea(model, data, q, v, y[:n]), jacobian_t @ y[n:], out=out)
 
         return kernel
+
+    def bind_batch(
+        self, plan: ControlPlan, io: BatchControlIO, variants: np.ndarray
+    ) -> BatchControlKernel:
+        """The same law over P runs whose impedance gains are the rows of ``variants``.
+
+        Args:
+            plan: The shared reference.
+            io: The lockstep buffers.
+            variants: Impedance gains (P, 4) in the order ``kf1, kf2, kp, kv``
+                (this controller's own impedance gains are replaced by them;
+                its joint gains and contact compensation are kept).
+
+        Returns:
+            ``kernel(i, out)`` writing the torques (P, n).
+        """
+        g = np.asarray(variants, dtype=float)
+        if g.ndim != 2 or g.shape[1] != len(IMPEDANCE_GAIN_NAMES):
+            raise ShapeError("variants", g.shape, (len(g), len(IMPEDANCE_GAIN_NAMES)))
+        batch, nf = len(g), self.model.n_fingers
+        n = self.model.nq
+        kp, kv = self._kp, self._kv
+        joint_ref = plan.a_d + kv * plan.v_d + kp * plan.q_d  # (K, n), as reference_terms
+        kf1, kf2, kpt, kvt = (g[:, i].reshape(batch, 1, 1) for i in range(4))
+        force_coeff = float(self.joint.compensate_contact) - kpt * kf1 - kvt * kf2  # (P, 1, 1)
+        with np.errstate(over="ignore", invalid="ignore"):  # huge gains diverge, flagged later
+            task_ref = kpt[None] * plan.x_d[:, None] + kvt[None] * plan.xdot_d[:, None]
+        task_ref = task_ref.reshape(plan.n_steps, batch, 1, 3 * nf)  # (K, P, 1, 3N)
+        tip_coeff = np.concatenate([-kpt, -kvt, force_coeff], axis=2)  # (P, 1, 3)
+        if io.q.shape != (batch, n):
+            raise ShapeError("io.q", io.q.shape, (batch, n))
+        q, vel, tips, jac, pool = io.q, io.v, io.tips, io.jacobian_blocks, io.pool
+        a_cmd = np.empty((batch, n))
+        rnea_out = np.empty((batch, n))
+        q_t, v_t, a_t, r_t = q.T, vel.T, a_cmd.T, rnea_out.T
+        rnea_parallel = pin.rneaInParallel
+        tips_flat = tips.reshape(batch, 3, 3 * nf)
+
+        def kernel(i: int, out: np.ndarray) -> np.ndarray:
+            w = task_ref[i] + tip_coeff @ tips_flat  # (P, 1, 3N)
+            np.subtract(joint_ref[i], kp * q, out=a_cmd)
+            np.subtract(a_cmd, kv * vel, out=a_cmd)
+            rnea_parallel(1, pool, q_t, v_t, a_t, r_t)
+            jtw = (w.reshape(batch, nf, 1, 3) @ jac).reshape(batch, n)  # J^T w per finger
+            return np.add(rnea_out, jtw, out=out)
+
+        return kernel
+
+    def describe(self) -> dict[str, object]:
+        """The gains of both loops."""
+        return {
+            "controller": type(self).__name__,
+            "joint_gains": {"kp": self._kp, "kv": self._kv},
+            "impedance": self.impedance_gains.as_dict(),
+            "compensate_contact": self.joint.compensate_contact,
+        }
 
     def torque(
         self,

@@ -5,6 +5,7 @@ from multifinger.simulation.mismatch import mismatched_model, scaled_spec
 from multifinger.simulation.noise import ForceNoise
 from multifinger.simulation.result import SimulationResult
 from multifinger.simulation.simulator import DEFAULT_DT, Simulator, simulate
+from multifinger.simulation.state import SimState
 
 __all__ = [
     "DEFAULT_DT",
@@ -12,6 +13,7 @@ __all__ = [
     "BatchSimulator",
     "ForceNoise",
     "PlanarFingers",
+    "SimState",
     "SimulationResult",
     "Simulator",
     "mismatched_model",

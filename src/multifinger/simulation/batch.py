@@ -5,9 +5,10 @@ same scenario. :class:`BatchSimulator` advances all P closed loops together:
 the rigid-body dynamics go through Pinocchio's batched ``rneaInParallel`` and
 ``abaInParallel`` over a :class:`pinocchio.ModelPool`, and the fingertip
 kinematics of the planar fingers are vectorised over the batch in numpy from
-the model's joint placements. The physics are those of :class:`Simulator`
-(same control law, contact, noise and semi-implicit Euler step); a test holds
-the two equal.
+the model's joint placements. The control law is the controller's own
+(:meth:`~multifinger.control.Controller.bind_batch`), and the physics are those
+of :class:`Simulator` (same contact, noise and semi-implicit Euler step); a
+test holds the two equal.
 """
 
 from __future__ import annotations
@@ -18,8 +19,9 @@ import numpy as np
 import pinocchio as pin
 
 from multifinger.contact.contact_model import ContactModel
-from multifinger.control.gains import IMPEDANCE_GAIN_NAMES, JointPDGains
-from multifinger.exceptions import ModelError, SpecError
+from multifinger.control.controller import BatchControlIO, Controller, ControlPlan
+from multifinger.control.gains import IMPEDANCE_GAIN_NAMES
+from multifinger.exceptions import ModelError, NotBatchableError, SpecError
 from multifinger.model.hand_model import HandModel
 from multifinger.simulation.noise import ForceNoise
 from multifinger.simulation.simulator import (
@@ -133,41 +135,55 @@ class BatchResult:
 class BatchSimulator:
     """P closed loops that differ only in their impedance gains, advanced together.
 
-    The controller's model is the plant (no mismatch): the batched evaluation
-    is for tuning on a known hand.
+    The control law is the controller's own, through
+    :meth:`~multifinger.control.Controller.bind_batch`: the runs are exactly
+    what :class:`Simulator` would compute with that controller and each row
+    of gains; a controller without a batched form is refused with
+    :class:`~multifinger.exceptions.NotBatchableError`. The controller's
+    model is the plant (no mismatch): the batched evaluation is for tuning on
+    a known hand.
 
     Args:
         plant: The hand (generated: planar fingers).
-        joint_gains: Joint PD gains (shared by all runs).
+        controller: The controller whose law every run follows (its model must
+            be ``plant``).
         reference: Joint reference (shared).
         contact: Contact model (shared), or None.
-        contact_stiffness: k_e of eq. (74), for the caller's stability checks.
         dt: Control period [s].
         noise: Noise on the measured force (the same sequence for every run), or None.
-        compensate_contact: Include eq. (34)'s J^T F feed-forward.
         velocity_limit: Joint speed that marks a run as diverged [rad/s].
+
+    Raises:
+        ModelError: If the hand's fingers are not planar chains.
+        NotBatchableError: If the controller has no batched form or does not
+            model the plant.
     """
 
     def __init__(
         self,
         plant: HandModel,
-        joint_gains: JointPDGains,
+        controller: Controller,
         reference: JointTrajectory,
         contact: ContactModel | None = None,
         *,
         dt: float = DEFAULT_DT,
         noise: ForceNoise | None = None,
-        compensate_contact: bool = True,
         velocity_limit: float = DEFAULT_VELOCITY_LIMIT,
     ) -> None:
         self.plant = plant
         self.fingers = PlanarFingers.from_model(plant)
-        self.joint_gains = joint_gains
+        if controller.model is not plant:
+            raise NotBatchableError(
+                "the batched simulator needs a controller whose model is the plant (no "
+                "model mismatch): use the single-run Simulator"
+            )
+        if type(controller).bind_batch is Controller.bind_batch:
+            controller.bind_batch(None, None, None)  # type: ignore[arg-type]  # raises
+        self.controller = controller
         self.reference = reference
         self.contact = contact
         self.dt = v.in_range(dt, "dt", 1e-6, 0.1, "s")
         self.noise = noise
-        self.compensate_contact = compensate_contact
         self.velocity_limit = v.positive(velocity_limit, "velocity_limit", "rad/s")
         if reference.n_joints != plant.nq:
             raise SpecError(
@@ -209,35 +225,33 @@ class BatchSimulator:
         t = np.arange(steps) * dt
         q_d, v_d, a_d = self.reference.sample(t)
         x_d, xdot_d = fingertip_reference(plant, self.reference, t)
-        kp, kv = self.joint_gains.kp, self.joint_gains.kv
-        joint_ref = a_d + kv * v_d + kp * q_d  # (K, n), as HandController.reference_terms
-        kf1, kf2, kpt, kvt = (g[:, i].reshape(batch, 1, 1) for i in range(4))
-        force_coeff = float(self.compensate_contact) - kpt * kf1 - kvt * kf2  # (P, 1, 1)
+        plan = ControlPlan(t, q_d, v_d, a_d, x_d, xdot_d)
         noise = self.noise.sample(steps, nf) if self.noise is not None else None
 
-        # Joint state (2, P, n): positions then velocities, so that the PD term
-        # K_p q + K_v v is one product (2,) @ (2, P n).
+        # Joint state (2, P, n): positions then velocities.
         state = np.empty((2, batch, n))
         state[0] = q_d[0] if q0 is None else np.asarray(q0, dtype=float)
         state[1] = 0.0
         q, vel = state[0], state[1]
-        state_flat = state.reshape(2, -1)
-        pd_gains = np.array([kp, kv])
         acc = np.zeros((batch, n))
         tau = np.zeros((batch, n))
-        rnea_out = np.zeros((batch, n))
-        a_cmd = np.empty((batch, n))
-        # Logs, step-major so that each step writes contiguous blocks: the joint
-        # state (K, 2, P, n) and the fingertips (K, P, 3, N, 3) = positions,
-        # velocities, contact forces; the task force is one weighted sum of the
-        # latter.
+        plant_tau = np.zeros((batch, n))
+        # Work buffers the kernels are bound to: the fingertips (P, 3, N, 3) =
+        # positions, velocities, contact forces; what the controller measures
+        # (its own buffer when the force is noisy); each finger's Jacobian block.
+        tips = np.zeros((batch, 3, nf, 3))
+        sensed = tips if noise is None else np.zeros((batch, 3, nf, 3))
+        jac = np.zeros((batch, nf, 3, 3))
+        pool = self._pool(batch)
+        io = BatchControlIO(q=q, v=vel, tips=sensed, jacobian_blocks=jac, pool=pool)
+        control = self.controller.bind_batch(plan, io, g)
+        # Logs, step-major so that each step writes contiguous blocks.
         state_log = np.empty((steps, 2, batch, n))
         tip_log = np.zeros((steps, batch, 3, nf, 3))
         diverged = np.zeros(batch, dtype=bool)
         diverged_step = np.full(batch, -1)
         check_from = 0
 
-        pool = self._pool(batch)
         lengths = fingers.lengths[:, None, :]  # (N, 1, 3)
         origin = fingers.origins  # (N, 3)
         # Each finger's plane axes as columns, E (N, 3, 2): hand = E @ plane;
@@ -247,19 +261,8 @@ class BatchSimulator:
         axes_tip = np.concatenate([axes, axes @ np.array([[0.0, 1.0], [-1.0, 0.0]])], axis=1)
         contact = self.contact
         h, limit = dt, self.velocity_limit
-        # Reference parts of the task force, per run: K'_P X_D + K'_V Xdot_D
-        # (+ c_F n with noise). The state-dependent part is
-        # -K'_P X - K'_V Xdot + (c_F - 1) F: c_F F_meas for the controller and
-        # -F, the contact's reaction on the plant.
-        with np.errstate(over="ignore", invalid="ignore"):  # huge gains diverge, flagged below
-            task_ref = kpt[None] * x_d[:, None] + kvt[None] * xdot_d[:, None]  # (K, P, N, 3)
-        if noise is not None:
-            task_ref += force_coeff[None] * noise[:, None]
-        task_ref = task_ref.reshape(steps, batch, 1, 3 * nf)
-        tip_coeff = np.concatenate([-kpt, -kvt, force_coeff - 1.0], axis=2)  # (P, 1, 3)
-        if contact is None:
-            tip_coeff[..., 2] = 0.0
-        q_t, v_t, a_t, tau_t, acc_t, rnea_t = q.T, vel.T, a_cmd.T, tau.T, acc.T, rnea_out.T
+        pos, tipv, force = tips[:, 0], tips[:, 1], tips[:, 2]
+        q_t, v_t, tau_t, acc_t = q.T, vel.T, plant_tau.T, acc.T
         with np.errstate(all="ignore"):
             for k in range(steps):
                 state_log[k] = state
@@ -271,20 +274,22 @@ class BatchSimulator:
                 cs *= lengths
                 jac_plane = cs @ _LOWER  # (P, N, 2, 3)
                 blocks = axes_tip @ jac_plane  # (P, N, 6, 3)
-                jac = blocks[:, :, :3]  # hand-frame Jacobian blocks (P, N, 3, 3)
-                tips = tip_log[k]
-                pos = np.add(origin, blocks[:, :, 3:, 0], out=tips[:, 0])
-                tipv = np.matmul(jac, vel.reshape(batch, nf, 3, 1), out=tips[:, 1, :, :, None])
-                tipv = tipv[..., 0]
+                jac[:] = blocks[:, :, :3]  # hand-frame Jacobian blocks (P, N, 3, 3)
+                np.add(origin, blocks[:, :, 3:, 0], out=pos)
+                np.matmul(jac, vel.reshape(batch, nf, 3, 1), out=tipv[..., None])
                 if contact is not None:
-                    contact.forces_into(pos, tipv, tips[:, 2])
-                w = task_ref[k] + tip_coeff @ tips.reshape(batch, 3, 3 * nf)  # (P, 1, 3N)
-                # Control (eq. 34 + eq. 56) and plant, as Simulator's step:
-                # tau_plant = RNEA(q, v, a_cmd) + J^T (w_controller - F).
-                np.subtract(joint_ref[k], (pd_gains @ state_flat).reshape(batch, n), out=a_cmd)
-                pin.rneaInParallel(1, pool, q_t, v_t, a_t, rnea_t)
-                jtw = (w.reshape(batch, nf, 1, 3) @ jac).reshape(batch, n)  # J^T w per finger
-                np.add(rnea_out, jtw, out=tau)
+                    contact.forces_into(pos, tipv, force)
+                if noise is not None:
+                    sensed[:] = tips
+                    sensed[:, 2] += noise[k]
+                tip_log[k] = tips
+                control(k, tau)
+                # The plant: the commanded torques less the contact's reaction J^T F.
+                if contact is not None:
+                    jtf = (force.reshape(batch, nf, 1, 3) @ jac).reshape(batch, n)
+                    np.subtract(tau, jtf, out=plant_tau)
+                else:
+                    plant_tau[:] = tau
                 pin.abaInParallel(1, pool, q_t, v_t, tau_t, acc_t)
                 vel += acc * h
                 q += vel * h

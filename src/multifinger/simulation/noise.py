@@ -47,7 +47,18 @@ class ForceNoise:
 
     def sample(self, n_steps: int, n_fingers: int) -> np.ndarray:
         """Noise for a whole run, (n_steps, n_fingers, 3) [N]."""
-        rng = np.random.default_rng(self.seed)
+        return self.draw(self.generator(), n_steps, n_fingers)
+
+    def generator(self) -> np.random.Generator:
+        """A fresh generator at the start of the seeded sequence."""
+        return np.random.default_rng(self.seed)
+
+    def draw(self, rng: np.random.Generator, n_steps: int, n_fingers: int) -> np.ndarray:
+        """The next ``n_steps`` samples of ``rng`` (n_steps, n_fingers, 3) [N].
+
+        Consecutive draws continue one sequence: blocks of 300 and 700 steps
+        equal one draw of 1000 (the simulator plans in blocks).
+        """
         return rng.normal(0.0, np.sqrt(self.variance), size=(n_steps, n_fingers, 3))
 
     @staticmethod

@@ -9,11 +9,18 @@ import numpy as np
 import pinocchio as pin
 
 from multifinger.contact.contact_model import ContactModel
-from multifinger.control.hand_controller import HandController
-from multifinger.exceptions import ShapeError, SimulationDivergedError, SpecError
+from multifinger.control.controller import ControlIO, Controller, ControlPlan
+from multifinger.exceptions import (
+    ArgumentError,
+    ShapeError,
+    SimulationDivergedError,
+    SimulationStateError,
+    SpecError,
+)
 from multifinger.model.hand_model import HandModel
 from multifinger.simulation.noise import ForceNoise
 from multifinger.simulation.result import SimulationResult
+from multifinger.simulation.state import SimState
 from multifinger.spec import _validate as v
 from multifinger.trajectory import JointTrajectory, fingertip_reference
 
@@ -27,6 +34,8 @@ DEFAULT_VELOCITY_LIMIT = 1e3
 MAX_STEPS = 10_000_000
 #: How often the state is checked for divergence [steps].
 CHECK_EVERY = 64
+#: Steps of reference planned at once when stepping without a log.
+PLAN_BLOCK = 1000
 
 
 class Simulator:
@@ -67,7 +76,7 @@ class Simulator:
     def __init__(
         self,
         plant: HandModel,
-        controller: HandController,
+        controller: Controller,
         reference: JointTrajectory,
         contact: ContactModel | None = None,
         *,
@@ -99,6 +108,74 @@ class Simulator:
                 f"must have one entry per fingertip ({plant.n_fingers})",
             )
 
+    # ------------------------------------------------------------------ state
+    @property
+    def state(self) -> SimState:
+        """A copy of the current state (after :meth:`reset`).
+
+        Raises:
+            SimulationStateError: Before the first :meth:`reset`.
+        """
+        return self._loop().state()
+
+    def reset(
+        self,
+        q0: np.ndarray | SimState | None = None,
+        v0: np.ndarray | None = None,
+    ) -> SimState:
+        """Put the closed loop at its start, or at a saved state.
+
+        Args:
+            q0: Initial joint positions (default the reference at t = 0), or a
+                :class:`SimState` to continue from (then ``v0`` must be None).
+            v0: Initial joint velocities (default zero).
+
+        Returns:
+            The state the loop now holds.
+        """
+        self._closed_loop = _ClosedLoop(self, q0, v0)
+        return self._closed_loop.state()
+
+    def step(self, n: int = 1) -> SimState:
+        """Advance ``n`` control periods from the current state.
+
+        Args:
+            n: Number of steps, >= 1.
+
+        Returns:
+            The new state.
+
+        Raises:
+            SimulationDivergedError: If the state becomes non-finite or too fast.
+        """
+        loop = self._loop()
+        loop.advance(_count(n, "n"))
+        return loop.state()
+
+    def record(
+        self, n: int, *, progress: Callable[[int, int], None] | None = None
+    ) -> SimulationResult:
+        """Advance ``n`` steps from the current state and return them as a result.
+
+        Sample j of the result is the state before step j (and what the
+        controller computed from it): a record of ``n`` steps holds ``n``
+        samples, and consecutive records join without repeating a sample.
+
+        Args:
+            n: Number of steps (= samples), >= 1.
+            progress: Called as ``progress(step, n)`` about every 1000 steps.
+        """
+        loop = self._loop()
+        n = _count(n, "n")
+        if n > MAX_STEPS:
+            raise SpecError(
+                "duration",
+                n * self.dt,
+                f"must be <= {MAX_STEPS * self.dt:g} s at dt = {self.dt:g} s ({MAX_STEPS:.0e} "
+                "samples at most; each holds the whole state)",
+            )
+        return loop.record(n, progress)
+
     def run(
         self,
         duration: float,
@@ -107,13 +184,13 @@ class Simulator:
         *,
         progress: Callable[[int, int], None] | None = None,
     ) -> SimulationResult:
-        """Simulate from ``(q0, v0)`` for ``duration`` seconds.
+        """Simulate from ``(q0, v0)`` for ``duration`` seconds: :meth:`reset` then :meth:`record`.
 
         Args:
             duration: Simulated time [s]; ``round(duration/dt) + 1`` samples.
             q0: Initial joint positions (default the reference at t = 0).
             v0: Initial joint velocities (default zero).
-            progress: Called as ``progress(step, n_steps)`` every 1000 steps.
+            progress: Called as ``progress(step, n_steps)`` about every 1000 steps.
 
         Returns:
             The recorded time series.
@@ -123,130 +200,37 @@ class Simulator:
                 than ``velocity_limit``; names the first bad step.
         """
         duration = v.in_range(duration, "duration", 0.0, 1e5, "s")
-        plant, ctrl = self.plant, self.controller
-        n, nf, dt = plant.nq, plant.n_fingers, self.dt
-        steps = round(duration / dt) + 1
+        steps = round(duration / self.dt) + 1
         if steps > MAX_STEPS:
             raise SpecError(
                 "duration",
                 duration,
-                f"must be <= {MAX_STEPS * dt:g} s at dt = {dt:g} s ({MAX_STEPS:.0e} samples "
-                "at most; each holds the whole state)",
+                f"must be <= {MAX_STEPS * self.dt:g} s at dt = {self.dt:g} s ({MAX_STEPS:.0e} "
+                "samples at most; each holds the whole state)",
             )
-        t = np.arange(steps) * dt
-        q_d, v_d, a_d = self.reference.sample(t)
-        x_d, xdot_d = fingertip_reference(ctrl.model, self.reference, t)
-        noise = self.noise.sample(steps, nf) if self.noise is not None else None
-        reference = ctrl.reference_terms(q_d, v_d, a_d, x_d, xdot_d, noise)
+        self.reset(q0, v0)
+        result = self.record(steps, progress=progress)
+        result.metadata["duration"] = duration
+        return result
 
-        q = np.array(q_d[0] if q0 is None else q0, dtype=float)
-        vel = np.zeros(n) if v0 is None else np.array(v0, dtype=float)
-        for name, arr in (("q0", q), ("v0", vel)):
-            if arr.shape != (n,):
-                raise ShapeError(name, arr.shape, (n,))
-            if not np.all(np.isfinite(arr)):
-                raise SpecError(name, arr.tolist(), "must be finite")
+    def __getstate__(self) -> dict[str, object]:
+        """Pickle the configuration and the current state, not the bound kernels."""
+        d = dict(self.__dict__)
+        loop = d.pop("_closed_loop", None)
+        d["_saved_state"] = loop.state() if loop is not None else None
+        return d
 
-        # One row per sample: [q; v; X; Xdot; F] (2 n + 9 N). The step works in
-        # a single row buffer (the kinematics, the contact and the controller
-        # read and write fixed views of it) that is copied into the log once
-        # per step; the state is integrated in place.
-        width = 2 * n + 9 * nf
-        log_ = np.zeros((steps + 1, width))
-        row = np.zeros(width)
-        row[:n], row[n : 2 * n] = q, vel
-        x, q, vel = row[: 2 * n], row[:n], row[n : 2 * n]
-        tip = row[2 * n :].reshape(3, nf, 3)
-        force = row[2 * n + 6 * nf :]
-        tau_log = np.empty((steps, n))
-        shared = ctrl.model is plant
-        contact = self.contact
-        model, data, aba, add = plant.model, plant.data, pin.aba, np.add
-        jac_t = plant.tip_jacobian_transpose
-        kinematics = plant.kinematics_kernel(tip)
-        contact_forces = contact.forces_kernel(tip[0], tip[1], tip[2]) if contact else None
-        if shared:
-            torque = ctrl.torque_kernel(row, q, vel, jac_t)
-        else:  # the controller sees its own model's fingertips and the measured force
-            ctrl_row = np.zeros(width)
-            ctrl_tip = ctrl_row[2 * n :].reshape(3, nf, 3)
-            ctrl_kinematics = ctrl.model.kinematics_kernel(ctrl_tip)
-            torque = ctrl.torque_kernel(
-                ctrl_row, ctrl_row[:n], ctrl_row[n : 2 * n], ctrl.model.tip_jacobian_transpose
-            )
-        substeps, h = self.substeps, dt / self.substeps
-        # Semi-implicit Euler on the stacked state: x' = A x + B a, i.e.
-        # v' = v + h a, q' = q + h v' = q + h v + h^2 a.
-        eye = np.eye(n)
-        step_a = np.block([[eye, h * eye], [np.zeros((n, n)), eye]])
-        step_b = np.vstack([h * h * eye, h * eye])
-        limit = self.velocity_limit
-        check_from = 0
-        with np.errstate(all="ignore"):  # divergence is detected and reported below
-            for k in range(steps):
-                kinematics(q, vel)
-                if contact_forces is not None:
-                    contact_forces()
-                log_[k] = row
-                if not shared:
-                    ctrl_row[: 2 * n] = x
-                    ctrl_kinematics(q, vel)
-                    ctrl_tip[2] = tip[2]
-                tau = torque(reference[k], tau_log[k])
-                if substeps == 1:
-                    plant_tau = tau - jac_t @ force if contact is not None else tau
-                    add(step_a @ x, step_b @ aba(model, data, q, vel, plant_tau), out=x)
-                else:
-                    for s in range(substeps):
-                        if s > 0 and contact is not None:
-                            kinematics(q, vel)
-                            contact_forces()
-                        plant_tau = tau - jac_t @ force if contact is not None else tau
-                        acc = aba(model, data, q, vel, plant_tau)
-                        vel += acc * h
-                        q += vel * h
-                if k - check_from >= CHECK_EVERY or k == steps - 1:
-                    log_[k + 1, : 2 * n] = x  # the new state, checked with its block
-                    self._check(log_, n, check_from, k + 2, dt, limit)
-                    check_from = k + 1
-                    if progress is not None and k % 1000 < CHECK_EVERY:
-                        progress(k, steps)
-        q_log, v_log = log_[:steps, :n], log_[:steps, n : 2 * n]
-        tip_log = log_[:steps, 2 * n :].reshape(steps, 3, nf, 3)
-        f_log = tip_log[:, 2]
-        fm_log = f_log if noise is None else f_log + noise
-        return SimulationResult(
-            t=t,
-            q=q_log,
-            v=v_log,
-            tau=tau_log,
-            q_ref=q_d,
-            v_ref=v_d,
-            tip_positions=tip_log[:, 0],
-            tip_velocities=tip_log[:, 1],
-            tip_ref=x_d,
-            tip_vel_ref=xdot_d,
-            contact_force=f_log,
-            measured_force=fm_log,
-            joint_names=plant.joint_names,
-            tip_frames=list(plant.tip_frames),
-            metadata={"dt": dt, "substeps": self.substeps, "duration": duration},
-        )
+    def __setstate__(self, d: dict[str, object]) -> None:
+        saved = d.pop("_saved_state", None)
+        self.__dict__.update(d)
+        if isinstance(saved, SimState):
+            self.reset(saved)
 
-    @staticmethod
-    def _check(x_log: np.ndarray, n: int, start: int, stop: int, dt: float, limit: float) -> None:
-        """Raise if any state in rows [start, stop) is non-finite or too fast."""
-        block = x_log[start:stop, : 2 * n]
-        ok = healthy(block[:, :n], block[:, n:], limit)
-        if ok.all():
-            return
-        step = start + int(np.argmin(ok))
-        time = step * dt  # the bad state may be the one after the last sample
-        if not np.isfinite(x_log[step, : 2 * n]).all():
-            reason = "the joint state is not finite"
-        else:
-            reason = f"a joint speed exceeds {limit:g} rad/s"
-        raise SimulationDivergedError(step, time, reason)
+    def _loop(self) -> _ClosedLoop:
+        loop = getattr(self, "_closed_loop", None)
+        if loop is None:
+            raise SimulationStateError("the simulator has no state yet: call reset() first")
+        return loop
 
 
 def healthy(q: np.ndarray, v: np.ndarray, limit: float) -> np.ndarray:
@@ -267,7 +251,7 @@ def healthy(q: np.ndarray, v: np.ndarray, limit: float) -> np.ndarray:
 
 def simulate(
     plant: HandModel,
-    controller: HandController,
+    controller: Controller,
     reference: JointTrajectory,
     duration: float,
     contact: ContactModel | None = None,
@@ -288,3 +272,216 @@ def simulate(
     run_opts = {k: options.pop(k) for k in list(options) if k in run_keys}
     sim = Simulator(plant, controller, reference, contact, **options)  # type: ignore[arg-type]
     return sim.run(duration, **run_opts)  # type: ignore[arg-type]
+
+
+def _count(n: object, name: str) -> int:
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ArgumentError(name, n, "must be an integer >= 1 (steps)")
+    return int(n)
+
+
+class _ClosedLoop:
+    """The buffers and bound kernels of a :class:`Simulator` from one :meth:`~Simulator.reset`.
+
+    The step works in a single row buffer ``[q; v; X; Xdot; F]`` (2 n + 9 N):
+    the plant's kinematics, the contact and (when the controller models the
+    plant and measures without noise) the controller read and write fixed
+    views of it; the joint state is integrated in place.
+    """
+
+    def __init__(self, sim: Simulator, q0: np.ndarray | SimState | None, v0: np.ndarray | None):
+        plant, ctrl = sim.plant, sim.controller
+        n, nf = plant.nq, plant.n_fingers
+        self.sim, self.n, self.nf = sim, n, nf
+        if isinstance(q0, SimState):
+            if v0 is not None:
+                raise ArgumentError("v0", v0, "must be None when q0 is a SimState")
+            k0, q, vel = int(q0.step), np.array(q0.q, dtype=float), np.array(q0.v, dtype=float)
+        else:
+            k0 = 0
+            q_start = sim.reference.sample(np.zeros(1))[0][0]
+            q = np.array(q_start if q0 is None else q0, dtype=float)
+            vel = np.zeros(n) if v0 is None else np.array(v0, dtype=float)
+        for name, arr in (("q0", q), ("v0", vel)):
+            if arr.shape != (n,):
+                raise ShapeError(name, arr.shape, (n,))
+            if not np.all(np.isfinite(arr)):
+                raise SpecError(name, arr.tolist(), "must be finite")
+        self.k = k0
+        width = 2 * n + 9 * nf
+        self.row = row = np.zeros(width)
+        row[:n], row[n : 2 * n] = q, vel
+        self.x, self.q, self.v = row[: 2 * n], row[:n], row[n : 2 * n]
+        self.tip = tip = row[2 * n :].reshape(3, nf, 3)
+        self.force = row[2 * n + 6 * nf :]
+        self.tau = np.zeros(n)
+        self.kinematics = plant.kinematics_kernel(tip)
+        contact = sim.contact
+        self.contact_forces = contact.forces_kernel(tip[0], tip[1], tip[2]) if contact else None
+        # What the controller sees: the plant's own row when it models the plant
+        # and measures the force exactly; otherwise a row of its own.
+        self.shared = ctrl.model is plant and sim.noise is None
+        if self.shared:
+            self.io = ControlIO(row, self.q, self.v, tip, plant.tip_jacobian_transpose)
+            self.ctrl_kinematics = None
+        else:
+            self.io = ControlIO.allocate(ctrl.model)
+            own = ctrl.model is not plant
+            self.ctrl_kinematics = ctrl.model.kinematics_kernel(self.io.tips) if own else None
+        self.noise_rng = sim.noise.generator() if sim.noise is not None else None
+        h = sim.dt / sim.substeps
+        # Semi-implicit Euler on the stacked state: x' = A x + B a, i.e.
+        # v' = v + h a, q' = q + h v' = q + h v + h^2 a.
+        eye = np.eye(n)
+        self.step_a = np.block([[eye, h * eye], [np.zeros((n, n)), eye]])
+        self.step_b = np.vstack([h * h * eye, h * eye])
+        self.block_start, self.block_len = k0, 0
+        self.kernel: Callable[[int, np.ndarray], np.ndarray] | None = None
+        self.noise_block: np.ndarray | None = None
+
+    def state(self) -> SimState:
+        return SimState(self.k, self.k * self.sim.dt, self.q.copy(), self.v.copy())
+
+    def _plan(self, k0: int, m: int) -> None:
+        """Bind the controller to the reference of steps ``k0 .. k0 + m - 1``."""
+        sim, ctrl = self.sim, self.sim.controller
+        t = (k0 + np.arange(m)) * sim.dt
+        q_d, v_d, a_d = sim.reference.sample(t)
+        x_d, xdot_d = fingertip_reference(ctrl.model, sim.reference, t)
+        plan = ControlPlan(t, q_d, v_d, a_d, x_d, xdot_d)
+        self.kernel = ctrl.bind(plan, self.io)
+        self.plan = plan
+        if self.noise_rng is not None:
+            self.noise_block = self.sim.noise.draw(self.noise_rng, m, self.nf)  # type: ignore[union-attr]
+        self.block_start, self.block_len = k0, m
+
+    def advance(
+        self,
+        m: int,
+        progress: Callable[[int, int], None] | None = None,
+        *,
+        exact_plan: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Take ``m`` steps, logging each sample.
+
+        Args:
+            m: Number of steps.
+            progress: Called as ``progress(j, m)`` about every 1000 steps.
+            exact_plan: Plan the reference for exactly these steps (a record
+                logs it); otherwise plan ahead in blocks of ``PLAN_BLOCK``.
+
+        Returns:
+            The logs ``(rows, tau, measured)``: (m + 1, 2 n + 9 N) rows (the
+            last holds only the final joint state), (m, n) torques, and the
+            measured forces (m, N, 3) when they differ from the true ones.
+        """
+        sim = self.sim
+        plant = sim.plant
+        n, dt = self.n, sim.dt
+        row, x, q, vel, tip, force = self.row, self.x, self.q, self.v, self.tip, self.force
+        kinematics, contact_forces = self.kinematics, self.contact_forces
+        has_contact = contact_forces is not None
+        shared, ctrl_kinematics = self.shared, self.ctrl_kinematics
+        ctrl_row, ctrl_x, ctrl_force = self.io.row, self.io.row[: 2 * n], self.io.tips[2]
+        model, data, aba, add = plant.model, plant.data, pin.aba, np.add
+        jac_t = plant.tip_jacobian_transpose
+        step_a, step_b = self.step_a, self.step_b
+        substeps, h = sim.substeps, dt / sim.substeps
+        rows = np.zeros((m + 1, len(row)))
+        tau_log = np.empty((m, n))
+        meas_log = None if shared else np.empty((m, self.nf, 3))
+        check_from = 0
+        k0 = self.k
+        if exact_plan:
+            self._plan(k0, m)
+        elif self.block_len == 0 or k0 - self.block_start >= self.block_len:
+            self._plan(k0, max(m, PLAN_BLOCK))
+        kernel, noise, block_len = self.kernel, self.noise_block, self.block_len
+        offset = k0 - self.block_start  # plan index of step j: j + offset
+        with np.errstate(all="ignore"):  # divergence is detected and reported below
+            for j in range(m):
+                i = j + offset
+                if i >= block_len:
+                    self._plan(k0 + j, max(m - j, PLAN_BLOCK))
+                    kernel, noise, block_len = self.kernel, self.noise_block, self.block_len
+                    offset, i = -j, 0
+                kinematics(q, vel)
+                if has_contact:
+                    contact_forces()
+                rows[j] = row
+                if not shared:
+                    if ctrl_kinematics is not None:  # its own model's fingertips
+                        ctrl_x[:] = x
+                        ctrl_kinematics(q, vel)
+                        ctrl_force[:] = tip[2]
+                    else:  # the plant's, with a noisy force
+                        ctrl_row[:] = row
+                    if noise is not None:
+                        ctrl_force += noise[i]
+                    meas_log[j] = ctrl_force  # type: ignore[index]
+                tau = kernel(i, tau_log[j])
+                if substeps == 1:
+                    plant_tau = tau - jac_t @ force if has_contact else tau
+                    add(step_a @ x, step_b @ aba(model, data, q, vel, plant_tau), out=x)
+                else:
+                    for s in range(substeps):
+                        if s > 0 and has_contact:
+                            kinematics(q, vel)
+                            contact_forces()
+                        plant_tau = tau - jac_t @ force if has_contact else tau
+                        acc = aba(model, data, q, vel, plant_tau)
+                        vel += acc * h
+                        q += vel * h
+                if j - check_from >= CHECK_EVERY or j == m - 1:
+                    rows[j + 1, : 2 * n] = x  # the new state, checked with its block
+                    self._check(rows, check_from, j + 2, k0)
+                    check_from = j + 1
+                    if progress is not None and j % 1000 < CHECK_EVERY:
+                        progress(j, m)
+        self.k = k0 + m
+        return rows, tau_log, meas_log
+
+    def _check(self, rows: np.ndarray, start: int, stop: int, k0: int) -> None:
+        """Raise if any state in rows [start, stop) is non-finite or too fast."""
+        n = self.n
+        block = rows[start:stop, : 2 * n]
+        ok = healthy(block[:, :n], block[:, n:], self.sim.velocity_limit)
+        if ok.all():
+            return
+        j = start + int(np.argmin(ok))  # the bad state may be the one after the last sample
+        self.k = k0 + j
+        self._raise(k0 + j, bool(np.isfinite(rows[j, : 2 * n]).all()))
+
+    def _raise(self, step: int, finite: bool) -> None:
+        if finite:
+            reason = f"a joint speed exceeds {self.sim.velocity_limit:g} rad/s"
+        else:
+            reason = "the joint state is not finite"
+        raise SimulationDivergedError(step, step * self.sim.dt, reason)
+
+    def record(self, m: int, progress: Callable[[int, int], None] | None) -> SimulationResult:
+        sim, plant = self.sim, self.sim.plant
+        n, nf, dt = self.n, self.nf, sim.dt
+        k0 = self.k
+        rows, tau_log, meas_log = self.advance(m, progress, exact_plan=True)
+        plan = self.plan  # the block planned for exactly these m steps
+        q_log, v_log = rows[:m, :n], rows[:m, n : 2 * n]
+        tip_log = rows[:m, 2 * n :].reshape(m, 3, nf, 3)
+        f_log = tip_log[:, 2]
+        return SimulationResult(
+            t=(k0 + np.arange(m)) * dt,
+            q=q_log,
+            v=v_log,
+            tau=tau_log,
+            q_ref=plan.q_d,
+            v_ref=plan.v_d,
+            tip_positions=tip_log[:, 0],
+            tip_velocities=tip_log[:, 1],
+            tip_ref=plan.x_d,
+            tip_vel_ref=plan.xdot_d,
+            contact_force=f_log,
+            measured_force=f_log if meas_log is None else meas_log,
+            joint_names=plant.joint_names,
+            tip_frames=list(plant.tip_frames),
+            metadata={"dt": dt, "substeps": sim.substeps, "duration": (m - 1) * dt},
+        )

@@ -14,6 +14,7 @@ GA compares gains on the same clean plant, as the paper's GA does).
 from __future__ import annotations
 
 import dataclasses
+import logging
 import pickle
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -28,6 +29,7 @@ from multifinger.control import (
 )
 from multifinger.exceptions import (
     ModelError,
+    NotBatchableError,
     ShapeError,
     SimulationDivergedError,
     SpecError,
@@ -41,6 +43,8 @@ from multifinger.tuning.fitness import (
     score_series,
     unstable_penalty,
 )
+
+log = logging.getLogger(__name__)
 
 GainsLike = ImpedanceGains | Mapping[str, float] | Sequence[float] | np.ndarray
 
@@ -229,14 +233,14 @@ def batch_simulator(scenario: Scenario) -> tuple[BatchSimulator, np.ndarray] | N
     try:
         batch = BatchSimulator(
             sim.plant,
-            sim.controller.joint_gains,
+            sim.controller,
             sim.reference,
             sim.contact,
             dt=sim.dt,
-            compensate_contact=sim.controller.joint.compensate_contact,
             velocity_limit=sim.velocity_limit,
         )
-    except ModelError:
+    except (ModelError, NotBatchableError) as e:
+        log.info("%s: evaluated run by run (%s)", scenario.name, e)
         return None
     return batch, q0
 

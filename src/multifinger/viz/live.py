@@ -9,10 +9,11 @@ browser sees the motion at real time times ``speed``. Everything is bounded:
 ``max_seconds`` caps the streaming wall time, ``wait_for_browser`` and
 ``hold`` are timeouts, and the server is shut down at the end.
 
-Chunking reproduces :meth:`Scenario.run` (each chunk starts from the last
-state, with the reference shifted by the chunk's start time) up to rounding in
-the sample times. Scenarios with force noise (Test 3) are simulated whole
-first (the noise is drawn for the whole run), then streamed at the same pace.
+The chunks are consecutive :meth:`~multifinger.simulation.Simulator.record`
+calls on one simulator, so they join into exactly what :meth:`Scenario.run`
+computes. Scenarios with force noise "measured" from a noiseless run (Test 3)
+are simulated whole first (the noise power needs the whole clean run), then
+streamed at the same pace.
 """
 
 from __future__ import annotations
@@ -30,10 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from multifinger.scenarios import Scenario, scenario
-from multifinger.simulation import SimulationResult, Simulator
+from multifinger.simulation import SimulationResult
 from multifinger.simulation.result import ARRAY_FIELDS
-from multifinger.trajectory import JointTrajectory
-from multifinger.trajectory.joint_trajectory import check_times
 from multifinger.viz.viewer import ForceScale, HandViewer, ViewerError
 
 log = logging.getLogger(__name__)
@@ -64,20 +63,6 @@ class StreamStats:
 
 
 # ---------------------------------------------------------------------- chunked run
-class _Shifted(JointTrajectory):
-    """A joint reference seen from ``t0`` on: ``sample(t) = inner.sample(t + t0)``."""
-
-    def __init__(self, inner: JointTrajectory, t0: float) -> None:
-        self.inner, self.t0 = inner, float(t0)
-
-    @property
-    def n_joints(self) -> int:
-        return self.inner.n_joints
-
-    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return self.inner.sample(check_times(t) + self.t0)
-
-
 class ChunkedRun:
     """A scenario simulated in chunks, so that it can be shown while it runs.
 
@@ -101,34 +86,15 @@ class ChunkedRun:
 
     def __iter__(self) -> Iterator[SimulationResult]:
         sim = self.simulator
-        dt = sim.dt
-        total = round(self.duration / dt)
-        q, v = np.array(self.q0, dtype=float), np.zeros(self.plant.nv)
+        total = round(self.duration / sim.dt) + 1  # samples, as Simulator.run
+        sim.reset(self.q0)
         k = 0
-        while True:
-            m = min(self.chunk_steps, total - k)
-            t0 = k * dt
-            piece_sim = Simulator(
-                self.plant,
-                sim.controller,
-                _Shifted(sim.reference, t0),
-                sim.contact,
-                dt=dt,
-                substeps=sim.substeps,
-            )
-            r = piece_sim.run(m * dt, q, v)
-            first = 0 if k == 0 else 1  # the first row repeats the previous piece's last
-            arrays = {name: np.array(getattr(r, name)[first:]) for name in ARRAY_FIELDS}
-            arrays["t"] = arrays["t"] + t0
-            piece = SimulationResult(
-                **arrays, joint_names=r.joint_names, tip_frames=r.tip_frames, metadata={}
-            )
+        while k < total:
+            piece = sim.record(min(self.chunk_steps, total - k))
+            piece.metadata = {}
             self.pieces.append(piece)
             yield piece
-            q, v = np.array(r.q[-1]), np.array(r.v[-1])
-            k += m
-            if k >= total:
-                return
+            k += len(piece.t)
 
     def result(self) -> SimulationResult:
         """The run so far, with :meth:`Scenario.run`'s metadata."""

@@ -1,0 +1,49 @@
+"""The explicit state of a closed-loop simulation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class SimState:
+    """Everything that evolves in a simulation, at one instant.
+
+    :meth:`~multifinger.simulation.Simulator.step` returns one;
+    :meth:`~multifinger.simulation.Simulator.reset` accepts one, so a run can
+    be paused, saved and continued. Arrays are copies, not views of the
+    simulator's buffers.
+
+    Attributes:
+        step: Control steps taken since the start.
+        t: Time [s] (``step * dt``).
+        q: Joint positions (n,) [rad].
+        v: Joint velocities (n,) [rad/s].
+        objects: State of each free object as an (n_obj, 13) array, one row
+            per object: position (3) [m], quaternion (4, x y z w), linear
+            velocity of the centre of mass (3) [m/s] and angular velocity (3)
+            [rad/s], all in the hand base frame; (0, 13) without objects.
+        contact_memory: Per-contact memory of the contact laws (for example
+            the elongation of the friction springs), shaped as the scene's
+            contact laws keep it; empty without objects.
+    """
+
+    step: int
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    objects: np.ndarray = field(default_factory=lambda: np.zeros((0, 13)))
+    contact_memory: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+
+    def copy(self) -> SimState:
+        """A deep copy."""
+        return SimState(
+            self.step,
+            self.t,
+            self.q.copy(),
+            self.v.copy(),
+            self.objects.copy(),
+            self.contact_memory.copy(),
+        )
