@@ -7,6 +7,13 @@ from collections.abc import Callable
 
 import numpy as np
 
+from multifinger.registry import Registry
+
+#: Contact laws of scenario files by their ``model`` name -> their spec class.
+#: A spec class has ``toml_fields()``, ``object_description()`` and
+#: ``build(hand) -> ContactModel``.
+CONTACT_LAWS: Registry[type] = Registry("contact law", key="model")
+
 
 class ContactModel(ABC):
     """Force law between the fingertips and a fixed grasped object.

@@ -4,12 +4,16 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from multifinger.contact.contact_model import ContactModel
+from multifinger.contact.contact_model import CONTACT_LAWS, ContactModel
 from multifinger.exceptions import SpecError
 from multifinger.spec import _validate as v
+
+if TYPE_CHECKING:
+    from multifinger.model.hand_model import HandModel
 
 #: Default object stiffness [N/m]. The paper gives no value; see docs/control.md.
 DEFAULT_OBJECT_STIFFNESS = 1.0
@@ -89,3 +93,47 @@ class LinearSpring(ContactModel):
     def reference_points(self) -> np.ndarray:
         """The object points [m] (zeros for fingertips without a spring)."""
         return self._anchor_array.copy()  # type: ignore[attr-defined]
+
+
+def _anchors(data: Any, path: str) -> dict[str, tuple[float, ...]]:
+    if not isinstance(data, dict) or not data:
+        raise SpecError(path, data, "must be a table of fingertip = [x, y, z] [m]")
+    return {k: v.vector(x, f"{path}.{k}", 3, "m") for k, x in data.items()}
+
+
+@CONTACT_LAWS.register("linear_spring")
+@dataclass(frozen=True)
+class LinearSpringSpec:
+    """The paper's contact (eqs 10-12): a spring from each listed tip to its object point.
+
+    Args:
+        stiffness: k_object [N/m].
+        anchors: Fingertip frame name -> object point in the hand base frame [m].
+    """
+
+    anchors: dict[str, tuple[float, float, float]]
+    stiffness: float = DEFAULT_OBJECT_STIFFNESS
+    model: Literal["linear_spring"] = "linear_spring"
+
+    @staticmethod
+    def toml_fields() -> dict[str, Callable[[Any, str], Any]]:
+        """Builders of the nested TOML fields."""
+        return {"anchors": _anchors}
+
+    def object_description(self) -> dict[str, Any]:
+        """The JSON form the viewer draws (stored in a result's ``metadata["object"]``)."""
+        return {"model": "linear_spring", "anchors": {k: list(a) for k, a in self.anchors.items()}}
+
+    def build(self, hand: HandModel) -> ContactModel:
+        """The contact model for ``hand``'s fingertips."""
+        if not isinstance(self.anchors, dict) or not self.anchors:
+            raise SpecError("anchors", self.anchors, "must map fingertip names to object points")
+        for name in self.anchors:
+            if name not in hand.tip_frames:
+                raise SpecError(
+                    f"anchors.{name}",
+                    self.anchors[name],
+                    f"unknown fingertip; valid: {', '.join(hand.tip_frames)}",
+                )
+        points = [self.anchors.get(name) for name in hand.tip_frames]
+        return LinearSpring(self.stiffness, points)

@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from multifinger.contact.contact_model import ContactModel
+from multifinger.contact.contact_model import CONTACT_LAWS, ContactModel
 from multifinger.exceptions import SpecError
 from multifinger.spec import _validate as v
+
+if TYPE_CHECKING:
+    from multifinger.model.hand_model import HandModel
 
 DampingLaw = Literal["linear", "hunt_crossley"]
 
@@ -93,3 +96,49 @@ class SpringDamper(ContactModel):
     def reference_points(self) -> np.ndarray:
         """The object centre for every fingertip [m]."""
         return np.tile(self._center, (self.n_fingers, 1))  # type: ignore[attr-defined]
+
+
+@CONTACT_LAWS.register("spring_damper")
+@dataclass(frozen=True)
+class SpringDamperSpec:
+    """A unilateral spring-damper against a spherical object (see :class:`SpringDamper`).
+
+    Args:
+        stiffness: k [N/m] (N/m^p for Hunt-Crossley).
+        damping: d [N s/m].
+        center: Object centre in the hand base frame [m].
+        radius: Object radius [m].
+        law: ``"linear"`` or ``"hunt_crossley"``.
+        exponent: Hunt-Crossley exponent p.
+    """
+
+    center: tuple[float, float, float]
+    radius: float
+    stiffness: float = 500.0
+    damping: float = 1.0
+    law: Literal["linear", "hunt_crossley"] = "linear"
+    exponent: float = 1.5
+    model: Literal["spring_damper"] = "spring_damper"
+
+    @staticmethod
+    def toml_fields() -> dict[str, Any]:
+        """Builders of the nested TOML fields (none)."""
+        return {}
+
+    def object_description(self) -> dict[str, Any]:
+        """The JSON form the viewer draws (stored in a result's ``metadata["object"]``)."""
+        return {"model": "spring_damper", "center": list(self.center), "radius": self.radius}
+
+    def build(self, hand: HandModel) -> ContactModel:
+        """The contact model; the fingertip radius comes from the hand spec (0 for URDFs)."""
+        tip_radius = hand.spec.fingers[0].tip_radius if hand.spec is not None else 0.0
+        return SpringDamper(
+            stiffness=self.stiffness,
+            damping=self.damping,
+            center=self.center,
+            radius=self.radius,
+            tip_radius=tip_radius,
+            n_fingers=hand.n_fingers,
+            law=self.law,
+            exponent=self.exponent,
+        )

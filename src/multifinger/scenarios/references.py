@@ -9,7 +9,9 @@ import numpy as np
 
 from multifinger.exceptions import SpecError
 from multifinger.model.hand_model import HandModel
+from multifinger.registry import Registry
 from multifinger.spec import _validate as v
+from multifinger.tomlio import array_builder, dataclass_builder
 from multifinger.trajectory import (
     JointTrajectory,
     PointToPoint,
@@ -17,6 +19,9 @@ from multifinger.trajectory import (
     Step,
     joint_goal_for_tips,
 )
+
+#: ``type`` key of a ``[reference]`` table -> its class (``build(model, q0)``).
+REFERENCE_TYPES: Registry[type] = Registry("reference", key="type")
 
 
 def _per_joint(value: Any, field: str, n: int, unit: str) -> np.ndarray:
@@ -32,6 +37,7 @@ def _scalar_or_list(value: Any, field: str, unit: str) -> float | tuple[float, .
     return v.number(value, field, unit)
 
 
+@REFERENCE_TYPES.register("sine")
 @dataclass(frozen=True)
 class SineReference:
     """``offset + amplitude sin(angular_frequency t + phase)`` on every joint.
@@ -70,6 +76,7 @@ class SineReference:
         )
 
 
+@REFERENCE_TYPES.register("step")
 @dataclass(frozen=True)
 class StepReference:
     """A jump from the start configuration to ``final`` at ``time``.
@@ -92,6 +99,7 @@ class StepReference:
         return Step(tuple(q0), tuple(_per_joint(self.final, "final", model.nq, "rad")), self.time)
 
 
+@REFERENCE_TYPES.register("point_to_point")
 @dataclass(frozen=True)
 class PointToPointReference:
     """A minimum-jerk move from the start configuration to ``final``.
@@ -141,6 +149,7 @@ class TipTarget:
             object.__setattr__(self, "phi", v.number(self.phi, "phi", "rad"))
 
 
+@REFERENCE_TYPES.register("tip")
 @dataclass(frozen=True)
 class TipReference:
     """Fingertip targets, reached by a joint step or a minimum-jerk move.
@@ -162,6 +171,11 @@ class TipReference:
     start_time: float = 0.0
     elbow: Literal["down", "up"] = "down"
     type: Literal["tip"] = "tip"
+
+    @staticmethod
+    def toml_fields() -> dict[str, Any]:
+        """Builders of the nested TOML fields."""
+        return {"targets": array_builder(dataclass_builder(TipTarget))}
 
     def __post_init__(self) -> None:
         if not self.targets:
@@ -199,11 +213,3 @@ class TipReference:
 
 
 ReferenceSpec = SineReference | StepReference | PointToPointReference | TipReference
-
-#: ``type`` key of a ``[reference]`` table -> its class.
-REFERENCE_TYPES: dict[str, type] = {
-    "sine": SineReference,
-    "step": StepReference,
-    "point_to_point": PointToPointReference,
-    "tip": TipReference,
-}

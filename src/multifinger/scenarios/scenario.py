@@ -12,7 +12,7 @@ from typing import Literal
 
 import numpy as np
 
-from multifinger.contact import DEFAULT_OBJECT_STIFFNESS, ContactModel, LinearSpring, SpringDamper
+from multifinger.contact import LinearSpringSpec, SpringDamperSpec
 from multifinger.control import NO_IMPEDANCE, HandController, ImpedanceGains, JointPDGains
 from multifinger.exceptions import ModelError, SpecError
 from multifinger.model import HandModel, Orientation, allegro_hand
@@ -66,70 +66,6 @@ class JointGainsSpec:
         if self.kp is not None and self.kv is not None:
             return JointPDGains(kp=self.kp, kv=self.kv)
         return JointPDGains.from_time_constant(self.time_constant, self.damping_ratio)
-
-
-@dataclass(frozen=True)
-class LinearSpringSpec:
-    """The paper's contact (eqs 10-12): a spring from each listed tip to its object point.
-
-    Args:
-        stiffness: k_object [N/m].
-        anchors: Fingertip frame name -> object point in the hand base frame [m].
-    """
-
-    anchors: dict[str, tuple[float, float, float]]
-    stiffness: float = DEFAULT_OBJECT_STIFFNESS
-    model: Literal["linear_spring"] = "linear_spring"
-
-    def build(self, hand: HandModel) -> ContactModel:
-        """The contact model for ``hand``'s fingertips."""
-        if not isinstance(self.anchors, dict) or not self.anchors:
-            raise SpecError("anchors", self.anchors, "must map fingertip names to object points")
-        for name in self.anchors:
-            if name not in hand.tip_frames:
-                raise SpecError(
-                    f"anchors.{name}",
-                    self.anchors[name],
-                    f"unknown fingertip; valid: {', '.join(hand.tip_frames)}",
-                )
-        points = [self.anchors.get(name) for name in hand.tip_frames]
-        return LinearSpring(self.stiffness, points)
-
-
-@dataclass(frozen=True)
-class SpringDamperSpec:
-    """A unilateral spring-damper against a spherical object (see :class:`SpringDamper`).
-
-    Args:
-        stiffness: k [N/m] (N/m^p for Hunt-Crossley).
-        damping: d [N s/m].
-        center: Object centre in the hand base frame [m].
-        radius: Object radius [m].
-        law: ``"linear"`` or ``"hunt_crossley"``.
-        exponent: Hunt-Crossley exponent p.
-    """
-
-    center: tuple[float, float, float]
-    radius: float
-    stiffness: float = 500.0
-    damping: float = 1.0
-    law: Literal["linear", "hunt_crossley"] = "linear"
-    exponent: float = 1.5
-    model: Literal["spring_damper"] = "spring_damper"
-
-    def build(self, hand: HandModel) -> ContactModel:
-        """The contact model; the fingertip radius comes from the hand spec (0 for URDFs)."""
-        tip_radius = hand.spec.fingers[0].tip_radius if hand.spec is not None else 0.0
-        return SpringDamper(
-            stiffness=self.stiffness,
-            damping=self.damping,
-            center=self.center,
-            radius=self.radius,
-            tip_radius=tip_radius,
-            n_fingers=hand.n_fingers,
-            law=self.law,
-            exponent=self.exponent,
-        )
 
 
 ContactSpec = LinearSpringSpec | SpringDamperSpec

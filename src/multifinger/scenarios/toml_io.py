@@ -30,21 +30,20 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from multifinger.contact import CONTACT_LAWS
 from multifinger.control import ImpedanceGains
 from multifinger.exceptions import SpecError
 from multifinger.model import Orientation
-from multifinger.scenarios.references import REFERENCE_TYPES, TipTarget
+from multifinger.registry import Registry
+from multifinger.scenarios.references import REFERENCE_TYPES
 from multifinger.scenarios.scenario import (
     JointGainsSpec,
-    LinearSpringSpec,
     MismatchSpec,
     NoiseSpec,
     Scenario,
-    SpringDamperSpec,
 )
 from multifinger.spec import _validate as v
 from multifinger.tomlio import (
-    array_builder,
     construct,
     dataclass_builder,
     loads_document,
@@ -52,35 +51,23 @@ from multifinger.tomlio import (
     table_kwargs,
 )
 
-_CONTACT_TYPES: dict[str, type] = {
-    "linear_spring": LinearSpringSpec,
-    "spring_damper": SpringDamperSpec,
-}
 
+def _dispatch(registry: Registry[type]):
+    """A builder choosing the dataclass by the table's ``registry.key`` (e.g. ``type``).
 
-def _dispatch(key: str, types: dict[str, type], nested: dict[str, dict[str, Any]]):
-    """A builder choosing the dataclass by the table's ``key`` (e.g. ``type``)."""
+    The chosen class builds its own nested fields (``toml_fields()``), so a
+    kind added to the registry needs nothing here.
+    """
+    key = registry.key
 
     def build(data: Any, path: str) -> Any:
         if not isinstance(data, dict):
             raise SpecError(path, data, "must be a table")
-        kind = data.get(key)
-        if kind not in types:
-            raise SpecError(
-                f"{path}.{key}",
-                kind if key in data else "<missing>",
-                f"must be one of {', '.join(types)}",
-            )
-        cls = types[kind]
-        return construct(cls, table_kwargs(data, path, cls, nested.get(kind)), path)
+        cls = registry.get(data.get(key), f"{path}.{key}")
+        nested = cls.toml_fields() if hasattr(cls, "toml_fields") else None
+        return construct(cls, table_kwargs(data, path, cls, nested), path)
 
     return build
-
-
-def _anchors(data: Any, path: str) -> dict[str, tuple[float, ...]]:
-    if not isinstance(data, dict) or not data:
-        raise SpecError(path, data, "must be a table of fingertip = [x, y, z] [m]")
-    return {k: v.vector(x, f"{path}.{k}", 3, "m") for k, x in data.items()}
 
 
 def _q0(data: Any, path: str) -> tuple[float, ...]:
@@ -89,10 +76,8 @@ def _q0(data: Any, path: str) -> tuple[float, ...]:
     return tuple(v.number(x, f"{path}[{i}]", "rad") for i, x in enumerate(data))
 
 
-_reference = _dispatch(
-    "type", REFERENCE_TYPES, {"tip": {"targets": array_builder(dataclass_builder(TipTarget))}}
-)
-_contact = _dispatch("model", _CONTACT_TYPES, {"linear_spring": {"anchors": _anchors}})
+_reference = _dispatch(REFERENCE_TYPES)
+_contact = _dispatch(CONTACT_LAWS)
 _NESTED = {
     "reference": _reference,
     "orientation": dataclass_builder(Orientation),

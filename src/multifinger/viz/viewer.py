@@ -145,11 +145,9 @@ class ViewObject:
             if model == "linear_spring" or "anchors" in obj:
                 return cls.points(obj["anchors"])
             raise SpecError("object", dict(obj), "needs model 'spring_damper' or 'linear_spring'")
-        model = getattr(obj, "model", None)
-        if model == "spring_damper":
-            return cls.sphere(obj.center, obj.radius)
-        if model == "linear_spring":
-            return cls.points(obj.anchors)
+        describe = getattr(obj, "object_description", None)
+        if callable(describe):  # any registered contact law's spec
+            return cls.from_any(describe(), tip_frames)
         raise SpecError("object", type(obj).__name__, "must be a contact spec, model or dict")
 
     def as_dict(self) -> dict[str, Any]:
