@@ -1,0 +1,362 @@
+r"""Free objects on an optional ground plane, under gravity, with external wrenches.
+
+The scene owns the state of every object, array-backed (world axes):
+
+* ``positions`` (n, 3) [m]: COM positions;
+* ``rotations`` (n, 3, 3): body-to-world rotations;
+* ``velocities`` (n, 3) [m/s]: COM velocities;
+* ``angular_momenta`` (n, 3) [kg m²/s]: world angular momenta about the COM
+  (the integrated state, see :mod:`~multifinger.objects.free_body`);
+* ``angular_velocities`` (n, 3) [rad/s]: :math:`R I^{-1} R^T L`;
+
+and one slip spring (3,) per object-ground point (``slip_state``, (P, 3)).
+A step computes the ground contacts with the scene's
+:class:`~multifinger.contact.CoulombContact` law at every object's ground
+points, adds gravity and the external force (at the COM) and torque (about the
+COM) held over the step, and integrates every body with
+:func:`~multifinger.objects.free_body.integrate_free_bodies`.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+from collections.abc import Sequence
+
+import numpy as np
+
+from multifinger.contact.coulomb_contact import CoulombContact
+from multifinger.contact.stiffness_limit import check_contact_stiffness
+from multifinger.exceptions import ShapeError, SpecError
+from multifinger.objects.body_state import BodyState, rotation_to_quaternion
+from multifinger.objects.free_body import integrate_free_bodies
+from multifinger.objects.ground import Ground
+from multifinger.objects.ground_contacts import GroundContacts
+from multifinger.objects.rigid_object import RigidObject
+from multifinger.spec import _validate as v
+
+logger = logging.getLogger(__name__)
+
+# (EPS . w)[i, j] = eps_ijk w_k, so rows @ (EPS . w) = cross(w, rows)
+_EPS = np.zeros((3, 3, 3))
+for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    _EPS[_i, _j, _k], _EPS[_i, _k, _j] = 1.0, -1.0
+# EPS9 . vec(L^T F) = sum_p cross(l_p, f_p)
+_EPS9 = _EPS.reshape(3, 9)
+
+
+class ObjectScene:
+    """Free rigid objects, an optional ground plane and gravity.
+
+    Args:
+        objects: The objects (at least one).
+        ground: The ground plane, or None (free flight).
+        gravity: Gravity vector in world, (3,) [m/s²].
+        law: Object-ground contact law. Default (None): ``ground.contact_law()``.
+            If given, its stiffness, damping and friction must equal the
+            ground's (it adds the tangential parameters or Hunt-Crossley).
+        start_tolerance: How far an object may start below the ground [m].
+
+    Raises:
+        SpecError: No objects, a bad gravity, a law that disagrees with the ground.
+    """
+
+    def __init__(
+        self,
+        objects: Sequence[RigidObject],
+        ground: Ground | None,
+        gravity: Sequence[float] | np.ndarray,
+        law: CoulombContact | None = None,
+        *,
+        start_tolerance: float = 1e-3,
+    ) -> None:
+        self.objects = tuple(objects)
+        if not self.objects or not all(isinstance(o, RigidObject) for o in self.objects):
+            raise SpecError("objects", objects, "must be a non-empty list of RigidObject")
+        self.ground = ground
+        self.gravity = np.array(v.vector(gravity, "gravity", 3, "m/s^2"))
+        self.start_tolerance = v.non_negative(start_tolerance, "start_tolerance", "m")
+        self._law_field = "law"
+        if ground is not None and law is None:
+            law = ground.contact_law()
+            self._law_field = "ground"
+        elif ground is not None and law is not None:
+            ours = (law.stiffness, law.damping, law.friction)
+            theirs = (ground.stiffness, ground.damping, ground.friction)
+            if ours != theirs:
+                raise SpecError(
+                    "law",
+                    law,
+                    f"stiffness, damping, friction {ours} must equal the ground's {theirs}; "
+                    "or pass law=None to build it from the ground",
+                )
+        self.law = law
+        n = len(self.objects)
+        self.n_objects = n
+        masses = np.array([o.mass for o in self.objects])
+        self._inverse_mass = (1.0 / masses)[:, None]
+        self._inverse_inertia = np.array([o.inverse_inertia_body for o in self.objects])
+        self._weight = masses[:, None] * self.gravity
+        self._p = np.zeros((n, 3))
+        self._r = np.tile(np.eye(3), (n, 1, 1))
+        self._v = np.zeros((n, 3))
+        self._l = np.zeros((n, 3))
+        self._w = np.zeros((n, 3))
+        self._force = np.zeros((n, 3))
+        self._torque = np.zeros((n, 3))
+        self.time = 0.0
+        self._checked_dt: float | None = None
+        counts = [o.n_ground_points for o in self.objects] if ground is not None else [0] * n
+        self.n_ground_points = int(sum(counts))
+        self.ground_owner = np.repeat(np.arange(n), counts)
+        self.ground_owner.setflags(write=False)
+        bounds = np.concatenate([[0], np.cumsum(counts)])
+        self._slices = [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
+        P = self.n_ground_points
+        self._slip = np.zeros((P, 3))
+        self._lever = np.zeros((P, 4))  # [lever, 1]: one product gives the torque and the force
+        self._lever[:, 3] = 1.0
+        self._point_velocity = np.zeros((P, 3))
+        self.last_contacts: GroundContacts | None = None
+        if ground is not None:
+            normal = np.array(ground.normal)
+            self._plane_normal = normal
+            self._plane_height = float(normal @ np.array(ground.point))
+            self._normals = np.tile(normal, (P, 1))
+            self._normals.setflags(write=False)
+            self._body_points = [o._ground_points for o in self.objects]  # type: ignore[attr-defined]
+            self._offsets = [
+                o._plane_offset * normal if o._plane_offset else None for o in self.objects
+            ]
+            self._lever_views = [self._lever[s, :3] for s in self._slices]
+            self._augmented_views = [self._lever[s] for s in self._slices]
+            self._velocity_views = [self._point_velocity[s] for s in self._slices]
+        self.reset([BodyState() for _ in self.objects], _check_ground=False)
+
+    # ------------------------------------------------------------ state
+    def _views(self, array: np.ndarray) -> np.ndarray:
+        view = array.view()
+        view.setflags(write=False)
+        return view
+
+    @property
+    def positions(self) -> np.ndarray:
+        """COM positions, (n, 3) [m] (read-only view of the live state)."""
+        return self._views(self._p)
+
+    @property
+    def rotations(self) -> np.ndarray:
+        """Body-to-world rotations, (n, 3, 3) (read-only view)."""
+        return self._views(self._r)
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """COM velocities, (n, 3) [m/s] (read-only view)."""
+        return self._views(self._v)
+
+    @property
+    def angular_velocities(self) -> np.ndarray:
+        """World angular velocities, (n, 3) [rad/s] (read-only view)."""
+        return self._views(self._w)
+
+    @property
+    def angular_momenta(self) -> np.ndarray:
+        """World angular momenta about the COMs, (n, 3) [kg m²/s] (read-only view)."""
+        return self._views(self._l)
+
+    @property
+    def slip_state(self) -> np.ndarray:
+        """Slip-spring elongations of the ground points, (P, 3) [m] (read-only view)."""
+        return self._views(self._slip)
+
+    def reset(self, states: Sequence[BodyState], *, _check_ground: bool = True) -> None:
+        """Set every object's state, clear the slip springs and the clock.
+
+        Args:
+            states: One :class:`BodyState` per object.
+
+        Raises:
+            SpecError: Wrong count, or an object starts more than
+                ``start_tolerance`` below the ground.
+        """
+        if len(states) != self.n_objects or not all(isinstance(s, BodyState) for s in states):
+            raise SpecError("states", states, f"must be {self.n_objects} BodyState")
+        for i, (obj, state) in enumerate(zip(self.objects, states)):
+            rotation = state.rotation
+            if _check_ground and self.ground is not None:
+                depth, _ = obj.plane_contact(
+                    np.array(state.position), rotation, self.ground.point, self.ground.normal
+                )
+                deepest = float(depth.max())
+                if deepest > self.start_tolerance:
+                    raise SpecError(
+                        f"states[{i}].position",
+                        state.position,
+                        f"the {obj.kind} starts {deepest:.4g} m below the ground; it may start "
+                        f"at most start_tolerance = {self.start_tolerance:g} m below",
+                    )
+            self._p[i] = state.position
+            self._r[i] = rotation
+            self._v[i] = state.velocity
+            self._w[i] = state.angular_velocity
+            self._l[i] = obj.inertia_world(rotation) @ self._w[i]
+        self._slip[:] = 0.0
+        self.time = 0.0
+        self.last_contacts = None
+
+    def state(self, index: int) -> BodyState:
+        """State of object ``index`` (a copy)."""
+        return BodyState(
+            tuple(self._p[index]),
+            tuple(rotation_to_quaternion(self._r[index])),
+            tuple(self._v[index]),
+            tuple(self._w[index]),
+        )
+
+    def states(self) -> list[BodyState]:
+        """States of every object (copies)."""
+        return [self.state(i) for i in range(self.n_objects)]
+
+    def point_velocity(self, index: int, points: np.ndarray) -> np.ndarray:
+        r"""World velocity of material points of an object: :math:`v + \omega \times (x - p)`.
+
+        Args:
+            index: Object index.
+            points: World points, (M, 3) [m].
+
+        Returns:
+            (M, 3) [m/s].
+        """
+        lever = np.asarray(points, dtype=float) - self._p[index]
+        return lever.dot(_EPS.dot(self._w[index])) + self._v[index]
+
+    def kinetic_energy(self) -> np.ndarray:
+        r"""Kinetic energy of each object, (n,) [J].
+
+        :math:`\tfrac12 m v^2 + \tfrac12\omega\cdot L`.
+        """
+        return 0.5 * (
+            np.einsum("ij,ij->i", self._v, self._v) / self._inverse_mass[:, 0]
+            + np.einsum("ij,ij->i", self._w, self._l)
+        )
+
+    # ------------------------------------------------------------ stepping
+    def _check_stiffness(self, dt: float) -> None:
+        r"""The explicit-contact limits at ``dt`` for the lightest apparent mass.
+
+        Stiffness: :func:`~multifinger.contact.check_contact_stiffness` with
+        the objects' smallest :attr:`~RigidObject.min_apparent_mass`. Damping:
+        :math:`d\,dt/m_{app} \le 1` (explicit damping overshoots beyond it,
+        and a box rocking on its corners locks into a period-2 oscillation).
+        """
+        law = self.law
+        if law is None:  # pragma: no cover (only called with a ground, which sets a law)
+            return
+        light = min(self.objects, key=lambda o: o.min_apparent_mass)
+        mass = light.min_apparent_mass
+        load = light.mass * float(np.linalg.norm(self.gravity))
+        k, name = law.normal_stiffness(load), "stiffness"
+        if law.tangential_stiffness > k:  # type: ignore[operator]
+            k, name = float(law.tangential_stiffness), "tangential_stiffness"  # type: ignore[arg-type]
+        check_contact_stiffness(k, mass, dt, 1, f"{self._law_field}.{name}")
+        normal_damping = law.damping if law.law == "linear" else 0.0
+        damping = max(normal_damping, float(law.tangential_damping))  # type: ignore[arg-type]
+        if damping * dt > mass:
+            name = "damping" if damping == normal_damping else "tangential_damping"
+            raise SpecError(
+                f"{self._law_field}.{name}",
+                damping,
+                f"must be <= {mass / dt:.4g} N s/m at dt = {dt:g} s (explicit damping needs "
+                f"d dt <= m_app = {mass:.4g} kg, the apparent mass of the {light.kind}); "
+                "lower it or the time step",
+            )
+        self._checked_dt = dt
+
+    def step(
+        self,
+        dt: float,
+        force: np.ndarray | None = None,
+        torque: np.ndarray | None = None,
+    ) -> GroundContacts | None:
+        r"""Advance the scene by ``dt`` [s].
+
+        Args:
+            dt: Step [s]; the first step at each new ``dt`` checks the contact
+                stiffness (:func:`~multifinger.contact.check_contact_stiffness`
+                with the smallest :attr:`~RigidObject.min_apparent_mass`) and
+                damping (:math:`d\,dt \le m_{app}`).
+            force: External world forces at the COMs, (n, 3) [N] (e.g.
+                fingertips, via :func:`~multifinger.objects.point_wrench`), or None.
+            torque: External world torques about the COMs, (n, 3) [N m], or None.
+
+        Returns:
+            The ground contacts computed at the start of the step (also kept as
+            :attr:`last_contacts`), or None without a ground.
+
+        Raises:
+            ContactStiffnessError: The ground contact is too stiff for ``dt``.
+            SpecError: The ground contact damping is too high for ``dt``.
+            ShapeError: ``force`` or ``torque`` has the wrong shape.
+        """
+        total_force, total_torque = self._force, self._torque
+        n = self.n_objects
+        if force is None:
+            total_force[:] = self._weight
+        else:
+            if np.shape(force) != (n, 3):
+                raise ShapeError("force", np.shape(force), (n, 3))
+            np.add(self._weight, force, out=total_force)
+        if torque is None:
+            total_torque[:] = 0.0
+        else:
+            if np.shape(torque) != (n, 3):
+                raise ShapeError("torque", np.shape(torque), (n, 3))
+            total_torque[:] = torque
+        contacts = None
+        if self.ground is not None:
+            if dt != self._checked_dt:
+                self._check_stiffness(dt)
+            contacts = self._ground_contacts(dt, total_force, total_torque)
+        integrate_free_bodies(
+            self._p,
+            self._r,
+            self._v,
+            self._l,
+            self._w,
+            self._inverse_mass,
+            self._inverse_inertia,
+            total_force,
+            total_torque,
+            dt,
+        )
+        self.time += dt
+        return contacts
+
+    def _ground_contacts(
+        self, dt: float, total_force: np.ndarray, total_torque: np.ndarray
+    ) -> GroundContacts:
+        """Ground forces at the current state, added into the totals."""
+        p, r, v, w = self._p, self._r, self._v, self._w
+        eps = _EPS
+        levers, offsets, velocities = self._lever_views, self._offsets, self._velocity_views
+        for i, body_points in enumerate(self._body_points):
+            lever = levers[i]
+            lever[...] = body_points.dot(r[i].T)
+            if offsets[i] is not None:
+                lever -= offsets[i]
+            np.add(lever.dot(eps.dot(w[i])), v[i], out=velocities[i])
+        points = self._lever[:, :3] + p[self.ground_owner]
+        depth = self._plane_height - points.dot(self._plane_normal)
+        forces, sliding = self.law.forces(  # type: ignore[union-attr]
+            depth, self._normals, self._point_velocity, self._slip, dt
+        )
+        for i, s in enumerate(self._slices):
+            moments = self._augmented_views[i].T.dot(forces[s])  # [sum l f^T; sum f^T], (4, 3)
+            total_force[i] += moments[3]
+            total_torque[i] += _EPS9.dot(moments[:3].ravel())
+        contacts = GroundContacts(self.ground_owner, depth, points, self._normals, forces, sliding)
+        self.last_contacts = contacts
+        return contacts
+
+
+__all__ = ["ObjectScene"]
