@@ -1,0 +1,352 @@
+"""QP backends of :class:`~multifinger.grasp.qp_allocator.QPAllocator` (private).
+
+Each backend solves, for the active contacts, in contact-frame coordinates
+``x = (f_t1, f_t2, f_n)`` per contact,
+
+    minimise 1/2 |x|^2  s.t.  E x = w,  D x <= 0 (pyramids),  lo <= f_n <= hi,
+
+and returns x, or None when it finds no solution (``last_status`` says why).
+``E`` may have fewer than 6 rows (rank-reduced by the allocator). Only ``E``
+and ``w`` change between calls, so the persistent backends update those in
+place and warm-start from the previous answer.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from abc import ABC, abstractmethod
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+from scipy.linalg import block_diag
+
+from multifinger.grasp.friction_pyramid import pyramid_facets
+
+#: Stand-in for infinity where a backend wants a finite number.
+BIG = 1e20
+
+
+class Backend(ABC):
+    """Solves the allocation QP for a fixed set of contact pyramids and bounds."""
+
+    name: str = ""
+
+    def __init__(self, friction: NDArray, facets: int, lo: float, hi: float) -> None:
+        self.n = friction.size
+        self.k = facets
+        self.lo, self.hi = lo, hi
+        self.pyramids = [pyramid_facets(float(m), facets) for m in friction]
+        self.last_status = ""
+        self._dense: dict[tuple[int, ...], NDArray] = {}
+
+    def pyramid_matrix(self, idx: tuple[int, ...]) -> NDArray:
+        """Block-diagonal (k na, 3 na) pyramid rows of the contacts ``idx`` (cached)."""
+        d = self._dense.get(idx)
+        if d is None:
+            d = block_diag(*(self.pyramids[i] for i in idx)) if idx else np.zeros((0, 0))
+            self._dense[idx] = d
+        return d
+
+    @abstractmethod
+    def solve(self, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> NDArray | None:
+        """Solve for the contacts ``idx``: x (3 na,), or None if no answer."""
+
+
+class DAQPBackend(Backend):
+    """DAQP (dual active set, exact) called directly: one persistent workspace per active set."""
+
+    name = "daqp"
+
+    def __init__(self, friction: NDArray, facets: int, lo: float, hi: float) -> None:
+        super().__init__(friction, facets, lo, hi)
+        import daqp
+
+        self._daqp = daqp
+        self._models: dict[tuple[tuple[int, ...], int], tuple] = {}
+
+    def _model(self, idx: tuple[int, ...], m: int) -> tuple:
+        key = (idx, m)
+        entry = self._models.get(key)
+        if entry is None:
+            na = len(idx)
+            d = self.pyramid_matrix(idx)
+            a = np.zeros((m + d.shape[0], 3 * na))
+            a[m:] = d
+            upper = np.concatenate([np.full(3 * na, BIG), np.zeros(m), np.zeros(d.shape[0])])
+            lower = np.concatenate([np.full(3 * na, -BIG), np.zeros(m), np.full(d.shape[0], -BIG)])
+            upper[2 : 3 * na : 3] = min(self.hi, BIG)
+            lower[2 : 3 * na : 3] = self.lo
+            sense = np.zeros(upper.size, dtype=np.intc)
+            sense[3 * na : 3 * na + m] = 5  # equality
+            model = self._daqp.Model()
+            entry = (model, a, upper, lower, sense, False)
+            self._models[key] = entry
+        return entry
+
+    def solve(self, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> NDArray | None:
+        m, nv = e.shape
+        model, a, upper, lower, sense, ready = self._model(idx, m)
+        a[:m] = e
+        upper[nv : nv + m] = w
+        lower[nv : nv + m] = w
+        if ready:
+            model.update(A=a, bupper=upper, blower=lower)
+        else:
+            model.setup(np.eye(nv), np.zeros(nv), a, upper, lower, sense)
+            self._models[(idx, m)] = (model, a, upper, lower, sense, True)
+        x, _, flag, _ = model.solve()
+        if flag != 1:
+            self.last_status = f"daqp exitflag {flag}"
+            return None
+        return x
+
+
+class QuadprogBackend(Backend):
+    """quadprog (Goldfarb–Idnani, exact) called directly; stateless."""
+
+    name = "quadprog"
+
+    def __init__(self, friction: NDArray, facets: int, lo: float, hi: float) -> None:
+        super().__init__(friction, facets, lo, hi)
+        import quadprog
+
+        self._solve_qp = quadprog.solve_qp
+        self._cache: dict[tuple[tuple[int, ...], int], tuple] = {}
+
+    def solve(self, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> NDArray | None:
+        m, nv = e.shape
+        entry = self._cache.get((idx, m))
+        if entry is None:
+            na = len(idx)
+            d = self.pyramid_matrix(idx)
+            picks = np.eye(nv)[:, 2::3]
+            blocks = [np.zeros((nv, m)), -d.T, picks]
+            rhs = [np.zeros(m), np.zeros(d.shape[0]), np.full(na, self.lo)]
+            if math.isfinite(self.hi):
+                blocks.append(-picks)
+                rhs.append(np.full(na, -self.hi))
+            entry = (np.eye(nv), np.zeros(nv), np.hstack(blocks), np.concatenate(rhs))
+            self._cache[(idx, m)] = entry
+        h, q, c, b = entry
+        c[:, :m] = e.T
+        b[:m] = w
+        try:
+            return self._solve_qp(h, q, c, b, m)[0]
+        except ValueError as err:  # "constraints are inconsistent, no solution"
+            self.last_status = f"quadprog: {err}"
+            return None
+
+
+class _FullSizeBackend(Backend):
+    """Persistent solvers over all N contacts; inactive ones are pinned to zero.
+
+    An inactive contact gets zero columns in E and normal bounds [0, 0], so the
+    pyramid forces its tangential force to zero too; the sparsity pattern and
+    the problem size never change, which keeps the factorisation and the warm
+    start of the previous step.
+    """
+
+    def __init__(self, friction: NDArray, facets: int, lo: float, hi: float) -> None:
+        super().__init__(friction, facets, lo, hi)
+        n, k = self.n, self.k
+        self.d = self.pyramid_matrix(tuple(range(n)))
+        self.c = np.vstack([self.d, np.eye(3 * n)[2::3]])  # pyramid rows, then f_n rows
+        self.l = np.concatenate([np.full(k * n, -BIG), np.full(n, lo)])
+        self.u = np.concatenate([np.zeros(k * n), np.full(n, min(hi, BIG))])
+        self.e = np.zeros((6, 3 * n))
+        self.w = np.zeros(6)
+        self._mask = tuple(range(n))
+
+    def full(self, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> None:
+        """Scatter the active E, w into the fixed-size buffers and set the bounds."""
+        m = e.shape[0]
+        if len(idx) == self.n:
+            self.e[:m] = e
+        else:
+            self.e[:] = 0.0
+            cols = np.array([3 * i + j for i in idx for j in range(3)], dtype=int)
+            self.e[:m, cols] = e
+        self.e[m:] = 0.0
+        self.w[:m] = w
+        self.w[m:] = 0.0
+        if idx != self._mask:
+            on = np.zeros(self.n, dtype=bool)
+            on[list(idx)] = True
+            rows = self.k * self.n + np.arange(self.n)
+            self.l[rows] = np.where(on, self.lo, 0.0)
+            self.u[rows] = np.where(on, min(self.hi, BIG), 0.0)
+            self._mask = idx
+
+    def pick(self, x: NDArray, idx: tuple[int, ...]) -> NDArray:
+        """The active part of a full-size solution."""
+        if len(idx) == self.n:
+            return x
+        return x.reshape(self.n, 3)[list(idx)].ravel()
+
+
+class OSQPBackend(_FullSizeBackend):
+    """One persistent ``osqp.OSQP`` problem with a fixed sparsity pattern.
+
+    The constraint matrix is ``[E; D; picks of f_n]``: E is stored dense (all
+    6 x 3N entries structural, built from a mask so that zeros are kept) and
+    only its values are replaced with ``update(Ax=, Ax_idx=)``; the pyramid and
+    bound rows never change. Tight tolerances and polishing give answers
+    within ~1e-9 N of the exact QP.
+    """
+
+    name = "osqp"
+
+    SETTINGS = dict(  # noqa: RUF012
+        eps_abs=1e-9,
+        eps_rel=1e-9,
+        eps_prim_inf=1e-10,
+        eps_dual_inf=1e-10,
+        polishing=True,
+        polish_refine_iter=5,
+        warm_starting=True,
+        max_iter=20000,
+        verbose=False,
+    )
+
+    def __init__(self, friction: NDArray, facets: int, lo: float, hi: float) -> None:
+        super().__init__(friction, facets, lo, hi)
+        import osqp
+
+        n = self.n
+        structure = np.vstack([np.ones((6, 3 * n)), self.c != 0.0])
+        rows, cols = np.nonzero(structure.T)  # column-major order, as CSC stores it
+        cols, rows = rows, cols
+        values = np.vstack([np.ones((6, 3 * n)), self.c])[rows, cols]
+        a = sp.csc_matrix((values, (rows, cols)), shape=structure.shape)
+        a.sort_indices()
+        assert a.nnz == rows.size  # the pattern keeps every structural entry
+        # positions in a.data of the E entries, in column-major order of E
+        self._e_index = np.concatenate([a.indptr[j] + np.arange(6) for j in range(3 * n)])
+        self._osqp = osqp
+        self._a = a
+        self._solver = None  # set up at the first call, so OSQP scales the real data
+        self._l_full = np.concatenate([np.zeros(6), self.l])
+        self._u_full = np.concatenate([np.zeros(6), self.u])
+        self._solved = osqp.SolverStatus.OSQP_SOLVED
+
+    def _setup(self) -> None:
+        n = self.n
+        self._a.data[self._e_index] = self.e.ravel(order="F")
+        p = sp.triu(sp.identity(3 * n, format="csc"), format="csc")
+        self._solver = self._osqp.OSQP()
+        self._solver.setup(p, np.zeros(3 * n), self._a, self._l_full, self._u_full, **self.SETTINGS)
+
+    def solve(self, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> NDArray | None:
+        self.full(e, w, idx)
+        self._l_full[:6] = self.w
+        self._u_full[:6] = self.w
+        self._l_full[6:] = self.l
+        self._u_full[6:] = self.u
+        if self._solver is None:
+            self._setup()
+        self._solver.update(
+            l=self._l_full, u=self._u_full, Ax=self.e.ravel(order="F"), Ax_idx=self._e_index
+        )
+        result = self._solver.solve(raise_error=False)
+        if result.info.status_val != self._solved:
+            self.last_status = f"osqp status {result.info.status!r}"
+            return None
+        return self.pick(result.x, idx)
+
+
+class ProxQPBackend(_FullSizeBackend):
+    """A persistent dense ProxQP problem, warm-started from the previous result.
+
+    ``eps_primal_inf`` is 1e-12: ProxQP's default (1e-4) reports feasible grasp
+    QPs as primal infeasible (docs/grasp.md).
+    """
+
+    name = "proxqp"
+
+    def __init__(self, friction: NDArray, facets: int, lo: float, hi: float) -> None:
+        super().__init__(friction, facets, lo, hi)
+        from proxsuite import proxqp
+
+        n = self.n
+        self._proxqp = proxqp
+        qp = proxqp.dense.QP(3 * n, 6, self.c.shape[0])
+        qp.settings.eps_abs = 1e-10
+        qp.settings.eps_rel = 0.0
+        qp.settings.eps_primal_inf = 1e-12
+        qp.settings.eps_dual_inf = 1e-12
+        # without the duality-gap test ProxQP stops on small residuals with the
+        # complementarity still off (errors of ~1e-5 N were seen)
+        qp.settings.check_duality_gap = True
+        qp.settings.eps_duality_gap_abs = 1e-10
+        qp.settings.eps_duality_gap_rel = 0.0
+        qp.settings.max_iter = 10000
+        qp.settings.verbose = False
+        qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        qp.init(np.eye(3 * n), np.zeros(3 * n), self.e, self.w, self.c, self.l, self.u)
+        self._qp = qp
+        self._solved = proxqp.QPSolverOutput.PROXQP_SOLVED
+
+    def solve(self, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> NDArray | None:
+        self.full(e, w, idx)
+        self._qp.update(A=self.e, b=self.w, l=self.l, u=self.u)
+        self._qp.solve()
+        status = self._qp.results.info.status
+        if status != self._solved:
+            self.last_status = f"proxqp status {status}"
+            return None
+        return self.pick(self._qp.results.x.copy(), idx)
+
+
+class QPSolversBackend(Backend):
+    """Any other qpsolvers backend through ``qpsolvers.solve_problem`` (``found`` checked)."""
+
+    #: Tolerances for 1e-6 N answers, for the backends whose defaults are looser.
+    OPTIONS: dict[str, dict[str, float]] = {  # noqa: RUF012
+        "clarabel": {"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11, "tol_feas": 1e-11},
+    }
+
+    def __init__(self, friction: NDArray, facets: int, lo: float, hi: float, solver: str) -> None:
+        super().__init__(friction, facets, lo, hi)
+        import qpsolvers
+
+        self._qpsolvers = qpsolvers
+        self.name = solver
+        self._sparse = solver in qpsolvers.sparse_solvers and solver not in qpsolvers.dense_solvers
+
+    def solve(self, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> NDArray | None:
+        nv = e.shape[1]
+        lb = np.full(nv, -np.inf)
+        ub = np.full(nv, np.inf)
+        lb[2::3] = self.lo
+        ub[2::3] = self.hi
+        d = self.pyramid_matrix(idx)
+        p = np.eye(nv)
+        if self._sparse:  # hand sparse solvers CSC matrices (no conversion warning)
+            p, d, e = sp.csc_matrix(p), sp.csc_matrix(d), sp.csc_matrix(e)
+        problem = self._qpsolvers.Problem(p, np.zeros(nv), d, np.zeros(d.shape[0]), e, w, lb, ub)
+        with warnings.catch_warnings():  # some backends warn on infeasibility; found says it
+            warnings.simplefilter("ignore", UserWarning)
+            solution = self._qpsolvers.solve_problem(
+                problem, solver=self.name, **self.OPTIONS.get(self.name, {})
+            )
+        if not solution.found or solution.x is None:
+            self.last_status = f"qpsolvers {self.name!r}: not found"
+            return None
+        return np.asarray(solution.x)
+
+
+DIRECT: dict[str, type[Backend]] = {
+    "daqp": DAQPBackend,
+    "osqp": OSQPBackend,
+    "proxqp": ProxQPBackend,
+    "quadprog": QuadprogBackend,
+}
+
+
+def make_backend(solver: str, friction: NDArray, facets: int, lo: float, hi: float) -> Backend:
+    """The backend for a solver name (already checked to be installed)."""
+    if solver in DIRECT:
+        return DIRECT[solver](friction, facets, lo, hi)
+    return QPSolversBackend(friction, facets, lo, hi, solver)

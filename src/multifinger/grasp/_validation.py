@@ -1,0 +1,152 @@
+"""Argument checks shared by the grasp functions (private).
+
+Every check raises :class:`~multifinger.exceptions.ArgumentError` naming the
+argument, the value and the valid range. They are written to be cheap enough
+for a 1 kHz loop: a conversion, a shape test and one finiteness test each.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from multifinger.exceptions import ArgumentError
+
+#: Normals shorter than this [unitless, as given] count as zero-length.
+MIN_NORMAL_LENGTH = 1e-12
+
+
+def _short(value: Any) -> Any:
+    """A compact form of ``value`` for an error message."""
+    if isinstance(value, np.ndarray):
+        return value.tolist() if value.size <= 12 else f"array of shape {value.shape}"
+    return value
+
+
+def _as_float_array(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ArgumentError(name, value, "an array of real numbers") from None
+
+
+def vectors(value: ArrayLike, name: str, n: int | None = None, unit: str = "") -> NDArray:
+    """An (N, 3) array of finite vectors, N = ``n`` if given (N ≥ 1)."""
+    a = _as_float_array(value, name)
+    rows = "N" if n is None else str(n)
+    if a.ndim != 2 or a.shape[1] != 3 or a.shape[0] < 1 or (n is not None and a.shape[0] != n):
+        raise ArgumentError(
+            name, f"array of shape {a.shape}", f"an ({rows}, 3) array{unit} with N >= 1"
+        )
+    if not np.isfinite(a).all():
+        raise ArgumentError(name, _short(a), f"finite numbers{unit} (no NaN or inf)")
+    return a
+
+
+def unit_normals(value: ArrayLike, n: int | None = None, name: str = "normals") -> NDArray:
+    """(N, 3) normals scaled to unit length; zero-length rows are rejected."""
+    a = vectors(value, name, n)
+    lengths = np.sqrt(np.einsum("ij,ij->i", a, a))
+    if lengths.min() < MIN_NORMAL_LENGTH:
+        i = int(np.argmin(lengths))
+        raise ArgumentError(
+            f"{name}[{i}]",
+            a[i].tolist(),
+            f"a nonzero vector (length >= {MIN_NORMAL_LENGTH:g}) pointing into the object",
+        )
+    return a / lengths[:, None]
+
+
+def point(value: ArrayLike | None, name: str = "center") -> NDArray:
+    """A finite 3-vector [m]; None is the origin."""
+    if value is None:
+        return np.zeros(3)
+    a = _as_float_array(value, name)
+    if a.shape != (3,) or not np.isfinite(a).all():
+        raise ArgumentError(name, _short(a), "a finite 3-vector [m] or None (the origin)")
+    return a
+
+
+def wrench(value: ArrayLike, name: str = "wrench") -> NDArray:
+    """A finite 6-vector [force (N); torque (N m)]."""
+    a = _as_float_array(value, name)
+    if a.shape != (6,) or not np.isfinite(a).all():
+        raise ArgumentError(
+            name, _short(a), "a finite 6-vector [force (3) [N]; torque about center (3) [N m]]"
+        )
+    return a
+
+
+def friction(value: ArrayLike, n: int, name: str = "friction") -> NDArray:
+    """Friction coefficients, a scalar or one per contact, as an (n,) array, each ≥ 0."""
+    a = _as_float_array(value, name)
+    if a.ndim == 0:
+        a = np.full(n, float(a))
+    if a.shape != (n,):
+        raise ArgumentError(name, _short(a), f"a scalar or an array of {n} coefficients")
+    if not np.isfinite(a).all() or a.min() < 0.0:
+        raise ArgumentError(name, _short(a), "finite friction coefficients mu >= 0")
+    return a
+
+
+def facets(value: Any, name: str = "facets") -> int:
+    """Number of friction-pyramid facets, an integer ≥ 3."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 3:
+        raise ArgumentError(name, value, "an integer >= 3 (edges of the friction pyramid)")
+    return int(value)
+
+
+def normal_bounds(min_normal_force: Any, max_normal_force: Any) -> tuple[float, float]:
+    """Check 0 ≤ min ≤ max (max may be inf) [N]."""
+    try:
+        lo = float(min_normal_force)
+    except (TypeError, ValueError):
+        raise ArgumentError("min_normal_force", min_normal_force, "a number >= 0 [N]") from None
+    try:
+        hi = float(max_normal_force)
+    except (TypeError, ValueError):
+        raise ArgumentError(
+            "max_normal_force", max_normal_force, "a number >= 0 [N] or inf"
+        ) from None
+    if not math.isfinite(lo) or lo < 0.0:
+        raise ArgumentError("min_normal_force", min_normal_force, "a finite number >= 0 [N]")
+    if math.isnan(hi) or hi < 0.0:
+        raise ArgumentError("max_normal_force", max_normal_force, "a number >= 0 [N] or inf")
+    if lo > hi:
+        raise ArgumentError(
+            "min_normal_force",
+            min_normal_force,
+            f"at most max_normal_force = {hi:g} N",
+        )
+    return lo, hi
+
+
+def active_mask(value: ArrayLike | None, n: int, name: str = "active") -> NDArray[np.bool_] | None:
+    """An (n,) boolean mask, or None for all contacts active."""
+    if value is None:
+        return None
+    a = np.asarray(value)
+    if a.shape != (n,) or a.dtype != np.bool_:
+        raise ArgumentError(name, _short(a), f"None or a boolean array of shape ({n},)")
+    return a
+
+
+def count(value: Any, name: str) -> int:
+    """A positive integer."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise ArgumentError(name, value, "an integer >= 1")
+    return int(value)
+
+
+def positive(value: Any, name: str, unit: str) -> float:
+    """A finite number > 0."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ArgumentError(name, value, f"a finite number > 0 {unit}") from None
+    if not math.isfinite(x) or x <= 0.0:
+        raise ArgumentError(name, value, f"a finite number > 0 {unit}")
+    return x

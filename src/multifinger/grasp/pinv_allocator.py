@@ -1,0 +1,90 @@
+r"""The classical baseline: pseudo-inverse of the grasp matrix plus a squeeze.
+
+.. math::
+
+    f = G^+ w + (I - G^+ G)\, f_{\min} \nu, \qquad
+    \nu = (n_1, \dots, n_N) \in \mathbb{R}^{3N},
+
+over the active contacts: the minimum-norm forces that produce the wrench,
+plus the part of "push every contact with ``min_normal_force`` along its
+normal" that lies in the null space of G (internal forces, which produce no
+wrench). For two opposed contacts the squeeze is exactly ``min_normal_force``
+along each normal; in general its normal components are smaller than
+``min_normal_force``.
+
+It does not enforce friction or the normal-force bounds. By design it returns
+its forces and lets the caller see the violation with :meth:`check` (or
+:func:`~multifinger.grasp.friction_margin`): it is the baseline a QP is
+measured against, and hiding its failures would hide what the QP buys. It
+raises only when no forces at all produce the wrench (outside the range of G).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from multifinger.exceptions import InfeasibleGraspError
+from multifinger.grasp.allocator import ForceAllocator
+
+
+class PinvAllocator(ForceAllocator):
+    """``f = G⁺ w`` plus the null-space part of a ``min_normal_force`` squeeze.
+
+    Same constructor as :class:`ForceAllocator`. ``friction``, ``facets`` and
+    ``max_normal_force`` are only used by :meth:`check`.
+    """
+
+    name = "pinv"
+
+    @property
+    def solver(self) -> str:
+        """Name of the numerical backend."""
+        return "numpy.linalg.pinv"
+
+    def solve(
+        self,
+        points: ArrayLike,
+        normals: ArrayLike,
+        wrench: ArrayLike,
+        *,
+        center: ArrayLike | None = None,
+        active: ArrayLike | None = None,
+    ) -> NDArray:
+        """Pseudo-inverse forces plus the internal squeeze; no cone enforcement.
+
+        See :meth:`ForceAllocator.solve`. Raises
+        :class:`~multifinger.exceptions.InfeasibleGraspError` (``"wrench"``)
+        only when ``G f = wrench`` has no solution.
+        """
+        e, w, _, mask = self._read(points, normals, wrench, center, active)
+        n = self._n
+        idx = np.arange(n) if mask is None else np.flatnonzero(mask)
+        forces = np.zeros((n, 3))
+        if idx.size == 0:
+            if np.abs(w).max() > self._tolerance:
+                raise InfeasibleGraspError("wrench", "no contact is active, the wrench is not zero")
+            return forces
+        # the world-frame grasp matrix from E = G blockdiag(R): G = E blockdiag(R)^T
+        na = idx.size
+        cols = (3 * idx[:, None] + np.arange(3)).ravel()
+        ea = e[:, cols]
+        frames = ea[:3].reshape(3, na, 3).transpose(1, 0, 2)  # R_i, columns (t1, t2, n)
+        g = np.einsum("rik,ijk->rij", ea.reshape(6, na, 3), frames).reshape(6, 3 * na)
+        g_pinv = np.linalg.pinv(g, rcond=1e-10)
+        f = g_pinv @ w
+        residual = float(np.abs(g @ f - w).max())
+        if residual > self._tolerance * (1.0 + float(np.abs(w).max())):
+            raise InfeasibleGraspError(
+                "wrench",
+                f"the wrench ({', '.join(f'{v:.6g}' for v in w)}) is outside the range of the "
+                f"grasp matrix (least-squares residual {residual:.3g})",
+            )
+        if self._min > 0.0:
+            squeeze = self._min * frames[:, :, 2].ravel()
+            f += squeeze - g_pinv @ (g @ squeeze)
+        forces[idx] = f.reshape(na, 3)
+        return forces
+
+
+__all__ = ["PinvAllocator"]
