@@ -2,6 +2,7 @@
 
 from multifinger.contact.contact_model import CONTACT_LAWS, ContactModel
 from multifinger.contact.coulomb_contact import CoulombContact, NormalLaw
+from multifinger.contact.coulomb_spec import CoulombContactSpec
 from multifinger.contact.linear_spring import (
     DEFAULT_OBJECT_STIFFNESS,
     LinearSpring,
@@ -20,6 +21,7 @@ __all__ = [
     "STABLE_OMEGA_DT",
     "ContactModel",
     "CoulombContact",
+    "CoulombContactSpec",
     "LinearSpring",
     "LinearSpringSpec",
     "NormalLaw",

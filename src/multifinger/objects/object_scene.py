@@ -169,6 +169,17 @@ class ObjectScene:
         """Slip-spring elongations of the ground points, (P, 3) [m] (read-only view)."""
         return self._views(self._slip)
 
+    def set_slip_state(self, slip: np.ndarray) -> None:
+        """Restore the ground points' slip springs (P, 3) [m] (after :meth:`reset`).
+
+        Raises:
+            ShapeError: If ``slip`` is not (P, 3).
+        """
+        slip = np.asarray(slip, dtype=float)
+        if slip.shape != self._slip.shape:
+            raise ShapeError("slip", slip.shape, self._slip.shape)
+        self._slip[:] = slip
+
     def reset(self, states: Sequence[BodyState], *, _check_ground: bool = True) -> None:
         """Set every object's state, clear the slip springs and the clock.
 

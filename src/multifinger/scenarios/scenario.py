@@ -12,13 +12,22 @@ from typing import Literal
 
 import numpy as np
 
-from multifinger.contact import LinearSpringSpec, SpringDamperSpec
+from multifinger.contact import CoulombContactSpec, LinearSpringSpec, SpringDamperSpec
 from multifinger.control import NO_IMPEDANCE, HandController, ImpedanceGains, JointPDGains
+from multifinger.control.controller import Controller
+from multifinger.control.grasp_controller import GraspController
+from multifinger.control.object_trajectory import ObjectTrajectory
 from multifinger.exceptions import ModelError, SpecError
+from multifinger.grasp import make_allocator
 from multifinger.model import HandModel, Orientation, allegro_hand
 from multifinger.model.orientation import STANDARD_GRAVITY
+from multifinger.objects import ObjectScene
+from multifinger.objects.disturbance import Disturbance
+from multifinger.scenarios.grasp_sections import GraspSpec, GroundSpec, ObjectSpec, rotation_of
+from multifinger.scenarios.plausibility import check_object_start
 from multifinger.scenarios.references import ReferenceSpec
 from multifinger.simulation import ForceNoise, SimulationResult, Simulator, mismatched_model
+from multifinger.simulation.object_world import ObjectWorld
 from multifinger.spec import PRESETS, load_spec, preset
 from multifinger.spec import _validate as v
 
@@ -68,7 +77,7 @@ class JointGainsSpec:
         return JointPDGains.from_time_constant(self.time_constant, self.damping_ratio)
 
 
-ContactSpec = LinearSpringSpec | SpringDamperSpec
+ContactSpec = LinearSpringSpec | SpringDamperSpec | CoulombContactSpec
 
 
 @dataclass(frozen=True)
@@ -130,6 +139,11 @@ class Scenario:
         contact: Contact model, or None for free motion.
         noise: Force-measurement noise, or None.
         mismatch: Controller model error.
+        object: A free rigid object (needs ``contact.model = "coulomb"``), or None.
+        ground: A ground plane for the object, or None.
+        grasp: The object-level controller and force allocation (needs an
+            object), or None.
+        disturbance: External pushes on the object.
         description: Free text.
         base_dir: Directory for relative hand paths.
     """
@@ -148,6 +162,10 @@ class Scenario:
     contact: ContactSpec | None = None
     noise: NoiseSpec | None = None
     mismatch: MismatchSpec = field(default_factory=MismatchSpec)
+    object: ObjectSpec | None = None
+    ground: GroundSpec | None = None
+    grasp: GraspSpec | None = None
+    disturbance: tuple[Disturbance, ...] = ()
     description: str = ""
     base_dir: str = "."
 
@@ -158,6 +176,20 @@ class Scenario:
         object.__setattr__(self, "dt", v.in_range(self.dt, "dt", 1e-6, 0.1, "s"))
         if not isinstance(self.hand, str) or not self.hand:
             raise SpecError("hand", self.hand, "must be a preset name or a hand TOML path")
+        free = getattr(self.contact, "free_object", False)
+        if self.object is not None and not free:
+            raise SpecError(
+                "contact.model",
+                getattr(self.contact, "model", "<missing>"),
+                "must be 'coulomb' (frictional contact with a free object) when there is an "
+                "[object]",
+            )
+        if self.object is None:
+            for name in ("ground", "grasp"):
+                if getattr(self, name) is not None:
+                    raise SpecError(name, "<table>", "needs an [object] to act on")
+            if self.disturbance:
+                raise SpecError("disturbance", "<array>", "needs an [object] to push")
 
     # ------------------------------------------------------------------ building
     def plant(self) -> HandModel:
@@ -189,8 +221,11 @@ class Scenario:
         q0 = np.zeros(plant.nq) if self.q0 is None else np.array(self.q0, dtype=float)
         if q0.shape != (plant.nq,):
             raise SpecError("q0", q0.tolist(), f"must have {plant.nq} joint angles [rad]")
+        world = self._world(plant, q0) if self.object is not None else None
         with _field_prefix("contact"):
-            contact = self.contact.build(plant) if self.contact is not None else None
+            contact = (
+                self.contact.build(plant) if self.contact is not None and world is None else None
+            )
         mm = self.mismatch
         model = plant
         if mm.mass_fraction or mm.length_fraction:
@@ -200,16 +235,77 @@ class Scenario:
             raise ModelError("fingertip references need a hand built from a spec (planar IK)")
         with _field_prefix("joint_gains"):
             joint_gains = self.joint_gains.gains()
-        controller = HandController(
+        stiffness = contact.stiffness_scale if contact is not None else 0.0
+        if world is not None:
+            stiffness = world.law.stiffness
+        controller: Controller = HandController(
             model,
             joint_gains,
             self.impedance,
-            contact_stiffness=contact.stiffness_scale if contact is not None else 0.0,
+            contact_stiffness=stiffness,
+            compensate_contact=self.grasp is None,
         )
+        if self.grasp is not None and world is not None:
+            controller = self._grasp_controller(controller, plant)
         with _field_prefix("reference"):
             reference = self.reference.build(model, q0)
-        sim = Simulator(plant, controller, reference, contact, dt=self.dt, substeps=self.substeps)
+        sim = Simulator(
+            plant,
+            controller,
+            reference,
+            contact,
+            dt=self.dt,
+            substeps=self.substeps,
+            world=world,
+        )
         return sim, q0
+
+    def _world(self, plant: HandModel, q0: np.ndarray) -> ObjectWorld:
+        """The free object, its ground and the fingertip contact law."""
+        assert self.object is not None and self.contact is not None
+        with _field_prefix("object"):
+            body = self.object.body()
+        ground = self.ground.ground() if self.ground is not None else None
+        with _field_prefix("ground"):
+            scene = ObjectScene([body], ground, plant.gravity_vector)
+        law_spec = self.contact
+        radius = getattr(law_spec, "tip_radius", None)
+        if radius is None:
+            radius = plant.spec.fingers[0].tip_radius if plant.spec is not None else 0.0
+        radii = np.full(plant.n_fingers, float(radius))
+        if plant.spec is not None and getattr(law_spec, "tip_radius", None) is None:
+            radii = np.array([f.tip_radius for f in plant.spec.fingers])
+        with _field_prefix("contact"):
+            law = law_spec.contact_law()  # type: ignore[union-attr]
+        initial = self.object.initial_state()
+        with _field_prefix("object"):
+            check_object_start(plant, body, initial, q0, radii)
+        try:
+            return ObjectWorld(scene, law, radii, initial, self.disturbance)
+        except SpecError as e:  # an object below the ground
+            raise e.within("object") from None
+
+    def _grasp_controller(self, hand: HandController, plant: HandModel) -> GraspController:
+        """The object-level stage around the hand controller."""
+        assert self.grasp is not None and self.object is not None
+        g = self.grasp
+        with _field_prefix("grasp"):
+            allocator = make_allocator(g.allocation, plant.n_fingers, **g.allocator_options())
+            body = self.object.body()
+            target = ObjectTrajectory(
+                self.object.position, rotation_of(self.object.quaternion), g.waypoints
+            )
+            return GraspController(
+                hand,
+                allocator,
+                mass=body.mass,
+                inertia=body.inertia_body,
+                gravity=plant.gravity_vector,
+                target=target,
+                gains=g.object_gains(),
+                disturbances=self.disturbance,
+                min_contacts=g.min_contacts,
+            )
 
     def run(self, progress: Callable[[int, int], None] | None = None) -> SimulationResult:
         """Simulate the scenario.
@@ -234,12 +330,7 @@ class Scenario:
         if self.noise is not None:
             sim.noise = self.noise.resolve(power)
         result = sim.run(self.duration, q0, progress=progress)
-        result.metadata.update(
-            scenario=self.name,
-            hand=self.hand,
-            impedance=self.impedance.as_dict(),
-            joint_gains={"kp": sim.controller.joint_gains.kp, "kv": sim.controller.joint_gains.kv},
-        )
+        result.metadata.update(scenario=self.name, hand=self.hand, **sim.controller.describe())
         if sim.noise is not None:
             result.metadata["noise"] = dataclasses.asdict(sim.noise)
         return result

@@ -34,7 +34,9 @@ from multifinger.contact import CONTACT_LAWS
 from multifinger.control import ImpedanceGains
 from multifinger.exceptions import SpecError
 from multifinger.model import Orientation
+from multifinger.objects.disturbance import Disturbance
 from multifinger.registry import Registry
+from multifinger.scenarios.grasp_sections import GraspSpec, GroundSpec, ObjectSpec
 from multifinger.scenarios.references import REFERENCE_TYPES
 from multifinger.scenarios.scenario import (
     JointGainsSpec,
@@ -44,6 +46,7 @@ from multifinger.scenarios.scenario import (
 )
 from multifinger.spec import _validate as v
 from multifinger.tomlio import (
+    array_builder,
     construct,
     dataclass_builder,
     loads_document,
@@ -87,6 +90,10 @@ _NESTED = {
     "noise": dataclass_builder(NoiseSpec),
     "mismatch": dataclass_builder(MismatchSpec),
     "q0": _q0,
+    "object": dataclass_builder(ObjectSpec),
+    "ground": dataclass_builder(GroundSpec),
+    "grasp": dataclass_builder(GraspSpec, GraspSpec.toml_fields()),
+    "disturbance": array_builder(dataclass_builder(Disturbance)),
 }
 _WHAT = "a TOML scenario"
 

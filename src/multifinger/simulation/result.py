@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from multifinger.exceptions import SpecFileError
+from multifinger.simulation.object_series import ObjectSeries
 
 #: Array fields of :class:`SimulationResult`, in file order.
 ARRAY_FIELDS = (
@@ -52,6 +53,9 @@ class SimulationResult:
         joint_names: Names of the n joints.
         tip_frames: Names of the N fingertip frames.
         metadata: Free-form JSON-serialisable description of the run.
+        objects: The free object and the fingertip contacts
+            (:class:`~multifinger.simulation.object_series.ObjectSeries`), or
+            None when the run has no free object.
     """
 
     t: np.ndarray
@@ -69,6 +73,7 @@ class SimulationResult:
     joint_names: list[str]
     tip_frames: list[str]
     metadata: dict[str, Any] = field(default_factory=dict)
+    objects: ObjectSeries | None = None
 
     @property
     def n_samples(self) -> int:
@@ -89,6 +94,7 @@ class SimulationResult:
             joint_names=np.array(self.joint_names),
             tip_frames=np.array(self.tip_frames),
             metadata=np.array(json.dumps(self.metadata)),
+            **(self.objects.arrays() if self.objects is not None else {}),
         )
         return p
 
@@ -106,11 +112,12 @@ class SimulationResult:
                 names = [str(x) for x in data["joint_names"]]
                 tips = [str(x) for x in data["tip_frames"]]
                 meta = json.loads(str(data["metadata"]))
+                objects = ObjectSeries.from_arrays(data)
         except FileNotFoundError:
             raise SpecFileError(str(p), "no such file") from None
         except (KeyError, ValueError, OSError) as e:
             raise SpecFileError(str(p), f"not a multifinger result file ({e})") from None
-        return cls(**arrays, joint_names=names, tip_frames=tips, metadata=meta)
+        return cls(**arrays, joint_names=names, tip_frames=tips, metadata=meta, objects=objects)
 
     def save_csv(self, path: str | Path) -> Path:
         """Write one row per sample: t, then every joint and fingertip series.

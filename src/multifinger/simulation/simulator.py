@@ -19,7 +19,8 @@ from multifinger.exceptions import (
 )
 from multifinger.model.hand_model import HandModel
 from multifinger.simulation.noise import ForceNoise
-from multifinger.simulation.result import SimulationResult
+from multifinger.simulation.object_world import ObjectWorld, lightest_tip_mass
+from multifinger.simulation.result import ObjectSeries, SimulationResult
 from multifinger.simulation.state import SimState
 from multifinger.spec import _validate as v
 from multifinger.trajectory import JointTrajectory, fingertip_reference
@@ -66,11 +67,15 @@ class Simulator:
         plant: The true hand.
         controller: The controller (its ``model`` may differ from ``plant``).
         reference: Joint reference :math:`q_d(t)`.
-        contact: Contact model, or None for free motion.
+        contact: Contact model against a fixed object, or None.
         dt: Control period [s].
         substeps: Plant integration steps per control period.
         noise: Noise on the measured contact force, or None.
         velocity_limit: Joint speed that counts as divergence [rad/s].
+        world: A free object (with ground and gravity) the fingertips touch
+            (:class:`~multifinger.simulation.object_world.ObjectWorld`), or
+            None; exclusive with ``contact``. It is integrated with the hand
+            every plant step, under the fingertips' forces.
     """
 
     def __init__(
@@ -84,8 +89,10 @@ class Simulator:
         substeps: int = 1,
         noise: ForceNoise | None = None,
         velocity_limit: float = DEFAULT_VELOCITY_LIMIT,
+        world: ObjectWorld | None = None,
     ) -> None:
         self.plant = plant
+        self.world = world
         self.controller = controller
         self.reference = reference
         self.contact = contact
@@ -101,6 +108,16 @@ class Simulator:
             )
         if controller.model.nq != plant.nq or controller.model.n_fingers != plant.n_fingers:
             raise SpecError("controller", "<model>", "must model the plant's joints and tips")
+        if world is not None and contact is not None:
+            raise SpecError(
+                "contact",
+                type(contact).__name__,
+                "a fixed-object contact cannot join a free object",
+            )
+        if world is not None and world.n_fingers != plant.n_fingers:
+            raise SpecError(
+                "world", f"<{world.n_fingers} fingertips>", f"must have {plant.n_fingers}"
+            )
         if contact is not None and contact.n_fingers != plant.n_fingers:
             raise SpecError(
                 "contact",
@@ -316,20 +333,34 @@ class _ClosedLoop:
         self.force = row[2 * n + 6 * nf :]
         self.tau = np.zeros(n)
         self.kinematics = plant.kinematics_kernel(tip)
-        contact = sim.contact
-        self.contact_forces = contact.forces_kernel(tip[0], tip[1], tip[2]) if contact else None
+        contact, world = sim.contact, sim.world
+        h = sim.dt / sim.substeps
+        # The interaction: F (the fingertips' forces on the object) from the
+        # fixed contact or the free object, and, with a free object, its step.
+        self.contact_forces: Callable[[], None] | None = None
+        self.world_step: Callable[[], None] | None = None
+        if contact is not None:
+            self.contact_forces = contact.forces_kernel(tip[0], tip[1], tip[2])
+        if world is not None:
+            world.check_stiffness(sim.dt, sim.substeps, lightest_tip_mass(plant, q))
+            if isinstance(q0, SimState):
+                world.reset(q0.objects, q0.contact_memory, q0.step * sim.dt)
+            else:
+                world.reset()
+            self.contact_forces = world.contact_kernel(tip[0], tip[1], tip[2], h)
+            self.world_step = world.advance_kernel(h)
         # What the controller sees: the plant's own row when it models the plant
         # and measures the force exactly; otherwise a row of its own.
         self.shared = ctrl.model is plant and sim.noise is None
+        grasp = world.io if world is not None else None
         if self.shared:
-            self.io = ControlIO(row, self.q, self.v, tip, plant.tip_jacobian_transpose)
+            self.io = ControlIO(row, self.q, self.v, tip, plant.tip_jacobian_transpose, grasp)
             self.ctrl_kinematics = None
         else:
-            self.io = ControlIO.allocate(ctrl.model)
+            self.io = ControlIO.allocate(ctrl.model, grasp)
             own = ctrl.model is not plant
             self.ctrl_kinematics = ctrl.model.kinematics_kernel(self.io.tips) if own else None
         self.noise_rng = sim.noise.generator() if sim.noise is not None else None
-        h = sim.dt / sim.substeps
         # Semi-implicit Euler on the stacked state: x' = A x + B a, i.e.
         # v' = v + h a, q' = q + h v' = q + h v + h^2 a.
         eye = np.eye(n)
@@ -340,7 +371,17 @@ class _ClosedLoop:
         self.noise_block: np.ndarray | None = None
 
     def state(self) -> SimState:
-        return SimState(self.k, self.k * self.sim.dt, self.q.copy(), self.v.copy())
+        world = self.sim.world
+        if world is None:
+            return SimState(self.k, self.k * self.sim.dt, self.q.copy(), self.v.copy())
+        return SimState(
+            self.k,
+            self.k * self.sim.dt,
+            self.q.copy(),
+            self.v.copy(),
+            world.state_row(),
+            world.memory(),
+        )
 
     def _plan(self, k0: int, m: int) -> None:
         """Bind the controller to the reference of steps ``k0 .. k0 + m - 1``."""
@@ -361,7 +402,7 @@ class _ClosedLoop:
         progress: Callable[[int, int], None] | None = None,
         *,
         exact_plan: bool = False,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
         """Take ``m`` steps, logging each sample.
 
         Args:
@@ -371,16 +412,22 @@ class _ClosedLoop:
                 logs it); otherwise plan ahead in blocks of ``PLAN_BLOCK``.
 
         Returns:
-            The logs ``(rows, tau, measured)``: (m + 1, 2 n + 9 N) rows (the
-            last holds only the final joint state), (m, n) torques, and the
-            measured forces (m, N, 3) when they differ from the true ones.
+            The logs ``(rows, tau, measured, world)``: (m + 1, 2 n + 9 N) rows
+            (the last holds only the final joint state), (m, n) torques, the
+            measured forces (m, N, 3) when they differ from the true ones, and
+            the free object's rows (m, width) when there is one.
         """
         sim = self.sim
         plant = sim.plant
         n, dt = self.n, sim.dt
         row, x, q, vel, tip, force = self.row, self.x, self.q, self.v, self.tip, self.force
-        kinematics, contact_forces = self.kinematics, self.contact_forces
-        has_contact = contact_forces is not None
+        kinematics, contact_forces, world_step = (
+            self.kinematics,
+            self.contact_forces,
+            self.world_step,
+        )
+        has_contact, has_world = contact_forces is not None, world_step is not None
+        world_row = sim.world.row if sim.world is not None else None
         shared, ctrl_kinematics = self.shared, self.ctrl_kinematics
         ctrl_row, ctrl_x, ctrl_force = self.io.row, self.io.row[: 2 * n], self.io.tips[2]
         model, data, aba, add = plant.model, plant.data, pin.aba, np.add
@@ -390,6 +437,7 @@ class _ClosedLoop:
         rows = np.zeros((m + 1, len(row)))
         tau_log = np.empty((m, n))
         meas_log = None if shared else np.empty((m, self.nf, 3))
+        world_log = np.empty((m, len(world_row))) if world_row is not None else None
         check_from = 0
         k0 = self.k
         if exact_plan:
@@ -409,6 +457,8 @@ class _ClosedLoop:
                 if has_contact:
                     contact_forces()
                 rows[j] = row
+                if has_world:
+                    world_log[j] = world_row  # type: ignore[index]
                 if not shared:
                     if ctrl_kinematics is not None:  # its own model's fingertips
                         ctrl_x[:] = x
@@ -423,6 +473,8 @@ class _ClosedLoop:
                 if substeps == 1:
                     plant_tau = tau - jac_t @ force if has_contact else tau
                     add(step_a @ x, step_b @ aba(model, data, q, vel, plant_tau), out=x)
+                    if has_world:
+                        world_step()  # type: ignore[misc]
                 else:
                     for s in range(substeps):
                         if s > 0 and has_contact:
@@ -432,6 +484,8 @@ class _ClosedLoop:
                         acc = aba(model, data, q, vel, plant_tau)
                         vel += acc * h
                         q += vel * h
+                        if has_world:
+                            world_step()  # type: ignore[misc]
                 if j - check_from >= CHECK_EVERY or j == m - 1:
                     rows[j + 1, : 2 * n] = x  # the new state, checked with its block
                     self._check(rows, check_from, j + 2, k0)
@@ -439,7 +493,7 @@ class _ClosedLoop:
                     if progress is not None and j % 1000 < CHECK_EVERY:
                         progress(j, m)
         self.k = k0 + m
-        return rows, tau_log, meas_log
+        return rows, tau_log, meas_log, world_log
 
     def _check(self, rows: np.ndarray, start: int, stop: int, k0: int) -> None:
         """Raise if any state in rows [start, stop) is non-finite or too fast."""
@@ -463,7 +517,7 @@ class _ClosedLoop:
         sim, plant = self.sim, self.sim.plant
         n, nf, dt = self.n, self.nf, sim.dt
         k0 = self.k
-        rows, tau_log, meas_log = self.advance(m, progress, exact_plan=True)
+        rows, tau_log, meas_log, world_log = self.advance(m, progress, exact_plan=True)
         plan = self.plan  # the block planned for exactly these m steps
         q_log, v_log = rows[:m, :n], rows[:m, n : 2 * n]
         tip_log = rows[:m, 2 * n :].reshape(m, 3, nf, 3)
@@ -484,4 +538,5 @@ class _ClosedLoop:
             joint_names=plant.joint_names,
             tip_frames=list(plant.tip_frames),
             metadata={"dt": dt, "substeps": sim.substeps, "duration": (m - 1) * dt},
+            objects=None if world_log is None else ObjectSeries.from_world_log(world_log, nf),
         )

@@ -5,11 +5,13 @@
 * :class:`PointToPoint` — a minimum-jerk move between two configurations;
 * :func:`joint_goal_for_tips`, :func:`tip_step`, :func:`tip_point_to_point` —
   the same from fingertip targets (closed-form IK);
+* :func:`solve_fingertips` — numerical IK of all fingertips (any hand);
 * :func:`fingertip_reference` — fingertip positions and velocities along a
   joint trajectory.
 """
 
 from multifinger.trajectory.joint_trajectory import JointTrajectory
+from multifinger.trajectory.numeric_ik import solve_fingertips
 from multifinger.trajectory.point_to_point import PointToPoint
 from multifinger.trajectory.sine import Sine
 from multifinger.trajectory.step import Step
@@ -27,6 +29,7 @@ __all__ = [
     "Step",
     "fingertip_reference",
     "joint_goal_for_tips",
+    "solve_fingertips",
     "tip_point_to_point",
     "tip_step",
 ]

@@ -1,0 +1,83 @@
+"""Scenario section of the frictional fingertip–object contact (``model = "coulomb"``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from multifinger.contact.contact_model import CONTACT_LAWS
+from multifinger.contact.coulomb_contact import CoulombContact
+from multifinger.exceptions import SpecError
+from multifinger.spec import _validate as v
+
+
+@CONTACT_LAWS.register("coulomb")
+@dataclass(frozen=True)
+class CoulombContactSpec:
+    """Fingertip spheres against a free ``[object]``: spring-damper normal, stick-slip friction.
+
+    Args:
+        stiffness: Normal stiffness k [N/m] (N/m^p for Hunt-Crossley).
+        damping: Normal damping d [N s/m].
+        friction: The plant's true Coulomb coefficient μ (the controller's
+            estimate is ``[grasp].friction``).
+        tangential_stiffness: Friction spring k_t [N/m] (default: ``stiffness``).
+        tangential_damping: Friction spring damping [N s/m] (default: see
+            :class:`~multifinger.contact.CoulombContact`).
+        law: ``"linear"`` or ``"hunt_crossley"``.
+        exponent: Hunt-Crossley exponent p.
+        tip_radius: Fingertip sphere radius [m] (default: the hand's own, 0
+            for URDF hands without one).
+    """
+
+    stiffness: float = 2000.0
+    damping: float = 2.0
+    friction: float = 0.8
+    tangential_stiffness: float | None = None
+    tangential_damping: float | None = None
+    law: Literal["linear", "hunt_crossley"] = "linear"
+    exponent: float = 1.5
+    tip_radius: float | None = None
+    model: Literal["coulomb"] = "coulomb"
+
+    def __post_init__(self) -> None:
+        self.contact_law()  # validates every field, naming it
+        if self.tip_radius is not None:
+            v.in_range(self.tip_radius, "tip_radius", 0.0, 0.1, "m")
+
+    @staticmethod
+    def toml_fields() -> dict[str, Any]:
+        """Builders of the nested TOML fields (none)."""
+        return {}
+
+    #: This law acts between the fingertips and a free object (``[object]``).
+    free_object = True
+
+    def contact_law(self) -> CoulombContact:
+        """The law the simulator applies."""
+        return CoulombContact(
+            stiffness=self.stiffness,
+            damping=self.damping,
+            friction=self.friction,
+            tangential_stiffness=self.tangential_stiffness,
+            tangential_damping=self.tangential_damping,
+            law=self.law,
+            exponent=self.exponent,
+        )
+
+    def object_description(self) -> dict[str, Any]:
+        """Nothing fixed to draw: the free object draws itself."""
+        return {"model": "coulomb"}
+
+    def build(self, hand: object) -> None:
+        """A free-object law has no fixed-object contact model.
+
+        Raises:
+            SpecError: Always: the scenario needs an ``[object]`` for it.
+        """
+        raise SpecError(
+            "model", "coulomb", "acts between the fingertips and a free object: add an [object]"
+        )
+
+
+__all__ = ["CoulombContactSpec"]

@@ -1,0 +1,258 @@
+r"""The object-level stage of the controller chain: object PD → wrench → force allocation.
+
+:class:`GraspController` wraps a hand controller (joint PD, eq. 34, and the
+optional impedance loop, eqs 54–56) and adds the fingertip forces that hold
+the object:
+
+.. math::
+    F_d &= m\,(\ddot p_d + k_p (p_d - p) + k_v (\dot p_d - \dot p)) - m g - F_{known},\\
+    T_d &= I_w\,(k_r\,\mathrm{log}(R_d R^T) - k_w \omega) + \omega \times I_w \omega - T_{known},\\
+    f &= \mathrm{allocate}(c, -n, [F_d; T_d], \text{about } p),\qquad
+    \tau = \tau_{hand} + J^T f,
+
+where :math:`p, R, \dot p, \omega` are the object's measured pose and twist,
+:math:`I_w = R I R^T`, :math:`c, n` the contact points and outward normals,
+and :math:`f` (N, 3) the forces the fingertips should exert on the object.
+The fingers press through the compliant contact, so the contact force
+follows :math:`f`; the hand controller should therefore not feed the
+measured contact force forward (``compensate_contact=False``), which would
+cancel the contact's own stiffness.
+
+The wrench is allocated only while at least ``min_contacts`` fingertips touch
+(before that the hand controller brings them to the object). With exactly
+two contacts the torque about the line through them cannot be produced by
+point contacts: that component is dropped (and counted) before allocation.
+A failed allocation keeps the last forces and is counted
+(:attr:`GraspController.stats`).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from multifinger.control.controller import ControlIO, ControlKernel, Controller, ControlPlan
+from multifinger.control.object_trajectory import ObjectTrajectory
+from multifinger.exceptions import InfeasibleGraspError, SpecError
+from multifinger.grasp import ForceAllocator
+from multifinger.objects.disturbance import Disturbance, disturbance_wrench
+from multifinger.spec import _validate as v
+from multifinger.trajectory import solve_fingertips
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class ObjectGains:
+    """PD gains of the object-level loop, as accelerations per unit error.
+
+    Args:
+        kp: Position stiffness [1/s^2].
+        kv: Position damping [1/s].
+        kr: Orientation stiffness [1/s^2].
+        kw: Orientation damping [1/s].
+    """
+
+    kp: float = 400.0
+    kv: float = 40.0
+    kr: float = 100.0
+    kw: float = 20.0
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "kv", "kr", "kw"):
+            object.__setattr__(self, name, v.non_negative(getattr(self, name), name))
+
+
+@dataclass
+class AllocationStats:
+    """What the allocator did over a run.
+
+    Attributes:
+        solves: Allocations attempted.
+        failures: Allocations that failed (the last forces were kept).
+        dropped_torque: Steps whose desired torque about the line of two
+            contacts was dropped (it cannot be produced).
+        solve_ns: Duration of each attempted allocation [ns].
+        last_error: Message of the last failure, if any.
+    """
+
+    solves: int = 0
+    failures: int = 0
+    dropped_torque: int = 0
+    solve_ns: list[int] = field(default_factory=list)
+    last_error: str = ""
+
+    def percentile_us(self, q: float) -> float:
+        """The ``q``-th percentile of the solve time [µs] (NaN without solves)."""
+        if not self.solve_ns:
+            return float("nan")
+        return float(np.percentile(np.asarray(self.solve_ns), q) / 1e3)
+
+
+class GraspController(Controller):
+    """Hand controller + object-level PD + contact-force allocation.
+
+    Args:
+        hand: The inner controller (joint PD and impedance), usually with
+            ``compensate_contact=False``.
+        allocator: Maps the desired object wrench to fingertip forces.
+        mass: The controller's belief of the object mass [kg].
+        inertia: Its belief of the inertia about the centre of mass, body axes (3, 3).
+        gravity: Gravity in the hand base frame (3,) [m/s^2].
+        target: The object's desired motion.
+        gains: Object-level PD gains.
+        disturbances: Pushes; those marked ``known`` are fed forward.
+        min_contacts: Contacts needed before the allocator engages, >= 1.
+    """
+
+    def __init__(
+        self,
+        hand: Controller,
+        allocator: ForceAllocator,
+        *,
+        mass: float,
+        inertia: np.ndarray,
+        gravity: Sequence[float] | np.ndarray,
+        target: ObjectTrajectory,
+        gains: ObjectGains | None = None,
+        disturbances: Sequence[Disturbance] = (),
+        min_contacts: int = 2,
+    ) -> None:
+        self.hand = hand
+        self.model = hand.model
+        self.allocator = allocator
+        if allocator.n_contacts != self.model.n_fingers:
+            raise SpecError(
+                "allocator.n_contacts",
+                allocator.n_contacts,
+                f"must equal the hand's fingertips ({self.model.n_fingers})",
+            )
+        self.mass = v.positive(mass, "mass", "kg")
+        self.inertia = np.array(inertia, dtype=float)
+        self.gravity = np.array(v.vector(gravity, "gravity", 3, "m/s^2"))
+        self.target = target
+        self.gains = gains or ObjectGains()
+        self.disturbances = tuple(disturbances)
+        if isinstance(min_contacts, bool) or not isinstance(min_contacts, int) or min_contacts < 1:
+            raise SpecError("min_contacts", min_contacts, "must be an integer >= 1")
+        self.min_contacts = min_contacts
+        self.stats = AllocationStats()
+        self.forces = np.zeros((self.model.n_fingers, 3))  # the last allocated forces [N]
+
+    def bind(self, plan: ControlPlan, io: ControlIO) -> ControlKernel:
+        """The hand controller's kernel plus :math:`J^T f` of the allocated forces."""
+        grasp = io.grasp
+        if grasp is None:
+            raise SpecError(
+                "controller", "GraspController", "needs a free object in the simulation (world)"
+            )
+        g, m = self.gains, self.mass
+        p_d, v_d, a_d = self.target.sample(plan.t)
+        inner = self.hand.bind(self.follow(plan, p_d, v_d, a_d), io)
+        known_force, known_torque = disturbance_wrench(self.disturbances, plan.t, known_only=True)
+        feed_force = m * (a_d + g.kp * p_d + g.kv * v_d) - m * self.gravity - known_force
+        r_d = self.target.rotation
+        inertia, jac_t = self.inertia, io.jacobian_t
+        pos, rot, vel, omega = (
+            grasp.position,
+            grasp.rotation,
+            grasp.velocity,
+            grasp.angular_velocity,
+        )
+        points, normals, depth = grasp.contact_points, grasp.contact_normals, grasp.depth
+        allocator, stats, forces = self.allocator, self.stats, self.forces
+        min_contacts = self.min_contacts
+        kp_m, kv_m, kr, kw = m * g.kp, m * g.kv, g.kr, g.kw
+        wrench = np.zeros(6)
+        log3, cross, clock = pin.log3, np.cross, time.perf_counter_ns
+
+        def kernel(i: int, out: np.ndarray) -> np.ndarray:
+            tau = inner(i, out)
+            active = depth > 0.0
+            n_active = int(active.sum())
+            if n_active < min_contacts:
+                forces[:] = 0.0
+                return tau
+            wrench[:3] = feed_force[i] - kp_m * pos - kv_m * vel
+            inertia_w = rot @ inertia @ rot.T
+            spin = inertia_w @ omega
+            wrench[3:] = inertia_w @ (kr * log3(r_d @ rot.T) - kw * omega) + cross(omega, spin)
+            wrench[3:] -= known_torque[i]
+            if n_active == 2:  # no torque about the line through two point contacts
+                a, b = points[active]
+                axis = (b - a) / max(float(np.linalg.norm(b - a)), 1e-12)
+                along = float(wrench[3:] @ axis)
+                if abs(along) > 0.0:
+                    wrench[3:] -= along * axis
+                    stats.dropped_torque += 1
+            t0 = clock()
+            try:
+                forces[:] = allocator.solve(points, -normals, wrench, center=pos, active=active)
+            except InfeasibleGraspError as e:
+                stats.failures += 1
+                if stats.failures == 1:
+                    log.warning("force allocation failed (keeping the last forces): %s", e)
+                stats.last_error = str(e)
+            stats.solve_ns.append(clock() - t0)
+            stats.solves += 1
+            tau += jac_t @ forces.reshape(-1)
+            return tau
+
+        return kernel
+
+    def follow(
+        self, plan: ControlPlan, p_d: np.ndarray, v_d: np.ndarray, a_d: np.ndarray
+    ) -> ControlPlan:
+        r"""The hand's plan moved with the object's target.
+
+        Where the object's target has moved by :math:`\Delta(t) = p_d(t) - p_d(0)`,
+        every fingertip's reference moves by the same :math:`\Delta` (the
+        grasp travels with the object): the joint reference becomes the IK
+        solution of :math:`FK(q_d(t)) + \Delta(t)`
+        (:func:`~multifinger.trajectory.solve_fingertips`, least squares where a
+        finger cannot follow exactly), with :math:`\dot q_d + J^+ \dot p_d` and
+        :math:`\ddot q_d + J^+ \ddot p_d` (the :math:`\dot J` terms neglected).
+        Without this the joint loop would pull the fingers back to where the
+        grasp started.
+        """
+        shift = p_d - self.target.position
+        moving = np.abs(shift).max(axis=1) > 0.0
+        if not moving.any():
+            return plan
+        model = self.model
+        q_d, qd_d, qdd_d = plan.q_d.copy(), plan.v_d.copy(), plan.a_d.copy()
+        x_d, xd_d = plan.x_d + shift[:, None], plan.xdot_d + v_d[:, None]
+        guess = None
+        for k in np.flatnonzero(moving):
+            start = q_d[k] if guess is None else guess + (plan.q_d[k] - plan.q_d[k - 1])
+            q = solve_fingertips(model, start, x_d[k], tolerance=1e-10, iterations=20, strict=False)
+            jac = model.fingertip_jacobians(q).reshape(3 * model.n_fingers, model.nv)
+            pinv = np.linalg.pinv(jac, rcond=1e-8)
+            q_d[k] = q
+            qd_d[k] += pinv @ np.tile(v_d[k], model.n_fingers)
+            qdd_d[k] += pinv @ np.tile(a_d[k], model.n_fingers)
+            guess = q
+        return ControlPlan(plan.t, q_d, qd_d, qdd_d, x_d, xd_d)
+
+    def describe(self) -> dict[str, object]:
+        """The inner controller, the object gains and the allocator."""
+        return {
+            **self.hand.describe(),
+            "controller": type(self).__name__,
+            "object_gains": {
+                "kp": self.gains.kp,
+                "kv": self.gains.kv,
+                "kr": self.gains.kr,
+                "kw": self.gains.kw,
+            },
+            "allocation": self.allocator.name,
+            "solver": self.allocator.solver,
+        }
+
+
+__all__ = ["AllocationStats", "GraspController", "ObjectGains"]

@@ -1,0 +1,82 @@
+"""Physical plausibility of a scenario's start: an object may not start inside the hand.
+
+Refused (with a :class:`~multifinger.exceptions.SpecError` naming the field):
+
+* an object intersecting the palm box (generated hands) by more than
+  :data:`PALM_TOLERANCE`;
+* a fingertip sphere pressing into the object by more than
+  :data:`TIP_TOLERANCE` at ``q0`` (a grasp may start in light contact).
+
+The ground is checked by :class:`~multifinger.objects.ObjectScene` (its
+``start_tolerance``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from multifinger.exceptions import SpecError
+from multifinger.model.hand_model import HandModel
+from multifinger.objects import BodyState, Box, RigidObject
+
+#: How far an object may overlap the palm at the start [m].
+PALM_TOLERANCE = 1e-3
+#: How far a fingertip may press into the object at the start [m].
+TIP_TOLERANCE = 3e-3
+
+
+def check_object_start(
+    hand: HandModel,
+    body: RigidObject,
+    state: BodyState,
+    q0: np.ndarray,
+    tip_radius: np.ndarray,
+) -> None:
+    """Refuse an object that starts inside the palm or deep under a fingertip.
+
+    Args:
+        hand: The plant.
+        body: The object.
+        state: Its initial state.
+        q0: The hand's initial joint angles [rad].
+        tip_radius: Fingertip sphere radii (N,) [m].
+
+    Raises:
+        SpecError: Field ``position`` with the overlap found.
+    """
+    position, rotation = np.asarray(state.position), state.rotation
+    if hand.spec is not None:
+        palm = hand.spec.palm
+        box = Box(mass=1.0, size=tuple(palm.size))
+        center, eye = palm.center, np.eye(3)
+        if body.kind == "sphere":
+            overlap = float(box.sphere_contact(center, eye, position[None], body.radius)[0][0])
+        else:
+            points = np.vstack([body.ground_points() @ rotation.T + position, position])
+            overlap = float(box.sphere_contact(center, eye, points, 0.0)[0].max())
+            corners = center + 0.5 * palm.size * np.array(
+                [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
+            )
+            overlap = max(
+                overlap, float(body.sphere_contact(position, rotation, corners, 0.0)[0].max())
+            )
+        if overlap > PALM_TOLERANCE:
+            raise SpecError(
+                "position",
+                list(state.position),
+                f"the {body.kind} starts {overlap * 1e3:.3g} mm inside the palm (at most "
+                f"{PALM_TOLERANCE * 1e3:g} mm allowed): move it off the palm",
+            )
+    tips = hand.fingertip_positions(np.asarray(q0, dtype=float))
+    depth = body.sphere_contact(position, rotation, tips, tip_radius)[0]
+    worst = int(np.argmax(depth))
+    if depth[worst] > TIP_TOLERANCE:
+        raise SpecError(
+            "position",
+            list(state.position),
+            f"fingertip {hand.tip_frames[worst]} starts {depth[worst] * 1e3:.3g} mm inside the "
+            f"{body.kind} at q0 (at most {TIP_TOLERANCE * 1e3:g} mm allowed)",
+        )
+
+
+__all__ = ["PALM_TOLERANCE", "TIP_TOLERANCE", "check_object_start"]

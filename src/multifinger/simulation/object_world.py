@@ -1,0 +1,288 @@
+r"""Free objects in the closed loop: the scene, the fingertip contacts and what they report.
+
+An :class:`ObjectWorld` couples the hand to an
+:class:`~multifinger.objects.ObjectScene` (one free object, an optional ground
+plane, gravity). Every step, for the fingertip spheres (centres :math:`X_i`,
+radius :math:`r_i`) against the object at its current pose, it computes
+
+* the penetration :math:`\delta_i`, the contact point :math:`c_i` on the
+  object's surface and the outward normal :math:`n_i` (object → fingertip),
+  with :meth:`RigidObject.sphere_contact`;
+* the relative velocity of the fingertip with respect to the object's
+  material point :math:`c_i`: :math:`\dot X_i - (v + \omega \times (c_i - p))`
+  (the fingertip sphere's own spin is not modelled: its centre's velocity
+  stands for the velocity of its contact point);
+* the contact force with the fingertip law
+  (:class:`~multifinger.contact.CoulombContact`: compliant normal force and
+  the stick-slip friction spring, one spring per fingertip, kept across
+  steps);
+
+and applies it equal and opposite: :math:`F_i` (the fingertip's force on the
+object, the simulator's ``contact_force``) to the object as the wrench
+:math:`(\sum F_i, \sum (c_i - p)\times F_i)`, and :math:`-F_i` to the finger
+through :math:`-J^T F`.
+
+The world also exposes what a grasp controller measures (:class:`GraspIO`),
+filled from the plant's true state (perfect sensing of the object pose and the
+contacts; sensor faults act on the fingertip forces only).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from multifinger.contact.coulomb_contact import CoulombContact
+from multifinger.contact.stiffness_limit import check_contact_stiffness
+from multifinger.exceptions import SpecError
+from multifinger.model.hand_model import HandModel
+from multifinger.objects import BodyState, ObjectScene
+from multifinger.objects.disturbance import Disturbance, disturbance_wrench
+
+#: Floats per object in the world row: position (3), rotation (9, row-major),
+#: velocity (3), angular velocity (3).
+OBJECT_WIDTH = 18
+#: Floats per fingertip contact in the world row: point (3), outward normal
+#: (3), penetration (1), sliding flag (1), relative tangential velocity (3).
+CONTACT_WIDTH = 11
+
+
+# (EPS @ w)[i, j] = eps_ijk w_k, so rows @ (EPS @ w) = cross(w, rows) row-wise, and
+# EPS9 @ vec(L^T F) = sum_p cross(l_p, f_p).
+_EPS = np.zeros((3, 3, 3))
+for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    _EPS[_i, _j, _k], _EPS[_i, _k, _j] = 1.0, -1.0
+_EPS9 = _EPS.reshape(3, 9)
+
+
+def lightest_tip_mass(plant: HandModel, q: np.ndarray) -> float:
+    r"""The smallest effective mass of any fingertip at ``q`` [kg].
+
+    Per fingertip, the operational-space inertia is
+    :math:`\Lambda_i = (J_i M^{-1} J_i^T)^{-1}`; its smallest eigenvalue is
+    the mass the fingertip shows in its lightest direction, which sets how
+    stiff a contact an explicit step can carry.
+    """
+    minv = np.linalg.inv(plant.mass_matrix(q))
+    lightest = np.inf
+    for jac in plant.fingertip_jacobians(q):
+        mobility = jac[:3] @ minv @ jac[:3].T
+        lightest = min(lightest, 1.0 / float(np.linalg.eigvalsh(mobility)[-1]))
+    return lightest
+
+
+@dataclass(frozen=True)
+class GraspIO:
+    """Object and contact measurements a grasp controller reads (views, refreshed per step).
+
+    Attributes:
+        position: Object centre of mass (3,) [m], hand base frame.
+        rotation: Object orientation, body to hand base (3, 3).
+        velocity: Velocity of the centre of mass (3,) [m/s].
+        angular_velocity: Angular velocity (3,) [rad/s], hand base axes.
+        contact_points: Contact point of each fingertip on the surface (N, 3) [m].
+        contact_normals: Outward surface normal there (N, 3) (object → fingertip).
+        depth: Penetration of each fingertip (N,) [m] (> 0: touching).
+    """
+
+    position: np.ndarray
+    rotation: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+    contact_points: np.ndarray
+    contact_normals: np.ndarray
+    depth: np.ndarray
+
+    @property
+    def in_contact(self) -> np.ndarray:
+        """Which fingertips touch the object (N,) bool."""
+        return self.depth > 0.0
+
+
+class ObjectWorld:
+    """One free object (with ground and gravity) touched by the fingertips.
+
+    Args:
+        scene: The object scene (exactly one object).
+        law: Fingertip–object contact law (its ``friction`` is the plant's μ).
+        tip_radius: Fingertip sphere radii (N,) [m], >= 0.
+        initial: The object's initial state.
+        disturbances: External pushes on the object (applied by the plant
+            whether or not the controller knows them).
+
+    Raises:
+        SpecError: If the scene has other than one object, or a radius is bad.
+    """
+
+    def __init__(
+        self,
+        scene: ObjectScene,
+        law: CoulombContact,
+        tip_radius: np.ndarray,
+        initial: BodyState,
+        disturbances: Sequence[Disturbance] = (),
+    ) -> None:
+        if scene.n_objects != 1:
+            raise SpecError(
+                "objects", scene.n_objects, "the hand simulator takes exactly one free object"
+            )
+        radius = np.asarray(tip_radius, dtype=float)
+        if radius.ndim != 1 or not np.all(np.isfinite(radius)) or np.any(radius < 0):
+            raise SpecError("tip_radius", radius.tolist(), "must be N finite radii >= 0 [m]")
+        self.scene, self.law, self.initial = scene, law, initial
+        self.disturbances = tuple(disturbances)
+        self.object = scene.objects[0]
+        self.tip_radius = radius
+        self.n_fingers = len(radius)
+        nf = self.n_fingers
+        self.row = np.zeros(OBJECT_WIDTH + CONTACT_WIDTH * nf)
+        obj, block = self.row[:OBJECT_WIDTH], self.row[OBJECT_WIDTH:]
+        self.points = block[: 3 * nf].reshape(nf, 3)
+        self.normals = block[3 * nf : 6 * nf].reshape(nf, 3)
+        self.depth = block[6 * nf : 7 * nf]
+        self.sliding = block[7 * nf : 8 * nf]
+        self.slip_velocity = block[8 * nf : 11 * nf].reshape(nf, 3)
+        self.io = GraspIO(
+            position=obj[0:3],
+            rotation=obj[3:12].reshape(3, 3),
+            velocity=obj[12:15],
+            angular_velocity=obj[15:18],
+            contact_points=self.points,
+            contact_normals=self.normals,
+            depth=self.depth,
+        )
+        self.slip = np.zeros((nf, 3))  # fingertip friction springs [m]
+        self.clock = np.zeros(1)  # [s], advanced by advance_kernel
+        self.object_force = np.zeros((1, 3))
+        self.object_torque = np.zeros((1, 3))
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(
+        self,
+        objects: np.ndarray | None = None,
+        memory: np.ndarray | None = None,
+        time: float = 0.0,
+    ) -> None:
+        """Put the object at its initial state, or at a saved one.
+
+        Args:
+            time: The simulation time of that state [s] (disturbances are
+                scheduled on it).
+            objects: A saved (1, 13) state row (position, quaternion x y z w,
+                velocity, angular velocity), as in :class:`SimState`.
+            memory: Saved contact memory (N + P, 3): fingertip springs then
+                the ground points'.
+        """
+        if objects is None:
+            self.scene.reset([self.initial])
+        else:
+            o = np.asarray(objects, dtype=float).reshape(-1)
+            self.scene.reset(
+                [BodyState(tuple(o[0:3]), tuple(o[3:7]), tuple(o[7:10]), tuple(o[10:13]))]
+            )
+        self.clock[0] = time
+        self.slip[:] = 0.0
+        if memory is not None:
+            mem = np.asarray(memory, dtype=float)
+            self.slip[:] = mem[: self.n_fingers]
+            self.scene.set_slip_state(mem[self.n_fingers :])
+        self._refresh_object()
+
+    def state_row(self) -> np.ndarray:
+        """The object's state as a (1, 13) row (see :class:`SimState`)."""
+        s = self.scene.state(0)
+        return np.array([[*s.position, *s.quaternion, *s.velocity, *s.angular_velocity]])
+
+    def memory(self) -> np.ndarray:
+        """Contact memory (N + P, 3): fingertip friction springs, then the ground points'."""
+        return np.concatenate([self.slip, np.array(self.scene.slip_state)])
+
+    def _refresh_object(self) -> None:
+        s = self.scene
+        self.io.position[:] = s.positions[0]
+        self.io.rotation[:] = s.rotations[0]
+        self.io.velocity[:] = s.velocities[0]
+        self.io.angular_velocity[:] = s.angular_velocities[0]
+
+    def check_stiffness(self, dt: float, substeps: int, tip_mass: float) -> None:
+        """Refuse a fingertip law too stiff for the step (lightest body: tip or object).
+
+        Args:
+            dt: Control period [s].
+            substeps: Plant substeps per period.
+            tip_mass: Smallest effective fingertip mass [kg].
+        """
+        mass = min(tip_mass, self.object.mass)
+        k = max(self.law.stiffness, float(self.law.tangential_stiffness))  # type: ignore[arg-type]
+        field = "contact.stiffness" if k == self.law.stiffness else "contact.tangential_stiffness"
+        if self.law.law == "linear":
+            check_contact_stiffness(k, mass, dt, substeps, field)
+
+    # ------------------------------------------------------------------ kernels
+    def contact_kernel(
+        self, tip_positions: np.ndarray, tip_velocities: np.ndarray, force: np.ndarray, h: float
+    ) -> Callable[[], None]:
+        """``f()``: fingertip contacts at the current state into ``force`` (N, 3).
+
+        ``force`` receives the fingertips' forces on the object; the object's
+        wrench is kept for :meth:`advance_kernel`. The slip springs integrate
+        over ``h`` [s] (one plant step).
+        """
+        obj, law, radius = self.object, self.law, self.tip_radius
+        io = self.io
+        p, rot, vel, omega = io.position, io.rotation, io.velocity, io.angular_velocity
+        points, normals, depth, sliding = self.points, self.normals, self.depth, self.sliding
+        slip_velocity, slip = self.slip_velocity, self.slip
+        obj_force, obj_torque = self.object_force[0], self.object_torque[0]
+        negative, eps, eps9 = np.negative, _EPS, _EPS9
+
+        def kernel() -> None:
+            d, c, n = obj.sphere_contact(p, rot, tip_positions, radius)
+            depth[:], points[:], normals[:] = d, c, n
+            lever = c - p
+            rel = tip_velocities - vel - lever @ (eps @ omega)  # - omega x lever, row-wise
+            slip_velocity[:] = rel - (rel * n).sum(axis=1)[:, None] * n
+            on_tip, slides = law.forces(d, n, rel, slip, h)
+            negative(on_tip, out=force)
+            sliding[:] = slides
+            obj_force[:] = force.sum(axis=0)
+            obj_torque[:] = eps9 @ (lever.T @ force).reshape(9)  # sum of lever x force
+
+        return kernel
+
+    def advance_kernel(self, h: float) -> Callable[[], None]:
+        """``f()``: integrate the scene over ``h`` [s] under the fingertips' wrench.
+
+        A disturbance acting at the world's clock (the start of the step) is
+        added to the wrench.
+        """
+        scene, force, torque, refresh = (
+            self.scene,
+            self.object_force,
+            self.object_torque,
+            self._refresh_object,
+        )
+        pushes, clock = self.disturbances, self.clock
+        total_force, total_torque = np.zeros((1, 3)), np.zeros((1, 3))
+
+        windows = [(d.start, d.start + d.duration) for d in pushes]
+
+        def kernel() -> None:
+            now = clock[0]
+            if any(a - 1e-12 <= now < b - 1e-12 for a, b in windows):
+                push_force, push_torque = disturbance_wrench(pushes, clock)
+                np.add(force, push_force, out=total_force)
+                np.add(torque, push_torque, out=total_torque)
+                scene.step(h, total_force, total_torque)
+            else:
+                scene.step(h, force, torque)
+            clock[0] += h
+            refresh()
+
+        return kernel
+
+
+__all__ = ["CONTACT_WIDTH", "OBJECT_WIDTH", "GraspIO", "ObjectWorld", "lightest_tip_mass"]
