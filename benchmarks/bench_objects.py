@@ -1,0 +1,121 @@
+"""Cost of the free-object physics, as ratios against a baseline of the same run.
+
+Times (µs per call, best of several repeats):
+
+* ``pin.aba`` on the object's free-flyer model (the baseline: one Pinocchio call);
+* ``FreeBody.step``: one body in free flight (momentum update, exp-map
+  midpoint rotation);
+* ``CoulombContact.forces`` on 8 points (4 sticking, 4 open);
+* ``ObjectScene.step``: one box resting on the ground (8 corners, gravity,
+  stick-slip friction), the 1 kHz loop's physics; target < 20 µs;
+* ``ObjectScene.step`` with a sliding box, and with three objects;
+* ``RigidObject.sphere_contact`` of 3 fingertips against a box.
+
+Machines are shared and noisy: only the ratios measured in one run mean anything.
+
+Run:
+    python benchmarks/bench_objects.py [--calls N] [--repeats R] [--json OUT]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from multifinger.contact import CoulombContact
+from multifinger.objects import BodyState, Box, Cylinder, FreeBody, Ground, ObjectScene, Sphere
+
+DT = 1e-3
+CUBE = Box(0.094, (0.065, 0.065, 0.065))  # the TriFinger cube
+
+
+def best_us(fn, calls: int, repeats: int) -> float:
+    """Smallest mean wall time of ``calls`` calls of ``fn`` over ``repeats`` runs [µs]."""
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        best = min(best, (time.perf_counter() - t0) / calls * 1e6)
+    return best
+
+
+def cases(calls: int):
+    """(name, callable) of every timed case, set up and warmed up."""
+    model = CUBE.pinocchio_model(np.array([0.0, 0.0, -9.81]))
+    data = model.createData()
+    q = pin.randomConfiguration(model, -np.ones(7), np.ones(7))
+    v, tau = np.full(6, 0.3), np.zeros(6)
+    yield "pin.aba (baseline)", lambda: pin.aba(model, data, q, v, tau)
+
+    body = FreeBody(CUBE, BodyState(angular_velocity=(3.0, 0.2, 5.0)), (0.0, 0.0, 0.0))
+    yield "FreeBody.step", lambda: body.step(DT)
+
+    law = CoulombContact(2000.0, 5.0, 0.5)
+    depth = np.array([1e-4, -0.06] * 4)
+    normal = np.tile([0.0, 0.0, 1.0], (8, 1))
+    rel = np.full((8, 3), 1e-6)
+    slip = np.zeros((8, 3))
+    yield "CoulombContact.forces, 8 points", lambda: law.forces(depth, normal, rel, slip, DT)
+
+    ground = Ground((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 0.5, 2000.0, 5.0)
+    rest = ObjectScene([CUBE], ground, (0.0, 0.0, -9.81))
+    rest.reset([BodyState((0.0, 0.0, 0.0324))])
+    for _ in range(500):
+        rest.step(DT)
+    yield "ObjectScene.step, box resting", lambda: rest.step(DT)
+
+    tilt = math.radians(35.0)
+    slope = Ground((0.0, 0.0, 0.0), (0.0, -math.sin(tilt), math.cos(tilt)), 0.3, 2000.0, 5.0)
+    slide = ObjectScene([CUBE], slope, (0.0, 0.0, -9.81))
+    rotation = pin.exp3(np.array([tilt, 0.0, 0.0]))
+    slide.reset([BodyState.from_pose(rotation @ np.array([0.0, 0.0, 0.0324]), rotation)])
+    yield "ObjectScene.step, box sliding", lambda: slide.step(DT)
+
+    three = ObjectScene(
+        [CUBE, Sphere(0.05, 0.03), Cylinder(0.1, 0.03, 0.08)], ground, (0.0, 0.0, -9.81)
+    )
+    three.reset(
+        [
+            BodyState((0.0, 0.0, 0.0324)),
+            BodyState((0.2, 0.0, 0.0299)),
+            BodyState((-0.2, 0.0, 0.0399)),
+        ]
+    )
+    yield "ObjectScene.step, box + sphere + cylinder", lambda: three.step(DT)
+
+    tips = np.array([[0.04, 0.0, 0.01], [-0.03, 0.02, 0.0], [0.0, -0.04, 0.04]])
+    position, eye = np.zeros(3), np.eye(3)
+    yield "Box.sphere_contact, 3 tips", lambda: CUBE.sphere_contact(position, eye, tips, 0.01)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--calls", type=int, default=5000)
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--json", type=Path, default=None, help="also write the numbers here")
+    args = parser.parse_args(argv)
+    rows = []
+    baseline = None
+    for name, fn in cases(args.calls):
+        us = best_us(fn, args.calls, args.repeats)
+        baseline = us if baseline is None else baseline
+        rows.append({"case": name, "us": us, "ratio": us / baseline})
+    print(f"{'case':45s} {'µs/call':>9s} {'× aba':>7s}")
+    for row in rows:
+        print(f"{row['case']:45s} {row['us']:9.2f} {row['ratio']:7.1f}")
+    if args.json is not None:
+        info = {"python": platform.python_version(), "pinocchio": pin.__version__}
+        args.json.write_text(json.dumps({"machine": info, "rows": rows}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
