@@ -2,7 +2,9 @@
 
 Times (µs per call, best of several repeats):
 
-* ``pin.aba`` on the object's free-flyer model (the baseline: one Pinocchio call);
+* ``pin.aba`` on the object's free-flyer model (baseline: one Pinocchio call);
+* ``a + b`` on two (3,) arrays (baseline: one small numpy operation; a
+  Python step costs about this times the number of numpy calls it makes);
 * ``FreeBody.step``: one body in free flight (momentum update, exp-map
   midpoint rotation);
 * ``CoulombContact.forces`` on 8 points (4 sticking, 4 open);
@@ -11,7 +13,9 @@ Times (µs per call, best of several repeats):
 * ``ObjectScene.step`` with a sliding box, and with three objects;
 * ``RigidObject.sphere_contact`` of 3 fingertips against a box.
 
-Machines are shared and noisy: only the ratios measured in one run mean anything.
+Machines are shared and noisy: every case is timed once per round, over
+``--repeats`` rounds, and the best round kept; only the ratios measured in one
+run mean anything.
 
 Run:
     python benchmarks/bench_objects.py [--calls N] [--repeats R] [--json OUT]
@@ -36,15 +40,12 @@ DT = 1e-3
 CUBE = Box(0.094, (0.065, 0.065, 0.065))  # the TriFinger cube
 
 
-def best_us(fn, calls: int, repeats: int) -> float:
-    """Smallest mean wall time of ``calls`` calls of ``fn`` over ``repeats`` runs [µs]."""
-    best = math.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(calls):
-            fn()
-        best = min(best, (time.perf_counter() - t0) / calls * 1e6)
-    return best
+def mean_us(fn, calls: int) -> float:
+    """Mean wall time of ``calls`` calls of ``fn`` [µs]."""
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        fn()
+    return (time.perf_counter() - t0) / calls * 1e6
 
 
 def cases(calls: int):
@@ -54,18 +55,20 @@ def cases(calls: int):
     q = pin.randomConfiguration(model, -np.ones(7), np.ones(7))
     v, tau = np.full(6, 0.3), np.zeros(6)
     yield "pin.aba (baseline)", lambda: pin.aba(model, data, q, v, tau)
+    a, b = np.ones(3), np.ones(3)
+    yield "numpy a + b on (3,) (one small op)", lambda: a + b
 
     body = FreeBody(CUBE, BodyState(angular_velocity=(3.0, 0.2, 5.0)), (0.0, 0.0, 0.0))
     yield "FreeBody.step", lambda: body.step(DT)
 
-    law = CoulombContact(2000.0, 5.0, 0.5)
+    law = CoulombContact(1000.0, 5.0, 0.5)
     depth = np.array([1e-4, -0.06] * 4)
     normal = np.tile([0.0, 0.0, 1.0], (8, 1))
     rel = np.full((8, 3), 1e-6)
     slip = np.zeros((8, 3))
     yield "CoulombContact.forces, 8 points", lambda: law.forces(depth, normal, rel, slip, DT)
 
-    ground = Ground((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 0.5, 2000.0, 5.0)
+    ground = Ground((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 0.5, 1000.0, 5.0)
     rest = ObjectScene([CUBE], ground, (0.0, 0.0, -9.81))
     rest.reset([BodyState((0.0, 0.0, 0.0324))])
     for _ in range(500):
@@ -73,7 +76,7 @@ def cases(calls: int):
     yield "ObjectScene.step, box resting", lambda: rest.step(DT)
 
     tilt = math.radians(35.0)
-    slope = Ground((0.0, 0.0, 0.0), (0.0, -math.sin(tilt), math.cos(tilt)), 0.3, 2000.0, 5.0)
+    slope = Ground((0.0, 0.0, 0.0), (0.0, -math.sin(tilt), math.cos(tilt)), 0.3, 1000.0, 5.0)
     slide = ObjectScene([CUBE], slope, (0.0, 0.0, -9.81))
     rotation = pin.exp3(np.array([tilt, 0.0, 0.0]))
     slide.reset([BodyState.from_pose(rotation @ np.array([0.0, 0.0, 0.0324]), rotation)])
@@ -102,15 +105,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--json", type=Path, default=None, help="also write the numbers here")
     args = parser.parse_args(argv)
-    rows = []
-    baseline = None
-    for name, fn in cases(args.calls):
-        us = best_us(fn, args.calls, args.repeats)
-        baseline = us if baseline is None else baseline
-        rows.append({"case": name, "us": us, "ratio": us / baseline})
-    print(f"{'case':45s} {'µs/call':>9s} {'× aba':>7s}")
+    timed = list(cases(args.calls))
+    best = [math.inf] * len(timed)
+    for _ in range(args.repeats):  # rounds over every case: load changes hit them all alike
+        for i, (_, fn) in enumerate(timed):
+            best[i] = min(best[i], mean_us(fn, args.calls))
+    aba, op = best[0], best[1]
+    rows = [
+        {"case": name, "us": us, "x_aba": us / aba, "x_numpy_op": us / op}
+        for (name, _), us in zip(timed, best)
+    ]
+    print(f"{'case':45s} {'µs/call':>9s} {'× aba':>7s} {'× op':>7s}")
     for row in rows:
-        print(f"{row['case']:45s} {row['us']:9.2f} {row['ratio']:7.1f}")
+        print(f"{row['case']:45s} {row['us']:9.2f} {row['x_aba']:7.1f} {row['x_numpy_op']:7.1f}")
     if args.json is not None:
         info = {"python": platform.python_version(), "pinocchio": pin.__version__}
         args.json.write_text(json.dumps({"machine": info, "rows": rows}, indent=2))

@@ -180,7 +180,7 @@ def test_box_sticks_below_the_friction_angle(mu: float) -> None:
     theta = math.atan(mu) - 0.01
     t, s, _, sliding = incline(BOX, theta, mu, 1.5)
     settled = t >= 0.5
-    # after the contact settles (0.5 s), it stays put for 1 s (measured: < 1.3e-6 m)
+    # after the contact settles (0.5 s), it stays put for 1 s (measured: < 5e-10 m)
     assert np.max(np.abs(s[settled] - s[settled][0])) < 1e-5
     assert not sliding[settled].any()
 
@@ -189,7 +189,7 @@ def test_box_sticks_below_the_friction_angle(mu: float) -> None:
 def test_box_slides_with_g_sin_minus_mu_cos(theta: float, mu: float) -> None:
     t, s, _, sliding = incline(BOX, theta, mu, 1.0)
     expected = G * (math.sin(theta) - mu * math.cos(theta))
-    # measured: equal to 1e-14 relative (the cone holds the friction at exactly mu lambda)
+    # measured: 2e-13 relative (the cone holds the friction at exactly mu lambda)
     assert fitted_acceleration(t, s) == pytest.approx(expected, rel=1e-6)
     assert sliding[t >= 0.2].all()
 
@@ -198,7 +198,7 @@ def test_box_slides_with_g_sin_minus_mu_cos(theta: float, mu: float) -> None:
 def test_ball_rolls_without_slipping(theta: float, mu: float) -> None:
     assert mu >= 2.0 / 7.0 * math.tan(theta)
     t, s, scene, sliding = incline(BALL, theta, mu, 1.0)
-    # measured: 5/7 g sin θ to 1e-12 relative; the slip spring does not brake the rolling
+    # measured: 5/7 g sin θ to 7e-15 relative; the slip spring does not brake the rolling
     assert fitted_acceleration(t, s) == pytest.approx(5.0 / 7.0 * G * math.sin(theta), rel=1e-6)
     assert not sliding[t >= 0.2].any()
     # rolling: the contact point is at rest, v = ω × r
@@ -219,7 +219,7 @@ def test_ball_slides_and_spins_when_mu_is_small(theta: float, mu: float) -> None
     # friction μ m g cos θ at lever r spins it up: α = 5 μ g cos θ / (2 r)
     spin = np.linalg.norm(scene.angular_velocities[0])
     expected_spin = 5.0 * mu * G * math.cos(theta) / (2.0 * BALL.radius) * scene.time
-    assert spin == pytest.approx(expected_spin, rel=0.01)
+    assert spin == pytest.approx(expected_spin, rel=1e-6)  # measured 1e-15
 
 
 class ViscousCoulomb(CoulombContact):
@@ -244,7 +244,7 @@ def test_viscous_coulomb_creeps_where_the_stick_spring_holds() -> None:
     creep = abs(s[settled][-1] - s[settled][0])
     t, s, _, _ = incline(BOX, theta, mu, 1.5)
     held = abs(s[settled][-1] - s[settled][0])
-    assert creep > 1e-4  # measured ~ 0.3 mm in 1 s
+    assert creep > 1e-3  # measured 6.6 mm in 1 s (ours: 1e-12 m)
     assert held < 1e-5 and held < creep / 100
 
 

@@ -43,6 +43,8 @@ from multifinger.spec import _validate as v
 
 NormalLaw = Literal["hunt_crossley", "linear"]
 
+_ONES = np.ones(3)
+
 
 @dataclass(frozen=True)
 class CoulombContact:
@@ -126,7 +128,7 @@ class CoulombContact:
         """
         touching = depth > 0.0
         mask = touching[:, None]
-        vn = np.einsum("ij,ij->i", rel_velocity, normal)
+        vn = (rel_velocity * normal).dot(_ONES)  # row-wise dot products (faster than einsum)
         if self.law == "linear":
             lam = depth * self.stiffness
             lam -= vn * self.damping
@@ -138,13 +140,13 @@ class CoulombContact:
         tangential_velocity = rel_velocity - vn[:, None] * normal
         tangential_velocity *= mask  # open contacts: no friction, no spring
         u = slip_state
-        u -= np.einsum("ij,ij->i", u, normal)[:, None] * normal  # onto the current tangent plane
+        u -= (u * normal).dot(_ONES)[:, None] * normal  # onto the current tangent plane
         u *= mask
         u += tangential_velocity * dt
         kt = self.tangential_stiffness
         trial = u * -kt  # type: ignore[operator]
         trial -= tangential_velocity * self.tangential_damping  # type: ignore[operator]
-        magnitude2 = np.einsum("ij,ij->i", trial, trial)
+        magnitude2 = (trial * trial).dot(_ONES)
         limit = lam * self.friction
         sliding = magnitude2 > limit * limit  # only touching contacts have a nonzero trial
         if sliding.any():

@@ -41,8 +41,15 @@ logger = logging.getLogger(__name__)
 _EPS = np.zeros((3, 3, 3))
 for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
     _EPS[_i, _j, _k], _EPS[_i, _k, _j] = 1.0, -1.0
-# EPS9 . vec(L^T F) = sum_p cross(l_p, f_p)
-_EPS9 = _EPS.reshape(3, 9)
+# With the augmented lever [l, 1] (P, 4): M = [l, 1]^T f is (4, 3), and
+# _WRENCH . vec(M) = [sum_p f_p, sum_p l_p x f_p]
+_WRENCH = np.zeros((6, 12))
+_WRENCH[:3, 9:] = np.eye(3)
+_WRENCH[3:, :9] = _EPS.reshape(3, 9)
+# _POINT_VELOCITY . [v, w] reshaped (4, 3) = [(EPS . w); v], so [l, 1] @ it = v + w x l
+_POINT_VELOCITY = np.zeros((12, 6))
+_POINT_VELOCITY[:9, 3:] = _EPS.reshape(9, 3)
+_POINT_VELOCITY[9:, :3] = np.eye(3)
 
 
 class ObjectScene:
@@ -99,11 +106,11 @@ class ObjectScene:
         self._weight = masses[:, None] * self.gravity
         self._p = np.zeros((n, 3))
         self._r = np.tile(np.eye(3), (n, 1, 1))
-        self._v = np.zeros((n, 3))
+        self._twist = np.zeros((n, 6))  # [v | w]: one product gives every point velocity
+        self._v, self._w = self._twist[:, :3], self._twist[:, 3:]
         self._l = np.zeros((n, 3))
-        self._w = np.zeros((n, 3))
-        self._force = np.zeros((n, 3))
-        self._torque = np.zeros((n, 3))
+        self._wrench = np.zeros((n, 6))  # [force | torque]: one product gives both
+        self._force, self._torque = self._wrench[:, :3], self._wrench[:, 3:]
         self.time = 0.0
         self._checked_dt: float | None = None
         counts = [o.n_ground_points for o in self.objects] if ground is not None else [0] * n
@@ -228,7 +235,7 @@ class ObjectScene:
             (M, 3) [m/s].
         """
         lever = np.asarray(points, dtype=float) - self._p[index]
-        return lever.dot(_EPS.dot(self._w[index])) + self._v[index]
+        return lever.dot(_EPS.dot(self._w[index])) + self._v[index]  # (EPS . w) = [w]x^T
 
     def kinetic_energy(self) -> np.ndarray:
         r"""Kinetic energy of each object, (n,) [J].
@@ -316,7 +323,7 @@ class ObjectScene:
         if self.ground is not None:
             if dt != self._checked_dt:
                 self._check_stiffness(dt)
-            contacts = self._ground_contacts(dt, total_force, total_torque)
+            contacts = self._ground_contacts(dt)
         integrate_free_bodies(
             self._p,
             self._r,
@@ -332,28 +339,25 @@ class ObjectScene:
         self.time += dt
         return contacts
 
-    def _ground_contacts(
-        self, dt: float, total_force: np.ndarray, total_torque: np.ndarray
-    ) -> GroundContacts:
-        """Ground forces at the current state, added into the totals."""
-        p, r, v, w = self._p, self._r, self._v, self._w
-        eps = _EPS
-        levers, offsets, velocities = self._lever_views, self._offsets, self._velocity_views
+    def _ground_contacts(self, dt: float) -> GroundContacts:
+        """Ground forces at the current state, added into the wrench buffer."""
+        p, r, twist, wrench = self._p, self._r, self._twist, self._wrench
+        levers, augmented, offsets = self._lever_views, self._augmented_views, self._offsets
+        velocities = self._velocity_views
+        points = np.empty((self.n_ground_points, 3))
         for i, body_points in enumerate(self._body_points):
             lever = levers[i]
             lever[...] = body_points.dot(r[i].T)
             if offsets[i] is not None:
                 lever -= offsets[i]
-            np.add(lever.dot(eps.dot(w[i])), v[i], out=velocities[i])
-        points = self._lever[:, :3] + p[self.ground_owner]
+            np.dot(augmented[i], _POINT_VELOCITY.dot(twist[i]).reshape(4, 3), out=velocities[i])
+            np.add(lever, p[i], out=points[self._slices[i]])
         depth = self._plane_height - points.dot(self._plane_normal)
         forces, sliding = self.law.forces(  # type: ignore[union-attr]
             depth, self._normals, self._point_velocity, self._slip, dt
         )
         for i, s in enumerate(self._slices):
-            moments = self._augmented_views[i].T.dot(forces[s])  # [sum l f^T; sum f^T], (4, 3)
-            total_force[i] += moments[3]
-            total_torque[i] += _EPS9.dot(moments[:3].ravel())
+            wrench[i] += _WRENCH.dot(augmented[i].T.dot(forces[s]).ravel())
         contacts = GroundContacts(self.ground_owner, depth, points, self._normals, forces, sliding)
         self.last_contacts = contacts
         return contacts
