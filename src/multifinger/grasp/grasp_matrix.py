@@ -85,12 +85,7 @@ def grasp_matrix_in_frames(
         ArgumentError: A normal is shorter than the minimum length.
     """
     cx, cy, cz = center
-    r0: list[float] = []
-    r1: list[float] = []
-    r2: list[float] = []
-    r3: list[float] = []
-    r4: list[float] = []
-    r5: list[float] = []
+    columns: list[float] = []  # E column by column: (force (3), torque (3)) per component
     total = cx + cy + cz
     for i, ((px, py, pz), (x, y, z)) in enumerate(zip(points, normals)):
         length = math.sqrt(x * x + y * y + z * z)
@@ -107,16 +102,14 @@ def grasp_matrix_in_frames(
         if z >= 0.0 or s > 0.0:
             a = 1.0 / (1.0 + z) if z >= 0.0 else (1.0 - z) / s
             axy = -a * x * y
-            t1 = (1.0 - a * x * x, axy, -x)
-            t2 = (axy, 1.0 - a * y * y, -y)
+            ux, uy, uz = 1.0 - a * x * x, axy, -x
+            vx, vy, vz = axy, 1.0 - a * y * y, -y
         else:  # n = -e_z exactly: the limit along +-y (see contact_frame)
-            t1, t2 = (1.0, 0.0, 0.0), (0.0, -1.0, 0.0)
+            ux, uy, uz, vx, vy, vz = 1.0, 0.0, 0.0, 0.0, -1.0, 0.0
         rx, ry, rz = px - cx, py - cy, pz - cz
-        for vx, vy, vz in (t1, t2, (x, y, z)):
-            r0.append(vx)
-            r1.append(vy)
-            r2.append(vz)
-            r3.append(ry * vz - rz * vy)
-            r4.append(rz * vx - rx * vz)
-            r5.append(rx * vy - ry * vx)
-    return np.array((r0, r1, r2, r3, r4, r5)), total
+        columns += (
+            ux, uy, uz, ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux,
+            vx, vy, vz, ry * vz - rz * vy, rz * vx - rx * vz, rx * vy - ry * vx,
+            x, y, z, ry * z - rz * y, rz * x - rx * z, rx * y - ry * x,
+        )  # fmt: skip
+    return np.array(columns).reshape(-1, 6).T, total

@@ -25,7 +25,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from multifinger.exceptions import InfeasibleGraspError
+from multifinger.grasp import _validation as check
 from multifinger.grasp.allocator import ForceAllocator
+from multifinger.grasp.grasp_matrix import grasp_matrix_of
 
 
 class PinvAllocator(ForceAllocator):
@@ -57,7 +59,7 @@ class PinvAllocator(ForceAllocator):
         :class:`~multifinger.exceptions.InfeasibleGraspError` (``"wrench"``)
         only when ``G f = wrench`` has no solution.
         """
-        e, w, _, mask = self._read(points, normals, wrench, center, active)
+        e, w, p, mask = self._read(points, normals, wrench, center, active)
         n = self._n
         idx = np.arange(n) if mask is None else np.flatnonzero(mask)
         forces = np.zeros((n, 3))
@@ -65,12 +67,8 @@ class PinvAllocator(ForceAllocator):
             if np.abs(w).max() > self._tolerance:
                 raise InfeasibleGraspError("wrench", "no contact is active, the wrench is not zero")
             return forces
-        # the world-frame grasp matrix from E = G blockdiag(R): G = E blockdiag(R)^T
         na = idx.size
-        cols = (3 * idx[:, None] + np.arange(3)).ravel()
-        ea = e[:, cols]
-        frames = ea[:3].reshape(3, na, 3).transpose(1, 0, 2)  # R_i, columns (t1, t2, n)
-        g = np.einsum("rik,ijk->rij", ea.reshape(6, na, 3), frames).reshape(6, 3 * na)
+        g = grasp_matrix_of(p[idx], check.point(center))
         g_pinv = np.linalg.pinv(g, rcond=1e-10)
         f = g_pinv @ w
         residual = float(np.abs(g @ f - w).max())
@@ -81,7 +79,8 @@ class PinvAllocator(ForceAllocator):
                 f"grasp matrix (least-squares residual {residual:.3g})",
             )
         if self._min > 0.0:
-            squeeze = self._min * frames[:, :, 2].ravel()
+            unit_normals = e[:3, 2::3].T[idx]  # column n_i of each contact frame
+            squeeze = self._min * unit_normals.ravel()
             f += squeeze - g_pinv @ (g @ squeeze)
         forces[idx] = f.reshape(na, 3)
         return forces

@@ -108,6 +108,7 @@ class QPAllocator(ForceAllocator):
             )
         self._backend = make_backend(name, self._friction, self._facets, self._min, self._max)
         self._all = tuple(range(self._n))
+        self._rows: dict[tuple[int, ...], tuple[NDArray, NDArray]] = {}
 
     @property
     def solver(self) -> str:
@@ -143,7 +144,7 @@ class QPAllocator(ForceAllocator):
             if np.abs(w).max() > self._tolerance:
                 raise InfeasibleGraspError("wrench", "no contact is active, the wrench is not zero")
             return forces
-        er, wr = self._reduce(ea, w, pa)
+        er, wr = self._reduce(ea, w, pa, None if center is None else np.asarray(center, float))
         x = self._backend.solve(er, wr, idx)
         if x is None or not self._valid(x, ea, w, idx):
             status = self._backend.last_status if x is None else "answer failed the checks"
@@ -166,60 +167,101 @@ class QPAllocator(ForceAllocator):
         forces[list(idx)] = f_active
         return forces
 
-    def _reduce(self, e: NDArray, w: NDArray, points: NDArray) -> tuple[NDArray, NDArray]:
+    def _reduce(
+        self, e: NDArray, w: NDArray, points: NDArray, center: NDArray | None
+    ) -> tuple[NDArray, NDArray]:
         """Independent rows of ``E x = w`` when the active points are collinear.
 
         Two contacts, or any collinear set, give rank(E) = 5 (one point: 3):
-        exact QP solvers reject dependent equality rows, so they are replaced
-        by the ``rank`` rows ``U_r^T E x = U_r^T w``. The dropped part of the
-        wrench is the one no contact forces produce; if it is not zero the
-        wrench is infeasible.
+        exact QP solvers reject dependent equality rows. For a line through
+        ``p0`` along ``d`` the wrench direction no force produces is
+        ``u = ((p0 - c) x d, d)`` (``u^T G = 0``); the row of E where ``|u|``
+        is largest is a combination of the others and is dropped, after
+        checking ``u . w = 0`` (else the wrench is infeasible). A single point
+        is reduced by an SVD.
         """
-        if points.shape[0] > 2 and not _collinear(points):
+        line = _line(points)
+        if line is None:
             return e, w
-        u, s, _ = np.linalg.svd(e, full_matrices=True)
-        rank = int((s > _RANK_TOLERANCE * s[0]).sum())
-        if rank == 6:
-            return e, w
-        ur = u[:, :rank]
-        out_of_range = float(np.abs(u[:, rank:].T @ w).max())
-        if out_of_range > self._tolerance * (1.0 + float(np.abs(w).max())):
-            kind = "the line through them" if rank == 5 else "their common point"
-            raise InfeasibleGraspError(
-                "wrench",
-                f"the wrench ({', '.join(f'{v:.6g}' for v in w)}) has a component "
-                f"{out_of_range:.3g} outside the range of the grasp matrix (rank {rank}): the "
-                f"active contacts are collinear and cannot produce a torque about {kind}",
-            )
-        return ur.T @ e, ur.T @ w
+        scale = self._tolerance * (1.0 + float(np.abs(w).max()))
+        if line is _POINT:
+            u, s, _ = np.linalg.svd(e, full_matrices=True)
+            rank = int((s > _RANK_TOLERANCE * s[0]).sum())
+            null, keep = u[:, rank:].T, u[:, :rank].T
+            if np.abs(null @ w).max() > scale:
+                raise self._out_of_range(w, float(np.abs(null @ w).max()), "their common point")
+            return keep @ e, keep @ w
+        rx, ry, rz = (points[0] if center is None else points[0] - center).tolist()
+        dx, dy, dz = line
+        u = np.array([ry * dz - rz * dy, rz * dx - rx * dz, rx * dy - ry * dx, dx, dy, dz])
+        u /= math.sqrt(float(u @ u))
+        off = abs(float(u @ w))
+        if off > scale:
+            raise self._out_of_range(w, off, "the line through them")
+        rows = [k for k in range(6) if k != int(np.argmax(np.abs(u)))]
+        return e[rows], w[rows]
+
+    @staticmethod
+    def _out_of_range(w: NDArray, off: float, kind: str) -> InfeasibleGraspError:
+        return InfeasibleGraspError(
+            "wrench",
+            f"the wrench ({', '.join(f'{v:.6g}' for v in w)}) has a component {off:.3g} outside "
+            "the range of the grasp matrix: the active contacts are collinear and cannot "
+            f"produce a torque about {kind}",
+        )
 
     def _valid(self, x: NDArray, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> bool:
-        """Check an answer: finite, wrench residual, pyramid rows and normal bounds."""
+        """Check an answer: wrench residual, pyramid rows and normal bounds (NaN fails)."""
+        rows, bounds = self._inequalities(idx)
+        worst_row = float((rows @ x - bounds).max())
+        residual = float(np.abs(e @ x - w).max())
         tol = self._tolerance
-        if x.shape != (e.shape[1],) or not math.isfinite(float(x.sum())):
-            return False
-        if np.abs(e @ x - w).max() > tol * (1.0 + np.abs(w).max()):
-            return False
-        if (self._backend.pyramid_matrix(idx) @ x).max() > tol:
-            return False
-        fn = x[2::3]
-        return bool(fn.min() >= self._min - tol and fn.max() <= self._max + tol)
+        return x.shape == (e.shape[1],) and (
+            worst_row <= tol and residual <= tol * (1.0 + float(np.abs(w).max()))
+        )
+
+    def _inequalities(self, idx: tuple[int, ...]) -> tuple[NDArray, NDArray]:
+        """Stacked rows ``M x <= b``: pyramids, ``-f_n <= -min``, ``f_n <= max`` (cached)."""
+        entry = self._rows.get(idx)
+        if entry is None:
+            d = self._backend.pyramid_matrix(idx)
+            picks = np.eye(d.shape[1])[2::3]
+            blocks, rhs = [d, -picks], [np.zeros(d.shape[0]), np.full(len(idx), -self._min)]
+            if math.isfinite(self._max):
+                blocks.append(picks)
+                rhs.append(np.full(len(idx), self._max))
+            entry = (np.vstack(blocks), np.concatenate(rhs))
+            self._rows[idx] = entry
+        return entry
 
 
-def _collinear(points: NDArray) -> bool:
-    """Do all points lie on one line (relative tolerance 1e-9)? Plain Python: N is small."""
+class _Point:
+    """Marker: the active contacts share one point."""
+
+
+_POINT = _Point()
+
+
+def _line(points: NDArray) -> tuple[float, float, float] | _Point | None:
+    """Unit direction of the line through all points, _POINT if they coincide, else None.
+
+    Plain Python (N is small); relative tolerance 1e-9.
+    """
     pts = points.tolist()
     x0, y0, z0 = pts[0]
     ds = [(x - x0, y - y0, z - z0) for x, y, z in pts[1:]]
+    if not ds:
+        return _POINT
     fx, fy, fz = max(ds, key=lambda d: d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
     scale = fx * fx + fy * fy + fz * fz
     if scale == 0.0:
-        return True
+        return _POINT
     for dx, dy, dz in ds:
         cx, cy, cz = fy * dz - fz * dy, fz * dx - fx * dz, fx * dy - fy * dx
         if cx * cx + cy * cy + cz * cz > 1e-18 * scale * scale:
-            return False
-    return True
+            return None
+    length = math.sqrt(scale)
+    return fx / length, fy / length, fz / length
 
 
 __all__ = ["DEFAULT_SOLVER", "QPAllocator", "installed_solvers"]
