@@ -461,7 +461,7 @@ def inertias(draw):
 
 @st.composite
 def phalanges(draw):
-    length = draw(st.floats(1e-4, 1.0, **finite))
+    length = draw(st.floats(1e-3, 1.0, **finite))  # the physical range starts at 1 mm
     com = draw(st.floats(0.0, length, **finite))
     lower = draw(st.floats(-2 * math.pi, 2 * math.pi - 1e-3, **finite))
     upper = draw(st.floats(lower, 2 * math.pi, **finite).filter(lambda u: u > lower))

@@ -233,3 +233,46 @@ __all__ = [
     "UnreachableTargetError",
     "UnstableGainsError",
 ]
+
+
+class URDFInertialError(ModelError, ValueError):
+    """A URDF link's mass or inertia is not physically plausible.
+
+    Attributes:
+        source: The URDF file.
+        link: Name of the offending link.
+        quantity: ``mass`` or ``inertia``.
+        value: The rejected value (the mass [kg], or the principal moments
+            [kg m^2]).
+        rule: The rule it breaks, and how to fix it.
+    """
+
+    def __init__(self, source: str, link: str, quantity: str, value: Any, rule: str) -> None:
+        self.source = source
+        self.link = link
+        self.quantity = quantity
+        self.value = value
+        self.rule = rule
+        super().__init__(f"{source}: link {link!r}: {quantity} = {value} is invalid: {rule}")
+
+
+class OutputPathError(MultifingerError, OSError):
+    """An output path given to a command cannot be written.
+
+    Attributes:
+        option: The option or argument that named the path, e.g. ``--out``.
+        path: The path.
+        reason: Why it cannot be written, e.g. ``is a file``.
+    """
+
+    def __init__(self, option: str, path: str, reason: str) -> None:
+        self.option = option
+        self.path = path
+        self.reason = reason
+        super().__init__(f"{option} {path}: {reason}")
+
+    def __str__(self) -> str:  # OSError would otherwise format its errno fields
+        return str(self.args[0])
+
+
+__all__ += ["OutputPathError", "URDFInertialError"]

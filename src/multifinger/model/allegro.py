@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import importlib.metadata
+import logging
 from pathlib import Path
 from typing import Literal
 
 from multifinger.exceptions import ModelError
 from multifinger.model.hand_model import HandModel
 from multifinger.model.orientation import STANDARD_GRAVITY, Orientation
+from multifinger.model.urdf_check import check_urdf_inertials
+
+_LOG = logging.getLogger("multifinger.model")
 
 #: Fingertip frames of the Allegro hand: index, middle, ring, thumb.
 ALLEGRO_TIP_FRAMES = ("link_3.0_tip", "link_7.0_tip", "link_11.0_tip", "link_15.0_tip")
@@ -50,7 +54,11 @@ def allegro_hand(
     """The 16-joint Allegro hand with its four fingertip frames named.
 
     The URDF is used unchanged: it has no mimic joints, and its inertias load
-    in Pinocchio as they are.
+    in Pinocchio as they are. Four of them (the distal links ``link_3.0``,
+    ``link_7.0``, ``link_11.0`` and ``link_15.0``) break the triangle
+    inequality (MuJoCo loads them only with ``balanceinertia``); this known
+    deviation of the vendor file is accepted and logged at DEBUG level
+    (:meth:`HandModel.from_urdf` logs such links as warnings).
 
     Args:
         side: ``"right"`` or ``"left"`` hand.
@@ -60,4 +68,8 @@ def allegro_hand(
     if side not in ("right", "left"):
         raise ModelError(f"side = {side!r} is invalid: must be 'right' or 'left'")
     path = example_robot_data_file(f"allegro_hand_description/urdf/allegro_{side}_hand.urdf")
-    return HandModel.from_urdf(path, ALLEGRO_TIP_FRAMES, orientation=orientation, gravity=gravity)
+    for line in check_urdf_inertials(path, implausible_inertia="warn"):
+        _LOG.debug("%s", line)
+    return HandModel._from_checked_urdf(
+        path, ALLEGRO_TIP_FRAMES, orientation=orientation, gravity=gravity
+    )

@@ -10,7 +10,12 @@ All quantities are in SI units and in the hand base frame (the URDF root).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import contextlib
+import logging
+import os
+import sys
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Literal
 
@@ -18,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from multifinger.exceptions import (
+    ArgumentError,
     FrameNotFoundError,
     ModelError,
     ShapeError,
@@ -29,6 +35,112 @@ from multifinger.spec.hand import HandSpec
 from multifinger.urdf.generator import urdf_string
 
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_LOG = logging.getLogger("multifinger.model")
+
+
+@contextlib.contextmanager
+def _quiet_stderr() -> Iterator[list[str]]:
+    """Capture what C++ code (Pinocchio's URDF parser) writes to file descriptor 2.
+
+    Yields a list that receives the captured lines when the block ends, so a
+    caller can put them into its own one-line error.
+    """
+    captured: list[str] = []
+    try:
+        fd = sys.stderr.fileno()
+    except (AttributeError, ValueError, OSError):  # no real stderr (e.g. captured)
+        fd = 2
+    sys.stderr.flush()
+    try:
+        saved = os.dup(fd)
+    except OSError:
+        yield captured
+        return
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), fd)
+        try:
+            yield captured
+        finally:
+            os.dup2(saved, fd)
+            os.close(saved)
+            sink.seek(0)
+            text = sink.read().decode("utf-8", "replace")
+            captured.extend(line for line in text.splitlines() if line.strip())
+
+
+def finger_major(model: pin.Model, tip_frames: Sequence[str]) -> pin.Model:
+    """Rebuild a fixed-base model with its joints in the order of ``tip_frames``.
+
+    Pinocchio's URDF parser (urdfdom) keeps a link's child joints in a map
+    sorted by name, so a generated hand with 10 or more fingers parses as
+    ``f10_mcp, ..., f19_dip, f1_mcp, f20_mcp, ...``. This walks the kinematic
+    tree depth-first, visiting the children of each joint in the order of the
+    first listed fingertip they carry (children that carry none keep their
+    parsed order, after the others), and adds the joints, bodies and frames to
+    a new model in that order. Names, placements, inertias, limits and frames
+    are unchanged; only the indices move.
+
+    Args:
+        model: A model whose joints have ``nq == nv`` each (revolute, prismatic).
+        tip_frames: Fingertip frame names, in the desired finger order; names the
+            model lacks are ignored here (:class:`HandModel` reports them).
+
+    Returns:
+        The reordered model (``model`` itself if it is already in that order).
+    """
+    names = [f.name for f in model.frames]
+    rank = [float("inf")] * model.njoints  # first finger each joint's subtree carries
+    for k, tip in enumerate(tip_frames):
+        if tip in names:
+            j = model.frames[names.index(tip)].parentJoint
+            for s in model.supports[j]:
+                rank[s] = min(rank[s], k)
+    children: list[list[int]] = [[] for _ in range(model.njoints)]
+    for j in range(1, model.njoints):
+        children[model.parents[j]].append(j)
+    order: list[int] = []
+    stack = [0]
+    while stack:
+        j = stack.pop()
+        order.append(j)
+        stack.extend(sorted(children[j], key=lambda c: (rank[c], c), reverse=True))
+    if order == list(range(model.njoints)):
+        return model
+    if any(model.joints[j].nq != model.joints[j].nv for j in order[1:]):
+        return model  # HandModel rejects such models with a clear message
+    new_id = {old: new for new, old in enumerate(order)}
+    out = pin.Model()
+    out.name = model.name
+    dofs: list[int] = []
+    for old in order[1:]:
+        joint = model.joints[old]
+        out.addJoint(
+            new_id[model.parents[old]], joint, model.jointPlacements[old], model.names[old]
+        )
+        out.appendBodyToJoint(new_id[old], model.inertias[old], pin.SE3.Identity())
+        dofs.extend(range(joint.idx_v, joint.idx_v + joint.nv))
+    for attr in dir(model):  # every per-dof vector: limits, damping, friction, armature...
+        value = getattr(model, attr, None) if not attr.startswith("_") else None
+        if attr != "gravity981" and isinstance(value, np.ndarray) and value.shape == (model.nv,):
+            setattr(out, attr, value[dofs].copy())
+    # Frames sorted by their new parent joint (stable), parents before children.
+    frame_order = sorted(range(1, model.nframes), key=lambda f: new_id[model.frames[f].parentJoint])
+    new_frame = {0: 0} | {old: new for new, old in enumerate(frame_order, start=1)}
+    for old in frame_order:
+        f = model.frames[old]
+        out.addFrame(
+            pin.Frame(
+                f.name,
+                new_id[f.parentJoint],
+                new_frame[f.parentFrame],
+                f.placement,
+                f.type,
+                f.inertia,
+            ),
+            False,
+        )
+    out.gravity = model.gravity
+    return out
 
 
 class HandModel:
@@ -109,19 +221,37 @@ class HandModel:
     @classmethod
     def from_spec(
         cls,
-        spec: HandSpec,
+        spec: HandSpec | str,
         *,
         orientation: Orientation | None = None,
         gravity: float = STANDARD_GRAVITY,
     ) -> HandModel:
         """Build the model of a specified hand (via its generated URDF).
 
+        The joints are in finger-major order (``f1_mcp, f1_pip, f1_dip, f2_mcp,
+        ...``) for any number of fingers: Pinocchio's URDF parser orders sibling
+        joints by name (``f10_mcp`` before ``f1_mcp``), so the parsed model is
+        rebuilt in the order of :meth:`HandSpec.joint_names` (see
+        :func:`finger_major`).
+
         Args:
-            spec: The hand.
+            spec: The hand, or the name of a preset (``paper``, ``three``, ``five``).
             orientation: Hand orientation with respect to the earth.
             gravity: Gravity magnitude [m/s^2].
+
+        Raises:
+            ArgumentError: If ``spec`` is neither a :class:`HandSpec` nor a string.
+            SpecError: If ``spec`` is an unknown preset name.
         """
-        model = pin.buildModelFromXML(urdf_string(spec))
+        if isinstance(spec, str):
+            from multifinger.spec.presets import preset
+
+            spec = preset(spec)
+        elif not isinstance(spec, HandSpec):
+            raise ArgumentError("spec", spec, "must be a HandSpec or a preset name such as 'paper'")
+        with _quiet_stderr():
+            model = pin.buildModelFromXML(urdf_string(spec))
+        model = finger_major(model, spec.tip_frames())
         return cls(model, spec.tip_frames(), orientation=orientation, gravity=gravity, spec=spec)
 
     @classmethod
@@ -132,25 +262,62 @@ class HandModel:
         *,
         orientation: Orientation | None = None,
         gravity: float = STANDARD_GRAVITY,
+        implausible_inertia: Literal["warn", "error"] = "warn",
     ) -> HandModel:
         """Load any fixed-base URDF and name its fingertip frames.
+
+        The file's masses and inertias are checked first
+        (:func:`~multifinger.model.urdf_check.check_urdf_inertials`): finite,
+        masses > 0 (a link without ``<inertial>`` is massless), inertia
+        positive definite and satisfying the triangle inequality. The joints
+        keep the order of Pinocchio's URDF parser (siblings sorted by name);
+        :attr:`finger_slices` tells which belong to each finger.
 
         Args:
             path: URDF file.
             tip_frames: Fingertip frame (or link) names, one per finger.
             orientation: Hand orientation with respect to the earth.
             gravity: Gravity magnitude [m/s^2].
+            implausible_inertia: What to do with an inertia that is not
+                positive definite or breaks the triangle inequality (vendor
+                files often have such, e.g. the Allegro hand): ``"warn"`` loads
+                it and logs one warning per link on the ``multifinger.model``
+                logger; ``"error"`` raises. Non-finite values and masses <= 0
+                are always errors.
 
         Raises:
             ModelError: If the file cannot be read or parsed by Pinocchio.
+            URDFInertialError: If a link's mass or inertia is not finite, a mass
+                is <= 0, or (with ``implausible_inertia="error"``) an inertia
+                is implausible.
         """
+        from multifinger.model.urdf_check import check_urdf_inertials
+
         p = Path(path)
         if not p.is_file():
             raise ModelError(f"{p}: no such URDF file")
+        for line in check_urdf_inertials(p, implausible_inertia=implausible_inertia):
+            _LOG.warning("%s", line)
+        return cls._from_checked_urdf(p, tip_frames, orientation=orientation, gravity=gravity)
+
+    @classmethod
+    def _from_checked_urdf(
+        cls,
+        path: Path,
+        tip_frames: Sequence[str],
+        *,
+        orientation: Orientation | None,
+        gravity: float,
+    ) -> HandModel:
+        """Parse a URDF whose inertials were checked, with the C++ parser's stderr captured."""
         try:
-            model = pin.buildModelFromUrdf(str(p))
+            with _quiet_stderr() as noise:
+                model = pin.buildModelFromUrdf(str(path))
         except (RuntimeError, ValueError) as e:
-            raise ModelError(f"{p}: Pinocchio cannot load the URDF: {e}") from e
+            reason = " ".join(str(e).split()) or "; ".join(noise) or type(e).__name__
+            raise ModelError(f"{path}: Pinocchio cannot load the URDF: {reason}") from None
+        if noise:
+            _LOG.debug("Pinocchio's URDF parser said: %s", " | ".join(noise))
         return cls(model, tip_frames, orientation=orientation, gravity=gravity)
 
     def _frame_id(self, name: str, names: list[str]) -> int:

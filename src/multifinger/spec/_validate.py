@@ -75,5 +75,36 @@ def name(value: Any, field: str) -> str:
     return value
 
 
+#: Physical range of a hand's lengths (phalanges, palm extents) [m]: 1 mm to 2 m.
+LENGTH_RANGE = (1e-3, 2.0)
+#: Physical range of a hand's link masses (phalanges, palm) [kg]: 1 mg to 100 kg.
+MASS_RANGE = (1e-6, 100.0)
+#: Largest number of fingers of a hand: 100 (300 joints). Larger hands are
+#: refused up front rather than exhausting memory while being built.
+MAX_FINGERS = 100
+
+
+def physical_length(value: Any, field: str) -> float:
+    """Return ``value`` as a length > 0 inside :data:`LENGTH_RANGE` [m]."""
+    x = positive(value, field, "m")
+    low, high = LENGTH_RANGE
+    if not low <= x <= high:
+        raise SpecError(
+            field, value, "must be in [1 mm, 2 m], the physical range of a hand's lengths [m]"
+        )
+    return x
+
+
+def physical_mass(value: Any, field: str) -> float:
+    """Return ``value`` as a mass > 0 inside :data:`MASS_RANGE` [kg]."""
+    x = positive(value, field, "kg")
+    low, high = MASS_RANGE
+    if not low <= x <= high:
+        raise SpecError(
+            field, value, "must be in [1 mg, 100 kg], the physical range of a hand's masses [kg]"
+        )
+    return x
+
+
 def _unit(unit: str) -> str:
     return f" [{unit}]" if unit else ""

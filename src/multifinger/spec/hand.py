@@ -21,7 +21,8 @@ class HandSpec:
     Args:
         name: Hand name, used as the URDF robot name.
         palm: The palm.
-        fingers: One or more fingers.
+        fingers: One to :data:`~multifinger.spec._validate.MAX_FINGERS` (100)
+            fingers.
     """
 
     name: str
@@ -37,6 +38,12 @@ class HandSpec:
             raise SpecError("fingers", fingers, "must be a list of fingers")
         if len(fingers) < 1:
             raise SpecError("fingers", "<0 fingers>", "a hand needs at least 1 finger")
+        if len(fingers) > v.MAX_FINGERS:
+            raise SpecError(
+                "fingers",
+                f"<{len(fingers)} fingers>",
+                f"a hand has at most {v.MAX_FINGERS} fingers ({3 * v.MAX_FINGERS} joints)",
+            )
         for i, f in enumerate(fingers):
             if not isinstance(f, FingerSpec):
                 raise SpecError(f"fingers[{i}]", f, "must be a FingerSpec")

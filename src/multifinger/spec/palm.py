@@ -20,8 +20,8 @@ class PalmSpec:
     Args:
         length: L0, extent along x [m].
         height: h, extent along y [m].
-        width: b, extent along z [m].
-        mass: Palm mass [kg]; the palm is fixed, so it only matters to engines
+        width: b, extent along z [m]. Each extent is in [1 mm, 2 m].
+        mass: Palm mass [kg], in [1 mg, 100 kg]; the palm is fixed, so it only matters to engines
             that need every link to have an inertia.
     """
 
@@ -31,10 +31,10 @@ class PalmSpec:
     mass: float = 0.1
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "length", v.positive(self.length, "length", "m"))
-        object.__setattr__(self, "height", v.positive(self.height, "height", "m"))
-        object.__setattr__(self, "width", v.positive(self.width, "width", "m"))
-        object.__setattr__(self, "mass", v.positive(self.mass, "mass", "kg"))
+        object.__setattr__(self, "length", v.physical_length(self.length, "length"))
+        object.__setattr__(self, "height", v.physical_length(self.height, "height"))
+        object.__setattr__(self, "width", v.physical_length(self.width, "width"))
+        object.__setattr__(self, "mass", v.physical_mass(self.mass, "mass"))
 
     @property
     def size(self) -> np.ndarray:

@@ -126,8 +126,9 @@ class Phalanx:
 
     Args:
         length: Distance from this phalanx's joint to the next joint (or to the
-            fingertip contact point, for the distal phalanx) [m].
-        mass: Link mass [kg].
+            fingertip contact point, for the distal phalanx) [m], in
+            [1 mm, 2 m].
+        mass: Link mass [kg], in [1 mg, 100 kg].
         com: Distance of the centre of mass from the proximal joint, along the
             phalanx [m]; in [0, length].
         inertia: Inertia tensor about the centre of mass, in the phalanx frame.
@@ -143,9 +144,9 @@ class Phalanx:
     joint: JointLimits = field(default_factory=JointLimits)
 
     def __post_init__(self) -> None:
-        length = v.positive(self.length, "length", "m")
+        length = v.physical_length(self.length, "length")
         object.__setattr__(self, "length", length)
-        object.__setattr__(self, "mass", v.positive(self.mass, "mass", "kg"))
+        object.__setattr__(self, "mass", v.physical_mass(self.mass, "mass"))
         object.__setattr__(self, "com", v.in_range(self.com, "com", 0.0, length, "m"))
         object.__setattr__(self, "radius", v.positive(self.radius, "radius", "m"))
         if not isinstance(self.inertia, Inertia):
