@@ -18,6 +18,14 @@ import numpy as np
 
 from multifinger.cli_types import positive_float
 from multifinger.exceptions import MultifingerError, SpecError
+from multifinger.io_utils import (
+    OutputGroup,
+    atomic_write_text,
+    check_output_dir,
+    check_output_file,
+    staged_dir,
+)
+from multifinger.lifecycle import sigterm_as_interrupt
 from multifinger.spec import PRESETS, HandSpec, load_spec, preset
 
 if TYPE_CHECKING:
@@ -56,12 +64,15 @@ def resolve_spec(name_or_path: str) -> HandSpec:
 def _cmd_urdf(args: argparse.Namespace) -> int:
     from multifinger.urdf import urdf_string
 
+    to_file = args.output is not None and args.output != "-"
+    if to_file:
+        check_output_file(args.output, "--output")
     text = urdf_string(resolve_spec(args.spec))
-    if args.output is None or args.output == "-":
-        sys.stdout.write(text)
-    else:
-        Path(args.output).write_text(text, encoding="utf-8")
+    if to_file:
+        atomic_write_text(args.output, text, "--output")
         log.info("wrote %s", args.output)
+    else:
+        sys.stdout.write(text)
     return 0
 
 
@@ -93,7 +104,11 @@ def model_summary(hand: HandModel) -> str:
 def _cmd_paper(args: argparse.Namespace) -> int:
     from multifinger.paper import reproduce, results_table
 
-    results = reproduce(args.out, duration_scale=args.duration_scale, figures=not args.no_figures)
+    check_output_dir(args.out, "--out")
+    with staged_dir(args.out, "--out") as staging:  # all the files, or none
+        results = reproduce(
+            staging, duration_scale=args.duration_scale, figures=not args.no_figures
+        )
     print(results_table(results))
     print(
         f"simulated {results['simulated_s']:.1f} s in {results['wall_s']:.2f} s; "
@@ -125,14 +140,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     from multifinger.scenarios import scenario
 
+    out = check_output_dir(args.out, "--out")
     sc = scenario(args.scenario)
     if args.duration is not None:
         sc = dataclasses.replace(sc, duration=args.duration)
+    names = [out / f"{sc.name}.{ext}" for ext in ("npz", "csv")] + [out / "summary.json"]
+    for name in names:
+        check_output_file(name, "--out", create_dirs=True)
     result = sc.run()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    npz = result.save_npz(out / f"{sc.name}.npz")
-    result.save_csv(out / f"{sc.name}.csv")
+    npz = names[0]
     tips = result.tip_positions[-1] * 1e3
     summary = {
         "scenario": sc.name,
@@ -152,7 +168,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         ),
         "max_contact_force_N": float(np.linalg.norm(result.contact_force, axis=2).max()),
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    with OutputGroup(
+        "--out", create_dirs=True
+    ) as group:  # the three files appear together, or none
+        result.save_npz(group.path(names[0]))
+        result.save_csv(group.path(names[1]))
+        group.write_text(names[2], json.dumps(summary, indent=2) + "\n")
     print(
         f"{sc.name}: {result.n_samples} samples, max |e| = "
         f"{summary['max_abs_joint_error_rad']:.3g} rad; wrote {npz} (+ .csv, summary.json)"
@@ -236,6 +257,48 @@ def _add_plugged(
         p.set_defaults(handler=None, missing=f"{e}; install it with {hint}")
 
 
+#: Where the one-line report of an unforeseen error points to.
+REPORT_URL = "https://github.com/multifinger/multifinger/issues"
+
+
+def run_command(command: str, handler: Callable[[], int]) -> int:
+    """Run a subcommand's handler; turn every exception into one line and an exit code.
+
+    SIGTERM is handled like Ctrl-C. Exit codes: the handler's (0 on success);
+    2 for an error of the input or environment (:class:`MultifingerError`, a
+    file-system error, MemoryError); 130 for an interruption; 1 for an
+    unforeseen error (a bug: the line asks to report it, ``-v`` shows the
+    traceback).
+    """
+    prefix = f"multifinger {command}: error:"
+    try:
+        with sigterm_as_interrupt():
+            return handler()
+    except MultifingerError as e:
+        message = " ".join(str(e).split())
+        print(f"{prefix} {message}", file=sys.stderr)
+        return 2
+    except OSError as e:  # e.g. an input file that vanished while being read
+        where = f"{e.filename}: " if getattr(e, "filename", None) else ""
+        print(f"{prefix} {where}{e.strerror or e}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"{prefix} out of memory: try a smaller hand, run or population", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"multifinger {command}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:
+        log.info("unforeseen error", exc_info=True)
+        text = " ".join(str(e).split())[:300]
+        print(
+            f"multifinger {command}: internal error: {type(e).__name__}: {text} -- this is a "
+            f"bug; please report it at {REPORT_URL} (rerun with -v for the traceback)",
+            file=sys.stderr,
+        )
+        return 1
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit code."""
     args = get_argument_parser().parse_args(argv)
@@ -243,19 +306,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
-    try:
-        if args.command in COMMANDS:
-            return COMMANDS[args.command][0](args)
-        if getattr(args, "handler", None) is None:
-            print(f"multifinger {args.command}: error: {args.missing}", file=sys.stderr)
-            return 2
-        return args.handler(args)
-    except MultifingerError as e:
-        print(f"multifinger {args.command}: error: {e}", file=sys.stderr)
+    if args.command in COMMANDS:
+        return run_command(args.command, lambda: COMMANDS[args.command][0](args))
+    if getattr(args, "handler", None) is None:
+        print(f"multifinger {args.command}: error: {args.missing}", file=sys.stderr)
         return 2
-    except OSError as e:  # e.g. an output directory that does not exist
-        print(f"multifinger {args.command}: error: {e}", file=sys.stderr)
-        return 2
+    return run_command(args.command, lambda: args.handler(args))
 
 
 if __name__ == "__main__":  # pragma: no cover

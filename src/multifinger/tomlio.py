@@ -113,10 +113,44 @@ def parse_document(text: str, source: str, what: str) -> dict[str, Any]:
         return tomllib.loads(text)
     except ValueError as e:  # TOMLDecodeError, or an integer literal over Python's digit limit
         match = _LINE_RE.search(str(e))
+        line = int(match.group(1)) if match else None
+        duplicate = _duplicate(text, line, str(e))
+        if duplicate is not None:
+            raise SpecFileError(source, f"TOML syntax error: {duplicate}", line) from None
         reason = _LINE_RE.sub("", str(e)).replace("(, ", "(").replace(" ()", "").strip()
-        raise SpecFileError(
-            source, f"TOML syntax error: {reason}", int(match.group(1)) if match else None
-        ) from None
+        raise SpecFileError(source, f"TOML syntax error: {reason}", line) from None
+
+
+def _duplicate(text: str, line: int | None, error: str) -> str | None:
+    """A clear message for tomllib's duplicate-key errors ("Cannot overwrite a value")."""
+    if line is None:
+        return None
+    lines = text.splitlines()
+    if not 1 <= line <= len(lines):
+        return None
+    here = lines[line - 1].strip()
+    if "Cannot declare" in error and here.startswith("["):
+        name = here.strip("[] ").split("#")[0].strip().strip("[] ")
+        return f"table [{name}] is declared twice; merge the two into one"
+    if "Cannot overwrite" not in error or "=" not in here:
+        return None
+    key = here.split("=", 1)[0].strip()
+    table = ""
+    for previous in reversed(lines[: line - 1]):
+        p = previous.strip()
+        if p.startswith("[") and "=" not in p.split("]")[0]:
+            table = p.split("#")[0].strip().strip("[]").strip()
+            break
+    full = f"{table}.{key}" if table else key
+    first = None
+    for k in range(line - 2, -1, -1):
+        p = lines[k].strip()
+        if p.startswith("[") and "=" not in p.split("]")[0]:
+            break
+        if "=" in p and p.split("=", 1)[0].strip() == key:
+            first = k + 1
+    where = f" (first set on line {first})" if first else ""
+    return f"duplicate key {full!r}{where}: each key may appear once; remove one of them"
 
 
 def loads_document(text: str, source: str, what: str, build: Callable[[dict[str, Any]], T]) -> T:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import csv
 import json
+import zipfile
+import zlib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -11,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from multifinger.exceptions import SpecFileError
+from multifinger.io_utils import atomic_path
 
 #: Array fields of :class:`SimulationResult`, in file order.
 ARRAY_FIELDS = (
@@ -81,15 +84,23 @@ class SimulationResult:
         return self.q_ref - self.q
 
     def save_npz(self, path: str | Path) -> Path:
-        """Write all series and names to a compressed ``.npz`` file."""
+        """Write all series and names to a compressed ``.npz`` file.
+
+        The file is written under a temporary name and renamed when complete,
+        so a failed write leaves no partial file.
+
+        Raises:
+            OutputPathError: If the file cannot be written.
+        """
         p = Path(path)
-        np.savez_compressed(
-            p,
-            **{name: getattr(self, name) for name in ARRAY_FIELDS},
-            joint_names=np.array(self.joint_names),
-            tip_frames=np.array(self.tip_frames),
-            metadata=np.array(json.dumps(self.metadata)),
-        )
+        with atomic_path(p) as tmp:
+            np.savez_compressed(
+                tmp,
+                **{name: getattr(self, name) for name in ARRAY_FIELDS},
+                joint_names=np.array(self.joint_names),
+                tip_frames=np.array(self.tip_frames),
+                metadata=np.array(json.dumps(self.metadata)),
+            )
         return p
 
     @classmethod
@@ -108,8 +119,9 @@ class SimulationResult:
                 meta = json.loads(str(data["metadata"]))
         except FileNotFoundError:
             raise SpecFileError(str(p), "no such file") from None
-        except (KeyError, ValueError, OSError) as e:
-            raise SpecFileError(str(p), f"not a multifinger result file ({e})") from None
+        except (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as e:
+            reason = " ".join(str(e).split()) or type(e).__name__
+            raise SpecFileError(str(p), f"not a multifinger result file ({reason})") from None
         return cls(**arrays, joint_names=names, tip_frames=tips, metadata=meta)
 
     def save_csv(self, path: str | Path) -> Path:
@@ -118,7 +130,7 @@ class SimulationResult:
         Columns: ``t``, ``q_<joint>``, ``v_<joint>``, ``tau_<joint>``,
         ``q_ref_<joint>``, ``v_ref_<joint>``, then for each fingertip and axis
         ``<tip>_x``, ``<tip>_vx``, ``<tip>_ref_x``, ``<tip>_vref_x``, ``<tip>_f_x``,
-        ``<tip>_fmeas_x`` (SI units).
+        ``<tip>_fmeas_x`` (SI units). Written atomically, as :meth:`save_npz`.
         """
         p = Path(path)
         header, columns = ["t"], [self.t[:, None]]
@@ -142,7 +154,7 @@ class SimulationResult:
             header += [f"{tip}_{suffix}{ax}" for tip in self.tip_frames for ax in "xyz"]
             columns.append(arr.reshape(len(self.t), -1))
         table = np.hstack(columns)
-        with p.open("w", newline="", encoding="utf-8") as f:
+        with atomic_path(p) as tmp, tmp.open("w", newline="", encoding="utf-8") as f:
             writer = csv.writer(f)
             writer.writerow(header)
             writer.writerows(table.tolist())

@@ -88,7 +88,9 @@ def dumps_spec(spec: HandSpec) -> str:
 
 def save_spec(spec: HandSpec, path: str | Path) -> None:
     """Write a hand specification to a TOML file."""
-    Path(path).write_text(dumps_spec(spec), encoding="utf-8")
+    from multifinger.io_utils import atomic_write_text
+
+    atomic_write_text(path, dumps_spec(spec), "path")
 
 
 # --------------------------------------------------------------------------- text -> spec

@@ -22,6 +22,8 @@ from typing import Any
 
 from multifinger.cli_types import count, positive_float
 from multifinger.exceptions import SpecError
+from multifinger.io_utils import check_output_dir, check_output_file
+from multifinger.lifecycle import sigterm_as_interrupt
 from multifinger.tuning.ga import PAPER_GENERATIONS, PAPER_POPULATION, TuningInterrupted, tune
 
 HELP = "tune the impedance gains with a genetic algorithm (the paper's Section 3.3)"
@@ -116,24 +118,30 @@ def run_cli(args: argparse.Namespace) -> int:
     """Run ``multifinger tune``; return the exit code (errors raise MultifingerError)."""
     out = Path(args.out)
     checkpoint = Path(args.checkpoint) if args.checkpoint else out / "checkpoint"
+    # Found now, not after the whole GA ran.
+    check_output_dir(out, "--out")
+    for name in ("tuning.json", "convergence.png"):
+        check_output_file(out / name, "--out", create_dirs=True)
+    check_output_dir(checkpoint, "--checkpoint")
     names = None
     if args.gains is not None:
         names = [n.strip() for n in args.gains.split(",") if n.strip()]
     try:
-        result = tune(
-            args.scenario,
-            gains=names,
-            bounds=parse_bounds(args.bound),
-            generations=args.generations,
-            population=args.population,
-            seed=args.seed,
-            duration=args.duration,
-            workers=args.workers,
-            scheduler=args.scheduler,
-            checkpoint=checkpoint,
-            resume=args.resume,
-            progress=not args.quiet,
-        )
+        with sigterm_as_interrupt():  # kill PID behaves like Ctrl-C
+            result = tune(
+                args.scenario,
+                gains=names,
+                bounds=parse_bounds(args.bound),
+                generations=args.generations,
+                population=args.population,
+                seed=args.seed,
+                duration=args.duration,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                checkpoint=checkpoint,
+                resume=args.resume,
+                progress=not args.quiet,
+            )
     except KeyboardInterrupt:
         raise TuningInterrupted("interrupted; resume with --resume") from None
     json_path, png_path = result.write(out)

@@ -14,7 +14,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import pickle
 import sys
 import time
@@ -33,6 +32,13 @@ from multifinger.control import (
     ImpedanceGains,
 )
 from multifinger.exceptions import MultifingerError, SpecError
+from multifinger.io_utils import (
+    OutputGroup,
+    atomic_path,
+    atomic_write_bytes,
+    atomic_write_text,
+    check_output_dir,
+)
 from multifinger.scenarios import Scenario
 from multifinger.scenarios import scenario as load_named_scenario
 from multifinger.tuning.fitness import PENALTY, FitnessWeights
@@ -160,9 +166,7 @@ class TuningResult:
 
     def write_json(self, path: str | Path) -> Path:
         """Write :meth:`to_dict` as JSON."""
-        p = Path(path)
-        p.write_text(json.dumps(self.to_dict(), indent=1) + "\n", encoding="utf-8")
-        return p
+        return atomic_write_text(path, json.dumps(self.to_dict(), indent=1) + "\n", "--out")
 
     def plot(self, path: str | Path) -> Path:
         """Convergence plot (best and mean fitness per generation), PNG."""
@@ -195,16 +199,20 @@ class TuningResult:
         ax.grid(True, which="both", lw=0.3)
         ax.legend()
         fig.tight_layout()
-        p = Path(path)
-        fig.savefig(p)
-        plt.close(fig)
-        return p
+        try:
+            with atomic_path(path, "--out") as tmp:
+                fig.savefig(tmp)
+        finally:
+            plt.close(fig)
+        return Path(path)
 
     def write(self, out: str | Path) -> tuple[Path, Path]:
-        """Write ``tuning.json`` and ``convergence.png`` into folder ``out``."""
+        """Write ``tuning.json`` and ``convergence.png`` into folder ``out`` (both or neither)."""
         folder = Path(out)
-        folder.mkdir(parents=True, exist_ok=True)
-        return self.write_json(folder / "tuning.json"), self.plot(folder / "convergence.png")
+        with OutputGroup("--out", create_dirs=True) as group:
+            self.write_json(group.path(folder / "tuning.json"))
+            self.plot(group.path(folder / "convergence.png"))
+        return folder / "tuning.json", folder / "convergence.png"
 
 
 def _count(value: Any, name: str, low: int) -> int:
@@ -234,12 +242,7 @@ def resolve_scenario(sc: Scenario | str | Path, duration: float | None = None) -
 
 
 def _write_atomic(path: Path, blob: bytes) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        f.write(blob)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    atomic_write_bytes(path, blob, "--checkpoint")
 
 
 def _config(
@@ -381,13 +384,16 @@ def tune(
                 "it, or choose another folder",
             )
         if not resume:
-            folder.mkdir(parents=True, exist_ok=True)
+            check_output_dir(folder, "--checkpoint")
     elif resume:
         raise SpecError("checkpoint", None, "--resume needs the checkpoint folder")
 
     own_runner = runner is None
     run = runner if runner is not None else make_runner(workers, scheduler)
     try:
+        run.attach()  # an unreachable cluster fails here, before any file is made
+        if ckpt is not None and not resume:
+            ckpt.parent.mkdir(parents=True, exist_ok=True)
         if resume:
             assert ckpt is not None
             state = _load_checkpoint(ckpt)

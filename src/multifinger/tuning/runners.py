@@ -14,13 +14,16 @@ use after loading (or :meth:`Runner.attach` does it explicitly).
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import os
 from concurrent.futures import Executor, ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
 
 from multifinger.exceptions import MultifingerError, SpecError
+from multifinger.lifecycle import pool_worker_init
 from multifinger.scenarios import Scenario
 from multifinger.tuning.fitness import FitnessWeights
 
@@ -94,9 +97,13 @@ class ProcessRunner(Runner):
         self._pool: Executor | None = None
 
     def attach(self) -> None:
-        """Start the pool (if not running)."""
+        """Start the pool (if not running); its workers die with this process."""
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.workers)
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.workers,
+                initializer=pool_worker_init,
+                initargs=(os.getpid(),),
+            )
 
     def evaluate(
         self, scenario: Scenario, gains: np.ndarray, weights: FitnessWeights
@@ -111,10 +118,27 @@ class ProcessRunner(Runner):
         futures = [self._pool.submit(evaluate_chunk, scenario, c, weights) for c in chunks]
         try:
             return _merge([f.result() for f in futures])
-        except BaseException:
+        except BaseException as e:
             for f in futures:
                 f.cancel()
+            if isinstance(e, KeyboardInterrupt):  # Ctrl-C or SIGTERM: do not wait for them
+                self.terminate()
             raise
+
+    def terminate(self) -> None:
+        """Stop the workers now, abandoning the chunks they are evaluating."""
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        # concurrent.futures has no public way to stop running tasks.
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+        for p in processes:
+            with contextlib.suppress(Exception):
+                p.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
+        for p in processes:
+            with contextlib.suppress(Exception):
+                p.join(timeout=5)
 
     def close(self) -> None:
         """Shut the pool down."""

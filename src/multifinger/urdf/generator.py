@@ -177,8 +177,10 @@ def urdf_string(spec: HandSpec) -> str:
 
 
 def write_urdf(spec: HandSpec, path: str | Path) -> None:
-    """Write the URDF of a hand to ``path``."""
-    Path(path).write_text(urdf_string(spec), encoding="utf-8")
+    """Write the URDF of a hand to ``path`` (atomically: no partial file on failure)."""
+    from multifinger.io_utils import atomic_write_text
+
+    atomic_write_text(path, urdf_string(spec), "path")
 
 
 def validate_urdf(text: str) -> yourdfpy.URDF:

@@ -26,8 +26,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+import numpy as np
+
 from multifinger.cli_types import non_negative_float, positive_float
 from multifinger.exceptions import MultifingerError
+from multifinger.io_utils import atomic_write_text, check_output_file
 
 log = logging.getLogger(__name__)
 
@@ -175,6 +178,22 @@ def add_parser(subparsers: Any) -> None:
 
 
 # ---------------------------------------------------------------------- the command
+def _check_playable(result: Any, path: str) -> None:
+    """Refuse a result the viewer cannot draw: no samples, or non-finite series."""
+    from multifinger.viz._errors import ViewerError
+
+    if result.n_samples < 1:
+        raise ViewerError(f"--result {path}: the run has no samples")
+    for name in ("t", "q", "tip_positions", "contact_force"):
+        series = getattr(result, name)
+        if not np.all(np.isfinite(series)):
+            k = int(np.argwhere(~np.isfinite(series.reshape(len(series), -1)))[0, 0])
+            raise ViewerError(
+                f"--result {path}: {name} is not finite (NaN or inf) from sample {k} on; "
+                "the run diverged or the file is damaged"
+            )
+
+
 def _load_inputs(args: argparse.Namespace) -> dict[str, Any]:
     from multifinger.model import Orientation
     from multifinger.scenarios import scenario
@@ -182,6 +201,8 @@ def _load_inputs(args: argparse.Namespace) -> dict[str, Any]:
     from multifinger.viz._errors import ViewerError
 
     result = SimulationResult.load_npz(args.result) if args.result else None
+    if result is not None:
+        _check_playable(result, args.result)
     meta = result.metadata if result is not None else {}
     sc = None
     if args.scenario:
@@ -269,6 +290,8 @@ def run_cli(args: argparse.Namespace) -> int:
                 f"{viewer.hand.model.name!r} has {viewer.hand.nq}: view the scenario's hand "
                 f"({sc.hand!r})"
             )
+    _check_outputs(args)  # before simulating, not after
+    if result is None and sc is not None:
         t0 = time.perf_counter()
         result = sc.run()
         print(f"simulated {sc.name}: {result.t[-1]:g} s in {time.perf_counter() - t0:.2f} s")
@@ -277,7 +300,7 @@ def run_cli(args: argparse.Namespace) -> int:
     elif args.q is not None:
         viewer.show(args.q)
     out = Path(args.html) if args.html else Path(f"{Path(inputs['hand']).stem}-view.html")
-    viewer.save_html(out, content=not args.empty)
+    atomic_write_text(out, viewer.to_html(content=not args.empty), "--html")
     what = (
         "empty stage"
         if args.empty
@@ -298,10 +321,18 @@ def run_cli(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_outputs(args: argparse.Namespace) -> None:
+    if args.html:
+        check_output_file(args.html, "--html")
+    if args.screenshot:
+        check_output_file(args.screenshot, "--screenshot")
+
+
 def _run_live(args: argparse.Namespace, inputs: dict[str, Any], force_scale: Any) -> int:
     from multifinger.scenarios import scenario
     from multifinger.viz.live import stream_result, stream_scenario
 
+    _check_outputs(args)
     result, sc = inputs["result"], inputs["scenario"]
     if result is None and sc is None and inputs["hand"] == "paper":
         sc = scenario("paper-test2")
@@ -354,7 +385,7 @@ def _run_live(args: argparse.Namespace, inputs: dict[str, Any], force_scale: Any
             offline.play(
                 result, fps=args.fps, speed=args.speed, force_scale=force_scale, at=args.at
             )
-            offline.save_html(args.html)
+            atomic_write_text(args.html, offline.to_html(), "--html")
             print(f"wrote {args.html}")
         viewer.close()
     return 0
@@ -387,11 +418,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
-    try:
-        return args.handler(args)
-    except (MultifingerError, OSError) as e:
-        print(f"multifinger {args.command}: error: {e}", file=sys.stderr)
-        return 2
+    from multifinger.cli import run_command
+
+    return run_command(args.command, lambda: args.handler(args))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -231,6 +231,63 @@ def resolve_hand(
     )
 
 
+def start_meshcat_server(timeout: float = 30.0) -> Any:
+    """Start Meshcat's server in a child process that dies with this one.
+
+    ``meshcat.Visualizer()`` starts ``meshcat.servers.zmqserver`` in a new
+    session and kills it only at a normal exit, so a SIGKILLed parent left it
+    running (and its port taken). Here the server runs through
+    :func:`multifinger.lifecycle.child_command` (a death signal on Linux, a
+    parent watchdog elsewhere) and the visualizer connects to its ZeroMQ URL.
+
+    Returns:
+        A connected ``meshcat.visualizer.ViewerWindow`` whose ``server_proc``
+        is the server (:meth:`HandViewer.close` stops it).
+
+    Raises:
+        ViewerError: If the server does not start.
+    """
+    import re
+    import subprocess
+    import time
+
+    from meshcat.visualizer import ViewerWindow
+
+    from multifinger.lifecycle import child_command
+
+    proc = subprocess.Popen(
+        child_command("meshcat.servers.zmqserver"),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        stdin=subprocess.DEVNULL,
+        start_new_session=True,  # Ctrl-C in a terminal reaches us; we stop it
+    )
+    zmq_url = None
+    deadline = time.monotonic() + timeout
+    assert proc.stdout is not None
+    while zmq_url is None:
+        line = proc.stdout.readline().decode("utf-8", "replace").strip()
+        found = re.search(r"zmq_url=(\S+)", line)
+        if found:
+            zmq_url = found.group(1)
+        elif not line and (proc.poll() is not None or time.monotonic() > deadline):
+            proc.kill()
+            raise ViewerError(
+                f"the Meshcat server did not start (exit code {proc.wait()}): is port 7000 "
+                "or 6000 taken by another process?"
+            )
+    proc.stdout.readline()  # web_url=... (asked from the server below)
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
+            window = ViewerWindow(zmq_url=zmq_url, start_server=False, server_args=[])
+    except BaseException:
+        proc.kill()
+        proc.wait()
+        raise
+    window.server_proc = proc
+    return window
+
+
 def allegro_urdf(side: str = "right") -> Path:
     """The Allegro URDF shipped by example-robot-data."""
     return example_robot_data_file(f"allegro_hand_description/urdf/allegro_{side}_hand.urdf")
@@ -446,8 +503,7 @@ class HandViewer:
         self.title = title or self.hand.model.name
         self.view_direction = None if view_direction is None else np.asarray(view_direction, float)
         if live:
-            with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
-                self.vis = meshcat.Visualizer()
+            self.vis = meshcat.Visualizer(window=start_meshcat_server())
             self.recorder: SceneRecorder | None = None
         else:
             self.recorder = SceneRecorder()
@@ -918,10 +974,10 @@ class HandViewer:
         )
 
     def save_html(self, path: str | Path, *, content: bool = True) -> Path:
-        """Write :meth:`to_html` to ``path``."""
-        p = Path(path)
-        p.write_text(self.to_html(content=content), encoding="utf-8")
-        return p
+        """Write :meth:`to_html` to ``path`` (atomically: no partial page on failure)."""
+        from multifinger.io_utils import atomic_write_text
+
+        return atomic_write_text(path, self.to_html(content=content), "html")
 
     def close(self) -> None:
         """Stop the live server (a no-op offline)."""
