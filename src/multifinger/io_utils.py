@@ -176,9 +176,10 @@ class OutputGroup:
     ) -> None:
         if kind is None:
             try:
-                for tmp, target in self._pending:
+                for _, target in self._pending:  # all checked before the first rename
                     if target.is_dir():
                         raise OutputPathError(self.option, str(target), "is a folder, not a file")
+                for tmp, target in self._pending:
                     os.replace(tmp, target)
             except OSError as e:
                 self._discard()

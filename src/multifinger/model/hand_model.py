@@ -46,11 +46,9 @@ def _quiet_stderr() -> Iterator[list[str]]:
     caller can put them into its own one-line error.
     """
     captured: list[str] = []
-    try:
-        fd = sys.stderr.fileno()
-    except (AttributeError, ValueError, OSError):  # no real stderr (e.g. captured)
-        fd = 2
-    sys.stderr.flush()
+    fd = 2  # C++ writes to file descriptor 2, whatever sys.stderr is
+    with contextlib.suppress(Exception):
+        sys.stderr.flush()
     try:
         saved = os.dup(fd)
     except OSError:

@@ -1,0 +1,138 @@
+"""Worker pools and the Meshcat server die with their parent (issue 10, case 5).
+
+Real processes: ``multifinger tune --workers 2`` and ``multifinger view --live``
+are started, killed with SIGTERM or SIGKILL, and their children must be gone
+10 s later; an interrupted tuning resumed gives the uninterrupted result.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+psutil = pytest.importorskip("psutil")
+
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+TUNE = [
+    "tune",
+    "--generations",
+    "6",
+    "--population",
+    "6",
+    "--duration",
+    "0.5",
+    "--seed",
+    "5",
+    "--workers",
+    "2",
+    "--quiet",
+]
+COMPARED = ("best_gains", "best_fitness", "history", "individuals", "evaluations")
+
+
+def _env() -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": SRC}
+
+
+def _start(args: list[str], cwd: Path) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "multifinger", *args],
+        cwd=cwd,
+        env=_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _wait_for(predicate, timeout: float) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def _children(pid: int) -> list:
+    try:
+        return psutil.Process(pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        return []
+
+
+def _all_gone(procs: list, timeout: float = 10.0) -> bool:
+    return _wait_for(
+        lambda: not any(p.is_running() and p.status() != psutil.STATUS_ZOMBIE for p in procs),
+        timeout,
+    )
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory) -> dict:
+    out = tmp_path_factory.mktemp("whole")
+    done = subprocess.run(
+        [sys.executable, "-m", "multifinger", *TUNE, "--out", str(out)],
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    return json.loads((out / "tuning.json").read_text())
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
+def test_killed_tuning_leaves_no_worker_and_resumes_to_the_same_result(
+    tmp_path, sig, uninterrupted
+) -> None:
+    out = tmp_path / "run"
+    proc = _start([*TUNE, "--out", str(out)], tmp_path)
+    ckpt = out / "checkpoint" / "tuning.ckpt"
+    assert _wait_for(lambda: len(_children(proc.pid)) >= 2 and ckpt.exists(), 60), proc.stderr
+    workers = _children(proc.pid)
+    time.sleep(0.5)  # mid-generation
+    proc.send_signal(sig)
+    _stdout, stderr = proc.communicate(timeout=60)
+    if sig == signal.SIGTERM:
+        assert proc.returncode == 2
+        assert stderr.strip().splitlines()[-1] == (
+            "multifinger tune: error: interrupted; resume with --resume"
+        )
+    else:
+        assert proc.returncode == -signal.SIGKILL
+    assert _all_gone(workers), [p.pid for p in workers if p.is_running()]
+    assert not (out / "tuning.json").exists()
+    resumed = subprocess.run(
+        [sys.executable, "-m", "multifinger", *TUNE, "--out", str(out), "--resume"],
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert resumed.returncode == 0, resumed.stderr
+    got = json.loads((out / "tuning.json").read_text())
+    assert {k: got[k] for k in COMPARED} == {k: uninterrupted[k] for k in COMPARED}
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
+def test_killed_live_view_leaves_no_meshcat_server(tmp_path, sig) -> None:
+    proc = _start(["view", "paper", "--live", "--max-seconds", "60"], tmp_path)
+    assert proc.stdout is not None
+    line = proc.stdout.readline()  # "live view: URL ..." once the server runs
+    assert "live view: http://" in line, proc.stderr.read() if proc.poll() is not None else line
+    servers = [p for p in _children(proc.pid) if "zmqserver" in " ".join(p.cmdline())]
+    assert len(servers) == 1
+    proc.send_signal(sig)
+    _stdout, stderr = proc.communicate(timeout=60)
+    if sig == signal.SIGTERM:
+        assert proc.returncode == 0, stderr
+        assert "Traceback" not in stderr
+    assert _all_gone(servers), "the meshcat server outlived its parent"
