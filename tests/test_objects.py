@@ -542,9 +542,18 @@ def test_scene_wrench_turns_into_motion_and_point_velocity() -> None:
 def test_scene_refuses_bad_setups() -> None:
     ground = Ground((0, 0, 0), (0, 0, 1), 0.5, 1e3, 1.0)
     scene = ObjectScene([SHAPES["box"]], ground, G)
-    with pytest.raises(SpecError, match=r"states\[0\].position = .* box starts 0.005 m below"):
-        scene.reset([BodyState((0, 0, 0.01))])  # half height 0.015
+    # default tolerance: max(1 mm, 2 m g / k) = 9.81 mm
+    with pytest.raises(SpecError, match=r"states\[0\].position = .* box starts 0.015 m below"):
+        scene.reset([BodyState((0, 0, 0.0))])  # half height 0.015
+    with pytest.raises(SpecError, match=r"at most 0.00981 m below \(start_tolerance\)"):
+        scene.reset([BodyState((0, 0, 0.005))])
     scene.reset([BodyState((0, 0, 0.0145))])  # 0.5 mm: within the tolerance
+    with pytest.raises(SpecError, match=r"may start at most 0.0002 m below"):
+        ObjectScene([SHAPES["box"]], ground, G, start_tolerance=2e-4).reset(
+            [BodyState((0, 0, 0.0145))]
+        )
+    soft = Ground((0, 0, 0), (0, 0, 1), 0.5, 100.0, 1.0)  # 2 m g / k = 98 mm
+    ObjectScene([SHAPES["box"]], soft, G).reset([BodyState((0, 0, -0.05))])
     with pytest.raises(SpecError, match="must be 1 BodyState"):
         scene.reset([])
     with pytest.raises(ShapeError, match=r"force has shape \(3,\), expected \(1, 3\)"):
@@ -613,3 +622,27 @@ def test_several_objects_do_not_interact(rng: np.random.Generator) -> None:
         assert np.allclose(together.angular_momenta[i], scene.angular_momenta[0], atol=1e-14)
     assert len(contacts.depth) == 8 + 1 + 32
     assert np.array_equal(np.bincount(contacts.owner), [8, 1, 32])
+
+
+def test_slip_state_round_trip_resumes_a_run() -> None:
+    ground = Ground((0, 0, 0), (0, math.sin(0.2), math.cos(0.2)), 0.5, 1e3, 2.0)
+    box = SHAPES["box"]
+    start = BodyState.from_pose((0, 0, 0.015), pin.exp3(np.array([-0.2, 0.0, 0.0])))
+    scene = ObjectScene([box], ground, G)
+    scene.reset([start])
+    for _ in range(200):
+        scene.step(1e-3)
+    saved, slip = scene.state(0), np.array(scene.slip_state)
+    assert np.abs(slip).max() > 0  # holding the box on the slope
+    for _ in range(100):
+        scene.step(1e-3)
+    resumed = ObjectScene([box], ground, G)
+    resumed.reset([saved])
+    resumed.set_slip_state(slip)
+    for _ in range(100):
+        resumed.step(1e-3)
+    assert np.allclose(resumed.positions, scene.positions, atol=1e-12)
+    with pytest.raises(ShapeError, match=r"slip has shape \(3,\), expected \(8, 3\)"):
+        resumed.set_slip_state(np.zeros(3))
+    with pytest.raises(SpecError, match=r"slip = .* must be finite"):
+        resumed.set_slip_state(np.full((8, 3), math.nan))

@@ -63,6 +63,9 @@ class ObjectScene:
             If given, its stiffness, damping and friction must equal the
             ground's (it adds the tangential parameters or Hunt-Crossley).
         start_tolerance: How far an object may start below the ground [m].
+            Default (None): per object, the larger of 1 mm and the depth at
+            which one contact point carries twice its weight (so a resting
+            state, e.g. a saved one, can be restored).
 
     Raises:
         SpecError: No objects, a bad gravity, a law that disagrees with the ground.
@@ -75,14 +78,18 @@ class ObjectScene:
         gravity: Sequence[float] | np.ndarray,
         law: CoulombContact | None = None,
         *,
-        start_tolerance: float = 1e-3,
+        start_tolerance: float | None = None,
     ) -> None:
         self.objects = tuple(objects)
         if not self.objects or not all(isinstance(o, RigidObject) for o in self.objects):
             raise SpecError("objects", objects, "must be a non-empty list of RigidObject")
         self.ground = ground
         self.gravity = np.array(v.vector(gravity, "gravity", 3, "m/s^2"))
-        self.start_tolerance = v.non_negative(start_tolerance, "start_tolerance", "m")
+        self.start_tolerance = (
+            None
+            if start_tolerance is None
+            else v.non_negative(start_tolerance, "start_tolerance", "m")
+        )
         self._law_field = "law"
         if ground is not None and law is None:
             law = ground.contact_law()
@@ -138,7 +145,18 @@ class ObjectScene:
             self._lever_views = [self._lever[s, :3] for s in self._slices]
             self._augmented_views = [self._lever[s] for s in self._slices]
             self._velocity_views = [self._point_velocity[s] for s in self._slices]
+        self._tolerances = [self._start_tolerance(o) for o in self.objects]
         self.reset([BodyState() for _ in self.objects], _check_ground=False)
+
+    def _start_tolerance(self, obj: RigidObject) -> float:
+        """How far ``obj`` may start below the ground [m]."""
+        if self.start_tolerance is not None:
+            return self.start_tolerance
+        if self.law is None:
+            return 1e-3
+        load = 2.0 * obj.mass * float(np.linalg.norm(self.gravity))
+        exponent = 1.0 if self.law.law == "linear" else self.law.exponent
+        return max(1e-3, (load / self.law.stiffness) ** (1.0 / exponent))
 
     # ------------------------------------------------------------ state
     def _views(self, array: np.ndarray) -> np.ndarray:
@@ -176,6 +194,23 @@ class ObjectScene:
         """Slip-spring elongations of the ground points, (P, 3) [m] (read-only view)."""
         return self._views(self._slip)
 
+    def set_slip_state(self, slip: np.ndarray) -> None:
+        """Restore the ground points' slip springs (after :meth:`reset`, to resume a run).
+
+        Args:
+            slip: Elongations, (P, 3) [m], as read from :attr:`slip_state`.
+
+        Raises:
+            ShapeError: Wrong shape.
+            SpecError: Non-finite values.
+        """
+        slip = np.asarray(slip, dtype=float)
+        if slip.shape != self._slip.shape:
+            raise ShapeError("slip", slip.shape, self._slip.shape)
+        if not np.all(np.isfinite(slip)):
+            raise SpecError("slip", slip.tolist(), "must be finite [m]")
+        self._slip[:] = slip
+
     def reset(self, states: Sequence[BodyState], *, _check_ground: bool = True) -> None:
         """Set every object's state, clear the slip springs and the clock.
 
@@ -195,12 +230,12 @@ class ObjectScene:
                     np.array(state.position), rotation, self.ground.point, self.ground.normal
                 )
                 deepest = float(depth.max())
-                if deepest > self.start_tolerance:
+                if deepest > self._tolerances[i]:
                     raise SpecError(
                         f"states[{i}].position",
                         state.position,
                         f"the {obj.kind} starts {deepest:.4g} m below the ground; it may start "
-                        f"at most start_tolerance = {self.start_tolerance:g} m below",
+                        f"at most {self._tolerances[i]:.4g} m below (start_tolerance)",
                     )
             self._p[i] = state.position
             self._r[i] = rotation
