@@ -167,6 +167,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             )
         ),
         "max_contact_force_N": float(np.linalg.norm(result.contact_force, axis=2).max()),
+        **sc.summary(result),
     }
     with OutputGroup(
         "--out", create_dirs=True
@@ -174,9 +175,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         result.save_npz(group.path(names[0]))
         result.save_csv(group.path(names[1]))
         group.write_text(names[2], json.dumps(summary, indent=2) + "\n")
+    held = ""
+    if "object" in summary:
+        o = summary["object"]
+        verdict = "DROPPED" if o["dropped"] else "held"
+        held = f", object {verdict} (max error {o['max_position_error_mm']:.3g} mm)"
     print(
         f"{sc.name}: {result.n_samples} samples, max |e| = "
-        f"{summary['max_abs_joint_error_rad']:.3g} rad; wrote {npz} (+ .csv, summary.json)"
+        f"{summary['max_abs_joint_error_rad']:.3g} rad{held}; wrote {npz} (+ .csv, summary.json)"
     )
     return 0
 

@@ -163,6 +163,14 @@ class Controller(ABC):
             f"{type(self).__name__} has no batched form: use the single-run Simulator"
         )
 
+    def tracked(self, plan: ControlPlan) -> ControlPlan:
+        """The reference this controller actually tracks over a bound ``plan`` (logged as q_ref).
+
+        The default is ``plan`` itself; a controller that adapts the hand's
+        reference (a grasp moving with its object) returns its own.
+        """
+        return plan
+
     def describe(self) -> dict[str, object]:
         """JSON-serialisable description of the controller (stored with results)."""
         return {"controller": type(self).__name__}

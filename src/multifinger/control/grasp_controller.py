@@ -20,8 +20,10 @@ cancel the contact's own stiffness.
 
 The wrench is allocated only while at least ``min_contacts`` fingertips touch
 (before that the hand controller brings them to the object). With exactly
-two contacts the torque about the line through them cannot be produced by
-point contacts: that component is dropped (and counted) before allocation.
+two contacts the moment about the line through them cannot be produced by
+point contacts (:math:`G f` only yields torques with
+:math:`a\cdot T = a\cdot((c_1 - p)\times F)`, :math:`a` the line's direction):
+that component is dropped (and counted) before allocation.
 A failed allocation keeps the last forces and is counted
 (:attr:`GraspController.stats`).
 """
@@ -153,7 +155,8 @@ class GraspController(Controller):
             )
         g, m = self.gains, self.mass
         p_d, v_d, a_d = self.target.sample(plan.t)
-        inner = self.hand.bind(self.follow(plan, p_d, v_d, a_d), io)
+        self._tracked = (plan, self.follow(plan, p_d, v_d, a_d))
+        inner = self.hand.bind(self._tracked[1], io)
         known_force, known_torque = disturbance_wrench(self.disturbances, plan.t, known_only=True)
         feed_force = m * (a_d + g.kp * p_d + g.kv * v_d) - m * self.gravity - known_force
         r_d = self.target.rotation
@@ -183,12 +186,13 @@ class GraspController(Controller):
             spin = inertia_w @ omega
             wrench[3:] = inertia_w @ (kr * log3(r_d @ rot.T) - kw * omega) + cross(omega, spin)
             wrench[3:] -= known_torque[i]
-            if n_active == 2:  # no torque about the line through two point contacts
+            if n_active == 2:  # two point contacts: no moment about the line through them
                 a, b = points[active]
                 axis = (b - a) / max(float(np.linalg.norm(b - a)), 1e-12)
-                along = float(wrench[3:] @ axis)
-                if abs(along) > 0.0:
-                    wrench[3:] -= along * axis
+                # G f can only give torques with axis . T = axis . ((a - p) x F).
+                along = float(axis @ (wrench[3:] - cross(a - pos, wrench[:3])))
+                wrench[3:] -= along * axis
+                if abs(along) > 1e-9:  # [N m]
                     stats.dropped_torque += 1
             t0 = clock()
             try:
@@ -204,6 +208,13 @@ class GraspController(Controller):
             return tau
 
         return kernel
+
+    def tracked(self, plan: ControlPlan) -> ControlPlan:
+        """The hand reference actually tracked for ``plan``: moved with the object's target."""
+        bound = getattr(self, "_tracked", None)
+        if bound is not None and bound[0] is plan:
+            return bound[1]
+        return plan
 
     def follow(
         self, plan: ControlPlan, p_d: np.ndarray, v_d: np.ndarray, a_d: np.ndarray

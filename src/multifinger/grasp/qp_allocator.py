@@ -115,6 +115,18 @@ class QPAllocator(ForceAllocator):
         """Name of the QP backend."""
         return self._backend.name
 
+    def __getstate__(self) -> dict[str, object]:
+        """Pickle the problem, not the solver handle (it is set up again on load)."""
+        state = dict(self.__dict__)
+        state["_backend"] = self._backend.name
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+        self._backend = make_backend(
+            str(state["_backend"]), self._friction, self._facets, self._min, self._max
+        )
+
     def solve(
         self,
         points: ArrayLike,

@@ -194,6 +194,22 @@ class ObjectScene:
         """Slip-spring elongations of the ground points, (P, 3) [m] (read-only view)."""
         return self._views(self._slip)
 
+    def __reduce__(self) -> tuple[object, ...]:
+        """Pickle by rebuilding (the buffers are views of each other), then restoring the state."""
+        return (
+            _restored_scene,
+            (
+                self.objects,
+                self.ground,
+                tuple(self.gravity),
+                self.law,
+                self.start_tolerance,
+                self.states(),
+                np.array(self._slip),
+                self.time,
+            ),
+        )
+
     def set_slip_state(self, slip: np.ndarray) -> None:
         """Restore the ground points' slip springs (after :meth:`reset`, to resume a run).
 
@@ -399,3 +415,20 @@ class ObjectScene:
 
 
 __all__ = ["ObjectScene"]
+
+
+def _restored_scene(
+    objects: tuple[RigidObject, ...],
+    ground: Ground | None,
+    gravity: tuple[float, float, float],
+    law: CoulombContact | None,
+    start_tolerance: float | None,
+    states: list[BodyState],
+    slip: np.ndarray,
+    time: float,
+) -> ObjectScene:
+    scene = ObjectScene(objects, ground, gravity, law, start_tolerance=start_tolerance)
+    scene.reset(states, _check_ground=False)
+    scene.set_slip_state(slip)
+    scene.time = time
+    return scene

@@ -14,7 +14,7 @@ import numpy as np
 from multifinger.control.grasp_controller import ObjectGains
 from multifinger.control.object_trajectory import ObjectWaypoint
 from multifinger.exceptions import SpecError
-from multifinger.grasp import ALLOCATORS
+from multifinger.grasp import ALLOCATORS, installed_solvers
 from multifinger.objects import OBJECT_TYPES, BodyState, Ground, RigidObject
 from multifinger.spec import _validate as v
 from multifinger.tomlio import array_builder, dataclass_builder
@@ -181,6 +181,15 @@ class GraspSpec:
             raise SpecError(
                 "max_normal_force", self.max_normal_force, f"must be >= min_normal_force = {lo:g} N"
             )
+        if self.solver is not None:
+            installed = installed_solvers()
+            if self.solver not in installed:
+                raise SpecError(
+                    "solver",
+                    self.solver,
+                    f"must be an installed QP backend: {', '.join(installed)} (or leave it out "
+                    "for the default)",
+                )
         self.object_gains()
         if isinstance(self.min_contacts, bool) or not isinstance(self.min_contacts, int):
             raise SpecError("min_contacts", self.min_contacts, "must be an integer >= 1")

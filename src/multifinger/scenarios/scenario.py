@@ -8,7 +8,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -19,6 +19,7 @@ from multifinger.control.grasp_controller import GraspController
 from multifinger.control.object_trajectory import ObjectTrajectory
 from multifinger.exceptions import ModelError, SpecError
 from multifinger.grasp import make_allocator
+from multifinger.metrics.object_hold import object_summary
 from multifinger.model import HandModel, Orientation, allegro_hand
 from multifinger.model.orientation import STANDARD_GRAVITY
 from multifinger.objects import ObjectScene
@@ -292,9 +293,7 @@ class Scenario:
         with _field_prefix("grasp"):
             allocator = make_allocator(g.allocation, plant.n_fingers, **g.allocator_options())
             body = self.object.body()
-            target = ObjectTrajectory(
-                self.object.position, rotation_of(self.object.quaternion), g.waypoints
-            )
+            target = self.object_target()
             return GraspController(
                 hand,
                 allocator,
@@ -333,7 +332,48 @@ class Scenario:
         result.metadata.update(scenario=self.name, hand=self.hand, **sim.controller.describe())
         if sim.noise is not None:
             result.metadata["noise"] = dataclasses.asdict(sim.noise)
+        if self.object is not None:
+            result.metadata["object"] = self.object.description()
+            stats = getattr(sim.controller, "stats", None)
+            if stats is not None:
+                result.metadata["allocation"] = {
+                    "method": self.grasp.allocation if self.grasp is not None else None,
+                    "solver": sim.controller.allocator.solver,  # type: ignore[attr-defined]
+                    "solves": stats.solves,
+                    "failures": stats.failures,
+                    "dropped_torque_steps": stats.dropped_torque,
+                    "solve_us_p50": stats.percentile_us(50) if stats.solve_ns else None,
+                    "solve_us_p99": stats.percentile_us(99) if stats.solve_ns else None,
+                    "last_error": stats.last_error or None,
+                }
         return result
+
+    def object_target(self) -> ObjectTrajectory:
+        """The object's target motion: hold its start, then the grasp's waypoints.
+
+        Raises:
+            SpecError: If the scenario has no object.
+        """
+        if self.object is None:
+            raise SpecError("object", None, "the scenario has no [object]")
+        waypoints = self.grasp.waypoints if self.grasp is not None else ()
+        return ObjectTrajectory(
+            self.object.position, rotation_of(self.object.quaternion), waypoints
+        )
+
+    def summary(self, result: SimulationResult) -> dict[str, Any]:
+        """The grasp entries of a run's ``summary.json`` (empty without an object).
+
+        ``object`` and ``contacts`` (see :mod:`multifinger.metrics.object_hold`)
+        and ``allocation`` (solver, failures, solve-time percentiles).
+        """
+        if self.object is None or result.objects is None:
+            return {}
+        friction = float(getattr(self.contact, "friction", 0.0))
+        out = object_summary(result, self.object_target(), friction)
+        if "allocation" in result.metadata:
+            out["allocation"] = result.metadata["allocation"]
+        return out
 
     @staticmethod
     def _noisy_tips(result: SimulationResult) -> np.ndarray:

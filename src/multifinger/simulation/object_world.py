@@ -159,6 +159,22 @@ class ObjectWorld:
         self.object_torque = np.zeros((1, 3))
         self.reset()
 
+    def __reduce__(self) -> tuple[object, ...]:
+        """Pickle by rebuilding (the buffers are views of one row), then restoring the state."""
+        return (
+            _restored_world,
+            (
+                self.scene,
+                self.law,
+                self.tip_radius,
+                self.initial,
+                self.disturbances,
+                self.state_row(),
+                self.memory(),
+                float(self.clock[0]),
+            ),
+        )
+
     # ------------------------------------------------------------------ state
     def reset(
         self,
@@ -214,8 +230,11 @@ class ObjectWorld:
             dt: Control period [s].
             substeps: Plant substeps per period.
             tip_mass: Smallest effective fingertip mass [kg].
+
+        The lightest body is the lighter of the fingertip and the object's
+        smallest apparent mass at its surface (:attr:`RigidObject.min_apparent_mass`).
         """
-        mass = min(tip_mass, self.object.mass)
+        mass = min(tip_mass, self.object.min_apparent_mass)
         k = max(self.law.stiffness, float(self.law.tangential_stiffness))  # type: ignore[arg-type]
         field = "contact.stiffness" if k == self.law.stiffness else "contact.tangential_stiffness"
         if self.law.law == "linear":
@@ -283,6 +302,21 @@ class ObjectWorld:
             refresh()
 
         return kernel
+
+
+def _restored_world(
+    scene: ObjectScene,
+    law: CoulombContact,
+    radius: np.ndarray,
+    initial: BodyState,
+    disturbances: tuple[Disturbance, ...],
+    objects: np.ndarray,
+    memory: np.ndarray,
+    time: float,
+) -> ObjectWorld:
+    world = ObjectWorld(scene, law, radius, initial, disturbances)
+    world.reset(objects, memory, time)
+    return world
 
 
 __all__ = ["CONTACT_WIDTH", "OBJECT_WIDTH", "GraspIO", "ObjectWorld", "lightest_tip_mass"]

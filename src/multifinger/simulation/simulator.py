@@ -118,6 +118,9 @@ class Simulator:
             raise SpecError(
                 "world", f"<{world.n_fingers} fingertips>", f"must have {plant.n_fingers}"
             )
+        if world is not None:  # at the reference's start, where the grasp begins
+            q_start = reference.sample(np.zeros(1))[0][0]
+            world.check_stiffness(self.dt, substeps, lightest_tip_mass(plant, q_start))
         if contact is not None and contact.n_fingers != plant.n_fingers:
             raise SpecError(
                 "contact",
@@ -342,7 +345,6 @@ class _ClosedLoop:
         if contact is not None:
             self.contact_forces = contact.forces_kernel(tip[0], tip[1], tip[2])
         if world is not None:
-            world.check_stiffness(sim.dt, sim.substeps, lightest_tip_mass(plant, q))
             if isinstance(q0, SimState):
                 world.reset(q0.objects, q0.contact_memory, q0.step * sim.dt)
             else:
@@ -518,7 +520,7 @@ class _ClosedLoop:
         n, nf, dt = self.n, self.nf, sim.dt
         k0 = self.k
         rows, tau_log, meas_log, world_log = self.advance(m, progress, exact_plan=True)
-        plan = self.plan  # the block planned for exactly these m steps
+        plan = sim.controller.tracked(self.plan)  # planned for exactly these m steps
         q_log, v_log = rows[:m, :n], rows[:m, n : 2 * n]
         tip_log = rows[:m, 2 * n :].reshape(m, 3, nf, 3)
         f_log = tip_log[:, 2]

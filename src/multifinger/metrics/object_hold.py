@@ -1,0 +1,95 @@
+r"""Metrics of a held object: pose error, drop, slip, friction margin, allocation.
+
+Definitions (also in ``docs/grasping.md``), over the K samples of a run with
+a free object, :math:`p_d(t), R_d` the object's target:
+
+* ``object.max_position_error_mm``: :math:`\max_k \lVert p_k - p_d(t_k)\rVert`.
+* ``object.max_orientation_error_deg``: :math:`\max_k \angle(R_d R_k^T)`.
+* ``object.dropped``: the object was at some sample farther than
+  ``drop_distance`` (default 3 cm) from its target, or no fingertip touches
+  it at the end.
+* ``contacts.max_slip_mm``: for each fingertip, the length of its path over
+  the object's surface while touching, :math:`\sum_k \lVert v_{t,k}\rVert\,dt`
+  (relative tangential velocity); the largest over the fingertips.
+* ``contacts.min_friction_margin``: the smallest normalised margin of a
+  touching fingertip's force to the plant's true cone,
+  :math:`(\mu f_n - \lVert f_t\rVert)/(\sqrt{1+\mu^2}\lVert f\rVert)
+  = \sin(\arctan\mu - \theta)` (0 on the cone, < 0 outside; 1 is not
+  reached); None when no fingertip ever touched.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from multifinger.control.object_trajectory import ObjectTrajectory
+from multifinger.grasp import friction_margin
+from multifinger.objects.body_state import quaternion_to_rotation
+from multifinger.simulation.result import SimulationResult
+
+#: Distance from the target beyond which the object counts as dropped [m].
+DROP_DISTANCE = 0.03
+
+
+def object_summary(
+    result: SimulationResult,
+    target: ObjectTrajectory,
+    friction: float,
+    *,
+    drop_distance: float = DROP_DISTANCE,
+) -> dict[str, Any]:
+    """The ``object`` and ``contacts`` entries of a run's summary.
+
+    Args:
+        result: A run with a free object (``result.objects``).
+        target: The object's target motion.
+        friction: The plant's true fingertip friction coefficient μ.
+        drop_distance: See the module docstring [m].
+
+    Returns:
+        ``{"object": {...}, "contacts": {...}}`` with the keys defined above.
+
+    Raises:
+        ValueError: If the run has no free object.
+    """
+    o = result.objects
+    if o is None:
+        raise ValueError("the run has no free object")
+    p_d, _, _ = target.sample(result.t)
+    distance = np.linalg.norm(o.position - p_d, axis=1)
+    rotations = np.array([quaternion_to_rotation(q) for q in o.quaternion])
+    relative = target.rotation @ np.transpose(rotations, (0, 2, 1))
+    cos = np.clip((np.trace(relative, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    touching = o.contact_depth > 0.0
+    dt = float(result.t[1] - result.t[0]) if result.n_samples > 1 else 0.0
+    slip = (np.linalg.norm(o.slip_velocity, axis=2) * touching * dt).sum(axis=0)
+    margins = [
+        friction_margin(
+            -o.contact_normals[k][on], result.contact_force[k][on], friction, normalized=True
+        )
+        for k, on in enumerate(touching)
+        if on.any()
+    ]
+    margin = float(np.min(np.concatenate(margins))) if margins else None
+    dropped = bool(distance.max() > drop_distance or not touching[-1].any())
+    return {
+        "object": {
+            "dropped": dropped,
+            "max_position_error_mm": float(distance.max() * 1e3),
+            "final_position_error_mm": float(distance[-1] * 1e3),
+            "max_orientation_error_deg": float(np.degrees(np.arccos(cos)).max()),
+            "final_position_m": o.position[-1].tolist(),
+        },
+        "contacts": {
+            "max_slip_mm": float(slip.max() * 1e3),
+            "min_friction_margin": margin,
+            "sliding_fraction": float(o.contact_sliding[touching].mean())
+            if touching.any()
+            else 0.0,
+        },
+    }
+
+
+__all__ = ["DROP_DISTANCE", "object_summary"]

@@ -1,0 +1,208 @@
+"""Free objects in the closed loop: coupling physics, hold/drop verdicts, scenario inputs."""
+
+from __future__ import annotations
+
+import dataclasses
+import pickle
+
+import numpy as np
+import pytest
+
+from multifinger.exceptions import ContactStiffnessError, SpecError
+from multifinger.objects.body_state import quaternion_to_rotation
+from multifinger.scenarios import loads_scenario, scenario
+
+
+def _short(name: str, duration: float = 1.5, **changes):
+    return dataclasses.replace(scenario(name), duration=duration, **changes)
+
+
+def _soft(name: str = "tripod-hold", **changes):
+    """One plant step per control period: a contact soft enough for it."""
+    sc = _short(name, duration=0.4, substeps=1)
+    contact = dataclasses.replace(sc.contact, stiffness=150.0, damping=0.2)
+    return dataclasses.replace(sc, contact=contact, **changes)
+
+
+def test_object_momentum_changes_by_the_fingertip_forces_and_gravity() -> None:
+    """Newton's third law through the logs: m dv = (sum F + m g) dt, step by step."""
+    sc = _soft()
+    result = sc.run()
+    o, dt, m = result.objects, sc.dt, sc.object.mass
+    g = sc.build()[0].plant.gravity_vector
+    total = result.contact_force.sum(axis=1) + m * g  # the fingertips' forces on the object
+    dv = np.diff(o.velocity, axis=0)
+    assert np.abs(total[:-1]).max() > 0.1  # the fingers really push
+    assert np.allclose(m * dv, total[:-1] * dt, rtol=0, atol=1e-12)
+
+
+def test_object_angular_momentum_changes_by_the_contact_torques() -> None:
+    """L = R I R^T w changes by sum (c - p) x F dt (the integrator's world momentum)."""
+    sc = _soft()
+    result = sc.run()
+    o = result.objects
+    inertia = sc.object.body().inertia_body
+    rot = np.array([quaternion_to_rotation(q) for q in o.quaternion])
+    momentum = np.einsum("kij,jl,kml,km->ki", rot, inertia, rot, o.angular_velocity)
+    lever = o.contact_points - o.position[:, None]
+    torque = np.cross(lever, result.contact_force).sum(axis=1)
+    assert np.abs(torque).max() > 0.0
+    assert np.allclose(np.diff(momentum, axis=0), torque[:-1] * sc.dt, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["tripod-hold", "pinch-hold", "five-finger-hold"])
+def test_builtin_grasps_hold_against_gravity_and_a_push(name: str) -> None:
+    sc = _short(name)
+    result = sc.run()
+    summary = sc.summary(result)
+    assert not summary["object"]["dropped"]
+    assert summary["object"]["max_position_error_mm"] < 1.0
+    assert summary["allocation"]["failures"] == 0
+    assert result.objects.contact_depth[-1].min() > 0.0  # every fingertip still touches
+
+
+def test_the_object_falls_when_the_fingers_let_go() -> None:
+    """Gravity does real work: the fingers open at t = 0.2 s and the sphere drops."""
+    sc = _short("tripod-hold", grasp=None, disturbance=())
+    opened = tuple(0.8 * x for x in sc.q0)
+    sc = dataclasses.replace(
+        sc, reference=dataclasses.replace(sc.reference, final=opened, time=0.2)
+    )
+    result = sc.run()
+    summary = sc.summary(result)
+    assert summary["object"]["dropped"]
+    # it falls freely once released: y(t) - y(t1) = -g (t - t1)^2 / 2 + v1 (t - t1)
+    o, t = result.objects, result.t
+    free = np.flatnonzero((o.contact_depth <= 0).all(axis=1) & (t > 0.3))
+    k1, k2 = free[0], free[-1]
+    dt = t[k2] - t[k1]
+    expected = o.velocity[k1, 1] * dt - 0.5 * 9.81 * dt**2
+    assert o.position[k2, 1] - o.position[k1, 1] == pytest.approx(expected, rel=1e-2)
+
+
+def test_too_little_friction_for_the_squeeze_drops_the_object() -> None:
+    """The controller believes mu = 0.6; the plant's is 0.05: the sphere slides out."""
+    sc = _short("tripod-hold")
+    sc = dataclasses.replace(sc, contact=dataclasses.replace(sc.contact, friction=0.05))
+    result = sc.run()
+    summary = sc.summary(result)
+    assert summary["object"]["dropped"]
+    assert summary["contacts"]["min_friction_margin"] < 1e-9  # forces on the cone: sliding
+    assert result.objects.contact_sliding.any()
+
+
+def test_lift_follows_the_waypoint() -> None:
+    sc = scenario("tripod-hold")
+    result = sc.run()
+    o = result.objects
+    rise = o.position[-1, 1] - o.position[0, 1]
+    assert rise == pytest.approx(0.02, abs=5e-4)
+    # the logged joint reference is the one the grasp tracked: small joint errors
+    assert np.abs(result.joint_error).max() < 0.05
+
+
+def test_pinv_baseline_also_holds_and_reports_its_cone_margin() -> None:
+    sc = _short("tripod-hold")
+    sc = dataclasses.replace(sc, grasp=dataclasses.replace(sc.grasp, allocation="pinv"))
+    result = sc.run()
+    summary = sc.summary(result)
+    assert summary["allocation"]["method"] == "pinv"
+    assert not summary["object"]["dropped"]
+
+
+def test_failed_allocations_are_counted_and_the_last_forces_kept() -> None:
+    """Believing mu = 0.01 with at most 2 N per finger, no forces carry the weight."""
+    sc = _short("tripod-hold", duration=0.2)
+    grasp = dataclasses.replace(sc.grasp, friction=0.01, max_normal_force=2.0)
+    sc = dataclasses.replace(sc, grasp=grasp)
+    summary = sc.summary(sc.run())
+    alloc = summary["allocation"]
+    assert alloc["failures"] == alloc["solves"] > 0
+    assert "friction" in alloc["last_error"]
+
+
+def test_chunked_and_pickled_runs_with_an_object_equal_the_whole_run() -> None:
+    sc = _short("tripod-hold", duration=0.3)
+    sim, q0 = sc.build()
+    whole = sim.run(0.3, q0)
+    sim.reset(q0)
+    first = sim.record(100)
+    clone = pickle.loads(pickle.dumps(sim))
+    second, cloned = sim.record(len(whole.t) - 100), clone.record(len(whole.t) - 100)
+    joined = np.concatenate([first.objects.position, second.objects.position])
+    assert np.array_equal(joined, whole.objects.position)
+    # the state saved as a quaternion restores the rotation to rounding
+    assert np.allclose(cloned.objects.position, second.objects.position, rtol=0, atol=1e-12)
+    assert sim.state.objects.shape == (1, 13) and sim.state.contact_memory.shape == (3, 3)
+
+
+def test_too_stiff_a_contact_names_the_substeps_it_needs() -> None:
+    sc = _short("tripod-hold", substeps=1)
+    with pytest.raises(
+        ContactStiffnessError, match=r"contact.stiffness = 2000 N/m .* substeps >= 3"
+    ):
+        sc.build()
+
+
+BASE = """
+name = "bad"
+hand = "three"
+duration = 0.1
+substeps = 4
+q0 = [0.981470, 1.050565, 1.031018, 0.981470, 1.050565, 1.031018, 0.981470, 1.050565, 1.031018]
+[reference]
+type = "step"
+final = 0.0
+[object]
+shape = "sphere"
+radius = 0.025
+mass = 0.05
+position = [0.0, 0.17, -0.035]
+[contact]
+model = "coulomb"
+[grasp]
+"""
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "match"),
+    [
+        ("mass = 0.05", "mass = -1.0", r"object.mass = -1.0"),
+        ("mass = 0.05", "mass = 0.0", r"object.mass = 0.0"),
+        ('shape = "sphere"', 'shape = "torus"', r"object.shape = 'torus'.*box, cylinder, sphere"),
+        ("radius = 0.025", "size = [0.05, 0.05, 0.05]", r"object.(radius|size)"),
+        ("position = [0.0, 0.17, -0.035]", "position = [0.0, 0.05, -0.025]", r"inside the palm"),
+        ("position = [0.0, 0.17, -0.035]", "position = [0.0, 0.17, -0.02]", r"inside the sphere"),
+        ('model = "coulomb"', 'model = "coulomb"\nfriction = -0.1', r"contact.friction = -0.1"),
+        ("[grasp]", "[grasp]\nfacets = 2", r"grasp.facets = 2"),
+        ("[grasp]", '[grasp]\nsolver = "nope"', r"grasp.solver"),
+        ("[grasp]", '[grasp]\nallocation = "magic"', r"grasp.allocation = 'magic'"),
+        ("[grasp]", "[grasp]\nmin_normal_force = 2.0\nmax_normal_force = 1.0", r"max_normal_force"),
+        (
+            'model = "coulomb"',
+            'model = "spring_damper"\ncenter = [0, 0.17, -0.035]\nradius = 0.025',
+            r"contact.model = 'spring_damper'.*coulomb",
+        ),
+        ("[grasp]", "[ground]\npoint = [0, 0.1, 0]\nnormal = [0, 0, 0]\n[grasp]", r"ground.normal"),
+        (
+            "[grasp]",
+            "[ground]\npoint = [0, 0.2, 0]\nnormal = [0, 1, 0]\n[grasp]",
+            r"below the ground",
+        ),
+        (
+            "mass = 0.05",
+            "mass = 0.05\ninertia = [[1e-5, 0, 0], [0, 1e-5, 0], [0, 0, 3e-5]]",
+            r"object.inertia",
+        ),
+    ],
+)
+def test_bad_grasp_scenarios_name_the_field(old: str, new: str, match: str) -> None:
+    assert old in BASE
+    with pytest.raises(SpecError, match=match):
+        loads_scenario(BASE.replace(old, new, 1))
+
+
+def test_a_grasp_needs_an_object() -> None:
+    text = BASE.split("[object]")[0] + "[grasp]\n"
+    with pytest.raises(SpecError, match=r"grasp .* needs an \[object\]"):
+        loads_scenario(text)
