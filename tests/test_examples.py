@@ -16,6 +16,7 @@ ARGS: dict[str, list[str]] = {
     "three_finger_grasp.py": ["--out", "{tmp}", "--duration", "0.5"],
     "tune_paper_gains.py": ["--out", "{tmp}"],
     "allegro_hand.py": ["--out", "{tmp}", "--duration", "1.0"],
+    "hold_object.py": ["--out", "{tmp}", "--duration", "1.5"],
 }
 
 

@@ -206,3 +206,61 @@ def test_a_grasp_needs_an_object() -> None:
     text = BASE.split("[object]")[0] + "[grasp]\n"
     with pytest.raises(SpecError, match=r"grasp .* needs an \[object\]"):
         loads_scenario(text)
+
+
+def test_simulate_writes_the_object_series_summary_and_figures(tmp_path) -> None:
+    from multifinger.cli import main
+
+    assert main(["simulate", "tripod-hold", "--duration", "0.3", "--out", str(tmp_path)]) == 0
+    import json
+
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for section, key in [
+        ("object", "dropped"),
+        ("object", "max_position_error_mm"),
+        ("object", "max_orientation_error_deg"),
+        ("contacts", "max_slip_mm"),
+        ("contacts", "min_friction_margin"),
+        ("allocation", "solver"),
+        ("allocation", "failures"),
+        ("allocation", "solve_us_p50"),
+        ("allocation", "solve_us_p99"),
+    ]:
+        assert key in summary[section], (section, key)
+    assert summary["allocation"]["solver"] == "daqp" and summary["object"]["dropped"] is False
+    with np.load(tmp_path / "tripod-hold.npz") as data:
+        k = len(data["t"])
+        assert data["object_position"].shape == (k, 3)
+        assert data["object_quaternion"].shape == (k, 4)
+        assert data["object_velocity"].shape == (k, 3)
+        assert data["object_angular_velocity"].shape == (k, 3)
+        assert data["contact_force"].shape == (k, 3, 3)
+        assert np.allclose(np.linalg.norm(data["object_quaternion"], axis=1), 1.0)
+    for png in ("object_error.png", "contact_forces.png"):
+        assert (tmp_path / png).stat().st_size > 10_000
+
+
+def test_result_with_an_object_round_trips_through_npz(tmp_path) -> None:
+    from multifinger.simulation import SimulationResult
+
+    result = _short("pinch-hold", duration=0.1).run()
+    back = SimulationResult.load_npz(result.save_npz(tmp_path / "r.npz"))
+    assert back.objects == result.objects and back == result
+
+
+def test_cli_refuses_an_object_inside_the_palm_in_one_line(tmp_path) -> None:
+    import subprocess
+    import sys
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text(BASE.replace("position = [0.0, 0.17, -0.035]", "position = [0.0, 0.05, -0.035]"))
+    done = subprocess.run(
+        [sys.executable, "-m", "multifinger", "simulate", str(bad), "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "object.position" in lines[0] and "inside the palm" in lines[0]
+    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())

@@ -145,7 +145,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.duration is not None:
         sc = dataclasses.replace(sc, duration=args.duration)
     names = [out / f"{sc.name}.{ext}" for ext in ("npz", "csv")] + [out / "summary.json"]
-    for name in names:
+    figures = [out / "object_error.png", out / "contact_forces.png"] if sc.object else []
+    for name in names + figures:
         check_output_file(name, "--out", create_dirs=True)
     result = sc.run()
     npz = names[0]
@@ -175,6 +176,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         result.save_npz(group.path(names[0]))
         result.save_csv(group.path(names[1]))
         group.write_text(names[2], json.dumps(summary, indent=2) + "\n")
+        if figures:
+            from multifinger.reports import contact_force_figure, object_error_figure
+
+            object_error_figure(result, sc.object_target(), group.path(figures[0]))
+            friction = float(getattr(sc.contact, "friction", 0.0))
+            contact_force_figure(result, friction, group.path(figures[1]))
     held = ""
     if "object" in summary:
         o = summary["object"]

@@ -69,6 +69,10 @@ class Registry(Generic[T]):
             field or self.key, shown, f"must be a {self.kind}: one of {', '.join(self.names())}"
         )
 
+    def __getitem__(self, name: str) -> T:
+        """``registry[name]``: :meth:`get` with the registry's key as the field."""
+        return self.get(name)
+
     def names(self) -> list[str]:
         """Registered names, sorted."""
         return sorted(self._entries)

@@ -19,9 +19,10 @@ from multifinger.exceptions import ArgumentError
 from multifinger.grasp import _validation as check
 from multifinger.grasp.force_check import DEFAULT_TOLERANCE, ForceCheck, check_forces
 from multifinger.grasp.grasp_matrix import grasp_matrix_in_frames
+from multifinger.registry import Registry
 
 #: Allocator classes by name (filled as the subclasses are defined).
-ALLOCATORS: dict[str, type[ForceAllocator]] = {}
+ALLOCATORS: Registry[type[ForceAllocator]] = Registry("force allocator", key="allocation")
 
 
 class ForceAllocator(ABC):
@@ -47,7 +48,7 @@ class ForceAllocator(ABC):
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         if cls.__dict__.get("name"):
-            ALLOCATORS[cls.name] = cls
+            ALLOCATORS.register(cls.name)(cls)
 
     def __init__(
         self,

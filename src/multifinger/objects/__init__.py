@@ -14,12 +14,15 @@ from multifinger.objects.free_body import FreeBody, integrate_free_bodies
 from multifinger.objects.ground import Ground
 from multifinger.objects.ground_contacts import GroundContacts
 from multifinger.objects.object_scene import ObjectScene
-from multifinger.objects.rigid_object import LENGTH_RANGE, MASS_RANGE, ObjectKind, RigidObject
+from multifinger.objects.rigid_object import (
+    LENGTH_RANGE,
+    MASS_RANGE,
+    OBJECT_TYPES,
+    ObjectKind,
+    RigidObject,
+)
 from multifinger.objects.sphere import Sphere
 from multifinger.objects.wrench import point_wrench
-
-#: Object classes by shape name.
-OBJECT_TYPES: dict[str, type[RigidObject]] = {"box": Box, "cylinder": Cylinder, "sphere": Sphere}
 
 
 def make_object(shape: str, **fields: Any) -> RigidObject:

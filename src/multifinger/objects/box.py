@@ -9,10 +9,11 @@ from typing import ClassVar
 import numpy as np
 
 from multifinger.exceptions import SpecError
-from multifinger.objects.rigid_object import LENGTH_RANGE, ObjectKind, RigidObject
+from multifinger.objects.rigid_object import LENGTH_RANGE, OBJECT_TYPES, ObjectKind, RigidObject
 from multifinger.spec import _validate as v
 
 
+@OBJECT_TYPES.register("box")
 @dataclass(frozen=True)
 class Box(RigidObject):
     r"""A box with full edge lengths :math:`(a, b, c)` along body x, y, z, centred on its COM.

@@ -8,12 +8,13 @@ from typing import ClassVar
 
 import numpy as np
 
-from multifinger.objects.rigid_object import ObjectKind, RigidObject, _length
+from multifinger.objects.rigid_object import OBJECT_TYPES, ObjectKind, RigidObject, _length
 
 #: Samples on each rim circle used against a plane (2 rims: 2 × this many points).
 CYLINDER_RIM_SAMPLES = 16
 
 
+@OBJECT_TYPES.register("cylinder")
 @dataclass(frozen=True)
 class Cylinder(RigidObject):
     r"""A cylinder of radius :math:`r` and length :math:`\ell` along body z, centred on its COM.

@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from multifinger.exceptions import SpecError
+from multifinger.registry import Registry
 from multifinger.spec import _validate as v
 
 ObjectKind = Literal["box", "cylinder", "sphere"]
@@ -64,6 +65,11 @@ def _inertia_matrix(value: Any) -> np.ndarray:
             f"({moments[0]:.4g} + {moments[1]:.4g} < {moments[2]:.4g})",
         )
     return 0.5 * (inertia + inertia.T)
+
+
+#: Object classes by shape name (the ``shape`` key of a scenario's ``[object]``);
+#: each shape registers itself in its own file.
+OBJECT_TYPES: Registry[type] = Registry("object shape", key="shape")
 
 
 @dataclass(frozen=True)
@@ -269,4 +275,4 @@ class RigidObject(ABC):
         return len(self._ground_points)  # type: ignore[attr-defined]
 
 
-__all__ = ["LENGTH_RANGE", "MASS_RANGE", "ObjectKind", "RigidObject"]
+__all__ = ["LENGTH_RANGE", "MASS_RANGE", "OBJECT_TYPES", "ObjectKind", "RigidObject"]

@@ -8,9 +8,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from multifinger.objects.rigid_object import ObjectKind, RigidObject, _length
+from multifinger.objects.rigid_object import OBJECT_TYPES, ObjectKind, RigidObject, _length
 
 
+@OBJECT_TYPES.register("sphere")
 @dataclass(frozen=True)
 class Sphere(RigidObject):
     r"""A sphere of radius :math:`r` centred on its COM.

@@ -137,7 +137,10 @@ class SimulationResult:
         Columns: ``t``, ``q_<joint>``, ``v_<joint>``, ``tau_<joint>``,
         ``q_ref_<joint>``, ``v_ref_<joint>``, then for each fingertip and axis
         ``<tip>_x``, ``<tip>_vx``, ``<tip>_ref_x``, ``<tip>_vref_x``, ``<tip>_f_x``,
-        ``<tip>_fmeas_x`` (SI units). Written atomically, as :meth:`save_npz`.
+        ``<tip>_fmeas_x`` (SI units); with a free object also ``object_x``,
+        ``object_qx`` .. ``object_qw``, ``object_vx``, ``object_wx`` and per
+        fingertip ``<tip>_depth``, ``<tip>_sliding``. Written atomically, as
+        :meth:`save_npz`.
         """
         p = Path(path)
         header, columns = ["t"], [self.t[:, None]]
@@ -160,6 +163,20 @@ class SimulationResult:
         ):
             header += [f"{tip}_{suffix}{ax}" for tip in self.tip_frames for ax in "xyz"]
             columns.append(arr.reshape(len(self.t), -1))
+        o = self.objects
+        if o is not None:
+            for prefix, arr, axes in (
+                ("object_", o.position, "xyz"),
+                ("object_q", o.quaternion, "xyzw"),
+                ("object_v", o.velocity, "xyz"),
+                ("object_w", o.angular_velocity, "xyz"),
+            ):
+                header += [f"{prefix}{ax}" for ax in axes]
+                columns.append(arr)
+            header += [f"{tip}_depth" for tip in self.tip_frames]
+            columns.append(o.contact_depth)
+            header += [f"{tip}_sliding" for tip in self.tip_frames]
+            columns.append(o.contact_sliding.astype(float))
         table = np.hstack(columns)
         with atomic_path(p) as tmp, tmp.open("w", newline="", encoding="utf-8") as f:
             writer = csv.writer(f)
