@@ -137,11 +137,31 @@ def test_chunked_and_pickled_runs_with_an_object_equal_the_whole_run() -> None:
 
 
 def test_too_stiff_a_contact_names_the_substeps_it_needs() -> None:
-    sc = _short("tripod-hold", substeps=1)
+    """The object is integrated explicitly: its apparent mass (m / 3.5 for a solid sphere
+    touched at its surface) bounds the stiffness: 0.05 / 3.5 kg (0.3 / 1 ms)^2 = 1286 N/m."""
+    sc = _short("tripod-hold")
+    sc = dataclasses.replace(sc, contact=dataclasses.replace(sc.contact, stiffness=5000.0))
     with pytest.raises(
-        ContactStiffnessError, match=r"contact.stiffness = 2000 N/m .* substeps >= 3"
+        ContactStiffnessError, match=r"contact.stiffness = 5000 N/m .* 1286 N/m.* substeps >= 2"
     ):
         sc.build()
+
+
+def test_the_implicit_hand_step_carries_contacts_too_stiff_for_an_explicit_one() -> None:
+    """k = 10 kN/m on 3.6 g fingertips: omega dt = 1.7 at 1 ms, where an explicit step
+    diverges. Held at rest, the fingertips' forces balance the weight."""
+    sc = _short("tripod-hold", duration=1.0, disturbance=())
+    sc = dataclasses.replace(
+        sc,
+        contact=dataclasses.replace(sc.contact, stiffness=1e4, damping=5.0),
+        object=dataclasses.replace(sc.object, mass=0.5),
+        grasp=dataclasses.replace(sc.grasp, waypoints=()),
+    )
+    result = sc.run()
+    summary = sc.summary(result)
+    assert not summary["object"]["dropped"]
+    weight = 0.5 * sc.build()[0].plant.gravity_vector
+    assert np.allclose(result.contact_force[-1].sum(axis=0), -weight, atol=1e-3)
 
 
 BASE = """

@@ -49,6 +49,13 @@ from multifinger.trajectory import solve_fingertips
 log = logging.getLogger(__name__)
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two 3-vectors (np.cross costs ~20 µs of argument handling)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
 @dataclass(frozen=True)
 class ObjectGains:
     """PD gains of the object-level loop, as accelerations per unit error.
@@ -172,7 +179,7 @@ class GraspController(Controller):
         min_contacts = self.min_contacts
         kp_m, kv_m, kr, kw = m * g.kp, m * g.kv, g.kr, g.kw
         wrench = np.zeros(6)
-        log3, cross, clock = pin.log3, np.cross, time.perf_counter_ns
+        log3, clock = pin.log3, time.perf_counter_ns
 
         def kernel(i: int, out: np.ndarray) -> np.ndarray:
             tau = inner(i, out)

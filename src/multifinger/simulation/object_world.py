@@ -37,7 +37,6 @@ import numpy as np
 from multifinger.contact.coulomb_contact import CoulombContact
 from multifinger.contact.stiffness_limit import check_contact_stiffness
 from multifinger.exceptions import SpecError
-from multifinger.model.hand_model import HandModel
 from multifinger.objects import BodyState, ObjectScene
 from multifinger.objects.disturbance import Disturbance, disturbance_wrench
 
@@ -55,22 +54,6 @@ _EPS = np.zeros((3, 3, 3))
 for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
     _EPS[_i, _j, _k], _EPS[_i, _k, _j] = 1.0, -1.0
 _EPS9 = _EPS.reshape(3, 9)
-
-
-def lightest_tip_mass(plant: HandModel, q: np.ndarray) -> float:
-    r"""The smallest effective mass of any fingertip at ``q`` [kg].
-
-    Per fingertip, the operational-space inertia is
-    :math:`\Lambda_i = (J_i M^{-1} J_i^T)^{-1}`; its smallest eigenvalue is
-    the mass the fingertip shows in its lightest direction, which sets how
-    stiff a contact an explicit step can carry.
-    """
-    minv = np.linalg.inv(plant.mass_matrix(q))
-    lightest = np.inf
-    for jac in plant.fingertip_jacobians(q):
-        mobility = jac[:3] @ minv @ jac[:3].T
-        lightest = min(lightest, 1.0 / float(np.linalg.eigvalsh(mobility)[-1]))
-    return lightest
 
 
 @dataclass(frozen=True)
@@ -154,7 +137,17 @@ class ObjectWorld:
             depth=self.depth,
         )
         self.slip = np.zeros((nf, 3))  # fingertip friction springs [m]
+        # read-only views of the scene's live state (it updates them in place)
+        self._scene_state = (
+            scene.positions,
+            scene.rotations,
+            scene.velocities,
+            scene.angular_velocities,
+        )
         self.clock = np.zeros(1)  # [s], advanced by advance_kernel
+        # d(force on the object)/d(tip position) and d/d(tip velocity) (N, 3, 3)
+        self.tip_stiffness = np.zeros((nf, 3, 3))
+        self.tip_damping = np.zeros((nf, 3, 3))
         self.object_force = np.zeros((1, 3))
         self.object_torque = np.zeros((1, 3))
         self.reset()
@@ -217,24 +210,28 @@ class ObjectWorld:
         return np.concatenate([self.slip, np.array(self.scene.slip_state)])
 
     def _refresh_object(self) -> None:
-        s = self.scene
-        self.io.position[:] = s.positions[0]
-        self.io.rotation[:] = s.rotations[0]
-        self.io.velocity[:] = s.velocities[0]
-        self.io.angular_velocity[:] = s.angular_velocities[0]
+        p, r, v, w = self._scene_state
+        io = self.io
+        io.position[:], io.rotation[:], io.velocity[:], io.angular_velocity[:] = (
+            p[0],
+            r[0],
+            v[0],
+            w[0],
+        )
 
-    def check_stiffness(self, dt: float, substeps: int, tip_mass: float) -> None:
-        """Refuse a fingertip law too stiff for the step (lightest body: tip or object).
+    def check_stiffness(self, dt: float, substeps: int) -> None:
+        """Refuse a fingertip law too stiff for the object's explicit step.
+
+        The hand takes the contact implicitly (any stiffness is stable on the
+        finger's side); the object is integrated explicitly, so the law must
+        be soft enough for the object's smallest apparent mass at its surface
+        (:attr:`RigidObject.min_apparent_mass`).
 
         Args:
             dt: Control period [s].
             substeps: Plant substeps per period.
-            tip_mass: Smallest effective fingertip mass [kg].
-
-        The lightest body is the lighter of the fingertip and the object's
-        smallest apparent mass at its surface (:attr:`RigidObject.min_apparent_mass`).
         """
-        mass = min(tip_mass, self.object.min_apparent_mass)
+        mass = self.object.min_apparent_mass
         k = max(self.law.stiffness, float(self.law.tangential_stiffness))  # type: ignore[arg-type]
         field = "contact.stiffness" if k == self.law.stiffness else "contact.tangential_stiffness"
         if self.law.law == "linear":
@@ -244,36 +241,60 @@ class ObjectWorld:
     def contact_kernel(
         self, tip_positions: np.ndarray, tip_velocities: np.ndarray, force: np.ndarray, h: float
     ) -> Callable[[], None]:
-        """``f()``: fingertip contacts at the current state into ``force`` (N, 3).
+        r"""``f()``: fingertip contacts at the current state into ``force`` (N, 3).
 
-        ``force`` receives the fingertips' forces on the object; the object's
-        wrench is kept for :meth:`advance_kernel`. The slip springs integrate
-        over ``h`` [s] (one plant step).
+        ``force`` receives the fingertips' forces on the object; the
+        derivatives of those forces with respect to the fingertip positions and
+        velocities go to :attr:`tip_stiffness` and :attr:`tip_damping`
+        (:math:`k\,nn^T + k_t (I - nn^T)` for a sticking contact, the normal part
+        only for a sliding one, 0 apart), for the simulator's implicit hand
+        step. The slip springs integrate over ``h`` [s] (one plant step).
         """
         obj, law, radius = self.object, self.law, self.tip_radius
         io = self.io
         p, rot, vel, omega = io.position, io.rotation, io.velocity, io.angular_velocity
         points, normals, depth, sliding = self.points, self.normals, self.depth, self.sliding
         slip_velocity, slip = self.slip_velocity, self.slip
-        obj_force, obj_torque = self.object_force[0], self.object_torque[0]
-        negative, eps, eps9 = np.negative, _EPS, _EPS9
+        stiffness, damping = self.tip_stiffness, self.tip_damping
+        negative, eps, eye = np.negative, _EPS, np.eye(3)
+        k, kt = law.stiffness, float(law.tangential_stiffness)  # type: ignore[arg-type]
+        d_n, d_t = law.damping, float(law.tangential_damping)  # type: ignore[arg-type]
+        hunt = law.law == "hunt_crossley"
+        p_exp = law.exponent
 
         def kernel() -> None:
-            d, c, n = obj.sphere_contact(p, rot, tip_positions, radius)
-            depth[:], points[:], normals[:] = d, c, n
+            dd, c, n = obj.sphere_contact(p, rot, tip_positions, radius)
+            depth[:], points[:], normals[:] = dd, c, n
             lever = c - p
             rel = tip_velocities - vel - lever @ (eps @ omega)  # - omega x lever, row-wise
             slip_velocity[:] = rel - (rel * n).sum(axis=1)[:, None] * n
-            on_tip, slides = law.forces(d, n, rel, slip, h)
+            on_tip, slides = law.forces(dd, n, rel, slip, h)
             negative(on_tip, out=force)
             sliding[:] = slides
-            obj_force[:] = force.sum(axis=0)
-            obj_torque[:] = eps9 @ (lever.T @ force).reshape(9)  # sum of lever x force
+            # d(force on the object)/d(tip position, velocity), for the implicit hand step
+            touching = dd > 0.0
+            nn = n[:, :, None] * n[:, None, :]
+            if hunt:
+                depth_p = np.where(touching, dd, 0.0)
+                kn = p_exp * k * depth_p ** (p_exp - 1.0)
+                dn = d_n * depth_p**p_exp
+            else:
+                kn, dn = k * touching, d_n * touching
+            stick = (touching & ~slides).astype(float)
+            tangent = eye - nn
+            stiffness[:] = kn[:, None, None] * nn + (kt * stick)[:, None, None] * tangent
+            damping[:] = dn[:, None, None] * nn + (d_t * stick)[:, None, None] * tangent
 
         return kernel
 
-    def advance_kernel(self, h: float) -> Callable[[], None]:
-        """``f()``: integrate the scene over ``h`` [s] under the fingertips' wrench.
+    def advance_kernel(self, h: float, tip_force: np.ndarray) -> Callable[[], None]:
+        """``f()``: integrate the scene over ``h`` [s] under the fingertips' forces.
+
+        Args:
+            h: Step [s].
+            tip_force: The fingertips' forces on the object over the step (N, 3)
+                [N] (the simulator's buffer: the implicit hand step's estimate),
+                applied at the contact points.
 
         A disturbance acting at the world's clock (the start of the step) is
         added to the wrench.
@@ -284,12 +305,15 @@ class ObjectWorld:
             self.object_torque,
             self._refresh_object,
         )
+        points, position, eps9 = self.points, self.io.position, _EPS9
         pushes, clock = self.disturbances, self.clock
         total_force, total_torque = np.zeros((1, 3)), np.zeros((1, 3))
 
         windows = [(d.start, d.start + d.duration) for d in pushes]
 
         def kernel() -> None:
+            force[0] = tip_force.sum(axis=0)
+            torque[0] = eps9 @ ((points - position).T @ tip_force).reshape(9)  # sum lever x F
             now = clock[0]
             if any(a - 1e-12 <= now < b - 1e-12 for a, b in windows):
                 push_force, push_torque = disturbance_wrench(pushes, clock)
@@ -319,4 +343,4 @@ def _restored_world(
     return world
 
 
-__all__ = ["CONTACT_WIDTH", "OBJECT_WIDTH", "GraspIO", "ObjectWorld", "lightest_tip_mass"]
+__all__ = ["CONTACT_WIDTH", "OBJECT_WIDTH", "GraspIO", "ObjectWorld"]

@@ -19,7 +19,7 @@ from multifinger.exceptions import (
 )
 from multifinger.model.hand_model import HandModel
 from multifinger.simulation.noise import ForceNoise
-from multifinger.simulation.object_world import ObjectWorld, lightest_tip_mass
+from multifinger.simulation.object_world import ObjectWorld
 from multifinger.simulation.result import ObjectSeries, SimulationResult
 from multifinger.simulation.state import SimState
 from multifinger.spec import _validate as v
@@ -118,9 +118,8 @@ class Simulator:
             raise SpecError(
                 "world", f"<{world.n_fingers} fingertips>", f"must have {plant.n_fingers}"
             )
-        if world is not None:  # at the reference's start, where the grasp begins
-            q_start = reference.sample(np.zeros(1))[0][0]
-            world.check_stiffness(self.dt, substeps, lightest_tip_mass(plant, q_start))
+        if world is not None:
+            world.check_stiffness(self.dt, substeps)
         if contact is not None and contact.n_fingers != plant.n_fingers:
             raise SpecError(
                 "contact",
@@ -350,7 +349,8 @@ class _ClosedLoop:
             else:
                 world.reset()
             self.contact_forces = world.contact_kernel(tip[0], tip[1], tip[2], h)
-            self.world_step = world.advance_kernel(h)
+            self.world_step = world.advance_kernel(h, tip[2])
+            self.implicit_step = self._implicit_hand_step(world, h)
         # What the controller sees: the plant's own row when it models the plant
         # and measures the force exactly; otherwise a row of its own.
         self.shared = ctrl.model is plant and sim.noise is None
@@ -430,6 +430,9 @@ class _ClosedLoop:
         )
         has_contact, has_world = contact_forces is not None, world_step is not None
         world_row = sim.world.row if sim.world is not None else None
+        implicit_step = getattr(self, "implicit_step", None)
+        force_cols = slice(2 * n + 6 * self.nf, 2 * n + 9 * self.nf)
+        force3 = force.reshape(self.nf, 3)
         shared, ctrl_kinematics = self.shared, self.ctrl_kinematics
         ctrl_row, ctrl_x, ctrl_force = self.io.row, self.io.row[: 2 * n], self.io.tips[2]
         model, data, aba, add = plant.model, plant.data, pin.aba, np.add
@@ -438,7 +441,9 @@ class _ClosedLoop:
         substeps, h = sim.substeps, dt / sim.substeps
         rows = np.zeros((m + 1, len(row)))
         tau_log = np.empty((m, n))
-        meas_log = None if shared else np.empty((m, self.nf, 3))
+        # what the controller measured; with a free object the log's force is the
+        # one applied over each step, so the measured one is kept apart
+        meas_log = None if shared and not has_world else np.empty((m, self.nf, 3))
         world_log = np.empty((m, len(world_row))) if world_row is not None else None
         check_from = 0
         k0 = self.k
@@ -471,12 +476,20 @@ class _ClosedLoop:
                     if noise is not None:
                         ctrl_force += noise[i]
                     meas_log[j] = ctrl_force  # type: ignore[index]
+                elif has_world:
+                    meas_log[j] = force3  # type: ignore[index]
                 tau = kernel(i, tau_log[j])
-                if substeps == 1:
+                if has_world:
+                    for s in range(substeps):
+                        if s > 0:
+                            kinematics(q, vel)
+                            contact_forces()  # type: ignore[misc]
+                        implicit_step(tau)
+                        world_step()  # type: ignore[misc]
+                    rows[j, force_cols] = force  # the force applied over the step
+                elif substeps == 1:
                     plant_tau = tau - jac_t @ force if has_contact else tau
                     add(step_a @ x, step_b @ aba(model, data, q, vel, plant_tau), out=x)
-                    if has_world:
-                        world_step()  # type: ignore[misc]
                 else:
                     for s in range(substeps):
                         if s > 0 and has_contact:
@@ -486,8 +499,6 @@ class _ClosedLoop:
                         acc = aba(model, data, q, vel, plant_tau)
                         vel += acc * h
                         q += vel * h
-                        if has_world:
-                            world_step()  # type: ignore[misc]
                 if j - check_from >= CHECK_EVERY or j == m - 1:
                     rows[j + 1, : 2 * n] = x  # the new state, checked with its block
                     self._check(rows, check_from, j + 2, k0)
@@ -496,6 +507,49 @@ class _ClosedLoop:
                         progress(j, m)
         self.k = k0 + m
         return rows, tau_log, meas_log, world_log
+
+    def _implicit_hand_step(self, world: ObjectWorld, h: float) -> Callable[[np.ndarray], None]:
+        r"""``f(tau)``: one linearly implicit Euler step of the hand against its contacts.
+
+        With :math:`F(x, \dot x)` the fingertips' forces on the object,
+        :math:`K = \partial F/\partial x`, :math:`D = \partial F/\partial \dot x`
+        (per fingertip, from the contact law) and :math:`x' - x = hJv'`,
+
+        .. math::
+            (M + h^2 J^T K J + h J^T D J)\,\Delta v
+              = h\,(\tau - h(q, v) - J^T F_0 - h J^T K J v),
+
+        then :math:`v \leftarrow v + \Delta v`, :math:`q \leftarrow q + h v`. The
+        force applied over the step, :math:`F_0 + K hJv' + D J\Delta v`, is
+        written back into the force buffer (the object receives it too, so the
+        two bodies exchange equal and opposite forces). Stiff fingertip
+        contacts are then stable at any step; the object's side stays explicit.
+        """
+        plant = self.sim.plant
+        model, data = plant.model, plant.data
+        nf, n = self.nf, self.n
+        q, vel, force = self.q, self.v, self.force.reshape(nf, 3)
+        jac_t = plant.tip_jacobian_transpose  # (n, 3N), refreshed by the kinematics
+        stiffness, damping = world.tip_stiffness, world.tip_damping
+        crba, nle, solve, triu = pin.crba, pin.nonLinearEffects, np.linalg.solve, np.triu
+        h2 = h * h
+
+        def step(tau: np.ndarray) -> None:
+            jac = jac_t.T.reshape(nf, 3, n)
+            mass = crba(model, data, q)
+            mass = triu(mass) + triu(mass, 1).T
+            kj = stiffness @ jac  # (N, 3, n)
+            dj = damping @ jac
+            jt = jac.transpose(0, 2, 1)  # (N, n, 3)
+            lhs = mass + (jt @ (h2 * kj + h * dj)).sum(axis=0)
+            rhs = tau - nle(model, data, q, vel) - jac_t @ force.reshape(-1)
+            rhs -= h * (jt @ (kj @ vel)[..., None]).sum(axis=0)[:, 0]
+            dv = h * solve(lhs, rhs)
+            np.add(vel, dv, out=vel)
+            np.add(q, h * vel, out=q)
+            np.add(force, (h * kj @ vel + dj @ dv).reshape(nf, 3), out=force)
+
+        return step
 
     def _check(self, rows: np.ndarray, start: int, stop: int, k0: int) -> None:
         """Raise if any state in rows [start, stop) is non-finite or too fast."""
