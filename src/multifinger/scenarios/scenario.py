@@ -331,6 +331,8 @@ class Scenario:
             sim.noise = self.noise.resolve(power)
         result = sim.run(self.duration, q0, progress=progress)
         result.metadata.update(scenario=self.name, hand=self.hand, **sim.controller.describe())
+        if self.object is not None:  # the free object's shape, for views of the saved run
+            result.metadata.setdefault("object", self.object.description())
         if sim.noise is not None:
             result.metadata["noise"] = dataclasses.asdict(sim.noise)
         return result
