@@ -12,6 +12,7 @@ Examples::
     multifinger view allegro                            # the Allegro hand (example-robot-data)
     multifinger view hand.urdf --tips a_tip,b_tip       # any URDF hand
     multifinger view paper --live                       # serve on localhost, stream Test 2
+    multifinger view three --scenario tripod-hold --cones   # a free sphere, friction cones
 """
 
 from __future__ import annotations
@@ -167,6 +168,12 @@ def add_parser(subparsers: Any) -> None:
         metavar="S",
         help="live: stop after S s of wall time (default: replay until Ctrl-C)",
     )
+    p.add_argument(
+        "--cones",
+        action="store_true",
+        help="draw friction cones at the free object's touching contacts: mu of the "
+        "scenario's [grasp].friction (the controller's belief), else [contact].friction",
+    )
     p.add_argument("--open", action="store_true", help="open the page in the default browser")
     p.add_argument(
         "--empty",
@@ -192,6 +199,20 @@ def _check_playable(result: Any, path: str) -> None:
                 f"--result {path}: {name} is not finite (NaN or inf) from sample {k} on; "
                 "the run diverged or the file is damaged"
             )
+    objects = result.objects
+    if objects is not None:
+        for name in ("position", "quaternion", "contact_points"):
+            series = getattr(objects, name)
+            if not np.all(np.isfinite(series)):
+                k = int(np.argwhere(~np.isfinite(series.reshape(len(series), -1)))[0, 0])
+                raise ViewerError(
+                    f"--result {path}: the object's {name} is not finite (NaN or inf) from "
+                    f"sample {k} on; the run diverged or the file is damaged"
+                )
+
+
+def _free_description(meta: Any) -> bool:
+    return isinstance(meta, dict) and "shape" in meta
 
 
 def _load_inputs(args: argparse.Namespace) -> dict[str, Any]:
@@ -207,7 +228,11 @@ def _load_inputs(args: argparse.Namespace) -> dict[str, Any]:
     sc = None
     if args.scenario:
         sc = scenario(args.scenario)
-    elif result is not None and meta.get("scenario") and "object" not in meta:
+    elif (
+        result is not None
+        and meta.get("scenario")
+        and ("object" not in meta or _free_description(meta["object"]))
+    ):  # the scenario gives the object (and a free object's ground and friction)
         try:
             sc = scenario(str(meta["scenario"]))
         except MultifingerError as e:  # a run of a scenario file that moved: no object then
@@ -257,10 +282,18 @@ def _build_viewer(args: argparse.Namespace, inputs: dict[str, Any], live: bool):
         obj = ViewObject.sphere(args.sphere[:3], args.sphere[3])
     elif isinstance(meta.get("object"), dict):
         obj = ViewObject.from_any(meta["object"])
-    elif sc is not None and sc.contact is not None:
-        obj = ViewObject.from_any(sc.contact)
-    if obj is not None:
-        viewer.add_object(obj)
+    if sc is not None:
+        viewer.add_scenario(sc, cones=args.cones, object=obj)
+    else:
+        if args.cones:
+            from multifinger.viz._errors import ViewerError
+
+            raise ViewerError(
+                "--cones needs the friction coefficient: give the run's --scenario NAME "
+                "(its [grasp].friction, else [contact].friction)"
+            )
+        if obj is not None:
+            viewer.add_object(obj)
     return viewer
 
 
@@ -382,6 +415,10 @@ def _run_live(args: argparse.Namespace, inputs: dict[str, Any], force_scale: Any
             )
             if viewer.object is not None:
                 offline.add_object(viewer.object)
+            if viewer.ground is not None:
+                offline.add_ground(viewer.ground)
+            if viewer.cones is not None:
+                offline.add_friction_cones(viewer.cones)
             offline.play(
                 result, fps=args.fps, speed=args.speed, force_scale=force_scale, at=args.at
             )

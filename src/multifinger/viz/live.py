@@ -32,7 +32,9 @@ import numpy as np
 
 from multifinger.scenarios import Scenario, scenario
 from multifinger.simulation import SimulationResult
+from multifinger.simulation.object_series import ObjectSeries
 from multifinger.simulation.result import ARRAY_FIELDS
+from multifinger.viz.object_view import ObjectFrame
 from multifinger.viz.viewer import ForceScale, HandViewer, ViewerError
 
 log = logging.getLogger(__name__)
@@ -110,16 +112,20 @@ class ChunkedRun:
             "duration": float(arrays["t"][-1]),
             "scenario": sc.name,
             "hand": sc.hand,
-            "impedance": sc.impedance.as_dict(),
-            "joint_gains": {
-                "kp": sim.controller.joint_gains.kp,
-                "kv": sim.controller.joint_gains.kv,
-            },
+            **sim.controller.describe(),  # as Scenario.run: gains, impedance, allocator
             "streamed": True,
         }
+        objects = None
+        if sc.object is not None:
+            meta["object"] = sc.object.description()
+            objects = ObjectSeries.concatenate([p.objects for p in self.pieces if p.objects])
         first = self.pieces[0]
         return SimulationResult(
-            **arrays, joint_names=first.joint_names, tip_frames=first.tip_frames, metadata=meta
+            **arrays,
+            joint_names=first.joint_names,
+            tip_frames=first.tip_frames,
+            metadata=meta,
+            objects=objects,
         )
 
 
@@ -155,7 +161,12 @@ def _sleep_until(deadline: float, clock: Callable[[], float]) -> None:
 
 def _force_scale_guess(viewer: HandViewer, sc: Scenario) -> ForceScale:
     # Forces are not known before the run: guess from the contact stiffness and
-    # a 5 mm deflection; the stream rescales if the forces grow past it.
+    # a 5 mm deflection (a held free object: twice its weight or the grasp's
+    # smallest squeeze); the stream rescales if the forces grow past it.
+    if getattr(sc, "object", None) is not None:
+        weight = float(sc.object.mass) * float(np.linalg.norm(sc.plant().gravity_vector))
+        squeeze = float(sc.grasp.min_normal_force) if sc.grasp is not None else 0.0
+        return ForceScale.for_max_force(2.0 * max(weight, squeeze), 0.25 * viewer._size())
     k = 0.0
     if sc.contact is not None:
         k = float(getattr(sc.contact, "stiffness", 0.0))
@@ -205,6 +216,9 @@ class _Streamer:
             _sleep_until(self.start + due, self.clock)
             i = int(np.clip(np.searchsorted(t, t_sim - 1e-12), 0, len(t) - 1))
             force = piece.contact_force[i]
+            frame = None if piece.objects is None else ObjectFrame.at(piece.objects, i)
+            if frame is not None:
+                force = np.where(frame.touching[:, None], force, 0.0)
             fmax = float(np.linalg.norm(force, axis=1).max(initial=0.0))
             if fmax > self.max_force:
                 self.max_force = fmax
@@ -213,7 +227,11 @@ class _Streamer:
                 if scale is None or wanted.newtons_per_cm > scale.newtons_per_cm:
                     viewer._ensure_arrows(wanted)
             viewer.draw_state(
-                piece.q[i], forces=force, targets=piece.tip_ref[i], tips=piece.tip_positions[i]
+                piece.q[i],
+                forces=force,
+                targets=piece.tip_ref[i],
+                tips=piece.tip_positions[i],
+                object_frame=frame,
             )
             self.frames += 1
             self.sim_time = float(t[i] - t_origin)
@@ -229,6 +247,7 @@ def stream_result(
 ) -> StreamStats:
     """Replay a finished run to a live viewer at real time times ``speed``."""
     viewer.check_result(result)
+    viewer.prepare_object(result)
     streamer = _Streamer(viewer, speed=speed, fps=fps, max_seconds=max_seconds)
     done = streamer.feed(result, float(result.t[0]))
     return StreamStats(
@@ -249,6 +268,7 @@ def stream_scenario(
     wait_for_browser: float = 0.0,
     hold: float = 0.0,
     on_ready: Callable[[str | None], None] | None = None,
+    cones: bool = False,
 ) -> StreamStats:
     """Show a scenario in the browser while it is simulated (e.g. the paper's Test 2).
 
@@ -269,6 +289,8 @@ def stream_scenario(
         hold: Keep the final state on show this long [s] before returning.
         on_ready: Called with the page's URL once the scene is drawn, before
             the run starts.
+        cones: Draw friction cones at the free object's touching contacts
+            (μ of ``[grasp].friction``, else ``[contact].friction``).
 
     Returns:
         What was streamed, with the run.
@@ -281,8 +303,10 @@ def stream_scenario(
         viewer = HandViewer(sc.plant(), orientation=sc.orientation, live=True, title=sc.name)
     try:
         watch = _ServerWatch(viewer) if viewer.live else None
-        if sc.contact is not None:
-            viewer.add_object(sc.contact)
+        if own or viewer.object is None:  # a given viewer may hold the scene already
+            viewer.add_scenario(sc, cones=cones)
+        elif cones and viewer.cones is None:
+            viewer.add_scenario(sc, cones=True)
         if sc.noise is not None:
             run: ChunkedRun | None = None
             whole = sc.run()

@@ -25,8 +25,9 @@ orbit controls look; the camera is placed from that box (see
 :meth:`HandViewer.frame_camera`), the grid is scaled to the hand and laid under
 it. Colours: targets green wire spheres, contact points dark red, force arrows
 red (length = force, the scale is in the legend and in the scene-tree name
-``force arrows: 1 cm = X mN``), object translucent amber (a sphere) or purple
-points (the paper's spring anchors).
+``force arrows: 1 cm = X mN``), object translucent amber (a sphere, or a free
+sphere, box or cylinder moved to its recorded pose) or purple points (the
+paper's spring anchors), friction cones translucent purple, the ground grey.
 """
 
 from __future__ import annotations
@@ -55,6 +56,14 @@ from multifinger.spec import PRESETS, load_spec, preset
 from multifinger.urdf import urdf_string
 from multifinger.viz._errors import ViewerError
 from multifinger.viz._recorder import SceneRecorder
+from multifinger.viz.object_view import (
+    FrictionCones,
+    GroundView,
+    ObjectFrame,
+    cone_mesh,
+    contact_rotations,
+    shape_geometry,
+)
 
 log = logging.getLogger(__name__)
 
@@ -73,6 +82,8 @@ CONTACT_COLOR = 0x8B0000
 TARGET_COLOR = 0x2CA02C
 OBJECT_COLOR = 0xF2B134
 ANCHOR_COLOR = 0x9467BD
+CONE_COLOR = 0x9467BD
+GROUND_COLOR = 0x8C8C8C
 
 ROOT = "multifinger"
 HAND_NODE = f"{ROOT}/hand"
@@ -92,17 +103,31 @@ class ViewObject:
     """What is drawn as the grasped object.
 
     Attributes:
-        kind: ``"sphere"`` (centre, radius) or ``"points"`` (one object point
-            per fingertip, the paper's spring anchors).
-        center: Sphere centre in the hand base frame [m].
-        radius: Sphere radius [m].
+        kind: ``"sphere"`` (a fixed sphere: centre, radius), ``"points"`` (one
+            object point per fingertip, the paper's spring anchors) or
+            ``"free"`` (a free rigid object of ``shape``, moved to the pose
+            recorded in each frame).
+        center: Sphere centre, or a free object's initial centre of mass, in
+            the hand base frame [m].
+        radius: Sphere or cylinder radius [m].
         anchors: Fingertip frame -> object point [m].
+        shape: A free object's shape: ``"sphere"``, ``"box"`` or ``"cylinder"``.
+        size: A free box's full edge lengths [m].
+        length: A free cylinder's length along its body z [m].
+        quaternion: A free object's initial orientation (x, y, z, w).
+        posed: Whether ``center``/``quaternion`` are known (False for a shape
+            read from a result's metadata: the run gives the pose).
     """
 
     kind: str
     center: tuple[float, float, float] = (0.0, 0.0, 0.0)
     radius: float = 0.0
     anchors: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    shape: str = ""
+    size: tuple[float, float, float] | None = None
+    length: float = 0.0
+    quaternion: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+    posed: bool = True
 
     @classmethod
     def sphere(cls, center: Sequence[float], radius: float) -> ViewObject:
@@ -120,18 +145,113 @@ class ViewObject:
         return cls("points", anchors={k: tuple(map(float, v)) for k, v in anchors.items()})  # type: ignore[misc]
 
     @classmethod
+    def free(
+        cls,
+        shape: str,
+        *,
+        radius: float | None = None,
+        size: Sequence[float] | None = None,
+        length: float | None = None,
+        position: Sequence[float] | None = None,
+        quaternion: Sequence[float] | None = None,
+    ) -> ViewObject:
+        """A free rigid object (sizes in [m]): a sphere, box or cylinder (axis = body z).
+
+        Args:
+            shape: ``"sphere"``, ``"box"`` or ``"cylinder"`` (axis = body z).
+            radius: Sphere or cylinder radius [m].
+            size: Box full edge lengths (3,) [m].
+            length: Cylinder length [m].
+            position: Initial centre of mass [m] (None: given by the run played).
+            quaternion: Initial orientation (x, y, z, w).
+
+        Raises:
+            SpecError: If the shape is unknown or a size is missing or not positive.
+        """
+        from multifinger.viz.object_view import FREE_SHAPES
+
+        if shape not in FREE_SHAPES:
+            raise SpecError("object.shape", shape, f"must be one of {', '.join(FREE_SHAPES)}")
+
+        def positive(name: str, value: Any) -> float:
+            if value is None:
+                raise SpecError(f"object.{name}", "<missing>", f"a {shape} needs its {name} [m]")
+            x = float(value)
+            if not (x > 0 and math.isfinite(x)):
+                raise SpecError(f"object.{name}", value, "must be a positive number [m]")
+            return x
+
+        r = positive("radius", radius) if shape in ("sphere", "cylinder") else 0.0
+        ell = positive("length", length) if shape == "cylinder" else 0.0
+        box = None
+        if shape == "box":
+            edges = list(size) if size is not None else None
+            if edges is None or len(edges) != 3:
+                raise SpecError("object.size", size, "a box needs 3 full edge lengths [m]")
+            box = tuple(positive("size", e) for e in edges)
+        c = np.zeros(3) if position is None else np.asarray(position, dtype=float)
+        if c.shape != (3,) or not np.all(np.isfinite(c)):
+            raise SpecError("object.position", position, "must be 3 finite numbers [m]")
+        quat = np.array([0.0, 0.0, 0.0, 1.0] if quaternion is None else quaternion, dtype=float)
+        if quat.shape != (4,) or not np.all(np.isfinite(quat)) or np.linalg.norm(quat) < 1e-9:
+            raise SpecError("object.quaternion", quaternion, "must be 4 numbers x, y, z, w")
+        quat /= np.linalg.norm(quat)
+        return cls(
+            "free",
+            (float(c[0]), float(c[1]), float(c[2])),
+            r,
+            shape=shape,
+            size=box,  # type: ignore[arg-type]
+            length=ell,
+            quaternion=(float(quat[0]), float(quat[1]), float(quat[2]), float(quat[3])),
+            posed=position is not None,
+        )
+
+    @classmethod
     def from_any(cls, obj: Any, tip_frames: Sequence[str] = ()) -> ViewObject:
-        """From a contact spec or model, a metadata dict, or a ViewObject.
+        """From a contact spec or model, a free object's spec, a metadata dict, or a ViewObject.
 
         Accepts :class:`~multifinger.scenarios.SpringDamperSpec`,
         :class:`~multifinger.scenarios.LinearSpringSpec`, :class:`SpringDamper`,
-        :class:`LinearSpring` (needs ``tip_frames``), or a dict
+        :class:`LinearSpring` (needs ``tip_frames``), a free object's
+        :class:`~multifinger.scenarios.grasp_sections.ObjectSpec`, or a dict
         ``{"model": "spring_damper", "center": [...], "radius": r}`` /
-        ``{"model": "linear_spring", "anchors": {tip: [...]}}`` (as stored in a
-        result's ``metadata["object"]``).
+        ``{"model": "linear_spring", "anchors": {tip: [...]}}`` /
+        ``{"shape": "box", "size": [...], ...}`` (``ObjectSpec.description()``)
+        as stored in a result's ``metadata["object"]``.
+
+        Raises:
+            ViewerError: For the frictional contact law of a free object
+                (``model = "coulomb"``), which has nothing to draw by itself.
+            SpecError: If the object is malformed.
         """
+        from multifinger.scenarios.grasp_sections import ObjectSpec
+
         if isinstance(obj, ViewObject):
             return obj
+        if isinstance(obj, ObjectSpec):
+            return cls.free(
+                obj.shape,
+                radius=obj.radius,
+                size=obj.size,
+                length=obj.length,
+                position=obj.position,
+                quaternion=obj.quaternion,
+            )
+        if isinstance(obj, Mapping) and "shape" in obj:
+            return cls.free(
+                str(obj["shape"]),
+                radius=obj.get("radius"),
+                size=obj.get("size"),
+                length=obj.get("length"),
+                position=obj.get("position"),
+                quaternion=obj.get("quaternion"),
+            )
+        if isinstance(obj, Mapping) and obj.get("model") == "coulomb":
+            raise ViewerError(
+                "the 'coulomb' contact acts on a free object: draw the scenario's [object] "
+                "(HandViewer.add_scenario(sc) or add_object(sc.object))"
+            )
         if isinstance(obj, SpringDamper):
             return cls.sphere(obj.center, obj.radius)
         if isinstance(obj, LinearSpring):
@@ -152,6 +272,17 @@ class ViewObject:
 
     def as_dict(self) -> dict[str, Any]:
         """The JSON form stored in a result's ``metadata["object"]``."""
+        if self.kind == "free":
+            d: dict[str, Any] = {"shape": self.shape}
+            if self.shape in ("sphere", "cylinder"):
+                d["radius"] = self.radius
+            if self.shape == "cylinder":
+                d["length"] = self.length
+            if self.size is not None:
+                d["size"] = list(self.size)
+            if self.posed:
+                d["position"], d["quaternion"] = list(self.center), list(self.quaternion)
+            return d
         if self.kind == "sphere":
             return {"model": "spring_damper", "center": list(self.center), "radius": self.radius}
         return {"model": "linear_spring", "anchors": {k: list(v) for k, v in self.anchors.items()}}
@@ -160,8 +291,11 @@ class ViewObject:
         """Where each fingertip's force acts on the object, (N, 3) [m].
 
         Sphere: the surface point under the fingertip; points: the tip's anchor
-        (the fingertip itself when it has none).
+        (the fingertip itself when it has none); a free object: the fingertip
+        (its contact points come with each recorded frame).
         """
+        if self.kind == "free":
+            return np.array(tips, dtype=float, copy=True)
         if self.kind == "sphere":
             c = np.asarray(self.center)
             d = tips - c
@@ -174,11 +308,53 @@ class ViewObject:
         return out
 
     def bounds_points(self) -> np.ndarray:
-        """Points whose box contains the object [m]."""
+        """Points whose box contains the object [m] (none for a free object of unknown pose)."""
+        if self.kind == "free":
+            if not self.posed:
+                return np.zeros((0, 3))
+            return self.bounds_at(np.asarray(self.center)[None, :])
         if self.kind == "sphere":
             c, r = np.asarray(self.center), self.radius
             return np.array([c - r, c + r])
         return np.array(list(self.anchors.values())).reshape(-1, 3)
+
+    @property
+    def is_free(self) -> bool:
+        """Whether this is a free object (moved by the run)."""
+        return self.kind == "free"
+
+    @property
+    def bounding_radius(self) -> float:
+        """A free object's largest distance from its centre [m]."""
+        if self.shape == "box" and self.size is not None:
+            return 0.5 * float(np.linalg.norm(self.size))
+        if self.shape == "cylinder":
+            return float(math.hypot(self.radius, 0.5 * self.length))
+        return self.radius
+
+    @property
+    def inner_radius(self) -> float:
+        """A free object's smallest half-extent [m] (the friction cones are 0.6 of it high)."""
+        if self.shape == "box" and self.size is not None:
+            return 0.5 * float(min(self.size))
+        if self.shape == "cylinder":
+            return min(self.radius, 0.5 * self.length)
+        return self.radius
+
+    def bounds_at(self, centres: np.ndarray) -> np.ndarray:
+        """Corners of cubes around a free object's centres (K, 3) -> (8 K, 3) [m]."""
+        r = self.bounding_radius
+        corners = np.array([[sx, sy, sz] for sx in (-r, r) for sy in (-r, r) for sz in (-r, r)])
+        return (np.asarray(centres)[:, None, :] + corners[None]).reshape(-1, 3)
+
+    def label(self) -> str:
+        """A free object's scene-tree name, e.g. ``free box (40 x 30 x 20 mm)``."""
+        if self.shape == "box" and self.size is not None:
+            dims = " x ".join(f"{e * 1e3:.3g}" for e in self.size)
+            return f"free box ({dims} mm)"
+        if self.shape == "cylinder":
+            return f"free cylinder (r = {self.radius * 1e3:.3g} mm, l = {self.length * 1e3:.3g} mm)"
+        return f"free sphere (r = {self.radius * 1e3:.3g} mm)"
 
 
 # ---------------------------------------------------------------------- hands
@@ -510,6 +686,9 @@ class HandViewer:
         self.viz.initViewer(viewer=self.vis)
         self.viz.loadViewerModel(rootNodeName=HAND_NODE)
         self.object: ViewObject | None = None
+        self.ground: GroundView | None = None
+        self.cones: FrictionCones | None = None
+        self._object_node: str | None = None
         self.force_scale: ForceScale | None = None
         self.animation: Animation | None = None
         self.n_frames = 0
@@ -578,7 +757,24 @@ class HandViewer:
         view = ViewObject.from_any(obj, self.tip_frames)
         self.object = view
         self.vis[f"{ROOT}/object"].delete()
-        if view.kind == "sphere":
+        self._object_node = None
+        if view.is_free:
+            geometry, local = shape_geometry(view.shape, view.radius, view.size, view.length)
+            # No depth writes: the cones inside the translucent body stay visible.
+            mat = mg.MeshPhongMaterial(
+                color=OBJECT_COLOR, opacity=0.45, transparent=True, depthWrite=False
+            )
+            self._object_node = f"{ROOT}/object/{view.label()}"
+            mesh = self.vis[f"{self._object_node}/{view.shape}"]
+            mesh.set_object(geometry, mat)
+            _set_pose(mesh, local, np.zeros(3))
+            if view.posed:
+                self._draw_object_pose(None, np.asarray(view.center), np.asarray(view.quaternion))
+            else:  # hidden until a frame gives its pose
+                _set_pose(self.vis[self._object_node], np.eye(3), np.zeros(3), (_HIDDEN,) * 3)
+            if self.cones is not None:
+                self.add_friction_cones(self.cones)
+        elif view.kind == "sphere":
             mat = mg.MeshPhongMaterial(color=OBJECT_COLOR, opacity=0.45, transparent=True)
             node = self.vis[f"{ROOT}/object/sphere (r = {view.radius * 1e3:.3g} mm)"]
             node.set_object(mg.Sphere(view.radius), mat)
@@ -592,6 +788,97 @@ class HandViewer:
         self._extra_bounds.append(view.bounds_points())
         self.frame_camera([self._q])
         return view
+
+    def add_ground(self, ground: Any) -> GroundView:
+        """Draw a ground plane (a :class:`~multifinger.scenarios.GroundSpec`, dict or GroundView).
+
+        It is a thin grey box, three hand sizes across, whose top face is the
+        plane, centred under the view; it does not count in the camera framing.
+        """
+        self.ground = GroundView.from_any(ground)
+        self._place_ground()
+        return self.ground
+
+    def _place_ground(self) -> None:
+        assert self.ground is not None
+        span = 3.0 * self._size()
+        thickness = 0.004 * span
+        centre = self._view_rotation.T @ self._center_view  # the view centre, hand frame
+        rot, pos = self.ground.box_pose(centre, thickness)
+        node = self.vis[f"{ROOT}/ground"]
+        node.set_object(
+            mg.Box([span, span, thickness]),
+            mg.MeshPhongMaterial(color=GROUND_COLOR, opacity=0.6, transparent=True),
+        )
+        _set_pose(node, rot, pos)
+
+    def add_friction_cones(self, cones: FrictionCones | float | None = None) -> FrictionCones:
+        """Draw friction cones at the touching contacts of the free object.
+
+        Args:
+            cones: A :class:`FrictionCones`, or μ (a 32-facet pyramid), or
+                None for those already set.
+
+        Raises:
+            ViewerError: If no free object is drawn (add it first).
+        """
+        if cones is None:
+            cones = self.cones
+        if cones is None:
+            raise ViewerError("give the friction coefficient of the cones")
+        if not isinstance(cones, FrictionCones):
+            cones = FrictionCones(float(cones))
+        if self.object is None or not self.object.is_free:
+            raise ViewerError(
+                "friction cones are drawn at the contacts of a free object: add it first "
+                "(add_scenario(sc) or add_object(sc.object))"
+            )
+        if self.cones is not None:
+            self.vis[f"{ROOT}/{self.cones.label}"].delete()
+        self.cones = cones
+        height = 0.6 * self.object.inner_radius
+        mesh = cone_mesh(cones.friction, cones.facets, height)
+        mat = mg.MeshPhongMaterial(color=CONE_COLOR, opacity=0.5, transparent=True)
+        for tip in self.tip_frames:
+            node = self.vis[f"{ROOT}/{cones.label}/{tip}"]
+            node.set_object(mesh, mat)
+            _set_pose(node, np.eye(3), np.zeros(3), (_HIDDEN,) * 3)  # shown while touching
+        return cones
+
+    def add_scenario(self, sc: Any, *, cones: bool = False, object: Any = None) -> None:
+        """Draw what a scenario puts around the hand: its object, its ground, optionally cones.
+
+        The object is the free ``[object]`` if there is one, else the fixed
+        object of its contact law (a sphere, or the paper's spring anchors).
+
+        Args:
+            sc: A :class:`~multifinger.scenarios.Scenario`.
+            cones: Draw friction cones at the touching contacts, with μ of
+                ``[grasp].friction`` (the controller's belief; the pyramid of
+                its ``facets``) or else ``[contact].friction`` (see
+                :meth:`FrictionCones.from_scenario`).
+            object: Draw this instead of the scenario's object (e.g. a
+                result's ``metadata["object"]``).
+
+        Raises:
+            ViewerError: If ``cones`` is asked of a scenario without a free object.
+        """
+        free = getattr(sc, "object", None)
+        view = object if object is not None else free if free is not None else sc.contact
+        if cones:
+            wanted = FrictionCones.from_scenario(sc)  # refuse before drawing anything
+        if view is not None:
+            self.add_object(view)
+        if free is not None:
+            waypoints = getattr(getattr(sc, "grasp", None), "waypoints", ()) or ()
+            if waypoints and self.object is not None and self.object.is_free:
+                where = np.array([w.position for w in waypoints], dtype=float)
+                self._extra_bounds.append(self.object.bounds_at(where))
+                self.frame_camera([self._q])
+        if getattr(sc, "ground", None) is not None:
+            self.add_ground(sc.ground)
+        if cones:
+            self.add_friction_cones(wanted)
 
     def add_targets(
         self, targets: np.ndarray | Sequence[Sequence[float]] | Mapping[str, Sequence[float]]
@@ -720,6 +1007,28 @@ class HandViewer:
                 (1, 1, 1) if shown else (_HIDDEN,) * 3,
             )
 
+    def _draw_object_pose(self, target: Any, position: np.ndarray, quaternion: np.ndarray) -> None:
+        assert self._object_node is not None
+        from multifinger.objects.body_state import quaternion_to_rotation
+
+        _set_pose(
+            self._node(self._object_node, target), quaternion_to_rotation(quaternion), position
+        )
+
+    def _draw_cones(self, target: Any, frame: ObjectFrame) -> None:
+        assert self.cones is not None
+        frames = contact_rotations(frame.contact_normals)
+        touching = frame.touching
+        for k, tip in enumerate(self.tip_frames):
+            p = frame.contact_points[k]
+            shown = bool(touching[k]) and bool(np.isfinite(p).all())
+            _set_pose(
+                self._node(f"{ROOT}/{self.cones.label}/{tip}", target),
+                frames[k] if shown else np.eye(3),
+                p if shown else np.zeros(3),
+                (1, 1, 1) if shown else (_HIDDEN,) * 3,
+            )
+
     # ------------------------------------------------------------------ one frame
     def draw_state(
         self,
@@ -729,6 +1038,7 @@ class HandViewer:
         targets: np.ndarray | None = None,
         tips: np.ndarray | None = None,
         target: Any = None,
+        object_frame: ObjectFrame | None = None,
     ) -> None:
         """Draw one state: hand at ``q``, force arrows, targets (live or one animation frame).
 
@@ -739,6 +1049,9 @@ class HandViewer:
             tips: Fingertip positions (N, 3) [m] (default from ``q``).
             target: An :class:`AnimationFrameVisualizer` to record into, or
                 None to draw now.
+            object_frame: The free object's pose and contacts: the object is
+                moved there, the arrows drawn at its contact points while
+                each fingertip touches (depth > 0), and the friction cones.
         """
         if target is None:
             self._q = np.asarray(q, dtype=float)
@@ -752,12 +1065,22 @@ class HandViewer:
                 self.viz.viewer = saved
         if targets is not None:
             self._draw_targets(np.asarray(targets, dtype=float), target)
+        points = None
+        if object_frame is not None and self._object_node is not None:
+            self._draw_object_pose(target, object_frame.position, object_frame.quaternion)
+            if self.cones is not None:
+                self._draw_cones(target, object_frame)
+            points = object_frame.contact_points
+            if forces is not None:  # only while touching
+                forces = np.where(object_frame.touching[:, None], np.asarray(forces), 0.0)
         if forces is not None:
-            if tips is None:
-                tips = self.hand.fingertip_positions(q)
+            if points is None:
+                if tips is None:
+                    tips = self.hand.fingertip_positions(q)
+                points = self._contact_points(np.asarray(tips))
             if self.force_scale is None:
                 self._ensure_arrows(ForceScale(0.1))
-            self._draw_forces(target, self._contact_points(np.asarray(tips)), np.asarray(forces))
+            self._draw_forces(target, points, np.asarray(forces))
 
     # ------------------------------------------------------------------ playback
     def frame_indices(
@@ -787,6 +1110,47 @@ class HandViewer:
                 f"the result's fingertips {list(result.tip_frames)} are not the hand's "
                 f"{list(self.tip_frames)}"
             )
+        objects = result.objects
+        if objects is not None:
+            k, n = len(result.t), self.hand.n_fingers
+            if objects.position.shape != (k, 3) or objects.contact_points.shape != (k, n, 3):
+                raise ViewerError(
+                    f"the result's object series has {len(objects.position)} samples and "
+                    f"{objects.contact_points.shape[1:2]} contacts; the run has {k} samples "
+                    f"and {n} fingertips: the file is damaged"
+                )
+
+    def prepare_object(self, result: SimulationResult) -> ObjectFrame | None:
+        """Make sure the free object of ``result`` can be drawn; its first frame (None: no object).
+
+        A run with a free object (``result.objects``) needs its shape: the
+        object already added (:meth:`add_scenario`, :meth:`add_object`) or
+        ``result.metadata["object"]`` (``ObjectSpec.description()``, stored by
+        :meth:`Scenario.run`).
+
+        Raises:
+            ViewerError: If the run has a free object and nothing says its
+                shape, or the viewer's object is free and the run has none.
+        """
+        objects = result.objects
+        if objects is None:
+            if self.object is not None and self.object.is_free:
+                raise ViewerError(
+                    "the viewer draws a free object but the result has no object series "
+                    "(result.objects is None): play a run of the same scenario"
+                )
+            return None
+        if self.object is None or not self.object.is_free:
+            meta = result.metadata.get("object")
+            if not (isinstance(meta, Mapping) and "shape" in meta):
+                raise ViewerError(
+                    "the result has a free object (result.objects) but no description of its "
+                    "shape (result.metadata['object'] = ObjectSpec.description()): give its "
+                    "scenario (multifinger view --scenario NAME; in Python "
+                    "viewer.add_scenario(sc) or viewer.add_object(sc.object))"
+                )
+            self.add_object(meta)
+        return ObjectFrame.at(objects, 0)
 
     def play(
         self,
@@ -818,27 +1182,42 @@ class HandViewer:
             The animation (also sent to the viewer).
         """
         self.check_result(result)
+        free = self.prepare_object(result) is not None
         idx = self.frame_indices(result, fps, speed)
         q = np.asarray(result.q)[idx]
         tips = np.asarray(result.tip_positions)[idx]
         forces = np.asarray(result.contact_force)[idx]
         targets = np.asarray(result.tip_ref)[idx]
+        frames: list[ObjectFrame | None] = [None] * len(idx)
+        all_forces = np.asarray(result.contact_force)
+        if free:
+            assert result.objects is not None and self.object is not None
+            frames = [ObjectFrame.at(result.objects, int(i)) for i in idx]
+            self._extra_bounds.append(self.object.bounds_at(result.objects.position[idx]))
+            all_forces = np.where(result.objects.contact_depth[..., None] > 0, all_forces, 0.0)
         self._extra_bounds.append(targets.reshape(-1, 3))
         sample = q[np.unique(np.linspace(0, len(q) - 1, min(len(q), 12)).astype(int))]
         self.frame_camera(list(sample))
-        max_force = float(np.linalg.norm(np.asarray(result.contact_force), axis=2).max(initial=0.0))
+        max_force = float(np.linalg.norm(all_forces, axis=2).max(initial=0.0))
         self._ensure_arrows(force_scale or ForceScale.for_max_force(max_force, 0.25 * self._size()))
         anim = Animation(default_framerate=fps)
         for k in range(len(idx)):
             with anim.at_frame(self.vis, k) as frame:
                 self.draw_state(
-                    q[k], forces=forces[k], targets=targets[k], tips=tips[k], target=frame
+                    q[k],
+                    forces=forces[k],
+                    targets=targets[k],
+                    tips=tips[k],
+                    target=frame,
+                    object_frame=frames[k],
                 )
         # The still scene (shown until play is pressed, and without JavaScript
         # animation): the last frame, or the one nearest ``at``.
         times = np.asarray(result.t)[idx]
         j = len(idx) - 1 if at is None else int(np.argmin(np.abs(times - at)))
-        self.draw_state(q[j], forces=forces[j], targets=targets[j], tips=tips[j])
+        self.draw_state(
+            q[j], forces=forces[j], targets=targets[j], tips=tips[j], object_frame=frames[j]
+        )
         if autoplay is None:
             autoplay = at is None
         self.vis.set_animation(anim, play=autoplay, repetitions=1)
@@ -900,6 +1279,8 @@ class HandViewer:
         axes[:3, :3] = self._view_rotation * (0.25 * radius / 0.5)
         axes[:3, 3] = -center
         self.vis["/Axes"].set_transform(axes)
+        if self.ground is not None:
+            self._place_ground()
         return cam
 
     def _camera_direction(self, half: np.ndarray) -> np.ndarray:
@@ -934,10 +1315,16 @@ class HandViewer:
             items.append(("#8b0000", "contact points"))
         if self.object is not None:
             items.append(
-                ("#f2b134", "object")
+                ("#f2b134", _esc(self.object.label()))
+                if self.object.is_free
+                else ("#f2b134", "object")
                 if self.object.kind == "sphere"
                 else ("#9467bd", "object points (springs)")
             )
+        if self.cones is not None:
+            items.append(("#9467bd", _esc(self.cones.label)))
+        if self.ground is not None:
+            items.append(("#8c8c8c", "ground"))
         swatches = " &nbsp; ".join(
             f'<span class="mf-swatch" style="background:{c}"></span>{t}' for c, t in items
         )
