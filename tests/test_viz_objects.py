@@ -237,6 +237,21 @@ def test_ground_is_a_thin_box_on_the_plane(hold: tuple) -> None:
     assert plain.ground is None and "/meshcat/multifinger/ground" not in plain.recorder.paths()
 
 
+def test_fixed_object_scenes_are_unchanged() -> None:
+    sc = dataclasses.replace(scenario("tripod-grasp"), duration=0.3)
+    viewer = _viewer(sc, sc.run())
+    paths = viewer.recorder.paths()
+    assert viewer.object is not None and viewer.object.kind == "sphere"
+    assert [p for p in paths if "/object/" in p] == [
+        "/meshcat/multifinger/object/sphere (r = 25 mm)"
+    ]
+    assert not any("friction cones" in p or p.endswith("/ground") for p in paths)
+    node = find_node(
+        viewer.recorder.tree, ["meshcat", "multifinger", "object", "sphere (r = 25 mm)"]
+    )
+    assert "depthWrite" not in umsgpack.unpackb(node.object)["object"]["materials"][0]
+
+
 # ---------------------------------------------------------------------- bad input
 def test_a_free_object_without_its_shape_is_one_clear_error(
     hold: tuple, tmp_path: Path, capsys: pytest.CaptureFixture[str]
@@ -297,9 +312,9 @@ def test_live_cli_streams_tripod_hold(tmp_path: Path) -> None:
             "--duration",
             str(DURATION),
             "--speed",
-            "2",
+            "4",
             "--max-seconds",
-            "1.5",
+            "1",
             "--html",
             str(tmp_path / "live.html"),
         ],

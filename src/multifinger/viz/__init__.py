@@ -1,8 +1,9 @@
 """See a hand in the browser: Meshcat views, offline pages, live streaming.
 
 * :class:`HandViewer` — the hand (through Pinocchio's ``MeshcatVisualizer``),
-  the object, fingertip targets, contact points and force arrows; ``play`` a
-  run as an animation; ``to_html`` gives one standalone page.
+  the object (fixed, or free at its recorded pose), fingertip targets, contact
+  points, force arrows, friction cones and the ground; ``play`` a run as an
+  animation; ``to_html`` gives one standalone page.
 * :mod:`multifinger.viz.live` — serve the scene on localhost and stream a
   running simulation (:func:`stream_scenario`).
 * :mod:`multifinger.viz.browser` — headless-Chromium screenshots of a page.
@@ -21,6 +22,9 @@ from typing import Any
 _EXPORTS = {
     "ALLEGRO_PALM_UP": "multifinger.viz.viewer",
     "ForceScale": "multifinger.viz.viewer",
+    "FrictionCones": "multifinger.viz.object_view",
+    "GroundView": "multifinger.viz.object_view",
+    "ObjectFrame": "multifinger.viz.object_view",
     "HandViewer": "multifinger.viz.viewer",
     "ViewObject": "multifinger.viz.viewer",
     "ViewerError": "multifinger.viz._errors",

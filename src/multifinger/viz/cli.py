@@ -85,8 +85,9 @@ def add_parser(subparsers: Any) -> None:
         "view",
         help=HELP,
         description=(
-            "Draw a hand with Meshcat: the hand, the object, fingertip targets, contact points "
-            "and force arrows; play a run back with time controls. Writes ONE standalone HTML "
+            "Draw a hand with Meshcat: the hand, the object (fixed, or free at its recorded "
+            "pose), fingertip targets, contact points, force arrows, optional friction cones and "
+            "the ground; play a run back with time controls. Writes ONE standalone HTML "
             "file (opens offline, no server), or serves it live on localhost."
         ),
     )
@@ -283,7 +284,7 @@ def _build_viewer(args: argparse.Namespace, inputs: dict[str, Any], live: bool):
     elif isinstance(meta.get("object"), dict):
         obj = ViewObject.from_any(meta["object"])
     if sc is not None:
-        viewer.add_scenario(sc, cones=args.cones, object=obj)
+        viewer.add_scenario(sc, cones=args.cones, object_view=obj)
     else:
         if args.cones:
             from multifinger.viz._errors import ViewerError

@@ -34,7 +34,7 @@ from multifinger.scenarios import Scenario, scenario
 from multifinger.simulation import SimulationResult
 from multifinger.simulation.object_series import ObjectSeries
 from multifinger.simulation.result import ARRAY_FIELDS
-from multifinger.viz.object_view import ObjectFrame
+from multifinger.viz.object_view import FrictionCones, ObjectFrame
 from multifinger.viz.viewer import ForceScale, HandViewer, ViewerError
 
 log = logging.getLogger(__name__)
@@ -306,7 +306,7 @@ def stream_scenario(
         if own or viewer.object is None:  # a given viewer may hold the scene already
             viewer.add_scenario(sc, cones=cones)
         elif cones and viewer.cones is None:
-            viewer.add_scenario(sc, cones=True)
+            viewer.add_friction_cones(FrictionCones.from_scenario(sc))
         if sc.noise is not None:
             run: ChunkedRun | None = None
             whole = sc.run()

@@ -845,7 +845,7 @@ class HandViewer:
             _set_pose(node, np.eye(3), np.zeros(3), (_HIDDEN,) * 3)  # shown while touching
         return cones
 
-    def add_scenario(self, sc: Any, *, cones: bool = False, object: Any = None) -> None:
+    def add_scenario(self, sc: Any, *, cones: bool = False, object_view: Any = None) -> None:
         """Draw what a scenario puts around the hand: its object, its ground, optionally cones.
 
         The object is the free ``[object]`` if there is one, else the fixed
@@ -857,14 +857,14 @@ class HandViewer:
                 ``[grasp].friction`` (the controller's belief; the pyramid of
                 its ``facets``) or else ``[contact].friction`` (see
                 :meth:`FrictionCones.from_scenario`).
-            object: Draw this instead of the scenario's object (e.g. a
+            object_view: Draw this instead of the scenario's object (e.g. a
                 result's ``metadata["object"]``).
 
         Raises:
             ViewerError: If ``cones`` is asked of a scenario without a free object.
         """
         free = getattr(sc, "object", None)
-        view = object if object is not None else free if free is not None else sc.contact
+        view = object_view if object_view is not None else free if free is not None else sc.contact
         if cones:
             wanted = FrictionCones.from_scenario(sc)  # refuse before drawing anything
         if view is not None:
