@@ -330,11 +330,9 @@ class Scenario:
             sim.noise = self.noise.resolve(power)
         result = sim.run(self.duration, q0, progress=progress)
         result.metadata.update(scenario=self.name, hand=self.hand, **sim.controller.describe())
-        if self.object is not None:  # the free object's shape, for views of the saved run
-            result.metadata.setdefault("object", self.object.description())
         if sim.noise is not None:
             result.metadata["noise"] = dataclasses.asdict(sim.noise)
-        if self.object is not None:
+        if self.object is not None:  # the free object's shape, for views of the saved run
             result.metadata["object"] = self.object.description()
             stats = getattr(sim.controller, "stats", None)
             if stats is not None:
