@@ -1,0 +1,600 @@
+r"""The same grasp controller against MuJoCo's physics: a second engine for grasp verdicts.
+
+:class:`MujocoGrasp` takes a scenario with a free object, builds its
+controller exactly as :meth:`Scenario.build` does (for
+``tripod-hold``: the :class:`~multifinger.control.GraspController`, through the
+:class:`~multifinger.control.Controller` interface, unchanged), and closes the
+loop around MuJoCo instead of our simulator:
+
+* **The scene.** The hand's URDF (generated from its spec, or given) loaded
+  by ``mujoco.MjSpec``; the hand base frame is MuJoCo's world frame and
+  gravity is the hand's ``gravity_vector``. The URDF's own collision geoms
+  are switched off and its joint limits dropped (our plant has neither). A
+  sphere of the hand's fingertip radius is added on the body of each
+  fingertip frame's parent joint, at the frame's placement (the sphere's
+  centre is the fingertip point :math:`X_i`), and the object (sphere, box or
+  cylinder, the same mass and inertia about its centre of mass, a free
+  joint) at the scenario's initial pose. Only fingertip–object pairs collide.
+* **The contact.** Elliptic friction cones, ``condim = 3`` (point contact
+  with friction, no torsion: the allocator's model), the friction
+  coefficient of both geoms equal to the plant's :math:`\mu`
+  (``contact.friction``), ``impratio`` :math:`\ge` 10 (see
+  :class:`MujocoContact`; the softness is a choice, documented there and in
+  ``docs/crosscheck.md``).
+* **The step.** The control period is the scenario's ``dt``; MuJoCo
+  integrates it in ``substeps`` steps of ``dt / substeps`` with the torques
+  held (``qfrc_applied``), like our simulator's zero-order hold.
+
+Every control step the loop reads :math:`q, \dot q` from MuJoCo, computes the
+fingertip kinematics :math:`X, \dot X, J` with our Pinocchio model of the
+same hand (:meth:`HandModel.kinematics_kernel`), fills the object's pose and
+twist from MuJoCo's free joint and the contact points, normals and depths
+from the object geometry exactly as :class:`ObjectWorld` does
+(:meth:`RigidObject.sphere_contact`), and the measured fingertip forces from
+MuJoCo's fingertip–object contacts (the force each tip exerts on the object,
+hand base frame, as solved over the last physics step), calls the bound
+controller kernel and applies its torques.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+
+from multifinger.control.controller import ControlIO, Controller, ControlPlan
+from multifinger.control.grasp_controller import GraspController
+from multifinger.control.object_trajectory import ObjectTrajectory
+from multifinger.crosscheck.grasp_run import GraspRun
+from multifinger.exceptions import ModelError, SpecError
+from multifinger.model.hand_model import HandModel
+from multifinger.objects import Box, Cylinder, RigidObject, Sphere
+from multifinger.objects.disturbance import disturbance_wrench
+from multifinger.simulation.object_world import GraspIO, ObjectWorld
+from multifinger.simulation.simulator import Simulator
+from multifinger.spec import _validate as v
+from multifinger.trajectory import JointTrajectory, fingertip_reference
+
+if TYPE_CHECKING:
+    from multifinger.scenarios.scenario import Scenario
+from multifinger.urdf import urdf_string
+
+#: Collision bits: fingertip spheres collide with the object only.
+_TIP_BIT, _OBJECT_BIT = 2, 4
+#: Name of the object's body and geom in the MuJoCo model.
+OBJECT_NAME = "multifinger_object"
+#: Radius of MuJoCo's fingertip spheres with ``tips = "point"`` [m].
+POINT_TIP_RADIUS = 1e-5
+
+#: How MuJoCo models a fingertip: ``"point"``, the contact force at the
+#: fingertip centre as in our plant (the object grown by the tip radius), or
+#: ``"sphere"``, a rigid sphere on the distal link (the friction force acts on
+#: its surface, with a moment on the link, and the tip can roll).
+TipShape = Literal["point", "sphere"]
+
+
+def import_mujoco() -> Any:
+    """The ``mujoco`` module.
+
+    Raises:
+        ModelError: If MuJoCo is not installed (with the command to install it).
+    """
+    try:
+        import mujoco  # type: ignore[import-untyped]
+    except ImportError:
+        raise ModelError(
+            "the MuJoCo cross-check needs MuJoCo: pip install mujoco "
+            "(it is in the test extra: pip install 'multifinger[test]')"
+        ) from None
+    return mujoco
+
+
+@dataclass(frozen=True)
+class MujocoContact:
+    r"""MuJoCo's fingertip–object contact and time step.
+
+    MuJoCo's contacts are soft constraints: ``solref = (timeconst,
+    dampratio)`` sets how fast a penetration is corrected (a critically
+    damped spring of time constant ``timeconst``, whatever the masses) and
+    ``solimp`` how much of the constraint force is applied at a given depth.
+    The default ``timeconst`` of 10 ms is within MuJoCo's advice (at least 2
+    physics steps; 40 at the ``tripod-hold`` step of 0.25 ms; MuJoCo's own
+    default is 20 ms) and makes MuJoCo's contact about as compliant as our
+    plant's: on ``tripod-hold`` a 0.50 N fingertip squeeze sinks 0.23 mm
+    into the sphere, against 0.25 mm for our 2000 N/m penalty contact (5 ms
+    gives 0.06 mm, 20 ms 0.59 mm; the verdicts do not change,
+    ``docs/crosscheck.md``). ``solimp`` is MuJoCo's default.
+
+    Args:
+        timeconst: ``solref[0]`` [s], > 0.
+        dampratio: ``solref[1]``, > 0 (1: critical damping).
+        solimp: MuJoCo's five impedance parameters.
+        impratio: Ratio of frictional to normal constraint impedance, >= 1;
+            MuJoCo holds a fingertip grasp only with elliptic cones and
+            ``impratio`` >= 10 (``docs/crosscheck.md``).
+        substeps: MuJoCo steps per control period (default: the scenario's
+            ``substeps``).
+        tips: ``"point"`` (default): the friction force acts at the fingertip
+            centre :math:`X_i`, as in our plant, which does not model the
+            fingertip sphere's rotation; MuJoCo's tips are then points
+            (:data:`POINT_TIP_RADIUS`) and the object grows by the tip
+            radius, which keeps the contact distance of a sphere object
+            exactly (and of box faces and cylinder sides and caps; their
+            edges become sharp instead of rounded). ``"sphere"``: rigid
+            spheres on the distal links; the friction force then acts on the
+            sphere's surface, with a moment about :math:`X_i` on the link,
+            and a tip can roll on the object (``docs/crosscheck.md``: with
+            the soft joint loops of ``tripod-hold`` the fingertips roll and
+            the object drops).
+
+    Raises:
+        SpecError: A value is out of range.
+    """
+
+    timeconst: float = 0.01  # [s]
+    dampratio: float = 1.0
+    solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
+    impratio: float = 10.0
+    substeps: int | None = None
+    tips: TipShape = "point"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "timeconst", v.positive(self.timeconst, "timeconst", "s"))
+        object.__setattr__(self, "dampratio", v.positive(self.dampratio, "dampratio"))
+        object.__setattr__(self, "solimp", v.vector(self.solimp, "solimp", 5))
+        object.__setattr__(self, "impratio", v.in_range(self.impratio, "impratio", 1.0, 1e6))
+        s = self.substeps
+        if s is not None and (isinstance(s, bool) or not isinstance(s, int) or s < 1):
+            raise SpecError("substeps", s, "must be an integer >= 1, or None (the scenario's)")
+        if self.tips not in ("point", "sphere"):
+            raise SpecError("tips", self.tips, "must be 'point' or 'sphere'")
+
+
+def _geom_of(mujoco: Any, obj: RigidObject, grow: float) -> tuple[Any, list[float]]:
+    """MuJoCo geom type and size of an object grown by ``grow`` [m] (body frame = geom frame)."""
+    if isinstance(obj, Sphere):
+        return mujoco.mjtGeom.mjGEOM_SPHERE, [obj.radius + grow, 0.0, 0.0]
+    if isinstance(obj, Box):
+        return mujoco.mjtGeom.mjGEOM_BOX, [s / 2.0 + grow for s in obj.size]
+    if isinstance(obj, Cylinder):
+        return mujoco.mjtGeom.mjGEOM_CYLINDER, [obj.radius + grow, obj.length / 2.0 + grow, 0.0]
+    raise SpecError("object.shape", obj.kind, "must be a sphere, box or cylinder for MuJoCo")
+
+
+def build_mujoco_model(
+    plant: HandModel,
+    world: ObjectWorld,
+    *,
+    dt: float,
+    substeps: int,
+    contact: MujocoContact,
+    urdf: str | Path | None = None,
+) -> Any:
+    """The MuJoCo model of the hand, its fingertip spheres and the free object.
+
+    Args:
+        plant: The hand (its joints and fingertip frames name MuJoCo's).
+        world: The object world of the scenario (object, radii, initial state, μ).
+        dt: Control period [s].
+        substeps: MuJoCo steps per control period.
+        contact: Contact and solver settings.
+        urdf: The hand's URDF file (default: generated from ``plant.spec``).
+
+    Returns:
+        The compiled ``mujoco.MjModel``.
+
+    Raises:
+        ModelError: If the hand has neither a spec nor a URDF, or MuJoCo
+            refuses it.
+        SpecError: If the scene has a ground plane (not supported here).
+    """
+    mujoco = import_mujoco()
+    if world.scene.ground is not None:
+        raise SpecError(
+            "ground", "<table>", "the MuJoCo cross-check supports scenes without a ground plane"
+        )
+    if urdf is not None:
+        spec = mujoco.MjSpec.from_file(str(urdf))
+    elif plant.spec is not None:
+        spec = mujoco.MjSpec.from_string(urdf_string(plant.spec))
+    else:
+        raise ModelError("the hand has no spec: pass its URDF file (urdf=...) to MuJoCo")
+    opt = spec.option
+    opt.timestep = dt / substeps
+    opt.gravity = plant.gravity_vector
+    opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    opt.impratio = contact.impratio
+    for geom in spec.geoms:  # the URDF's collision shapes: not in our plant
+        geom.contype, geom.conaffinity = 0, 0
+    for joint in spec.joints:  # our plant has no joint limits
+        joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+    mu = world.law.friction
+    common = {
+        "condim": 3,
+        "friction": [mu, 0.0, 0.0],
+        "solref": [contact.timeconst, contact.dampratio],
+        "solimp": list(contact.solimp),
+    }
+    radii = world.tip_radius
+    if contact.tips == "point":
+        if np.ptp(radii) > 0.0:
+            raise SpecError(
+                "contact.tip_radius",
+                radii.tolist(),
+                'must be equal on every finger for MuJoCo point tips (tips = "point"); '
+                'use tips = "sphere"',
+            )
+        # The object grows by the tip radius and the tips shrink to a point
+        # sphere of radius POINT_TIP_RADIUS: the same contact distance, with
+        # the force acting at the fingertip centre.
+        grow = float(radii[0]) - POINT_TIP_RADIUS
+        tip_size = np.full(len(radii), POINT_TIP_RADIUS)
+    else:
+        grow, tip_size = 0.0, radii
+    joint_bodies = {j.name: j.parent for j in spec.joints}
+    model = plant.model
+    for k, fid in enumerate(plant.tip_frame_ids):
+        frame = model.frames[fid]
+        joint_name = model.names[frame.parentJoint]
+        if joint_name not in joint_bodies:
+            raise ModelError(
+                f"MuJoCo's model of the URDF has no joint {joint_name!r} (fingertip "
+                f"{plant.tip_frames[k]!r}); its joints: {sorted(joint_bodies)}"
+            )
+        joint_bodies[joint_name].add_geom(
+            name=f"multifinger_tip_{k}",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[float(tip_size[k]), 0.0, 0.0],
+            pos=frame.placement.translation.tolist(),
+            quat=[1.0, 0.0, 0.0, 0.0],
+            contype=_TIP_BIT,
+            conaffinity=_OBJECT_BIT,
+            **common,
+        )
+    obj, initial = world.object, world.initial
+    x, y, z, w = initial.quaternion
+    body = spec.worldbody.add_body(name=OBJECT_NAME, pos=list(initial.position), quat=[w, x, y, z])
+    body.add_freejoint(name=OBJECT_NAME)
+    inertia = obj.inertia_body
+    body.explicitinertial = True
+    body.mass = obj.mass
+    body.ipos = [0.0, 0.0, 0.0]
+    body.fullinertia = [
+        inertia[0, 0],
+        inertia[1, 1],
+        inertia[2, 2],
+        inertia[0, 1],
+        inertia[0, 2],
+        inertia[1, 2],
+    ]
+    kind, size = _geom_of(mujoco, obj, grow)
+    body.add_geom(
+        name=OBJECT_NAME,
+        type=kind,
+        size=size,
+        contype=_OBJECT_BIT,
+        conaffinity=_TIP_BIT,
+        **common,
+    )
+    try:
+        return spec.compile()
+    except ValueError as e:
+        raise ModelError(f"MuJoCo cannot compile the grasp scene: {e}") from None
+
+
+def believed_controller(
+    truth: Scenario, belief: Scenario | None, plant: HandModel, sim: Simulator
+) -> tuple[Controller, JointTrajectory]:
+    """The controller and reference of ``belief`` on the hand ``plant`` of ``truth``.
+
+    Args:
+        truth: The scenario the plant comes from.
+        belief: What the controller believes, or None (the truth).
+        plant: The hand model of ``truth``.
+        sim: ``truth.build(plant)``'s simulator.
+
+    Raises:
+        SpecError: If ``belief`` is of another hand.
+    """
+    if belief is None:
+        return sim.controller, sim.reference
+    if belief.hand != truth.hand or belief.q0 != truth.q0:
+        raise SpecError(
+            "belief.hand",
+            belief.hand,
+            f"must be the truth's hand ({truth.hand!r}) with the same q0: the belief changes "
+            "what the controller knows, not the hand",
+        )
+    believed, _ = belief.build(plant)
+    return believed.controller, believed.reference
+
+
+class MujocoGrasp:
+    """A scenario's hand, object and controller, with MuJoCo as the plant.
+
+    Args:
+        scenario: A scenario with an ``[object]``: the truth (the plant's
+            object, its contact friction is MuJoCo's μ). Its controller is
+            built by :meth:`Scenario.build`.
+        belief: What the controller believes instead, e.g. the same scenario
+            with a lighter object or a larger ``grasp.friction``: the
+            controller and its reference are built from it, on the same hand.
+        contact: MuJoCo's contact and solver settings.
+        urdf: The hand's URDF file, for hands without a spec.
+
+    Raises:
+        SpecError: If the scenario has no free object or a ground plane, or
+            the belief is of another hand.
+        ModelError: If MuJoCo is missing or refuses the scene.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        *,
+        belief: Scenario | None = None,
+        contact: MujocoContact | None = None,
+        urdf: str | Path | None = None,
+    ) -> None:
+        self.mujoco = mujoco = import_mujoco()
+        if scenario.object is None:
+            raise SpecError("object", None, "the MuJoCo grasp cross-check needs an [object]")
+        self.scenario, self.belief = scenario, belief
+        self.plant = plant = scenario.plant()
+        sim, q0 = scenario.build(plant)
+        self.world: ObjectWorld = sim.world  # type: ignore[assignment]
+        self.controller, self.reference = believed_controller(scenario, belief, plant, sim)
+        self.q0 = q0
+        self.dt = scenario.dt
+        self.contact = contact or MujocoContact()
+        self.substeps = self.contact.substeps or scenario.substeps
+        self.model = build_mujoco_model(
+            plant, self.world, dt=self.dt, substeps=self.substeps, contact=self.contact, urdf=urdf
+        )
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        joints = [m.joint(name) for name in plant.joint_names]
+        self.qpos_index = np.array([m.jnt_qposadr[j.id] for j in joints])
+        self.dof_index = np.array([m.jnt_dofadr[j.id] for j in joints])
+        free = m.joint(OBJECT_NAME).id
+        self.object_qpos, self.object_dof = int(m.jnt_qposadr[free]), int(m.jnt_dofadr[free])
+        self.object_body = m.body(OBJECT_NAME).id
+        self.object_geom = m.geom(OBJECT_NAME).id
+        self.tip_geoms = [m.geom(f"multifinger_tip_{k}").id for k in range(plant.n_fingers)]
+        target = getattr(self.controller, "target", None)
+        if not isinstance(target, ObjectTrajectory):  # a plain hand controller: hold the start
+            initial = self.world.initial
+            target = ObjectTrajectory(initial.position, initial.rotation)
+        self.target = target
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        """Hand at ``q0`` at rest, the object at its initial state; contacts solved once."""
+        mujoco, m, d = self.mujoco, self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[self.qpos_index] = self.q0
+        s = self.world.initial
+        x, y, z, w = s.quaternion
+        a, b = self.object_qpos, self.object_dof
+        d.qpos[a : a + 7] = [*s.position, w, x, y, z]
+        d.qvel[b : b + 3] = s.velocity
+        d.qvel[b + 3 : b + 6] = s.rotation.T @ np.asarray(s.angular_velocity)  # body axes
+        mujoco.mj_forward(m, d)
+
+    def _tip_forces(self) -> Any:
+        """``f(force, mj_depth)``: each tip's force on the object (N, 3) from the contacts."""
+        d, obj = self.data, self.object_geom
+        tip_of = np.full(self.model.ngeom, -1)
+        tip_of[self.tip_geoms] = np.arange(len(self.tip_geoms))
+        frame = np.zeros((3, 3))
+        local = np.zeros(3)
+
+        def tip_forces(force: np.ndarray, mj_depth: np.ndarray) -> None:
+            force[:] = 0.0
+            mj_depth[:] = 0.0
+            n = d.ncon
+            if n == 0:
+                return
+            contacts, efc = d.contact, d.efc_force
+            geoms, frames, address, dist = (
+                contacts.geom,
+                contacts.frame,
+                contacts.efc_address,
+                contacts.dist,
+            )
+            for c in range(n):
+                g1, g2 = geoms[c]
+                # MuJoCo's contact force acts on geom2, in the contact frame
+                # (rows: normal from geom1 to geom2, two tangents); elliptic
+                # cones store exactly those three components.
+                if g2 == obj:
+                    tip, sign = tip_of[g1], 1.0
+                elif g1 == obj:
+                    tip, sign = tip_of[g2], -1.0
+                else:
+                    continue
+                if tip < 0 or address[c] < 0:
+                    continue
+                frame.flat[:] = frames[c]
+                local[:] = efc[address[c] : address[c] + 3]
+                force[tip] += sign * (local @ frame)
+                mj_depth[tip] = max(mj_depth[tip], -dist[c])
+
+        return tip_forces
+
+    # ------------------------------------------------------------------ run
+    def run(self, duration: float | None = None) -> GraspRun:
+        """Simulate from the scenario's start for ``duration`` (default the scenario's).
+
+        Returns:
+            The object trajectory, contacts and forces at every control
+            sample (``round(duration / dt) + 1`` samples, as our simulator's
+            :meth:`~multifinger.simulation.Simulator.run`); ``engine_depth`` is
+            MuJoCo's own penetration of each fingertip. If MuJoCo finds the
+            acceleration unstable (it then resets its state), the record stops
+            at the last good sample and ``diverged_at`` is set.
+        """
+        mujoco, m, d = self.mujoco, self.model, self.data
+        duration = self.scenario.duration if duration is None else duration
+        duration = v.in_range(duration, "duration", 0.0, 1e5, "s")
+        steps = round(duration / self.dt) + 1
+        plant, ctrl, world = self.plant, self.controller, self.world
+        nf, n = plant.n_fingers, plant.nq
+        dt, substeps = self.dt, self.substeps
+        h = dt / substeps
+        self.reset()
+
+        # Controller buffers, its plan and kernel (as Simulator._plan does).
+        points, normals = np.zeros((nf, 3)), np.zeros((nf, 3))
+        depth = np.zeros(nf)
+        grasp = GraspIO(
+            position=np.zeros(3),
+            rotation=np.eye(3),
+            velocity=np.zeros(3),
+            angular_velocity=np.zeros(3),
+            contact_points=points,
+            contact_normals=normals,
+            depth=depth,
+        )
+        io = ControlIO.allocate(ctrl.model, grasp)
+        t = np.arange(steps) * dt
+        q_d, v_d, a_d = self.reference.sample(t)
+        x_d, xdot_d = fingertip_reference(ctrl.model, self.reference, t)
+        kernel = ctrl.bind(ControlPlan(t, q_d, v_d, a_d, x_d, xdot_d), io)
+        ctrl_kinematics = ctrl.model.kinematics_kernel(io.tips)
+        if ctrl.model is plant:
+            plant_kinematics, tip_positions = None, io.tips[0]
+        else:  # the contact geometry is the true hand's
+            plant_tips = np.zeros((2, nf, 3))
+            plant_kinematics, tip_positions = plant.kinematics_kernel(plant_tips), plant_tips[0]
+
+        # Pushes on the object, per physics step.
+        pushes = world.disturbances
+        sub_t = (np.arange(steps)[:, None] * substeps + np.arange(substeps)[None]) * h
+        push_force, push_torque = disturbance_wrench(pushes, sub_t.reshape(-1))
+        push = np.concatenate([push_force, push_torque], axis=1).reshape(steps, substeps, 6)
+        pushed = np.abs(push).max(axis=(1, 2)) > 0.0
+
+        # Logs.
+        pos_log, quat_log = np.zeros((steps, 3)), np.zeros((steps, 4))
+        vel_log = np.zeros((steps, 3))
+        depth_log, normal_log = np.zeros((steps, nf)), np.zeros((steps, nf, 3))
+        force_log, mj_depth_log = np.zeros((steps, nf, 3)), np.zeros((steps, nf))
+        tau_log, q_log = np.zeros((steps, n)), np.zeros((steps, n))
+
+        # Hot-path names and views of MuJoCo's buffers.
+        qpos, qvel, qfrc, xfrc = d.qpos, d.qvel, d.qfrc_applied, d.xfrc_applied[self.object_body]
+        qi, di = self.qpos_index, self.dof_index
+        contiguous = np.array_equal(qi, np.arange(qi[0], qi[0] + n)) and np.array_equal(
+            di, np.arange(di[0], di[0] + n)
+        )
+        if contiguous:
+            hand_q, hand_v = qpos[qi[0] : qi[0] + n], qvel[di[0] : di[0] + n]
+            hand_f = qfrc[di[0] : di[0] + n]
+        oq, ov = self.object_qpos, self.object_dof
+        obj_p, obj_quat = qpos[oq : oq + 3], qpos[oq + 3 : oq + 7]
+        obj_v, obj_w = qvel[ov : ov + 3], qvel[ov + 3 : ov + 6]
+        rot9 = np.zeros(9)
+        quat2mat, step = mujoco.mju_quat2Mat, mujoco.mj_step
+        q, vel, force = io.q, io.v, io.tips[2]
+        g_pos, g_rot, g_vel, g_omega = (
+            grasp.position,
+            grasp.rotation,
+            grasp.velocity,
+            grasp.angular_velocity,
+        )
+        contact_of = world.object.sphere_contact
+        radius = world.tip_radius
+        tip_forces = self._tip_forces()
+        mj_depth = np.zeros(nf)
+        tip_forces(force, mj_depth)
+        diverged_at = None
+
+        for k in range(steps):
+            if contiguous:
+                q[:] = hand_q
+                vel[:] = hand_v
+            else:
+                q[:] = qpos[qi]
+                vel[:] = qvel[di]
+            q_log[k] = q
+            ctrl_kinematics(q, vel)
+            if plant_kinematics is not None:
+                plant_kinematics(q, vel)
+            quat2mat(rot9, obj_quat)
+            g_pos[:] = obj_p
+            g_rot.flat[:] = rot9
+            g_vel[:] = obj_v
+            np.dot(g_rot, obj_w, out=g_omega)  # MuJoCo's free joint: body-axes angular velocity
+            dep, pts, nrm = contact_of(g_pos, g_rot, tip_positions, radius)
+            depth[:], points[:], normals[:] = dep, pts, nrm
+            pos_log[k] = g_pos
+            quat_log[k, :3], quat_log[k, 3] = obj_quat[1:], obj_quat[0]
+            vel_log[k] = g_vel
+            depth_log[k], normal_log[k] = depth, normals
+            force_log[k], mj_depth_log[k] = force, mj_depth
+            tau = kernel(k, tau_log[k])
+            if contiguous:
+                hand_f[:] = tau
+            else:
+                qfrc[di] = tau
+            if pushed[k]:
+                for s in range(substeps):
+                    xfrc[:] = push[k, s]
+                    step(m, d)
+                xfrc[:] = 0.0
+            else:
+                step(m, d, substeps)
+            if d.time < (k + 0.5) * dt:  # MuJoCo reset the state: unstable acceleration
+                diverged_at, steps = (k + 1) * dt, k + 1
+                break
+            tip_forces(force, mj_depth)
+
+        logs = (pos_log, quat_log, vel_log, depth_log, normal_log, force_log, mj_depth_log)
+        pos_log, quat_log, vel_log, depth_log, normal_log, force_log, mj_depth_log = (
+            a[:steps] for a in logs
+        )
+        t, tau_log, q_log = t[:steps], tau_log[:steps], q_log[:steps]
+        return GraspRun(
+            engine="mujoco",
+            t=t,
+            position=pos_log,
+            quaternion=quat_log,
+            velocity=vel_log,
+            target=self.target.sample(t)[0],
+            depth=depth_log,
+            contact_normals=normal_log,
+            force=force_log,
+            q=q_log,
+            tau=tau_log,
+            gravity=plant.gravity_vector.copy(),
+            engine_depth=mj_depth_log,
+            diverged_at=diverged_at,
+        )
+
+    def describe(self) -> dict[str, Any]:
+        """The MuJoCo settings of the run (JSON-serialisable)."""
+        return {
+            "engine": "mujoco",
+            "version": self.mujoco.__version__,
+            "timestep": self.model.opt.timestep,
+            "substeps": self.substeps,
+            "contact": dataclasses.asdict(self.contact),
+            "controller": type(self.controller).__name__,
+            "belief": None if self.belief is None else self.belief.name,
+            "allocation": isinstance(self.controller, GraspController),
+        }
+
+
+__all__ = [
+    "OBJECT_NAME",
+    "POINT_TIP_RADIUS",
+    "MujocoContact",
+    "MujocoGrasp",
+    "TipShape",
+    "build_mujoco_model",
+    "import_mujoco",
+]

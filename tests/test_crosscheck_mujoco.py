@@ -1,0 +1,181 @@
+"""Grasp verdicts of our simulator cross-checked against MuJoCo, with the same controller.
+
+The cases and their numbers are in docs/crosscheck.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from multifinger.crosscheck import (
+    MujocoContact,
+    MujocoGrasp,
+    Verdict,
+    VerdictThresholds,
+    cross_check,
+    judge,
+    our_grasp_run,
+)
+from multifinger.crosscheck.mujoco_grasp import POINT_TIP_RADIUS
+from multifinger.exceptions import SpecError
+from multifinger.scenarios import scenario
+
+mujoco = pytest.importorskip("mujoco")
+
+GRAVITY = np.array([0.0, -9.81, 0.0])
+
+
+@pytest.fixture(scope="module")
+def tripod():
+    return scenario("tripod-hold")
+
+
+def heavier(sc, factor: float):
+    return dataclasses.replace(
+        sc, object=dataclasses.replace(sc.object, mass=factor * sc.object.mass)
+    )
+
+
+def with_friction(sc, mu: float):
+    return dataclasses.replace(sc, contact=dataclasses.replace(sc.contact, friction=mu))
+
+
+# ---------------------------------------------------------------- the verdict rule
+def _judge(offsets, depth=None, **kw):
+    k = len(offsets)
+    t = np.arange(k) * 1e-3
+    target = np.tile([0.0, 0.165, -0.035], (k, 1))
+    depth = np.full((k, 3), 1e-4) if depth is None else depth
+    return judge(t, target + np.asarray(offsets), target, depth, np.ones((k, 3)), GRAVITY, **kw)
+
+
+def test_verdict_thresholds_and_order():
+    down = np.array([0.0, -1.0, 0.0])
+    ramp = np.linspace(0.0, 1.0, 100)[:, None]
+    assert _judge(ramp * 0.0049 * down).verdict is Verdict.HOLD
+    assert _judge(ramp * 0.0051 * down).verdict is Verdict.SLIP
+    assert _judge(ramp * 0.02 * np.array([1.0, 0.0, 0.0])).verdict is Verdict.SLIP  # sideways
+    assert _judge(ramp * 0.031 * down).verdict is Verdict.DROP
+    assert _judge(ramp * 0.05 * -down).verdict is Verdict.SLIP  # thrown up, not dropped
+    out = _judge(ramp * 0.031 * down, diverged_at=0.099)
+    assert out.verdict is Verdict.DROP and out.diverged_at == 0.099  # dropped first
+    assert _judge(ramp * 0.001 * down, diverged_at=0.099).verdict is Verdict.DIVERGED
+    # contact lost for 19 ms is a bounce, for 20 ms a drop
+    for gap, verdict in ((19, Verdict.HOLD), (20, Verdict.DROP)):
+        depth = np.full((100, 3), 1e-4)
+        depth[40 : 40 + gap] = -1e-4
+        out = _judge(np.zeros((100, 3)), depth)
+        assert out.verdict is verdict and out.longest_no_contact == pytest.approx(gap * 1e-3)
+    with pytest.raises(SpecError, match="hold_tolerance"):
+        VerdictThresholds(hold_tolerance=0.0)
+
+
+# ---------------------------------------------------------------- the MuJoCo scene
+@pytest.mark.parametrize("tips", ["point", "sphere"])
+def test_mujoco_scene_matches_our_plant(tripod, tips):
+    grasp = MujocoGrasp(tripod, contact=MujocoContact(tips=tips))
+    m, d = grasp.model, grasp.data
+    grasp.reset()
+    plant = grasp.plant
+    assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and m.opt.impratio >= 10
+    assert np.allclose(m.opt.gravity, plant.gravity_vector)
+    assert m.opt.timestep == pytest.approx(tripod.dt / tripod.substeps)
+    # fingertip spheres centred on our fingertip points, radius per the mode
+    assert np.allclose(
+        d.geom_xpos[grasp.tip_geoms], plant.fingertip_positions(grasp.q0), atol=1e-12
+    )
+    radius = 0.005 if tips == "sphere" else POINT_TIP_RADIUS
+    assert np.allclose(m.geom_size[grasp.tip_geoms, 0], radius)
+    grown = tripod.object.radius + (0.0 if tips == "sphere" else 0.005 - POINT_TIP_RADIUS)
+    assert m.geom_size[grasp.object_geom, 0] == pytest.approx(grown)
+    # the object: same mass and inertia at its initial pose; friction = plant mu
+    body = grasp.object_body
+    assert m.body_mass[body] == pytest.approx(tripod.object.mass)
+    assert np.allclose(m.body_inertia[body], 0.4 * 0.05 * 0.025**2)
+    assert np.allclose(d.xpos[body], tripod.object.position)
+    assert np.allclose(m.geom_friction[[*grasp.tip_geoms, grasp.object_geom], 0], 0.8)
+    # only the three fingertip-object pairs touch (the URDF's own geoms are off)
+    pairs = sorted(tuple(sorted(d.contact[i].geom)) for i in range(d.ncon))
+    assert pairs == sorted(
+        (min(g, grasp.object_geom), max(g, grasp.object_geom)) for g in grasp.tip_geoms
+    )
+    # the same contact distance as our sphere-sphere geometry (7.7 um at the start)
+    assert np.allclose([-d.contact[i].dist for i in range(d.ncon)], 7.749e-6, atol=1e-9)
+
+
+# ---------------------------------------------------------------- (a) as written
+def test_tripod_hold_holds_in_both_engines(tripod):
+    cc = cross_check(tripod)  # 4 s: the hold, the 0.3 N push at 1 s, the 2 cm lift
+    ours, theirs = cc.outcomes
+    assert ours.verdict is Verdict.HOLD and theirs.verdict is Verdict.HOLD, cc.summary()
+    assert ours.max_error < 1e-3 and theirs.max_error < 1e-3
+    for run in (cc.ours, cc.mujoco):
+        # the measured tip forces are the forces on the object: at rest they carry its weight
+        window = (run.t > 0.5) & (run.t < 0.95)
+        total = run.force[window].sum(axis=1).mean(axis=0)
+        assert np.allclose(total, -tripod.object.mass * GRAVITY, atol=2e-3), run.engine
+        # both squeeze with the allocated ~0.5 N per fingertip
+        assert np.allclose(run.normal_force[window].mean(axis=0), 0.5, atol=0.01), run.engine
+        assert run.target[-1] == pytest.approx([0.0, 0.185, -0.035])  # the lift was tracked
+    # MuJoCo's contact is about as compliant as ours (docs/crosscheck.md): 0.23 vs 0.25 mm
+    k = 900
+    assert cc.mujoco.engine_depth[k] == pytest.approx(cc.ours.depth[k], rel=0.2)
+
+
+# ---------------------------------------------------------------- (b) friction too low
+def test_friction_far_below_the_belief_drops_in_both_engines(tripod):
+    cc = cross_check(with_friction(tripod, 0.05), duration=0.5)  # controller believes 0.6
+    ours, theirs = cc.outcomes
+    # 3 x 0.05 x 0.5 N of friction against 0.49 N of weight: it falls out of the hand
+    assert ours.verdict is Verdict.DROP and theirs.verdict is Verdict.DROP, cc.summary()
+    assert ours.longest_no_contact > 0.2 and theirs.longest_no_contact > 0.2
+
+
+def test_marginal_friction_drops_in_both_though_ours_then_diverges(tripod):
+    """mu = 0.35 < the 0.38 the hold needs: both drop; our explicit contact then blows up."""
+    cc = cross_check(with_friction(tripod, 0.35), duration=0.3)
+    ours, theirs = cc.outcomes
+    assert ours.verdict is Verdict.DROP and theirs.verdict is Verdict.DROP, cc.summary()
+    assert cc.ours.diverged_at is not None and 0.03 < cc.ours.diverged_at < 0.3
+    assert len(cc.ours.t) == round(cc.ours.diverged_at / tripod.dt) - 1  # up to the last good one
+    assert cc.mujoco.diverged_at is None
+    assert ours.max_descent > 0.03
+
+
+# ---------------------------------------------------------------- (c) heavier than believed
+def test_three_times_heavier_drops_in_both_engines(tripod):
+    cc = cross_check(heavier(tripod, 3.0), tripod, duration=1.0)
+    ours, theirs = cc.outcomes
+    assert ours.verdict is Verdict.DROP and theirs.verdict is Verdict.DROP, cc.summary()
+    # the controller's own model of the missing weight: it sags 2 m g / (m k_p) = 49 mm
+    # before the feedback pays for it; both fall past 3 cm within 0.3 s
+    assert ours.max_descent > 0.03 and theirs.max_descent > 0.03
+
+
+def test_twenty_percent_heavier_sags_alike_at_the_tolerance(tripod):
+    """The verdict sits at the 5 mm edge (it may differ); the sag both engines share."""
+    cc = cross_check(heavier(tripod, 1.2), tripod, duration=0.95)
+    k = 900
+    sag_ours, sag_mujoco = cc.ours.error[k], cc.mujoco.error[k]
+    predicted = 0.2 * 9.81 / 400.0  # 0.2 m g / (m k_p): the object PD alone [m]
+    assert abs(sag_ours - sag_mujoco) < 0.5e-3
+    for sag in (sag_ours, sag_mujoco):  # the fingers' joint loops carry part of it
+        assert 0.7 * predicted < sag < predicted
+
+
+# ---------------------------------------------------------------- where they differ
+def test_rolling_sphere_tips_drop_what_point_tips_hold(tripod):
+    """MuJoCo's rigid tip spheres roll: the distal joints fold and the sphere drops."""
+    ours = our_grasp_run(tripod, duration=0.5)
+    grasp = MujocoGrasp(tripod, contact=MujocoContact(tips="sphere"))
+    theirs = grasp.run(0.5)
+    assert ours.outcome().verdict is Verdict.HOLD
+    assert theirs.outcome().verdict is Verdict.DROP
+    dip = [s.stop - 1 for s in grasp.plant.finger_slices]
+    early = theirs.t <= 0.1
+    fold = np.abs(theirs.q[early][:, dip] - theirs.q[0, dip]).max()
+    assert fold > 0.3, fold  # ours stays within 0.02 rad
+    assert np.abs(ours.q[:, dip] - ours.q[0, dip]).max() < 0.05
