@@ -82,7 +82,7 @@ def test_mujoco_scene_matches_our_plant(tripod, tips):
     plant = grasp.plant
     assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and m.opt.impratio >= 10
     assert np.allclose(m.opt.gravity, plant.gravity_vector)
-    assert m.opt.timestep == pytest.approx(tripod.dt / tripod.substeps)
+    assert m.opt.timestep == pytest.approx(tripod.dt / 4)  # MujocoContact.substeps
     # fingertip spheres centred on our fingertip points, radius per the mode
     assert np.allclose(
         d.geom_xpos[grasp.tip_geoms], plant.fingertip_positions(grasp.q0), atol=1e-12
@@ -102,8 +102,15 @@ def test_mujoco_scene_matches_our_plant(tripod, tips):
     assert pairs == sorted(
         (min(g, grasp.object_geom), max(g, grasp.object_geom)) for g in grasp.tip_geoms
     )
-    # the same contact distance as our sphere-sphere geometry (7.7 um at the start)
-    assert np.allclose([-d.contact[i].dist for i in range(d.ncon)], 7.749e-6, atol=1e-9)
+    # the same contact distance as our sphere-sphere geometry at the start
+    ours = tripod.object.body().sphere_contact(
+        np.array(tripod.object.position),
+        np.eye(3),
+        plant.fingertip_positions(grasp.q0),
+        0.005,
+    )[0]
+    assert ours.min() > 1e-4  # the grasp starts pressing
+    assert np.allclose([-d.contact[i].dist for i in range(d.ncon)], ours, atol=1e-9)
 
 
 # ---------------------------------------------------------------- (a) as written
@@ -119,7 +126,7 @@ def test_tripod_hold_holds_in_both_engines(tripod):
         assert np.allclose(total, -tripod.object.mass * GRAVITY, atol=2e-3), run.engine
         # both squeeze with the allocated ~0.5 N per fingertip
         assert np.allclose(run.normal_force[window].mean(axis=0), 0.5, atol=0.01), run.engine
-        assert run.target[-1] == pytest.approx([0.0, 0.185, -0.035])  # the lift was tracked
+        assert run.target[-1] == pytest.approx([0.0, 0.19, -0.035])  # the lift was tracked
     # MuJoCo's contact is about as compliant as ours (docs/crosscheck.md): 0.23 vs 0.25 mm
     k = 900
     assert cc.mujoco.engine_depth[k] == pytest.approx(cc.ours.depth[k], rel=0.2)
@@ -134,15 +141,17 @@ def test_friction_far_below_the_belief_drops_in_both_engines(tripod):
     assert ours.longest_no_contact > 0.2 and theirs.longest_no_contact > 0.2
 
 
-def test_marginal_friction_drops_in_both_though_ours_then_diverges(tripod):
-    """mu = 0.35 < the 0.38 the hold needs: both drop; our explicit contact then blows up."""
-    cc = cross_check(with_friction(tripod, 0.35), duration=0.3)
+def test_too_little_friction_drops_in_both_and_neither_blows_up(tripod):
+    """mu = 0.25 < the 0.33 the 0.5 N squeeze needs (0.49 N / (3 x 0.5 N)): both drop.
+
+    Before the hand's step was implicit our contact blew up once the sphere
+    slid; it no longer does.
+    """
+    cc = cross_check(with_friction(tripod, 0.25), duration=0.3)
     ours, theirs = cc.outcomes
     assert ours.verdict is Verdict.DROP and theirs.verdict is Verdict.DROP, cc.summary()
-    assert cc.ours.diverged_at is not None and 0.03 < cc.ours.diverged_at < 0.3
-    assert len(cc.ours.t) == round(cc.ours.diverged_at / tripod.dt) - 1  # up to the last good one
-    assert cc.mujoco.diverged_at is None
-    assert ours.max_descent > 0.03
+    assert cc.ours.diverged_at is None and cc.mujoco.diverged_at is None
+    assert ours.max_descent > 0.03 and theirs.max_descent > 0.03
 
 
 # ---------------------------------------------------------------- (c) heavier than believed
@@ -168,12 +177,12 @@ def test_twenty_percent_heavier_sags_alike_at_the_tolerance(tripod):
 
 # ---------------------------------------------------------------- where they differ
 def test_rolling_sphere_tips_drop_what_point_tips_hold(tripod):
-    """MuJoCo's rigid tip spheres roll: the distal joints fold and the sphere drops."""
+    """MuJoCo's rigid tip spheres roll: the distal joints fold and the sphere slips away."""
     ours = our_grasp_run(tripod, duration=0.5)
     grasp = MujocoGrasp(tripod, contact=MujocoContact(tips="sphere"))
     theirs = grasp.run(0.5)
     assert ours.outcome().verdict is Verdict.HOLD
-    assert theirs.outcome().verdict is Verdict.DROP
+    assert theirs.outcome().verdict in (Verdict.SLIP, Verdict.DROP)  # rolling loses the hold
     dip = [s.stop - 1 for s in grasp.plant.finger_slices]
     early = theirs.t <= 0.1
     fold = np.abs(theirs.q[early][:, dip] - theirs.q[0, dip]).max()

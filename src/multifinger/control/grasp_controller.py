@@ -205,6 +205,7 @@ class GraspController(Controller):
             try:
                 forces[:] = allocator.solve(points, -normals, wrench, center=pos, active=active)
             except InfeasibleGraspError as e:
+                forces[~active] = 0.0  # keep the last forces only where there is contact
                 stats.failures += 1
                 if stats.failures == 1:
                     log.warning("force allocation failed (keeping the last forces): %s", e)

@@ -115,8 +115,9 @@ class MujocoContact:
         impratio: Ratio of frictional to normal constraint impedance, >= 1;
             MuJoCo holds a fingertip grasp only with elliptic cones and
             ``impratio`` >= 10 (``docs/crosscheck.md``).
-        substeps: MuJoCo steps per control period (default: the scenario's
-            ``substeps``).
+        substeps: MuJoCo steps per control period (default 4: 0.25 ms steps
+            at a 1 kHz control rate resolve the 10 ms soft contact; our plant
+            needs none, its hand step is implicit).
         tips: ``"point"`` (default): the friction force acts at the fingertip
             centre :math:`X_i`, as in our plant, which does not model the
             fingertip sphere's rotation; MuJoCo's tips are then points
@@ -134,11 +135,11 @@ class MujocoContact:
         SpecError: A value is out of range.
     """
 
-    timeconst: float = 0.01  # [s]
+    timeconst: float = 0.015  # [s]
     dampratio: float = 1.0
     solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
     impratio: float = 10.0
-    substeps: int | None = None
+    substeps: int | None = 4
     tips: TipShape = "point"
 
     def __post_init__(self) -> None:
