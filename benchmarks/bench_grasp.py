@@ -1,8 +1,10 @@
 """Cost of one simulated grasp step (free object, frictional contacts, force allocation).
 
-For the built-in 3-finger ``tripod-hold`` scenario (a 50 g sphere held against
-gravity, a 0.3 N push at 1 s, a 2 cm lift from 2 to 3 s; dt = 1 ms with 4 plant
-substeps) we time, in µs per 1 ms control step and in the same run:
+For the built-in grasp scenarios ``pinch-hold`` (2 fingers, a box),
+``tripod-hold`` (3 fingers, a 50 g sphere held against gravity, a 0.3 N push
+at 1 s, a 2 cm lift from 2 to 3 s; dt = 1 ms, one implicit plant step per
+period) and ``five-finger-hold`` (5 fingers, a box) we time, in µs per 1 ms
+control step and in the same run:
 
 * ``ours+alloc``: our :class:`~multifinger.simulation.Simulator` with the
   scenario's :class:`~multifinger.control.GraspController` (object PD, QP
@@ -19,8 +21,8 @@ substeps) we time, in µs per 1 ms control step and in the same run:
   ``getFrameJacobian`` per tip and ``aba``, plus one ``rnea`` per control step.
 
 Each figure is the best of ``--repeats`` runs; machines are shared and noisy,
-so only the ratios measured in the same run mean anything. Goal: a 3-finger
-grasp step with allocation <= 1.5x the MuJoCo loop.
+so only the ratios measured in the same run mean anything. Goal: the 3-finger
+grasp step (``tripod-hold``) with allocation <= 1.5x the MuJoCo loop.
 
 ``--profile`` also runs our grasp step once under cProfile and prints where
 the time goes (allocation, contact law, sphere_contact, scene step,
@@ -287,35 +289,45 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="1000 steps, best of 2")
     parser.add_argument("--profile", action="store_true", help="also profile our grasp step")
     parser.add_argument("--json", type=Path, default=None, help="also write the numbers here")
+    parser.add_argument(
+        "--scenarios",
+        default="pinch-hold,tripod-hold,five-finger-hold",
+        help="comma-separated built-in grasp scenarios",
+    )
     args = parser.parse_args(argv)
     steps = args.steps or (1000 if args.quick else 4001)  # 4001: the whole 4 s scenario
     repeats = args.repeats or (2 if args.quick else 3)
-    sc = scenario("tripod-hold")
-    plain = dataclasses.replace(sc, grasp=None)
-    times = interleaved(
-        {
-            "ours_alloc_us": ours_loop(sc, steps),
-            "ours_plain_us": ours_loop(plain, steps),
-            "mujoco_us": mujoco_loop(sc, steps),
-            "bare_pinocchio_us": bare_loop(sc, steps),
-        },
-        repeats,
-        steps,
-    )
-    row = {
-        "scenario": sc.name,
-        "fingers": 3,
-        "steps": steps,
-        "repeats": repeats,
-        "substeps": sc.substeps,
-        **times,
-    }
+    names = args.scenarios.split(",")
+    rows = []
+    for name in names:
+        sc = scenario(name)
+        plain = dataclasses.replace(sc, grasp=None)
+        times = interleaved(
+            {
+                "ours_alloc_us": ours_loop(sc, steps),
+                "ours_plain_us": ours_loop(plain, steps),
+                "mujoco_us": mujoco_loop(sc, steps),
+                "bare_pinocchio_us": bare_loop(sc, steps),
+            },
+            repeats,
+            steps,
+        )
+        rows.append(
+            {
+                "scenario": sc.name,
+                "fingers": sc.build()[0].plant.n_fingers,
+                "steps": steps,
+                "repeats": repeats,
+                "substeps": sc.substeps,
+                **times,
+            }
+        )
     print(
-        f"µs per simulated 1 ms step (best of {repeats}, {steps} steps, {sc.substeps} substeps); "
+        f"µs per simulated 1 ms step (best of {repeats}, {steps} steps); "
         f"{platform.processor() or platform.machine()}"
     )
     head = (
-        f"{'scenario':<12} {'ours+alloc':>10} {'ours plain':>10} {'mujoco':>8} {'bare pin':>8}"
+        f"{'scenario':<17} {'ours+alloc':>10} {'ours plain':>10} {'mujoco':>8} {'bare pin':>8}"
         f"   {'alloc/mujoco':>12} {'alloc/bare':>10} {'plain/bare':>10}"
     )
     print(head)
@@ -324,17 +336,22 @@ def main(argv: list[str] | None = None) -> int:
     def ratio(a: float, b: float | None) -> str:
         return f"{a / b:.2f}x" if b else "n/a"
 
-    mj = row["mujoco_us"]
-    print(
-        f"{sc.name:<12} {row['ours_alloc_us']:>10.1f} {row['ours_plain_us']:>10.1f} "
-        f"{(f'{mj:.1f}' if mj else 'n/a'):>8} {row['bare_pinocchio_us']:>8.1f}   "
-        f"{ratio(row['ours_alloc_us'], mj):>12} "
-        f"{ratio(row['ours_alloc_us'], row['bare_pinocchio_us']):>10} "
-        f"{ratio(row['ours_plain_us'], row['bare_pinocchio_us']):>10}"
-    )
-    verdict = "met" if mj and row["ours_alloc_us"] / mj <= GOAL else "not met"
-    print(f"goal: ours+alloc <= {GOAL}x the MuJoCo loop: {verdict}")
-    out: dict[str, object] = {"rows": [row]}
+    for row in rows:
+        mj = row["mujoco_us"]
+        print(
+            f"{row['scenario']:<17} {row['ours_alloc_us']:>10.1f} {row['ours_plain_us']:>10.1f} "
+            f"{(f'{mj:.1f}' if mj else 'n/a'):>8} {row['bare_pinocchio_us']:>8.1f}   "
+            f"{ratio(row['ours_alloc_us'], mj):>12} "
+            f"{ratio(row['ours_alloc_us'], row['bare_pinocchio_us']):>10} "
+            f"{ratio(row['ours_plain_us'], row['bare_pinocchio_us']):>10}"
+        )
+    tripod = next((r for r in rows if r["scenario"] == "tripod-hold"), None)
+    if tripod is not None:
+        mj = tripod["mujoco_us"]
+        verdict = "met" if mj and tripod["ours_alloc_us"] / mj <= GOAL else "not met"
+        print(f"goal: tripod-hold ours+alloc <= {GOAL}x the MuJoCo loop: {verdict}")
+    sc = scenario("tripod-hold")
+    out: dict[str, object] = {"rows": rows}
     if args.profile:
         rows = profile(sc, steps)
         print(f"\nwhere our grasp step goes (cProfile, {steps} steps; share of the profiled total)")
