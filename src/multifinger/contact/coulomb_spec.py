@@ -30,8 +30,8 @@ class CoulombContactSpec:
             for URDF hands without one).
     """
 
-    stiffness: float = 2000.0
-    damping: float = 2.0
+    stiffness: float = 1000.0
+    damping: float = 1.0
     friction: float = 0.8
     tangential_stiffness: float | None = None
     tangential_damping: float | None = None
