@@ -284,3 +284,21 @@ def test_cli_refuses_an_object_inside_the_palm_in_one_line(tmp_path) -> None:
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and "object.position" in lines[0] and "inside the palm" in lines[0]
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+
+
+def test_an_object_rests_on_the_ground_at_mg_over_k_beside_an_open_hand() -> None:
+    """The ground inside the hand simulator: a sphere settles mg/k into it, untouched."""
+    text = BASE.replace("[grasp]\n", "") + (
+        "[ground]\npoint = [0.0, 0.12, 0.0]\nnormal = [0.0, 1.0, 0.0]\n"
+        "stiffness = 2000.0\ndamping = 5.0\nfriction = 0.5\n"
+    )
+    text = text.replace("position = [0.0, 0.17, -0.035]", "position = [0.0, 0.145, -0.035]")
+    q_open = "q0 = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]"
+    text = "\n".join(q_open if line.startswith("q0 =") else line for line in text.splitlines())
+    sc = dataclasses.replace(loads_scenario(text), duration=1.0)
+    result = sc.run()
+    o = result.objects
+    assert (o.contact_depth <= 0).all()  # no fingertip touches it
+    sink = 0.145 - o.position[-1, 1]
+    assert sink == pytest.approx(0.05 * 9.81 / 2000.0, rel=1e-3)
+    assert result.metadata["contact"]["friction"] == 0.8

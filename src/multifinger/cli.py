@@ -135,15 +135,17 @@ def _cmd_paper(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    import dataclasses
     import json
 
     from multifinger.scenarios import scenario
 
     out = check_output_dir(args.out, "--out")
-    sc = scenario(args.scenario)
+    overrides: dict[str, object] = {}
     if args.duration is not None:
-        sc = dataclasses.replace(sc, duration=args.duration)
+        overrides["duration"] = args.duration
+    if args.allow_out_of_limits:
+        overrides["allow_out_of_limits"] = True
+    sc = scenario(args.scenario, overrides)
     names = [out / f"{sc.name}.{ext}" for ext in ("npz", "csv")] + [out / "summary.json"]
     figures = [out / "object_error.png", out / "contact_forces.png"] if sc.object else []
     for name in names + figures:
@@ -219,6 +221,11 @@ def get_argument_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/simulate", metavar="DIR", help="output folder")
     p.add_argument(
         "--duration", type=positive_float, metavar="S", help="override the simulated time [s]"
+    )
+    p.add_argument(
+        "--allow-out-of-limits",
+        action="store_true",
+        help="let q0 or the reference leave the joint limits (refused otherwise)",
     )
     p = sub.add_parser("paper", help=COMMANDS["paper"][1])
     p.add_argument(

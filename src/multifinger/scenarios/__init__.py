@@ -9,6 +9,7 @@ from multifinger.scenarios.references import (
 )
 from multifinger.scenarios.scenario import (
     JointGainsSpec,
+    LimitsSpec,
     LinearSpringSpec,
     MismatchSpec,
     NoiseSpec,
@@ -25,6 +26,7 @@ from multifinger.scenarios.toml_io import (
 
 __all__ = [
     "JointGainsSpec",
+    "LimitsSpec",
     "LinearSpringSpec",
     "MismatchSpec",
     "NoiseSpec",

@@ -20,6 +20,7 @@ from multifinger.control.object_trajectory import ObjectTrajectory
 from multifinger.exceptions import ModelError, SpecError
 from multifinger.grasp import make_allocator
 from multifinger.metrics.object_hold import object_summary
+from multifinger.metrics.torque import torque_summary
 from multifinger.model import HandModel, Orientation, allegro_hand
 from multifinger.model.orientation import STANDARD_GRAVITY
 from multifinger.objects import ObjectScene
@@ -29,6 +30,7 @@ from multifinger.scenarios.plausibility import check_object_start
 from multifinger.scenarios.references import ReferenceSpec
 from multifinger.simulation import ForceNoise, SimulationResult, Simulator, mismatched_model
 from multifinger.simulation.object_world import ObjectWorld
+from multifinger.simulation.plant_limits import PlantLimits
 from multifinger.spec import PRESETS, load_spec, preset
 from multifinger.spec import _validate as v
 
@@ -121,6 +123,30 @@ class MismatchSpec:
 
 
 @dataclass(frozen=True)
+class LimitsSpec:
+    """The plant's motor and joint limits (see :class:`~multifinger.simulation.PlantLimits`).
+
+    Args:
+        enabled: Saturate torques and stop joints at their limits (default on).
+        effort: Override of the motors' effort limits [N m]: one number or one
+            per joint (default: the URDF's ``effort``).
+    """
+
+    enabled: bool = True
+    effort: float | tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.enabled, bool):
+            raise SpecError("enabled", self.enabled, "must be true or false")
+        if self.effort is not None:
+            values = self.effort if isinstance(self.effort, (list, tuple)) else [self.effort]
+            for i, x in enumerate(values):
+                v.positive(x, f"effort[{i}]" if len(values) > 1 else "effort", "N m")
+            if isinstance(self.effort, list):
+                object.__setattr__(self, "effort", tuple(self.effort))
+
+
+@dataclass(frozen=True)
 class Scenario:
     """Everything one closed-loop simulation needs.
 
@@ -145,6 +171,9 @@ class Scenario:
         grasp: The object-level controller and force allocation (needs an
             object), or None.
         disturbance: External pushes on the object.
+        limits: Motor effort and joint limits of the plant.
+        allow_out_of_limits: Let ``q0`` or the reference lie outside the
+            joint limits (refused otherwise).
         description: Free text.
         base_dir: Directory for relative hand paths.
     """
@@ -167,6 +196,8 @@ class Scenario:
     ground: GroundSpec | None = None
     grasp: GraspSpec | None = None
     disturbance: tuple[Disturbance, ...] = ()
+    limits: LimitsSpec = field(default_factory=LimitsSpec)
+    allow_out_of_limits: bool = False
     description: str = ""
     base_dir: str = "."
 
@@ -175,6 +206,16 @@ class Scenario:
             raise SpecError("name", self.name, "must be a non-empty string")
         object.__setattr__(self, "duration", v.in_range(self.duration, "duration", 0, 1e4, "s"))
         object.__setattr__(self, "dt", v.in_range(self.dt, "dt", 1e-6, 0.1, "s"))
+        if self.duration < self.dt:
+            raise SpecError(
+                "duration",
+                self.duration,
+                f"must be >= dt = {self.dt:g} s: a run needs at least two samples",
+            )
+        if not isinstance(self.allow_out_of_limits, bool):
+            raise SpecError(
+                "allow_out_of_limits", self.allow_out_of_limits, "must be true or false"
+            )
         if not isinstance(self.hand, str) or not self.hand:
             raise SpecError("hand", self.hand, "must be a preset name or a hand TOML path")
         free = getattr(self.contact, "free_object", False)
@@ -250,6 +291,16 @@ class Scenario:
             controller = self._grasp_controller(controller, plant)
         with _field_prefix("reference"):
             reference = self.reference.build(model, q0)
+        limits = None
+        if self.limits.enabled:
+            with _field_prefix("limits"):
+                limits = PlantLimits.from_model(
+                    plant, self.dt / self.substeps, effort=self.limits.effort, q=q0
+                )
+        if limits is not None and not self.allow_out_of_limits:
+            limits.check_inside(q0, plant.joint_names, "q0")
+            t = np.arange(0.0, self.duration + self.dt, max(self.dt, 1e-3))
+            limits.check_inside(reference.sample(t)[0], plant.joint_names, "reference")
         sim = Simulator(
             plant,
             controller,
@@ -258,6 +309,7 @@ class Scenario:
             dt=self.dt,
             substeps=self.substeps,
             world=world,
+            limits=limits,
         )
         return sim, q0
 
@@ -332,8 +384,19 @@ class Scenario:
         result.metadata.update(scenario=self.name, hand=self.hand, **sim.controller.describe())
         if sim.noise is not None:
             result.metadata["noise"] = dataclasses.asdict(sim.noise)
+        if sim.limits is not None:
+            result.metadata["limits"] = {"effort": sim.limits.effort.tolist()}
         if self.object is not None:  # the free object's shape, for views of the saved run
             result.metadata["object"] = self.object.description()
+            law = sim.world.law  # type: ignore[union-attr]
+            result.metadata["contact"] = {  # every fingertip contact's law and the plant's mu
+                "model": "coulomb",
+                "friction": law.friction,
+                "stiffness": law.stiffness,
+                "damping": law.damping,
+                "tangential_stiffness": law.tangential_stiffness,
+                "tip_radius": sim.world.tip_radius.tolist(),  # type: ignore[union-attr]
+            }
             stats = getattr(sim.controller, "stats", None)
             if stats is not None:
                 result.metadata["allocation"] = {
@@ -362,15 +425,19 @@ class Scenario:
         )
 
     def summary(self, result: SimulationResult) -> dict[str, Any]:
-        """The grasp entries of a run's ``summary.json`` (empty without an object).
+        """The torque and grasp entries of a run's ``summary.json``.
 
-        ``object`` and ``contacts`` (see :mod:`multifinger.metrics.object_hold`)
-        and ``allocation`` (solver, failures, solve-time percentiles).
+        ``torque`` (see :func:`multifinger.metrics.torque_summary`); with an
+        object, ``object`` and ``contacts`` (see
+        :mod:`multifinger.metrics.object_hold`) and ``allocation`` (solver,
+        failures, solve-time percentiles).
         """
+        effort = result.metadata.get("limits", {}).get("effort")
+        out: dict[str, Any] = {"torque": torque_summary(result, effort)}
         if self.object is None or result.objects is None:
-            return {}
+            return out
         friction = float(getattr(self.contact, "friction", 0.0))
-        out = object_summary(result, self.object_target(), friction)
+        out.update(object_summary(result, self.object_target(), friction))
         if "allocation" in result.metadata:
             out["allocation"] = result.metadata["allocation"]
         return out

@@ -26,6 +26,7 @@ A scenario file (all keys in SI units; see ``docs/scenarios.md``)::
 
 from __future__ import annotations
 
+import dataclasses
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -40,6 +41,7 @@ from multifinger.scenarios.grasp_sections import GraspSpec, GroundSpec, ObjectSp
 from multifinger.scenarios.references import REFERENCE_TYPES
 from multifinger.scenarios.scenario import (
     JointGainsSpec,
+    LimitsSpec,
     MismatchSpec,
     NoiseSpec,
     Scenario,
@@ -94,6 +96,7 @@ _NESTED = {
     "ground": dataclass_builder(GroundSpec),
     "grasp": dataclass_builder(GraspSpec, GraspSpec.toml_fields()),
     "disturbance": array_builder(dataclass_builder(Disturbance)),
+    "limits": dataclass_builder(LimitsSpec),
 }
 _WHAT = "a TOML scenario"
 
@@ -112,18 +115,27 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str | Path = ".") -> Scen
     return construct(Scenario, {**kwargs, "base_dir": str(base_dir)}, "")
 
 
-def _checked_scenario(data: dict[str, Any], base_dir: str | Path) -> Scenario:
+def _checked_scenario(
+    data: dict[str, Any], base_dir: str | Path, overrides: dict[str, Any] | None = None
+) -> Scenario:
     """:func:`scenario_from_dict`, then build the scenario once.
 
     Values only the hand can check (fingertip names, contact parameters, gains,
     q0) then fail at load time, located to their line.
     """
     sc = scenario_from_dict(data, base_dir)
+    if overrides:
+        sc = dataclasses.replace(sc, **overrides)
     sc.build()
     return sc
 
 
-def loads_scenario(text: str, source: str = "<string>", base_dir: str | Path = ".") -> Scenario:
+def loads_scenario(
+    text: str,
+    source: str = "<string>",
+    base_dir: str | Path = ".",
+    overrides: dict[str, Any] | None = None,
+) -> Scenario:
     """Parse scenario TOML text (errors carry ``source`` and the line).
 
     The scenario is built once (hand, contact, controller, reference), so an
@@ -132,13 +144,19 @@ def loads_scenario(text: str, source: str = "<string>", base_dir: str | Path = "
     target (:class:`~multifinger.exceptions.UnreachableTargetError`) is
     reported when the file is loaded.
     """
-    return loads_document(text, source, _WHAT, lambda d: _checked_scenario(d, base_dir))
+    return loads_document(text, source, _WHAT, lambda d: _checked_scenario(d, base_dir, overrides))
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read a scenario file; a relative ``hand`` path is taken from the file's folder."""
+def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> Scenario:
+    """Read a scenario file; a relative ``hand`` path is taken from the file's folder.
+
+    Args:
+        path: The file.
+        overrides: Scenario fields replaced before the load-time check (e.g.
+            ``{"allow_out_of_limits": True}``, ``{"duration": 0.5}``).
+    """
     p = Path(path)
-    return loads_scenario(read_document(p), str(p), p.parent)
+    return loads_scenario(read_document(p), str(p), p.parent, overrides)
 
 
 def named_scenarios() -> list[str]:
@@ -149,8 +167,12 @@ def named_scenarios() -> list[str]:
     )
 
 
-def scenario(name_or_path: str | Path) -> Scenario:
+def scenario(name_or_path: str | Path, overrides: dict[str, Any] | None = None) -> Scenario:
     """A built-in scenario by name, or a scenario file by path.
+
+    Args:
+        name_or_path: A built-in name (:func:`named_scenarios`) or a TOML path.
+        overrides: Scenario fields replaced before the load-time check.
 
     Raises:
         SpecError: If ``name_or_path`` is neither (listing the built-in names).
@@ -158,10 +180,12 @@ def scenario(name_or_path: str | Path) -> Scenario:
     name = str(name_or_path)
     if name in named_scenarios():
         res = resources.files("multifinger.scenarios") / "data" / f"{name}.toml"
-        return loads_scenario(res.read_text(encoding="utf-8"), f"<scenario {name}>")
+        return loads_scenario(
+            res.read_text(encoding="utf-8"), f"<scenario {name}>", overrides=overrides
+        )
     p = Path(name)
     if p.suffix.lower() == ".toml" or p.exists():
-        return load_scenario(p)
+        return load_scenario(p, overrides)
     raise SpecError(
         "SCENARIO", name, f"must be a scenario file or one of {', '.join(named_scenarios())}"
     )

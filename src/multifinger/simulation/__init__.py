@@ -3,6 +3,7 @@
 from multifinger.simulation.batch import BatchResult, BatchSimulator, PlanarFingers
 from multifinger.simulation.mismatch import mismatched_model, scaled_spec
 from multifinger.simulation.noise import ForceNoise
+from multifinger.simulation.plant_limits import PlantLimits
 from multifinger.simulation.result import SimulationResult
 from multifinger.simulation.simulator import DEFAULT_DT, Simulator, simulate
 from multifinger.simulation.state import SimState
@@ -13,6 +14,7 @@ __all__ = [
     "BatchSimulator",
     "ForceNoise",
     "PlanarFingers",
+    "PlantLimits",
     "SimState",
     "SimulationResult",
     "Simulator",

@@ -44,7 +44,8 @@ class SimulationResult:
         t: Time (K,) [s].
         q: Joint positions (K, n) [rad].
         v: Joint velocities (K, n) [rad/s].
-        tau: Commanded joint torques (K, n) [N m].
+        tau: Applied joint torques (K, n) [N m]: the controller's command,
+            saturated at the motors' effort limits when the run has limits.
         q_ref: Desired joint positions (K, n) [rad].
         v_ref: Desired joint velocities (K, n) [rad/s].
         tip_positions: Fingertip positions (K, N, 3) [m], hand base frame.
@@ -56,6 +57,8 @@ class SimulationResult:
         joint_names: Names of the n joints.
         tip_frames: Names of the N fingertip frames.
         metadata: Free-form JSON-serialisable description of the run.
+        tau_command: The controller's requested torques (K, n) [N m] when
+            the run saturates them (None: no limits, ``tau`` is the command).
         objects: The free object and the fingertip contacts
             (:class:`~multifinger.simulation.object_series.ObjectSeries`), or
             None when the run has no free object.
@@ -77,6 +80,7 @@ class SimulationResult:
     tip_frames: list[str]
     metadata: dict[str, Any] = field(default_factory=dict)
     objects: ObjectSeries | None = None
+    tau_command: np.ndarray | None = None
 
     @property
     def n_samples(self) -> int:
@@ -106,6 +110,7 @@ class SimulationResult:
                 tip_frames=np.array(self.tip_frames),
                 metadata=np.array(json.dumps(self.metadata)),
                 **(self.objects.arrays() if self.objects is not None else {}),
+                **({"tau_command": self.tau_command} if self.tau_command is not None else {}),
             )
         return p
 
@@ -124,18 +129,27 @@ class SimulationResult:
                 tips = [str(x) for x in data["tip_frames"]]
                 meta = json.loads(str(data["metadata"]))
                 objects = ObjectSeries.from_arrays(data)
+                command = np.asarray(data["tau_command"]) if "tau_command" in data else None
         except FileNotFoundError:
             raise SpecFileError(str(p), "no such file") from None
         except (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as e:
             reason = " ".join(str(e).split()) or type(e).__name__
             raise SpecFileError(str(p), f"not a multifinger result file ({reason})") from None
-        return cls(**arrays, joint_names=names, tip_frames=tips, metadata=meta, objects=objects)
+        return cls(
+            **arrays,
+            joint_names=names,
+            tip_frames=tips,
+            metadata=meta,
+            objects=objects,
+            tau_command=command,
+        )
 
     def save_csv(self, path: str | Path) -> Path:
         """Write one row per sample: t, then every joint and fingertip series.
 
         Columns: ``t``, ``q_<joint>``, ``v_<joint>``, ``tau_<joint>``,
-        ``q_ref_<joint>``, ``v_ref_<joint>``, then for each fingertip and axis
+        ``q_ref_<joint>``, ``v_ref_<joint>`` (and ``tau_cmd_<joint>`` with
+        limits), then for each fingertip and axis
         ``<tip>_x``, ``<tip>_vx``, ``<tip>_ref_x``, ``<tip>_vref_x``, ``<tip>_f_x``,
         ``<tip>_fmeas_x`` (SI units); with a free object also ``object_x``,
         ``object_qx`` .. ``object_qw``, ``object_vx``, ``object_wx`` and per
@@ -144,13 +158,10 @@ class SimulationResult:
         """
         p = Path(path)
         header, columns = ["t"], [self.t[:, None]]
-        for prefix, arr in (
-            ("q", self.q),
-            ("v", self.v),
-            ("tau", self.tau),
-            ("q_ref", self.q_ref),
-            ("v_ref", self.v_ref),
-        ):
+        joint_series = [("q", self.q), ("v", self.v), ("tau", self.tau)]
+        if self.tau_command is not None:
+            joint_series.append(("tau_cmd", self.tau_command))
+        for prefix, arr in (*joint_series, ("q_ref", self.q_ref), ("v_ref", self.v_ref)):
             header += [f"{prefix}_{j}" for j in self.joint_names]
             columns.append(arr)
         for suffix, arr in (
@@ -187,9 +198,11 @@ class SimulationResult:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, SimulationResult):
             return NotImplemented
-        return all(
-            np.array_equal(getattr(self, f.name), getattr(other, f.name))
-            if f.name in ARRAY_FIELDS
-            else getattr(self, f.name) == getattr(other, f.name)
-            for f in fields(self)
-        )
+
+        def same(name: str) -> bool:
+            a, b = getattr(self, name), getattr(other, name)
+            if name in ARRAY_FIELDS or isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+                return a is b or (a is not None and b is not None and np.array_equal(a, b))
+            return bool(a == b)
+
+        return all(same(f.name) for f in fields(self))

@@ -20,6 +20,7 @@ from multifinger.exceptions import (
 from multifinger.model.hand_model import HandModel
 from multifinger.simulation.noise import ForceNoise
 from multifinger.simulation.object_world import ObjectWorld
+from multifinger.simulation.plant_limits import PlantLimits
 from multifinger.simulation.result import ObjectSeries, SimulationResult
 from multifinger.simulation.state import SimState
 from multifinger.spec import _validate as v
@@ -76,6 +77,10 @@ class Simulator:
             (:class:`~multifinger.simulation.object_world.ObjectWorld`), or
             None; exclusive with ``contact``. It is integrated with the hand
             every plant step, under the fingertips' forces.
+        limits: Torque saturation and joint-limit springs
+            (:class:`~multifinger.simulation.plant_limits.PlantLimits`), or None
+            for ideal motors and unlimited joints. Scenarios always pass the
+            hand's own.
     """
 
     def __init__(
@@ -90,9 +95,13 @@ class Simulator:
         noise: ForceNoise | None = None,
         velocity_limit: float = DEFAULT_VELOCITY_LIMIT,
         world: ObjectWorld | None = None,
+        limits: PlantLimits | None = None,
     ) -> None:
         self.plant = plant
         self.world = world
+        self.limits = limits
+        if limits is not None and limits.effort.shape != (plant.nq,):
+            raise SpecError("limits", limits.effort.shape, f"must have {plant.nq} joints")
         self.controller = controller
         self.reference = reference
         self.contact = contact
@@ -404,7 +413,7 @@ class _ClosedLoop:
         progress: Callable[[int, int], None] | None = None,
         *,
         exact_plan: bool = False,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
         """Take ``m`` steps, logging each sample.
 
         Args:
@@ -414,10 +423,11 @@ class _ClosedLoop:
                 logs it); otherwise plan ahead in blocks of ``PLAN_BLOCK``.
 
         Returns:
-            The logs ``(rows, tau, measured, world)``: (m + 1, 2 n + 9 N) rows
-            (the last holds only the final joint state), (m, n) torques, the
-            measured forces (m, N, 3) when they differ from the true ones, and
-            the free object's rows (m, width) when there is one.
+            The logs ``(rows, tau, measured, world, applied)``: (m + 1, 2 n + 9 N)
+            rows (the last holds only the final joint state), (m, n) commanded
+            torques, the measured forces (m, N, 3) when they differ from the
+            true ones, the free object's rows (m, width) when there is one, and
+            the applied (saturated) torques (m, n) with limits.
         """
         sim = self.sim
         plant = sim.plant
@@ -441,6 +451,12 @@ class _ClosedLoop:
         substeps, h = sim.substeps, dt / sim.substeps
         rows = np.zeros((m + 1, len(row)))
         tau_log = np.empty((m, n))
+        limits = sim.limits
+        has_limits = limits is not None
+        applied_log = np.empty((m, n)) if has_limits else None
+        if has_limits:
+            effort, neg_effort = limits.effort, -limits.effort  # type: ignore[union-attr]
+            stop = self._limit_spring(limits)  # type: ignore[arg-type]
         # what the controller measured; with a free object the log's force is the
         # one applied over each step, so the measured one is kept apart
         meas_log = None if shared and not has_world else np.empty((m, self.nf, 3))
@@ -479,6 +495,11 @@ class _ClosedLoop:
                 elif has_world:
                     meas_log[j] = force3  # type: ignore[index]
                 tau = kernel(i, tau_log[j])
+                if has_limits:  # the motors give what they can; the joints stop at their ends
+                    tau = np.minimum(
+                        np.maximum(tau, neg_effort, out=applied_log[j]), effort, out=applied_log[j]
+                    )  # type: ignore[index]
+                    tau = stop(tau)
                 if has_world:
                     for s in range(substeps):
                         if s > 0:
@@ -506,7 +527,28 @@ class _ClosedLoop:
                     if progress is not None and j % 1000 < CHECK_EVERY:
                         progress(j, m)
         self.k = k0 + m
-        return rows, tau_log, meas_log, world_log
+        return rows, tau_log, meas_log, world_log, applied_log
+
+    def _limit_spring(self, limits: PlantLimits) -> Callable[[np.ndarray], np.ndarray]:
+        """``f(tau) -> tau + tau_lim``: the joint-limit springs at the current state.
+
+        Evaluated once per control period with the motor torque (held over the
+        substeps, as the torque is).
+        """
+        q, vel = self.q, self.v
+        lower, upper, k, d = limits.lower, limits.upper, limits.stiffness, limits.damping
+        maximum, minimum = np.maximum, np.minimum
+        over, under = np.empty_like(q), np.empty_like(q)
+
+        def spring(tau: np.ndarray) -> np.ndarray:
+            maximum(q - upper, 0.0, out=over)
+            minimum(q - lower, 0.0, out=under)
+            np.add(over, under, out=over)  # penetration beyond either limit, signed
+            if not over.any():
+                return tau
+            return tau - k * over - d * vel * (over != 0.0)
+
+        return spring
 
     def _implicit_hand_step(self, world: ObjectWorld, h: float) -> Callable[[np.ndarray], None]:
         r"""``f(tau)``: one linearly implicit Euler step of the hand against its contacts.
@@ -573,7 +615,7 @@ class _ClosedLoop:
         sim, plant = self.sim, self.sim.plant
         n, nf, dt = self.n, self.nf, sim.dt
         k0 = self.k
-        rows, tau_log, meas_log, world_log = self.advance(m, progress, exact_plan=True)
+        rows, tau_log, meas_log, world_log, applied_log = self.advance(m, progress, exact_plan=True)
         plan = sim.controller.tracked(self.plan)  # planned for exactly these m steps
         q_log, v_log = rows[:m, :n], rows[:m, n : 2 * n]
         tip_log = rows[:m, 2 * n :].reshape(m, 3, nf, 3)
@@ -582,7 +624,8 @@ class _ClosedLoop:
             t=(k0 + np.arange(m)) * dt,
             q=q_log,
             v=v_log,
-            tau=tau_log,
+            tau=tau_log if applied_log is None else applied_log,
+            tau_command=None if applied_log is None else tau_log,
             q_ref=plan.q_d,
             v_ref=plan.v_d,
             tip_positions=tip_log[:, 0],
