@@ -1,44 +1,30 @@
-"""A real hand: the Allegro right hand closes all four fingertips on a sphere.
+"""A real hand holds a real ball: the Allegro hand, palm down, against gravity and a push.
 
 The hand comes from example-robot-data (the installed package; no network)
 through ``multifinger.model.allegro_hand()``, with its four fingertip frames
 ``link_3.0_tip`` (index), ``link_7.0_tip`` (middle), ``link_11.0_tip`` (ring)
-and ``link_15.0_tip`` (thumb). It runs with the same controllers and the same
-``Simulator`` as the generated hands: the paper's computed torque (k_p = 100,
-k_v = 20, T = 0.1 s) plus its impedance loop with the GA gains
-(``PAPER_IMPEDANCE_GAINS``), against a unilateral spring-damper sphere.
+and ``link_15.0_tip`` (thumb), held palm down (yaw = -90 deg: the palm normal,
++x of the hand, points down, so gravity is +x in the hand frame). The built-in
+scenario ``allegro-hold`` puts a free 100 g ball (radius 25 mm) among the four
+12 mm fingertip spheres, 0.5 mm deep each, and holds it with the object-level
+controller and QP force allocation for 3 s, with a 0.5 N push at 1.5 s. The
+ball is a free body: if the fingers let go it falls.
 
-The URDF needs no handling: it has no mimic joints and its inertias load in
-Pinocchio as they are (``allegro_hand()`` uses the file unchanged). The zero
-pose puts the thumb's first joint (lower limit 0.263 rad) out of its range, so
-the open hand is the zero pose clipped to the joint limits.
+Grasp. The configuration ``q0`` of the scenario was found by the search below
+(``--search`` prints it again): for a few candidate spheres (centre in front
+of the palm, radius 25-35 mm) and a few flexed seeds, each finger is moved by
+damped least squares, inside its joint limits, until its fingertip sphere
+sits 0.5 mm inside the object sphere; the candidate whose four inward contact
+normals best cancel (|sum n_k| / 4 smallest; fingertips apart, joints off
+their limits) wins.
 
-Grasp. Our inverse kinematics is closed-form and planar, so the grasp
-configuration ``q_grasp`` is searched: for a few candidate spheres (centre in
-front of the palm, radius 25-35 mm) and a few flexed seeds, each finger is
-moved by damped least squares, inside its joint limits, until its fingertip
-sphere (r = 12 mm) sits 2 mm inside the object sphere; the candidate whose
-four inward contact normals best cancel (|sum n_k| / 4 smallest; fingertips
-apart, joints off their limits) wins. The object is then centred among the
-tips at ``q_grasp`` with that radius, so each tip presses 2 mm at the target.
-The reference is a joint ``Step`` from the open hand to ``q_grasp`` at 0.2 s.
-
-Gravity: the Allegro base frame has the fingers along +z and the palm facing
-+x. We hold the hand palm up (``ALLEGRO_PALM_UP``: yaw = 90°, so the palm
-normal +x points up and gravity is along -x of the hand), the ball resting in
-the cupped fingers. The object sphere is fixed in space (the contact model
-holds it), so gravity acts on the fingers only.
-
-Reported (``allegro_grasp.json``): ``max_final_tip_error_mm``, the largest
-distance at the end between a fingertip and its target, the target being the
-tip position at ``q_grasp`` (2 mm inside the object: the impedance loop yields
-to the contact force, so the tips stop near the surface and the error is close
-to the 2 mm press); ``final_surface_distance_mm``, each tip sphere's signed
-distance to the object surface (negative: pressing); the final contact forces;
-plus the run (``.npz``) and a Meshcat page of it (``.html``, opens offline).
+Printed and written (``allegro_hold.json``): whether the ball was held, its
+largest and final position error, the smallest friction margin, allocation
+failures, the largest joint torque; plus the run (``.npz``) and a Meshcat page
+of it (``.html``, opens offline).
 
 Run:
-    python examples/allegro_hand.py [--out DIR] [--duration S]
+    python examples/allegro_hand.py [--out DIR] [--duration S] [--search]
 """
 
 from __future__ import annotations
@@ -51,18 +37,12 @@ from pathlib import Path
 
 import numpy as np
 
-from multifinger.contact import SpringDamper
-from multifinger.control import PAPER_IMPEDANCE_GAINS, PAPER_JOINT_GAINS, HandController
 from multifinger.model import HandModel, allegro_hand
-from multifinger.simulation import Simulator
-from multifinger.trajectory import Step
-from multifinger.viz import ALLEGRO_PALM_UP, HandViewer, ViewObject
+from multifinger.scenarios import scenario
+from multifinger.viz import HandViewer
 
 TIP_RADIUS = 0.012  # [m] the Allegro fingertip sphere (its tip frame is the sphere centre)
-PRESS = 0.002  # [m] how far each fingertip target is inside the object
-STIFFNESS = 200.0  # [N/m] object contact stiffness (as the tripod-grasp scenario)
-DAMPING = 0.5  # [N s/m], Hunt-Crossley with exponent 1: damping fades with the press
-STEP_TIME = 0.2  # [s]
+PRESS = 0.0005  # [m] how far each fingertip starts inside the ball
 
 # Candidate objects (centre in front of the palm, in the hand base frame) and seeds.
 CENTERS_X = (0.07, 0.085, 0.10)
@@ -129,85 +109,32 @@ def search_grasp(hand: HandModel) -> dict:
 
 
 def run(out: Path, duration: float) -> dict:
-    """Search the grasp, simulate it, write JSON, npz and HTML; return the summary."""
+    """Simulate ``allegro-hold``; write JSON, npz and HTML; return the summary."""
     wall0 = time.perf_counter()
-    hand = allegro_hand(orientation=ALLEGRO_PALM_UP)
-    lo, hi = hand.model.lowerPositionLimit, hand.model.upperPositionLimit
-    q_open = np.clip(hand.neutral(), lo, hi)  # the zero pose violates joint_12.0's lower limit
-    grasp = search_grasp(hand)
-    q_grasp, center, radius = grasp["q_grasp"], grasp["center"], grasp["radius"]
-    targets = hand.fingertip_positions(q_grasp)
-
-    contact = SpringDamper(
-        stiffness=STIFFNESS,
-        damping=DAMPING,
-        center=tuple(center),
-        radius=radius,
-        tip_radius=TIP_RADIUS,
-        n_fingers=hand.n_fingers,
-        law="hunt_crossley",
-        exponent=1.0,
-    )
-    controller = HandController(
-        hand, PAPER_JOINT_GAINS, PAPER_IMPEDANCE_GAINS, contact_stiffness=contact.stiffness_scale
-    )
-    reference = Step(tuple(q_open), tuple(q_grasp), time=STEP_TIME)
-    sim = Simulator(hand, controller, reference, contact)
+    sc = scenario("allegro-hold", {"duration": duration})
     t0 = time.perf_counter()
-    result = sim.run(duration, q_open)
+    result = sc.run()
     sim_wall = time.perf_counter() - t0
-
-    view_object = ViewObject.sphere(center, radius)
-    result.metadata.update(
-        scenario="allegro-grasp",
-        hand="allegro",
-        orientation={"roll": 0.0, "pitch": 0.0, "yaw": ALLEGRO_PALM_UP.yaw},
-        object=view_object.as_dict(),
-        impedance=PAPER_IMPEDANCE_GAINS.as_dict(),
-        joint_gains={"kp": PAPER_JOINT_GAINS.kp, "kv": PAPER_JOINT_GAINS.kv},
-    )
-
-    final = result.tip_positions[-1]
-    tip_error = np.linalg.norm(final - targets, axis=1)
-    surface = np.linalg.norm(final - center, axis=1) - (radius + TIP_RADIUS)
-    force = np.linalg.norm(result.contact_force[-1], axis=1)
-    names = list(hand.tip_frames)
     summary = {
+        "scenario": sc.name,
         "hand": "allegro_right_hand (example-robot-data)",
-        "tip_frames": names,
-        "orientation_rpy_rad": [0.0, 0.0, ALLEGRO_PALM_UP.yaw],
-        "gravity_in_hand_m_s2": hand.gravity_vector.tolist(),
+        "tip_frames": list(result.tip_frames),
+        "orientation_rpy_rad": [sc.orientation.roll, sc.orientation.pitch, sc.orientation.yaw],
         "duration_s": duration,
-        "dt_s": sim.dt,
-        "step_time_s": STEP_TIME,
-        "target_definition": "fingertip position at q_grasp (2 mm inside the object)",
-        "max_final_tip_error_mm": float(tip_error.max() * 1e3),
-        "final_tip_error_mm": dict(zip(names, (tip_error * 1e3).tolist())),
-        "final_surface_distance_mm": dict(zip(names, (surface * 1e3).tolist())),
-        "final_contact_force_N": dict(zip(names, force.tolist())),
-        "max_contact_force_N": float(np.linalg.norm(result.contact_force, axis=2).max()),
-        "final_abs_joint_error_rad": float(np.abs(result.joint_error[-1]).max()),
-        "q_open_rad": q_open.tolist(),
-        "q_grasp_rad": q_grasp.tolist(),
-        "object": {"center_m": center.tolist(), "radius_m": radius, "press_m": PRESS},
-        "contact": {"stiffness_N_m": STIFFNESS, "damping_N_s_m": DAMPING, "law": "hunt_crossley"},
-        "grasp_balance": grasp["balance"],
-        "grasp_limit_margin_rad": grasp["limit_margin_rad"],
-        "joint_gains": {"kp": PAPER_JOINT_GAINS.kp, "kv": PAPER_JOINT_GAINS.kv},
-        "impedance_gains": PAPER_IMPEDANCE_GAINS.as_dict(),
+        **sc.summary(result),
         "simulation_wall_s": sim_wall,
     }
     out.mkdir(parents=True, exist_ok=True)
-    result.save_npz(out / "allegro_grasp.npz")
-    # Camera from the thumb side, above the palm: the ball and all four tips in view.
+    result.save_npz(out / "allegro_hold.npz")
+    # Camera from the thumb side: the ball and all four tips in view.
     viewer = HandViewer(
-        hand, title="Allegro hand: four-fingertip grasp", view_direction=(1.0, -0.5, 0.7)
+        sc.plant(), title="Allegro hand, palm down: holding a ball", view_direction=(1.0, -0.5, 0.7)
     )
-    viewer.add_object(view_object)
+    viewer.add_scenario(sc)
     viewer.play(result)
-    viewer.save_html(out / "allegro_grasp.html")
+    viewer.save_html(out / "allegro_hold.html")
     summary["wall_s"] = time.perf_counter() - wall0
-    (out / "allegro_grasp.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    (out / "allegro_hold.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     return summary
 
 
@@ -215,18 +142,27 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="results/allegro_hand", help="output folder")
     parser.add_argument(
-        "--duration", type=float, default=4.0, help="simulated time [s] (default 4)"
+        "--duration", type=float, default=3.0, help="simulated time [s] (default 3)"
     )
+    parser.add_argument("--search", action="store_true", help="print the grasp search's q0")
     args = parser.parse_args()
     if not args.duration > 0:
         parser.error("--duration must be positive")
+    if args.search:
+        g = search_grasp(allegro_hand())
+        print(
+            f"centre {g['center'].tolist()} m, radius {g['radius']} m, "
+            f"q0 = [{', '.join(f'{x:.6f}' for x in g['q_grasp'])}]"
+        )
+        return 0
     s = run(Path(args.out), args.duration)
+    o, c, a, tq = s["object"], s["contacts"], s["allocation"], s["torque"]
     print(
-        f"Allegro grasp: sphere r = {s['object']['radius_m'] * 1e3:.0f} mm, "
-        f"max final tip error {s['max_final_tip_error_mm']:.2f} mm, "
-        f"forces {', '.join(f'{f * 1e3:.1f}' for f in s['final_contact_force_N'].values())} mN; "
-        f"{s['duration_s']:g} s simulated in {s['simulation_wall_s']:.2f} s; "
-        f"wrote {args.out}/allegro_grasp.json, .npz, .html"
+        f"Allegro palm down: ball {'DROPPED' if o['dropped'] else 'held'}, max error "
+        f"{o['max_position_error_mm']:.2f} mm (final {o['final_position_error_mm']:.2f} mm), "
+        f"min friction margin {c['min_friction_margin']:.3f}, {a['failures']} failed "
+        f"allocations, peak torque {tq['max_abs_Nm']:.3f} N m; {s['duration_s']:g} s simulated "
+        f"in {s['simulation_wall_s']:.2f} s; wrote {args.out}/allegro_hold.json, .npz, .html"
     )
     return 0
 

@@ -46,7 +46,7 @@ needs_chromium = pytest.mark.skipif(
 SCENES = {
     "paper-test2": ["paper", "--scenario", "paper-test2", "--at", "0.2"],
     "tripod-grasp": ["three", "--scenario", "tripod-grasp", "--at", "0.9"],
-    "allegro-grasp": ["--result", "{allegro}/allegro_grasp.npz", "--at", "2.5"],
+    "allegro-hold": ["--result", "{allegro}/allegro_hold.npz", "--at", "2.5"],
 }
 #: Central region compared between a scene and its empty stage (the legend and
 #: Meshcat's "Open Controls" bar are outside it).
@@ -369,15 +369,16 @@ def test_chunked_run_matches_the_scenario_run() -> None:
 
 
 # ---------------------------------------------------------------------- the Allegro hand
-def test_allegro_example_grasps_the_sphere(allegro_run: Path) -> None:
-    summary = json.loads((allegro_run / "allegro_grasp.json").read_text())
+def test_allegro_example_holds_the_ball_palm_down(allegro_run: Path) -> None:
+    summary = json.loads((allegro_run / "allegro_hold.json").read_text())
     assert summary["tip_frames"] == list(ALLEGRO_TIP_FRAMES)
-    # Every tip ends on the object, pressing, about the 2 mm press from its target.
-    assert summary["max_final_tip_error_mm"] < 3.0
-    assert all(f > 0 for f in summary["final_contact_force_N"].values())
-    assert all(-1.0 < d <= 0 for d in summary["final_surface_distance_mm"].values())
+    assert summary["orientation_rpy_rad"][2] == pytest.approx(-np.pi / 2)  # palm down
+    assert not summary["object"]["dropped"]
+    assert summary["object"]["final_position_error_mm"] < 1.0  # back after the push
+    assert summary["allocation"]["failures"] == 0
+    assert summary["torque"]["limited"] and summary["torque"]["saturated_fraction"] == 0.0
     assert summary["wall_s"] < 30
-    page = (allegro_run / "allegro_grasp.html").read_text(encoding="utf-8")
+    page = (allegro_run / "allegro_hold.html").read_text(encoding="utf-8")
     assert "allegro" in page.lower() and "mfCommands" in page
 
 
