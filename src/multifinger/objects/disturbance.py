@@ -44,6 +44,74 @@ class Disturbance:
         return (t >= self.start - 1e-12) & (t < self.start + self.duration - 1e-12)
 
 
+@dataclass(frozen=True)
+class RandomPushes:
+    """Pushes on the object at random times and in random directions (seeded).
+
+    ``count`` pushes of ``duration`` each start at times drawn uniformly in
+    ``[start, end - duration]``; each has a magnitude drawn uniformly in
+    ``[magnitude_low, magnitude_high]`` and a direction uniform on the sphere
+    (``direction = "any"``) or on the circle perpendicular to gravity
+    (``"horizontal"``). None is known to the controller.
+
+    Args:
+        count: Number of pushes, >= 1.
+        magnitude_low: Smallest force magnitude [N], >= 0.
+        magnitude_high: Largest force magnitude [N], >= ``magnitude_low``.
+        duration: Length of each push [s], > 0.
+        start: Earliest start [s].
+        end: Latest end [s], >= ``start + duration``.
+        direction: ``"any"`` or ``"horizontal"``.
+        seed: Seed of the draws, >= 0.
+    """
+
+    count: int = 1
+    magnitude_low: float = 0.0
+    magnitude_high: float = 0.5
+    duration: float = 0.1
+    start: float = 0.0
+    end: float = 1.0
+    direction: str = "any"
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.count, bool) or not isinstance(self.count, int) or self.count < 1:
+            raise SpecError("count", self.count, "must be an integer >= 1")
+        lo = v.non_negative(self.magnitude_low, "magnitude_low", "N")
+        hi = v.non_negative(self.magnitude_high, "magnitude_high", "N")
+        if hi < lo:
+            raise SpecError("magnitude_high", hi, f"must be >= magnitude_low = {lo:g} N")
+        d = v.positive(self.duration, "duration", "s")
+        a = v.non_negative(self.start, "start", "s")
+        b = v.number(self.end, "end", "s")
+        if b < a + d:
+            raise SpecError("end", b, f"must be >= start + duration = {a + d:g} s")
+        if self.direction not in ("any", "horizontal"):
+            raise SpecError("direction", self.direction, "must be 'any' or 'horizontal'")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise SpecError("seed", self.seed, "must be an integer >= 0")
+
+    def draw(self, gravity: Sequence[float] | np.ndarray) -> tuple[Disturbance, ...]:
+        """The pushes, as unknown :class:`Disturbance` windows.
+
+        Args:
+            gravity: The gravity vector (for ``"horizontal"``) [m/s^2].
+        """
+        rng = np.random.default_rng(self.seed)
+        starts = rng.uniform(self.start, self.end - self.duration, self.count)
+        magnitudes = rng.uniform(self.magnitude_low, self.magnitude_high, self.count)
+        directions = rng.normal(size=(self.count, 3))
+        g = np.asarray(gravity, dtype=float)
+        if self.direction == "horizontal" and np.linalg.norm(g) > 0:
+            up = g / np.linalg.norm(g)
+            directions -= (directions @ up)[:, None] * up
+        directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+        return tuple(
+            Disturbance(float(t), self.duration, tuple(float(x) for x in m * u))
+            for t, m, u in zip(starts, magnitudes, directions)
+        )
+
+
 def disturbance_wrench(
     disturbances: Sequence[Disturbance], t: np.ndarray, *, known_only: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -59,4 +127,4 @@ def disturbance_wrench(
     return force, torque
 
 
-__all__ = ["Disturbance", "disturbance_wrench"]
+__all__ = ["Disturbance", "RandomPushes", "disturbance_wrench"]

@@ -151,6 +151,10 @@ class GraspSpec:
         kr: Orientation stiffness [1/s^2].
         kw: Orientation damping [1/s].
         min_contacts: Fingertips that must touch before the allocator engages.
+        object_mass: The controller's belief of the object's mass [kg]
+            (default: the true one).
+        object_inertia: Its belief of the inertia (3 x 3, body axes) [kg m^2]
+            (default: the true one).
         waypoints: Later target positions of the object (after holding its start).
     """
 
@@ -165,6 +169,8 @@ class GraspSpec:
     kr: float = 100.0
     kw: float = 20.0
     min_contacts: int = 2
+    object_mass: float | None = None
+    object_inertia: tuple[tuple[float, float, float], ...] | None = None
     waypoints: tuple[ObjectWaypoint, ...] = field(default_factory=tuple)
 
     def __post_init__(self) -> None:
@@ -181,6 +187,26 @@ class GraspSpec:
             raise SpecError(
                 "max_normal_force", self.max_normal_force, f"must be >= min_normal_force = {lo:g} N"
             )
+        if self.object_mass is not None:
+            v.positive(self.object_mass, "object_mass", "kg")
+        if self.object_inertia is not None:
+            rows = self.object_inertia
+            matrix = (
+                np.array(
+                    [v.vector(r, f"object_inertia[{i}]", 3, "kg m^2") for i, r in enumerate(rows)]
+                )
+                if isinstance(rows, (list, tuple)) and len(rows) == 3
+                else None
+            )
+            if (
+                matrix is None
+                or not np.allclose(matrix, matrix.T)
+                or np.linalg.eigvalsh(matrix).min() <= 0
+            ):
+                raise SpecError(
+                    "object_inertia", rows, "must be a symmetric positive definite 3 x 3 [kg m^2]"
+                )
+            object.__setattr__(self, "object_inertia", tuple(tuple(r) for r in matrix.tolist()))
         if self.solver is not None:
             installed = installed_solvers()
             if self.solver not in installed:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import logging
 from collections.abc import Callable, Iterator
@@ -24,13 +25,15 @@ from multifinger.metrics.torque import torque_summary
 from multifinger.model import HandModel, Orientation, allegro_hand
 from multifinger.model.orientation import STANDARD_GRAVITY
 from multifinger.objects import ObjectScene
-from multifinger.objects.disturbance import Disturbance
+from multifinger.objects.disturbance import Disturbance, RandomPushes
 from multifinger.scenarios.grasp_sections import GraspSpec, GroundSpec, ObjectSpec, rotation_of
 from multifinger.scenarios.plausibility import check_object_start
 from multifinger.scenarios.references import ReferenceSpec
 from multifinger.simulation import ForceNoise, SimulationResult, Simulator, mismatched_model
+from multifinger.simulation.mismatch import with_link_masses
 from multifinger.simulation.object_world import ObjectWorld
 from multifinger.simulation.plant_limits import PlantLimits
+from multifinger.simulation.sensors import SensorFaults
 from multifinger.spec import PRESETS, load_spec, preset
 from multifinger.spec import _validate as v
 
@@ -116,10 +119,27 @@ class MismatchSpec:
     Args:
         mass_fraction: Relative mass error of every link.
         length_fraction: Relative length error of every phalanx.
+        link_mass_fractions: Relative mass error of each link (one per joint,
+            joint order), on top of ``mass_fraction``; None: none.
     """
 
     mass_fraction: float = 0.0
     length_fraction: float = 0.0
+    link_mass_fractions: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.link_mass_fractions is not None:
+            values = self.link_mass_fractions
+            if not isinstance(values, (list, tuple)) or not values:
+                raise SpecError("link_mass_fractions", values, "must be a list, one per joint")
+            object.__setattr__(
+                self,
+                "link_mass_fractions",
+                tuple(
+                    v.in_range(x, f"link_mass_fractions[{i}]", -0.99, 10.0)
+                    for i, x in enumerate(values)
+                ),
+            )
 
 
 @dataclass(frozen=True)
@@ -171,7 +191,9 @@ class Scenario:
         grasp: The object-level controller and force allocation (needs an
             object), or None.
         disturbance: External pushes on the object.
+        random_pushes: Seeded pushes at random times and directions, or None.
         limits: Motor effort and joint limits of the plant.
+        sensors: Force-sensor faults and joint-encoder noise, or None.
         allow_out_of_limits: Let ``q0`` or the reference lie outside the
             joint limits (refused otherwise).
         description: Free text.
@@ -196,7 +218,9 @@ class Scenario:
     ground: GroundSpec | None = None
     grasp: GraspSpec | None = None
     disturbance: tuple[Disturbance, ...] = ()
+    random_pushes: RandomPushes | None = None
     limits: LimitsSpec = field(default_factory=LimitsSpec)
+    sensors: SensorFaults | None = None
     allow_out_of_limits: bool = False
     description: str = ""
     base_dir: str = "."
@@ -230,7 +254,7 @@ class Scenario:
             for name in ("ground", "grasp"):
                 if getattr(self, name) is not None:
                     raise SpecError(name, "<table>", "needs an [object] to act on")
-            if self.disturbance:
+            if self.disturbance or self.random_pushes is not None:
                 raise SpecError("disturbance", "<array>", "needs an [object] to push")
 
     # ------------------------------------------------------------------ building
@@ -273,6 +297,11 @@ class Scenario:
         if mm.mass_fraction or mm.length_fraction:
             with _field_prefix("mismatch"):
                 model = mismatched_model(plant, mm.mass_fraction, mm.length_fraction)
+        if mm.link_mass_fractions is not None:
+            with _field_prefix("mismatch"):
+                model = with_link_masses(model, mm.link_mass_fractions)
+        if self.sensors is not None and self.sensors.encoder_noise and model is plant:
+            model = copy.deepcopy(plant)  # its kinematics run on the noisy angles
         if model.spec is None and self.reference.type == "tip":
             raise ModelError("fingertip references need a hand built from a spec (planar IK)")
         with _field_prefix("joint_gains"):
@@ -310,6 +339,7 @@ class Scenario:
             substeps=self.substeps,
             world=world,
             limits=limits,
+            sensors=self.sensors,
         )
         return sim, q0
 
@@ -334,7 +364,10 @@ class Scenario:
         with _field_prefix("object"):
             check_object_start(plant, body, initial, q0, radii)
         try:
-            return ObjectWorld(scene, law, radii, initial, self.disturbance)
+            pushes = self.disturbance
+            if self.random_pushes is not None:
+                pushes = pushes + self.random_pushes.draw(plant.gravity_vector)
+            return ObjectWorld(scene, law, radii, initial, pushes)
         except SpecError as e:  # an object below the ground
             raise e.within("object") from None
 
@@ -349,12 +382,16 @@ class Scenario:
             return GraspController(
                 hand,
                 allocator,
-                mass=body.mass,
-                inertia=body.inertia_body,
+                mass=g.object_mass if g.object_mass is not None else body.mass,
+                inertia=(
+                    np.array(g.object_inertia)
+                    if g.object_inertia is not None
+                    else body.inertia_body
+                ),
                 gravity=plant.gravity_vector,
                 target=target,
                 gains=g.object_gains(),
-                disturbances=self.disturbance,
+                disturbances=self.disturbance,  # the random pushes are unknown
                 min_contacts=g.min_contacts,
             )
 

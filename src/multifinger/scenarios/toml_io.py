@@ -35,7 +35,7 @@ from multifinger.contact import CONTACT_LAWS
 from multifinger.control import ImpedanceGains
 from multifinger.exceptions import SpecError
 from multifinger.model import Orientation
-from multifinger.objects.disturbance import Disturbance
+from multifinger.objects.disturbance import Disturbance, RandomPushes
 from multifinger.registry import Registry
 from multifinger.scenarios.grasp_sections import GraspSpec, GroundSpec, ObjectSpec
 from multifinger.scenarios.references import REFERENCE_TYPES
@@ -46,6 +46,7 @@ from multifinger.scenarios.scenario import (
     NoiseSpec,
     Scenario,
 )
+from multifinger.simulation.sensors import SensorFaults
 from multifinger.spec import _validate as v
 from multifinger.tomlio import (
     array_builder,
@@ -96,7 +97,9 @@ _NESTED = {
     "ground": dataclass_builder(GroundSpec),
     "grasp": dataclass_builder(GraspSpec, GraspSpec.toml_fields()),
     "disturbance": array_builder(dataclass_builder(Disturbance)),
+    "random_pushes": dataclass_builder(RandomPushes),
     "limits": dataclass_builder(LimitsSpec),
+    "sensors": dataclass_builder(SensorFaults),
 }
 _WHAT = "a TOML scenario"
 

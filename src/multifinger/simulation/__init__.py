@@ -5,6 +5,7 @@ from multifinger.simulation.mismatch import mismatched_model, scaled_spec
 from multifinger.simulation.noise import ForceNoise
 from multifinger.simulation.plant_limits import PlantLimits
 from multifinger.simulation.result import SimulationResult
+from multifinger.simulation.sensors import SensorFaults
 from multifinger.simulation.simulator import DEFAULT_DT, Simulator, simulate
 from multifinger.simulation.state import SimState
 
@@ -15,6 +16,7 @@ __all__ = [
     "ForceNoise",
     "PlanarFingers",
     "PlantLimits",
+    "SensorFaults",
     "SimState",
     "SimulationResult",
     "Simulator",

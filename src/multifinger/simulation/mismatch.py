@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
 import pinocchio as pin
 
+from multifinger.exceptions import SpecError
 from multifinger.model.hand_model import HandModel
 from multifinger.spec import _validate as v
 from multifinger.spec.hand import HandSpec
@@ -85,3 +87,39 @@ def mismatched_model(
         if frame.parentJoint != 0 and frame.type != pin.FrameType.JOINT:
             frame.placement.translation = frame.placement.translation * length
     return HandModel(m, model.tip_frames, orientation=model.orientation, gravity=model.gravity)
+
+
+def with_link_masses(model: HandModel, fractions: Sequence[float]) -> HandModel:
+    """A copy of ``model`` whose moving links weigh ``1 + fractions[j]`` times as much.
+
+    Link j is the body of joint j (joint order); its mass and rotational
+    inertia scale together (the centre of mass stays). Lengths, the spec (for
+    the inverse kinematics) and the orientation are kept.
+
+    Args:
+        model: The hand.
+        fractions: One relative error per joint, each in (-1, 10).
+
+    Raises:
+        SpecError: Wrong count or a fraction out of range (``link_mass_fractions[j]``).
+    """
+    values = list(fractions)
+    if len(values) != model.nq:
+        raise SpecError(
+            "link_mass_fractions", values, f"must give one fraction per joint ({model.nq})"
+        )
+    m = pin.Model(model.model)
+    for j, f in enumerate(values):
+        scale = 1.0 + v.in_range(f, f"link_mass_fractions[{j}]", -0.99, 10.0)
+        joint = j + 1  # joint 0 is the universe; the model's joints are 1-dof
+        inertia = m.inertias[joint]
+        m.inertias[joint] = pin.Inertia(
+            inertia.mass * scale, inertia.lever, inertia.inertia * scale
+        )
+    return HandModel(
+        m,
+        model.tip_frames,
+        orientation=model.orientation,
+        gravity=model.gravity,
+        spec=model.spec,
+    )

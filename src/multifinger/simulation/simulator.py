@@ -22,6 +22,7 @@ from multifinger.simulation.noise import ForceNoise
 from multifinger.simulation.object_world import ObjectWorld
 from multifinger.simulation.plant_limits import PlantLimits
 from multifinger.simulation.result import ObjectSeries, SimulationResult
+from multifinger.simulation.sensors import ForceSensorPipeline, SensorFaults
 from multifinger.simulation.state import SimState
 from multifinger.spec import _validate as v
 from multifinger.trajectory import JointTrajectory, fingertip_reference
@@ -77,6 +78,8 @@ class Simulator:
             (:class:`~multifinger.simulation.object_world.ObjectWorld`), or
             None; exclusive with ``contact``. It is integrated with the hand
             every plant step, under the fingertips' forces.
+        sensors: Force-sensor faults and encoder noise
+            (:class:`~multifinger.simulation.sensors.SensorFaults`), or None.
         limits: Torque saturation and joint-limit springs
             (:class:`~multifinger.simulation.plant_limits.PlantLimits`), or None
             for ideal motors and unlimited joints. Scenarios always pass the
@@ -96,10 +99,19 @@ class Simulator:
         velocity_limit: float = DEFAULT_VELOCITY_LIMIT,
         world: ObjectWorld | None = None,
         limits: PlantLimits | None = None,
+        sensors: SensorFaults | None = None,
     ) -> None:
         self.plant = plant
         self.world = world
         self.limits = limits
+        self.sensors = sensors
+        if sensors is not None and sensors.encoder_noise and controller.model is plant:
+            raise SpecError(
+                "sensors",
+                "encoder noise",
+                "needs a controller with its own copy of the model (its kinematics run on the "
+                "noisy angles): build it on copy.deepcopy(plant); scenarios do",
+            )
         if limits is not None and limits.effort.shape != (plant.nq,):
             raise SpecError("limits", limits.effort.shape, f"must have {plant.nq} joints")
         self.controller = controller
@@ -362,7 +374,9 @@ class _ClosedLoop:
             self.implicit_step = self._implicit_hand_step(world, h)
         # What the controller sees: the plant's own row when it models the plant
         # and measures the force exactly; otherwise a row of its own.
-        self.shared = ctrl.model is plant and sim.noise is None
+        faults = sim.sensors if sim.sensors is not None and sim.sensors.active else None
+        self.sensor = ForceSensorPipeline(faults, nf, n) if faults is not None else None
+        self.shared = ctrl.model is plant and sim.noise is None and self.sensor is None
         grasp = world.io if world is not None else None
         if self.shared:
             self.io = ControlIO(row, self.q, self.v, tip, plant.tip_jacobian_transpose, grasp)
@@ -405,6 +419,8 @@ class _ClosedLoop:
         self.plan = plan
         if self.noise_rng is not None:
             self.noise_block = self.sim.noise.draw(self.noise_rng, m, self.nf)  # type: ignore[union-attr]
+        if self.sensor is not None:
+            self.sensor.plan(m)
         self.block_start, self.block_len = k0, m
 
     def advance(
@@ -445,6 +461,9 @@ class _ClosedLoop:
         force3 = force.reshape(self.nf, 3)
         shared, ctrl_kinematics = self.shared, self.ctrl_kinematics
         ctrl_row, ctrl_x, ctrl_force = self.io.row, self.io.row[: 2 * n], self.io.tips[2]
+        ctrl_q, ctrl_v, ctrl_force3 = self.io.q, self.io.v, self.io.tips[2]
+        sensor = self.sensor
+        encoder = sensor is not None and sensor.faults.encoder_noise
         model, data, aba, add = plant.model, plant.data, pin.aba, np.add
         jac_t = plant.tip_jacobian_transpose
         step_a, step_b = self.step_a, self.step_b
@@ -485,11 +504,16 @@ class _ClosedLoop:
                 if not shared:
                     if ctrl_kinematics is not None:  # its own model's fingertips
                         ctrl_x[:] = x
-                        ctrl_kinematics(q, vel)
+                        if encoder:  # noisy encoders: the controller's q, v are off
+                            ctrl_q += sensor.encoder_q[i]  # type: ignore[union-attr,index]
+                            ctrl_v += sensor.encoder_v[i]  # type: ignore[union-attr,index]
+                        ctrl_kinematics(ctrl_q, ctrl_v)
                         ctrl_force[:] = tip[2]
                     else:  # the plant's, with a noisy force
                         ctrl_row[:] = row
-                    if noise is not None:
+                    if sensor is not None:
+                        sensor.measure(i, force3, None if noise is None else noise[i], ctrl_force3)
+                    elif noise is not None:
                         ctrl_force += noise[i]
                     meas_log[j] = ctrl_force  # type: ignore[index]
                 elif has_world:
