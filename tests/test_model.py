@@ -324,3 +324,25 @@ def _allegro_path():
     from multifinger.model import example_robot_data_file
 
     return example_robot_data_file("allegro_hand_description/urdf/allegro_right_hand.urdf")
+
+
+# ---------------------------------------------------------------- fingertip radii
+def test_tip_radii_default_to_the_spec_or_zero(tmp_path) -> None:
+    spec = preset("five")
+    hand = HandModel.from_spec(spec)
+    assert np.array_equal(hand.tip_radii, [f.tip_radius for f in spec.fingers])
+    assert hand.tip_radii.shape == (5,) and hand.tip_radii.min() > 0.0
+    path = tmp_path / "paper.urdf"
+    path.write_text(urdf_string(preset("paper")))
+    tips = preset("paper").tip_frames()
+    assert np.array_equal(HandModel.from_urdf(path, tips).tip_radii, [0.0, 0.0])  # point tips
+    given = HandModel.from_urdf(path, tips, tip_radii=[0.004, 0.006])
+    assert np.array_equal(given.tip_radii, [0.004, 0.006])
+
+
+@pytest.mark.parametrize("radii", [[0.01], [0.01, -0.001], [0.01, math.nan]])
+def test_bad_tip_radii_are_refused(paper_model: HandModel, radii) -> None:
+    with pytest.raises(
+        ModelError, match=r"tip_radii = .* must be 2 finite radii >= 0 \[m\].*f1_tip"
+    ):
+        HandModel(paper_model.model, paper_model.tip_frames, tip_radii=radii)

@@ -154,10 +154,14 @@ class HandModel:
         gravity: Gravity magnitude [m/s^2].
         spec: The specification the model was built from, if any (enables
             :meth:`inverse_kinematics`).
+        tip_radii: Fingertip sphere radii [m], one per finger, for contact
+            (:attr:`tip_radii`). Default: the spec's ``tip_radius`` of each
+            finger, or 0 (point tips) for a hand without a spec.
 
     Raises:
-        ModelError: If the model has a floating base or continuous joints, or a
-            joint moves more than one fingertip.
+        ModelError: If the model has a floating base or continuous joints, a
+            joint moves more than one fingertip, or ``tip_radii`` is not one
+            finite radius >= 0 per finger.
         FrameNotFoundError: If a tip frame does not exist.
     """
 
@@ -169,6 +173,7 @@ class HandModel:
         orientation: Orientation | None = None,
         gravity: float = STANDARD_GRAVITY,
         spec: HandSpec | None = None,
+        tip_radii: Sequence[float] | np.ndarray | None = None,
     ) -> None:
         if model.nq != model.nv:
             raise ModelError(
@@ -186,6 +191,9 @@ class HandModel:
             self._frame_id(name, names) for name in self.tip_frames
         )
         self.finger_slices: tuple[slice, ...] = self._finger_slices()
+        #: Fingertip sphere radii (n_fingers,) [m]: the contact layer's default
+        #: tip radius (a scenario's ``contact.tip_radius`` overrides it).
+        self.tip_radii: np.ndarray = self._tip_radii(tip_radii)
         self._make_buffers()
         self.orientation = Orientation()
         self.gravity = STANDARD_GRAVITY
@@ -261,6 +269,7 @@ class HandModel:
         orientation: Orientation | None = None,
         gravity: float = STANDARD_GRAVITY,
         implausible_inertia: Literal["warn", "error"] = "warn",
+        tip_radii: Sequence[float] | np.ndarray | None = None,
     ) -> HandModel:
         """Load any fixed-base URDF and name its fingertip frames.
 
@@ -282,6 +291,8 @@ class HandModel:
                 it and logs one warning per link on the ``multifinger.model``
                 logger; ``"error"`` raises. Non-finite values and masses <= 0
                 are always errors.
+            tip_radii: Fingertip sphere radii [m], one per tip frame (default
+                0: point tips; a URDF does not say which geometry touches).
 
         Raises:
             ModelError: If the file cannot be read or parsed by Pinocchio.
@@ -296,7 +307,9 @@ class HandModel:
             raise ModelError(f"{p}: no such URDF file")
         for line in check_urdf_inertials(p, implausible_inertia=implausible_inertia):
             _LOG.warning("%s", line)
-        return cls._from_checked_urdf(p, tip_frames, orientation=orientation, gravity=gravity)
+        return cls._from_checked_urdf(
+            p, tip_frames, orientation=orientation, gravity=gravity, tip_radii=tip_radii
+        )
 
     @classmethod
     def _from_checked_urdf(
@@ -306,6 +319,7 @@ class HandModel:
         *,
         orientation: Orientation | None,
         gravity: float,
+        tip_radii: Sequence[float] | np.ndarray | None = None,
     ) -> HandModel:
         """Parse a URDF whose inertials were checked, with the C++ parser's stderr captured."""
         try:
@@ -316,7 +330,21 @@ class HandModel:
             raise ModelError(f"{path}: Pinocchio cannot load the URDF: {reason}") from None
         if noise:
             _LOG.debug("Pinocchio's URDF parser said: %s", " | ".join(noise))
-        return cls(model, tip_frames, orientation=orientation, gravity=gravity)
+        return cls(model, tip_frames, orientation=orientation, gravity=gravity, tip_radii=tip_radii)
+
+    def _tip_radii(self, tip_radii: Sequence[float] | np.ndarray | None) -> np.ndarray:
+        if tip_radii is None:
+            if self.spec is not None:
+                return np.array([f.tip_radius for f in self.spec.fingers], dtype=float)
+            return np.zeros(len(self.tip_frames))
+        r = np.array(tip_radii, dtype=float).reshape(-1)
+        if r.shape != (len(self.tip_frames),) or not np.all(np.isfinite(r)) or np.any(r < 0.0):
+            raise ModelError(
+                f"tip_radii = {np.asarray(tip_radii).tolist()} is invalid: must be "
+                f"{len(self.tip_frames)} finite radii >= 0 [m], one per fingertip frame "
+                f"({', '.join(self.tip_frames)})"
+            )
+        return r
 
     def _frame_id(self, name: str, names: list[str]) -> int:
         if name not in names:

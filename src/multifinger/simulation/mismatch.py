@@ -84,4 +84,10 @@ def mismatched_model(
     for frame in m.frames:
         if frame.parentJoint != 0 and frame.type != pin.FrameType.JOINT:
             frame.placement.translation = frame.placement.translation * length
-    return HandModel(m, model.tip_frames, orientation=model.orientation, gravity=model.gravity)
+    return HandModel(
+        m,
+        model.tip_frames,
+        orientation=model.orientation,
+        gravity=model.gravity,
+        tip_radii=model.tip_radii,
+    )
