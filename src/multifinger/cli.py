@@ -67,7 +67,12 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
     to_file = args.output is not None and args.output != "-"
     if to_file:
         check_output_file(args.output, "--output")
-    text = urdf_string(resolve_spec(args.spec))
+    if args.spec == "trifinger":
+        from multifinger.model.trifinger import trifinger_urdf_string
+
+        text = trifinger_urdf_string()
+    else:
+        text = urdf_string(resolve_spec(args.spec))
     if to_file:
         atomic_write_text(args.output, text, "--output")
         log.info("wrote %s", args.output)
@@ -77,10 +82,10 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
-    from multifinger.model import HandModel
+    from multifinger.model import HandModel, trifinger
 
-    spec = resolve_spec(args.spec)
-    print(model_summary(HandModel.from_spec(spec)))
+    hand = trifinger() if args.spec == "trifinger" else HandModel.from_spec(resolve_spec(args.spec))
+    print(model_summary(hand))
     return 0
 
 
@@ -196,7 +201,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 #: Subcommand name -> (handler, one-line help).
 COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
-    "urdf": (_cmd_urdf, "write the URDF of a preset or TOML hand specification"),
+    "urdf": (_cmd_urdf, "write the URDF of a preset, trifinger or a TOML hand specification"),
     "info": (_cmd_info, "print a summary of a hand model (masses, tips, M, G at q = 0)"),
     "simulate": (_cmd_simulate, "simulate a scenario (built-in name or TOML file)"),
     "paper": (_cmd_paper, "reproduce the paper's Tests 1-3: table, figures, results.json"),
@@ -208,7 +213,7 @@ def get_argument_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="multifinger", description=__doc__.splitlines()[0])
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    spec_help = f"a preset ({', '.join(PRESETS)}) or a TOML specification file"
+    spec_help = f"a preset ({', '.join(PRESETS)}), trifinger or a TOML specification file"
     p = sub.add_parser("urdf", help=COMMANDS["urdf"][1])
     p.add_argument("spec", metavar="SPEC", help=spec_help)
     p.add_argument("-o", "--output", metavar="OUT.urdf", help="output file (default stdout)")

@@ -20,7 +20,7 @@ from multifinger.control.object_trajectory import ObjectTrajectory
 from multifinger.exceptions import ModelError, SpecError
 from multifinger.grasp import make_allocator
 from multifinger.metrics.object_hold import object_summary
-from multifinger.model import HandModel, Orientation, allegro_hand
+from multifinger.model import HandModel, Orientation, allegro_hand, trifinger
 from multifinger.model.orientation import STANDARD_GRAVITY
 from multifinger.objects import ObjectScene
 from multifinger.objects.disturbance import Disturbance
@@ -126,8 +126,11 @@ class Scenario:
 
     Args:
         name: Scenario name (used in file names and reports).
-        hand: A preset (``paper``, ``three``, ``five``), ``allegro``, or a hand
-            TOML path (relative paths are resolved against ``base_dir``).
+        hand: A preset (``paper``, ``three``, ``five``), ``allegro``,
+            ``trifinger`` (its platform is upright, gravity along its -z, with
+            ``orientation`` = :data:`~multifinger.model.TRIFINGER_UPRIGHT`,
+            i.e. roll = -π/2), or a hand TOML path (relative paths are
+            resolved against ``base_dir``).
         duration: Simulated time [s].
         reference: What the joints (or fingertips) should follow.
         dt: Control period [s].
@@ -200,6 +203,8 @@ class Scenario:
             return HandModel.from_spec(preset(self.hand), orientation=orientation, gravity=g)
         if self.hand == "allegro":
             return allegro_hand(orientation=orientation, gravity=g)
+        if self.hand == "trifinger":
+            return trifinger(orientation=orientation, gravity=g)
         path = Path(self.hand)
         if not path.is_absolute():
             path = Path(self.base_dir) / path
@@ -207,7 +212,8 @@ class Scenario:
             raise SpecError(
                 "hand",
                 self.hand,
-                f"must be a preset ({', '.join(PRESETS)}), 'allegro' or a hand TOML file",
+                f"must be a preset ({', '.join(PRESETS)}), 'allegro', 'trifinger' or a hand "
+                "TOML file",
             )
         return HandModel.from_spec(load_spec(path), orientation=orientation, gravity=g)
 
@@ -270,12 +276,8 @@ class Scenario:
         with _field_prefix("ground"):
             scene = ObjectScene([body], ground, plant.gravity_vector)
         law_spec = self.contact
-        radius = getattr(law_spec, "tip_radius", None)
-        if radius is None:
-            radius = plant.spec.fingers[0].tip_radius if plant.spec is not None else 0.0
-        radii = np.full(plant.n_fingers, float(radius))
-        if plant.spec is not None and getattr(law_spec, "tip_radius", None) is None:
-            radii = np.array([f.tip_radius for f in plant.spec.fingers])
+        radius = getattr(law_spec, "tip_radius", None)  # default: the hand's own tips
+        radii = plant.tip_radii.copy() if radius is None else np.full(plant.n_fingers, radius)
         with _field_prefix("contact"):
             law = law_spec.contact_law()  # type: ignore[union-attr]
         initial = self.object.initial_state()

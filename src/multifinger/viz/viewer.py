@@ -51,6 +51,8 @@ from pinocchio.visualize import MeshcatVisualizer
 from multifinger.contact import LinearSpring, SpringDamper
 from multifinger.exceptions import ModelError, SpecError
 from multifinger.model import HandModel, Orientation, allegro_hand, example_robot_data_file
+from multifinger.model.trifinger import ROBOT_NAME as TRIFINGER_NAME
+from multifinger.model.trifinger import mesh_package_dirs, trifinger, trifinger_urdf_string
 from multifinger.simulation import SimulationResult
 from multifinger.spec import PRESETS, load_spec, preset
 from multifinger.urdf import urdf_string
@@ -368,8 +370,8 @@ def resolve_hand(
 
     Args:
         name_or_path: A :class:`HandModel`; a preset (``paper``, ``three``,
-            ``five``); ``allegro``; a hand TOML; or a ``.urdf`` file (then
-            ``tips`` names its fingertip frames).
+            ``five``); ``allegro``; ``trifinger``; a hand TOML; or a ``.urdf``
+            file (then ``tips`` names its fingertip frames).
         tips: Fingertip frames of a URDF hand.
         orientation: Hand orientation (gravity, and the view's up direction);
             ignored for a :class:`HandModel`, which keeps its own.
@@ -386,6 +388,8 @@ def resolve_hand(
     if name == "allegro":
         hand = allegro_hand(orientation=orientation or ALLEGRO_PALM_UP)
         return hand, allegro_urdf()
+    if name == "trifinger":  # composed in memory: visual_model() draws it from its text
+        return trifinger(orientation=orientation), None
     p = Path(name)
     if p.suffix.lower() == ".urdf":
         if not p.is_file():
@@ -401,7 +405,8 @@ def resolve_hand(
     raise SpecError(
         "SPEC_OR_URDF",
         name,
-        f"must be a preset ({', '.join(PRESETS)}), 'allegro', a hand TOML file or a .urdf file",
+        f"must be a preset ({', '.join(PRESETS)}), 'allegro', 'trifinger', a hand TOML file "
+        "or a .urdf file",
     )
 
 
@@ -494,6 +499,13 @@ def visual_model(
         if urdf is None and hand.spec is not None:
             return pin.buildGeomFromUrdfString(
                 hand.model, urdf_string(hand.spec), pin.GeometryType.VISUAL
+            )
+        if urdf is None and hand.model.name == TRIFINGER_NAME:
+            return pin.buildGeomFromUrdfString(
+                hand.model,
+                trifinger_urdf_string(),
+                pin.GeometryType.VISUAL,
+                package_dirs=[*(package_dirs or ()), *mesh_package_dirs()],
             )
         if urdf is None and hand.model.name.startswith("allegro_hand_"):
             urdf = allegro_urdf(hand.model.name.removeprefix("allegro_hand_"))
@@ -748,6 +760,8 @@ class HandViewer:
         spec = self.hand.spec
         if spec is not None:
             return float(spec.fingers[0].tip_radius) * 1.15
+        if self.hand.tip_radii.max() > 0.0:
+            return float(self.hand.tip_radii.max()) * 1.15
         if self.hand.model.name.startswith("allegro_hand_"):
             return 0.0125  # the Allegro fingertip sphere (r = 12 mm)
         return 0.006
