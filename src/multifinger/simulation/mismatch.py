@@ -86,7 +86,13 @@ def mismatched_model(
     for frame in m.frames:
         if frame.parentJoint != 0 and frame.type != pin.FrameType.JOINT:
             frame.placement.translation = frame.placement.translation * length
-    return HandModel(m, model.tip_frames, orientation=model.orientation, gravity=model.gravity)
+    return HandModel(
+        m,
+        model.tip_frames,
+        orientation=model.orientation,
+        gravity=model.gravity,
+        tip_radii=model.tip_radii,
+    )
 
 
 def with_link_masses(model: HandModel, fractions: Sequence[float]) -> HandModel:
@@ -122,4 +128,5 @@ def with_link_masses(model: HandModel, fractions: Sequence[float]) -> HandModel:
         orientation=model.orientation,
         gravity=model.gravity,
         spec=model.spec,
+        tip_radii=model.tip_radii,
     )
