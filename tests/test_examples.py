@@ -17,6 +17,7 @@ ARGS: dict[str, list[str]] = {
     "tune_paper_gains.py": ["--out", "{tmp}"],
     "allegro_hand.py": ["--out", "{tmp}", "--duration", "1.0"],
     "hold_object.py": ["--out", "{tmp}", "--duration", "1.5"],
+    "trifinger_lift.py": ["--out", "{tmp}", "--duration", "3.2"],
 }
 
 

@@ -47,6 +47,15 @@ SCENES = {
     "paper-test2": ["paper", "--scenario", "paper-test2", "--at", "0.2"],
     "tripod-grasp": ["three", "--scenario", "tripod-grasp", "--at", "0.9"],
     "allegro-hold": ["--result", "{allegro}/allegro_hold.npz", "--at", "2.5"],
+    "trifinger-lift": [
+        "trifinger",
+        "--scenario",
+        "trifinger-lift",
+        "--duration",
+        "3.5",
+        "--at",
+        "3.2",
+    ],
 }
 #: Central region compared between a scene and its empty stage (the legend and
 #: Meshcat's "Open Controls" bar are outside it).
