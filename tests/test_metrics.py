@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from multifinger.exceptions import SpecError
+from multifinger.exceptions import ArgumentError
 from multifinger.metrics import (
     StepMetrics,
     contact_speed,
@@ -245,62 +245,68 @@ def test_metrics_never_nan() -> None:
 def test_step_bad_inputs() -> None:
     t = grid(0.1)
     y = first_order(t)
-    with pytest.raises(SpecError, match=r"^t = 'shape \(0,\)' is invalid"):
+    with pytest.raises(ArgumentError, match=r"^argument t = 'shape \(0,\)' is invalid"):
         rise_time([], [], 0.0, 1.0)
-    with pytest.raises(SpecError, match=r"^y = 'shape \(1000,\)' is invalid.*\(1001,\)"):
+    with pytest.raises(
+        ArgumentError, match=r"^argument y = 'shape \(1000,\)' is invalid.*\(1001,\)"
+    ):
         rise_time(t, y[:-1], 0.0, 1.0)
     bad = y.copy()
     bad[5] = np.nan
-    with pytest.raises(SpecError, match=r"^y\[5\] = nan is invalid: finite"):
+    with pytest.raises(ArgumentError, match=r"^argument y\[5\] = nan is invalid: finite"):
         settling_time(t, bad, 0.0, 1.0)
-    with pytest.raises(SpecError, match=r"^y\[0\] = inf"):
+    with pytest.raises(ArgumentError, match=r"^argument y\[0\] = inf"):
         overshoot_pct([math.inf], 0.0, 1.0)
-    with pytest.raises(SpecError, match=r"^t\[3\] = .*strictly increasing"):
+    with pytest.raises(ArgumentError, match=r"^argument t\[3\] = .*strictly increasing"):
         steady_state_error([0.0, 1.0, 2.0, 2.0], [0.0, 0.0, 0.0, 0.0], 1.0)
-    with pytest.raises(SpecError, match=r"^t\[2\] = .*strictly increasing"):
+    with pytest.raises(ArgumentError, match=r"^argument t\[2\] = .*strictly increasing"):
         rise_time([0.0, 2.0, 1.0], [0.0, 0.5, 1.0], 0.0, 1.0)
-    with pytest.raises(SpecError, match=r"^t\[1\] = nan"):
+    with pytest.raises(ArgumentError, match=r"^argument t\[1\] = nan"):
         rise_time([0.0, math.nan], [0.0, 1.0], 0.0, 1.0)
-    with pytest.raises(SpecError, match=r"^final = 1\.0 is invalid: .*zero step") as info:
+    with pytest.raises(
+        ArgumentError, match=r"^argument final = 1\.0 is invalid: .*zero step"
+    ) as info:
         step_metrics(t, y, 1.0, 1.0)
     assert info.value.field == "final"
-    with pytest.raises(SpecError, match=r"^final = nan"):
+    with pytest.raises(ArgumentError, match=r"^argument final = nan"):
         overshoot_pct(y, 0.0, math.nan)
-    with pytest.raises(SpecError, match=r"^y = 'shape \(0,\)'"):
+    with pytest.raises(ArgumentError, match=r"^argument y = 'shape \(0,\)'"):
         overshoot_pct([], 0.0, 1.0)
-    with pytest.raises(SpecError, match=r"^y = 'shape \(1001, 1\)'"):
+    with pytest.raises(ArgumentError, match=r"^argument y = 'shape \(1001, 1\)'"):
         rise_time(t, y[:, None], 0.0, 1.0)
-    with pytest.raises(SpecError, match=r"^y = 'abc' is invalid: an array of real numbers"):
+    with pytest.raises(
+        ArgumentError, match=r"^argument y = 'abc' is invalid: an array of real numbers"
+    ):
         rise_time([0.0, 1.0, 2.0], "abc", 0.0, 1.0)
-    with pytest.raises(SpecError, match=r"^band = 0\.0"):
+    with pytest.raises(ArgumentError, match=r"^argument band = 0\.0"):
         settling_time(t, y, 0.0, 1.0, band=0.0)
-    with pytest.raises(SpecError, match=r"^high = 0\.1"):
+    with pytest.raises(ArgumentError, match=r"^argument high = 0\.1"):
         rise_time(t, y, 0.0, 1.0, low=0.1, high=0.1)
-    with pytest.raises(SpecError, match=r"^low = -0\.1"):
+    with pytest.raises(ArgumentError, match=r"^argument low = -0\.1"):
         rise_time(t, y, 0.0, 1.0, low=-0.1)
-    with pytest.raises(SpecError, match=r"^high = 1\.5"):
+    with pytest.raises(ArgumentError, match=r"^argument high = 1\.5"):
         rise_time(t, y, 0.0, 1.0, high=1.5)
     for window in (0.0, 1.5, math.nan):
-        with pytest.raises(SpecError, match=r"^window = "):
+        with pytest.raises(ArgumentError, match=r"^argument window = "):
             steady_state_error(t, y, 1.0, window=window)
-    with pytest.raises(SpecError, match=r"^initial = "):
+    with pytest.raises(ArgumentError, match=r"^argument initial = "):
         rise_time(t, y, [0.0, 1.0], 1.0)
 
 
 def test_per_channel_bad_inputs() -> None:
     t = grid(0.1)
     y = np.column_stack([first_order(t), first_order(t)])
-    with pytest.raises(SpecError, match=r"^channel\[1\]\.final = 0\.0 is invalid"):
+    with pytest.raises(ArgumentError, match=r"^argument channel\[1\]\.final = 0\.0 is invalid"):
         step_metrics_per_channel(t, y, 0.0, [1.0, 0.0])
-    with pytest.raises(SpecError, match=r"^final = 'shape \(3,\)'.*\(2,\)"):
+    with pytest.raises(ArgumentError, match=r"^argument final = 'shape \(3,\)'.*\(2,\)"):
         step_metrics_per_channel(t, y, 0.0, [1.0, 1.0, 1.0])
-    with pytest.raises(SpecError, match=r"^y = 'shape \(1001,\)'"):
+    with pytest.raises(ArgumentError, match=r"^argument y = 'shape \(1001,\)'"):
         step_metrics_per_channel(t, y[:, 0], 0.0, 1.0)
-    with pytest.raises(SpecError, match=r"^y = 'shape \(1001, 0\)'"):
+    with pytest.raises(ArgumentError, match=r"^argument y = 'shape \(1001, 0\)'"):
         step_metrics_per_channel(t, y[:, :0], 0.0, 1.0)
     bad = y.copy()
     bad[7, 1] = -np.inf
-    with pytest.raises(SpecError, match=r"^y\[7, 1\] = -inf"):
+    with pytest.raises(ArgumentError, match=r"^argument y\[7, 1\] = -inf"):
         step_metrics_per_channel(t, bad, 0.0, 1.0)
 
 
@@ -422,43 +428,43 @@ def test_grasp_bad_inputs() -> None:
     x = line(t, np.zeros(3), np.array([0.1, 0.0, 0.0]))
     xdot = np.tile([0.1, 0.0, 0.0], (t.size, 1))
     obj, target = np.array([0.05, 0.0, 0.0]), np.array([0.06, 0.0, 0.0])
-    with pytest.raises(SpecError, match=r"^target = .*away from start"):
+    with pytest.raises(ArgumentError, match=r"^argument target = .*away from start"):
         position_error_pct(x, x[0])
-    with pytest.raises(SpecError, match=r"^target = .*away from start"):
+    with pytest.raises(ArgumentError, match=r"^argument target = .*away from start"):
         position_error_pct(x, target, start=target)
-    with pytest.raises(SpecError, match=r"^x = 'shape \(0, 3\)'"):
+    with pytest.raises(ArgumentError, match=r"^argument x = 'shape \(0, 3\)'"):
         position_error_pct(np.zeros((0, 3)), target)
-    with pytest.raises(SpecError, match=r"^target = 'shape \(2,\)'"):
+    with pytest.raises(ArgumentError, match=r"^argument target = 'shape \(2,\)'"):
         position_error_pct(x, [0.0, 1.0])
-    with pytest.raises(SpecError, match=r"^target = .*away from obj"):
+    with pytest.raises(ArgumentError, match=r"^argument target = .*away from obj"):
         contact_time(t, x, obj, obj)
-    with pytest.raises(SpecError, match=r"^x = 'shape \(100, 3\)'.*K = 101"):
+    with pytest.raises(ArgumentError, match=r"^argument x = 'shape \(100, 3\)'.*K = 101"):
         contact_time(t, x[:-1], obj, target)
-    with pytest.raises(SpecError, match=r"^xdot = 'shape \(101, 2\)'"):
+    with pytest.raises(ArgumentError, match=r"^argument xdot = 'shape \(101, 2\)'"):
         contact_speed(t, x, xdot[:, :2], obj, target)
-    with pytest.raises(SpecError, match=r"^xdot = 'shape \(100, 3\)'"):
+    with pytest.raises(ArgumentError, match=r"^argument xdot = 'shape \(100, 3\)'"):
         velocity_error_pct(t, x, xdot[:-1], obj, target)
     bad = x.copy()
     bad[4, 1] = np.nan
-    with pytest.raises(SpecError, match=r"^x\[4, 1\] = nan"):
+    with pytest.raises(ArgumentError, match=r"^argument x\[4, 1\] = nan"):
         contact_time(t, bad, obj, target)
-    with pytest.raises(SpecError, match=r"^obj\[0\] = inf"):
+    with pytest.raises(ArgumentError, match=r"^argument obj\[0\] = inf"):
         contact_time(t, x, [math.inf, 0.0, 0.0], target)
-    with pytest.raises(SpecError, match=r"^t\[1\] = "):
+    with pytest.raises(ArgumentError, match=r"^argument t\[1\] = "):
         contact_time(np.zeros(t.size), x, obj, target)
-    with pytest.raises(SpecError, match=r"^final = -1\.0"):
+    with pytest.raises(ArgumentError, match=r"^argument final = -1\.0"):
         force_overshoot_pct(t, xdot, final=-1.0)
-    with pytest.raises(SpecError, match=r"^f = 'shape \(100, 3\)'"):
+    with pytest.raises(ArgumentError, match=r"^argument f = 'shape \(100, 3\)'"):
         force_overshoot_pct(t, xdot[:-1])
-    with pytest.raises(SpecError, match=r"^atol = -1\.0"):
+    with pytest.raises(ArgumentError, match=r"^argument atol = -1\.0"):
         force_overshoot_pct(t, xdot, atol=-1.0)
-    with pytest.raises(SpecError, match=r"^x_ref = 'shape \(100, 3\)'.*\(101, 3\)"):
+    with pytest.raises(ArgumentError, match=r"^argument x_ref = 'shape \(100, 3\)'.*\(101, 3\)"):
         max_deviation(x, x[:-1])
-    with pytest.raises(SpecError, match=r"^x = 'shape \(0,\)'"):
+    with pytest.raises(ArgumentError, match=r"^argument x = 'shape \(0,\)'"):
         max_deviation([], [])
-    with pytest.raises(SpecError, match=r"^x = 'shape \(2, 2, 2\)'"):
+    with pytest.raises(ArgumentError, match=r"^argument x = 'shape \(2, 2, 2\)'"):
         max_deviation(np.zeros((2, 2, 2)), np.zeros((2, 2, 2)))
-    with pytest.raises(SpecError, match=r"^y_ref = 'shape \(3,\)'"):
+    with pytest.raises(ArgumentError, match=r"^argument y_ref = 'shape \(3,\)'"):
         max_abs_error([1.0, 2.0], [1.0, 2.0, 3.0])
-    with pytest.raises(SpecError, match=r"^y_ref\[1\] = nan"):
+    with pytest.raises(ArgumentError, match=r"^argument y_ref\[1\] = nan"):
         max_abs_error([1.0, 2.0], [1.0, math.nan])

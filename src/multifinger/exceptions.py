@@ -170,7 +170,8 @@ class ArgumentError(MultifingerError, ValueError):
     (a field of a file or dataclass); this is for direct calls.
 
     Attributes:
-        name: Argument name.
+        name: Argument name (also readable as ``field``, like
+            :attr:`SpecError.field`, so code handling either error can name it).
         value: The value received.
         valid: Description of the valid range or type.
     """
@@ -180,6 +181,11 @@ class ArgumentError(MultifingerError, ValueError):
         self.value = value
         self.valid = valid
         super().__init__(f"argument {name} = {value!r} is invalid: {valid}")
+
+    @property
+    def field(self) -> str:
+        """The argument name, under the attribute name :class:`SpecError` uses."""
+        return self.name
 
 
 class InfeasibleGraspError(MultifingerError, ValueError):

@@ -38,8 +38,8 @@ from typing import Literal
 
 import numpy as np
 
+from multifinger import validation as v
 from multifinger.exceptions import SpecError
-from multifinger.spec import _validate as v
 
 NormalLaw = Literal["hunt_crossley", "linear"]
 

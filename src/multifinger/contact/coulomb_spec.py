@@ -5,10 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Literal
 
+from multifinger import validation as v
 from multifinger.contact.contact_model import CONTACT_LAWS
 from multifinger.contact.coulomb_contact import CoulombContact
 from multifinger.exceptions import SpecError
-from multifinger.spec import _validate as v
 
 
 @CONTACT_LAWS.register("coulomb")

@@ -8,9 +8,9 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from multifinger import validation as v
 from multifinger.contact.contact_model import CONTACT_LAWS, ContactModel
 from multifinger.exceptions import SpecError
-from multifinger.spec import _validate as v
 
 if TYPE_CHECKING:
     from multifinger.model.hand_model import HandModel

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import math
 
+from multifinger import validation as v
 from multifinger.exceptions import ContactStiffnessError, SpecError
-from multifinger.spec import _validate as v
 
 #: Largest :math:`\omega h` accepted by :func:`check_contact_stiffness`.
 STABLE_OMEGA_DT = 0.3

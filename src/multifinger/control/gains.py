@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from multifinger.spec import _validate as v
+from multifinger import validation as v
 
 
 @dataclass(frozen=True)

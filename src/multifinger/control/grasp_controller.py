@@ -38,12 +38,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from multifinger import validation as v
 from multifinger.control.controller import ControlIO, ControlKernel, Controller, ControlPlan
 from multifinger.control.object_trajectory import ObjectTrajectory
 from multifinger.exceptions import InfeasibleGraspError, SpecError
 from multifinger.grasp import ForceAllocator
 from multifinger.objects.disturbance import Disturbance, disturbance_wrench
-from multifinger.spec import _validate as v
 from multifinger.trajectory import solve_fingertips
 
 log = logging.getLogger(__name__)

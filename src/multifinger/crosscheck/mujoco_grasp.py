@@ -45,6 +45,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from multifinger import validation as v
 from multifinger.control.controller import ControlIO, Controller, ControlPlan
 from multifinger.control.grasp_controller import GraspController
 from multifinger.control.object_trajectory import ObjectTrajectory
@@ -55,7 +56,6 @@ from multifinger.objects import Box, Cylinder, RigidObject, Sphere
 from multifinger.objects.disturbance import disturbance_wrench
 from multifinger.simulation.object_world import GraspIO, ObjectWorld
 from multifinger.simulation.simulator import Simulator
-from multifinger.spec import _validate as v
 from multifinger.trajectory import JointTrajectory, fingertip_reference
 
 if TYPE_CHECKING:

@@ -34,7 +34,7 @@ from enum import StrEnum
 
 import numpy as np
 
-from multifinger.spec import _validate as v
+from multifinger import validation as v
 
 
 class Verdict(StrEnum):

@@ -16,7 +16,7 @@ Conventions:
     * Signals are piecewise linear between samples: crossing instants and values
       at them are interpolated linearly.
     * A quantity that does not exist (no contact) is ``math.inf``; no function
-      returns NaN. Bad arguments raise :class:`~multifinger.exceptions.SpecError`.
+      returns NaN. Bad arguments raise :class:`~multifinger.exceptions.ArgumentError`.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from multifinger.exceptions import SpecError
+from multifinger.exceptions import ArgumentError
 from multifinger.metrics.step_response import (
     DEFAULT_STEADY_STATE_WINDOW,
     _as_array,
@@ -59,7 +59,9 @@ def _trajectory(
         or (count is not None and arr.shape[0] != count)
         or (dim is not None and arr.shape[1] != dim)
     ):
-        raise SpecError(name, f"shape {arr.shape}", f"an array of shape (K, {cols}) with {rows}")
+        raise ArgumentError(
+            name, f"shape {arr.shape}", f"an array of shape (K, {cols}) with {rows}"
+        )
     return _check_finite(name, arr)
 
 
@@ -67,7 +69,7 @@ def _point(name: str, value: ArrayLike, dim: int) -> NDArray[np.float64]:
     """Return ``value`` as a finite point of shape ``(dim,)``."""
     arr = _as_array(name, value)
     if arr.shape != (dim,):
-        raise SpecError(
+        raise ArgumentError(
             name, f"shape {arr.shape}", f"a point of shape ({dim},) like the trajectory rows"
         )
     return _check_finite(name, arr)
@@ -81,7 +83,7 @@ def _surface(
     q = _point("target", target, x.shape[1])
     distance = float(np.linalg.norm(q - p))
     if distance <= MIN_DISTANCE:
-        raise SpecError(
+        raise ArgumentError(
             "target", q.tolist(), "a point away from obj (obj → target sets the surface normal)"
         )
     return p, (q - p) / distance
@@ -111,7 +113,7 @@ def position_error_pct(x: ArrayLike, target: ArrayLike, start: ArrayLike | None 
         The final position error [%] (≥ 0).
 
     Raises:
-        SpecError: On bad shapes or non-finite values, or if ``target`` and
+        ArgumentError: On bad shapes or non-finite values, or if ``target`` and
             ``start`` coincide (closer than :data:`MIN_DISTANCE`).
     """
     xx = _trajectory("x", x)
@@ -119,7 +121,7 @@ def position_error_pct(x: ArrayLike, target: ArrayLike, start: ArrayLike | None 
     origin = xx[0] if start is None else _point("start", start, xx.shape[1])
     travel = float(np.linalg.norm(goal - origin))
     if travel <= MIN_DISTANCE:
-        raise SpecError(
+        raise ArgumentError(
             "target",
             goal.tolist(),
             f"a point away from start = {origin.tolist()} (the travel distance normalises "
@@ -148,7 +150,7 @@ def contact_time(t: ArrayLike, x: ArrayLike, obj: ArrayLike, target: ArrayLike) 
         The contact time [s], or ``math.inf`` if the fingertip never reaches the plane.
 
     Raises:
-        SpecError: On bad shapes, non-finite values, non-increasing ``t`` or
+        ArgumentError: On bad shapes, non-finite values, non-increasing ``t`` or
             ``target == obj``.
     """
     return _contact(t, x, obj, target)[0]
@@ -174,7 +176,7 @@ def contact_speed(
         quantity does not exist).
 
     Raises:
-        SpecError: As :func:`contact_time`, or if ``xdot`` has another shape than ``x``.
+        ArgumentError: As :func:`contact_time`, or if ``xdot`` has another shape than ``x``.
     """
     return _contact_speed(t, x, xdot, obj, target)[0]
 
@@ -218,7 +220,7 @@ def velocity_error_pct(
         The velocity error [%] in ``[0, 100]``, or ``math.inf`` if there is no contact.
 
     Raises:
-        SpecError: As :func:`contact_speed`.
+        ArgumentError: As :func:`contact_speed`.
     """
     speed, vel = _contact_speed(t, x, xdot, obj, target)
     if math.isinf(speed):
@@ -259,13 +261,13 @@ def force_overshoot_pct(
         The force overshoot [%] (≥ 0), or ``math.inf`` as described above.
 
     Raises:
-        SpecError: On bad shapes, non-finite values, non-increasing ``t``, a
+        ArgumentError: On bad shapes, non-finite values, non-increasing ``t``, a
             negative ``final`` or ``atol``, or ``window`` outside ``(0, 1]``.
     """
     tt = _times(t)
     ff = _as_array("f", f)
     if ff.ndim not in (1, 2) or ff.shape[0] != tt.size or (ff.ndim == 2 and ff.shape[1] == 0):
-        raise SpecError(
+        raise ArgumentError(
             "f", f"shape {ff.shape}", f"an array of shape ({tt.size}, 3) or ({tt.size},)"
         )
     _check_finite("f", ff)
@@ -273,13 +275,13 @@ def force_overshoot_pct(
     tail = _tail(tt, _window(window))
     zero = _scalar("atol", atol)
     if zero < 0.0:
-        raise SpecError("atol", atol, "a non-negative force [N]")
+        raise ArgumentError("atol", atol, "a non-negative force [N]")
     if final is None:
         level = float(np.mean(magnitude[tail]))
     else:
         level = _scalar("final", final)
         if level < 0.0:
-            raise SpecError("final", final, "a non-negative force magnitude [N]")
+            raise ArgumentError("final", final, "a non-negative force magnitude [N]")
     peak = float(np.max(magnitude))
     if level <= zero:
         return 0.0 if peak <= zero else math.inf
@@ -293,9 +295,9 @@ def _pair(
     aa = _as_array(names[0], a)
     bb = _as_array(names[1], b)
     if aa.size == 0:
-        raise SpecError(names[0], f"shape {aa.shape}", "a non-empty array")
+        raise ArgumentError(names[0], f"shape {aa.shape}", "a non-empty array")
     if bb.shape != aa.shape:
-        raise SpecError(names[1], f"shape {bb.shape}", f"the shape of {names[0]}, {aa.shape}")
+        raise ArgumentError(names[1], f"shape {bb.shape}", f"the shape of {names[0]}, {aa.shape}")
     return _check_finite(names[0], aa), _check_finite(names[1], bb)
 
 
@@ -313,12 +315,12 @@ def max_deviation(x: ArrayLike, x_ref: ArrayLike) -> float:
         The maximum deviation [m] (≥ 0).
 
     Raises:
-        SpecError: If the arrays are empty, not finite, of different shapes or
+        ArgumentError: If the arrays are empty, not finite, of different shapes or
             not 1-D or 2-D.
     """
     xx, rr = _pair(("x", "x_ref"), x, x_ref)
     if xx.ndim not in (1, 2):
-        raise SpecError("x", f"shape {xx.shape}", "an array of shape (K, 3) or (K,)")
+        raise ArgumentError("x", f"shape {xx.shape}", "an array of shape (K, 3) or (K,)")
     diff = xx - rr
     dist = np.abs(diff) if diff.ndim == 1 else np.linalg.norm(diff, axis=1)
     return float(np.max(dist))
@@ -335,7 +337,7 @@ def max_abs_error(y: ArrayLike, y_ref: ArrayLike) -> float:
         The maximum absolute error [unit of ``y``] (≥ 0).
 
     Raises:
-        SpecError: If the arrays are empty, not finite or of different shapes.
+        ArgumentError: If the arrays are empty, not finite or of different shapes.
     """
     yy, rr = _pair(("y", "y_ref"), y, y_ref)
     return float(np.max(np.abs(yy - rr)))

@@ -16,7 +16,7 @@ Conventions:
       not settled by the last sample) is ``math.inf``. No function returns NaN.
     * Bad arguments (empty series, mismatched lengths, non-finite samples,
       non-increasing times, ``final == initial``, ...) raise
-      :class:`~multifinger.exceptions.SpecError`.
+      :class:`~multifinger.exceptions.ArgumentError`.
 """
 
 from __future__ import annotations
@@ -28,7 +28,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from multifinger.exceptions import SpecError
+from multifinger import validation as v
+from multifinger.exceptions import ArgumentError
 
 DEFAULT_RISE_LOW: float = 0.1
 """Lower level of the rise time, as a fraction of the step (10 %)."""
@@ -71,38 +72,18 @@ class StepMetrics:
 
 
 def _as_array(name: str, value: ArrayLike) -> NDArray[np.float64]:
-    """Return ``value`` as a float array, or raise :class:`SpecError` if not numeric."""
-    try:
-        return np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise SpecError(name, value, "an array of real numbers") from None
+    """Return ``value`` as a float array, or raise :class:`ArgumentError` if not numeric."""
+    return v.array(value, name, error=ArgumentError)
 
 
 def _check_finite(name: str, arr: NDArray[np.float64]) -> NDArray[np.float64]:
     """Return ``arr`` if all its entries are finite, else name the first bad one."""
-    bad = np.argwhere(~np.isfinite(arr))
-    if bad.size:
-        index = tuple(int(i) for i in bad[0])
-        field = f"{name}[{', '.join(map(str, index))}]" if index else name
-        raise SpecError(field, float(arr[index]), "finite samples (no NaN or infinity)")
-    return arr
+    return v.finite_entries(arr, name, error=ArgumentError)
 
 
 def _times(t: ArrayLike) -> NDArray[np.float64]:
     """Return ``t`` as a non-empty, finite, strictly increasing 1-D array [s]."""
-    arr = _as_array("t", t)
-    if arr.ndim != 1 or arr.size == 0:
-        raise SpecError("t", f"shape {arr.shape}", "a non-empty 1-D array of sample times [s]")
-    _check_finite("t", arr)
-    steps = np.diff(arr)
-    if np.any(steps <= 0.0):
-        i = int(np.flatnonzero(steps <= 0.0)[0]) + 1
-        raise SpecError(
-            f"t[{i}]",
-            float(arr[i]),
-            f"strictly increasing sample times [s]; t[{i - 1}] = {float(arr[i - 1])!r}",
-        )
-    return arr
+    return v.sample_times(t, "t", error=ArgumentError)
 
 
 def _samples(name: str, value: ArrayLike, count: int, ndim: int) -> NDArray[np.float64]:
@@ -110,30 +91,24 @@ def _samples(name: str, value: ArrayLike, count: int, ndim: int) -> NDArray[np.f
     arr = _as_array(name, value)
     if arr.ndim != ndim or arr.shape[0] != count or (ndim == 2 and arr.shape[1] == 0):
         shape = f"({count},)" if ndim == 1 else f"({count}, n) with n ≥ 1"
-        raise SpecError(
+        raise ArgumentError(
             name, f"shape {arr.shape}", f"an array of shape {shape}, one row per sample of t"
         )
     return _check_finite(name, arr)
 
 
 def _scalar(name: str, value: Any) -> float:
-    """Return ``value`` as a finite float, or raise :class:`SpecError`."""
+    """Return ``value`` as a finite float, or raise :class:`ArgumentError`."""
     if np.ndim(value) != 0:
-        raise SpecError(name, value, "a finite real number (a scalar)")
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise SpecError(name, value, "a finite real number") from None
-    if not math.isfinite(out):
-        raise SpecError(name, value, "a finite real number")
-    return out
+        raise ArgumentError(name, value, "a finite real number (a scalar)")
+    return v.number(value, name, valid="a finite real number", error=ArgumentError)
 
 
 def _window(value: Any) -> float:
-    """Return a tail-window fraction in ``(0, 1]``, or raise :class:`SpecError`."""
+    """Return a tail-window fraction in ``(0, 1]``, or raise :class:`ArgumentError`."""
     window = _scalar("window", value)
     if not 0.0 < window <= 1.0:
-        raise SpecError("window", value, "a fraction of the time span in (0, 1]")
+        raise ArgumentError("window", value, "a fraction of the time span in (0, 1]")
     return window
 
 
@@ -142,7 +117,7 @@ def _step(initial: Any, final: Any) -> tuple[float, float]:
     y0 = _scalar("initial", initial)
     y1 = _scalar("final", final)
     if y1 == y0:
-        raise SpecError("final", y1, f"a value different from initial = {y0!r} (a zero step)")
+        raise ArgumentError("final", y1, f"a value different from initial = {y0!r} (a zero step)")
     return y0, y1
 
 
@@ -202,7 +177,7 @@ def rise_time(
         The rise time [s] (≥ 0), or ``math.inf`` if either level is never reached.
 
     Raises:
-        SpecError: On bad arguments (see the module docstring), ``final == initial``
+        ArgumentError: On bad arguments (see the module docstring), ``final == initial``
             or levels outside ``0 ≤ low < high ≤ 1``.
     """
     tt = _times(t)
@@ -211,9 +186,9 @@ def rise_time(
     lo = _scalar("low", low)
     hi = _scalar("high", high)
     if not 0.0 <= lo < 1.0:
-        raise SpecError("low", low, "a fraction of the step in [0, 1), below high")
+        raise ArgumentError("low", low, "a fraction of the step in [0, 1), below high")
     if not lo < hi <= 1.0:
-        raise SpecError("high", high, f"a fraction of the step in (low = {lo!r}, 1]")
+        raise ArgumentError("high", high, f"a fraction of the step in (low = {lo!r}, 1]")
     progress = (yy - y0) / (y1 - y0)
     t_low = _first_crossing(tt, progress, lo)
     t_high = _first_crossing(tt, progress, hi)
@@ -250,7 +225,7 @@ def settling_time(
         ``math.inf`` if the last sample is outside it (not settled in the record).
 
     Raises:
-        SpecError: On bad arguments (see the module docstring), ``final == initial``
+        ArgumentError: On bad arguments (see the module docstring), ``final == initial``
             or ``band ≤ 0``.
     """
     tt = _times(t)
@@ -258,7 +233,7 @@ def settling_time(
     y0, y1 = _step(initial, final)
     width = _scalar("band", band)
     if width <= 0.0:
-        raise SpecError("band", band, "a positive fraction of the step size")
+        raise ArgumentError("band", band, "a positive fraction of the step size")
     tol = width * abs(y1 - y0)
     outside = np.flatnonzero(np.abs(yy - y1) > tol)
     if outside.size == 0:
@@ -289,11 +264,11 @@ def overshoot_pct(y: ArrayLike, initial: float, final: float) -> float:
         The overshoot [%], ≥ 0.
 
     Raises:
-        SpecError: If ``y`` is empty, not 1-D or not finite, or ``final == initial``.
+        ArgumentError: If ``y`` is empty, not 1-D or not finite, or ``final == initial``.
     """
     yy = _as_array("y", y)
     if yy.ndim != 1 or yy.size == 0:
-        raise SpecError("y", f"shape {yy.shape}", "a non-empty 1-D array of samples")
+        raise ArgumentError("y", f"shape {yy.shape}", "a non-empty 1-D array of samples")
     _check_finite("y", yy)
     y0, y1 = _step(initial, final)
     excess = float(np.max((yy - y1) * math.copysign(1.0, y1 - y0)))
@@ -323,7 +298,7 @@ def steady_state_error(
         The signed mean error [unit of ``y``].
 
     Raises:
-        SpecError: On bad arguments (see the module docstring) or ``window``
+        ArgumentError: On bad arguments (see the module docstring) or ``window``
             outside ``(0, 1]``.
     """
     tt = _times(t)
@@ -361,7 +336,7 @@ def step_metrics(
         The :class:`StepMetrics` of the response.
 
     Raises:
-        SpecError: On bad arguments (see the individual functions).
+        ArgumentError: On bad arguments (see the individual functions).
     """
     return StepMetrics(
         rise_time=rise_time(t, y, initial, final, low, high),
@@ -377,7 +352,7 @@ def _per_channel(name: str, value: Any, count: int) -> NDArray[np.float64]:
     if arr.ndim == 0:
         arr = np.full(count, float(arr))
     if arr.shape != (count,):
-        raise SpecError(name, f"shape {arr.shape}", f"a scalar or an array of shape ({count},)")
+        raise ArgumentError(name, f"shape {arr.shape}", f"a scalar or an array of shape ({count},)")
     return _check_finite(name, arr)
 
 
@@ -409,7 +384,7 @@ def step_metrics_per_channel(
         One :class:`StepMetrics` per channel, in column order.
 
     Raises:
-        SpecError: On bad arguments; a per-channel error has its field prefixed
+        ArgumentError: On bad arguments; a per-channel error has its field prefixed
             with ``channel[j].``.
     """
     tt = _times(t)
@@ -423,8 +398,8 @@ def step_metrics_per_channel(
             metrics = step_metrics(
                 tt, yy[:, j], starts[j], ends[j], band=band, low=low, high=high, window=window
             )
-        except SpecError as err:
-            raise err.within(f"channel[{j}]") from None
+        except ArgumentError as err:
+            raise ArgumentError(f"channel[{j}].{err.name}", err.value, err.valid) from None
         out.append(metrics)
     return out
 

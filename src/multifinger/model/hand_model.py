@@ -22,6 +22,7 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 
+from multifinger import validation as v
 from multifinger.exceptions import (
     ArgumentError,
     FrameNotFoundError,
@@ -387,12 +388,7 @@ class HandModel:
 
     # ------------------------------------------------------------------ argument checks
     def _vec(self, x: np.ndarray | Sequence[float], name: str) -> np.ndarray:
-        a = np.asarray(x, dtype=float)
-        if a.shape != (self.nq,):
-            raise ShapeError(name, a.shape, (self.nq,))
-        if not np.all(np.isfinite(a)):
-            raise SpecError(name, a.tolist(), "must be finite (no NaN or inf)")
-        return a
+        return v.finite_vector(x, name, self.nq, valid="must be finite (no NaN or inf)")
 
     # ------------------------------------------------------------------ dynamics
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:

@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from multifinger import validation as v
 from multifinger.exceptions import SpecError
-from multifinger.spec import _validate as v
 
 #: A quaternion whose norm is within this of 1 is normalised; others are refused.
 QUATERNION_TOLERANCE = 1e-3

@@ -8,9 +8,9 @@ from typing import ClassVar
 
 import numpy as np
 
+from multifinger import validation as v
 from multifinger.exceptions import SpecError
 from multifinger.objects.rigid_object import LENGTH_RANGE, OBJECT_TYPES, ObjectKind, RigidObject
-from multifinger.spec import _validate as v
 
 
 @OBJECT_TYPES.register("box")

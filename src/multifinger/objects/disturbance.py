@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from multifinger import validation as v
 from multifinger.exceptions import SpecError
-from multifinger.spec import _validate as v
 
 
 @dataclass(frozen=True)

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from multifinger import validation as v
 from multifinger.contact.coulomb_contact import CoulombContact
 from multifinger.exceptions import SpecError
-from multifinger.spec import _validate as v
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from multifinger import validation as v
 from multifinger.contact.coulomb_contact import CoulombContact
 from multifinger.contact.stiffness_limit import check_contact_stiffness
 from multifinger.exceptions import ShapeError, SpecError
@@ -33,7 +34,6 @@ from multifinger.objects.free_body import integrate_free_bodies
 from multifinger.objects.ground import Ground
 from multifinger.objects.ground_contacts import GroundContacts
 from multifinger.objects.rigid_object import RigidObject
-from multifinger.spec import _validate as v
 
 logger = logging.getLogger(__name__)
 

@@ -16,9 +16,9 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 import pinocchio as pin
 
+from multifinger import validation as v
 from multifinger.exceptions import SpecError
 from multifinger.registry import Registry
-from multifinger.spec import _validate as v
 
 ObjectKind = Literal["box", "cylinder", "sphere"]
 

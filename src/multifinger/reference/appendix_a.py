@@ -12,7 +12,7 @@ Conventions:
     * Shorthands: ``c2 = cos θ2``, ``s23 = sin(θ2 + θ3)``, ... and the coupling
       constants ``a = m2 L1 d2 + m3 L1 L2``, ``b = m3 L1 d3``, ``c = m3 L2 d3``.
 
-Corrections to the printed Appendix A (see ``shared/notes/paper-errata.md``):
+Corrections to the printed Appendix A (see ``docs/errata.md``):
     * ``m12 = m21`` contain ``m3 L2²``, not ``2 m3 L2²``.
     * ``m33 = m3 d3² + I3`` (constant); the printed one is a copy of ``m32``.
     * The printed ``d_ij`` block is garbled; :func:`coriolis_vector` gives the
@@ -35,10 +35,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from multifinger.exceptions import ShapeError, SpecError
-
-STANDARD_GRAVITY: float = 9.81
-"""Magnitude of the gravitational acceleration used by the paper [m/s²]."""
+from multifinger import validation as v
+from multifinger.exceptions import SpecError
+from multifinger.model.orientation import STANDARD_GRAVITY
 
 PAPER_PALM_LENGTH: float = 0.070
 """Palm length ``L0`` of Table 1 [m]; the MCP joints sit at ``x = ±L0/2``."""
@@ -60,42 +59,22 @@ def _vector(name: str, value: ArrayLike, size: int) -> NDArray[np.float64]:
         ShapeError: If the array does not have shape ``(size,)``.
         SpecError: If it is not numeric or holds a NaN or an infinity.
     """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise SpecError(name, value, f"a sequence of {size} real numbers") from exc
-    if arr.shape != (size,):
-        raise ShapeError(name, arr.shape, (size,))
-    if not np.all(np.isfinite(arr)):
-        raise SpecError(name, value, "finite numbers (no NaN or infinity)")
-    return arr
+    return v.finite_vector(value, name, size)
 
 
-def _scalar(name: str, value: Any, valid: str = "a finite real number") -> float:
+def _scalar(name: str, value: Any, valid: str | None = None) -> float:
     """Return ``value`` as a finite float, or raise :class:`SpecError`."""
-    try:
-        out = float(value)
-    except (TypeError, ValueError) as exc:
-        raise SpecError(name, value, valid) from exc
-    if not math.isfinite(out):
-        raise SpecError(name, value, valid)
-    return out
+    return v.number(value, name, valid=valid)
 
 
 def _positive_triple(name: str, value: Any, what: str) -> tuple[float, float, float]:
     """Return ``value`` as a 3-tuple of positive finite floats, or raise SpecError."""
     if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
         raise SpecError(name, value, f"a sequence of 3 positive finite {what}")
-    items = list(value)
-    if len(items) != 3:
-        raise SpecError(name, value, f"a sequence of 3 positive finite {what}")
-    out = []
-    for i, item in enumerate(items):
-        number = _scalar(f"{name}[{i}]", item, f"a positive finite {what}")
-        if number <= 0.0:
-            raise SpecError(f"{name}[{i}]", item, f"a positive finite {what}")
-        out.append(number)
-    return (out[0], out[1], out[2])
+    items = v.vector(value, name, 3, valid=f"a sequence of 3 positive finite {what}")
+    valid = f"a positive finite {what}"
+    x, y, z = (v.positive(item, f"{name}[{i}]", valid=valid) for i, item in enumerate(items))
+    return (x, y, z)
 
 
 @dataclass(frozen=True)

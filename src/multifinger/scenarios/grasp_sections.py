@@ -11,12 +11,12 @@ from typing import Any, Literal
 
 import numpy as np
 
+from multifinger import validation as v
 from multifinger.control.grasp_controller import ObjectGains
 from multifinger.control.object_trajectory import ObjectWaypoint
 from multifinger.exceptions import SpecError
 from multifinger.grasp import ALLOCATORS, installed_solvers
 from multifinger.objects import OBJECT_TYPES, BodyState, Ground, RigidObject
-from multifinger.spec import _validate as v
 from multifinger.tomlio import array_builder, dataclass_builder
 
 #: Shape fields each object shape takes.

@@ -7,10 +7,10 @@ from typing import Any, Literal
 
 import numpy as np
 
+from multifinger import validation as v
 from multifinger.exceptions import SpecError
 from multifinger.model.hand_model import HandModel
 from multifinger.registry import Registry
-from multifinger.spec import _validate as v
 from multifinger.tomlio import array_builder, dataclass_builder
 from multifinger.trajectory import (
     JointTrajectory,

@@ -12,6 +12,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from multifinger import validation as v
 from multifinger.contact import CoulombContactSpec, LinearSpringSpec, SpringDamperSpec
 from multifinger.control import NO_IMPEDANCE, HandController, ImpedanceGains, JointPDGains
 from multifinger.control.controller import Controller
@@ -32,7 +33,6 @@ from multifinger.simulation import ForceNoise, SimulationResult, Simulator, mism
 from multifinger.simulation.object_world import ObjectWorld
 from multifinger.simulation.plant_limits import PlantLimits
 from multifinger.spec import PRESETS, load_spec, preset
-from multifinger.spec import _validate as v
 
 log = logging.getLogger(__name__)
 

@@ -31,6 +31,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from multifinger import validation as v
 from multifinger.contact import CONTACT_LAWS
 from multifinger.control import ImpedanceGains
 from multifinger.exceptions import SpecError
@@ -46,7 +47,6 @@ from multifinger.scenarios.scenario import (
     NoiseSpec,
     Scenario,
 )
-from multifinger.spec import _validate as v
 from multifinger.tomlio import (
     array_builder,
     construct,

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from multifinger import validation as v
 from multifinger.contact.contact_model import ContactModel
 from multifinger.control.controller import BatchControlIO, Controller, ControlPlan
 from multifinger.control.gains import IMPEDANCE_GAIN_NAMES
@@ -31,7 +32,6 @@ from multifinger.simulation.simulator import (
     MAX_STEPS,
     healthy,
 )
-from multifinger.spec import _validate as v
 from multifinger.trajectory import JointTrajectory, fingertip_reference
 
 _TOL = 1e-12

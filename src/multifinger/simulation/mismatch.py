@@ -6,8 +6,8 @@ import dataclasses
 
 import pinocchio as pin
 
+from multifinger import validation as v
 from multifinger.model.hand_model import HandModel
-from multifinger.spec import _validate as v
 from multifinger.spec.hand import HandSpec
 from multifinger.spec.phalanx import Inertia, Phalanx
 

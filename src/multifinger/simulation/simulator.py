@@ -8,6 +8,7 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
+from multifinger import validation as v
 from multifinger.contact.contact_model import ContactModel
 from multifinger.control.controller import ControlIO, Controller, ControlPlan
 from multifinger.exceptions import (
@@ -23,7 +24,6 @@ from multifinger.simulation.object_world import ObjectWorld
 from multifinger.simulation.plant_limits import PlantLimits
 from multifinger.simulation.result import ObjectSeries, SimulationResult
 from multifinger.simulation.state import SimState
-from multifinger.spec import _validate as v
 from multifinger.trajectory import JointTrajectory, fingertip_reference
 
 log = logging.getLogger(__name__)

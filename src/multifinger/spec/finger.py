@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from multifinger import validation as v
 from multifinger.exceptions import SpecError
-from multifinger.spec import _validate as v
 from multifinger.spec.phalanx import Phalanx
 
 #: Names of the three joints of a finger, proximal first (URDF suffixes).

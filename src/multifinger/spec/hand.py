@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from multifinger import validation as v
 from multifinger.exceptions import SpecError
-from multifinger.spec import _validate as v
 from multifinger.spec.finger import JOINT_SUFFIXES, FingerSpec
 from multifinger.spec.palm import PalmSpec
 
@@ -21,7 +21,7 @@ class HandSpec:
     Args:
         name: Hand name, used as the URDF robot name.
         palm: The palm.
-        fingers: One to :data:`~multifinger.spec._validate.MAX_FINGERS` (100)
+        fingers: One to :data:`~multifinger.validation.MAX_FINGERS` (100)
             fingers.
     """
 

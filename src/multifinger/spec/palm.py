@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from multifinger.spec import _validate as v
+from multifinger import validation as v
 
 
 @dataclass(frozen=True)

@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from multifinger import validation as v
 from multifinger.exceptions import SpecError
-from multifinger.spec import _validate as v
 
 #: Relative tolerance of the triangle-inequality check on principal moments.
 TRIANGLE_TOLERANCE = 1e-9

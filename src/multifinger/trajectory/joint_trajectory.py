@@ -5,9 +5,11 @@ the paper's computed-torque law) tracks. :meth:`JointTrajectory.sample`
 evaluates it at many times at once, without a Python loop over the samples;
 :meth:`JointTrajectory.at` is the one-instant convenience.
 
-The module also holds the argument validators the concrete trajectories share;
-they raise :class:`~multifinger.exceptions.SpecError` naming the field, the
-value and the valid range.
+The module also holds the two trajectory-specific validators the concrete
+trajectories share (times, one value per joint), built on
+:mod:`multifinger.validation`; they raise
+:class:`~multifinger.exceptions.SpecError` naming the field, the value and
+the valid range.
 """
 
 from __future__ import annotations
@@ -17,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from multifinger import validation as v
 from multifinger.exceptions import SpecError
-from multifinger.spec import _validate as v
 
 
 class JointTrajectory(ABC):
@@ -71,12 +73,7 @@ def check_times(t: Any) -> np.ndarray:
     Raises:
         SpecError: If ``t`` is not numeric, not 1-D, or holds NaN or inf.
     """
-    if isinstance(t, (str, bytes)):
-        raise SpecError("t", t, "must be a 1-D array of times [s]")
-    try:
-        a = np.asarray(t, dtype=float)
-    except (TypeError, ValueError):
-        raise SpecError("t", t, "must be a 1-D array of times [s]") from None
+    a = v.array(t, "t", valid="must be a 1-D array of times [s]")
     if a.ndim != 1:
         raise SpecError(
             "t",
@@ -112,11 +109,9 @@ def joint_vector(
         raise SpecError(field, value, f"must be a list of numbers [{unit}], one per joint")
     if len(value) == 0:
         raise SpecError(field, value, "must have at least one entry (one per joint)")
-    if n is not None and len(value) != n:
-        raise SpecError(
-            field, value, f"must have {n} entries (one per joint) [{unit}], got {len(value)}"
-        )
-    return tuple(v.number(x, f"{field}[{i}]", unit) for i, x in enumerate(value))
+    size = len(value) if n is None else n
+    valid = f"must have {size} entries (one per joint) [{unit}], got {len(value)}"
+    return v.vector(value, field, size, unit, valid=valid)
 
 
 __all__ = ["JointTrajectory", "check_times", "joint_vector"]

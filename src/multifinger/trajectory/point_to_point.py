@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from multifinger.spec import _validate as v
+from multifinger import validation as v
 from multifinger.trajectory.joint_trajectory import JointTrajectory, check_times, joint_vector
 
 

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from multifinger import validation as v
 from multifinger.exceptions import SpecError
-from multifinger.spec import _validate as v
 from multifinger.trajectory.joint_trajectory import JointTrajectory, check_times, joint_vector
 
 

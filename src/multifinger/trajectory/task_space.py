@@ -21,6 +21,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from multifinger import validation as v
 from multifinger.exceptions import (
     ModelError,
     ShapeError,
@@ -29,7 +30,6 @@ from multifinger.exceptions import (
 )
 from multifinger.model.hand_model import HandModel
 from multifinger.reference.kinematics import reachable_phi_intervals
-from multifinger.spec import _validate as v
 from multifinger.trajectory.joint_trajectory import JointTrajectory, check_times
 from multifinger.trajectory.point_to_point import PointToPoint
 from multifinger.trajectory.step import Step

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from pymoo.core.problem import Problem
 
+from multifinger import validation as v
 from multifinger.control import (
     IMPEDANCE_GAIN_NAMES,
     NO_IMPEDANCE,
@@ -216,9 +217,7 @@ class TuningResult:
 
 
 def _count(value: Any, name: str, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise SpecError(name, value, f"must be an integer >= {low}")
-    return int(value)
+    return v.integer(value, name, low)
 
 
 def resolve_scenario(sc: Scenario | str | Path, duration: float | None = None) -> Scenario:

@@ -22,7 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from multifinger.exceptions import MultifingerError, SpecError
+from multifinger import validation as v
+from multifinger.exceptions import ArgumentError, MultifingerError
 from multifinger.lifecycle import pool_worker_init
 from multifinger.scenarios import Scenario
 from multifinger.tuning.fitness import FitnessWeights
@@ -91,9 +92,7 @@ class ProcessRunner(Runner):
     kind = "processes"
 
     def __init__(self, workers: int) -> None:
-        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise SpecError("workers", workers, "must be an integer >= 1")
-        self.workers = workers
+        self.workers = v.integer(workers, "workers", 1, error=ArgumentError)
         self._pool: Executor | None = None
 
     def attach(self) -> None:
@@ -169,10 +168,8 @@ class DaskRunner(Runner):
     kind = "dask"
 
     def __init__(self, scheduler: Any, chunks: int | None = None, timeout: float = 10.0) -> None:
-        if chunks is not None and (
-            isinstance(chunks, bool) or not isinstance(chunks, int) or chunks < 1
-        ):
-            raise SpecError("workers", chunks, "must be an integer >= 1")
+        if chunks is not None:
+            v.integer(chunks, "workers", 1, error=ArgumentError)
         self.chunks = chunks
         self.timeout = timeout
         if isinstance(scheduler, str):
@@ -255,8 +252,7 @@ def make_runner(workers: int = 1, scheduler: Any = None) -> Runner:
             number of chunks per generation (1: one per cluster thread).
         scheduler: Dask scheduler address or client, or None.
     """
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise SpecError("workers", workers, "must be an integer >= 1")
+    v.integer(workers, "workers", 1, error=ArgumentError)
     if scheduler is not None:
         return DaskRunner(scheduler, chunks=workers if workers > 1 else None)
     if workers > 1:
