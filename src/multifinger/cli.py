@@ -42,7 +42,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def resolve_spec(name_or_path: str) -> HandSpec:
-    """Return a preset by name, or the spec in a TOML file.
+    """Return a preset by name, or the spec in a TOML file (``urdf`` needs a spec).
+
+    A hand *model* of any known name (a named URDF hand too) comes from
+    :func:`multifinger.model.resolve_hand`.
 
     Raises:
         SpecError: If ``name_or_path`` is neither a preset nor an existing path
@@ -77,10 +80,9 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
-    from multifinger.model import HandModel
+    from multifinger.model import resolve_hand
 
-    spec = resolve_spec(args.spec)
-    print(model_summary(HandModel.from_spec(spec)))
+    print(model_summary(resolve_hand(args.spec, field="SPEC")))
     return 0
 
 
@@ -211,11 +213,12 @@ def get_argument_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     spec_help = f"a preset ({', '.join(PRESETS)}) or a TOML specification file"
+    hand_help = f"a preset ({', '.join(PRESETS)}), a named hand (allegro) or a TOML file"
     p = sub.add_parser("urdf", help=COMMANDS["urdf"][1])
     p.add_argument("spec", metavar="SPEC", help=spec_help)
     p.add_argument("-o", "--output", metavar="OUT.urdf", help="output file (default stdout)")
     p = sub.add_parser("info", help=COMMANDS["info"][1])
-    p.add_argument("spec", metavar="SPEC", help=spec_help)
+    p.add_argument("spec", metavar="SPEC", help=hand_help)
     p = sub.add_parser("simulate", help=COMMANDS["simulate"][1])
     p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or TOML file")
     p.add_argument("--out", default="results/simulate", metavar="DIR", help="output folder")

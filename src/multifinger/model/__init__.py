@@ -3,12 +3,17 @@
 from multifinger.model.allegro import ALLEGRO_TIP_FRAMES, allegro_hand, example_robot_data_file
 from multifinger.model.hand_model import HandModel
 from multifinger.model.orientation import STANDARD_GRAVITY, Orientation
+from multifinger.model.resolve import URDF_HANDS, NamedHand, hand_names, resolve_hand
 
 __all__ = [
     "ALLEGRO_TIP_FRAMES",
     "STANDARD_GRAVITY",
+    "URDF_HANDS",
     "HandModel",
+    "NamedHand",
     "Orientation",
     "allegro_hand",
     "example_robot_data_file",
+    "hand_names",
+    "resolve_hand",
 ]

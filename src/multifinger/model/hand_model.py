@@ -24,7 +24,6 @@ import pinocchio as pin
 
 from multifinger import validation as v
 from multifinger.exceptions import (
-    ArgumentError,
     FrameNotFoundError,
     ModelError,
     ShapeError,
@@ -242,12 +241,9 @@ class HandModel:
             ArgumentError: If ``spec`` is neither a :class:`HandSpec` nor a string.
             SpecError: If ``spec`` is an unknown preset name.
         """
-        if isinstance(spec, str):
-            from multifinger.spec.presets import preset
+        from multifinger.spec.presets import as_spec
 
-            spec = preset(spec)
-        elif not isinstance(spec, HandSpec):
-            raise ArgumentError("spec", spec, "must be a HandSpec or a preset name such as 'paper'")
+        spec = as_spec(spec)
         with _quiet_stderr():
             model = pin.buildModelFromXML(urdf_string(spec))
         model = finger_major(model, spec.tip_frames())

@@ -7,7 +7,6 @@ import logging
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -22,7 +21,7 @@ from multifinger.exceptions import ModelError, SpecError
 from multifinger.grasp import make_allocator
 from multifinger.metrics.object_hold import object_summary
 from multifinger.metrics.torque import torque_summary
-from multifinger.model import HandModel, Orientation, allegro_hand
+from multifinger.model import HandModel, Orientation, resolve_hand
 from multifinger.model.orientation import STANDARD_GRAVITY
 from multifinger.objects import ObjectScene
 from multifinger.objects.disturbance import Disturbance
@@ -32,7 +31,6 @@ from multifinger.scenarios.references import ReferenceSpec
 from multifinger.simulation import ForceNoise, SimulationResult, Simulator, mismatched_model
 from multifinger.simulation.object_world import ObjectWorld
 from multifinger.simulation.plant_limits import PlantLimits
-from multifinger.spec import PRESETS, load_spec, preset
 
 log = logging.getLogger(__name__)
 
@@ -152,8 +150,9 @@ class Scenario:
 
     Args:
         name: Scenario name (used in file names and reports).
-        hand: A preset (``paper``, ``three``, ``five``), ``allegro``, or a hand
-            TOML path (relative paths are resolved against ``base_dir``).
+        hand: A name :func:`~multifinger.model.resolve_hand` knows (a preset, a
+            named URDF hand such as ``allegro``) or a hand TOML path (relative
+            paths are resolved against ``base_dir``).
         duration: Simulated time [s].
         reference: What the joints (or fingertips) should follow.
         dt: Control period [s].
@@ -236,21 +235,9 @@ class Scenario:
     # ------------------------------------------------------------------ building
     def plant(self) -> HandModel:
         """The true hand."""
-        orientation, g = self.orientation, self.gravity
-        if self.hand in PRESETS:
-            return HandModel.from_spec(preset(self.hand), orientation=orientation, gravity=g)
-        if self.hand == "allegro":
-            return allegro_hand(orientation=orientation, gravity=g)
-        path = Path(self.hand)
-        if not path.is_absolute():
-            path = Path(self.base_dir) / path
-        if path.suffix.lower() != ".toml":
-            raise SpecError(
-                "hand",
-                self.hand,
-                f"must be a preset ({', '.join(PRESETS)}), 'allegro' or a hand TOML file",
-            )
-        return HandModel.from_spec(load_spec(path), orientation=orientation, gravity=g)
+        return resolve_hand(
+            self.hand, base_dir=self.base_dir, orientation=self.orientation, gravity=self.gravity
+        )
 
     def build(self, plant: HandModel | None = None) -> tuple[Simulator, np.ndarray]:
         """The simulator (without noise) and the initial joint angles.

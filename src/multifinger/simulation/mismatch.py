@@ -10,6 +10,7 @@ from multifinger import validation as v
 from multifinger.model.hand_model import HandModel
 from multifinger.spec.hand import HandSpec
 from multifinger.spec.phalanx import Inertia, Phalanx
+from multifinger.spec.presets import as_spec
 
 
 def _scaled_phalanx(p: Phalanx, mass: float, length: float) -> Phalanx:
@@ -31,12 +32,13 @@ def _scaled_phalanx(p: Phalanx, mass: float, length: float) -> Phalanx:
     )
 
 
-def scaled_spec(spec: HandSpec, mass_fraction: float, length_fraction: float) -> HandSpec:
-    """A spec whose phalanx masses and lengths are scaled by (1 + fraction).
+def scaled_spec(spec: HandSpec | str, mass_fraction: float, length_fraction: float) -> HandSpec:
+    """A spec (or preset, by name) whose phalanx masses and lengths are scaled by (1 + fraction).
 
     COM distances scale with the lengths and inertias as m L^2; the palm and
     the finger placements are kept.
     """
+    spec = as_spec(spec)
     m, s = 1.0 + mass_fraction, 1.0 + length_fraction
     fingers = tuple(
         dataclasses.replace(f, phalanges=tuple(_scaled_phalanx(p, m, s) for p in f.phalanges))

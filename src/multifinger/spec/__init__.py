@@ -6,6 +6,7 @@ from multifinger.spec.palm import PalmSpec
 from multifinger.spec.phalanx import Inertia, JointLimits, Phalanx
 from multifinger.spec.presets import (
     PRESETS,
+    as_spec,
     five_finger_hand,
     paper_hand,
     preset,
@@ -21,6 +22,7 @@ __all__ = [
     "JointLimits",
     "PalmSpec",
     "Phalanx",
+    "as_spec",
     "dumps_spec",
     "five_finger_hand",
     "load_spec",

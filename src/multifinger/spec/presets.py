@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
-from multifinger.exceptions import SpecError
+from multifinger.exceptions import ArgumentError, SpecError
 from multifinger.spec.finger import FingerSpec
 from multifinger.spec.hand import HandSpec
 from multifinger.spec.palm import PalmSpec
@@ -195,3 +195,21 @@ def preset(name: str) -> HandSpec:
         return PRESETS[name]()
     except KeyError:
         raise SpecError("preset", name, f"must be one of {', '.join(PRESETS)}") from None
+
+
+def as_spec(spec: HandSpec | str, field: str = "spec") -> HandSpec:
+    """Return ``spec`` itself, or the preset it names (what spec-taking functions accept).
+
+    Args:
+        spec: A :class:`HandSpec`, or a preset name (``paper``, ``three``, ``five``).
+        field: Argument name for the error.
+
+    Raises:
+        ArgumentError: If ``spec`` is neither a :class:`HandSpec` nor a string.
+        SpecError: If it is an unknown preset name (the message lists the presets).
+    """
+    if isinstance(spec, HandSpec):
+        return spec
+    if isinstance(spec, str):
+        return preset(spec)
+    raise ArgumentError(field, spec, "must be a HandSpec or a preset name such as 'paper'")

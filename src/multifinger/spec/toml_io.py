@@ -68,8 +68,12 @@ def spec_from_dict(data: dict[str, Any]) -> HandSpec:
 
 
 # --------------------------------------------------------------------------- spec -> dict
-def spec_to_dict(spec: HandSpec) -> dict[str, Any]:
-    """Return the nested dict that :func:`spec_from_dict` turns back into ``spec``."""
+def spec_to_dict(spec: HandSpec | str) -> dict[str, Any]:
+    """Return the nested dict that :func:`spec_from_dict` turns back into ``spec``.
+
+    ``spec`` may be a preset name (``paper``, ``three``, ``five``).
+    """
+    from multifinger.spec.presets import as_spec
 
     def convert(obj: Any) -> Any:
         if dataclasses.is_dataclass(obj):
@@ -78,16 +82,16 @@ def spec_to_dict(spec: HandSpec) -> dict[str, Any]:
             return [convert(x) for x in obj]
         return obj
 
-    return convert(spec)
+    return convert(as_spec(spec))
 
 
-def dumps_spec(spec: HandSpec) -> str:
-    """Serialise a hand specification to TOML text (floats in shortest exact form)."""
+def dumps_spec(spec: HandSpec | str) -> str:
+    """Serialise a hand specification (or preset) to TOML text (floats in shortest exact form)."""
     return HEADER + tomli_w.dumps(spec_to_dict(spec))
 
 
-def save_spec(spec: HandSpec, path: str | Path) -> None:
-    """Write a hand specification to a TOML file."""
+def save_spec(spec: HandSpec | str, path: str | Path) -> None:
+    """Write a hand specification (or the preset of that name) to a TOML file."""
     from multifinger.io_utils import atomic_write_text
 
     atomic_write_text(path, dumps_spec(spec), "path")

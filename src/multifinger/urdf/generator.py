@@ -24,6 +24,7 @@ from lxml import etree
 from multifinger.exceptions import ModelError
 from multifinger.spec.finger import JOINT_SUFFIXES, PHALANX_SUFFIXES, rpy_to_matrix
 from multifinger.spec.hand import HandSpec
+from multifinger.spec.presets import as_spec
 
 #: Root link name of every generated hand.
 ROOT_LINK = "palm"
@@ -47,15 +48,16 @@ def _pose(xyz: tuple[float, ...] | np.ndarray, rpy: tuple[float, ...] = (0.0, 0.
 _X_CYLINDER_RPY = (0.0, np.pi / 2, 0.0)
 
 
-def hand_to_urdf(spec: HandSpec) -> yourdfpy.URDF:
+def hand_to_urdf(spec: HandSpec | str) -> yourdfpy.URDF:
     """Build the yourdfpy model of a hand.
 
     Args:
-        spec: The hand.
+        spec: The hand, or the name of a preset (``paper``, ``three``, ``five``).
 
     Returns:
         A yourdfpy URDF (no scene graph is built; nothing is loaded from disk).
     """
+    spec = as_spec(spec)
     materials = [
         yourdfpy.Material(name=name, color=yourdfpy.Color(rgba=np.array(rgba)))
         for name, rgba in _COLORS.items()
@@ -169,15 +171,15 @@ def hand_to_urdf(spec: HandSpec) -> yourdfpy.URDF:
     return yourdfpy.URDF(robot=robot, build_scene_graph=False, load_meshes=False)
 
 
-def urdf_string(spec: HandSpec) -> str:
-    """Return the URDF text of a hand (deterministic: same spec, same bytes)."""
+def urdf_string(spec: HandSpec | str) -> str:
+    """Return the URDF text of a hand or preset (deterministic: same spec, same bytes)."""
     tree = hand_to_urdf(spec).write_xml()
     text = etree.tostring(tree, xml_declaration=True, pretty_print=True, encoding="utf-8")
     return text.decode("utf-8")
 
 
-def write_urdf(spec: HandSpec, path: str | Path) -> None:
-    """Write the URDF of a hand to ``path`` (atomically: no partial file on failure)."""
+def write_urdf(spec: HandSpec | str, path: str | Path) -> None:
+    """Write the URDF of a hand or preset to ``path`` (atomically: no partial file on failure)."""
     from multifinger.io_utils import atomic_write_text
 
     atomic_write_text(path, urdf_string(spec), "path")

@@ -28,7 +28,7 @@ _EXPORTS = {
     "HandViewer": "multifinger.viz.viewer",
     "ViewObject": "multifinger.viz.viewer",
     "ViewerError": "multifinger.viz._errors",
-    "resolve_hand": "multifinger.viz.viewer",
+    "hand_and_urdf": "multifinger.viz.viewer",
     "visual_model": "multifinger.viz.viewer",
     "ChunkedRun": "multifinger.viz.live",
     "StreamStats": "multifinger.viz.live",

@@ -260,15 +260,13 @@ def _load_inputs(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _build_viewer(args: argparse.Namespace, inputs: dict[str, Any], live: bool):  # type: ignore[no-untyped-def]
-    from multifinger.viz.viewer import ALLEGRO_PALM_UP, HandViewer, ViewObject
+    from multifinger.viz.viewer import HandViewer, ViewObject
 
     sc, meta, hand_name = inputs["scenario"], inputs["meta"], inputs["hand"]
     hand: Any = hand_name
     if sc is not None and hand_name == sc.hand and args.rpy is None:
         hand = sc.plant()  # resolves the scenario's relative hand paths and orientation
-    orientation = inputs["orientation"]
-    if orientation is None and hand_name == "allegro":
-        orientation = ALLEGRO_PALM_UP
+    orientation = inputs["orientation"]  # None: the hand's default (Allegro: palm up)
     title = sc.name if sc is not None else str(meta.get("scenario") or Path(hand_name).stem)
     viewer = HandViewer(
         hand,

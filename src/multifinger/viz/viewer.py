@@ -50,9 +50,9 @@ from pinocchio.visualize import MeshcatVisualizer
 
 from multifinger.contact import LinearSpring, SpringDamper
 from multifinger.exceptions import ModelError, SpecError
-from multifinger.model import HandModel, Orientation, allegro_hand, example_robot_data_file
+from multifinger.model import URDF_HANDS, HandModel, Orientation, resolve_hand
+from multifinger.model.resolve import allegro_urdf
 from multifinger.simulation import SimulationResult
-from multifinger.spec import PRESETS, load_spec, preset
 from multifinger.urdf import urdf_string
 from multifinger.viz._errors import ViewerError
 from multifinger.viz._recorder import SceneRecorder
@@ -358,7 +358,7 @@ class ViewObject:
 
 
 # ---------------------------------------------------------------------- hands
-def resolve_hand(
+def hand_and_urdf(
     name_or_path: str | Path | HandModel,
     tips: Sequence[str] | None = None,
     *,
@@ -367,12 +367,14 @@ def resolve_hand(
     """A hand model and its URDF file (None for a generated hand).
 
     Args:
-        name_or_path: A :class:`HandModel`; a preset (``paper``, ``three``,
-            ``five``); ``allegro``; a hand TOML; or a ``.urdf`` file (then
-            ``tips`` names its fingertip frames).
+        name_or_path: A :class:`HandModel`; what
+            :func:`multifinger.model.resolve_hand` accepts (a preset, a named
+            URDF hand such as ``allegro``, a hand TOML); or a ``.urdf`` file
+            (then ``tips`` names its fingertip frames).
         tips: Fingertip frames of a URDF hand.
         orientation: Hand orientation (gravity, and the view's up direction);
-            ignored for a :class:`HandModel`, which keeps its own.
+            ignored for a :class:`HandModel`, which keeps its own. The Allegro
+            hand defaults to :data:`ALLEGRO_PALM_UP`.
 
     Raises:
         SpecError: If the name is none of these.
@@ -381,11 +383,6 @@ def resolve_hand(
     if isinstance(name_or_path, HandModel):
         return name_or_path, None
     name = str(name_or_path)
-    if name in PRESETS:
-        return HandModel.from_spec(preset(name), orientation=orientation), None
-    if name == "allegro":
-        hand = allegro_hand(orientation=orientation or ALLEGRO_PALM_UP)
-        return hand, allegro_urdf()
     p = Path(name)
     if p.suffix.lower() == ".urdf":
         if not p.is_file():
@@ -396,13 +393,15 @@ def resolve_hand(
                 "(e.g. link_3.0_tip,link_7.0_tip,link_11.0_tip,link_15.0_tip for the Allegro hand)"
             )
         return HandModel.from_urdf(p, tips, orientation=orientation), p
-    if p.suffix.lower() == ".toml" or p.exists():
-        return HandModel.from_spec(load_spec(p), orientation=orientation), None
-    raise SpecError(
-        "SPEC_OR_URDF",
-        name,
-        f"must be a preset ({', '.join(PRESETS)}), 'allegro', a hand TOML file or a .urdf file",
-    )
+    if name == "allegro" and orientation is None:
+        orientation = ALLEGRO_PALM_UP
+    try:
+        hand = resolve_hand(name, orientation=orientation, field="SPEC_OR_URDF")
+    except SpecError as e:
+        if e.field != "SPEC_OR_URDF" or e.source is not None:
+            raise  # the content of a hand TOML
+        raise SpecError(e.field, e.value, f"{e.valid}, or a .urdf file") from None
+    return hand, URDF_HANDS.get(name).urdf() if name in URDF_HANDS else None
 
 
 def start_meshcat_server(timeout: float = 30.0) -> Any:
@@ -460,11 +459,6 @@ def start_meshcat_server(timeout: float = 30.0) -> Any:
         raise
     window.server_proc = proc
     return window
-
-
-def allegro_urdf(side: str = "right") -> Path:
-    """The Allegro URDF shipped by example-robot-data."""
-    return example_robot_data_file(f"allegro_hand_description/urdf/allegro_{side}_hand.urdf")
 
 
 def _package_dirs(urdf: Path, extra: Sequence[str | Path] | None) -> list[str]:
@@ -640,7 +634,7 @@ class HandViewer:
     """A Meshcat view of a hand, offline (one HTML page) or live (served on localhost).
 
     Args:
-        hand: A :class:`HandModel`, or what :func:`resolve_hand` accepts (preset,
+        hand: A :class:`HandModel`, or what :func:`hand_and_urdf` accepts (preset,
             ``allegro``, hand TOML, ``.urdf`` path).
         tips: Fingertip frames when ``hand`` is a URDF path.
         urdf: The URDF of a HandModel that was loaded from one (the Allegro
@@ -670,7 +664,7 @@ class HandViewer:
         title: str | None = None,
         view_direction: Sequence[float] | None = None,
     ) -> None:
-        self.hand, found_urdf = resolve_hand(hand, tips, orientation=orientation)
+        self.hand, found_urdf = hand_and_urdf(hand, tips, orientation=orientation)
         self.urdf = Path(urdf) if urdf is not None else found_urdf
         self.visual_model = visual_model(self.hand, self.urdf, package_dirs)
         self.live = live

@@ -1,0 +1,103 @@
+"""One way from a hand's name to its :class:`HandModel`: presets, named URDF hands, TOML files.
+
+:func:`resolve_hand` is what the CLI, the scenarios (``hand = "..."``) and the
+viewer call. The names it knows are the spec presets
+(:data:`~multifinger.spec.PRESETS`) and the named URDF hands of
+:data:`URDF_HANDS`; anything else must be a hand TOML file. Adding a named
+URDF hand is one line::
+
+    URDF_HANDS.register("my_hand")(NamedHand(my_hand, my_hand_urdf))
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from multifinger.exceptions import SpecError
+from multifinger.model.allegro import allegro_hand, example_robot_data_file
+from multifinger.model.hand_model import HandModel
+from multifinger.model.orientation import STANDARD_GRAVITY, Orientation
+from multifinger.registry import Registry
+from multifinger.spec import PRESETS, HandSpec, load_spec, preset
+
+
+@dataclass(frozen=True)
+class NamedHand:
+    """A hand known by name, loaded from a URDF file.
+
+    Attributes:
+        load: ``load(orientation=..., gravity=...)`` returns the hand's model.
+        urdf: Returns the URDF file (the viewer draws its meshes).
+    """
+
+    load: Callable[..., HandModel]
+    urdf: Callable[[], Path]
+
+
+def allegro_urdf(side: str = "right") -> Path:
+    """The Allegro URDF shipped by example-robot-data."""
+    return example_robot_data_file(f"allegro_hand_description/urdf/allegro_{side}_hand.urdf")
+
+
+#: Named URDF hands: name -> :class:`NamedHand` (one ``register`` line per hand).
+URDF_HANDS: Registry[NamedHand] = Registry("named URDF hand", key="hand")
+URDF_HANDS.register("allegro")(NamedHand(allegro_hand, allegro_urdf))
+
+
+def hand_names() -> list[str]:
+    """Every hand name :func:`resolve_hand` knows: the presets, then the named URDF hands."""
+    return [*PRESETS, *URDF_HANDS.names()]
+
+
+def _valid_names() -> str:
+    """The valid hand names, for messages."""
+    return (
+        f"must be a preset ({', '.join(PRESETS)}), a named hand "
+        f"({', '.join(URDF_HANDS.names())}) or a hand TOML file"
+    )
+
+
+def resolve_hand(
+    name: str | Path | HandSpec,
+    *,
+    base_dir: str | Path = ".",
+    orientation: Orientation | None = None,
+    gravity: float = STANDARD_GRAVITY,
+    field: str = "hand",
+) -> HandModel:
+    """The :class:`HandModel` of a hand given by name, TOML path or specification.
+
+    Args:
+        name: A preset (``paper``, ``three``, ``five``), a named URDF hand
+            (:data:`URDF_HANDS`, e.g. ``allegro``), a hand TOML file (``.toml``
+            or an existing file), or a :class:`~multifinger.spec.HandSpec`.
+        base_dir: Folder a relative TOML path is taken from (a scenario's folder).
+        orientation: Hand orientation with respect to the earth (default upright).
+        gravity: Gravity magnitude [m/s^2].
+        field: Field or argument named in the error (``hand``, ``SPEC``, ...).
+
+    Raises:
+        SpecError: If ``name`` is none of these; the message lists the valid names.
+        SpecFileError: If the TOML file cannot be read or parsed.
+        ModelError: If a named hand cannot be loaded (e.g. its package is missing).
+    """
+    if isinstance(name, HandSpec):
+        return HandModel.from_spec(name, orientation=orientation, gravity=gravity)
+    if not isinstance(name, (str, Path)) or not str(name):
+        raise SpecError(field, name, _valid_names())
+    text = str(name)
+    if text in PRESETS:
+        return HandModel.from_spec(preset(text), orientation=orientation, gravity=gravity)
+    if text in URDF_HANDS:
+        return URDF_HANDS.get(text).load(orientation=orientation, gravity=gravity)
+    path = Path(text)
+    if not path.is_absolute():
+        path = Path(base_dir) / path
+    if path.suffix.lower() == ".toml" or path.is_file():
+        return HandModel.from_spec(load_spec(path), orientation=orientation, gravity=gravity)
+    raise SpecError(field, text, _valid_names())
+
+
+__all__ = ["URDF_HANDS", "NamedHand", "allegro_urdf", "hand_names", "resolve_hand"]
