@@ -20,6 +20,7 @@ from multifinger.metrics import (
     contact_speed,
     contact_time,
     force_overshoot_pct,
+    json_safe,
     max_abs_error,
     max_deviation,
     overshoot_pct,
@@ -237,6 +238,115 @@ def test_metrics_never_nan() -> None:
         metrics = step_metrics(t, y, initial, final)
         assert not any(math.isnan(v) for v in metrics.to_dict().values())
         assert min(metrics.rise_time, metrics.settling_time, metrics.overshoot_pct) >= 0.0
+
+
+# ----------------------------------------------------------------------- batches
+
+
+def test_batched_first_order_closed_forms_over_two_leading_axes() -> None:
+    """(2, 3) first-order responses, rising and falling: rise τ ln 9, settling τ ln 50."""
+    t = grid(1.5)
+    taus = np.array([[0.05, 0.1, 0.2], [0.08, 0.12, 0.15]])  # [s]
+    initial = np.array([[0.0], [2.0]])  # broadcast over the last leading axis
+    final = np.array([[1.0, -1.0, 0.5], [3.0, 0.0, -2.0]])
+    y = initial[..., None] + (final - initial)[..., None] * first_order(t, taus[..., None])
+    metrics = step_metrics(t, y, initial, final)
+    for value in metrics.to_dict().values():
+        assert isinstance(value, np.ndarray) and value.shape == (2, 3)
+    np.testing.assert_allclose(metrics.rise_time, taus * math.log(9.0), atol=T_TOL)
+    np.testing.assert_allclose(metrics.settling_time, taus * math.log(50.0), atol=T_TOL)
+    np.testing.assert_array_equal(metrics.overshoot_pct, 0.0)
+    # mean of (final - initial) e^{-t/τ} over the last 5 % [T - W, T]: τ/W (e^{-(T-W)/τ} - e^{-T/τ})
+    end, width = 1.5, 0.05 * 1.5
+    tail = taus / width * (np.exp(-(end - width) / taus) - np.exp(-end / taus))
+    np.testing.assert_allclose(metrics.steady_state_error, (final - initial) * tail, rtol=1e-3)
+
+
+def _first_time(zeta: float, omega: float, level: float, before: float) -> float:
+    """The instant the underdamped response reaches ``level`` (it rises until ``before``)."""
+    return brentq(lambda s: underdamped(s, zeta, omega) - level, 0.0, before, xtol=1e-14)
+
+
+def test_batched_second_order_closed_forms() -> None:
+    """(ζ, ω_n) grid: overshoot exp(-πζ/√(1-ζ²)), rise t90 - t10 from brentq on the closed form."""
+    t = grid(4.0)
+    zetas = np.array([0.2, 0.5, 0.7])
+    omegas = np.array([8.0, 15.0])  # [rad/s]
+    y = np.array([[underdamped(t, z, w) for w in omegas] for z in zetas])  # (3, 2, K)
+    metrics = step_metrics(t, y, 0.0, 1.0)
+    for i, zeta in enumerate(zetas):
+        for j, omega in enumerate(omegas):
+            peak = math.pi / (omega * math.sqrt(1.0 - zeta**2))  # the response rises until then
+
+            t10, t90 = (_first_time(zeta, omega, level, peak) for level in (0.1, 0.9))
+            assert metrics.rise_time[i, j] == pytest.approx(t90 - t10, abs=T_TOL)
+            assert metrics.overshoot_pct[i, j] == pytest.approx(
+                100.0 * math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta**2)), rel=1e-6
+            )
+            # the envelope exp(-ζ ω t)/√(1-ζ²) bounds the settling time from above
+            bound = -math.log(0.02 * math.sqrt(1.0 - zeta**2)) / (zeta * omega)
+            assert 0.0 < metrics.settling_time[i, j] <= bound + T_TOL
+
+
+def test_batch_entries_equal_their_signals_alone() -> None:
+    rng = np.random.default_rng(11)
+    t = grid(0.3, 1e-3)
+    y = np.cumsum(rng.normal(size=(4, 5, t.size)), axis=-1) * 0.05
+    initial = rng.normal(size=(4, 5))
+    final = initial + rng.choice([-1.0, 1.0], size=(4, 5)) * rng.uniform(0.1, 2.0, (4, 5))
+    y[0, 0] = initial[0, 0]  # stays at the start: never reached, never settled
+    batch = step_metrics(t, y, initial, final)
+    assert math.isinf(batch.rise_time[0, 0]) and math.isinf(batch.settling_time[0, 0])
+    for i in range(4):
+        for j in range(5):
+            alone = step_metrics(t, y[i, j], initial[i, j], final[i, j])
+            assert {k: v[i, j] for k, v in batch.to_dict().items()} == alone.to_dict()
+    # a (1, K) batch keeps its axis; a (K,) signal gives floats
+    assert rise_time(t, y[:1, 1], initial[:1, 1], final[:1, 1]).shape == (1,)
+    assert isinstance(rise_time(t, y[1, 1], initial[1, 1], final[1, 1]), float)
+
+
+def test_settling_of_a_hold_signal_with_a_scale() -> None:
+    t = grid(1.0)
+    y = 0.1 * np.exp(-t / TAU)  # must hold 0; leaves by 0.1 at the start
+    # band 2 % of scale 1: inside once 0.1 e^{-t/τ} <= 0.02, at τ ln 5
+    assert settling_time(t, y, 0.0, 0.0, scale=1.0) == pytest.approx(TAU * math.log(5.0), abs=T_TOL)
+    with pytest.raises(ArgumentError, match=r"^argument final = 0\.0 .*zero step"):
+        settling_time(t, y, 0.0, 0.0)
+    with pytest.raises(ArgumentError, match=r"^argument scale\[1\] = 0\.0 is invalid"):
+        settling_time(t, np.stack([y, y]), 0.0, 0.0, scale=[1.0, 0.0])
+
+
+def test_summary_writes_never_reached_as_null() -> None:
+    t = grid(1.0)
+    y = np.stack([first_order(t), 0.5 * first_order(t)])  # the second never reaches 90 %
+    summary = step_metrics(t, y, 0.0, 1.0).summary(unit="rad")
+    assert list(summary) == [
+        "rise_time_s",
+        "settling_time_s",
+        "overshoot_pct",
+        "steady_state_error_rad",
+    ]
+    assert summary["rise_time_s"][0] == pytest.approx(TAU * math.log(9.0), abs=T_TOL)
+    assert summary["rise_time_s"][1] is None and summary["settling_time_s"][1] is None
+    assert json_safe(math.inf) is None and json_safe(2.5) == 2.5
+
+
+def test_batched_bad_arguments_name_the_entry() -> None:
+    t = grid(0.1)
+    y = np.zeros((2, 3, t.size))
+    final = np.ones((2, 3))
+    final[1, 2] = 0.0
+    with pytest.raises(ArgumentError, match=r"^argument final\[1, 2\] = 0\.0 .*zero step") as info:
+        rise_time(t, y, 0.0, final)
+    assert info.value.field == "final[1, 2]"
+    with pytest.raises(ArgumentError, match=r"^argument initial = 'shape \(4,\)'.*\(2, 3\)"):
+        overshoot_pct(y, np.zeros(4), 1.0)
+    with pytest.raises(ArgumentError, match=r"^argument y = 'shape \(2, 3, 5\)'"):
+        settling_time(t, y[..., :5], 0.0, 1.0)
+    y[1, 0, 4] = np.nan
+    with pytest.raises(ArgumentError, match=r"^argument y\[1, 0, 4\] = nan"):
+        steady_state_error(t, y, 1.0)
 
 
 # ----------------------------------------------------------------------- step errors

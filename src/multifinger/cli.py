@@ -30,6 +30,8 @@ from multifinger.spec import PRESETS, HandSpec, load_spec, preset
 
 if TYPE_CHECKING:
     from multifinger.model import HandModel
+    from multifinger.scenarios import Scenario
+    from multifinger.simulation import SimulationResult
 
 log = logging.getLogger(__name__)
 
@@ -172,6 +174,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             )
         ),
         "max_contact_force_N": float(np.linalg.norm(result.contact_force, axis=2).max()),
+        **step_summary(sc, result),
         **sc.summary(result),
     }
     with OutputGroup(
@@ -196,6 +199,31 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         f"{summary['max_abs_joint_error_rad']:.3g} rad{held}; wrote {npz} (+ .csv, summary.json)"
     )
     return 0
+
+
+def step_summary(sc: Scenario, result: SimulationResult) -> dict[str, object]:
+    """The ``step_response`` entry of ``summary.json`` for a joint-step scenario.
+
+    The metrics of :mod:`multifinger.metrics.step_response` (one batch over
+    the joints that step, measured from the step's time; never reached is
+    null, see :func:`multifinger.metrics.json_safe`), or nothing for other
+    references.
+    """
+    from multifinger.metrics import step_metrics
+
+    reference = sc.reference
+    if getattr(reference, "type", None) != "step":
+        return {}
+    after = result.t >= float(getattr(reference, "time", 0.0))
+    start, goal = result.q[0], result.q_ref[-1]
+    moving = np.abs(goal - start) > 1e-12
+    if after.sum() < 2 or not moving.any():
+        return {}
+    metrics = step_metrics(
+        result.t[after], result.q[after][:, moving].T, start[moving], goal[moving]
+    )
+    joints = [name for name, m in zip(result.joint_names, moving) if m]
+    return {"step_response": {"joints": joints, **metrics.summary(unit="rad")}}
 
 
 #: Subcommand name -> (handler, one-line help).

@@ -5,7 +5,9 @@ them. :mod:`~multifinger.metrics.step_response` covers Test 1 (joint step and
 tracking: rise and settling time, overshoot, steady-state error) and
 :mod:`~multifinger.metrics.grasp` Test 2 (fingertip approach: final position
 error, contact time and speed, force overshoot, deviations). Units are SI;
-a quantity that does not exist is ``math.inf``, never NaN.
+a quantity that does not exist ("never reached") is ``math.inf``, never NaN
+and never a stand-in number; :func:`json_safe` writes it as ``null``. The
+step-response metrics are vectorised over leading axes (time last).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from multifinger.metrics.step_response import (
     DEFAULT_SETTLING_BAND,
     DEFAULT_STEADY_STATE_WINDOW,
     StepMetrics,
+    json_safe,
     overshoot_pct,
     rise_time,
     settling_time,
@@ -46,6 +49,7 @@ __all__ = [
     "contact_speed",
     "contact_time",
     "force_overshoot_pct",
+    "json_safe",
     "max_abs_error",
     "max_deviation",
     "overshoot_pct",

@@ -65,9 +65,8 @@ def run_experiments(duration_scale: float = 1.0) -> Experiments:
     return Experiments(scenarios, results, time.perf_counter() - start)
 
 
-def _finite(x: float) -> float | None:
-    """JSON has no inf: a metric that does not exist becomes null."""
-    return float(x) if math.isfinite(x) else None
+#: JSON has no inf: a metric that does not exist (inf) becomes null.
+_finite = metrics.json_safe
 
 
 def _tip_metrics(sc: Scenario, r: SimulationResult) -> dict[str, Any]:
@@ -122,10 +121,7 @@ def compute_results(exp: Experiments) -> dict[str, Any]:
             "step": {
                 "joint": STEP_JOINT,
                 "amplitude_deg": math.degrees(final),
-                "rise_time_s": _finite(sm.rise_time),
-                "settling_time_s": _finite(sm.settling_time),
-                "overshoot_pct": sm.overshoot_pct,
-                "steady_state_error_rad": sm.steady_state_error,
+                **sm.summary(unit="rad"),
                 "max_abs_error_rad": float(np.abs(e).max()),
                 "closed_form": critically_damped_step_metrics(wn),
             },

@@ -17,9 +17,10 @@ of them; ``docs/tuning.md`` gives the definitions this module implements:
 * The "error signals" j are the joints of the tuned finger; each is scored on
   its response :math:`q_j(t)` from its start :math:`q_{0,j}` to its goal
   :math:`q^*_j`: 10-90 % rise time and 2 % settling time [s] (as
-  :mod:`multifinger.metrics.step_response` defines them), overshoot [%]. A
-  level never reached, or a signal still outside the band at the last
-  sample, scores the run duration :math:`T = t_{K-1} - t_0`.
+  :mod:`multifinger.metrics.step_response` defines and computes them),
+  overshoot [%]. A level never reached, or a signal still outside the band
+  at the last sample, is ``inf`` there (the metrics' one convention); the
+  fitness maps it explicitly to the run duration :math:`T = t_{K-1} - t_0`.
 * A joint with no step (:math:`|q^*_j - q_{0,j}| \le` :data:`HOLD_TOLERANCE`,
   e.g. Test 2's DIP joint, whose goal is its start angle) must *hold*: its
   scale is the finger's largest joint step :math:`S`; its rise time is 0,
@@ -44,9 +45,10 @@ import numpy as np
 
 from multifinger.exceptions import SpecError
 from multifinger.metrics.step_response import (
-    DEFAULT_RISE_HIGH,
-    DEFAULT_RISE_LOW,
     DEFAULT_SETTLING_BAND,
+    overshoot_pct,
+    rise_time,
+    settling_time,
 )
 
 #: Base of the penalties [fitness units]; every penalty is >= this.
@@ -114,35 +116,6 @@ def unstable_penalty(deficit: float = 0.0) -> float:
     return 3.0 * PENALTY + min(max(d, 0.0), PENALTY)
 
 
-def _first_crossing(t: np.ndarray, p: np.ndarray, level: float) -> np.ndarray:
-    """First time the piecewise-linear ``p`` (R, K) reaches ``level``; inf if never."""
-    hits = p >= level
-    k = hits.argmax(axis=1)
-    rows = np.arange(p.shape[0])
-    km1 = np.maximum(k - 1, 0)
-    p0, p1 = p[rows, km1], p[rows, k]
-    fraction = (level - p0) / (p1 - p0)
-    out = t[km1] + fraction * (t[k] - t[km1])
-    out = np.where(k == 0, t[0], out)
-    return np.where(hits.any(axis=1), out, np.inf)
-
-
-def _settling(t: np.ndarray, y: np.ndarray, final: np.ndarray, tol: np.ndarray) -> np.ndarray:
-    """Settling time from t[0] of rows ``y`` (R, K) into ``final ± tol``; inf if unsettled."""
-    outside = np.abs(y - final[:, None]) > tol[:, None]
-    n = y.shape[1]
-    any_out = outside.any(axis=1)
-    j = n - 1 - outside[:, ::-1].argmax(axis=1)
-    rows = np.arange(y.shape[0])
-    j1 = np.minimum(j + 1, n - 1)
-    yj, yj1 = y[rows, j], y[rows, j1]
-    edge = final + np.copysign(tol, yj - final)
-    fraction = (yj - edge) / (yj - yj1)
-    out = t[j] + fraction * (t[j1] - t[j]) - t[0]
-    out = np.where(j == n - 1, np.inf, out)
-    return np.where(any_out, out, 0.0)
-
-
 def joint_terms(
     t: np.ndarray, y: np.ndarray, start: np.ndarray, goal: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -172,22 +145,23 @@ def _joint_terms(
     scale = float(np.max(np.abs(step))) if moving.any() else 0.0
     if scale == 0.0:
         raise SpecError("goal", goal.tolist(), "must differ from the start in some joint")
-    # rows = (run, joint) pairs, one signal each
+    # rows = (run, joint) pairs, one signal each (time on the last axis)
     rows = np.ascontiguousarray(y.transpose(0, 2, 1)).reshape(p_runs * m, k)
     start_r, goal_r = np.tile(start, p_runs), np.tile(goal, p_runs)
-    step_r, moving_r = np.tile(step, p_runs), np.tile(moving, p_runs)
-    size_r = np.where(moving_r, np.abs(step_r), scale)
-    # rise (moving joints): progress from start to goal
-    progress = (rows - start_r[:, None]) / np.where(moving_r, step_r, 1.0)[:, None]
-    t_low = _first_crossing(t, progress, DEFAULT_RISE_LOW)
-    t_high = _first_crossing(t, progress, DEFAULT_RISE_HIGH)
-    rise = np.where(np.isinf(t_high), np.inf, t_high - t_low)
-    rise = np.where(moving_r, rise, 0.0)
-    settle = _settling(t, rows, goal_r, DEFAULT_SETTLING_BAND * size_r)
-    # overshoot: past the goal in the step direction (moving), either way (hold)
-    excess = (rows - goal_r[:, None]) * np.where(moving_r, np.sign(step_r), 1.0)[:, None]
-    peak = np.where(moving_r, excess.max(axis=1), np.abs(excess).max(axis=1))
-    over = 100.0 * np.maximum(peak, 0.0) / size_r
+    moving_r = np.tile(moving, p_runs)
+    size_r = np.where(moving_r, np.abs(np.tile(step, p_runs)), scale)
+    # moving joints: the shared step-response metrics (never reached = inf)
+    rise = np.zeros(p_runs * m)
+    over = np.empty(p_runs * m)
+    mv = rows[moving_r]
+    rise[moving_r] = rise_time(t, mv, start_r[moving_r], goal_r[moving_r])
+    over[moving_r] = overshoot_pct(mv, start_r[moving_r], goal_r[moving_r])
+    # hold joints: excursions either way, scaled by the largest step S
+    hold = ~moving_r
+    peak = np.abs(rows[hold] - goal_r[hold][:, None]).max(axis=1)
+    over[hold] = 100.0 * peak / size_r[hold]
+    settle = settling_time(t, rows, start_r, goal_r, DEFAULT_SETTLING_BAND, scale=size_r)
+    # the fitness scores "never reached" / "not settled" (inf) as the run duration
     rise = np.where(np.isfinite(rise), rise, duration)
     settle = np.where(np.isfinite(settle), settle, duration)
     shape = (p_runs, m)
