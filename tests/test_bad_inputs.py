@@ -502,3 +502,52 @@ def test_summary_json_is_valid_json(tmp_path, capsys) -> None:
     assert main(["simulate", "paper-test2", "--out", str(tmp_path), "--duration", "0.05"]) == 0
     capsys.readouterr()
     assert json.loads((tmp_path / "summary.json").read_text())["samples"] > 1
+
+
+# ---------------------------------------------------------------- one target per fingertip
+DUPLICATE_TIPS = """name = "dup"
+hand = "paper"
+duration = 0.1
+
+[reference]
+type = "tip"
+
+[[reference.targets]]
+tip = "f1_tip"
+position = [0.115, 0.1537, -0.025]
+
+[[reference.targets]]
+tip = "f2_tip"
+position = [-0.115, 0.1537, -0.025]
+
+[[reference.targets]]
+tip = "f1_tip"
+position = [0.12, 0.15, -0.025]
+"""
+
+
+def test_two_targets_for_one_fingertip_in_a_scenario(tmp_path, capsys) -> None:
+    path = tmp_path / "dup.toml"
+    path.write_text(DUPLICATE_TIPS, encoding="utf-8")
+    out = tmp_path / "out"
+    line = one_line(
+        capsys,
+        ["simulate", str(path), "--out", str(out)],
+        "reference.targets[2].tip = 'f1_tip'",
+        "targets[0]",
+        "one target per fingertip",
+        "dup.toml:",
+    )
+    assert "Traceback" not in line
+    assert not out.exists() or not no_files(out)
+
+
+def test_two_targets_for_one_fingertip_in_python() -> None:
+    from multifinger.scenarios.references import TipReference, TipTarget
+
+    first = TipTarget("f1_tip", (0.115, 0.1537, -0.025))
+    other = TipTarget("f2_tip", (-0.115, 0.1537, -0.025))
+    again = TipTarget("f1_tip", (0.12, 0.15, -0.025))
+    with pytest.raises(SpecError, match=r"^targets\[2\]\.tip = 'f1_tip' .*targets\[0\]"):
+        TipReference((first, other, again))
+    assert len(TipReference((first, other)).targets) == 2

@@ -158,7 +158,7 @@ class TipReference:
     fingers without a target hold their start angles.
 
     Args:
-        targets: One entry per moving fingertip.
+        targets: One entry per moving fingertip (two for the same tip are refused).
         motion: ``"step"`` or ``"point_to_point"``.
         duration: Move duration for ``point_to_point`` [s].
         start_time: When the step or move starts [s].
@@ -188,6 +188,18 @@ class TipReference:
         object.__setattr__(self, "start_time", v.non_negative(self.start_time, "start_time", "s"))
         if self.motion == "point_to_point" and self.duration <= 0.0:
             raise SpecError("duration", self.duration, "must be > 0 [s] for point_to_point")
+        first: dict[str, int] = {}
+        for i, target in enumerate(self.targets):
+            tip = getattr(target, "tip", None)
+            if tip in first:
+                raise SpecError(
+                    f"targets[{i}].tip",
+                    tip,
+                    f"is already the fingertip of targets[{first[tip]}]: one target per "
+                    "fingertip (remove or merge one of them)",
+                )
+            if isinstance(tip, str):
+                first[tip] = i
 
     def finger_targets(self, model: HandModel) -> dict[int, np.ndarray]:
         """Finger index -> target position, checking the tip names."""
