@@ -38,3 +38,25 @@ def test_version() -> None:
     from importlib.metadata import version
 
     assert multifinger.__version__ == version("multifinger")
+
+
+#: Paths a docstring may name that are not files of the repository: a folder
+#: given on the command line, a file inside an installed package.
+NOT_REPOSITORY_FILES = ("DIR/", "allegro_hand_description/")
+
+
+def test_docstrings_name_only_files_of_the_project() -> None:
+    """Every ``a/b.ext`` path in the package's source names a file of this repository."""
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    pattern = re.compile(r"[A-Za-z0-9_.-]+(?:/[A-Za-z0-9_.-]+)+\.(?:md|py|toml|urdf|json)\b")
+    missing = []
+    for source in sorted((root / "src" / "multifinger").rglob("*.py")):
+        for path in pattern.findall(source.read_text(encoding="utf-8")):
+            if path.startswith(NOT_REPOSITORY_FILES) or "://" in path:
+                continue
+            if not (root / path).exists():
+                missing.append(f"{source.relative_to(root)}: {path}")
+    assert not missing, missing

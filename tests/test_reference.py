@@ -2,7 +2,7 @@
 
 Every closed-form quantity is checked against a second formulation written here
 from first principles (kinetic and potential energy, finite differences, the
-law of cosines), never against itself. See shared/notes/paper-errata.md.
+law of cosines), never against itself. See docs/errata.md.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ Each finger's *own* frame has its origin at the MCP joint, ``x`` along the
 stretched finger and ``y`` the flexion direction; :func:`solve_planar_3r` works in
 that frame, :func:`inverse_kinematics` converts hand-base targets to it.
 
-Corrections to the paper (see ``shared/notes/paper-errata.md``):
+Corrections to the paper (see ``docs/errata.md``):
     * The rotation block of eq. (3) is copied from eq. (2); :func:`fingertip_transform`
       returns finger 2's actual tip orientation.
     * Eqs. (4)–(5) solve a two-link problem for the *wrist* (DIP) point relative

@@ -1,6 +1,6 @@
 """``multifinger view``: the hand in the browser, offline (one HTML file) or live.
 
-The lead's ``multifinger.cli`` adds this subcommand with :func:`add_parser`;
+``multifinger.cli`` adds this subcommand with :func:`add_parser`;
 ``python -m multifinger.viz.cli view ...`` runs it on its own (same exit
 codes: 0 success, 2 bad input with one line on stderr).
 
