@@ -551,3 +551,67 @@ def test_two_targets_for_one_fingertip_in_python() -> None:
     with pytest.raises(SpecError, match=r"^targets\[2\]\.tip = 'f1_tip' .*targets\[0\]"):
         TipReference((first, other, again))
     assert len(TipReference((first, other)).targets) == 2
+
+
+# ---------------------------------------------------------------- API misuse: ArgumentError
+def test_metrics_with_a_bad_argument_raise_argument_error() -> None:
+    from multifinger.metrics import rise_time, settling_time, step_metrics
+
+    t = np.linspace(0.0, 1.0, 11)
+    with pytest.raises(ArgumentError, match=r"^argument y = 'abc' is invalid: an array") as info:
+        rise_time(t, "abc", 0.0, 1.0)
+    assert "\n" not in str(info.value)
+    with pytest.raises(ArgumentError, match=r"^argument band = -1\.0 is invalid"):
+        settling_time(t, t, 0.0, 1.0, band=-1.0)
+    with pytest.raises(ArgumentError, match=r"^argument final\[1\] = 0\.0 .*zero step"):
+        step_metrics(t, np.stack([t, t]), 0.0, [1.0, 0.0])
+    assert not issubclass(ArgumentError, SpecError)  # API misuse, not file content
+
+
+def test_runner_with_zero_workers_is_argument_error() -> None:
+    from multifinger.tuning.runners import make_runner
+
+    with pytest.raises(ArgumentError, match=r"^argument workers = 0 is invalid: .*integer >= 1"):
+        make_runner(workers=0)
+
+
+def test_urdf_of_a_non_spec_is_argument_error() -> None:
+    with pytest.raises(ArgumentError, match=r"^argument spec = 3\.5 .*HandSpec or a preset name"):
+        urdf_string(3.5)  # type: ignore[arg-type]
+    assert urdf_string("paper") == urdf_string(preset("paper"))
+
+
+# ---------------------------------------------------------------- hand names
+def test_resolve_hand_with_an_unknown_name_lists_the_valid_names() -> None:
+    from multifinger.model import hand_names, resolve_hand
+
+    with pytest.raises(SpecError) as info:
+        resolve_hand("six")
+    message = str(info.value)
+    assert message.startswith("hand = 'six' is invalid: ")
+    assert "\n" not in message
+    for name in hand_names():
+        assert name in message
+    assert "hand TOML file" in message
+    assert set(hand_names()) >= {"paper", "three", "five", "allegro"}
+
+
+def test_info_with_an_unknown_hand_names_spec_and_lists_the_hands(capsys) -> None:
+    one_line(capsys, ["info", "six"], "SPEC = 'six'", "paper, three, five", "allegro")
+
+
+def test_scenario_with_an_unknown_hand(tmp_path, capsys) -> None:
+    path = tmp_path / "sc.toml"
+    path.write_text(
+        'name = "sc"\nhand = "six"\nduration = 0.1\n\n[reference]\ntype = "step"\nfinal = 0.1\n',
+        encoding="utf-8",
+    )
+    out = tmp_path / "out"
+    one_line(capsys, ["simulate", str(path), "--out", str(out)], "hand", "'six'", "allegro")
+    assert not out.exists() or not no_files(out)
+
+
+def test_info_of_the_named_allegro_hand(capsys) -> None:
+    assert main(["info", "allegro"]) == 0
+    out, _err = capsys.readouterr()
+    assert "joints: 16" in out
