@@ -30,6 +30,8 @@ from multifinger.spec import PRESETS, HandSpec, load_spec, preset
 
 if TYPE_CHECKING:
     from multifinger.model import HandModel
+    from multifinger.scenarios import Scenario
+    from multifinger.simulation import SimulationResult
 
 log = logging.getLogger(__name__)
 
@@ -42,7 +44,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def resolve_spec(name_or_path: str) -> HandSpec:
-    """Return a preset by name, or the spec in a TOML file.
+    """Return a preset by name, or the spec in a TOML file (``urdf`` needs a spec).
+
+    A hand *model* of any known name (a named URDF hand too) comes from
+    :func:`multifinger.model.resolve_hand`.
 
     Raises:
         SpecError: If ``name_or_path`` is neither a preset nor an existing path
@@ -82,10 +87,9 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
-    from multifinger.model import HandModel, trifinger
+    from multifinger.model import resolve_hand
 
-    hand = trifinger() if args.spec == "trifinger" else HandModel.from_spec(resolve_spec(args.spec))
-    print(model_summary(hand))
+    print(model_summary(resolve_hand(args.spec, field="SPEC")))
     return 0
 
 
@@ -175,6 +179,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             )
         ),
         "max_contact_force_N": float(np.linalg.norm(result.contact_force, axis=2).max()),
+        **step_summary(sc, result),
         **sc.summary(result),
     }
     with OutputGroup(
@@ -201,6 +206,31 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def step_summary(sc: Scenario, result: SimulationResult) -> dict[str, object]:
+    """The ``step_response`` entry of ``summary.json`` for a joint-step scenario.
+
+    The metrics of :mod:`multifinger.metrics.step_response` (one batch over
+    the joints that step, measured from the step's time; never reached is
+    null, see :func:`multifinger.metrics.json_safe`), or nothing for other
+    references.
+    """
+    from multifinger.metrics import step_metrics
+
+    reference = sc.reference
+    if getattr(reference, "type", None) != "step":
+        return {}
+    after = result.t >= float(getattr(reference, "time", 0.0))
+    start, goal = result.q[0], result.q_ref[-1]
+    moving = np.abs(goal - start) > 1e-12
+    if after.sum() < 2 or not moving.any():
+        return {}
+    metrics = step_metrics(
+        result.t[after], result.q[after][:, moving].T, start[moving], goal[moving]
+    )
+    joints = [name for name, m in zip(result.joint_names, moving) if m]
+    return {"step_response": {"joints": joints, **metrics.summary(unit="rad")}}
+
+
 #: Subcommand name -> (handler, one-line help).
 COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
     "urdf": (_cmd_urdf, "write the URDF of a preset, trifinger or a TOML hand specification"),
@@ -215,12 +245,13 @@ def get_argument_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="multifinger", description=__doc__.splitlines()[0])
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    spec_help = f"a preset ({', '.join(PRESETS)}), trifinger or a TOML specification file"
+    spec_help = f"a preset ({', '.join(PRESETS)}) or a TOML specification file"
+    hand_help = f"a preset ({', '.join(PRESETS)}), a named hand (allegro, trifinger) or a TOML file"
     p = sub.add_parser("urdf", help=COMMANDS["urdf"][1])
     p.add_argument("spec", metavar="SPEC", help=spec_help)
     p.add_argument("-o", "--output", metavar="OUT.urdf", help="output file (default stdout)")
     p = sub.add_parser("info", help=COMMANDS["info"][1])
-    p.add_argument("spec", metavar="SPEC", help=spec_help)
+    p.add_argument("spec", metavar="SPEC", help=hand_help)
     p = sub.add_parser("simulate", help=COMMANDS["simulate"][1])
     p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or TOML file")
     p.add_argument("--out", default="results/simulate", metavar="DIR", help="output folder")

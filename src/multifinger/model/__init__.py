@@ -3,6 +3,7 @@
 from multifinger.model.allegro import ALLEGRO_TIP_FRAMES, allegro_hand, example_robot_data_file
 from multifinger.model.hand_model import HandModel
 from multifinger.model.orientation import STANDARD_GRAVITY, Orientation
+from multifinger.model.resolve import URDF_HANDS, NamedHand, hand_names, resolve_hand
 from multifinger.model.trifinger import (
     TRIFINGER_TIP_FRAMES,
     TRIFINGER_UPRIGHT,
@@ -15,10 +16,14 @@ __all__ = [
     "STANDARD_GRAVITY",
     "TRIFINGER_TIP_FRAMES",
     "TRIFINGER_UPRIGHT",
+    "URDF_HANDS",
     "HandModel",
+    "NamedHand",
     "Orientation",
     "allegro_hand",
     "example_robot_data_file",
+    "hand_names",
+    "resolve_hand",
     "trifinger",
     "trifinger_urdf_string",
 ]

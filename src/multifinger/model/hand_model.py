@@ -22,8 +22,8 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 
+from multifinger import validation as v
 from multifinger.exceptions import (
-    ArgumentError,
     FrameNotFoundError,
     ModelError,
     ShapeError,
@@ -249,12 +249,9 @@ class HandModel:
             ArgumentError: If ``spec`` is neither a :class:`HandSpec` nor a string.
             SpecError: If ``spec`` is an unknown preset name.
         """
-        if isinstance(spec, str):
-            from multifinger.spec.presets import preset
+        from multifinger.spec.presets import as_spec
 
-            spec = preset(spec)
-        elif not isinstance(spec, HandSpec):
-            raise ArgumentError("spec", spec, "must be a HandSpec or a preset name such as 'paper'")
+        spec = as_spec(spec)
         with _quiet_stderr():
             model = pin.buildModelFromXML(urdf_string(spec))
         model = finger_major(model, spec.tip_frames())
@@ -415,12 +412,7 @@ class HandModel:
 
     # ------------------------------------------------------------------ argument checks
     def _vec(self, x: np.ndarray | Sequence[float], name: str) -> np.ndarray:
-        a = np.asarray(x, dtype=float)
-        if a.shape != (self.nq,):
-            raise ShapeError(name, a.shape, (self.nq,))
-        if not np.all(np.isfinite(a)):
-            raise SpecError(name, a.tolist(), "must be finite (no NaN or inf)")
-        return a
+        return v.finite_vector(x, name, self.nq, valid="must be finite (no NaN or inf)")
 
     # ------------------------------------------------------------------ dynamics
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:

@@ -1,6 +1,6 @@
 """``multifinger view``: the hand in the browser, offline (one HTML file) or live.
 
-The lead's ``multifinger.cli`` adds this subcommand with :func:`add_parser`;
+``multifinger.cli`` adds this subcommand with :func:`add_parser`;
 ``python -m multifinger.viz.cli view ...`` runs it on its own (same exit
 codes: 0 success, 2 bad input with one line on stderr).
 
@@ -260,15 +260,13 @@ def _load_inputs(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _build_viewer(args: argparse.Namespace, inputs: dict[str, Any], live: bool):  # type: ignore[no-untyped-def]
-    from multifinger.viz.viewer import ALLEGRO_PALM_UP, HandViewer, ViewObject
+    from multifinger.viz.viewer import HandViewer, ViewObject
 
     sc, meta, hand_name = inputs["scenario"], inputs["meta"], inputs["hand"]
     hand: Any = hand_name
     if sc is not None and hand_name == sc.hand and args.rpy is None:
         hand = sc.plant()  # resolves the scenario's relative hand paths and orientation
-    orientation = inputs["orientation"]
-    if orientation is None and hand_name == "allegro":
-        orientation = ALLEGRO_PALM_UP
+    orientation = inputs["orientation"]  # None: the hand's default (Allegro: palm up)
     title = sc.name if sc is not None else str(meta.get("scenario") or Path(hand_name).stem)
     viewer = HandViewer(
         hand,
