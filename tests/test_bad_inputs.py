@@ -615,3 +615,23 @@ def test_info_of_the_named_allegro_hand(capsys) -> None:
     assert main(["info", "allegro"]) == 0
     out, _err = capsys.readouterr()
     assert "joints: 16" in out
+
+
+def test_a_fixed_sphere_inside_the_palm_is_refused() -> None:
+    """Reproduction 2 of issue 10: a spring_damper sphere entirely inside the palm ran silently."""
+    from multifinger.scenarios import loads_scenario
+
+    text = """
+name = "palm"
+hand = "three"
+duration = 0.1
+[reference]
+type = "step"
+final = 0.1
+[contact]
+model = "spring_damper"
+center = [0.0, 0.05, -0.035]
+radius = 0.01
+"""
+    with pytest.raises(SpecError, match=r"contact.center .* entirely inside the palm"):
+        loads_scenario(text)

@@ -25,6 +25,29 @@ PALM_TOLERANCE = 1e-3
 TIP_TOLERANCE = 3e-3
 
 
+def check_fixed_sphere(hand: HandModel, center: np.ndarray, radius: float) -> None:
+    """Refuse a fixed spherical object (``spring_damper``) that overlaps the palm.
+
+    Raises:
+        SpecError: Field ``center`` with the overlap found.
+    """
+    if hand.spec is None or radius <= 0:
+        return
+    palm = hand.spec.palm
+    box = Box(mass=1.0, size=tuple(palm.size))
+    c = np.asarray(center, dtype=float)
+    overlap = float(box.sphere_contact(palm.center, np.eye(3), c[None], radius)[0][0])
+    if overlap > PALM_TOLERANCE:
+        inside = "entirely " if overlap >= 2 * radius else ""
+        raise SpecError(
+            "center",
+            c.tolist(),
+            f"the sphere (radius {radius * 1e3:.3g} mm) is {inside}inside the palm by "
+            f"{overlap * 1e3:.3g} mm (at most {PALM_TOLERANCE * 1e3:g} mm allowed): move it off "
+            "the palm",
+        )
+
+
 def check_object_start(
     hand: HandModel,
     body: RigidObject,
@@ -79,4 +102,4 @@ def check_object_start(
         )
 
 
-__all__ = ["PALM_TOLERANCE", "TIP_TOLERANCE", "check_object_start"]
+__all__ = ["PALM_TOLERANCE", "TIP_TOLERANCE", "check_fixed_sphere", "check_object_start"]

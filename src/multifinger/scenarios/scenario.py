@@ -13,7 +13,12 @@ from typing import Any, Literal
 import numpy as np
 
 from multifinger import validation as v
-from multifinger.contact import CoulombContactSpec, LinearSpringSpec, SpringDamperSpec
+from multifinger.contact import (
+    CoulombContactSpec,
+    LinearSpringSpec,
+    SpringDamper,
+    SpringDamperSpec,
+)
 from multifinger.control import NO_IMPEDANCE, HandController, ImpedanceGains, JointPDGains
 from multifinger.control.controller import Controller
 from multifinger.control.grasp_controller import GraspController
@@ -27,7 +32,7 @@ from multifinger.model.orientation import STANDARD_GRAVITY
 from multifinger.objects import ObjectScene
 from multifinger.objects.disturbance import Disturbance, RandomPushes
 from multifinger.scenarios.grasp_sections import GraspSpec, GroundSpec, ObjectSpec, rotation_of
-from multifinger.scenarios.plausibility import check_object_start
+from multifinger.scenarios.plausibility import check_fixed_sphere, check_object_start
 from multifinger.scenarios.references import ReferenceSpec
 from multifinger.simulation import ForceNoise, SimulationResult, Simulator, mismatched_model
 from multifinger.simulation.mismatch import with_link_masses
@@ -280,6 +285,8 @@ class Scenario:
             contact = (
                 self.contact.build(plant) if self.contact is not None and world is None else None
             )
+            if isinstance(contact, SpringDamper):
+                check_fixed_sphere(plant, np.array(contact.center), contact.radius)
         mm = self.mismatch
         model = plant
         if mm.mass_fraction or mm.length_fraction:
