@@ -486,3 +486,33 @@ def test_cli_errors_are_multifinger_errors(tmp_path: Path, monkeypatch) -> None:
     with pytest.raises(SystemExit) as exit_info:  # argparse: usage error, exit 2
         parser.parse_args([*base, "--workers", "0"])
     assert exit_info.value.code == 2
+
+
+def test_cli_interrupted_after_the_last_generation_resumes_to_the_same_result(
+    tmp_path: Path, monkeypatch
+) -> None:
+    """A SIGTERM while the outputs are written (the GA done) is "interrupted", exit 2."""
+    from multifinger.tuning.ga import TuningResult
+
+    parser = _parser()
+    base = ["tune", "--generations", "2", "--population", "3", "--duration", str(SHORT)]
+    base += ["--seed", "3", "--workers", "1", "--quiet"]
+    assert run_cli(parser.parse_args([*base, "--out", str(tmp_path / "whole")])) == 0
+    whole = json.loads((tmp_path / "whole" / "tuning.json").read_text())
+
+    real_plot = TuningResult.plot
+
+    def stop(self, path):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(TuningResult, "plot", stop)
+    cut = tmp_path / "cut"
+    with pytest.raises(TuningInterrupted, match=r"^interrupted; resume with --resume$"):
+        run_cli(parser.parse_args([*base, "--out", str(cut)]))
+    assert not (cut / "tuning.json").exists()  # both outputs or neither
+    assert not (cut / "convergence.png").exists()
+    monkeypatch.setattr(TuningResult, "plot", real_plot)
+    assert run_cli(parser.parse_args([*base, "--out", str(cut), "--resume"])) == 0
+    got = json.loads((cut / "tuning.json").read_text())
+    for key in ("best_gains", "best_fitness", "history", "individuals", "evaluations"):
+        assert got[key] == whole[key]

@@ -275,11 +275,26 @@ def run_command(command: str, handler: Callable[[], int]) -> int:
     file-system error, MemoryError); 130 for an interruption; 1 for an
     unforeseen error (a bug: the line asks to report it, ``-v`` shows the
     traceback).
+
+    The handler and the line reporting its outcome run in one
+    :func:`~multifinger.lifecycle.sigterm_as_interrupt` block: a second
+    SIGTERM while the first one is being handled is ignored, and an
+    interruption arriving while a line is printed is still one line (130),
+    never a ``KeyboardInterrupt`` escaping to the interpreter.
     """
-    prefix = f"multifinger {command}: error:"
     try:
         with sigterm_as_interrupt():
-            return handler()
+            return _outcome(command, handler)
+    except KeyboardInterrupt:  # arrived while the outcome was being reported
+        print(f"multifinger {command}: interrupted", file=sys.stderr)
+        return 130
+
+
+def _outcome(command: str, handler: Callable[[], int]) -> int:
+    """Run ``handler``; print the line of its exception, if any; return the exit code."""
+    prefix = f"multifinger {command}: error:"
+    try:
+        return handler()
     except MultifingerError as e:
         message = " ".join(str(e).split())
         print(f"{prefix} {message}", file=sys.stderr)

@@ -25,6 +25,7 @@ from pathlib import Path
 from types import TracebackType
 
 from multifinger.exceptions import OutputPathError
+from multifinger.lifecycle import interrupts_deferred
 
 
 def _first_existing(path: Path) -> Path:
@@ -179,8 +180,9 @@ class OutputGroup:
                 for _, target in self._pending:  # all checked before the first rename
                     if target.is_dir():
                         raise OutputPathError(self.option, str(target), "is a folder, not a file")
-                for tmp, target in self._pending:
-                    os.replace(tmp, target)
+                with interrupts_deferred():  # all renamed, or none: not cut by a SIGTERM
+                    for tmp, target in self._pending:
+                        os.replace(tmp, target)
             except OSError as e:
                 self._discard()
                 if isinstance(e, OutputPathError):

@@ -7,7 +7,12 @@
   its parent's death (the portable fallback).
 * :func:`sigterm_as_interrupt` turns SIGTERM into ``KeyboardInterrupt`` in the
   main thread, so ``kill PID`` cleans up (saves checkpoints, stops pools and
-  servers, prints the resume hint) exactly as Ctrl-C does.
+  servers, prints the resume hint) exactly as Ctrl-C does. The first SIGTERM
+  raises once; later ones are ignored while that interruption is handled (a
+  second ``KeyboardInterrupt`` in an ``except``/``finally`` clause would
+  escape the cleanup and kill the process with a traceback).
+* :func:`interrupts_deferred` holds a SIGTERM arriving within a block (a
+  commit of output files, the closing of a server) until the block ends.
 """
 
 from __future__ import annotations
@@ -82,25 +87,90 @@ def pool_worker_init(parent_pid: int) -> None:
     die_with_parent(parent_pid)
 
 
+class _SigtermState:
+    """What :func:`sigterm_as_interrupt`'s handler does (main thread only)."""
+
+    def __init__(self) -> None:
+        self.depth = 0  # nested sigterm_as_interrupt blocks
+        self.interrupted = False  # a SIGTERM raised; the block is cleaning up
+        self.deferring = 0  # nested interrupts_deferred blocks
+        self.pending: int | None = None  # a SIGTERM held by interrupts_deferred
+
+
+_state = _SigtermState()
+
+
 def _raise_interrupt(signum: int, frame: object) -> None:
+    """The SIGTERM handler: raise ``KeyboardInterrupt`` once, hold it, or ignore it."""
+    if _state.interrupted:  # the first one is being handled: do not interrupt its cleanup
+        return
+    if _state.deferring:
+        _state.pending = signum
+        return
+    _state.interrupted = True
     raise KeyboardInterrupt(f"signal {signum}")
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
 
 
 @contextlib.contextmanager
 def sigterm_as_interrupt() -> Iterator[None]:
-    """Within the block, SIGTERM raises ``KeyboardInterrupt`` (main thread only)."""
-    if threading.current_thread() is not threading.main_thread():
+    """Within the block, SIGTERM raises ``KeyboardInterrupt`` (main thread only).
+
+    Only the first SIGTERM raises; later ones are ignored until the outermost
+    block ends, so the handling of the first (``except``/``finally`` clauses,
+    pool shutdown, the last message) runs to its end. Blocks nest: an inner
+    one keeps the outer one's handler and state. The outermost block restores
+    the previous handler when it ends.
+    """
+    if not _main_thread():
         yield
+        return
+    if _state.depth:  # nested: the outer block handles SIGTERM
+        _state.depth += 1
+        try:
+            yield
+        finally:
+            _state.depth -= 1
         return
     try:
         old = signal.signal(signal.SIGTERM, _raise_interrupt)
     except (ValueError, OSError):  # pragma: no cover - no signals here
         yield
         return
+    _state.depth, _state.interrupted, _state.pending = 1, False, None
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, old)
+        _state.interrupted = True  # a SIGTERM from here on is ignored, not raised in here
+        try:
+            signal.signal(signal.SIGTERM, old)
+        finally:
+            _state.depth, _state.interrupted, _state.pending = 0, False, None
+
+
+@contextlib.contextmanager
+def interrupts_deferred() -> Iterator[None]:
+    """A SIGTERM arriving within the block raises ``KeyboardInterrupt`` at its end.
+
+    For short steps that must not be cut in the middle (renaming a group of
+    output files onto their targets, closing a server). Without
+    :func:`sigterm_as_interrupt`'s handler in place (or outside the main
+    thread) the block changes nothing.
+    """
+    if not _main_thread():
+        yield
+        return
+    _state.deferring += 1
+    try:
+        yield
+    finally:
+        _state.deferring -= 1
+        if not _state.deferring and _state.pending is not None:
+            signum, _state.pending = _state.pending, None
+            _raise_interrupt(signum, None)
 
 
 def child_command(module: str, *args: str) -> list[str]:
@@ -127,6 +197,7 @@ __all__ = [
     "WATCHDOG_PERIOD",
     "child_command",
     "die_with_parent",
+    "interrupts_deferred",
     "pool_worker_init",
     "sigterm_as_interrupt",
 ]

@@ -126,6 +126,10 @@ def run_cli(args: argparse.Namespace) -> int:
     names = None
     if args.gains is not None:
         names = [n.strip() for n in args.gains.split(",") if n.strip()]
+    # Everything up to the last line is in the block: an interruption before
+    # the outputs are complete (also after the last generation, while they are
+    # written: both files or neither) is the same one line and exit code 2;
+    # the checkpoint holds every finished generation, so --resume completes it.
     try:
         with sigterm_as_interrupt():  # kill PID behaves like Ctrl-C
             result = tune(
@@ -142,17 +146,17 @@ def run_cli(args: argparse.Namespace) -> int:
                 resume=args.resume,
                 progress=not args.quiet,
             )
+            json_path, png_path = result.write(out)
+            gains = ", ".join(f"{k} = {v:.6g}" for k, v in result.best_gains.items())
+            ref = result.reference_fitness.get("scenario", {}).get("fitness")
+            ref_text = f" (scenario's gains: {ref:.6g})" if ref is not None else ""
+            print(
+                f"{result.scenario}: best fitness {result.best_fitness:.6g}{ref_text} at "
+                f"{gains}; {result.evaluations} evaluations, {result.sim_steps_total} steps in "
+                f"{result.wall_s:.1f} s; wrote {json_path} and {png_path.name}"
+            )
     except KeyboardInterrupt:
         raise TuningInterrupted("interrupted; resume with --resume") from None
-    json_path, png_path = result.write(out)
-    gains = ", ".join(f"{k} = {v:.6g}" for k, v in result.best_gains.items())
-    ref = result.reference_fitness.get("scenario", {}).get("fitness")
-    ref_text = f" (scenario's gains: {ref:.6g})" if ref is not None else ""
-    print(
-        f"{result.scenario}: best fitness {result.best_fitness:.6g}{ref_text} at {gains}; "
-        f"{result.evaluations} evaluations, {result.sim_steps_total} steps in "
-        f"{result.wall_s:.1f} s; wrote {json_path} and {png_path.name}"
-    )
     return 0
 
 

@@ -141,10 +141,15 @@ class ProcessRunner(Runner):
                 p.join(timeout=5)
 
     def close(self) -> None:
-        """Shut the pool down."""
-        if self._pool is not None:
+        """Shut the pool down (interrupted: stop the workers, as :meth:`terminate`)."""
+        if self._pool is None:
+            return
+        try:
             self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+        except BaseException:
+            self.terminate()
+            raise
+        self._pool = None
 
     def describe(self) -> dict[str, Any]:
         """JSON description."""

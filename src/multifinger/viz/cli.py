@@ -31,6 +31,7 @@ import numpy as np
 from multifinger.cli_types import non_negative_float, positive_float
 from multifinger.exceptions import MultifingerError
 from multifinger.io_utils import atomic_write_text, check_output_file
+from multifinger.lifecycle import interrupts_deferred
 
 log = logging.getLogger(__name__)
 
@@ -371,23 +372,29 @@ def _run_live(args: argparse.Namespace, inputs: dict[str, Any], force_scale: Any
             if result is not None:
                 stream_result(viewer, result, speed=args.speed, fps=args.fps, max_seconds=left())
             time.sleep(min(1.0, left() if left() is not None else 1.0))
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (a second SIGTERM is ignored from here on)
         print("stopped", file=sys.stderr)
     finally:
-        if args.html and result is not None:
-            from multifinger.viz.viewer import HandViewer
+        try:
+            if args.html and result is not None:
+                from multifinger.viz.viewer import HandViewer
 
-            offline = HandViewer(
-                viewer.hand, urdf=viewer.urdf, orientation=viewer.orientation, title=viewer.title
-            )
-            if viewer.object is not None:
-                offline.add_object(viewer.object)
-            offline.play(
-                result, fps=args.fps, speed=args.speed, force_scale=force_scale, at=args.at
-            )
-            atomic_write_text(args.html, offline.to_html(), "--html")
-            print(f"wrote {args.html}")
-        viewer.close()
+                offline = HandViewer(
+                    viewer.hand,
+                    urdf=viewer.urdf,
+                    orientation=viewer.orientation,
+                    title=viewer.title,
+                )
+                if viewer.object is not None:
+                    offline.add_object(viewer.object)
+                offline.play(
+                    result, fps=args.fps, speed=args.speed, force_scale=force_scale, at=args.at
+                )
+                atomic_write_text(args.html, offline.to_html(), "--html")
+                print(f"wrote {args.html}")
+        finally:
+            with interrupts_deferred():  # the server is stopped, even by a late SIGTERM
+                viewer.close()
     return 0
 
 
