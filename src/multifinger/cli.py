@@ -256,6 +256,7 @@ def get_argument_parser() -> argparse.ArgumentParser:
 #: the pip extra its optional dependencies come with, or None if they are core).
 PLUGGED_COMMANDS = (
     ("multifinger.tuning.cli", "tune", None),
+    ("multifinger.robustness.cli", "robustness", None),
     ("multifinger.viz.cli", "view", "viz"),
 )
 

@@ -291,3 +291,29 @@ class OutputPathError(MultifingerError, OSError):
 
 
 __all__ += ["OutputPathError", "URDFInertialError"]
+
+
+class FieldPathError(SpecError):
+    """A dotted scenario field path (``contact.friction``) names no settable field.
+
+    Attributes:
+        field: The path as given.
+        reason: What is wrong with it.
+        valid_fields: The fields (or dotted paths) that could be meant.
+    """
+
+    def __init__(self, path: str, reason: str, valid_fields: tuple[str, ...] = ()) -> None:
+        self.reason = reason
+        self.valid_fields = tuple(valid_fields)
+        super().__init__(path, None, reason)
+
+    def _format(self) -> str:
+        tail = f"; valid: {', '.join(self.valid_fields)}" if self.valid_fields else ""
+        return f"{self.field}: {self.reason}{tail}"
+
+
+class CampaignError(MultifingerError):
+    """A robustness campaign cannot run or resume (e.g. a checkpoint that does not match)."""
+
+
+__all__ += ["CampaignError", "FieldPathError"]

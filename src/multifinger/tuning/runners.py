@@ -1,5 +1,10 @@
 """Where the population is evaluated: in this process, a process pool, or a Dask cluster.
 
+Besides the GA's :meth:`Runner.evaluate`, every runner maps any picklable
+function over a list of tasks with :meth:`Runner.map_unordered` (the
+robustness campaigns use it); results come back as they complete, so a
+task's result must say which task it belongs to.
+
 A runner splits the (P, 4) gains of one generation into contiguous chunks,
 evaluates each chunk with :func:`multifinger.tuning.evaluate.evaluate_population`
 (looked up at call time, so a faster evaluator swapped in there is used) and
@@ -17,7 +22,8 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
-from concurrent.futures import Executor, ProcessPoolExecutor
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from typing import Any
 
 import numpy as np
@@ -59,6 +65,16 @@ class Runner:
     ) -> tuple[np.ndarray, int]:
         """Fitness (P,) of the rows of ``gains`` and the simulated steps."""
         return evaluate_chunk(scenario, np.asarray(gains, dtype=float), weights)
+
+    def map_unordered(
+        self, fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]]
+    ) -> Iterator[Any]:
+        """Yield ``fn(*task)`` for every task, in the order they complete.
+
+        The base class runs them one after the other in this process.
+        """
+        for task in tasks:
+            yield fn(*task)
 
     def attach(self) -> None:
         """(Re)create the live resources, if any."""
@@ -124,6 +140,32 @@ class ProcessRunner(Runner):
             if isinstance(e, KeyboardInterrupt):  # Ctrl-C or SIGTERM: do not wait for them
                 self.terminate()
             raise
+
+    def map_unordered(
+        self, fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]]
+    ) -> Iterator[Any]:
+        """Yield ``fn(*task)`` for every task as the pool's workers complete them.
+
+        An interruption (Ctrl-C, SIGTERM) stops the workers at once; another
+        error cancels the tasks not yet started.
+        """
+        if not tasks:
+            return
+        self.attach()
+        assert self._pool is not None
+        futures = [self._pool.submit(fn, *task) for task in tasks]
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+        except BaseException as e:
+            for f in futures:
+                f.cancel()
+            if isinstance(e, KeyboardInterrupt):
+                self.terminate()
+            raise
+        finally:  # a consumer that stops early (GeneratorExit) cancels the rest
+            for f in futures:
+                f.cancel()
 
     def terminate(self) -> None:
         """Stop the workers now, abandoning the chunks they are evaluating."""
@@ -229,6 +271,23 @@ class DaskRunner(Runner):
         except BaseException:
             client.cancel(futures)
             raise
+
+    def map_unordered(
+        self, fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]]
+    ) -> Iterator[Any]:
+        """Yield ``fn(*task)`` for every task (one Dask task each) as they complete."""
+        if not tasks:
+            return
+        self.attach()
+        from distributed import as_completed as dask_as_completed
+
+        client = self._client
+        futures = [client.submit(fn, *task, pure=False) for task in tasks]
+        try:
+            for future in dask_as_completed(futures):
+                yield future.result()
+        finally:  # done, failed, interrupted or abandoned: nothing left running
+            client.cancel([f for f in futures if not f.done()])
 
     def close(self) -> None:
         """Close the client if this runner opened it."""

@@ -1,0 +1,470 @@
+"""A robustness campaign: many variants of one grasp scenario, each run and scored.
+
+:func:`prepare` resolves what to vary against the scenario (dotted paths,
+aliases, numeric fields, the ``--compare`` settings, the scenario's own
+``seed`` fields) and fails before anything runs; :func:`run_trial` builds and
+runs one variant; :func:`run_campaign` runs all of them on a runner (this
+process, a process pool, a Dask cluster), checkpointing after every chunk.
+
+A *case* is one trial under one ``--compare`` setting; case ``c`` is trial
+``c // S`` under setting ``c % S`` (S settings, 1 without ``--compare``), so
+the same trial (same values, same seeds) runs under every setting.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import hashlib
+import json
+import logging
+import math
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from multifinger.exceptions import (
+    CampaignError,
+    FieldPathError,
+    MultifingerError,
+    SimulationDivergedError,
+    SpecError,
+)
+from multifinger.io_utils import atomic_write_text, check_output_dir
+from multifinger.robustness.paths import coerce, numeric_field, resolve_key, seed_paths, set_path
+from multifinger.robustness.sampling import (
+    Comparison,
+    Variation,
+    n_trials,
+    trial_seeds,
+    trial_values,
+)
+from multifinger.scenarios import Scenario
+
+log = logging.getLogger(__name__)
+
+#: File name of the checkpoint inside the ``--checkpoint`` folder.
+CHECKPOINT_NAME = "campaign-checkpoint.json"
+CHECKPOINT_FORMAT = "multifinger-campaign-checkpoint/1"
+
+#: The per-trial metrics, in CSV column order.
+METRICS = (
+    "dropped",
+    "max_position_error_mm",
+    "max_slip_mm",
+    "min_friction_margin",
+    "allocation_failures",
+)
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A resolved campaign: the base scenario and what every trial changes.
+
+    Build it with :func:`prepare`, which checks every key against the scenario.
+
+    Attributes:
+        scenario: The base scenario (duration already applied).
+        trials: ``--trials``: trials, or points per key with ``grid``.
+        variations: Varied fields (canonical dotted paths).
+        grid: A full grid instead of uniform draws.
+        seed: Campaign seed.
+        compare: Settings every trial runs under, or None.
+        seeds: Paths of the scenario's own ``seed`` fields, set per trial.
+    """
+
+    scenario: Scenario
+    trials: int
+    variations: tuple[Variation, ...] = ()
+    grid: bool = False
+    seed: int = 0
+    compare: Comparison | None = None
+    seeds: tuple[str, ...] = ()
+
+    @property
+    def n_trials(self) -> int:
+        """Number of trials (before ``--compare`` multiplies them)."""
+        return n_trials(self.trials, self.variations, self.grid)
+
+    @property
+    def settings(self) -> tuple[Any, ...]:
+        """The ``--compare`` values, or ``(None,)``."""
+        return self.compare.values if self.compare is not None else (None,)
+
+    @property
+    def n_cases(self) -> int:
+        """Trials times settings."""
+        return self.n_trials * len(self.settings)
+
+    def case(self, c: int) -> tuple[int, Any]:
+        """``(trial, setting)`` of case ``c``."""
+        trial, j = divmod(c, len(self.settings))
+        return trial, self.settings[j]
+
+    def params(self, trial: int) -> dict[str, float | int]:
+        """The varied values of a trial."""
+        return trial_values(trial, self.variations, self.trials, self.seed, self.grid)
+
+    def trial_seeds(self, trial: int) -> dict[str, int]:
+        """The seeds a trial gives the scenario's own random parts."""
+        return trial_seeds(trial, self.seeds, self.seed)
+
+    def variant(self, trial: int, setting: Any = None) -> Scenario:
+        """The scenario of one case (its dataclasses' checks run; may raise SpecError)."""
+        sc = self.scenario
+        if self.compare is not None:
+            sc = set_path(sc, self.compare.key, setting)
+        for path, value in {**self.trial_seeds(trial), **self.params(trial)}.items():
+            sc = set_path(sc, path, value)
+        return sc
+
+    def config(self) -> dict[str, Any]:
+        """What identifies the campaign's results (for checkpoints and campaign.json)."""
+        return {
+            "scenario": self.scenario.name,
+            "scenario_sha256": hashlib.sha256(repr(self.scenario).encode()).hexdigest(),
+            "duration_s": self.scenario.duration,
+            "trials": self.trials,
+            "grid": self.grid,
+            "seed": self.seed,
+            "vary": [
+                {"key": v.key, "low": v.low, "high": v.high, "integer": v.integer}
+                for v in self.variations
+            ],
+            "compare": None
+            if self.compare is None
+            else {"key": self.compare.key, "values": list(self.compare.values)},
+            "seeded_fields": list(self.seeds),
+        }
+
+
+def prepare(
+    scenario: Scenario,
+    trials: int,
+    vary: Sequence[Variation | str] = (),
+    *,
+    grid: bool = False,
+    seed: int = 0,
+    compare: Comparison | str | None = None,
+    reseed: bool = True,
+) -> Campaign:
+    """Check a campaign against its scenario before anything runs.
+
+    Args:
+        scenario: The base scenario; it must have an ``[object]`` to hold.
+        trials: Trials (uniform draws), or points per key with ``grid``; >= 1.
+        vary: Variations, or their ``KEY=LOW:HIGH`` text; keys may be aliases
+            (:func:`~multifinger.robustness.paths.resolve_key`).
+        grid: A full grid of ``trials`` points per key.
+        seed: Campaign seed, >= 0.
+        compare: The settings every trial runs under (or ``KEY=A,B`` text).
+        reseed: Give each trial its own seed for the scenario's ``seed``
+            fields (``noise.seed`` ...) not varied or compared explicitly.
+
+    Raises:
+        SpecError: Naming the option and the key for an unknown key, a
+            non-numeric varied field, a bad range, a repeated key or a
+            compare value the scenario refuses.
+    """
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise SpecError("--trials", trials, "must be an integer >= 1")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise SpecError("--seed", seed, "must be an integer >= 0")
+    if scenario.object is None:
+        raise SpecError(
+            "SCENARIO",
+            scenario.name,
+            "has no [object]: a robustness campaign scores how often a grasp holds its object",
+        )
+    variations: list[Variation] = []
+    for item in vary:
+        var = Variation.parse(item) if isinstance(item, str) else item
+        key = _resolved(scenario, var.key, "--vary")
+        try:
+            kind = numeric_field(scenario, key)
+        except FieldPathError as e:
+            raise FieldPathError(f"--vary {key}", e.reason) from None
+        variations.append(dataclasses.replace(var, key=key, integer=kind is int))
+    keys = [v.key for v in variations]
+    repeated = sorted({k for k in keys if keys.count(k) > 1})
+    if repeated:
+        raise SpecError("--vary", repeated[0], "is given twice")
+    comparison: Comparison | None = None
+    if compare is not None:
+        if isinstance(compare, str):
+            raw_key, texts = Comparison.split(compare)
+            key = _resolved(scenario, raw_key, "--compare")
+            values = tuple(coerce(scenario, key, t) for t in texts)
+        else:
+            key = _resolved(scenario, compare.key, "--compare")
+            values = compare.values
+        if key in keys:
+            raise SpecError("--compare", key, "is also varied with --vary: pick one")
+        comparison = Comparison(key, values)
+        for value in values:  # refused settings fail now, not in every trial
+            try:
+                set_path(scenario, key, value)
+            except FieldPathError:
+                raise
+            except SpecError as e:
+                raise SpecError(f"--compare {e.field}", e.value, e.valid) from None
+    seeds: tuple[str, ...] = ()
+    if reseed:
+        fixed = set(keys) | ({comparison.key} if comparison else set())
+        seeds = tuple(p for p in seed_paths(scenario) if p not in fixed)
+    return Campaign(scenario, trials, tuple(variations), grid, seed, comparison, seeds)
+
+
+def _resolved(scenario: Scenario, key: str, option: str) -> str:
+    try:
+        return resolve_key(scenario, key)
+    except FieldPathError as e:
+        raise FieldPathError(f"{option} {key}", e.reason, e.valid_fields) from None
+
+
+def _number(x: Any) -> float | None:
+    return None if x is None else float(x)
+
+
+@contextlib.contextmanager
+def _quiet_library_warnings() -> Iterator[None]:
+    """Within the block, multifinger's WARNINGs (allocation failures ...) are not shown.
+
+    A campaign counts them per case (``allocation_failures``); a thousand
+    warnings on stderr would bury the progress bar. With ``-v`` (INFO
+    enabled) they are shown as usual.
+    """
+    logger = logging.getLogger("multifinger")
+    if logger.isEnabledFor(logging.INFO):
+        yield
+        return
+    old = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        logger.setLevel(old)
+
+
+def run_trial(campaign: Campaign, case: int) -> dict[str, Any]:
+    """Build and run one case; its entry of ``campaign.json``.
+
+    A variant its own checks refuse is recorded with ``status = "error"`` and
+    the one-line message; a run that diverges with ``status = "diverged"``.
+    """
+    with _quiet_library_warnings():
+        return _run_trial(campaign, case)
+
+
+def _run_trial(campaign: Campaign, case: int) -> dict[str, Any]:
+    trial, setting = campaign.case(case)
+    entry: dict[str, Any] = {"case": case, "trial": trial}
+    if campaign.compare is not None:
+        entry["setting"] = setting
+    entry["params"] = campaign.params(trial)
+    entry["seeds"] = campaign.trial_seeds(trial)
+    entry.update(status="ok", success=False, error=None, diverged=False)
+    entry.update(dict.fromkeys(METRICS))
+    start = time.perf_counter()
+    try:
+        sc = campaign.variant(trial, setting)
+        result = sc.run()
+        summary = sc.summary(result)
+    except SimulationDivergedError as e:
+        entry.update(status="diverged", diverged=True, error=" ".join(str(e).split()))
+    except MultifingerError as e:
+        entry.update(status="error", error=" ".join(str(e).split()))
+    except (ValueError, ArithmeticError) as e:  # numpy's LinAlgError is a ValueError
+        log.info("case %d: %s", case, e, exc_info=True)
+        entry.update(status="error", error=f"{type(e).__name__}: {' '.join(str(e).split())}")
+    else:
+        o, contacts = summary["object"], summary["contacts"]
+        entry.update(
+            dropped=bool(o["dropped"]),
+            max_position_error_mm=float(o["max_position_error_mm"]),
+            max_slip_mm=float(contacts["max_slip_mm"]),
+            min_friction_margin=_number(contacts["min_friction_margin"]),
+            allocation_failures=int(summary.get("allocation", {}).get("failures", 0)),
+        )
+        entry["success"] = not entry["dropped"]
+    entry["wall_s"] = time.perf_counter() - start
+    return entry
+
+
+def run_chunk(campaign: Campaign, cases: Sequence[int]) -> list[dict[str, Any]]:
+    """Run several cases (one task of a runner)."""
+    return [run_trial(campaign, c) for c in cases]
+
+
+# --------------------------------------------------------------------------- checkpoints
+
+
+def _read_checkpoint(path: Path, campaign: Campaign) -> dict[int, dict[str, Any]]:
+    try:
+        state = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise CampaignError(
+            f"{path}: no checkpoint to resume; run without --resume to start the campaign"
+        ) from None
+    except (OSError, ValueError) as e:
+        raise CampaignError(f"{path}: not a readable campaign checkpoint ({e})") from None
+    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+        raise CampaignError(f"{path}: not a multifinger campaign checkpoint")
+    saved, wanted = state.get("config"), _jsonable(campaign.config())
+    if saved != wanted:
+        differ = [k for k in wanted if saved.get(k) != wanted[k]] if isinstance(saved, dict) else []
+        what = ", ".join(differ) or "its settings"
+        raise CampaignError(
+            f"{path} was written for another campaign (different {what}); resume with the same "
+            "scenario and options, or use another --checkpoint folder"
+        )
+    return {int(c): e for c, e in state["entries"].items()}
+
+
+def _write_checkpoint(path: Path, campaign: Campaign, done: dict[int, dict[str, Any]]) -> None:
+    state = {
+        "format": CHECKPOINT_FORMAT,
+        "config": campaign.config(),
+        "entries": {str(c): done[c] for c in sorted(done)},
+    }
+    atomic_write_text(path, json.dumps(state) + "\n", "--checkpoint")
+
+
+def _jsonable(x: Any) -> Any:
+    return json.loads(json.dumps(x))
+
+
+# --------------------------------------------------------------------------- running
+
+
+def default_chunk(n_cases: int, workers: int) -> int:
+    """Cases per task: about 8 tasks per worker, at most 20 cases each."""
+    return max(1, min(20, math.ceil(n_cases / (8 * max(1, workers)))))
+
+
+@dataclass
+class CampaignResult:
+    """The entries of every case, in case order, and how they were computed.
+
+    Attributes:
+        campaign: What was run.
+        entries: One dict per case (see :func:`run_trial`).
+        wall_s: Wall time of this call (not of earlier resumed parts) [s].
+        runner: The runner's description.
+        resumed: Cases taken from the checkpoint.
+    """
+
+    campaign: Campaign
+    entries: list[dict[str, Any]]
+    wall_s: float
+    runner: dict[str, Any] = field(default_factory=dict)
+    resumed: int = 0
+
+
+def run_campaign(
+    campaign: Campaign,
+    *,
+    workers: int = 1,
+    scheduler: Any = None,
+    runner: Any = None,
+    chunk_size: int | None = None,
+    checkpoint: str | Path | None = None,
+    resume: bool = False,
+    progress: bool = False,
+    on_chunk: Callable[[int, int], None] | None = None,
+) -> CampaignResult:
+    """Run every case of ``campaign``.
+
+    Args:
+        campaign: From :func:`prepare`.
+        workers: Local worker processes (1: this process); with a scheduler,
+            ignored.
+        scheduler: A Dask scheduler address (``tcp://host:8786``) or client.
+        runner: A :class:`~multifinger.tuning.runners.Runner` to use instead
+            (not closed here).
+        chunk_size: Cases per task (default :func:`default_chunk`). The
+            results do not depend on it.
+        checkpoint: Folder for ``campaign-checkpoint.json``, rewritten
+            (atomically) after every completed chunk; None: no checkpoint.
+        resume: Continue the checkpoint in ``checkpoint``: only the cases it
+            lacks run.
+        progress: A tqdm bar on stderr.
+        on_chunk: Called as ``on_chunk(done, total)`` after each chunk is
+            recorded (and checkpointed).
+
+    Raises:
+        CampaignError: A missing (with ``resume``), unreadable or foreign
+            checkpoint, or a checkpoint already there without ``resume``.
+        KeyboardInterrupt: Re-raised after the completed chunks are checkpointed.
+    """
+    from tqdm import tqdm
+
+    from multifinger.tuning.runners import make_runner
+
+    start = time.perf_counter()
+    path: Path | None = None
+    done: dict[int, dict[str, Any]] = {}
+    if checkpoint is not None:
+        folder = check_output_dir(checkpoint, "--checkpoint")
+        path = folder / CHECKPOINT_NAME
+        if resume:
+            done = _read_checkpoint(path, campaign)
+            log.info("resuming %s: %d of %d cases done", path, len(done), campaign.n_cases)
+        elif path.exists():
+            raise CampaignError(
+                f"--checkpoint {folder} already holds a checkpoint ({CHECKPOINT_NAME}): pass "
+                "--resume to continue it, or use another folder"
+            )
+    elif resume:
+        raise CampaignError("--resume needs --checkpoint DIR (the folder of the checkpoint)")
+    resumed = len(done)
+    todo = [c for c in range(campaign.n_cases) if c not in done]
+    own = runner is None
+    if own:
+        runner = make_runner(workers, scheduler)
+    size = chunk_size or default_chunk(len(todo), workers)
+    chunks = [todo[i : i + size] for i in range(0, len(todo), size)]
+    bar = tqdm(
+        total=campaign.n_cases,
+        initial=resumed,
+        desc=campaign.scenario.name,
+        unit="run",
+        disable=not progress,
+        dynamic_ncols=True,
+    )
+    try:
+        if path is not None and not path.exists():
+            _write_checkpoint(path, campaign, done)  # the folder is claimed now
+        for entries in runner.map_unordered(run_chunk, [(campaign, c) for c in chunks]):
+            for e in entries:
+                done[e["case"]] = e
+            if path is not None:
+                _write_checkpoint(path, campaign, done)
+            bar.update(len(entries))
+            failures = sum(1 for e in done.values() if not e["success"])
+            bar.set_postfix(failed=failures, refresh=False)
+            if on_chunk is not None:
+                on_chunk(len(done), campaign.n_cases)
+    finally:
+        bar.close()
+        if own:
+            runner.close()
+    entries = [_jsonable(done[c]) for c in range(campaign.n_cases)]
+    return CampaignResult(
+        campaign, entries, time.perf_counter() - start, runner.describe(), resumed
+    )
+
+
+__all__ = [
+    "CHECKPOINT_NAME",
+    "METRICS",
+    "Campaign",
+    "CampaignResult",
+    "default_chunk",
+    "prepare",
+    "run_campaign",
+    "run_chunk",
+    "run_trial",
+]

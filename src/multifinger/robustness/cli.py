@@ -1,0 +1,159 @@
+"""The ``multifinger robustness`` subcommand (added to :mod:`multifinger.cli` by ``add_parser``).
+
+Usage::
+
+    multifinger robustness SCENARIO --trials N [--vary KEY=LOW:HIGH ...] [--grid]
+        [--duration S] [--seed S] [--workers W | --scheduler tcp://HOST:PORT]
+        [--checkpoint DIR [--resume]] [--compare KEY=A,B,...] [--chunk-size C]
+        --out DIR
+
+Writes ``DIR/campaign.json``, ``DIR/campaign.csv`` and the success figures
+(see ``docs/robustness.md``). Every input is checked, and every output path,
+before the first trial runs; errors are one line (exit code 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+from pathlib import Path
+from typing import Any
+
+from multifinger.cli_types import count, positive_float
+from multifinger.exceptions import CampaignError
+from multifinger.io_utils import check_output_dir, check_output_file
+from multifinger.lifecycle import sigterm_as_interrupt
+
+HELP = "run a robustness campaign: many varied runs of a grasp scenario, success rates"
+
+log = logging.getLogger(__name__)
+
+
+def add_parser(subparsers: Any) -> None:
+    """Add the ``robustness`` parser to ``subparsers`` (``handler``: :func:`run_cli`)."""
+    p = subparsers.add_parser("robustness", help=HELP, description=HELP)
+    p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or TOML file")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument(
+        "--trials",
+        type=count(1),
+        required=True,
+        metavar="N",
+        help="trials (uniform draws), or points per key with --grid",
+    )
+    p.add_argument(
+        "--vary",
+        action="append",
+        default=[],
+        metavar="KEY=LOW:HIGH",
+        help="vary a scenario field (dotted path, e.g. contact.friction=0.2:0.9; repeatable)",
+    )
+    p.add_argument(
+        "--grid", action="store_true", help="a full grid of N points per key (N^keys trials)"
+    )
+    p.add_argument(
+        "--compare",
+        metavar="KEY=A,B,...",
+        help="run the same trials under each value (e.g. allocation=qp,pinv)",
+    )
+    p.add_argument(
+        "--duration", type=positive_float, metavar="S", help="simulated time per run [s]"
+    )
+    p.add_argument("--seed", type=count(0), default=0, metavar="S", help="campaign seed (0)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers",
+        type=count(1),
+        default=os.cpu_count() or 1,
+        metavar="W",
+        help="local worker processes (default: one per core; 1 runs in this process)",
+    )
+    where.add_argument(
+        "--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://10.0.0.5:8786"
+    )
+    p.add_argument(
+        "--chunk-size",
+        type=count(1),
+        metavar="C",
+        help="runs per task and per checkpoint (default: about 8 tasks per worker, <= 20)",
+    )
+    p.add_argument(
+        "--checkpoint",
+        metavar="DIR",
+        help="checkpoint folder, rewritten after every completed chunk of runs",
+    )
+    p.add_argument("--resume", action="store_true", help="continue the campaign in --checkpoint")
+    p.add_argument(
+        "--no-reseed",
+        action="store_true",
+        help="keep the scenario's own seed fields (noise.seed ...) instead of one per trial",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(handler=run_cli)
+
+
+def run_cli(args: argparse.Namespace) -> int:
+    """Run ``multifinger robustness``; return the exit code (errors raise MultifingerError)."""
+    from multifinger.robustness.campaign import prepare, run_campaign
+    from multifinger.robustness.report import (
+        comparison_rows,
+        format_table,
+        output_names,
+        summarize,
+        write_outputs,
+    )
+    from multifinger.scenarios import scenario
+
+    out = Path(args.out)
+    check_output_dir(out, "--out")
+    if args.checkpoint:
+        check_output_dir(args.checkpoint, "--checkpoint")
+    elif args.resume:
+        raise CampaignError("--resume needs --checkpoint DIR (the folder of the checkpoint)")
+    overrides = {"duration": args.duration} if args.duration is not None else None
+    base = scenario(args.scenario, overrides)
+    campaign = prepare(
+        base,
+        args.trials,
+        args.vary,
+        grid=args.grid,
+        seed=args.seed,
+        compare=args.compare,
+        reseed=not args.no_reseed,
+    )
+    for name in output_names(campaign):
+        check_output_file(out / name, "--out", create_dirs=True)
+    try:
+        with sigterm_as_interrupt():  # kill PID behaves like Ctrl-C
+            result = run_campaign(
+                campaign,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                chunk_size=args.chunk_size,
+                checkpoint=args.checkpoint,
+                resume=args.resume,
+                progress=not args.quiet,
+            )
+    except KeyboardInterrupt:
+        hint = (
+            f"; resume with --checkpoint {args.checkpoint} --resume"
+            if args.checkpoint
+            else " (pass --checkpoint DIR to be able to resume)"
+        )
+        raise CampaignError(f"interrupted{hint}") from None
+    paths = write_outputs(result, out)
+    s = summarize(result.entries)
+    lo, hi = s["success_ci95"]
+    if campaign.compare is not None:
+        print(format_table(comparison_rows(result), campaign.compare.key))
+    print(
+        f"{campaign.scenario.name}: {s['successes']}/{s['cases']} runs held the object "
+        f"({s['success_rate']:.1%}, 95 % CI {lo:.1%} - {hi:.1%}; {s['dropped']} dropped, "
+        f"{s['error']} refused, {s['diverged']} diverged) in {result.wall_s:.1f} s; "
+        f"wrote {paths[0]} (+ {len(paths) - 1} files)"
+    )
+    return 0
+
+
+__all__ = ["add_parser", "run_cli"]
