@@ -65,14 +65,14 @@ def object_summary(
     touching = o.contact_depth > 0.0
     dt = float(result.t[1] - result.t[0]) if result.n_samples > 1 else 0.0
     slip = (np.linalg.norm(o.slip_velocity, axis=2) * touching * dt).sum(axis=0)
-    margins = [
-        friction_margin(
-            -o.contact_normals[k][on], result.contact_force[k][on], friction, normalized=True
+    # Every touching (sample, fingertip) pair in one call: the same rows, element by
+    # element, as one call per sample, without 1 000 small calls per simulated second.
+    margin = None  # no fingertip ever touched
+    if touching.any():
+        margins = friction_margin(
+            -o.contact_normals[touching], result.contact_force[touching], friction, normalized=True
         )
-        for k, on in enumerate(touching)
-        if on.any()
-    ]
-    margin = float(np.min(np.concatenate(margins))) if margins else None
+        margin = float(np.min(margins))
     dropped = bool(distance.max() > drop_distance or not touching[-1].any())
     return {
         "object": {
