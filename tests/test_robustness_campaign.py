@@ -50,7 +50,7 @@ def comparable(doc: dict) -> dict:
     doc = copy.deepcopy(doc)
     doc.pop("execution")
     for e in doc["trials"]:
-        e.pop("wall_s")
+        assert e.pop("wall_s") > 0 and e.pop("cpu_s") > 0
     return doc
 
 
@@ -272,6 +272,7 @@ def test_a_dask_cluster_gives_the_serial_campaign(tripod, dask_cluster) -> None:
 
 def test_an_interrupted_campaign_resumes_to_the_uninterrupted_result(tripod, tmp_path) -> None:
     c = small(tripod)
+    tmp_path = tmp_path / "new" / "checkpoint"  # created on the first write
     whole = campaign_document(run_campaign(c))
     calls = []
 
@@ -297,7 +298,7 @@ def test_an_interrupted_campaign_resumes_to_the_uninterrupted_result(tripod, tmp
     assert comparable(campaign_document(resumed)) == comparable(whole)
     with pytest.raises(CampaignError, match=r"no checkpoint to resume"):
         run_campaign(c, checkpoint=tmp_path / "none", resume=True)
-    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad").mkdir(parents=True)
     (tmp_path / "bad" / CHECKPOINT_NAME).write_text("{not json")
     with pytest.raises(CampaignError, match=r"not a readable campaign checkpoint"):
         run_campaign(c, checkpoint=tmp_path / "bad", resume=True)

@@ -29,6 +29,7 @@ from multifinger.exceptions import (
     CampaignError,
     FieldPathError,
     MultifingerError,
+    OutputPathError,
     SimulationDivergedError,
     SpecError,
 )
@@ -267,7 +268,7 @@ def _run_trial(campaign: Campaign, case: int) -> dict[str, Any]:
     entry["seeds"] = campaign.trial_seeds(trial)
     entry.update(status="ok", success=False, error=None, diverged=False)
     entry.update(dict.fromkeys(METRICS))
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.thread_time()
     try:
         sc = campaign.variant(trial, setting)
         result = sc.run()
@@ -289,7 +290,11 @@ def _run_trial(campaign: Campaign, case: int) -> dict[str, Any]:
             allocation_failures=int(summary.get("allocation", {}).get("failures", 0)),
         )
         entry["success"] = not entry["dropped"]
+    # Timings (the only fields that depend on where and how the case ran):
+    # the wall time and the CPU time of the thread that ran it (which a shared,
+    # oversubscribed machine inflates less).
     entry["wall_s"] = time.perf_counter() - start
+    entry["cpu_s"] = time.thread_time() - cpu
     return entry
 
 
@@ -426,6 +431,12 @@ def run_campaign(
         runner = make_runner(workers, scheduler)
     size = chunk_size or default_chunk(len(todo), workers)
     chunks = [todo[i : i + size] for i in range(0, len(todo), size)]
+    if path is not None and not path.exists():  # the folder is claimed now
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise OutputPathError("--checkpoint", str(path.parent), str(e.strerror or e)) from None
+        _write_checkpoint(path, campaign, done)
     bar = tqdm(
         total=campaign.n_cases,
         initial=resumed,
@@ -435,8 +446,6 @@ def run_campaign(
         dynamic_ncols=True,
     )
     try:
-        if path is not None and not path.exists():
-            _write_checkpoint(path, campaign, done)  # the folder is claimed now
         for entries in runner.map_unordered(run_chunk, [(campaign, c) for c in chunks]):
             for e in entries:
                 done[e["case"]] = e

@@ -20,6 +20,7 @@ import csv
 import io
 import json
 import math
+import re
 from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
@@ -32,6 +33,9 @@ from multifinger.robustness.campaign import METRICS, CampaignResult
 
 #: Φ⁻¹(0.975): the two-sided 95 % normal quantile.
 Z95 = 1.959963984540054
+
+#: Numbers in error messages (step, time, value), ignored when grouping them.
+_NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
 
 #: Worst cases listed in a summary.
 WORST = 5
@@ -77,7 +81,11 @@ def summarize(entries: Sequence[dict[str, Any]]) -> dict[str, Any]:
     slips = [e["max_slip_mm"] for e in ok]
     margins = [e["min_friction_margin"] for e in ok if e["min_friction_margin"] is not None]
     worst = sorted(ok, key=lambda e: (-e["max_position_error_mm"], e["case"]))[:WORST]
-    messages = Counter(e["error"] for e in entries if e["status"] != "ok")
+    failed = [e for e in entries if e["status"] != "ok"]
+    kinds = Counter(_NUMBER.sub("#", e["error"]) for e in failed)
+    example = {}
+    for e in failed:
+        example.setdefault(_NUMBER.sub("#", e["error"]), e["error"])
     return {
         "cases": n,
         "successes": successes,
@@ -100,9 +108,9 @@ def summarize(entries: Sequence[dict[str, Any]]) -> dict[str, Any]:
             }
             for e in worst
         ],
-        "errors": [
-            {"message": m, "cases": c}
-            for m, c in sorted(messages.items(), key=lambda mc: (-mc[1], mc[0]))[:WORST]
+        "errors": [  # the most frequent kinds of message (numbers aside), one example each
+            {"kind": k, "cases": c, "example": example[k]}
+            for k, c in sorted(kinds.items(), key=lambda kc: (-kc[1], kc[0]))[:WORST]
         ],
     }
 
@@ -122,8 +130,9 @@ def comparison_rows(result: CampaignResult) -> list[dict[str, Any]]:
 def campaign_document(result: CampaignResult) -> dict[str, Any]:
     """The content of ``campaign.json``.
 
-    Everything but ``execution`` and the entries' ``wall_s`` depends only on
-    the campaign (scenario, options, seed), not on how or where it ran.
+    Everything but ``execution`` and the entries' ``wall_s`` and ``cpu_s``
+    depends only on the campaign (scenario, options, seed), not on how or
+    where it ran.
     """
     campaign = result.campaign
     doc: dict[str, Any] = {
@@ -134,13 +143,17 @@ def campaign_document(result: CampaignResult) -> dict[str, Any]:
     if campaign.compare is not None:
         doc["compare"] = {"key": campaign.compare.key, "table": comparison_rows(result)}
     doc["trials"] = result.entries
+    n = len(result.entries)
     run_s = sum(e["wall_s"] for e in result.entries)
+    cpu_s = sum(e["cpu_s"] for e in result.entries)
     doc["execution"] = {
         "runner": result.runner,
         "wall_s": result.wall_s,
         "resumed_cases": result.resumed,
         "trial_wall_s_total": run_s,
-        "trial_wall_s_mean": run_s / len(result.entries) if result.entries else None,
+        "trial_wall_s_mean": run_s / n if n else None,
+        "trial_cpu_s_total": cpu_s,
+        "trial_cpu_s_mean": cpu_s / n if n else None,
     }
     return doc
 
@@ -161,7 +174,7 @@ def campaign_csv(result: CampaignResult) -> str:
     head = ["case", "trial"]
     if campaign.compare is not None:
         head.append(campaign.compare.key)
-    head += params + seeds + ["status", "success", *METRICS, "error", "wall_s"]
+    head += params + seeds + ["status", "success", *METRICS, "error", "wall_s", "cpu_s"]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(head)
@@ -171,7 +184,7 @@ def campaign_csv(result: CampaignResult) -> str:
             row.append(_cell(e["setting"]))
         row += [e["params"][k] for k in params] + [e["seeds"][k] for k in seeds]
         row += [e["status"], int(e["success"]), *(_cell(e[m]) for m in METRICS)]
-        row += [e["error"] or "", f"{e['wall_s']:.4f}"]
+        row += [e["error"] or "", f"{e['wall_s']:.4f}", f"{e['cpu_s']:.4f}"]
         w.writerow(row)
     return buf.getvalue()
 

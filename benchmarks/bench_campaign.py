@@ -1,0 +1,143 @@
+"""Cost of a robustness campaign per trial, against a single run measured in the same run.
+
+The campaign is ``tripod-hold`` shortened to ``--duration`` (default 2 s),
+varying ``contact.friction`` on 0.2:0.9 and ``object.mass`` on 0.02:0.2 (the
+docs' campaign). We time, in the same run:
+
+* ``single run``: ``Scenario.run`` + ``Scenario.summary`` of the unvaried
+  scenario in this process, best of ``--repeats`` (the floor: a campaign
+  cannot cost less per trial on one core);
+* ``serial``: :func:`multifinger.robustness.run_campaign` in this process,
+  wall time per trial (variant built with nested ``dataclasses.replace``, its
+  checks, run, summary, checkpoint-free);
+* ``workers``: the same with ``--workers`` processes over ``--trials``
+  trials, wall time per trial (pool start-up included) and the projection to
+  1 000 trials.
+
+Each is given as wall time and as CPU time (the thread's, ``time.thread_time``;
+for a campaign the mean of the trials' ``cpu_s``). Ratios are per-trial
+cost / single run. Variants differ in cost (a dropped
+object leaves the fingertips untouched: cheaper steps; refused variants cost
+only their checks), so the serial ratio can be below 1. Machines are shared:
+the load average is printed with the results, and only ratios measured in the
+same run mean anything. Goal: 1 000 trials in < 300 s on 2 cores.
+
+``--profile`` runs one trial under cProfile and prints where its time goes.
+
+Run:
+    python benchmarks/bench_campaign.py [--trials 100] [--workers 2] [--duration 2]
+        [--repeats 3] [--serial-trials 20] [--profile] [--json OUT]
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import json
+import os
+import platform
+import pstats
+import time
+from pathlib import Path
+
+from multifinger.robustness import prepare, run_campaign, run_trial
+from multifinger.scenarios import scenario
+
+VARY = ("contact.friction=0.2:0.9", "object.mass=0.02:0.2")
+GOAL_S = 300.0  # 1000 trials on 2 cores
+
+
+def single_run(sc, repeats: int) -> tuple[float, float]:
+    """Best wall and CPU time [s] of one run + summary, in this process."""
+    best_wall = best_cpu = float("inf")
+    for _ in range(repeats):
+        t, c = time.perf_counter(), time.thread_time()
+        sc.summary(sc.run())
+        best_cpu = min(best_cpu, time.thread_time() - c)
+        best_wall = min(best_wall, time.perf_counter() - t)
+    return best_wall, best_cpu
+
+
+def campaign_cost(campaign, workers: int) -> dict:
+    """Wall time per trial and mean CPU time per trial of a whole campaign."""
+    t = time.perf_counter()
+    result = run_campaign(campaign, workers=workers)
+    wall = time.perf_counter() - t
+    outcomes: dict[str, int] = {}
+    for e in result.entries:
+        key = "dropped" if e["status"] == "ok" and e["dropped"] else e["status"]
+        outcomes[key] = outcomes.get(key, 0) + 1
+    n = len(result.entries)
+    return {
+        "trials": n,
+        "wall_s": wall,
+        "wall_per_trial_s": wall / n,
+        "cpu_per_trial_s": sum(e["cpu_s"] for e in result.entries) / n,
+        "outcomes": outcomes,
+    }
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--trials", type=int, default=100, help="trials of the parallel campaign")
+    p.add_argument("--serial-trials", type=int, default=20, help="trials of the serial one")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--duration", type=float, default=2.0, help="simulated time per trial [s]")
+    p.add_argument("--repeats", type=int, default=3, help="single-run repeats (best of)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--profile", action="store_true", help="cProfile one trial")
+    p.add_argument("--json", type=Path, help="also write the numbers here")
+    args = p.parse_args()
+
+    sc = scenario("tripod-hold", {"duration": args.duration})
+    load_before = os.getloadavg()
+    base_wall, base_cpu = single_run(sc, args.repeats)
+    serial = campaign_cost(prepare(sc, args.serial_trials, VARY, seed=args.seed), 1)
+    par_c = prepare(sc, args.trials, VARY, seed=args.seed)
+    par = campaign_cost(par_c, args.workers)
+    load_after = os.getloadavg()
+    print(
+        f"tripod-hold, {args.duration:g} s per trial, vary {' '.join(VARY)}; "
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, load average "
+        f"{load_before[0]:.2f} before / {load_after[0]:.2f} after"
+    )
+    print(f"{'':26s} {'wall/trial':>10s} {'ratio':>6s} {'cpu/trial':>10s} {'ratio':>6s}  outcomes")
+    print(f"{'single run (best)':26s} {base_wall:10.3f} {1:6.2f} {base_cpu:10.3f} {1:6.2f}")
+    for name, r in (
+        (f"serial, {serial['trials']} trials", serial),
+        (f"{args.workers} workers, {par['trials']} trials", par),
+    ):
+        print(
+            f"{name:26s} {r['wall_per_trial_s']:10.3f} {r['wall_per_trial_s'] / base_wall:6.2f} "
+            f"{r['cpu_per_trial_s']:10.3f} {r['cpu_per_trial_s'] / base_cpu:6.2f}  "
+            f"{r['outcomes']}"
+        )
+    projected = par["wall_per_trial_s"] * 1000
+    idle = par["cpu_per_trial_s"] * 1000 / args.workers
+    verdict = "meets" if projected < GOAL_S else "MISSES"
+    print(
+        f"1000 trials with {args.workers} workers: {projected:.0f} s at this load "
+        f"({verdict} the {GOAL_S:.0f} s goal); {idle:.0f} s of CPU per worker (the wall time "
+        f"on {args.workers} otherwise idle cores); speed-up over serial "
+        f"{serial['wall_per_trial_s'] / par['wall_per_trial_s']:.2f}x"
+    )
+    if args.profile:
+        prof = cProfile.Profile()
+        prof.runcall(run_trial, par_c, 0)
+        pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
+    if args.json:
+        numbers = {
+            "duration_s": args.duration,
+            "single_run_wall_s": base_wall,
+            "single_run_cpu_s": base_cpu,
+            "serial": serial,
+            "parallel": {**par, "workers": args.workers},
+            "projected_1000_s_at_this_load": projected,
+            "cpu_1000_s_per_worker": idle,
+            "load_average": [load_before[0], load_after[0]],
+        }
+        args.json.write_text(json.dumps(numbers, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
