@@ -342,6 +342,9 @@ def test_the_compare_table_puts_the_same_trials_side_by_side(tripod) -> None:
         assert r["successes"] == sum(e["success"] for e in mine)
         errors = [e["max_position_error_mm"] for e in mine if e["status"] == "ok"]
         assert r["median_max_position_error_mm"] == pytest.approx(float(np.median(errors)))
+        held = [e["max_position_error_mm"] for e in mine if e["success"]]
+        want = float(np.median(held)) if held else None
+        assert r["median_max_position_error_mm_held"] == pytest.approx(want)
     table = format_table(rows, "grasp.allocation").splitlines()
     assert table[0].startswith("| grasp.allocation | cases | success | 95 % CI")
     assert table[2].startswith("| qp | 3 | ") and table[3].startswith("| pinv | 3 | ")

@@ -96,6 +96,9 @@ def summarize(entries: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "error": sum(1 for e in entries if e["status"] == "error"),
         "diverged": sum(1 for e in entries if e["status"] == "diverged"),
         "median_max_position_error_mm": _median(errors),
+        "median_max_position_error_mm_held": _median(
+            [e["max_position_error_mm"] for e in ok if not e["dropped"]]
+        ),
         "max_position_error_mm": max(errors) if errors else None,
         "median_max_slip_mm": _median(slips),
         "min_friction_margin": min(margins) if margins else None,
@@ -197,7 +200,7 @@ def format_table(rows: Sequence[dict[str, Any]], key: str) -> str:
     """The ``--compare`` rows as a Markdown table."""
     head = (
         f"| {key} | cases | success | 95 % CI | dropped | error | diverged "
-        "| median max error [mm] | median max slip [mm] | min friction margin |"
+        "| median max error [mm]: ran / held | median max slip [mm] | min friction margin |"
     )
     lines = [head, "|" + "---|" * 10]
     for r in rows:
@@ -205,7 +208,8 @@ def format_table(rows: Sequence[dict[str, Any]], key: str) -> str:
         lines.append(
             f"| {r['setting']} | {r['cases']} | {_fmt(r['success_rate'], '.1%')} "
             f"| {lo:.1%} – {hi:.1%} | {r['dropped']} | {r['error']} | {r['diverged']} "
-            f"| {_fmt(r['median_max_position_error_mm'], '.3g')} "
+            f"| {_fmt(r['median_max_position_error_mm'], '.3g')} / "
+            f"{_fmt(r['median_max_position_error_mm_held'], '.3g')} "
             f"| {_fmt(r['median_max_slip_mm'], '.3g')} "
             f"| {_fmt(r['min_friction_margin'], '.3f')} |"
         )
