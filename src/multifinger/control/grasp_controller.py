@@ -84,6 +84,7 @@ class AllocationStats:
     Attributes:
         solves: Allocations attempted.
         failures: Allocations that failed (the last forces were kept).
+        released: Whether the grasp let go of an object that left its target.
         dropped_torque: Steps whose desired torque about the line of two
             contacts was dropped (it cannot be produced).
         solve_ns: Duration of each attempted allocation [ns].
@@ -92,6 +93,7 @@ class AllocationStats:
 
     solves: int = 0
     failures: int = 0
+    released: bool = False
     dropped_torque: int = 0
     solve_ns: list[int] = field(default_factory=list)
     last_error: str = ""
@@ -117,6 +119,9 @@ class GraspController(Controller):
         gains: Object-level PD gains.
         disturbances: Pushes; those marked ``known`` are fed forward.
         min_contacts: Contacts needed before the allocator engages, >= 1.
+        release_distance: The grasp lets go (allocates no more forces) once the
+            object is this far from its target along any axis [m] (a dropped
+            object; pushing on would fling the fingers).
     """
 
     def __init__(
@@ -131,6 +136,7 @@ class GraspController(Controller):
         gains: ObjectGains | None = None,
         disturbances: Sequence[Disturbance] = (),
         min_contacts: int = 2,
+        release_distance: float = 0.03,
     ) -> None:
         self.hand = hand
         self.model = hand.model
@@ -150,6 +156,7 @@ class GraspController(Controller):
         if isinstance(min_contacts, bool) or not isinstance(min_contacts, int) or min_contacts < 1:
             raise SpecError("min_contacts", min_contacts, "must be an integer >= 1")
         self.min_contacts = min_contacts
+        self.release_distance = v.positive(release_distance, "release_distance", "m")
         self.stats = AllocationStats()
         self.forces = np.zeros((self.model.n_fingers, 3))  # the last allocated forces [N]
 
@@ -176,7 +183,7 @@ class GraspController(Controller):
         )
         points, normals, depth = grasp.contact_points, grasp.contact_normals, grasp.depth
         allocator, stats, forces = self.allocator, self.stats, self.forces
-        min_contacts = self.min_contacts
+        min_contacts, release = self.min_contacts, self.release_distance
         kp_m, kv_m, kr, kw = m * g.kp, m * g.kv, g.kr, g.kw
         wrench = np.zeros(6)
         log3, clock = pin.log3, time.perf_counter_ns
@@ -185,8 +192,15 @@ class GraspController(Controller):
             tau = inner(i, out)
             active = depth > 0.0
             n_active = int(active.sum())
-            if n_active < min_contacts:
+            if n_active < min_contacts or stats.released:
                 forces[:] = 0.0
+                return tau
+            if float(np.abs(pos - p_d[i]).max()) > release:  # the object is gone: let go
+                stats.released = True
+                forces[:] = 0.0
+                log.warning(
+                    "the object left its target by more than %g m: the grasp lets go", release
+                )
                 return tau
             wrench[:3] = feed_force[i] - kp_m * pos - kv_m * vel
             inertia_w = rot @ inertia @ rot.T

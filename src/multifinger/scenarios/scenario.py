@@ -433,6 +433,7 @@ class Scenario:
                     "solves": stats.solves,
                     "failures": stats.failures,
                     "dropped_torque_steps": stats.dropped_torque,
+                    "released": stats.released,
                     "solve_us_p50": stats.percentile_us(50) if stats.solve_ns else None,
                     "solve_us_p99": stats.percentile_us(99) if stats.solve_ns else None,
                     "last_error": stats.last_error or None,
