@@ -78,11 +78,6 @@ class GraspIO:
     contact_normals: np.ndarray
     depth: np.ndarray
 
-    @property
-    def in_contact(self) -> np.ndarray:
-        """Which fingertips touch the object (N,) bool."""
-        return self.depth > 0.0
-
 
 class ObjectWorld:
     """One free object (with ground and gravity) touched by the fingertips.

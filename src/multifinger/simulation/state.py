@@ -36,14 +36,3 @@ class SimState:
     v: np.ndarray
     objects: np.ndarray = field(default_factory=lambda: np.zeros((0, 13)))
     contact_memory: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-
-    def copy(self) -> SimState:
-        """A deep copy."""
-        return SimState(
-            self.step,
-            self.t,
-            self.q.copy(),
-            self.v.copy(),
-            self.objects.copy(),
-            self.contact_memory.copy(),
-        )
