@@ -1,11 +1,14 @@
-"""The evaluator: gains in, eq. (75) fitness out (the seam with a batched simulator).
+"""The evaluator of impedance gains: gains in, fitness out (the seam with a batched simulator).
 
-:func:`evaluate_population` is the one function the GA calls (through a
-runner, see :mod:`multifinger.tuning.runners`). It runs one closed-loop
-simulation per individual with the existing :class:`~multifinger.simulation.Simulator`
-and scores each with :func:`score_run`, which is :func:`~multifinger.tuning.fitness.score_series`
-on one run. A batched lockstep simulator may replace the loop as long as it
-returns the same numbers (``tests/test_tuning.py`` holds the two equal).
+:func:`evaluate_population` is the eq. (75) evaluator the GA calls for the
+impedance gains (through a runner, see :mod:`multifinger.tuning.runners`):
+it runs the individuals in lockstep on the
+:class:`~multifinger.simulation.BatchSimulator` where it applies, else one
+closed-loop simulation each with the :class:`~multifinger.simulation.Simulator`,
+and scores them with :func:`~multifinger.tuning.fitness.score_series`
+(:func:`score_run` on one run). :func:`evaluate_impedance` is the same for
+any registered fitness. The two paths return the same numbers
+(``tests/test_tuning.py`` holds them equal).
 
 Tuning runs are noise-free: a scenario's ``noise`` section is ignored (the
 GA compares gains on the same clean plant, as the paper's GA does).
@@ -16,8 +19,9 @@ from __future__ import annotations
 import dataclasses
 import logging
 import pickle
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -36,8 +40,10 @@ from multifinger.exceptions import (
     UnstableGainsError,
 )
 from multifinger.scenarios import Scenario
-from multifinger.simulation import BatchSimulator, SimulationResult
+from multifinger.simulation import BatchResult, BatchSimulator, SimulationResult, Simulator
 from multifinger.tuning.fitness import (
+    Eq75Fitness,
+    FitnessFunction,
     FitnessWeights,
     divergence_penalty,
     score_series,
@@ -120,6 +126,21 @@ def stability_deficit(gains: np.ndarray, stiffness: float) -> float:
     return negative + max(0.0, -kv) + max(0.0, -bound)
 
 
+def run_deviations(
+    result: SimulationResult, gains: GainsLike, target: TuningTarget
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""Eq. (56)'s :math:`\Delta X_D` [m] and :math:`\Delta\dot X_D` [m/s] (K, 3) of the tuned tip.
+
+    With :math:`F` the measured force and ``gains``' :math:`K_{F1}, K_{F2}`.
+    """
+    g = gains_vector(gains)
+    i = target.tip_index
+    force = result.measured_force[:, i]
+    d_x = result.tip_ref[:, i] - result.tip_positions[:, i] - g[0] * force
+    d_v = result.tip_vel_ref[:, i] - result.tip_velocities[:, i] - g[1] * force
+    return d_x, d_v
+
+
 def score_run(
     result: SimulationResult,
     gains: GainsLike,
@@ -138,11 +159,7 @@ def score_run(
         target: :func:`tuning_target` of ``scenario``, if already computed.
     """
     tg = target if target is not None else tuning_target(scenario)
-    g = gains_vector(gains)
-    i = tg.tip_index
-    force = result.measured_force[:, i]
-    d_x = result.tip_ref[:, i] - result.tip_positions[:, i] - g[0] * force
-    d_v = result.tip_vel_ref[:, i] - result.tip_velocities[:, i] - g[1] * force
+    d_x, d_v = run_deviations(result, gains, tg)
     return float(
         score_series(
             result.t,
@@ -158,20 +175,57 @@ def score_run(
     )
 
 
-def _inadmissible_penalty(
-    scenario: Scenario, gains: np.ndarray, target: TuningTarget
-) -> float | None:
+def contact_stiffness(sim: Simulator) -> float:
+    """:math:`k_e` [N/m] of eq. (74) as the scenario's build uses it (0 without contact)."""
+    if sim.contact is not None:
+        return float(sim.contact.stiffness_scale)
+    if sim.world is not None:
+        return float(sim.world.law.stiffness)
+    return 0.0
+
+
+def _inadmissible_penalty(gains: np.ndarray, stiffness: float) -> float | None:
     """The penalty of gains that may not be simulated (eq. 74, invalid values), else None."""
     try:
         imp = ImpedanceGains(*(float(x) for x in gains))
-        check_impedance_gains(imp, target.contact_stiffness)
+        check_impedance_gains(imp, stiffness)
     except UnstableGainsError:
-        return unstable_penalty(stability_deficit(gains, target.contact_stiffness))
+        return unstable_penalty(stability_deficit(gains, stiffness))
     except SpecError:
         if all(np.isfinite(gains)) and all(gains >= 0):
             raise  # not the gains' fault
         return unstable_penalty(stability_deficit(np.nan_to_num(gains, nan=-1e300), 0.0))
     return None
+
+
+def run_scored(
+    scenario: Scenario, fitness: FitnessFunction
+) -> tuple[float, int, SimulationResult | None]:
+    """Simulate ``scenario`` once (noise-free) and score it: ``(fitness, steps, result)``.
+
+    A diverging run scores :func:`~multifinger.tuning.fitness.divergence_penalty`
+    at its divergence time (and no result is returned).
+    """
+    sim, q0 = dataclasses.replace(scenario, noise=None).build()
+    try:
+        result = sim.run(scenario.duration, q0)
+    except SimulationDivergedError as e:
+        fitness_value = divergence_penalty(min(e.time, scenario.duration), scenario.duration)
+        return float(fitness_value), int(e.step), None
+    return float(fitness.score(scenario, result)), len(result.t), result
+
+
+def _evaluate_one_run(
+    scenario: Scenario, gains: np.ndarray, fitness: FitnessFunction, stiffness: float
+) -> tuple[float, int]:
+    """One individual of impedance ``gains`` with the single-run simulator."""
+    g = np.asarray(gains, dtype=float)
+    penalty = _inadmissible_penalty(g, stiffness)
+    if penalty is not None:
+        return penalty, 0
+    imp = ImpedanceGains(*(float(x) for x in g))
+    value, steps, _ = run_scored(dataclasses.replace(scenario, impedance=imp), fitness)
+    return value, steps
 
 
 def evaluate_one(
@@ -181,7 +235,7 @@ def evaluate_one(
     *,
     target: TuningTarget | None = None,
 ) -> tuple[float, int]:
-    """Simulate and score one individual with the single-run simulator.
+    """Simulate and score one individual (eq. 75) with the single-run simulator.
 
     Returns ``(fitness, simulated control steps)``. Unstable gains (eq. 74)
     score :func:`~multifinger.tuning.fitness.unstable_penalty` without
@@ -189,46 +243,65 @@ def evaluate_one(
     :func:`~multifinger.tuning.fitness.divergence_penalty` at its divergence time.
     """
     tg = target if target is not None else tuning_target(scenario)
-    g = np.asarray(gains, dtype=float)
-    penalty = _inadmissible_penalty(scenario, g, tg)
-    if penalty is not None:
-        return penalty, 0
-    imp = ImpedanceGains(*(float(x) for x in g))
-    sim, q0 = dataclasses.replace(scenario, impedance=imp, noise=None).build()
-    try:
-        result = sim.run(scenario.duration, q0)
-    except SimulationDivergedError as e:
-        fitness = divergence_penalty(min(e.time, scenario.duration), scenario.duration)
-        return float(fitness), int(e.step)
-    return score_run(result, g, scenario, weights, target=tg), len(result.t)
+    return _evaluate_one_run(scenario, gains, Eq75Fitness(weights), tg.contact_stiffness)
 
 
-#: Per-process cache: scenario (pickled) -> (tuning target, lockstep simulator and q0).
+@dataclass(frozen=True)
+class _Prepared:
+    """What a process keeps per scenario: k_e [N/m] and the lockstep simulator."""
+
+    stiffness: float
+    lockstep: tuple[BatchSimulator, np.ndarray] | None
+
+
+#: Per-process cache: scenario (pickled) -> what evaluating it needs, built once.
 #: A GA calls the evaluator once per generation and worker with the same scenario.
-_CACHE: dict[bytes, tuple[TuningTarget, tuple[BatchSimulator, np.ndarray] | None]] = {}
+_CACHE: dict[bytes, _Prepared] = {}
+_TARGETS: dict[bytes, TuningTarget] = {}
 _CACHE_SIZE = 8
 
 
-def _prepared(
-    scenario: Scenario, batched: bool
-) -> tuple[TuningTarget, tuple[BatchSimulator, np.ndarray] | None]:
-    """The tuning target and lockstep simulator of a scenario, built once per process."""
-    key = pickle.dumps((scenario, batched))
-    if key not in _CACHE:
-        if len(_CACHE) >= _CACHE_SIZE:
-            _CACHE.pop(next(iter(_CACHE)))
-        _CACHE[key] = (tuning_target(scenario), batch_simulator(scenario) if batched else None)
-    return _CACHE[key]
+def _remember(cache: dict[bytes, Any], key: bytes, make: Callable[[], Any]) -> Any:
+    """``cache[key]``, made by ``make()`` the first time (the oldest entry dropped when full)."""
+    if key not in cache:
+        if len(cache) >= _CACHE_SIZE:
+            cache.pop(next(iter(cache)))
+        cache[key] = make()
+    return cache[key]
+
+
+def _prepared(scenario: Scenario, batched: bool) -> _Prepared:
+    """The contact stiffness and lockstep simulator of a scenario, built once per process."""
+
+    def make() -> _Prepared:
+        sim, _ = dataclasses.replace(scenario, impedance=NO_IMPEDANCE, noise=None).build()
+        return _Prepared(contact_stiffness(sim), batch_simulator(scenario) if batched else None)
+
+    return _remember(_CACHE, pickle.dumps((scenario, batched)), make)
+
+
+def cached_target(scenario: Scenario) -> TuningTarget:
+    """:func:`tuning_target` of ``scenario``, computed once per process.
+
+    The target does not depend on the impedance gains or the noise, so the
+    scenarios that differ only in those share one entry.
+    """
+    key = dataclasses.replace(scenario, impedance=NO_IMPEDANCE, noise=None)
+    return _remember(_TARGETS, pickle.dumps(key), lambda: tuning_target(scenario))
 
 
 def batch_simulator(scenario: Scenario) -> tuple[BatchSimulator, np.ndarray] | None:
     """The lockstep simulator of a scenario, or None where it does not apply.
 
     It applies to generated hands (planar fingers) with the controller's model
-    equal to the plant (no mismatch) and one plant step per control period.
+    equal to the plant (no mismatch), one plant step per control period and
+    no force-sensor faults (the lockstep simulator does not model them).
     """
     sim, q0 = dataclasses.replace(scenario, impedance=NO_IMPEDANCE, noise=None).build()
     if sim.controller.model is not sim.plant or sim.substeps != 1:
+        return None
+    if sim.sensors is not None and sim.sensors.active:
+        log.info("%s: evaluated run by run (force-sensor faults)", scenario.name)
         return None
     try:
         batch = BatchSimulator(
@@ -245,6 +318,73 @@ def batch_simulator(scenario: Scenario) -> tuple[BatchSimulator, np.ndarray] | N
     return batch, q0
 
 
+def evaluate_impedance(
+    scenario: Scenario,
+    gains: np.ndarray,
+    fitness: FitnessFunction,
+    *,
+    batched: bool = True,
+) -> tuple[np.ndarray, int]:
+    """Fitness of P individuals of impedance gains and the simulated control steps.
+
+    The admissible individuals run in lockstep on the
+    :class:`~multifinger.simulation.BatchSimulator` when it applies and the
+    fitness scores batches (:meth:`~multifinger.tuning.fitness.FitnessFunction.score_batch`);
+    otherwise each runs on its own (same numbers; ``tests/test_tuning.py``
+    holds them equal). Gains that break eq. (74) score
+    :func:`~multifinger.tuning.fitness.unstable_penalty` without simulating,
+    diverging runs :func:`~multifinger.tuning.fitness.divergence_penalty`.
+
+    Args:
+        scenario: The scenario (its impedance gains are replaced by each row's).
+        gains: (P, 4) gains in :data:`~multifinger.control.IMPEDANCE_GAIN_NAMES`
+            order (kf1, kf2, kp, kv).
+        fitness: The fitness (e.g. :class:`~multifinger.tuning.fitness.Eq75Fitness`).
+        batched: Use the lockstep simulator where it applies.
+
+    Returns:
+        ``(fitness (P,), sim_steps)``: one score per row, in row order, and
+        the total number of control periods simulated (a diverged run counts
+        up to its first bad step, an unstable one 0).
+    """
+    g = np.asarray(gains, dtype=float)
+    if g.ndim != 2 or g.shape[1] != len(IMPEDANCE_GAIN_NAMES):
+        raise ShapeError("gains", g.shape, (-1, len(IMPEDANCE_GAIN_NAMES)))
+    prepared = _prepared(scenario, batched)
+    out = np.empty(len(g))
+    steps = 0
+    admissible = []
+    for i, row in enumerate(g):
+        penalty = _inadmissible_penalty(row, prepared.stiffness)
+        if penalty is None:
+            admissible.append(i)
+        else:
+            out[i] = penalty
+    res: BatchResult | None = None
+    scores: np.ndarray | None = None
+    if prepared.lockstep is not None and admissible:
+        batch, q0 = prepared.lockstep
+        rows = g[admissible]
+        res = batch.run(rows, scenario.duration, q0)
+        scores = fitness.score_batch(scenario, res, rows)
+    if res is None or scores is None:
+        for i in admissible:
+            out[i], n = _evaluate_one_run(scenario, g[i], fitness, prepared.stiffness)
+            steps += n
+        return out, steps
+    dt = res.t[1] - res.t[0] if len(res.t) > 1 else 0.0
+    for j, i in enumerate(admissible):
+        if res.diverged[j]:
+            step = int(res.diverged_step[j])
+            time = float(res.t[step]) if step < len(res.t) else float(res.t[-1] + dt)
+            out[i] = divergence_penalty(min(time, scenario.duration), scenario.duration)
+            steps += step
+        else:
+            out[i] = scores[j]
+            steps += res.steps
+    return out, steps
+
+
 def evaluate_population(
     scenario: Scenario,
     gains: np.ndarray,
@@ -252,9 +392,10 @@ def evaluate_population(
     *,
     batched: bool = True,
 ) -> tuple[np.ndarray, int]:
-    """Fitness of P individuals and the simulated control steps they took.
+    """Eq. (75) fitness of P individuals and the simulated control steps they took.
 
-    The admissible individuals run in lockstep on the
+    :func:`evaluate_impedance` with :class:`~multifinger.tuning.fitness.Eq75Fitness`:
+    the admissible individuals run in lockstep on the
     :class:`~multifinger.simulation.BatchSimulator` (same numbers as one
     :func:`evaluate_one` each; ``tests/test_tuning.py`` holds them equal);
     scenarios it does not cover fall back to the single-run loop.
@@ -275,62 +416,21 @@ def evaluate_population(
     g = np.asarray(gains, dtype=float)
     if g.ndim != 2 or g.shape[1] != len(IMPEDANCE_GAIN_NAMES):
         raise ShapeError("gains", g.shape, (-1, len(IMPEDANCE_GAIN_NAMES)))
-    target, lockstep = _prepared(scenario, batched)
-    fitness = np.empty(len(g))
-    steps = 0
-    admissible = []
-    for i, row in enumerate(g):
-        penalty = _inadmissible_penalty(scenario, row, target)
-        if penalty is None:
-            admissible.append(i)
-        else:
-            fitness[i] = penalty
-    if lockstep is None or not admissible:
-        for i in admissible:
-            fitness[i], n = evaluate_one(scenario, g[i], weights, target=target)
-            steps += n
-        return fitness, steps
-    batch, q0 = lockstep
-    rows = g[admissible]
-    res = batch.run(rows, scenario.duration, q0)
-    tip = target.tip_index
-    force = res.measured_force[:, :, tip]
-    d_x = res.tip_ref[None, :, tip] - res.tip_positions[:, :, tip] - rows[:, 0, None, None] * force
-    d_v = (
-        res.tip_vel_ref[None, :, tip]
-        - res.tip_velocities[:, :, tip]
-        - rows[:, 1, None, None] * force
-    )
-    scores = score_series(
-        res.t,
-        res.q,
-        target.q0,
-        target.q_goal,
-        target.finger_slice,
-        d_x,
-        d_v,
-        res.diverged,
-        weights,
-    )
-    dt = res.t[1] - res.t[0] if len(res.t) > 1 else 0.0
-    for j, i in enumerate(admissible):
-        if res.diverged[j]:
-            step = int(res.diverged_step[j])
-            time = float(res.t[step]) if step < len(res.t) else float(res.t[-1] + dt)
-            fitness[i] = divergence_penalty(min(time, scenario.duration), scenario.duration)
-            steps += step
-        else:
-            fitness[i] = scores[j]
-            steps += res.steps
-    return fitness, steps
+    cached_target(scenario)  # a scenario eq. (75) cannot score fails here
+    return evaluate_impedance(scenario, g, Eq75Fitness(weights), batched=batched)
 
 
 __all__ = [
     "TuningTarget",
     "batch_simulator",
+    "cached_target",
+    "contact_stiffness",
+    "evaluate_impedance",
     "evaluate_one",
     "evaluate_population",
     "gains_vector",
+    "run_deviations",
+    "run_scored",
     "score_run",
     "stability_deficit",
     "tuning_target",

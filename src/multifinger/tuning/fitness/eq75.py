@@ -27,8 +27,8 @@ of them; ``docs/tuning.md`` gives the definitions this module implements:
   its overshoot :math:`100 \max_k |q_j - q^*_j| / S` and its settling time
   the time after which :math:`|q_j - q^*_j| \le 0.02 S` holds.
 * Runs that diverge or whose gains break eq. (74) score a finite penalty
-  (:func:`divergence_penalty`, :func:`unstable_penalty`) above every
-  ordinary score the GA meets in practice, never NaN and never an exception.
+  (:mod:`~multifinger.tuning.fitness.penalties`) above every ordinary score
+  the GA meets in practice, never NaN and never an exception.
 
 :func:`score_series` scores P runs at once from their arrays; it is what the
 serial evaluator uses (with P = 1) and what a batched simulator can call
@@ -38,8 +38,8 @@ on which batch it was scored in.
 
 from __future__ import annotations
 
-import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -50,15 +50,19 @@ from multifinger.metrics.step_response import (
     rise_time,
     settling_time,
 )
+from multifinger.tuning.fitness.fitness_function import FitnessFunction, Weights
+from multifinger.tuning.fitness.penalties import divergence_penalty
 
-#: Base of the penalties [fitness units]; every penalty is >= this.
-PENALTY = 1.0e4
+if TYPE_CHECKING:
+    from multifinger.scenarios import Scenario
+    from multifinger.simulation import BatchResult, SimulationResult
+
 #: A joint whose goal is within this of its start [rad] is a "hold" joint.
 HOLD_TOLERANCE = 1.0e-9
 
 
 @dataclass(frozen=True)
-class FitnessWeights:
+class FitnessWeights(Weights):
     r"""Weights of eq. (75) (the paper's values by default).
 
     Args:
@@ -74,46 +78,6 @@ class FitnessWeights:
     rise: float = 0.1
     settling: float = 0.1
     overshoot: float = 0.1
-
-    def __post_init__(self) -> None:
-        for name, value in asdict(self).items():
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, (int, float))
-                or not math.isfinite(value)
-                or value < 0
-            ):
-                raise SpecError(f"weights.{name}", value, "must be a finite number >= 0")
-            object.__setattr__(self, name, float(value))
-
-    def as_dict(self) -> dict[str, float]:
-        """Weight name -> value."""
-        return asdict(self)
-
-
-def divergence_penalty(time: np.ndarray | float, duration: float) -> np.ndarray | float:
-    """Penalty of a run that diverged at ``time`` [s]: ``PENALTY * (2 - time / duration)``.
-
-    In [PENALTY, 2 PENALTY]: the earlier the divergence, the worse. An unknown
-    time (NaN) counts as divergence at the start (2 PENALTY).
-    """
-    time = np.asarray(time, dtype=float)
-    if duration > 0:
-        frac = np.clip(np.nan_to_num(time / duration, nan=0.0), 0.0, 1.0)
-    else:
-        frac = np.zeros_like(time)
-    out = PENALTY * (2.0 - frac)
-    return float(out) if out.ndim == 0 else out
-
-
-def unstable_penalty(deficit: float = 0.0) -> float:
-    """Penalty of gains that violate eq. (74): ``3 PENALTY + min(deficit, PENALTY)``.
-
-    ``deficit`` >= 0 is how far the violated condition misses (0 for
-    :math:`K'_V = 0`, the only violation the non-negative bounds allow).
-    """
-    d = float(deficit) if math.isfinite(deficit) else PENALTY
-    return 3.0 * PENALTY + min(max(d, 0.0), PENALTY)
 
 
 def joint_terms(
@@ -203,7 +167,8 @@ def score_series(
 
     Returns:
         (P,) fitness; diverged or non-finite rows get
-        :func:`divergence_penalty` (a row with non-finite samples diverged at
+        :func:`~multifinger.tuning.fitness.penalties.divergence_penalty` (a row
+        with non-finite samples diverged at
         its first such sample).
     """
     w = weights if weights is not None else FitnessWeights()
@@ -276,13 +241,80 @@ def fitness_terms(
     }
 
 
+class Eq75Fitness(FitnessFunction):
+    r"""The paper's eq. (75) as a registered fitness (``--fitness eq75``, the default).
+
+    It scores a scenario's first fingertip target (:func:`~multifinger.tuning.tuning_target`)
+    with :func:`score_series`; the gains :math:`K_{F1}, K_{F2}` that enter
+    :math:`\Delta X_D, \Delta\dot X_D` are the scenario's impedance gains.
+
+    Args:
+        weights: :class:`FitnessWeights` (default the paper's) or a mapping.
+    """
+
+    name = "eq75"
+    weights_type = FitnessWeights
+    label = "fitness, eq. (75)"
+    weights: FitnessWeights
+
+    def check(self, scenario: Scenario) -> None:
+        """Raise SpecError naming ``reference.type`` without a fingertip target."""
+        from multifinger.tuning.evaluate import tuning_target
+
+        tuning_target(scenario)
+
+    def terms(self, scenario: Scenario, result: SimulationResult) -> dict[str, Any]:
+        """:func:`fitness_terms` of the run's tuned fingertip (unweighted)."""
+        from multifinger.tuning.evaluate import cached_target, run_deviations
+
+        tg = cached_target(scenario)
+        d_x, d_v = run_deviations(result, scenario.impedance, tg)
+        return fitness_terms(result.t, result.q, tg.q0, tg.q_goal, tg.finger_slice, d_x, d_v)
+
+    def score(self, scenario: Scenario, result: SimulationResult) -> float:
+        """Eq. (75) of one run (:func:`~multifinger.tuning.score_run`)."""
+        from multifinger.tuning.evaluate import cached_target, score_run
+
+        target = cached_target(scenario)
+        return score_run(result, scenario.impedance, scenario, self.weights, target=target)
+
+    def score_batch(
+        self, scenario: Scenario, batch: BatchResult, gains: np.ndarray
+    ) -> np.ndarray | None:
+        """Eq. (75) of the lockstep runs with :func:`score_series` (diverged rows ignored)."""
+        from multifinger.tuning.evaluate import cached_target
+
+        target = cached_target(scenario)
+        tip = target.tip_index
+        force = batch.measured_force[:, :, tip]
+        d_x = (
+            batch.tip_ref[None, :, tip]
+            - batch.tip_positions[:, :, tip]
+            - gains[:, 0, None, None] * force
+        )
+        d_v = (
+            batch.tip_vel_ref[None, :, tip]
+            - batch.tip_velocities[:, :, tip]
+            - gains[:, 1, None, None] * force
+        )
+        return score_series(
+            batch.t,
+            batch.q,
+            target.q0,
+            target.q_goal,
+            target.finger_slice,
+            d_x,
+            d_v,
+            batch.diverged,
+            self.weights,
+        )
+
+
 __all__ = [
     "HOLD_TOLERANCE",
-    "PENALTY",
+    "Eq75Fitness",
     "FitnessWeights",
-    "divergence_penalty",
     "fitness_terms",
     "joint_terms",
     "score_series",
-    "unstable_penalty",
 ]

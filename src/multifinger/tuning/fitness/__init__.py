@@ -1,0 +1,56 @@
+"""The GA's fitness functions, one per file, registered by name (``--fitness NAME``).
+
+* :mod:`~multifinger.tuning.fitness.fitness_function`: the base class
+  :class:`FitnessFunction`, :class:`Weights`, the registry
+  :data:`FITNESS_FUNCTIONS` and :func:`fitness_function`.
+* :mod:`~multifinger.tuning.fitness.eq75`: the paper's eq. (75) (``eq75``),
+  :func:`score_series` and its weights :class:`FitnessWeights`.
+* :mod:`~multifinger.tuning.fitness.penalties`: the finite penalties of runs
+  no fitness can score normally.
+
+A new fitness is one file here, imported below (see
+:mod:`~multifinger.tuning.fitness.fitness_function`). Every definition is in
+``docs/tuning.md``.
+"""
+
+from multifinger.tuning.fitness.eq75 import (
+    HOLD_TOLERANCE,
+    Eq75Fitness,
+    FitnessWeights,
+    fitness_terms,
+    joint_terms,
+    score_series,
+)
+from multifinger.tuning.fitness.fitness_function import (
+    FITNESS_FUNCTIONS,
+    FitnessFunction,
+    Weights,
+    fitness_function,
+)
+from multifinger.tuning.fitness.penalties import (
+    PENALTY,
+    REFUSED_PENALTY,
+    contact_penalty,
+    divergence_penalty,
+    drop_penalty,
+    unstable_penalty,
+)
+
+__all__ = [
+    "FITNESS_FUNCTIONS",
+    "HOLD_TOLERANCE",
+    "PENALTY",
+    "REFUSED_PENALTY",
+    "Eq75Fitness",
+    "FitnessFunction",
+    "FitnessWeights",
+    "Weights",
+    "contact_penalty",
+    "divergence_penalty",
+    "drop_penalty",
+    "fitness_function",
+    "fitness_terms",
+    "joint_terms",
+    "score_series",
+    "unstable_penalty",
+]
