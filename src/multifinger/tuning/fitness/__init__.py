@@ -5,6 +5,8 @@
   :data:`FITNESS_FUNCTIONS` and :func:`fitness_function`.
 * :mod:`~multifinger.tuning.fitness.eq75`: the paper's eq. (75) (``eq75``),
   :func:`score_series` and its weights :class:`FitnessWeights`.
+* :mod:`~multifinger.tuning.fitness.contact_safety`: impact speed, force
+  overshoot and settling (``contact-safety``).
 * :mod:`~multifinger.tuning.fitness.penalties`: the finite penalties of runs
   no fitness can score normally.
 
@@ -13,6 +15,14 @@ A new fitness is one file here, imported below (see
 ``docs/tuning.md``.
 """
 
+from multifinger.tuning.fitness.contact_safety import (
+    ContactSafetyFitness,
+    ContactSafetyWeights,
+    ContactTerms,
+    contact_safety_score,
+    contact_terms,
+    run_contact_terms,
+)
 from multifinger.tuning.fitness.eq75 import (
     HOLD_TOLERANCE,
     Eq75Fitness,
@@ -41,16 +51,22 @@ __all__ = [
     "HOLD_TOLERANCE",
     "PENALTY",
     "REFUSED_PENALTY",
+    "ContactSafetyFitness",
+    "ContactSafetyWeights",
+    "ContactTerms",
     "Eq75Fitness",
     "FitnessFunction",
     "FitnessWeights",
     "Weights",
     "contact_penalty",
+    "contact_safety_score",
+    "contact_terms",
     "divergence_penalty",
     "drop_penalty",
     "fitness_function",
     "fitness_terms",
     "joint_terms",
+    "run_contact_terms",
     "score_series",
     "unstable_penalty",
 ]
