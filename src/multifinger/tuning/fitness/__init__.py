@@ -7,6 +7,8 @@
   :func:`score_series` and its weights :class:`FitnessWeights`.
 * :mod:`~multifinger.tuning.fitness.contact_safety`: impact speed, force
   overshoot and settling (``contact-safety``).
+* :mod:`~multifinger.tuning.fitness.grasp_hold`: object error, slip and
+  friction margin, a drop as a penalty (``grasp``).
 * :mod:`~multifinger.tuning.fitness.penalties`: the finite penalties of runs
   no fitness can score normally.
 
@@ -37,6 +39,13 @@ from multifinger.tuning.fitness.fitness_function import (
     Weights,
     fitness_function,
 )
+from multifinger.tuning.fitness.grasp_hold import (
+    GraspFitness,
+    GraspWeights,
+    drop_time,
+    grasp_score,
+    grasp_terms,
+)
 from multifinger.tuning.fitness.penalties import (
     PENALTY,
     REFUSED_PENALTY,
@@ -57,14 +66,19 @@ __all__ = [
     "Eq75Fitness",
     "FitnessFunction",
     "FitnessWeights",
+    "GraspFitness",
+    "GraspWeights",
     "Weights",
     "contact_penalty",
     "contact_safety_score",
     "contact_terms",
     "divergence_penalty",
     "drop_penalty",
+    "drop_time",
     "fitness_function",
     "fitness_terms",
+    "grasp_score",
+    "grasp_terms",
     "joint_terms",
     "run_contact_terms",
     "score_series",
