@@ -23,6 +23,7 @@ from multifinger.scenarios.toml_io import (
     scenario,
     scenario_from_dict,
 )
+from multifinger.scenarios.tuning_section import TuningSpec
 
 __all__ = [
     "JointGainsSpec",
@@ -37,6 +38,7 @@ __all__ = [
     "StepReference",
     "TipReference",
     "TipTarget",
+    "TuningSpec",
     "load_scenario",
     "loads_scenario",
     "named_scenarios",

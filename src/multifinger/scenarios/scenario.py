@@ -34,6 +34,7 @@ from multifinger.objects.disturbance import Disturbance, RandomPushes
 from multifinger.scenarios.grasp_sections import GraspSpec, GroundSpec, ObjectSpec, rotation_of
 from multifinger.scenarios.plausibility import check_fixed_sphere, check_object_start
 from multifinger.scenarios.references import ReferenceSpec
+from multifinger.scenarios.tuning_section import TuningSpec
 from multifinger.simulation import ForceNoise, SimulationResult, Simulator, mismatched_model
 from multifinger.simulation.mismatch import with_link_masses
 from multifinger.simulation.object_world import ObjectWorld
@@ -199,6 +200,8 @@ class Scenario:
         random_pushes: Seeded pushes at random times and directions, or None.
         limits: Motor effort and joint limits of the plant.
         sensors: Force-sensor faults and joint-encoder noise, or None.
+        tuning: The declared gain set and tuning defaults of ``multifinger
+            tune`` (``docs/tuning.md``), or None. Simulation ignores it.
         allow_out_of_limits: Let ``q0`` or the reference lie outside the
             joint limits (refused otherwise).
         description: Free text.
@@ -226,6 +229,7 @@ class Scenario:
     random_pushes: RandomPushes | None = None
     limits: LimitsSpec = field(default_factory=LimitsSpec)
     sensors: SensorFaults | None = None
+    tuning: TuningSpec | None = None
     allow_out_of_limits: bool = False
     description: str = ""
     base_dir: str = "."

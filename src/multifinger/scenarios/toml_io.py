@@ -47,6 +47,7 @@ from multifinger.scenarios.scenario import (
     NoiseSpec,
     Scenario,
 )
+from multifinger.scenarios.tuning_section import TuningSpec
 from multifinger.simulation.sensors import SensorFaults
 from multifinger.tomlio import (
     array_builder,
@@ -100,6 +101,7 @@ _NESTED = {
     "random_pushes": dataclass_builder(RandomPushes),
     "limits": dataclass_builder(LimitsSpec),
     "sensors": dataclass_builder(SensorFaults),
+    "tuning": dataclass_builder(TuningSpec, TuningSpec.toml_fields()),
 }
 _WHAT = "a TOML scenario"
 
@@ -130,6 +132,10 @@ def _checked_scenario(
     if overrides:
         sc = dataclasses.replace(sc, **overrides)
     sc.build()
+    if sc.tuning is not None:  # its names mean something only against this scenario
+        from multifinger.tuning.objective import check_tuning_section
+
+        check_tuning_section(sc)
     return sc
 
 

@@ -5,8 +5,12 @@ Usage::
     multifinger tune --scenario paper-test2 [--generations 80] [--population 30]
         [--seed S] [--workers N] [--scheduler ADDRESS] [--checkpoint DIR]
         [--resume] [--duration S] [--gains kf1,kf2,kp,kv] [--bound NAME=LOW:HIGH]
-        --out DIR
+        [--fitness eq75|contact-safety|grasp] [--weight NAME=VALUE]
+        [--robustness-set faults|object|sensors] --out DIR
 
+Gains are the impedance gains' short names or dotted scenario fields
+(``grasp.kp``); what is not given comes from the scenario's ``[tuning]``
+section, else the defaults (the four impedance gains, eq. 75, no faults).
 Writes ``DIR/tuning.json`` and ``DIR/convergence.png``; the checkpoint goes
 to ``--checkpoint`` (default ``DIR/checkpoint``). Errors are
 :class:`~multifinger.exceptions.MultifingerError` subclasses, which the main
@@ -24,9 +28,11 @@ from multifinger.cli_types import count, positive_float
 from multifinger.exceptions import SpecError
 from multifinger.io_utils import check_output_dir, check_output_file
 from multifinger.lifecycle import sigterm_as_interrupt
+from multifinger.tuning.faults import ROBUSTNESS_SETS
+from multifinger.tuning.fitness import FITNESS_FUNCTIONS
 from multifinger.tuning.ga import PAPER_GENERATIONS, PAPER_POPULATION, TuningInterrupted, tune
 
-HELP = "tune the impedance gains with a genetic algorithm (the paper's Section 3.3)"
+HELP = "tune a scenario's gains with a genetic algorithm (the paper's Section 3.3)"
 
 
 def add_parser(subparsers: Any) -> None:
@@ -82,14 +88,37 @@ def add_parser(subparsers: Any) -> None:
         "--resume", action="store_true", help="continue from the checkpoint's last generation"
     )
     p.add_argument(
-        "--gains", metavar="NAMES", help="comma-separated gains to tune (default kf1,kf2,kp,kv)"
+        "--gains",
+        metavar="NAMES",
+        help="comma-separated gains to tune: kf1,kf2,kp,kv (the impedance gains) or dotted "
+        "scenario fields such as grasp.kp (default the scenario's [tuning.gains], else "
+        "kf1,kf2,kp,kv)",
     )
     p.add_argument(
         "--bound",
         action="append",
         default=[],
         metavar="NAME=LOW:HIGH",
-        help="bounds of a tuned gain (repeatable; default 0:50 for each)",
+        help="bounds of a tuned gain (repeatable; default the declared ones, 0:50 for the "
+        "impedance gains)",
+    )
+    p.add_argument(
+        "--fitness",
+        metavar="NAME",
+        help=f"fitness function: {', '.join(FITNESS_FUNCTIONS.names())} (default the "
+        "scenario's [tuning] fitness, else eq75)",
+    )
+    p.add_argument(
+        "--weight",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a weight of the fitness (repeatable; see docs/tuning.md)",
+    )
+    p.add_argument(
+        "--robustness-set",
+        metavar="NAME",
+        help=f"average the fitness over a set of faults: {', '.join(ROBUSTNESS_SETS.names())}",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(handler=run_cli)
@@ -111,6 +140,26 @@ def parse_bounds(items: list[str]) -> dict[str, tuple[float, float]]:
             out[name.strip()] = (float(low), float(high))
         except ValueError:
             raise SpecError("--bound", item, "must be NAME=LOW:HIGH, e.g. kf1=0:50") from None
+    return out
+
+
+def parse_weights(items: list[str]) -> dict[str, float] | None:
+    """``["slip=2", ...]`` -> ``{"slip": 2.0}`` (None for no item).
+
+    Raises:
+        SpecError: Naming ``--weight`` for text not of the form NAME=VALUE.
+    """
+    if not items:
+        return None
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            if not (sep and name.strip()):
+                raise ValueError
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise SpecError("--weight", item, "must be NAME=VALUE, e.g. settling=2") from None
     return out
 
 
@@ -136,6 +185,9 @@ def run_cli(args: argparse.Namespace) -> int:
                 args.scenario,
                 gains=names,
                 bounds=parse_bounds(args.bound),
+                fitness=args.fitness,
+                weights=parse_weights(args.weight),
+                robustness=args.robustness_set,
                 generations=args.generations,
                 population=args.population,
                 seed=args.seed,
@@ -149,9 +201,10 @@ def run_cli(args: argparse.Namespace) -> int:
             json_path, png_path = result.write(out)
             gains = ", ".join(f"{k} = {v:.6g}" for k, v in result.best_gains.items())
             ref = result.reference_fitness.get("scenario", {}).get("fitness")
-            ref_text = f" (scenario's gains: {ref:.6g})" if ref is not None else ""
+            name = result.fitness.get("name", "eq75")
+            ref_text = f"; scenario's gains: {ref:.6g}" if ref is not None else ""
             print(
-                f"{result.scenario}: best fitness {result.best_fitness:.6g}{ref_text} at "
+                f"{result.scenario}: best fitness {result.best_fitness:.6g} ({name}{ref_text}) at "
                 f"{gains}; {result.evaluations} evaluations, {result.sim_steps_total} steps in "
                 f"{result.wall_s:.1f} s; wrote {json_path} and {png_path.name}"
             )
@@ -160,4 +213,4 @@ def run_cli(args: argparse.Namespace) -> int:
     return 0
 
 
-__all__ = ["add_parser", "parse_bounds", "run_cli"]
+__all__ = ["add_parser", "parse_bounds", "parse_weights", "run_cli"]

@@ -362,7 +362,7 @@ def evaluate_impedance(
             out[i] = penalty
     res: BatchResult | None = None
     scores: np.ndarray | None = None
-    if prepared.lockstep is not None and admissible:
+    if prepared.lockstep is not None and admissible and fitness.batchable(scenario):
         batch, q0 = prepared.lockstep
         rows = g[admissible]
         res = batch.run(rows, scenario.duration, q0)

@@ -1,12 +1,18 @@
-"""Tune the impedance gains with pymoo's genetic algorithm (Section 3.3).
+"""Tune a scenario's gain set with pymoo's genetic algorithm (the paper's Section 3.3).
 
 :func:`tune` runs pymoo's single-objective :class:`~pymoo.algorithms.soo.nonconvex.ga.GA`
 on a whole-population :class:`GainProblem`: every generation's population is
 handed to a runner (this process, local processes, or a Dask cluster) that
-calls :func:`~multifinger.tuning.evaluate.evaluate_population`. The run is
-seeded (pymoo keeps its random generator in the algorithm) and checkpointed
-with dill after every generation, so an interrupted run resumed from its
-checkpoint ends with exactly the result of an uninterrupted one.
+calls :func:`~multifinger.tuning.objective.evaluate_objective` (for the
+impedance gains and eq. (75), :func:`~multifinger.tuning.evaluate.evaluate_population`).
+What is tuned (a :class:`~multifinger.tuning.GainSet`), by which fitness
+(``eq75``, ``contact-safety``, ``grasp``, see
+:data:`~multifinger.tuning.fitness.FITNESS_FUNCTIONS`) and over which faults
+(:mod:`~multifinger.tuning.faults`) comes from the arguments or the
+scenario's ``[tuning]`` section. The run is seeded (pymoo keeps its random
+generator in the algorithm) and checkpointed with dill after every
+generation, so an interrupted run resumed from its checkpoint ends with
+exactly the result of an uninterrupted one.
 """
 
 from __future__ import annotations
@@ -17,7 +23,7 @@ import math
 import pickle
 import sys
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,7 +33,6 @@ from pymoo.core.problem import Problem
 
 from multifinger import validation as v
 from multifinger.control import (
-    IMPEDANCE_GAIN_NAMES,
     NO_IMPEDANCE,
     PAPER_IMPEDANCE_GAINS,
     ImpedanceGains,
@@ -42,22 +47,34 @@ from multifinger.io_utils import (
 )
 from multifinger.scenarios import Scenario
 from multifinger.scenarios import scenario as load_named_scenario
-from multifinger.tuning.fitness import PENALTY, FitnessWeights
+from multifinger.tuning.faults import RobustnessSet, robustness_set
+from multifinger.tuning.fitness import (
+    FITNESS_FUNCTIONS,
+    PENALTY,
+    FitnessFunction,
+    Weights,
+    fitness_function,
+)
+from multifinger.tuning.gain_set import GainSet
+from multifinger.tuning.objective import TuningObjective, run_terms
 from multifinger.tuning.runners import Runner, SerialRunner, make_runner
-from multifinger.tuning.space import GainSpace, gains_dict
 
 #: The paper's GA settings (Section 3.3).
 PAPER_GENERATIONS = 80
 PAPER_POPULATION = 30
 #: File name of the checkpoint inside the checkpoint folder.
 CHECKPOINT_NAME = "tuning.ckpt"
-CHECKPOINT_FORMAT = "multifinger-tuning-checkpoint/1"
+CHECKPOINT_FORMAT = "multifinger-tuning-checkpoint/2"
 #: Gains scored beside the GA's result in every report ("untuned" references).
 REFERENCE_GAINS: dict[str, ImpedanceGains] = {
     "paper": PAPER_IMPEDANCE_GAINS,
     "all_ones": ImpedanceGains(kf1=1.0, kf2=1.0, kp=1.0, kv=1.0),
     "off": NO_IMPEDANCE,
 }
+
+
+#: Axis label of each registered fitness, for the convergence plot.
+FITNESS_LABELS: dict[str, str] = {name: cls.label for name, cls in FITNESS_FUNCTIONS.items()}
 
 
 class TuningError(MultifingerError):
@@ -71,23 +88,22 @@ class TuningInterrupted(MultifingerError):
 class GainProblem(Problem):
     """Whole-population pymoo problem: X (P, n_var) -> F (P, 1) through a runner.
 
+    X holds the values of the objective's gain set, in its key order.
+
     It also keeps the run's bookkeeping (every individual, the per-generation
     history, counters), so that one dill pickle of the algorithm holds it all.
     The runner is dropped when pickled and re-attached by :func:`tune`.
     """
 
-    def __init__(
-        self, scenario: Scenario, space: GainSpace, weights: FitnessWeights, runner: Runner
-    ) -> None:
+    def __init__(self, scenario: Scenario, objective: TuningObjective, runner: Runner) -> None:
         super().__init__(
-            n_var=space.n_var,
+            n_var=objective.gains.n_var,
             n_obj=1,
-            xl=np.array(space.lower, dtype=float),
-            xu=np.array(space.upper, dtype=float),
+            xl=np.array(objective.gains.lower, dtype=float),
+            xu=np.array(objective.gains.upper, dtype=float),
         )
         self.scenario = scenario
-        self.space = space
-        self.weights = weights
+        self.objective = objective
         self.runner: Runner | None = runner
         self.generation = 0  # the generation being evaluated (1-based)
         self.individuals: list[dict[str, Any]] = []
@@ -99,15 +115,20 @@ class GainProblem(Problem):
     def _evaluate(self, x: np.ndarray, out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
         if self.runner is None:
             raise TuningError("the problem has no runner (attach one after loading a checkpoint)")
-        gains = self.space.full(x)
-        fitness, steps = self.runner.evaluate(self.scenario, gains, self.weights)
-        fitness = np.asarray(fitness, dtype=float).reshape(len(gains))
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        fitness, steps = self.runner.evaluate(self.scenario, x, self.objective)
+        fitness = np.asarray(fitness, dtype=float).reshape(len(x))
         out["F"] = fitness[:, None]
-        self.evaluations += len(gains)
+        self.evaluations += len(x)
         self.sim_steps += int(steps)
-        for row, f in zip(gains, fitness):
+        report = self.objective.gains.report
+        for row, f in zip(x, fitness):
             self.individuals.append(
-                {"generation": self.generation, "gains": gains_dict(row), "fitness": float(f)}
+                {
+                    "generation": self.generation,
+                    "gains": report(row, self.scenario),
+                    "fitness": float(f),
+                }
             )
 
     def __getstate__(self) -> dict[str, Any]:
@@ -123,22 +144,30 @@ class TuningResult:
     Attributes:
         scenario: Scenario name.
         duration: Simulated time per evaluation [s].
-        space: Tuned gains with bounds, and the fixed ones.
+        space: Tuned gains with bounds (``tuned``), and the impedance gains
+            not tuned (``fixed``) when some are.
         generations: Generations run (pymoo counts the initial population as 1).
         population: Population size.
         seed: Random seed.
-        weights: Eq. (75)'s weights.
-        best_gains: All four gains of the best individual.
+        weights: The fitness's weights.
+        best_gains: The best individual: all four impedance gains by short
+            name when the set tunes any, the other tuned fields by dotted path.
         best_fitness: Its fitness.
         history: Per generation: ``generation``, ``evaluations`` (cumulative),
             ``best`` (best so far) and ``mean`` (mean over the surviving population).
         individuals: Every evaluated individual: ``generation``, ``gains``, ``fitness``.
-        reference_fitness: Fitness of the scenario's own gains and of
-            :data:`REFERENCE_GAINS` (evaluated once, not counted below).
+        reference_fitness: Fitness of the scenario's own values and, when the
+            set tunes impedance gains, of :data:`REFERENCE_GAINS` (evaluated
+            once, not counted below): ``gains``, ``fitness`` and ``terms``
+            (the fitness's unweighted terms on the nominal scenario).
         evaluations: GA evaluations.
         sim_steps_total: Control periods simulated over those evaluations.
         wall_s: Wall time of the GA over all sessions (resumes add up) [s].
         runner: How the last session evaluated.
+        fitness: The fitness's ``name`` and ``weights``.
+        robustness: The robustness set (``name``, applied ``faults``,
+            ``skipped``), or None.
+        best_terms: The best individual's unweighted terms on the nominal scenario.
     """
 
     scenario: str
@@ -157,6 +186,9 @@ class TuningResult:
     sim_steps_total: int
     wall_s: float
     runner: dict[str, Any] = field(default_factory=dict)
+    fitness: dict[str, Any] = field(default_factory=dict)
+    robustness: dict[str, Any] | None = None
+    best_terms: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary (``penalty`` documents the penalty base)."""
@@ -195,7 +227,11 @@ class TuningResult:
                 color=color,
             )
         ax.set_xlabel("generation")
-        ax.set_ylabel("fitness, eq. (75)")
+        name = self.fitness.get("name", "eq75")
+        label = FITNESS_LABELS.get(name, f"fitness, {name}")
+        if self.robustness is not None:
+            label += f", mean over {len(self.robustness['faults'])} faults"
+        ax.set_ylabel(label)
         ax.set_title(f"GA on {self.scenario}: population {self.population}, seed {self.seed}")
         ax.grid(True, which="both", lw=0.3)
         ax.legend()
@@ -244,16 +280,29 @@ def _write_atomic(path: Path, blob: bytes) -> None:
     atomic_write_bytes(path, blob, "--checkpoint")
 
 
-def _config(
-    sc: Scenario, space: GainSpace, population: int, seed: int, weights: FitnessWeights
-) -> dict[str, Any]:
+def _config(sc: Scenario, objective: TuningObjective, population: int, seed: int) -> dict[str, Any]:
+    """What a checkpoint must match to be resumed (compared with ==)."""
     return {
         "scenario": sc,
-        "space": space,
+        "gains": objective.gains,
+        "fitness": objective.fitness,
+        "robustness": objective.robustness,
         "population": population,
         "seed": seed,
-        "weights": weights,
     }
+
+
+def _show(value: Any) -> Any:
+    """A config value as an error message shows it."""
+    if isinstance(value, Scenario):
+        return f"{value.name} ({value.duration:g} s)"
+    if isinstance(value, GainSet):
+        return value.describe()
+    if isinstance(value, RobustnessSet):
+        return value.describe() if value.name == "custom" else value.name
+    if isinstance(value, FitnessFunction):
+        return repr(value)
+    return value
 
 
 def _load_checkpoint(path: Path) -> dict[str, Any]:
@@ -268,7 +317,16 @@ def _load_checkpoint(path: Path) -> dict[str, Any]:
         ) from None
     except Exception as e:  # a truncated or foreign file
         raise TuningError(f"{path}: not a readable tuning checkpoint ({e})") from None
-    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+    if isinstance(state, dict) and str(state.get("format", "")).startswith(
+        "multifinger-tuning-checkpoint/"
+    ):
+        if state["format"] != CHECKPOINT_FORMAT:
+            raise TuningError(
+                f"{path}: a tuning checkpoint of another multifinger version "
+                f"({state['format']}, this one reads {CHECKPOINT_FORMAT}); start a new run "
+                "in another --checkpoint folder"
+            )
+    else:
         raise TuningError(f"{path}: not a multifinger tuning checkpoint")
     state["algorithm"].problem.individuals = pickle.loads(state.pop("individuals"))
     return state
@@ -278,10 +336,7 @@ def _check_same(saved: dict[str, Any], wanted: dict[str, Any], path: Path) -> No
     for key, value in wanted.items():
         old = saved[key]
         if old != value:
-            show_old = f"{old.name} ({old.duration:g} s)" if isinstance(old, Scenario) else old
-            show_new = (
-                f"{value.name} ({value.duration:g} s)" if isinstance(value, Scenario) else value
-            )
+            show_old, show_new = _show(old), _show(value)
             if show_old == show_new:
                 show_old, show_new = "<another scenario>", "<this scenario>"
             raise SpecError(
@@ -292,17 +347,80 @@ def _check_same(saved: dict[str, Any], wanted: dict[str, Any], path: Path) -> No
             )
 
 
+def reference_points(sc: Scenario, gains: GainSet) -> dict[str, tuple[Scenario, np.ndarray]]:
+    """Name -> (scenario, values) of the references scored beside the GA's result.
+
+    ``scenario``: the scenario's own values. When the set tunes impedance
+    gains, each of :data:`REFERENCE_GAINS` too: the scenario with those four
+    impedance gains (tuned or not) and its own values of the other fields.
+    """
+    out = {"scenario": (sc, gains.values(sc))}
+    if gains.tunes_impedance:
+        for name, g in REFERENCE_GAINS.items():
+            ref = dataclasses.replace(sc, impedance=g)
+            out[name] = (ref, gains.values(ref))
+    return out
+
+
 def reference_fitness(
-    sc: Scenario, weights: FitnessWeights, runner: Runner | None = None
+    sc: Scenario,
+    objective: TuningObjective | Weights | None = None,
+    runner: Runner | None = None,
+    *,
+    terms: bool = False,
 ) -> dict[str, dict[str, Any]]:
-    """Fitness of the scenario's own gains and of :data:`REFERENCE_GAINS`."""
-    named = {"scenario": sc.impedance, **REFERENCE_GAINS}
-    rows = np.array([[getattr(g, n) for n in IMPEDANCE_GAIN_NAMES] for g in named.values()])
-    fitness, _ = (runner or SerialRunner()).evaluate(sc, rows, weights)
-    return {
-        name: {"gains": gains_dict(row), "fitness": float(f)}
-        for name, row, f in zip(named, rows, fitness)
-    }
+    """Fitness of the references of :func:`reference_points` (the scenario's own values ...).
+
+    Args:
+        sc: The scenario.
+        objective: What is minimised; eq. (75)'s weights (or None, the
+            paper's) mean the four impedance gains scored by eq. (75).
+        runner: Where to evaluate (default this process).
+        terms: Also record each reference's unweighted terms (one more run each).
+
+    Returns:
+        Name -> ``{"gains", "fitness"}`` (and ``"terms"``).
+    """
+    if not isinstance(objective, TuningObjective):
+        objective = TuningObjective(GainSet.create(sc), fitness_function("eq75", objective))
+    run = runner or SerialRunner()
+    out: dict[str, dict[str, Any]] = {}
+    for name, (ref, x) in reference_points(sc, objective.gains).items():
+        fitness, _ = run.evaluate(ref, x[None], objective)
+        entry: dict[str, Any] = {
+            "gains": objective.gains.report(x, ref),
+            "fitness": float(np.asarray(fitness)[0]),
+        }
+        if terms:
+            entry["terms"] = run_terms(ref, x, objective)
+        out[name] = entry
+    return out
+
+
+def resolve_objective(
+    sc: Scenario,
+    gains: Iterable[str] | None = None,
+    bounds: Mapping[str, Any] | None = None,
+    fitness: str | FitnessFunction | None = None,
+    weights: Weights | Mapping[str, float] | None = None,
+    robustness: str | Sequence[Any] | RobustnessSet | None = None,
+) -> TuningObjective:
+    """The objective of a tuning: the arguments given, else the scenario's ``[tuning]``.
+
+    Raises:
+        SpecError: As :func:`tune`.
+    """
+    section = sc.tuning
+    if fitness is None:
+        fitness = section.fitness if section is not None else "eq75"
+        if weights is None and section is not None and section.weights:
+            weights = dict(section.weights)
+    if robustness is None and section is not None:
+        robustness = section.robustness_set
+    fn = fitness_function(fitness, weights)
+    fn.check(sc)  # fail early on a scenario the fitness cannot score
+    gain_set = GainSet.create(sc, gains, bounds)
+    return TuningObjective(gain_set, fn, robustness_set(robustness, sc))
 
 
 def tune(
@@ -310,10 +428,12 @@ def tune(
     *,
     gains: Iterable[str] | None = None,
     bounds: Mapping[str, Any] | None = None,
+    fitness: str | FitnessFunction | None = None,
+    weights: Weights | Mapping[str, float] | None = None,
+    robustness: str | Sequence[Any] | RobustnessSet | None = None,
     generations: int = PAPER_GENERATIONS,
     population: int = PAPER_POPULATION,
     seed: int = 0,
-    weights: FitnessWeights | None = None,
     duration: float | None = None,
     workers: int = 1,
     scheduler: Any = None,
@@ -322,19 +442,31 @@ def tune(
     resume: bool = False,
     progress: bool = False,
 ) -> TuningResult:
-    """Tune impedance gains with pymoo's GA (the paper's Section 3.3).
+    """Tune a scenario's gain set with pymoo's GA (the paper's Section 3.3).
+
+    Every setting left None comes from the scenario's ``[tuning]`` section,
+    else from the default: the four impedance gains, eq. (75), no faults.
 
     Args:
         scenario: Scenario object, built-in name or TOML path (default Test 2).
-        gains: Gain names to tune (default all four, ``kf1, kf2, kp, kv``);
-            the others stay at the scenario's values.
-        bounds: Name -> (low, high) overriding the defaults (all [0, 50]).
+        gains: Gains to tune: ``kf1, kf2, kp, kv`` (the impedance gains),
+            dotted scenario fields (``grasp.kp``) or aliases (see
+            :class:`~multifinger.tuning.GainSet`); the other fields stay at
+            the scenario's values.
+        bounds: Name -> (low, high) overriding the declared bounds or the
+            defaults ([0, 50] for the impedance gains; other fields have none).
+        fitness: A registered fitness name (``eq75``, ``contact-safety``,
+            ``grasp``) or instance.
+        weights: The fitness's weights (its weights dataclass or a mapping;
+            default its defaults, eq. (75): the paper's).
+        robustness: A robustness set to average over: a built-in name
+            (``faults``, ``object``, ``sensors``) or a list of override mappings.
         generations: Generations, >= 1 (pymoo counts the random initial
             population as generation 1; the paper: 80).
         population: Population size, >= 2 (the paper: 30).
         seed: Random seed, >= 0: the same seed gives the same run.
-        weights: Eq. (75)'s weights (default the paper's).
-        duration: Override the scenario's simulated time [s].
+        duration: Override the scenario's simulated time [s] (default the
+            ``[tuning]`` section's, else the scenario's).
         workers: Local processes (> 1: a process pool), or with ``scheduler``
             the chunks per generation.
         scheduler: Dask scheduler address (``tcp://host:port``) or a client.
@@ -343,16 +475,17 @@ def tune(
         checkpoint: Folder for ``tuning.ckpt`` (written after every
             generation and on KeyboardInterrupt); None: no checkpoint.
         resume: Continue the checkpoint in ``checkpoint`` (same scenario,
-            gains, bounds, population, seed and weights; ``generations`` may
-            grow).
+            gains, bounds, fitness, weights, robustness set, population and
+            seed; ``generations`` may grow).
         progress: Show a tqdm bar on stderr (generation, best, evaluations/s).
 
     Returns:
         The :class:`TuningResult`.
 
     Raises:
-        SpecError: Bad gain names, bounds, counts, duration, unknown scenario,
-            or a checkpoint written for other settings.
+        SpecError: Bad gain names, bounds, fitness or weights, robustness set,
+            counts, duration, unknown scenario, a fitness that cannot score
+            the scenario, or a checkpoint written for other settings.
         TuningError: A missing (with ``resume``) or unreadable checkpoint.
         KeyboardInterrupt: Re-raised after the checkpoint is saved.
     """
@@ -360,16 +493,16 @@ def tune(
     from pymoo.termination.max_gen import MaximumGenerationTermination
     from tqdm import tqdm
 
-    sc = resolve_scenario(scenario, duration)
-    w = weights if weights is not None else FitnessWeights()
-    space = GainSpace.create(gains, bounds, sc.impedance)
+    sc = resolve_scenario(scenario)
+    section = sc.tuning
+    if duration is None and section is not None:
+        duration = section.duration
+    sc = resolve_scenario(sc, duration)
+    objective = resolve_objective(sc, gains, bounds, fitness, weights, robustness)
     generations = _count(generations, "generations", 1)
     population = _count(population, "population", 2)
     seed = _count(seed, "seed", 0)
-    config = _config(sc, space, population, seed, w)
-    from multifinger.tuning.evaluate import tuning_target
-
-    tuning_target(sc)  # fail early on a scenario the fitness cannot score
+    config = _config(sc, objective, population, seed)
 
     ckpt: Path | None = None
     if checkpoint is not None:
@@ -407,7 +540,7 @@ def tune(
                 )
             problem = algorithm.problem
         else:
-            problem = GainProblem(sc, space, w, run)
+            problem = GainProblem(sc, objective, run)
             algorithm = GA(pop_size=population, n_offsprings=population, eliminate_duplicates=True)
             algorithm.setup(
                 problem,
@@ -485,17 +618,17 @@ def tune(
                 _write_atomic(ckpt, blob)  # the last completed generation
             raise
         opt = algorithm.opt[0]
-        best_row = space.full(np.asarray(opt.X, dtype=float)[None])[0]
-        refs = reference_fitness(sc, w)
+        best_x = np.asarray(opt.X, dtype=float)
+        refs = reference_fitness(sc, objective, terms=True)
         return TuningResult(
             scenario=sc.name,
             duration=sc.duration,
-            space=space.as_dict(),
+            space=objective.gains.as_dict(sc),
             generations=done,
             population=population,
             seed=seed,
-            weights=w.as_dict(),
-            best_gains=gains_dict(best_row),
+            weights=objective.fitness.weights.as_dict(),
+            best_gains=objective.gains.report(best_x, sc),
             best_fitness=float(opt.F[0]),
             history=list(problem.history),
             individuals=list(problem.individuals),
@@ -504,6 +637,9 @@ def tune(
             sim_steps_total=problem.sim_steps,
             wall_s=problem.wall_s,
             runner=run.describe(),
+            fitness=objective.fitness.describe(),
+            robustness=objective.robustness.describe(),
+            best_terms=run_terms(sc, best_x, objective),
         )
     finally:
         if own_runner:
@@ -512,6 +648,7 @@ def tune(
 
 __all__ = [
     "CHECKPOINT_NAME",
+    "FITNESS_LABELS",
     "PAPER_GENERATIONS",
     "PAPER_POPULATION",
     "REFERENCE_GAINS",
@@ -520,6 +657,8 @@ __all__ = [
     "TuningInterrupted",
     "TuningResult",
     "reference_fitness",
+    "reference_points",
+    "resolve_objective",
     "resolve_scenario",
     "tune",
 ]

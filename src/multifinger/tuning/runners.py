@@ -5,10 +5,14 @@ function over a list of tasks with :meth:`Runner.map_unordered` (the
 robustness campaigns use it); results come back as they complete, so a
 task's result must say which task it belongs to.
 
-A runner splits the (P, 4) gains of one generation into contiguous chunks,
-evaluates each chunk with :func:`multifinger.tuning.evaluate.evaluate_population`
-(looked up at call time, so a faster evaluator swapped in there is used) and
-concatenates the results in the original order. The evaluation of an
+A runner splits the rows of one generation into contiguous chunks,
+evaluates each chunk with :func:`evaluate_chunk` and concatenates the
+results in the original order. A chunk of (P, 4) impedance gains with
+eq. (75)'s :class:`~multifinger.tuning.FitnessWeights` goes to
+:func:`multifinger.tuning.evaluate.evaluate_population`, a chunk of gain-set
+values with a :class:`~multifinger.tuning.TuningObjective` to
+:func:`multifinger.tuning.objective.evaluate_objective` (both looked up at
+call time, so a faster evaluator swapped in there is used). The evaluation of an
 individual does not depend on its chunk, so every runner gives the same
 fitness for the same population.
 
@@ -24,7 +28,7 @@ import logging
 import os
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
-from typing import Any
+from typing import TYPE_CHECKING, Any, Union
 
 import numpy as np
 
@@ -34,7 +38,13 @@ from multifinger.lifecycle import pool_worker_init
 from multifinger.scenarios import Scenario
 from multifinger.tuning.fitness import FitnessWeights
 
+if TYPE_CHECKING:
+    from multifinger.tuning.objective import TuningObjective
+
 log = logging.getLogger(__name__)
+
+#: What a chunk is scored by: eq. (75)'s weights (impedance gains) or an objective.
+Objective = Union[FitnessWeights, "TuningObjective"]
 
 
 class RunnerError(MultifingerError):
@@ -42,11 +52,22 @@ class RunnerError(MultifingerError):
 
 
 def evaluate_chunk(
-    scenario: Scenario, gains: np.ndarray, weights: FitnessWeights
+    scenario: Scenario, gains: np.ndarray, weights: Objective
 ) -> tuple[np.ndarray, int]:
-    """Evaluate one chunk (runs in a worker): the current ``evaluate_population``."""
-    from multifinger.tuning import evaluate
+    """Evaluate one chunk (runs in a worker).
 
+    Args:
+        scenario: The scenario tuned.
+        gains: (P, 4) impedance gains with eq. (75)'s weights, or (P, n_var)
+            gain-set values with an objective.
+        weights: :class:`~multifinger.tuning.FitnessWeights` (the current
+            ``evaluate_population``) or a :class:`~multifinger.tuning.TuningObjective`
+            (the current ``evaluate_objective``).
+    """
+    from multifinger.tuning import evaluate, objective
+
+    if isinstance(weights, objective.TuningObjective):
+        return objective.evaluate_objective(scenario, gains, weights)
     return evaluate.evaluate_population(scenario, gains, weights)
 
 
@@ -62,7 +83,7 @@ class Runner:
     kind = "serial"
 
     def evaluate(
-        self, scenario: Scenario, gains: np.ndarray, weights: FitnessWeights
+        self, scenario: Scenario, gains: np.ndarray, weights: Objective
     ) -> tuple[np.ndarray, int]:
         """Fitness (P,) of the rows of ``gains`` and the simulated steps."""
         return evaluate_chunk(scenario, np.asarray(gains, dtype=float), weights)
@@ -121,7 +142,7 @@ class ProcessRunner(Runner):
             )
 
     def evaluate(
-        self, scenario: Scenario, gains: np.ndarray, weights: FitnessWeights
+        self, scenario: Scenario, gains: np.ndarray, weights: Objective
     ) -> tuple[np.ndarray, int]:
         """One chunk per worker, results in row order."""
         gains = np.asarray(gains, dtype=float)
@@ -258,7 +279,7 @@ class DaskRunner(Runner):
         return max(1, min(threads, population))
 
     def evaluate(
-        self, scenario: Scenario, gains: np.ndarray, weights: FitnessWeights
+        self, scenario: Scenario, gains: np.ndarray, weights: Objective
     ) -> tuple[np.ndarray, int]:
         """One task per chunk on the cluster, results in row order."""
         gains = np.asarray(gains, dtype=float)

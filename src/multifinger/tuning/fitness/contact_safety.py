@@ -369,6 +369,10 @@ class ContactSafetyFitness(FitnessFunction):
         terms = list(run_contact_terms(scenario, result).values())
         return contact_safety_score(terms, float(result.t[-1] - result.t[0]), self.weights)
 
+    def batchable(self, scenario: Scenario) -> bool:
+        """True for a fixed object (the lockstep simulator has no free object)."""
+        return scenario.object is None
+
     def score_batch(
         self, scenario: Scenario, batch: BatchResult, gains: np.ndarray
     ) -> np.ndarray | None:

@@ -278,6 +278,10 @@ class Eq75Fitness(FitnessFunction):
         target = cached_target(scenario)
         return score_run(result, scenario.impedance, scenario, self.weights, target=target)
 
+    def batchable(self, scenario: Scenario) -> bool:
+        """True: eq. (75) scores lockstep runs from their arrays."""
+        return True
+
     def score_batch(
         self, scenario: Scenario, batch: BatchResult, gains: np.ndarray
     ) -> np.ndarray | None:

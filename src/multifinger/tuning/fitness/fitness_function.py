@@ -159,6 +159,10 @@ class FitnessFunction(ABC):
     def score(self, scenario: Scenario, result: SimulationResult) -> float:
         """The fitness of one finished run of ``scenario``: a finite number."""
 
+    def batchable(self, scenario: Scenario) -> bool:
+        """Whether :meth:`score_batch` scores lockstep runs of ``scenario`` (default False)."""
+        return False
+
     def score_batch(
         self, scenario: Scenario, batch: BatchResult, gains: np.ndarray
     ) -> np.ndarray | None:
@@ -166,7 +170,7 @@ class FitnessFunction(ABC):
 
         None (the default) means this fitness scores only single runs; the
         evaluator then simulates run by run. Diverged rows are ignored (the
-        evaluator scores them).
+        evaluator scores them). Only called where :meth:`batchable` is True.
         """
         return None
 

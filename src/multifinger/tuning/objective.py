@@ -1,0 +1,185 @@
+"""What one tuning minimises: a gain set, a fitness, and the faults it is averaged over.
+
+:class:`TuningObjective` is a picklable value (it travels to worker
+processes and into checkpoints); :func:`evaluate_objective` is what every
+runner calls per chunk of a generation. For each variant of the robustness
+set (the scenario alone without one):
+
+* a gain set of impedance gains only goes to the impedance evaluators,
+  :func:`~multifinger.tuning.evaluate.evaluate_population` for eq. (75)
+  (the batched seam, looked up at call time) and
+  :func:`~multifinger.tuning.evaluate.evaluate_impedance` for the other
+  fitness functions, in lockstep where the batched simulator applies;
+* any other gain set runs each individual on its own: the values are set
+  on the scenario (:meth:`~multifinger.tuning.gain_set.GainSet.apply`), the
+  scenario is built and run noise-free, and the fitness scores the result.
+  Values the scenario refuses score
+  :data:`~multifinger.tuning.fitness.REFUSED_PENALTY`, impedance gains
+  that break eq. (74) :func:`~multifinger.tuning.fitness.unstable_penalty`,
+  a diverging run :func:`~multifinger.tuning.fitness.divergence_penalty`.
+
+An individual's fitness is the mean over the variants.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from multifinger.exceptions import SpecError, UnreachableTargetError, UnstableGainsError
+from multifinger.scenarios import Scenario
+from multifinger.tuning.faults import RobustnessSet, robustness_set
+from multifinger.tuning.fitness import (
+    REFUSED_PENALTY,
+    Eq75Fitness,
+    FitnessFunction,
+    fitness_function,
+    unstable_penalty,
+)
+from multifinger.tuning.gain_set import IMPEDANCE, GainSet
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class TuningObjective:
+    """A gain set scored by a fitness, optionally averaged over a robustness set.
+
+    Attributes:
+        gains: The tuned fields and their bounds.
+        fitness: The fitness function (with its weights).
+        robustness: The faults averaged over (none: the scenario alone).
+    """
+
+    gains: GainSet
+    fitness: FitnessFunction
+    robustness: RobustnessSet = field(default_factory=RobustnessSet)
+
+    def describe(self) -> dict[str, Any]:
+        """JSON form of the fitness and the robustness set."""
+        return {"fitness": self.fitness.describe(), "robustness": self.robustness.describe()}
+
+
+def _impedance_of(scenario: Scenario, gains: GainSet, row: np.ndarray) -> np.ndarray:
+    """The (4,) impedance gains an individual gives ``scenario``."""
+    keys = [i for i, k in enumerate(gains.keys) if k.startswith(IMPEDANCE)]
+    sub = GainSet(tuple(gains.keys[i] for i in keys), (), ())
+    return sub.impedance_rows(np.asarray(row, dtype=float)[keys][None], scenario)[0]
+
+
+def _evaluate_runs(
+    scenario: Scenario, x: np.ndarray, objective: TuningObjective
+) -> tuple[np.ndarray, int]:
+    """One single-run simulation per individual (any gain set)."""
+    from multifinger.tuning import evaluate
+
+    gains, fitness = objective.gains, objective.fitness
+    out = np.empty(len(x))
+    steps = 0
+    stiffness = None
+    for i, row in enumerate(x):
+        if gains.tunes_impedance:  # eq. (74) without simulating, as for the impedance gains
+            if stiffness is None:
+                stiffness = evaluate._prepared(scenario, False).stiffness
+            penalty = evaluate._inadmissible_penalty(_impedance_of(scenario, gains, row), stiffness)
+            if penalty is not None:
+                out[i] = penalty
+                continue
+        try:
+            variant = gains.apply(scenario, row)
+            out[i], n, _ = evaluate.run_scored(variant, fitness)
+        except UnstableGainsError:
+            out[i], n = unstable_penalty(0.0), 0
+        except (SpecError, UnreachableTargetError) as e:
+            log.debug("%s: values %s refused (%s)", scenario.name, row.tolist(), e)
+            out[i], n = REFUSED_PENALTY, 0
+        steps += n
+    return out, steps
+
+
+def evaluate_objective(
+    scenario: Scenario, x: np.ndarray, objective: TuningObjective
+) -> tuple[np.ndarray, int]:
+    """Fitness of P individuals (the mean over the robustness set) and the simulated steps.
+
+    Args:
+        scenario: The scenario tuned.
+        x: (P, n_var) values of the gain set's fields, in its key order.
+        objective: What to minimise.
+
+    Returns:
+        ``(fitness (P,), sim_steps)``: one score per row, in row order, and
+        the control periods simulated over every variant.
+    """
+    from multifinger.tuning import evaluate
+
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    gains, fitness = objective.gains, objective.fitness
+    total = np.zeros(len(x))
+    steps = 0
+    variants = objective.robustness.variants(scenario)
+    for variant in variants:
+        if gains.impedance_only:
+            rows = gains.impedance_rows(x, variant)
+            if isinstance(fitness, Eq75Fitness):
+                f, n = evaluate.evaluate_population(variant, rows, fitness.weights)
+            else:
+                f, n = evaluate.evaluate_impedance(variant, rows, fitness)
+        else:
+            f, n = _evaluate_runs(variant, x, objective)
+        total += np.asarray(f, dtype=float)
+        steps += int(n)
+    return total / len(variants), steps
+
+
+def run_terms(scenario: Scenario, values: np.ndarray, objective: TuningObjective) -> dict[str, Any]:
+    """The fitness's unweighted terms of one individual on the nominal scenario (for reports).
+
+    ``{"diverged": True, ...}`` instead when the run diverges, ``{"refused": reason}``
+    when the scenario refuses the values.
+    """
+    from multifinger.exceptions import SimulationDivergedError
+
+    try:
+        sc = objective.gains.apply(scenario, values)
+        sim, q0 = dataclasses.replace(sc, noise=None).build()
+    except (SpecError, UnreachableTargetError) as e:
+        return {"refused": str(e)}
+    try:
+        result = sim.run(sc.duration, q0)
+    except SimulationDivergedError as e:
+        return {"diverged": True, "time_s": float(e.time)}
+    return objective.fitness.terms(sc, result)
+
+
+def check_tuning_section(scenario: Scenario) -> TuningObjective | None:
+    """Check a scenario's ``[tuning]`` against the scenario; its objective, or None without one.
+
+    Raises:
+        SpecError: Naming the ``tuning.`` field: an unknown or non-real gain,
+            bad bounds, an unknown fitness or weight, an unknown robustness
+            set, or a fitness that cannot score this scenario.
+    """
+    spec = scenario.tuning
+    if spec is None:
+        return None
+    gains = GainSet.create(scenario)  # names its errors tuning.gains.<key>
+    try:
+        fitness = fitness_function(spec.fitness, dict(spec.weights))
+        faults = robustness_set(spec.robustness_set, scenario)
+    except SpecError as e:
+        raise e.within("tuning") from None
+    try:
+        fitness.check(scenario)
+    except SpecError as e:
+        raise SpecError(
+            "tuning.fitness", spec.fitness, f"cannot score this scenario: {e}"
+        ) from None
+    return TuningObjective(gains, fitness, faults)
+
+
+__all__ = ["TuningObjective", "check_tuning_section", "evaluate_objective", "run_terms"]
