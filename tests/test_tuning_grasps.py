@@ -435,3 +435,13 @@ def test_contact_safety_is_given_the_impedance_gains_on_the_command_line(tmp_pat
     )
     assert paper["fitness"] == pytest.approx(want[0], rel=1e-12)
     assert ImpedanceGains(**data["best_gains"])
+
+
+def test_a_checkpoint_of_the_format_before_gain_sets_is_refused(tmp_path: Path) -> None:
+    from multifinger.tuning import TuningError
+
+    (tmp_path / CHECKPOINT_NAME).write_bytes(
+        dill.dumps({"format": "multifinger-tuning-checkpoint/1", "config": {}})
+    )
+    with pytest.raises(TuningError, match=r"another multifinger version .*checkpoint/1.*/2"):
+        tune("paper-test2", generations=1, population=2, checkpoint=tmp_path, resume=True)

@@ -186,15 +186,19 @@ class GainSet:
         return any(k.startswith(IMPEDANCE) for k in self.keys)
 
     def impedance_rows(self, x: np.ndarray, scenario: Scenario) -> np.ndarray:
-        """(P, n_var) values of an impedance-only set -> (P, 4) gains ``kf1, kf2, kp, kv``.
+        """(P, n_var) values -> (P, 4) impedance gains ``kf1, kf2, kp, kv`` they give ``scenario``.
 
         The impedance gains not tuned keep the scenario's values
-        (:meth:`~multifinger.tuning.GainSpace.full`).
+        (:meth:`~multifinger.tuning.GainSpace.full`); the other tuned fields
+        are ignored.
+
+        Raises:
+            SpecError: Naming ``gains`` if the set tunes no impedance gain.
         """
         x = np.atleast_2d(np.asarray(x, dtype=float))
-        names = list(self.names)
-        space = GainSpace.create(names, None, scenario.impedance)
-        return space.full(x[:, [names.index(n) for n in space.names]])
+        columns = {short_name(k): j for j, k in enumerate(self.keys) if k.startswith(IMPEDANCE)}
+        space = GainSpace.create(list(columns), None, scenario.impedance)
+        return space.full(x[:, [columns[n] for n in space.names]])
 
     def apply(self, scenario: Scenario, row: np.ndarray) -> Scenario:
         """``scenario`` with the tuned fields set to ``row`` (n_var,).
@@ -222,9 +226,7 @@ class GainSet:
         row = np.asarray(row, dtype=float)
         out: dict[str, float] = {}
         if self.tunes_impedance:
-            imp = [i for i, k in enumerate(self.keys) if k.startswith(IMPEDANCE)]
-            sub = GainSet(tuple(self.keys[i] for i in imp), (), ())
-            full = sub.impedance_rows(row[imp][None], scenario)[0]
+            full = self.impedance_rows(row, scenario)[0]
             out.update({n: float(x) for n, x in zip(IMPEDANCE_GAIN_NAMES, full)})
         for key, value in zip(self.keys, row):
             if not key.startswith(IMPEDANCE):

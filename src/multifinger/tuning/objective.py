@@ -40,7 +40,7 @@ from multifinger.tuning.fitness import (
     fitness_function,
     unstable_penalty,
 )
-from multifinger.tuning.gain_set import IMPEDANCE, GainSet
+from multifinger.tuning.gain_set import GainSet
 
 log = logging.getLogger(__name__)
 
@@ -64,13 +64,6 @@ class TuningObjective:
         return {"fitness": self.fitness.describe(), "robustness": self.robustness.describe()}
 
 
-def _impedance_of(scenario: Scenario, gains: GainSet, row: np.ndarray) -> np.ndarray:
-    """The (4,) impedance gains an individual gives ``scenario``."""
-    keys = [i for i, k in enumerate(gains.keys) if k.startswith(IMPEDANCE)]
-    sub = GainSet(tuple(gains.keys[i] for i in keys), (), ())
-    return sub.impedance_rows(np.asarray(row, dtype=float)[keys][None], scenario)[0]
-
-
 def _evaluate_runs(
     scenario: Scenario, x: np.ndarray, objective: TuningObjective
 ) -> tuple[np.ndarray, int]:
@@ -85,7 +78,8 @@ def _evaluate_runs(
         if gains.tunes_impedance:  # eq. (74) without simulating, as for the impedance gains
             if stiffness is None:
                 stiffness = evaluate._prepared(scenario, False).stiffness
-            penalty = evaluate._inadmissible_penalty(_impedance_of(scenario, gains, row), stiffness)
+            impedance = gains.impedance_rows(row, scenario)[0]
+            penalty = evaluate._inadmissible_penalty(impedance, stiffness)
             if penalty is not None:
                 out[i] = penalty
                 continue
@@ -147,7 +141,7 @@ def run_terms(scenario: Scenario, values: np.ndarray, objective: TuningObjective
     try:
         sc = objective.gains.apply(scenario, values)
         sim, q0 = dataclasses.replace(sc, noise=None).build()
-    except (SpecError, UnreachableTargetError) as e:
+    except (SpecError, UnreachableTargetError, UnstableGainsError) as e:
         return {"refused": str(e)}
     try:
         result = sim.run(sc.duration, q0)
