@@ -9,9 +9,9 @@ import pytest
 
 from multifinger import HandModel, preset
 from multifinger.control import ImpedanceGains
-from multifinger.exceptions import ModelError, SpecError
+from multifinger.exceptions import ModelError, SimulationDivergedError, SpecError
 from multifinger.model import allegro_hand
-from multifinger.scenarios import scenario
+from multifinger.scenarios import LimitsSpec, scenario
 from multifinger.simulation import BatchSimulator, ForceNoise, PlanarFingers
 
 GAINS = np.array(
@@ -29,6 +29,7 @@ def _batch_for(name: str, **changes):
         sim.contact,
         dt=sim.dt,
         noise=sim.noise,
+        limits=sim.limits,
     )
     return sc, batch, q0
 
@@ -45,6 +46,19 @@ def test_batch_equals_single_runs(name: str) -> None:
         assert np.allclose(result.tip_velocities[i], single.tip_velocities, atol=1e-11)
         assert np.allclose(result.measured_force[i], single.measured_force, atol=1e-12)
     assert np.array_equal(result.t, single.t)
+
+
+def test_batch_applies_the_plant_limits_as_the_single_run() -> None:
+    """Weak motors (4 mN m): torques saturate and joints hit their stops, in both."""
+    sc, batch, q0 = _batch_for("paper-test2", duration=0.8, limits=LimitsSpec(effort=0.004))
+    result = batch.run(GAINS[:1], sc.duration, q0)
+    for i, g in enumerate(GAINS[:1]):  # (without impedance the fingers flail: chaotic)
+        single = dataclasses.replace(sc, impedance=ImpedanceGains(*g)).run()
+        assert np.abs(single.tau_command).max() > 10 * 0.004  # the limits bind
+        assert (np.abs(single.q) > np.pi / 2).any()
+        # rounding (1e-16) grows to ~1e-11 over the stops' stiff springs
+        assert np.allclose(result.q[i], single.q, rtol=0, atol=1e-10)
+        assert np.allclose(result.tip_velocities[i], single.tip_velocities, atol=1e-9)
 
 
 def test_batch_with_noise_equals_single_run() -> None:
@@ -74,6 +88,18 @@ def test_diverging_runs_are_flagged_not_raised() -> None:
     result = batch.run(gains, sc.duration, q0)
     assert result.diverged.tolist() == [False, True]
     assert np.isfinite(result.q[0]).all()
+
+
+@pytest.mark.parametrize("gains", [[0.0, 0.0, 1e9, 1e9], [27.0, 43.08, 11.67, 7.2]])
+def test_divergence_step_is_the_single_runs(gains: list[float]) -> None:
+    """A diverging row is flagged at the step Simulator names in its error."""
+    sc, batch, q0 = _batch_for("paper-test2", duration=0.5)
+    result = batch.run(np.array([gains]), sc.duration, q0)
+    sim, _ = dataclasses.replace(sc, impedance=ImpedanceGains(*gains)).build()
+    with pytest.raises(SimulationDivergedError) as err:
+        sim.run(sc.duration, q0)
+    assert result.diverged.tolist() == [True]
+    assert result.diverged_step[0] == err.value.step
 
 
 def test_planar_geometry_comes_from_the_model() -> None:

@@ -11,12 +11,24 @@ import numpy as np
 from multifinger import validation as v
 from multifinger.contact.contact_model import CONTACT_LAWS, ContactModel
 from multifinger.exceptions import SpecError
+from multifinger.jit import jit
 
 if TYPE_CHECKING:
     from multifinger.model.hand_model import HandModel
 
 #: Default object stiffness [N/m]. The paper gives no value; see docs/control.md.
 DEFAULT_OBJECT_STIFFNESS = 1.0
+
+
+@jit
+def _spring_forces(
+    positions: np.ndarray, anchors: np.ndarray, gain: np.ndarray, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """``out = gain (positions - anchors)`` for (P, N, 3) positions (compiled)."""
+    for p in range(positions.shape[0]):
+        for i in range(positions.shape[1]):
+            for a in range(3):
+                out[p, i, a] = (positions[p, i, a] - anchors[i, a]) * gain[i]
 
 
 @dataclass(frozen=True)
@@ -80,13 +92,17 @@ class LinearSpring(ContactModel):
     def forces_kernel(
         self, positions: np.ndarray, velocities: np.ndarray, out: np.ndarray
     ) -> Callable[[], None]:
-        """Eqs (10)-(12) into ``out`` from the bound ``positions`` (a call costs two ufuncs)."""
-        anchors, gain = self._anchor_array, self._gain  # type: ignore[attr-defined]
-        subtract, multiply = np.subtract, np.multiply
+        """Eqs (10)-(12) into ``out`` from the bound ``positions``: one compiled call.
+
+        ``positions`` and ``out`` are (N, 3) or a batch (P, N, 3) (views into
+        the simulators' buffers, possibly strided).
+        """
+        anchors, gain = self._anchor_array, self._gain[:, 0]  # type: ignore[attr-defined]
+        pos3 = positions if positions.ndim == 3 else positions[None]
+        out3 = out if out.ndim == 3 else out[None]
 
         def kernel() -> None:
-            subtract(positions, anchors, out=out)
-            multiply(out, gain, out=out)
+            _spring_forces(pos3, anchors, gain, out3)
 
         return kernel
 

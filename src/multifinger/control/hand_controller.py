@@ -23,7 +23,54 @@ from multifinger.control.gains import (
 )
 from multifinger.control.impedance import Impedance
 from multifinger.exceptions import ShapeError
+from multifinger.jit import jit
 from multifinger.model.hand_model import HandModel
+from multifinger.model.planar_kernels import add_jt
+
+
+@jit
+def impedance_terms(
+    k: int,
+    q: np.ndarray,
+    vel: np.ndarray,
+    tips: np.ndarray,
+    joint_ref: np.ndarray,
+    kp: float,
+    kv: float,
+    task_ref: np.ndarray,
+    tip_coeff: np.ndarray,
+    a_cmd: np.ndarray,
+    wrench: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    r"""The state-dependent terms of eq. (34) + eq. (56) at step ``k`` for P runs (compiled).
+
+    ``a_cmd = joint_ref[k] - K_p q - K_v v`` (the computed-torque
+    acceleration) and per fingertip ``w = task_ref[k] - K'_P X - K'_V Xdot + c_F F``
+    with the run's coefficients ``tip_coeff[p] = (-K'_P, -K'_V, c_F)``.
+
+    Args:
+        k: Step index into the references.
+        q: Joint positions (P, n) [rad].
+        vel: Joint velocities (P, n) [rad/s].
+        tips: Measured fingertip positions, velocities and forces (P, 3, N, 3).
+        joint_ref: :math:`\ddot q_d + K_v \dot q_d + K_p q_d` (K, n).
+        kp: Joint stiffness [1/s^2].
+        kv: Joint damping [1/s].
+        task_ref: :math:`K'_P X_D + K'_V \dot X_D` of each run (K, P, N, 3).
+        tip_coeff: Coefficients of X, Xdot and F per run (P, 3).
+        a_cmd: Output (P, n) [rad/s^2].
+        wrench: Output task-space force per fingertip (P, N, 3) [N].
+    """
+    n_runs, n = q.shape
+    n_fingers = tips.shape[2]
+    for p in range(n_runs):
+        for j in range(n):
+            a_cmd[p, j] = (joint_ref[k, j] - kp * q[p, j]) - kv * vel[p, j]
+        cx, cv, cf = tip_coeff[p, 0], tip_coeff[p, 1], tip_coeff[p, 2]
+        for f in range(n_fingers):
+            for a in range(3):
+                state = cx * tips[p, 0, f, a] + cv * tips[p, 1, f, a] + cf * tips[p, 2, f, a]
+                wrench[p, f, a] = task_ref[k, p, f, a] + state
 
 
 class HandController(Controller):
@@ -214,24 +261,22 @@ class HandController(Controller):
         force_coeff = float(self.joint.compensate_contact) - kpt * kf1 - kvt * kf2  # (P, 1, 1)
         with np.errstate(over="ignore", invalid="ignore"):  # huge gains diverge, flagged later
             task_ref = kpt[None] * plan.x_d[:, None] + kvt[None] * plan.xdot_d[:, None]
-        task_ref = task_ref.reshape(plan.n_steps, batch, 1, 3 * nf)  # (K, P, 1, 3N)
-        tip_coeff = np.concatenate([-kpt, -kvt, force_coeff], axis=2)  # (P, 1, 3)
+        task_ref = np.ascontiguousarray(task_ref)  # (K, P, N, 3)
+        tip_coeff = np.concatenate([-kpt, -kvt, force_coeff], axis=2).reshape(batch, 3)
         if io.q.shape != (batch, n):
             raise ShapeError("io.q", io.q.shape, (batch, n))
         q, vel, tips, jac, pool = io.q, io.v, io.tips, io.jacobian_blocks, io.pool
         a_cmd = np.empty((batch, n))
         rnea_out = np.empty((batch, n))
+        wrench = np.empty((batch, nf, 3))
         q_t, v_t, a_t, r_t = q.T, vel.T, a_cmd.T, rnea_out.T
         rnea_parallel = pin.rneaInParallel
-        tips_flat = tips.reshape(batch, 3, 3 * nf)
 
         def kernel(i: int, out: np.ndarray) -> np.ndarray:
-            w = task_ref[i] + tip_coeff @ tips_flat  # (P, 1, 3N)
-            np.subtract(joint_ref[i], kp * q, out=a_cmd)
-            np.subtract(a_cmd, kv * vel, out=a_cmd)
+            impedance_terms(i, q, vel, tips, joint_ref, kp, kv, task_ref, tip_coeff, a_cmd, wrench)
             rnea_parallel(1, pool, q_t, v_t, a_t, r_t)
-            jtw = (w.reshape(batch, nf, 1, 3) @ jac).reshape(batch, n)  # J^T w per finger
-            return np.add(rnea_out, jtw, out=out)
+            add_jt(rnea_out, 1.0, wrench, jac, out)  # + J^T w per finger
+            return out
 
         return kernel
 

@@ -13,6 +13,7 @@ test holds the two equal.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,8 +24,11 @@ from multifinger.contact.contact_model import ContactModel
 from multifinger.control.controller import BatchControlIO, Controller, ControlPlan
 from multifinger.control.gains import IMPEDANCE_GAIN_NAMES
 from multifinger.exceptions import ModelError, NotBatchableError, SpecError
+from multifinger.jit import jit
 from multifinger.model.hand_model import HandModel
+from multifinger.model.planar_kernels import planar_tips
 from multifinger.simulation.noise import ForceNoise
+from multifinger.simulation.plant_limits import PlantLimits
 from multifinger.simulation.simulator import (
     CHECK_EVERY,
     DEFAULT_DT,
@@ -35,14 +39,104 @@ from multifinger.simulation.simulator import (
 from multifinger.trajectory import JointTrajectory, fingertip_reference
 
 _TOL = 1e-12
-#: Turns the reversed first Jacobian column (jy0, jx0) into the tip (jy0, -jx0).
-_TURN = np.array([[1.0], [-1.0]])
-#: cos(φ + π/2) = -sin φ: both rows of (-sin φ, cos φ) from one cosine.
-_QUARTER = np.array([[np.pi / 2], [0.0]])
-#: θ @ _UPPER is the cumulative sum (absolute link angles); c @ _LOWER the
-#: reversed one (Σ over the links from j to the tip).
-_UPPER = np.triu(np.ones((3, 3)))
-_LOWER = np.tril(np.ones((3, 3)))
+
+
+@jit
+def advance(
+    state: np.ndarray,
+    acc: np.ndarray,
+    h: float,
+    limit: float,
+    row: int,
+    first_bad: np.ndarray,
+    state_log: np.ndarray,
+    lengths: np.ndarray,
+    origins: np.ndarray,
+    x_axes: np.ndarray,
+    y_axes: np.ndarray,
+    tips: np.ndarray,
+    jac: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """One semi-implicit Euler step of P runs in place, checked, logged, then their kinematics.
+
+    ``v += a h``, then ``q += v h`` on ``state`` (2, P, n); the new state is
+    written to ``state_log[row]``; :func:`~multifinger.simulation.simulator.healthy`'s
+    rule (finite, every joint speed < ``limit``) is applied to it, and
+    ``row`` goes into ``first_bad`` for runs that break it for the first
+    time (``first_bad < 0``); last, the fingertips and Jacobian blocks of the
+    new state (:func:`~multifinger.model.planar_kernels.planar_tips`).
+    """
+    q, vel = state[0], state[1]
+    n_runs, n = q.shape
+    for p in range(n_runs):
+        ok = True
+        for j in range(n):
+            vel[p, j] += acc[p, j] * h
+            q[p, j] += vel[p, j] * h
+            state_log[row, 0, p, j] = q[p, j]
+            state_log[row, 1, p, j] = vel[p, j]
+            if not (math.isfinite(q[p, j]) and abs(vel[p, j]) < limit):
+                ok = False
+        if not ok and first_bad[p] < 0:
+            first_bad[p] = row
+    planar_tips(q, vel, lengths, origins, x_axes, y_axes, tips, jac)
+
+
+@jit
+def plant_torques(
+    tau: np.ndarray,
+    q: np.ndarray,
+    vel: np.ndarray,
+    effort: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
+    force: np.ndarray,
+    jac: np.ndarray,
+    out: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """The torques that drive the plant of P runs: limited motor torques less ``J^T F``.
+
+    As :class:`Simulator`: each torque saturates at ``±effort``, every joint
+    beyond an end adds its limit spring ``-k o - d v`` (``o`` the signed
+    penetration), and the contact's reaction ``J^T F`` is subtracted; the
+    same operations in the same order as the single run. Without limits pass
+    ``effort = upper = inf`` and ``lower = -inf``; without contact, zero forces.
+
+    Args:
+        tau: Commanded torques (P, 3 N) [N m]; the applied (limited) torques
+            are written back.
+        q: Joint positions (P, 3 N) [rad].
+        vel: Joint velocities (P, 3 N) [rad/s].
+        effort: Motor limits (3 N,) [N m].
+        lower: Lower joint limits (3 N,) [rad].
+        upper: Upper joint limits (3 N,) [rad].
+        stiffness: Limit springs (3 N,) [N m/rad].
+        damping: Limit dampers (3 N,) [N m s/rad].
+        force: Fingertip forces on the object (P, N, 3) [N].
+        jac: Jacobian blocks (P, N, 3, 3).
+        out: Output (P, 3 N) [N m].
+    """
+    n_runs, n_fingers = force.shape[0], force.shape[1]
+    for p in range(n_runs):
+        for f in range(n_fingers):
+            for j in range(3):
+                i = 3 * f + j
+                t = tau[p, i]  # NaN stays NaN, as with np.maximum/np.minimum
+                if t < -effort[i]:
+                    t = -effort[i]
+                elif t > effort[i]:
+                    t = effort[i]
+                above, below = q[p, i] - upper[i], q[p, i] - lower[i]
+                o = (above if not above <= 0.0 else 0.0) + (below if not below >= 0.0 else 0.0)
+                if o != 0.0:
+                    t = (t - stiffness[i] * o) - damping[i] * vel[p, i]
+                tau[p, i] = t
+                s = 0.0
+                for a in range(3):
+                    s += jac[p, f, a, j] * force[p, f, a]
+                out[p, i] = t - s
 
 
 @dataclass(frozen=True)
@@ -151,6 +245,8 @@ class BatchSimulator:
         contact: Contact model (shared), or None.
         dt: Control period [s].
         noise: Noise on the measured force (the same sequence for every run), or None.
+        limits: Torque saturation and joint-limit springs, applied as
+            :class:`Simulator` applies them, or None (ideal motors, unlimited joints).
         velocity_limit: Joint speed that marks a run as diverged [rad/s].
 
     Raises:
@@ -168,6 +264,7 @@ class BatchSimulator:
         *,
         dt: float = DEFAULT_DT,
         noise: ForceNoise | None = None,
+        limits: PlantLimits | None = None,
         velocity_limit: float = DEFAULT_VELOCITY_LIMIT,
     ) -> None:
         self.plant = plant
@@ -184,6 +281,9 @@ class BatchSimulator:
         self.contact = contact
         self.dt = v.in_range(dt, "dt", 1e-6, 0.1, "s")
         self.noise = noise
+        if limits is not None and limits.effort.shape != (plant.nq,):
+            raise SpecError("limits", limits.effort.shape, f"must have {plant.nq} joints")
+        self.limits = limits
         self.velocity_limit = v.positive(velocity_limit, "velocity_limit", "rad/s")
         if reference.n_joints != plant.nq:
             raise SpecError(
@@ -246,64 +346,59 @@ class BatchSimulator:
         io = BatchControlIO(q=q, v=vel, tips=sensed, jacobian_blocks=jac, pool=pool)
         control = self.controller.bind_batch(plan, io, g)
         # Logs, step-major so that each step writes contiguous blocks.
-        state_log = np.empty((steps, 2, batch, n))
+        state_log = np.empty((steps + 1, 2, batch, n))  # + the state after the last step
         tip_log = np.zeros((steps, batch, 3, nf, 3))
         diverged = np.zeros(batch, dtype=bool)
         diverged_step = np.full(batch, -1)
+        # First sample index at which each run broke the divergence rule (-1: none).
+        first_bad = np.where(healthy(q, vel, self.velocity_limit), -1, 0)
         check_from = 0
 
-        lengths = fingers.lengths[:, None, :]  # (N, 1, 3)
-        origin = fingers.origins  # (N, 3)
-        # Each finger's plane axes as columns, E (N, 3, 2): hand = E @ plane;
-        # stacked with E R90 (the tip is the first Jacobian column turned by
-        # 90 degrees), one product gives the Jacobian blocks and the tips.
-        axes = np.stack([fingers.x_axes, fingers.y_axes], axis=2)
-        axes_tip = np.concatenate([axes, axes @ np.array([[0.0, 1.0], [-1.0, 0.0]])], axis=1)
-        contact = self.contact
+        lengths, origins = fingers.lengths, fingers.origins
+        x_axes, y_axes = fingers.x_axes, fingers.y_axes
+        geometry = (lengths, origins, x_axes, y_axes)
         h, limit = dt, self.velocity_limit
         pos, tipv, force = tips[:, 0], tips[:, 1], tips[:, 2]
+        contact_kernel = (
+            self.contact.forces_kernel(pos, tipv, force) if self.contact is not None else None
+        )
         q_t, v_t, tau_t, acc_t = q.T, vel.T, plant_tau.T, acc.T
+        aba_parallel = pin.abaInParallel
+        limits = self.limits
+        if limits is not None:
+            bounds = (limits.effort, limits.lower, limits.upper, limits.stiffness, limits.damping)
+        else:  # no limit ever binds: the kernel's clamps and springs are exact no-ops
+            inf, zero = np.full(n, np.inf), np.zeros(n)
+            bounds = (inf, -inf, inf, zero, zero)
+        state_log[0] = state
+        planar_tips(q, vel, lengths, origins, x_axes, y_axes, tips, jac)
         with np.errstate(all="ignore"):
             for k in range(steps):
-                state_log[k] = state
-                # Planar kinematics of every finger of every run: absolute link
-                # angles φ (a cumulative sum, as a triangular product), then the
-                # in-plane Jacobian columns dp/dθ_j = Σ_{i>=j} L_i (-sin φ_i, cos φ_i).
-                phi = q.reshape(batch, nf, 1, 3) @ _UPPER
-                cs = np.cos(phi + _QUARTER)  # (P, N, 2, 3): (-sin φ, cos φ)
-                cs *= lengths
-                jac_plane = cs @ _LOWER  # (P, N, 2, 3)
-                blocks = axes_tip @ jac_plane  # (P, N, 6, 3)
-                jac[:] = blocks[:, :, :3]  # hand-frame Jacobian blocks (P, N, 3, 3)
-                np.add(origin, blocks[:, :, 3:, 0], out=pos)
-                np.matmul(jac, vel.reshape(batch, nf, 3, 1), out=tipv[..., None])
-                if contact is not None:
-                    contact.forces_into(pos, tipv, force)
+                if contact_kernel is not None:
+                    contact_kernel()
                 if noise is not None:
                     sensed[:] = tips
                     sensed[:, 2] += noise[k]
                 tip_log[k] = tips
                 control(k, tau)
-                # The plant: the commanded torques less the contact's reaction J^T F.
-                if contact is not None:
-                    jtf = (force.reshape(batch, nf, 1, 3) @ jac).reshape(batch, n)
-                    np.subtract(tau, jtf, out=plant_tau)
-                else:
-                    plant_tau[:] = tau
-                pin.abaInParallel(1, pool, q_t, v_t, tau_t, acc_t)
-                vel += acc * h
-                q += vel * h
+                # The plant: the motors give what they can, the joints stop at
+                # their ends, and the contact's reaction J^T F pushes back.
+                plant_torques(tau, q, vel, *bounds, force, jac, plant_tau)
+                aba_parallel(1, pool, q_t, v_t, tau_t, acc_t)
+                advance(state, acc, h, limit, k + 1, first_bad, state_log, *geometry, tips, jac)
                 if k - check_from >= CHECK_EVERY or k == steps - 1:
-                    # Simulator's schedule: rows check_from..k of the log and
-                    # the new state (row k + 1) are checked together.
-                    block = np.concatenate([state_log[check_from : k + 1], state[None]])
-                    ok = healthy(block[:, 0], block[:, 1], limit)  # (rows, P)
-                    bad = ~ok.all(axis=0) & ~diverged
-                    if bad.any():  # park diverged runs so NaN does not spread
-                        diverged_step[bad] = check_from + np.argmin(ok[:, bad], axis=0)
+                    # Simulator's schedule: the runs that broke the rule in rows
+                    # check_from..k + 1 are flagged (and parked, so that NaN
+                    # does not spread) together, at their first bad row.
+                    bad = (first_bad >= 0) & ~diverged
+                    if bad.any():
+                        diverged_step[bad] = first_bad[bad]
                         diverged |= bad
                         q[bad], vel[bad] = q_d[0], 0.0
+                        state_log[k + 1] = state
+                        planar_tips(q, vel, lengths, origins, x_axes, y_axes, tips, jac)
                     check_from = k + 1
+        state_log = state_log[:steps]
         q_log = state_log[:, 0].transpose(1, 0, 2)  # (P, K, n)
         tip_log = tip_log.transpose(1, 0, 2, 3, 4)  # (P, K, 3, N, 3)
         pos_log, vel_log, f_log = tip_log[:, :, 0], tip_log[:, :, 1], tip_log[:, :, 2]

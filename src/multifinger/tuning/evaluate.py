@@ -238,6 +238,7 @@ def batch_simulator(scenario: Scenario) -> tuple[BatchSimulator, np.ndarray] | N
             sim.contact,
             dt=sim.dt,
             velocity_limit=sim.velocity_limit,
+            limits=sim.limits,
         )
     except (ModelError, NotBatchableError) as e:
         log.info("%s: evaluated run by run (%s)", scenario.name, e)
