@@ -12,11 +12,13 @@ checkpoint ends with exactly the result of an uninterrupted one.
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import math
 import pickle
 import sys
 import time
+import types
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -256,6 +258,31 @@ def _config(
     }
 
 
+class _CheckpointPickler(pickle.Pickler):
+    """The C pickler, with dill for the few objects it cannot pickle.
+
+    pymoo's algorithms hold local functions (decorator wrappers) that only
+    dill pickles; dill's pure-Python pickler took 25 ms per generation for
+    the whole algorithm, serial time in which the workers wait. Here the C
+    pickler does everything else (~1 ms) and hands dill just those functions.
+    The stream is a plain pickle: ``dill.load`` (or ``pickle.load``) reads it.
+    """
+
+    def reducer_override(self, obj: Any) -> Any:
+        if isinstance(obj, types.FunctionType) and "<locals>" in obj.__qualname__:
+            import dill
+
+            return dill.loads, (dill.dumps(obj),)
+        return NotImplemented
+
+
+def checkpoint_bytes(obj: Any) -> bytes:
+    """``obj`` pickled for a checkpoint (see :class:`_CheckpointPickler`)."""
+    buffer = io.BytesIO()
+    _CheckpointPickler(buffer, protocol=pickle.HIGHEST_PROTOCOL).dump(obj)
+    return buffer.getvalue()
+
+
 def _load_checkpoint(path: Path) -> dict[str, Any]:
     import dill
 
@@ -422,15 +449,12 @@ def tune(
             algorithm.termination.update(algorithm)
 
         def snapshot() -> bytes:
-            import dill
-
-            # The record of every individual grows to thousands of plain dicts:
-            # dill's pure-Python pickler takes ~30 ms for them at the end of a
-            # paper run, the C pickler 0.5 ms, so they travel beside the algorithm.
+            # The record of every individual grows to thousands of plain dicts;
+            # they travel beside the algorithm as one C-pickled blob.
             individuals = problem.individuals
             problem.individuals = []
             try:
-                return dill.dumps(
+                return checkpoint_bytes(
                     {
                         "format": CHECKPOINT_FORMAT,
                         "config": config,
