@@ -1,14 +1,15 @@
 """Print docs/tuning.md's Test 2 comparison table: contact speed, overshoot, settling per gain set.
 
-Run after the two paper-sized GA runs of docs/tuning.md::
+Run after paper-sized GA runs of docs/tuning.md, e.g.::
 
     multifinger tune --scenario paper-test2 --out results/eq75 --workers 2
     multifinger tune --scenario paper-test2 --fitness contact-safety --out results/cs --workers 2
     python docs/compare_tuned_gains.py results/eq75/tuning.json results/cs/tuning.json
 
-Each row simulates Test 2 (3 s) once with its impedance gains and prints the
-contact-safety terms (docs/tuning.md), the final fingertip error and both
-fitness values.
+Rows: the paper's gains, the best gains of each ``tuning.json`` given (in
+order), the impedance loop off. Each row simulates Test 2 (3 s) once with its
+impedance gains and prints the contact-safety terms (docs/tuning.md), the
+final fingertip error and both fitness values.
 """
 
 from __future__ import annotations
@@ -46,13 +47,8 @@ def row(name: str, gains: ImpedanceGains) -> str:
 def main() -> None:
     """Print the table."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("eq75_json", type=Path, help="tuning.json of the eq. (75) run")
-    p.add_argument("contact_safety_json", type=Path, help="tuning.json of the contact-safety run")
+    p.add_argument("runs", type=Path, nargs="*", help="tuning.json files of Test 2 GA runs")
     args = p.parse_args()
-    best = {
-        name: ImpedanceGains(**json.loads(path.read_text())["best_gains"])
-        for name, path in (("eq75", args.eq75_json), ("cs", args.contact_safety_json))
-    }
     print(
         "| gains | K_F1, K_F2, K'_P, K'_V | t_c [s] | contact speed [mm/s] | impact speed "
         "[mm/s] | force overshoot [%] | force settling [s] | f_s [mN] | final tip error [mm] "
@@ -60,8 +56,10 @@ def main() -> None:
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     print(row("paper", PAPER_IMPEDANCE_GAINS))
-    print(row("eq. (75) optimum", best["eq75"]))
-    print(row("contact-safety optimum", best["cs"]))
+    for path in args.runs:
+        data = json.loads(path.read_text())
+        label = f"{data['fitness']['name']} optimum, seed {data['seed']}"
+        print(row(label, ImpedanceGains(**data["best_gains"])))
     print(row("impedance off", NO_IMPEDANCE))
 
 
