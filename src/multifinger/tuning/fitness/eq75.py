@@ -132,9 +132,17 @@ def _joint_terms(
     return rise.reshape(shape), settle.reshape(shape), over.reshape(shape)
 
 
-def _row_norm_mean(a: np.ndarray) -> np.ndarray:
-    """Mean over K of the Euclidean norm of (P, K, 3) rows, one row at a time."""
-    return np.array([np.mean(np.sqrt(np.sum(row * row, axis=1))) for row in a])
+def _row_norm_mean(a: np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """Mean over K of the Euclidean norm of ``scale`` times (P, K, 3) rows.
+
+    The norms are elementwise (the same operations for every row); each
+    row's mean is reduced on its own, so a row's value does not depend on
+    the others in the batch.
+    """
+    b = a * scale
+    b *= b
+    norms = np.sqrt(b.sum(axis=2))
+    return np.array([np.mean(row) for row in norms])
 
 
 def score_series(
@@ -195,12 +203,12 @@ def score_series(
         out[bad] = divergence_penalty(when[bad], duration)
     good = ~bad
     if good.any():
-        qf = q[good][:, :, finger_slice]
+        qf = q[:, :, finger_slice][good]
         start = np.asarray(q0, float)[finger_slice]
         goal = np.asarray(q_goal, float)[finger_slice]
         rise, settle, over = joint_terms(t, qf, start, goal)
-        pos = _row_norm_mean(d_x[good] * 1e3)
-        vel = _row_norm_mean(d_v[good] * 1e3)
+        pos = _row_norm_mean(d_x[good], 1e3)
+        vel = _row_norm_mean(d_v[good], 1e3)
         out[good] = (
             w.position * pos
             + w.velocity * vel
@@ -233,8 +241,8 @@ def fitness_terms(
         np.asarray(q_goal, float)[finger_slice],
     )
     return {
-        "position_mm": float(_row_norm_mean(np.asarray(dX, float)[None] * 1e3)[0]),
-        "velocity_mm_s": float(_row_norm_mean(np.asarray(dXdot, float)[None] * 1e3)[0]),
+        "position_mm": float(_row_norm_mean(np.asarray(dX, float)[None], 1e3)[0]),
+        "velocity_mm_s": float(_row_norm_mean(np.asarray(dXdot, float)[None], 1e3)[0]),
         "rise_s": rise[0].tolist(),
         "settling_s": settle[0].tolist(),
         "overshoot_pct": over[0].tolist(),
