@@ -414,11 +414,8 @@ def evaluate_population(
         the total number of control periods simulated (a diverged run counts
         up to its first bad step, an unstable one 0).
     """
-    g = np.asarray(gains, dtype=float)
-    if g.ndim != 2 or g.shape[1] != len(IMPEDANCE_GAIN_NAMES):
-        raise ShapeError("gains", g.shape, (-1, len(IMPEDANCE_GAIN_NAMES)))
     cached_target(scenario)  # a scenario eq. (75) cannot score fails here
-    return evaluate_impedance(scenario, g, Eq75Fitness(weights), batched=batched)
+    return evaluate_impedance(scenario, gains, Eq75Fitness(weights), batched=batched)
 
 
 __all__ = [
