@@ -180,6 +180,36 @@ def test_refused_variants_are_recorded_not_raised(tripod) -> None:
     assert s["errors"][0]["cases"] >= 1
 
 
+def test_early_stop_keeps_every_verdict_and_cuts_only_dropped_runs() -> None:
+    sc = scenario("tripod-hold", {"duration": 0.8})
+    vary = ["contact.friction=0.2:0.9", "object.mass=0.04:0.2"]
+    fast = run_campaign(prepare(sc, 10, vary, seed=3, compare="allocation=qp,pinv"), workers=2)
+    slow = run_campaign(
+        prepare(sc, 10, vary, seed=3, compare="allocation=qp,pinv", early_stop=False), workers=2
+    )
+    stopped = 0
+    for a, b in zip(fast.entries, slow.entries, strict=True):
+        assert (a["case"], a["params"], a["status"]) == (b["case"], b["params"], b["status"])
+        assert (a["dropped"], a["success"]) == (b["dropped"], b["success"]), a
+        assert b["stopped_early"] is None
+        if a["status"] != "ok":
+            continue
+        if a["stopped_early"] is None:  # ran the whole duration: every metric is the same
+            assert a["simulated_s"] == b["simulated_s"] == pytest.approx(0.8)
+            for m in ("max_position_error_mm", "max_slip_mm", "min_friction_margin"):
+                assert a[m] == b[m], (a, m)
+        else:
+            stopped += 1
+            assert a["stopped_early"] == "dropped" and a["dropped"]
+            assert a["simulated_s"] < 0.8
+            assert 30.0 < a["max_position_error_mm"] <= b["max_position_error_mm"]
+    held = sum(e["success"] for e in fast.entries)
+    assert stopped >= 3 and held >= 3  # both kinds are in the set
+    assert summarize(fast.entries)["stopped_early"] == stopped
+    assert summarize(fast.entries)["success_rate"] == summarize(slow.entries)["success_rate"]
+    assert fast.campaign.config()["early_stop"] and not slow.campaign.config()["early_stop"]
+
+
 def test_serial_workers_and_chunking_give_identical_campaigns(tripod) -> None:
     c = small(tripod)
     serial = campaign_document(run_campaign(c))

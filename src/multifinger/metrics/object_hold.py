@@ -16,6 +16,13 @@ a free object, :math:`p_d(t), R_d` the object's target:
   :math:`(\mu f_n - \lVert f_t\rVert)/(\sqrt{1+\mu^2}\lVert f\rVert)
   = \sin(\arctan\mu - \theta)` (0 on the cone, < 0 outside; 1 is not
   reached); None when no fingertip ever touched.
+
+A run stopped early (``result.stopped_early``, e.g. by
+:class:`~multifinger.simulation.ObjectDropped`) is scored over the samples
+it simulated: its ``dropped`` verdict is that of the full run (the 3 cm
+criterion cannot be undone later), but its maxima are those up to the stop
+(a dropped object's ``max_position_error_mm`` is then its error shortly after
+the drop, not the distance it fell by the end of the requested duration).
 """
 
 from __future__ import annotations
@@ -28,9 +35,7 @@ from multifinger.control.object_trajectory import ObjectTrajectory
 from multifinger.grasp import friction_margin
 from multifinger.objects.body_state import quaternion_to_rotation
 from multifinger.simulation.result import SimulationResult
-
-#: Distance from the target beyond which the object counts as dropped [m].
-DROP_DISTANCE = 0.03
+from multifinger.simulation.stop_condition import DROP_DISTANCE, target_distance
 
 
 def object_summary(
@@ -57,8 +62,7 @@ def object_summary(
     o = result.objects
     if o is None:
         raise ValueError("the run has no free object")
-    p_d, _, _ = target.sample(result.t)
-    distance = np.linalg.norm(o.position - p_d, axis=1)
+    distance = target_distance(target, result.t, o.position)  # as ObjectDropped decides
     rotations = np.array([quaternion_to_rotation(q) for q in o.quaternion])
     relative = target.rotation @ np.transpose(rotations, (0, 2, 1))
     cos = np.clip((np.trace(relative, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)

@@ -74,6 +74,9 @@ class Campaign:
         seed: Campaign seed.
         compare: Settings every trial runs under, or None.
         seeds: Paths of the scenario's own ``seed`` fields, set per trial.
+        early_stop: End each run once its object is dropped
+            (``Scenario.run(stop_on_drop=True)``): the ``dropped`` verdict is
+            that of the full run, the metrics cover the samples up to the stop.
     """
 
     scenario: Scenario
@@ -83,6 +86,7 @@ class Campaign:
     seed: int = 0
     compare: Comparison | None = None
     seeds: tuple[str, ...] = ()
+    early_stop: bool = True
 
     @property
     def n_trials(self) -> int:
@@ -138,6 +142,7 @@ class Campaign:
             if self.compare is None
             else {"key": self.compare.key, "values": list(self.compare.values)},
             "seeded_fields": list(self.seeds),
+            "early_stop": self.early_stop,
         }
 
 
@@ -150,6 +155,7 @@ def prepare(
     seed: int = 0,
     compare: Comparison | str | None = None,
     reseed: bool = True,
+    early_stop: bool = True,
 ) -> Campaign:
     """Check a campaign against its scenario before anything runs.
 
@@ -163,6 +169,8 @@ def prepare(
         compare: The settings every trial runs under (or ``KEY=A,B`` text).
         reseed: Give each trial its own seed for the scenario's ``seed``
             fields (``noise.seed`` ...) not varied or compared explicitly.
+        early_stop: End each run once its object is dropped (default); False
+            runs every trial for the whole duration.
 
     Raises:
         SpecError: Naming the option and the key for an unknown key, a
@@ -173,6 +181,8 @@ def prepare(
         raise SpecError("--trials", trials, "must be an integer >= 1")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise SpecError("--seed", seed, "must be an integer >= 0")
+    if not isinstance(early_stop, bool):
+        raise SpecError("early_stop", early_stop, "must be True or False")
     if scenario.object is None:
         raise SpecError(
             "SCENARIO",
@@ -215,7 +225,7 @@ def prepare(
     if reseed:
         fixed = set(keys) | ({comparison.key} if comparison else set())
         seeds = tuple(p for p in seed_paths(scenario) if p not in fixed)
-    return Campaign(scenario, trials, tuple(variations), grid, seed, comparison, seeds)
+    return Campaign(scenario, trials, tuple(variations), grid, seed, comparison, seeds, early_stop)
 
 
 def _resolved(scenario: Scenario, key: str, option: str) -> str:
@@ -268,10 +278,11 @@ def _run_trial(campaign: Campaign, case: int) -> dict[str, Any]:
     entry["seeds"] = campaign.trial_seeds(trial)
     entry.update(status="ok", success=False, error=None, diverged=False)
     entry.update(dict.fromkeys(METRICS))
+    entry.update(stopped_early=None, simulated_s=None)
     start, cpu = time.perf_counter(), time.thread_time()
     try:
         sc = campaign.variant(trial, setting)
-        result = sc.run()
+        result = sc.run(stop_on_drop=campaign.early_stop)
         summary = sc.summary(result)
     except SimulationDivergedError as e:
         entry.update(status="diverged", diverged=True, error=" ".join(str(e).split()))
@@ -290,6 +301,9 @@ def _run_trial(campaign: Campaign, case: int) -> dict[str, Any]:
             allocation_failures=int(summary.get("allocation", {}).get("failures", 0)),
         )
         entry["success"] = not entry["dropped"]
+        stopped = summary.get("stopped_early")
+        entry["stopped_early"] = None if stopped is None else stopped["reason"]
+        entry["simulated_s"] = float(result.t[-1])
     # Timings (the only fields that depend on where and how the case ran):
     # the wall time and the CPU time of the thread that ran it (which a shared,
     # oversubscribed machine inflates less).

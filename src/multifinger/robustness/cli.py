@@ -89,6 +89,12 @@ def add_parser(subparsers: Any) -> None:
         action="store_true",
         help="keep the scenario's own seed fields (noise.seed ...) instead of one per trial",
     )
+    p.add_argument(
+        "--no-early-stop",
+        action="store_true",
+        help="run every trial for the whole duration (default: a run ends once its object is "
+        "dropped; the verdict is the same, the metrics then cover the samples up to the stop)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(handler=run_cli)
 
@@ -121,6 +127,7 @@ def run_cli(args: argparse.Namespace) -> int:
         seed=args.seed,
         compare=args.compare,
         reseed=not args.no_reseed,
+        early_stop=not args.no_early_stop,
     )
     for name in output_names(campaign):
         check_output_file(out / name, "--out", create_dirs=True)

@@ -95,6 +95,7 @@ def summarize(entries: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "dropped": sum(1 for e in ok if e["dropped"]),
         "error": sum(1 for e in entries if e["status"] == "error"),
         "diverged": sum(1 for e in entries if e["status"] == "diverged"),
+        "stopped_early": sum(1 for e in ok if e.get("stopped_early") is not None),
         "median_max_position_error_mm": _median(errors),
         "median_max_position_error_mm_held": _median(
             [e["max_position_error_mm"] for e in ok if not e["dropped"]]
@@ -177,7 +178,8 @@ def campaign_csv(result: CampaignResult) -> str:
     head = ["case", "trial"]
     if campaign.compare is not None:
         head.append(campaign.compare.key)
-    head += params + seeds + ["status", "success", *METRICS, "error", "wall_s", "cpu_s"]
+    head += params + seeds + ["status", "success", *METRICS, "stopped_early", "simulated_s"]
+    head += ["error", "wall_s", "cpu_s"]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(head)
@@ -187,6 +189,7 @@ def campaign_csv(result: CampaignResult) -> str:
             row.append(_cell(e["setting"]))
         row += [e["params"][k] for k in params] + [e["seeds"][k] for k in seeds]
         row += [e["status"], int(e["success"]), *(_cell(e[m]) for m in METRICS)]
+        row += [_cell(e.get("stopped_early")), _cell(e.get("simulated_s"))]
         row += [e["error"] or "", f"{e['wall_s']:.4f}", f"{e['cpu_s']:.4f}"]
         w.writerow(row)
     return buf.getvalue()

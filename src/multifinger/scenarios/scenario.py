@@ -39,6 +39,7 @@ from multifinger.simulation.mismatch import with_link_masses
 from multifinger.simulation.object_world import ObjectWorld
 from multifinger.simulation.plant_limits import PlantLimits
 from multifinger.simulation.sensors import SensorFaults
+from multifinger.simulation.stop_condition import ObjectDropped
 
 log = logging.getLogger(__name__)
 
@@ -386,12 +387,37 @@ class Scenario:
                 min_contacts=g.min_contacts,
             )
 
-    def run(self, progress: Callable[[int, int], None] | None = None) -> SimulationResult:
+    def run(
+        self,
+        progress: Callable[[int, int], None] | None = None,
+        *,
+        stop_on_drop: bool = False,
+    ) -> SimulationResult:
         """Simulate the scenario.
 
         With ``noise.signal_power = "measured"`` the scenario is first run
-        without noise to measure the contact force's mean-square value.
+        without noise to measure the contact force's mean-square value (that
+        run always covers the whole duration).
+
+        Args:
+            progress: Called as ``progress(step, n_steps)`` about every 1000 steps.
+            stop_on_drop: End the run once the object is farther than 3 cm
+                from its target (:class:`~multifinger.simulation.ObjectDropped`,
+                checked every 64 steps): the outcome ``object.dropped`` is then
+                known. The result holds the samples simulated up to there and
+                says so (``result.stopped_early``); campaigns use it. Needs an
+                ``[object]``.
+
+        Raises:
+            SpecError: ``stop_on_drop`` without an ``[object]``.
         """
+        if not isinstance(stop_on_drop, bool):
+            raise SpecError("stop_on_drop", stop_on_drop, "must be true or false")
+        if stop_on_drop and self.object is None:
+            raise SpecError(
+                "stop_on_drop", True, "needs an [object]: only a free object can be dropped"
+            )
+        stop = ObjectDropped(self.object_target()) if stop_on_drop else None
         plant = self.plant()
         sim, q0 = self.build(plant)
         power = 1.0
@@ -408,7 +434,7 @@ class Scenario:
             log.info("%s: measured contact-force power %.4g N^2", self.name, power)
         if self.noise is not None:
             sim.noise = self.noise.resolve(power)
-        result = sim.run(self.duration, q0, progress=progress)
+        result = sim.run(self.duration, q0, progress=progress, stop_when=stop)
         result.metadata.update(scenario=self.name, hand=self.hand, **sim.controller.describe())
         if sim.noise is not None:
             result.metadata["noise"] = dataclasses.asdict(sim.noise)
@@ -459,10 +485,15 @@ class Scenario:
         ``torque`` (see :func:`multifinger.metrics.torque_summary`); with an
         object, ``object`` and ``contacts`` (see
         :mod:`multifinger.metrics.object_hold`) and ``allocation`` (solver,
-        failures, solve-time percentiles).
+        failures, solve-time percentiles); for a run that ended early
+        (``run(stop_on_drop=True)``), ``stopped_early`` (reason, times; see
+        :attr:`SimulationResult.stopped_early`): every entry then covers the
+        samples simulated up to the stop.
         """
         effort = result.metadata.get("limits", {}).get("effort")
         out: dict[str, Any] = {"torque": torque_summary(result, effort)}
+        if result.stopped_early is not None:
+            out["stopped_early"] = dict(result.stopped_early)
         if self.object is None or result.objects is None:
             return out
         friction = float(getattr(self.contact, "friction", 0.0))

@@ -8,18 +8,21 @@ from multifinger.simulation.result import SimulationResult
 from multifinger.simulation.sensors import SensorFaults
 from multifinger.simulation.simulator import DEFAULT_DT, Simulator, simulate
 from multifinger.simulation.state import SimState
+from multifinger.simulation.stop_condition import ObjectDropped, StopCondition
 
 __all__ = [
     "DEFAULT_DT",
     "BatchResult",
     "BatchSimulator",
     "ForceNoise",
+    "ObjectDropped",
     "PlanarFingers",
     "PlantLimits",
     "SensorFaults",
     "SimState",
     "SimulationResult",
     "Simulator",
+    "StopCondition",
     "mismatched_model",
     "scaled_spec",
     "simulate",

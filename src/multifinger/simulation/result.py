@@ -88,6 +88,18 @@ class SimulationResult:
         return len(self.t)
 
     @property
+    def stopped_early(self) -> dict[str, Any] | None:
+        """Why and when the run ended before its requested duration, or None.
+
+        ``metadata["stopped_early"]`` of a run with a stop condition that was
+        met (:mod:`multifinger.simulation.stop_condition`): ``reason``,
+        ``detected_time`` [s], ``time`` (the last sample) [s],
+        ``requested_duration`` [s]. The result then holds only the samples
+        simulated up to ``time``.
+        """
+        return self.metadata.get("stopped_early")
+
+    @property
     def joint_error(self) -> np.ndarray:
         """Joint error e = q_ref - q (K, n) [rad] (eq. 31)."""
         return self.q_ref - self.q

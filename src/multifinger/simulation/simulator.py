@@ -25,6 +25,7 @@ from multifinger.simulation.plant_limits import PlantLimits
 from multifinger.simulation.result import ObjectSeries, SimulationResult
 from multifinger.simulation.sensors import ForceSensorPipeline, SensorFaults
 from multifinger.simulation.state import SimState
+from multifinger.simulation.stop_condition import StopCondition
 from multifinger.trajectory import JointTrajectory, fingertip_reference
 
 log = logging.getLogger(__name__)
@@ -193,7 +194,11 @@ class Simulator:
         return loop.state()
 
     def record(
-        self, n: int, *, progress: Callable[[int, int], None] | None = None
+        self,
+        n: int,
+        *,
+        progress: Callable[[int, int], None] | None = None,
+        stop_when: StopCondition | None = None,
     ) -> SimulationResult:
         """Advance ``n`` steps from the current state and return them as a result.
 
@@ -204,9 +209,14 @@ class Simulator:
         Args:
             n: Number of steps (= samples), >= 1.
             progress: Called as ``progress(step, n)`` about every 1000 steps.
+            stop_when: End the record early once this condition is met (see
+                :mod:`multifinger.simulation.stop_condition`): it then holds
+                the K < ``n`` samples simulated, the loop has advanced K steps,
+                and ``metadata["stopped_early"]`` says why and when.
         """
         loop = self._loop()
         n = _count(n, "n")
+        self._check_stop(stop_when)
         if n > MAX_STEPS:
             raise SpecError(
                 "duration",
@@ -214,7 +224,23 @@ class Simulator:
                 f"must be <= {MAX_STEPS * self.dt:g} s at dt = {self.dt:g} s ({MAX_STEPS:.0e} "
                 "samples at most; each holds the whole state)",
             )
-        return loop.record(n, progress)
+        return loop.record(n, progress, stop_when)
+
+    def _check_stop(self, stop_when: object) -> None:
+        if stop_when is None:
+            return
+        if not isinstance(stop_when, StopCondition):
+            raise ArgumentError(
+                "stop_when",
+                stop_when,
+                "must be None or a StopCondition (e.g. multifinger.simulation.ObjectDropped)",
+            )
+        if stop_when.needs_object and self.world is None:
+            raise ArgumentError(
+                "stop_when",
+                type(stop_when).__name__,
+                "needs a free object in the simulation (world=ObjectWorld(...))",
+            )
 
     def run(
         self,
@@ -223,6 +249,7 @@ class Simulator:
         v0: np.ndarray | None = None,
         *,
         progress: Callable[[int, int], None] | None = None,
+        stop_when: StopCondition | None = None,
     ) -> SimulationResult:
         """Simulate from ``(q0, v0)`` for ``duration`` seconds: :meth:`reset` then :meth:`record`.
 
@@ -231,6 +258,13 @@ class Simulator:
             q0: Initial joint positions (default the reference at t = 0).
             v0: Initial joint velocities (default zero).
             progress: Called as ``progress(step, n_steps)`` about every 1000 steps.
+            stop_when: End the run early once this condition is met, e.g.
+                :class:`~multifinger.simulation.ObjectDropped` (default None:
+                run the whole duration). A stopped run holds only the samples
+                simulated; ``metadata["stopped_early"]`` gives the reason, the
+                time the condition was first met, the last sample's time and
+                the requested duration, and ``metadata["duration"]`` the
+                simulated one.
 
         Returns:
             The recorded time series.
@@ -248,9 +282,14 @@ class Simulator:
                 f"must be <= {MAX_STEPS * self.dt:g} s at dt = {self.dt:g} s ({MAX_STEPS:.0e} "
                 "samples at most; each holds the whole state)",
             )
+        self._check_stop(stop_when)
         self.reset(q0, v0)
-        result = self.record(steps, progress=progress)
-        result.metadata["duration"] = duration
+        result = self.record(steps, progress=progress, stop_when=stop_when)
+        stopped = result.metadata.get("stopped_early")
+        if stopped is None:
+            result.metadata["duration"] = duration
+        else:
+            stopped["requested_duration"] = duration
         return result
 
     def __getstate__(self) -> dict[str, object]:
@@ -392,6 +431,7 @@ class _ClosedLoop:
         self.step_a = np.block([[eye, h * eye], [np.zeros((n, n)), eye]])
         self.step_b = np.vstack([h * h * eye, h * eye])
         self.block_start, self.block_len = k0, 0
+        self.stopped: tuple[int, int] | None = None  # the last advance's early stop
         self.kernel: Callable[[int, np.ndarray], np.ndarray] | None = None
         self.noise_block: np.ndarray | None = None
 
@@ -429,6 +469,7 @@ class _ClosedLoop:
         progress: Callable[[int, int], None] | None = None,
         *,
         exact_plan: bool = False,
+        stop_when: StopCondition | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
         """Take ``m`` steps, logging each sample.
 
@@ -437,13 +478,19 @@ class _ClosedLoop:
             progress: Called as ``progress(j, m)`` about every 1000 steps.
             exact_plan: Plan the reference for exactly these steps (a record
                 logs it); otherwise plan ahead in blocks of ``PLAN_BLOCK``.
+            stop_when: Checked with the divergence check (every
+                ``CHECK_EVERY`` steps) on the samples logged since the last
+                one; when met, the loop ends after that block, the logs are
+                cut to the K steps taken and :attr:`stopped` holds
+                ``(first sample meeting it, K)``.
 
         Returns:
             The logs ``(rows, tau, measured, world, applied)``: (m + 1, 2 n + 9 N)
             rows (the last holds only the final joint state), (m, n) commanded
             torques, the measured forces (m, N, 3) when they differ from the
             true ones, the free object's rows (m, width) when there is one, and
-            the applied (saturated) torques (m, n) with limits.
+            the applied (saturated) torques (m, n) with limits (m replaced by
+            K after a stop).
         """
         sim = self.sim
         plant = sim.plant
@@ -482,6 +529,7 @@ class _ClosedLoop:
         world_log = np.empty((m, len(world_row))) if world_row is not None else None
         check_from = 0
         k0 = self.k
+        self.stopped = None
         if exact_plan:
             self._plan(k0, m)
         elif self.block_len == 0 or k0 - self.block_start >= self.block_len:
@@ -547,11 +595,29 @@ class _ClosedLoop:
                 if j - check_from >= CHECK_EVERY or j == m - 1:
                     rows[j + 1, : 2 * n] = x  # the new state, checked with its block
                     self._check(rows, check_from, j + 2, k0)
+                    if stop_when is not None:
+                        hit = stop_when.first(
+                            (k0 + np.arange(check_from, j + 1)) * dt,
+                            None if world_log is None else world_log[check_from : j + 1],
+                        )
+                        if hit is not None:  # the outcome is known: end after this block
+                            self.stopped = (check_from + hit, j + 1)
+                            break
                     check_from = j + 1
                     if progress is not None and j % 1000 < CHECK_EVERY:
                         progress(j, m)
-        self.k = k0 + m
-        return rows, tau_log, meas_log, world_log, applied_log
+        if self.stopped is None:
+            self.k = k0 + m
+            return rows, tau_log, meas_log, world_log, applied_log
+        done = self.stopped[1]  # steps taken = samples logged
+        self.k = k0 + done
+        return (
+            rows[: done + 1],
+            tau_log[:done],
+            None if meas_log is None else meas_log[:done],
+            None if world_log is None else world_log[:done],
+            None if applied_log is None else applied_log[:done],
+        )
 
     def _limit_spring(self, limits: PlantLimits) -> Callable[[np.ndarray], np.ndarray]:
         """``f(tau) -> tau + tau_lim``: the joint-limit springs at the current state.
@@ -635,12 +701,34 @@ class _ClosedLoop:
             reason = "the joint state is not finite"
         raise SimulationDivergedError(step, step * self.sim.dt, reason)
 
-    def record(self, m: int, progress: Callable[[int, int], None] | None) -> SimulationResult:
+    def record(
+        self,
+        m: int,
+        progress: Callable[[int, int], None] | None,
+        stop_when: StopCondition | None = None,
+    ) -> SimulationResult:
         sim, plant = self.sim, self.sim.plant
         n, nf, dt = self.n, self.nf, sim.dt
         k0 = self.k
-        rows, tau_log, meas_log, world_log, applied_log = self.advance(m, progress, exact_plan=True)
+        rows, tau_log, meas_log, world_log, applied_log = self.advance(
+            m, progress, exact_plan=True, stop_when=stop_when
+        )
         plan = sim.controller.tracked(self.plan)  # planned for exactly these m steps
+        metadata: dict[str, object] = {"dt": dt, "substeps": sim.substeps}
+        if self.stopped is not None:  # only the samples simulated, none padded
+            first, m = self.stopped
+            metadata["stopped_early"] = {
+                **stop_when.describe(),  # type: ignore[union-attr]
+                "detected_time": (k0 + first) * dt,
+                "time": (k0 + m - 1) * dt,
+            }
+            log.info(
+                "stopped early (%s) at %.3f s of %.3f s",
+                metadata["stopped_early"]["reason"],  # type: ignore[index]
+                (k0 + m - 1) * dt,
+                (k0 + len(self.plan.t) - 1) * dt,
+            )
+        metadata["duration"] = (m - 1) * dt
         q_log, v_log = rows[:m, :n], rows[:m, n : 2 * n]
         tip_log = rows[:m, 2 * n :].reshape(m, 3, nf, 3)
         f_log = tip_log[:, 2]
@@ -650,16 +738,16 @@ class _ClosedLoop:
             v=v_log,
             tau=tau_log if applied_log is None else applied_log,
             tau_command=None if applied_log is None else tau_log,
-            q_ref=plan.q_d,
-            v_ref=plan.v_d,
+            q_ref=plan.q_d[:m],
+            v_ref=plan.v_d[:m],
             tip_positions=tip_log[:, 0],
             tip_velocities=tip_log[:, 1],
-            tip_ref=plan.x_d,
-            tip_vel_ref=plan.xdot_d,
+            tip_ref=plan.x_d[:m],
+            tip_vel_ref=plan.xdot_d[:m],
             contact_force=f_log,
             measured_force=f_log if meas_log is None else meas_log,
             joint_names=plant.joint_names,
             tip_frames=list(plant.tip_frames),
-            metadata={"dt": dt, "substeps": sim.substeps, "duration": (m - 1) * dt},
+            metadata=metadata,
             objects=None if world_log is None else ObjectSeries.from_world_log(world_log, nf),
         )
