@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from multifinger.cli import main
+from multifinger.control import NO_IMPEDANCE, ImpedanceGains
 from multifinger.exceptions import CampaignError, FieldPathError, SpecError
 from multifinger.lifecycle import child_command
 from multifinger.robustness import (
@@ -32,7 +33,7 @@ from multifinger.robustness import (
 )
 from multifinger.robustness.campaign import CHECKPOINT_NAME
 from multifinger.robustness.paths import seed_paths
-from multifinger.robustness.report import Z95, summarize
+from multifinger.robustness.report import Z95, campaign_csv, summarize
 from multifinger.scenarios import NoiseSpec, scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -383,6 +384,100 @@ def test_the_compare_table_puts_the_same_trials_side_by_side(tripod) -> None:
     assert doc["summary"]["cases"] == 6
 
 
+IMPEDANCE_ON = "{kf1 = 0.005, kf2 = 0, kp = 100, kv = 1}"
+IMPEDANCE_OFF = "{kf1 = 0, kf2 = 0, kp = 0, kv = 0}"
+
+
+def test_several_compares_run_every_trial_under_each_combination(tripod) -> None:
+    c = prepare(
+        tripod,
+        2,
+        VARY,
+        seed=7,
+        compare=[f"impedance={IMPEDANCE_OFF},{IMPEDANCE_ON}", "allocation=qp,pinv"],
+    )
+    assert c.compare_keys == ("impedance", "grasp.allocation") and c.n_cases == 8
+    off, on = "{kf1 = 0, kf2 = 0, kp = 0, kv = 0}", "{kf1 = 0.005, kf2 = 0, kp = 100, kv = 1}"
+    assert c.settings == (
+        {"impedance": off, "grasp.allocation": "qp"},
+        {"impedance": off, "grasp.allocation": "pinv"},
+        {"impedance": on, "grasp.allocation": "qp"},
+        {"impedance": on, "grasp.allocation": "pinv"},
+    )
+    # each case's scenario holds its setting, built as the [impedance] table of a file would be
+    want_on = ImpedanceGains(kf1=0.005, kf2=0.0, kp=100.0, kv=1.0)
+    for case in range(c.n_cases):
+        trial, setting = c.case(case)
+        sc = c.variant(trial, setting)
+        assert sc.grasp.allocation == setting["grasp.allocation"]
+        assert sc.impedance == (want_on if setting["impedance"] == on else NO_IMPEDANCE)
+        assert sc.contact.friction == c.params(trial)["contact.friction"]
+    result = run_campaign(c)
+    for trial in range(2):  # the same values under all four settings
+        mine = [e for e in result.entries if e["trial"] == trial]
+        assert [e["setting"] for e in mine] == list(c.settings)
+        assert len({json.dumps(e["params"]) for e in mine}) == 1
+    rows = comparison_rows(result)
+    assert [r["setting"] for r in rows] == list(c.settings)
+    assert all(r["cases"] == 2 for r in rows)
+    table = format_table(rows, c.compare_keys).splitlines()
+    assert table[0].startswith("| impedance | grasp.allocation | cases | success |")
+    assert table[1] == "|" + "---|" * 11
+    assert table[4].startswith(f"| {on} | qp | 2 | ")
+    doc = campaign_document(result)
+    assert doc["compare"]["keys"] == ["impedance", "grasp.allocation"]
+    assert doc["config"]["compare"][0]["values"] == [off, on]
+    assert "values_sha256" in doc["config"]["compare"][0]
+    assert doc["config"]["compare"][1] == {"key": "grasp.allocation", "values": ["qp", "pinv"]}
+    head = campaign_csv(result).splitlines()[0]
+    assert head.startswith("case,trial,impedance,grasp.allocation,contact.friction,")
+
+
+def test_a_compared_section_the_scenario_lacks_gets_per_trial_seeds(tripod) -> None:
+    assert tripod.sensors is None
+    c = prepare(tripod, 3, seed=1, compare="sensors=none,{force_dropout = 0.3}")
+    assert c.settings == (None, "{force_dropout = 0.3}")
+    assert "sensors.seed" in c.seeds
+    seeds = set()
+    for trial in range(3):
+        assert c.variant(trial, None).sensors is None
+        faulty = c.variant(trial, "{force_dropout = 0.3}").sensors
+        assert faulty.force_dropout == 0.3 and faulty.force_bias == (0.0, 0.0, 0.0)
+        assert faulty.seed == c.trial_seeds(trial)["sensors.seed"]
+        seeds.add(faulty.seed)
+    assert len(seeds) == 3
+
+
+@pytest.mark.parametrize(
+    ("compare", "error", "match"),
+    [
+        (
+            ["impedance={kf1 = 1}"],
+            SpecError,
+            r"--compare impedance.kf2 = '<missing>' is invalid: this key is required",
+        ),
+        (
+            ["impedance={kf1 = 1, kf2 = 0, kp = 0, kv = 0, kx = 2}"],
+            SpecError,
+            r"--compare impedance.kx = 2 is invalid: unknown key; valid keys: kf1, kf2, kp, kv",
+        ),
+        (
+            ["impedance.kp={kp = 1}"],
+            SpecError,
+            r"--compare impedance.kp = '\{kp = 1\}' is invalid: an inline table sets a whole "
+            r"top-level section",
+        ),
+        (["impedance={kp = }"], SpecError, r"must be a TOML inline table"),
+        (["allocation=qp", "allocation=pinv"], SpecError, r"--compare = 'grasp.allocation' is "),
+        (["allocation={qp"], SpecError, r"must be KEY=A,B,\.\.\. e.g. allocation=qp,pinv"),
+        (["friction=0.5,0.6"], FieldPathError, r"--compare friction: is ambiguous"),
+    ],
+)
+def test_bad_compares_are_refused_naming_the_option(tripod, compare, error, match) -> None:
+    with pytest.raises(error, match=match):
+        prepare(tripod, 2, compare=compare)
+
+
 # --------------------------------------------------------------------------- CLI
 
 
@@ -466,3 +561,18 @@ def test_cli_writes_the_campaign_and_prints_the_table(capsys, tmp_path) -> None:
         )
     )
     assert comparable(campaign_document(lib)) == comparable(doc)
+
+
+def test_cli_takes_several_compares_and_a_section_table(capsys, tmp_path) -> None:
+    out = tmp_path / "out"
+    argv = ["robustness", "tripod-hold", "--trials", "1", "--duration", "0.2", "--quiet"]
+    argv += ["--compare", f"impedance={IMPEDANCE_OFF},{IMPEDANCE_ON}"]
+    argv += ["--compare", "allocation=qp,pinv", "--workers", "1", "--out", str(out)]
+    code, stdout, err = run_cli(capsys, argv)
+    assert code == 0, err
+    lines = stdout.splitlines()
+    assert lines[0].startswith("| impedance | grasp.allocation | cases |")
+    assert len([x for x in lines if x.startswith("| {kf1")]) == 4
+    rows = (out / "campaign.csv").read_text().splitlines()
+    assert rows[0].startswith("case,trial,impedance,grasp.allocation,status")
+    assert rows[3].startswith('2,0,"{kf1 = 0.005, kf2 = 0, kp = 100, kv = 1}",qp,ok')

@@ -34,11 +34,19 @@ from multifinger.exceptions import (
     SpecError,
 )
 from multifinger.io_utils import atomic_write_text, check_output_dir
-from multifinger.robustness.paths import coerce, numeric_field, resolve_key, seed_paths, set_path
+from multifinger.robustness.paths import (
+    coerce,
+    get_path,
+    numeric_field,
+    resolve_key,
+    seed_paths,
+    set_path,
+)
 from multifinger.robustness.sampling import (
     Comparison,
     Variation,
     n_trials,
+    settings_product,
     trial_seeds,
     trial_values,
 )
@@ -72,7 +80,8 @@ class Campaign:
         variations: Varied fields (canonical dotted paths).
         grid: A full grid instead of uniform draws.
         seed: Campaign seed.
-        compare: Settings every trial runs under, or None.
+        compare: The comparisons; every trial runs under each combination of
+            their values (none: once).
         seeds: Paths of the scenario's own ``seed`` fields, set per trial.
         early_stop: End each run once its object is dropped
             (``Scenario.run(stop_on_drop=True)``): the ``dropped`` verdict is
@@ -84,7 +93,7 @@ class Campaign:
     variations: tuple[Variation, ...] = ()
     grid: bool = False
     seed: int = 0
-    compare: Comparison | None = None
+    compare: tuple[Comparison, ...] = ()
     seeds: tuple[str, ...] = ()
     early_stop: bool = True
 
@@ -94,9 +103,27 @@ class Campaign:
         return n_trials(self.trials, self.variations, self.grid)
 
     @property
+    def compare_keys(self) -> tuple[str, ...]:
+        """The compared fields, in ``--compare`` order."""
+        return tuple(c.key for c in self.compare)
+
+    @property
     def settings(self) -> tuple[Any, ...]:
-        """The ``--compare`` values, or ``(None,)``."""
-        return self.compare.values if self.compare is not None else (None,)
+        """Each setting as ``campaign.json`` records it (``entry["setting"]``).
+
+        ``(None,)`` without ``--compare``; with one, the labels of its values
+        (the values themselves for numbers and text); with several, one dict
+        ``{key: label}`` per combination (the first key slowest).
+        """
+        if not self.compare:
+            return (None,)
+        combos = settings_product(self.compare)
+        if len(self.compare) == 1:
+            return tuple(combo[0][1] for combo in combos)
+        return tuple(
+            {c.key: lab for c, (_, lab) in zip(self.compare, combo, strict=True)}
+            for combo in combos
+        )
 
     @property
     def n_cases(self) -> int:
@@ -117,11 +144,21 @@ class Campaign:
         return trial_seeds(trial, self.seeds, self.seed)
 
     def variant(self, trial: int, setting: Any = None) -> Scenario:
-        """The scenario of one case (its dataclasses' checks run; may raise SpecError)."""
+        """The scenario of one case (its dataclasses' checks run; may raise SpecError).
+
+        Args:
+            trial: Trial index.
+            setting: One of :attr:`settings` (as :meth:`case` returns it).
+        """
         sc = self.scenario
-        if self.compare is not None:
-            sc = set_path(sc, self.compare.key, setting)
-        for path, value in {**self.trial_seeds(trial), **self.params(trial)}.items():
+        if self.compare:
+            combo = settings_product(self.compare)[self.settings.index(setting)]
+            for c, (value, _) in zip(self.compare, combo, strict=True):
+                sc = set_path(sc, c.key, value)
+        for path, value in self.trial_seeds(trial).items():
+            if _has_section(sc, path):  # a compared setting may lack the section
+                sc = set_path(sc, path, value)
+        for path, value in self.params(trial).items():
             sc = set_path(sc, path, value)
         return sc
 
@@ -138,9 +175,7 @@ class Campaign:
                 {"key": v.key, "low": v.low, "high": v.high, "integer": v.integer}
                 for v in self.variations
             ],
-            "compare": None
-            if self.compare is None
-            else {"key": self.compare.key, "values": list(self.compare.values)},
+            "compare": [_compare_config(c) for c in self.compare] or None,
             "seeded_fields": list(self.seeds),
             "early_stop": self.early_stop,
         }
@@ -153,7 +188,7 @@ def prepare(
     *,
     grid: bool = False,
     seed: int = 0,
-    compare: Comparison | str | None = None,
+    compare: Comparison | str | Sequence[Comparison | str] | None = None,
     reseed: bool = True,
     early_stop: bool = True,
 ) -> Campaign:
@@ -166,7 +201,11 @@ def prepare(
             (:func:`~multifinger.robustness.paths.resolve_key`).
         grid: A full grid of ``trials`` points per key.
         seed: Campaign seed, >= 0.
-        compare: The settings every trial runs under (or ``KEY=A,B`` text).
+        compare: The settings every trial runs under (or ``KEY=A,B`` text),
+            or several: every trial then runs under each combination. A
+            top-level section takes TOML inline tables as values
+            (``impedance={kf1 = 0, kf2 = 0, kp = 0, kv = 0},{...}``), built and
+            checked as in a scenario file; ``none`` removes an optional one.
         reseed: Give each trial its own seed for the scenario's ``seed``
             fields (``noise.seed`` ...) not varied or compared explicitly.
         early_stop: End each run once its object is dropped (default); False
@@ -202,30 +241,89 @@ def prepare(
     repeated = sorted({k for k in keys if keys.count(k) > 1})
     if repeated:
         raise SpecError("--vary", repeated[0], "is given twice")
-    comparison: Comparison | None = None
-    if compare is not None:
-        if isinstance(compare, str):
-            raw_key, texts = Comparison.split(compare)
-            key = _resolved(scenario, raw_key, "--compare")
-            values = tuple(coerce(scenario, key, t) for t in texts)
-        else:
-            key = _resolved(scenario, compare.key, "--compare")
-            values = compare.values
-        if key in keys:
-            raise SpecError("--compare", key, "is also varied with --vary: pick one")
-        comparison = Comparison(key, values)
-        for value in values:  # refused settings fail now, not in every trial
-            try:
-                set_path(scenario, key, value)
-            except FieldPathError:
-                raise
-            except SpecError as e:
-                raise SpecError(f"--compare {e.field}", e.value, e.valid) from None
+    if compare is None:
+        items: list[Comparison | str] = []
+    elif isinstance(compare, (str, Comparison)):
+        items = [compare]
+    else:
+        items = list(compare)
+    comparisons = [_comparison(scenario, item) for item in items]
+    for c in comparisons:
+        if c.key in keys:
+            raise SpecError("--compare", c.key, "is also varied with --vary: pick one")
+    compared = [c.key for c in comparisons]
+    twice = sorted({k for k in compared if compared.count(k) > 1})
+    if twice:
+        raise SpecError("--compare", twice[0], "is given twice")
     seeds: tuple[str, ...] = ()
     if reseed:
-        fixed = set(keys) | ({comparison.key} if comparison else set())
-        seeds = tuple(p for p in seed_paths(scenario) if p not in fixed)
-    return Campaign(scenario, trials, tuple(variations), grid, seed, comparison, seeds, early_stop)
+        fixed = set(keys) | set(compared)
+        found = seed_paths(scenario)
+        for c in comparisons:  # a compared section may bring seed fields of its own
+            for value in c.values:
+                found += seed_paths(set_path(scenario, c.key, value))
+        seeds = tuple(p for p in dict.fromkeys(found) if p not in fixed)
+    return Campaign(
+        scenario, trials, tuple(variations), grid, seed, tuple(comparisons), seeds, early_stop
+    )
+
+
+def _comparison(scenario: Scenario, item: Comparison | str) -> Comparison:
+    """One ``--compare`` resolved against the scenario, every value tried once."""
+    if isinstance(item, str):
+        raw_key, texts = Comparison.split(item)
+        key = _resolved(scenario, raw_key, "--compare")
+        values = tuple(_compare_value(scenario, key, t) for t in texts)
+        labels = tuple(
+            " ".join(t.split()) if t.lstrip().startswith("{") else value
+            for t, value in zip(texts, values, strict=True)
+        )
+        comparison = Comparison(key, values, labels)
+    else:
+        key = _resolved(scenario, item.key, "--compare")
+        comparison = Comparison(key, item.values, item.labels)
+    for value in comparison.values:  # refused settings fail now, not in every trial
+        try:
+            set_path(scenario, key, value)
+        except FieldPathError:
+            raise
+        except SpecError as e:
+            raise SpecError(f"--compare {e.field}", e.value, e.valid) from None
+    return comparison
+
+
+def _compare_value(scenario: Scenario, key: str, text: str) -> Any:
+    """A ``--compare`` value: a section from an inline table, else by the field's type."""
+    if not text.lstrip().startswith("{"):
+        return coerce(scenario, key, text)
+    if "." in key or "[" in key:
+        raise SpecError(
+            f"--compare {key}",
+            text,
+            "an inline table sets a whole top-level section (impedance, sensors, mismatch, ...)",
+        )
+    from multifinger.scenarios.toml_io import section_from_toml
+
+    try:
+        return section_from_toml(key, text)
+    except SpecError as e:
+        raise SpecError(f"--compare {e.field}", e.value, e.valid) from None
+
+
+def _compare_config(c: Comparison) -> dict[str, Any]:
+    out: dict[str, Any] = {"key": c.key, "values": list(c.labels or c.values)}
+    if list(c.values) != out["values"]:  # labels stand for other values: identify those too
+        out["values_sha256"] = hashlib.sha256(repr(c.values).encode()).hexdigest()
+    return out
+
+
+def _has_section(sc: Scenario, path: str) -> bool:
+    """Whether every section on the way to ``path`` is set in ``sc``."""
+    try:
+        get_path(sc, path)
+    except FieldPathError:
+        return False
+    return True
 
 
 def _resolved(scenario: Scenario, key: str, option: str) -> str:
@@ -272,7 +370,7 @@ def run_trial(campaign: Campaign, case: int) -> dict[str, Any]:
 def _run_trial(campaign: Campaign, case: int) -> dict[str, Any]:
     trial, setting = campaign.case(case)
     entry: dict[str, Any] = {"case": case, "trial": trial}
-    if campaign.compare is not None:
+    if campaign.compare:
         entry["setting"] = setting
     entry["params"] = campaign.params(trial)
     entry["seeds"] = campaign.trial_seeds(trial)

@@ -4,7 +4,8 @@ Usage::
 
     multifinger robustness SCENARIO --trials N [--vary KEY=LOW:HIGH ...] [--grid]
         [--duration S] [--seed S] [--workers W | --scheduler tcp://HOST:PORT]
-        [--checkpoint DIR [--resume]] [--compare KEY=A,B,...] [--chunk-size C]
+        [--checkpoint DIR [--resume]] [--compare KEY=A,B,... ...] [--chunk-size C]
+        [--no-early-stop]
         --out DIR
 
 Writes ``DIR/campaign.json``, ``DIR/campaign.csv`` and the success figures
@@ -54,8 +55,11 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument(
         "--compare",
+        action="append",
+        default=[],
         metavar="KEY=A,B,...",
-        help="run the same trials under each value (e.g. allocation=qp,pinv)",
+        help="run the same trials under each value (e.g. allocation=qp,pinv); repeatable: "
+        "each combination; a section takes TOML inline tables, impedance={kf1 = 0, ...},{...}",
     )
     p.add_argument(
         "--duration", type=positive_float, metavar="S", help="simulated time per run [s]"
@@ -152,8 +156,8 @@ def run_cli(args: argparse.Namespace) -> int:
     paths = write_outputs(result, out)
     s = summarize(result.entries)
     lo, hi = s["success_ci95"]
-    if campaign.compare is not None:
-        print(format_table(comparison_rows(result), campaign.compare.key))
+    if campaign.compare:
+        print(format_table(comparison_rows(result), campaign.compare_keys))
     print(
         f"{campaign.scenario.name}: {s['successes']}/{s['cases']} runs held the object "
         f"({s['success_rate']:.1%}, 95 % CI {lo:.1%} - {hi:.1%}; {s['dropped']} dropped, "

@@ -40,7 +40,7 @@ _NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
 #: Worst cases listed in a summary.
 WORST = 5
 
-FORMAT = "multifinger-campaign/1"
+FORMAT = "multifinger-campaign/2"
 
 
 def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
@@ -122,7 +122,7 @@ def summarize(entries: Sequence[dict[str, Any]]) -> dict[str, Any]:
 def comparison_rows(result: CampaignResult) -> list[dict[str, Any]]:
     """One summary row per ``--compare`` setting (empty without ``--compare``)."""
     campaign = result.campaign
-    if campaign.compare is None:
+    if not campaign.compare:
         return []
     rows = []
     for value in campaign.settings:
@@ -144,8 +144,8 @@ def campaign_document(result: CampaignResult) -> dict[str, Any]:
         "config": campaign.config(),
         "summary": summarize(result.entries),
     }
-    if campaign.compare is not None:
-        doc["compare"] = {"key": campaign.compare.key, "table": comparison_rows(result)}
+    if campaign.compare:
+        doc["compare"] = {"keys": list(campaign.compare_keys), "table": comparison_rows(result)}
     doc["trials"] = result.entries
     n = len(result.entries)
     run_s = sum(e["wall_s"] for e in result.entries)
@@ -175,9 +175,7 @@ def campaign_csv(result: CampaignResult) -> str:
     campaign = result.campaign
     params = [v.key for v in campaign.variations]
     seeds = list(campaign.seeds)
-    head = ["case", "trial"]
-    if campaign.compare is not None:
-        head.append(campaign.compare.key)
+    head = ["case", "trial", *campaign.compare_keys]
     head += params + seeds + ["status", "success", *METRICS, "stopped_early", "simulated_s"]
     head += ["error", "wall_s", "cpu_s"]
     buf = io.StringIO()
@@ -185,8 +183,7 @@ def campaign_csv(result: CampaignResult) -> str:
     w.writerow(head)
     for e in result.entries:
         row = [e["case"], e["trial"]]
-        if campaign.compare is not None:
-            row.append(_cell(e["setting"]))
+        row += [_cell(x) for x in setting_values(campaign, e.get("setting"))]
         row += [e["params"][k] for k in params] + [e["seeds"][k] for k in seeds]
         row += [e["status"], int(e["success"]), *(_cell(e[m]) for m in METRICS)]
         row += [_cell(e.get("stopped_early")), _cell(e.get("simulated_s"))]
@@ -199,17 +196,37 @@ def _fmt(x: Any, spec: str) -> str:
     return "-" if x is None else format(x, spec)
 
 
-def format_table(rows: Sequence[dict[str, Any]], key: str) -> str:
-    """The ``--compare`` rows as a Markdown table."""
+def setting_values(campaign: Any, setting: Any) -> list[Any]:
+    """The label of each compared key in a setting, in ``--compare`` order."""
+    keys = campaign.compare_keys
+    if not keys:
+        return []
+    if len(keys) == 1:
+        return [setting]
+    return [setting[k] for k in keys]
+
+
+def setting_text(setting: Any) -> str:
+    """A setting as one line: ``qp``, or ``impedance = off, grasp.allocation = qp``."""
+    if isinstance(setting, dict):
+        return ", ".join(f"{k} = {v}" for k, v in setting.items())
+    return str(setting)
+
+
+def format_table(rows: Sequence[dict[str, Any]], key: str | Sequence[str]) -> str:
+    """The ``--compare`` rows as a Markdown table, one column per compared key."""
+    keys = [key] if isinstance(key, str) else list(key)
     head = (
-        f"| {key} | cases | success | 95 % CI | dropped | error | diverged "
+        "| " + " | ".join(keys) + " | cases | success | 95 % CI | dropped | error | diverged "
         "| median max error [mm]: ran / held | median max slip [mm] | min friction margin |"
     )
-    lines = [head, "|" + "---|" * 10]
+    lines = [head, "|" + "---|" * (9 + len(keys))]
     for r in rows:
         lo, hi = r["success_ci95"]
+        s = r["setting"]
+        cells = [str(s[k]) for k in keys] if isinstance(s, dict) else [str(s)]
         lines.append(
-            f"| {r['setting']} | {r['cases']} | {_fmt(r['success_rate'], '.1%')} "
+            f"| {' | '.join(cells)} | {r['cases']} | {_fmt(r['success_rate'], '.1%')} "
             f"| {lo:.1%} – {hi:.1%} | {r['dropped']} | {r['error']} | {r['diverged']} "
             f"| {_fmt(r['median_max_position_error_mm'], '.3g')} / "
             f"{_fmt(r['median_max_position_error_mm_held'], '.3g')} "
@@ -264,11 +281,14 @@ def write_figures(result: CampaignResult, paths: dict[str, Path]) -> list[Path]:
     written: list[Path] = []
     n = campaign.n_trials
     per_axis = int(np.clip(round(math.sqrt(n / 4)), 2, 10))
-    labels = [str(s) for s in campaign.settings]
-    key = campaign.compare.key if campaign.compare else None
-    groups = [
-        [e for e in entries if campaign.compare is None or e["setting"] == s]
+    single = len(campaign.compare) == 1
+    labels = [
+        f"{campaign.compare_keys[0]} = {s}" if single else setting_text(s)
         for s in campaign.settings
+    ]
+    key = bool(campaign.compare)
+    groups = [
+        [e for e in entries if not campaign.compare or e["setting"] == s] for s in campaign.settings
     ]
     for k, var in enumerate(campaign.variations):
         edges = _bins(campaign, k, per_axis)
@@ -290,7 +310,7 @@ def write_figures(result: CampaignResult, paths: dict[str, Path]) -> list[Path]:
                 yerr=err[:, has],
                 marker="o",
                 capsize=3,
-                label=f"{key} = {label}" if key else None,
+                label=label if key else None,
             )
         ax.set_xlabel(var.key)
         ax.set_ylabel("success rate")
@@ -329,7 +349,7 @@ def write_figures(result: CampaignResult, paths: dict[str, Path]) -> list[Path]:
                         )
             ax.set_xlabel(vx.key)
             if key:
-                ax.set_title(f"{key} = {label}", fontsize=9)
+                ax.set_title(label, fontsize=9)
         axes[0][0].set_ylabel(vy.key)
         fig.suptitle(f"{campaign.scenario.name}: success rate (runs per cell)", fontsize=9)
         fig.colorbar(image, ax=list(axes[0]), label="success rate")
@@ -376,6 +396,8 @@ __all__ = [
     "figure_names",
     "format_table",
     "output_names",
+    "setting_text",
+    "setting_values",
     "summarize",
     "wilson_interval",
     "write_figures",

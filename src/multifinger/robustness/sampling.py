@@ -15,6 +15,8 @@ fastest), so a grid of ``k`` keys has :math:`n^k` trials.
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -112,39 +114,123 @@ def trial_seeds(index: int, paths: Sequence[str], seed: int) -> dict[str, int]:
 class Comparison:
     """Run every trial once per value of ``key`` (``--compare grasp.allocation=qp,pinv``).
 
+    Several comparisons run every trial under each combination of their
+    values (the cross product, the first key slowest).
+
     Args:
         key: Dotted scenario field path.
-        values: The settings, at least one; parsed to the field's type.
+        values: The settings, at least one; parsed to the field's type (a
+            whole section, e.g. an :class:`~multifinger.control.ImpedanceGains`,
+            is a value too).
+        labels: How each value is named in ``campaign.json``, the CSV and the
+            tables (JSON scalars, distinct); default: the values themselves
+            when they are numbers, text, booleans or None, else their
+            :func:`label`.
     """
 
     key: str
     values: tuple[Any, ...]
+    labels: tuple[Any, ...] | None = None
 
     def __post_init__(self) -> None:
         if not self.values:
             raise SpecError(f"--compare {self.key}", "", "needs at least one value: KEY=A,B")
         if len(set(map(repr, self.values))) != len(self.values):
             raise SpecError(f"--compare {self.key}", list(self.values), "lists a value twice")
+        labels = self.labels
+        if labels is None:
+            labels = tuple(label(x) for x in self.values)
+        labels = tuple(labels)
+        if len(labels) != len(self.values):
+            raise SpecError(
+                f"--compare {self.key}",
+                list(labels),
+                f"needs one label per value ({len(self.values)})",
+            )
+        if not all(_is_scalar(x) for x in labels) or len(set(map(repr, labels))) != len(labels):
+            raise SpecError(
+                f"--compare {self.key}", list(labels), "labels must be distinct JSON scalars"
+            )
+        object.__setattr__(self, "labels", labels)
 
     @staticmethod
     def split(text: str) -> tuple[str, list[str]]:
         """``"allocation=qp,pinv"`` -> ``("allocation", ["qp", "pinv"])``.
 
+        Commas inside ``{...}`` or ``[...]`` do not split: a value may be a
+        TOML inline table (``impedance={kf1 = 0, kf2 = 0, kp = 0, kv = 0},{...}``).
+
         Raises:
             SpecError: If the text is not ``KEY=A,B,...``.
         """
         key, sep, rest = text.partition("=")
-        values = [x.strip() for x in rest.split(",")]
-        if not (sep and key.strip()) or not all(values):
+        values, depth, start = [], 0, 0
+        for i, ch in enumerate(rest):
+            if ch in "{[":
+                depth += 1
+            elif ch in "}]":
+                depth -= 1
+            elif ch == "," and depth == 0:
+                values.append(rest[start:i].strip())
+                start = i + 1
+        values.append(rest[start:].strip())
+        if not (sep and key.strip()) or not all(values) or depth != 0:
             raise SpecError("--compare", text, "must be KEY=A,B,... e.g. allocation=qp,pinv")
         return key.strip(), values
+
+
+def _is_scalar(x: Any) -> bool:
+    return x is None or isinstance(x, (bool, int, float, str))
+
+
+def label(value: Any) -> Any:
+    """How a compare value is named: itself if a JSON scalar, else a compact text.
+
+    A section (dataclass) is written as a TOML-like inline table of its
+    fields, ``{kf1 = 0.005, kf2 = 0, kp = 100, kv = 1}``.
+    """
+    if _is_scalar(value):
+        return value
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        inner = ", ".join(
+            f"{f.name} = {_text(getattr(value, f.name))}" for f in dataclasses.fields(value)
+        )
+        return "{" + inner + "}"
+    return _text(value)
+
+
+def _text(x: Any) -> str:
+    if isinstance(x, bool):
+        return str(x).lower()
+    if isinstance(x, float):
+        return f"{x:g}"
+    if isinstance(x, (tuple, list)):
+        return "[" + ", ".join(_text(y) for y in x) + "]"
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        return str(label(x))
+    return repr(x) if isinstance(x, str) else str(x)
+
+
+def settings_product(comparisons: Sequence[Comparison]) -> list[tuple[tuple[Any, Any], ...]]:
+    """Every combination of the comparisons' values, as ``((value, label), ...)`` per setting.
+
+    The first comparison varies slowest (``itertools.product`` order); no
+    comparison gives one empty setting.
+    """
+    return list(
+        itertools.product(
+            *[tuple(zip(c.values, c.labels or c.values, strict=True)) for c in comparisons]
+        )
+    )
 
 
 __all__ = [
     "SEED_LIMIT",
     "Comparison",
     "Variation",
+    "label",
     "n_trials",
+    "settings_product",
     "trial_seeds",
     "trial_values",
 ]

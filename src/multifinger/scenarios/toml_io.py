@@ -192,3 +192,37 @@ def scenario(name_or_path: str | Path, overrides: dict[str, Any] | None = None) 
     raise SpecError(
         "SCENARIO", name, f"must be a scenario file or one of {', '.join(named_scenarios())}"
     )
+
+
+def section_from_toml(name: str, text: str) -> Any:
+    """A top-level scenario section from a TOML inline table, as a scenario file would give it.
+
+    ``section_from_toml("impedance", "{kf1 = 0.005, kf2 = 0, kp = 100, kv = 1}")``
+    is the ``[impedance]`` table of a file holding those keys: the same
+    builder, defaults and checks (a missing required key, an unknown key
+    listing the valid ones, a value out of range).
+
+    Args:
+        name: A section of the scenario file (``impedance``, ``sensors``,
+            ``mismatch``, ``random_pushes``, ``noise``, ...).
+        text: The inline table, ``{key = value, ...}``.
+
+    Raises:
+        SpecError: Naming the section (and key) for an unknown section, text
+            that is not an inline table, or a value the section refuses.
+    """
+    import tomllib
+
+    builder = _NESTED.get(name)
+    if builder is None or name in ("q0", "disturbance"):
+        tables = sorted(k for k in _NESTED if k not in ("q0", "disturbance"))
+        raise SpecError(name, text, f"is not a scenario section; sections: {', '.join(tables)}")
+    try:
+        table = tomllib.loads(f"value = {text}")["value"]
+    except tomllib.TOMLDecodeError as e:
+        raise SpecError(
+            name, text, f"must be a TOML inline table such as {{key = 1.0, other = 2.0}} ({e})"
+        ) from None
+    if not isinstance(table, dict):
+        raise SpecError(name, text, "must be a TOML inline table such as {key = 1.0}")
+    return builder(table, name)
