@@ -38,6 +38,9 @@ class Sphere(RigidObject):
 
     def _closest_surface(self, centers: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         dist = np.sqrt(np.einsum("ij,ij->i", centers, centers))
+        if dist.min() > 1e-15:  # the usual case: no centre at the sphere's own centre
+            normal = centers / dist[:, None]
+            return dist - self.radius, self.radius * normal, normal
         safe = dist > 1e-15
         normal = np.where(
             safe[:, None], centers / np.where(safe, dist, 1.0)[:, None], (0.0, 0.0, 1.0)

@@ -7,6 +7,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dposv as _dposv
 
 from multifinger import validation as v
 from multifinger.contact.contact_model import ContactModel
@@ -353,6 +354,21 @@ def simulate(
     return sim.run(duration, **run_opts)  # type: ignore[arg-type]
 
 
+def _solve_spd(lhs: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """``lhs^-1 rhs`` for a symmetric positive definite ``lhs`` (LAPACK's Cholesky ``dposv``).
+
+    About 1 µs for a 9x9 system against 4.5 µs for ``np.linalg.solve``
+    (its argument handling). A matrix that is not positive definite (never
+    for the implicit hand step, whose matrix is :math:`M` plus positive
+    semi-definite contact terms; a non-finite state) goes to
+    ``np.linalg.solve``, whose LU may still solve it or raises as before.
+    """
+    _, x, info = _dposv(lhs, rhs)
+    if info == 0:
+        return x
+    return np.linalg.solve(lhs, rhs)
+
+
 def _count(n: object, name: str) -> int:
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ArgumentError(name, n, "must be an integer >= 1 (steps)")
@@ -663,20 +679,21 @@ class _ClosedLoop:
         q, vel, force = self.q, self.v, self.force.reshape(nf, 3)
         jac_t = plant.tip_jacobian_transpose  # (n, 3N), refreshed by the kinematics
         stiffness, damping = world.tip_stiffness, world.tip_damping
-        crba, nle, solve, triu = pin.crba, pin.nonLinearEffects, np.linalg.solve, np.triu
+        crba, nle, where = pin.crba, pin.nonLinearEffects, np.where
+        upper = np.triu(np.ones((n, n), dtype=bool))  # crba fills the upper triangle only
         h2 = h * h
 
         def step(tau: np.ndarray) -> None:
             jac = jac_t.T.reshape(nf, 3, n)
             mass = crba(model, data, q)
-            mass = triu(mass) + triu(mass, 1).T
+            mass = where(upper, mass, mass.T)  # symmetric, as triu(M) + triu(M, 1).T
             kj = stiffness @ jac  # (N, 3, n)
             dj = damping @ jac
             jt = jac.transpose(0, 2, 1)  # (N, n, 3)
             lhs = mass + (jt @ (h2 * kj + h * dj)).sum(axis=0)
             rhs = tau - nle(model, data, q, vel) - jac_t @ force.reshape(-1)
             rhs -= h * (jt @ (kj @ vel)[..., None]).sum(axis=0)[:, 0]
-            dv = h * solve(lhs, rhs)
+            dv = h * _solve_spd(lhs, rhs)
             np.add(vel, dv, out=vel)
             np.add(q, h * vel, out=q)
             np.add(force, (h * kj @ vel + dj @ dv).reshape(nf, 3), out=force)
