@@ -35,6 +35,7 @@ from multifinger.grasp import (
     installed_solvers,
     make_allocator,
     pyramid_edges,
+    qp_allocator,
 )
 
 SOLVERS = installed_solvers()
@@ -117,6 +118,33 @@ def test_max_normal_force_just_below_and_above_the_need() -> None:
         alloc.solve(p, n, w)
     # with a force limit, friction and the limit bind together: either relaxed is enough
     assert err.value.constraint == "friction+max_normal_force"
+
+
+def test_an_undiagnosed_failure_is_the_same_verdict_without_the_linear_programs(
+    monkeypatch,
+) -> None:
+    p, n = opposed()
+    w = np.array([0, 0, 3.0, 0, 0, 0])
+    need = required_normal(n, np.array([0, 0, 1.0]), 1.5, 0.5, 8)
+    verdicts = []
+    for limit in (need * (1 + 1e-4), need * (1 - 1e-4)):
+        alloc = QPAllocator(2, friction=0.5, max_normal_force=limit)
+        try:
+            diagnosed = alloc.solve(p, n, w)
+        except InfeasibleGraspError as e:
+            verdicts.append(e.constraint)
+            with monkeypatch.context() as m:  # the diagnosis (linear programs) is not run
+                m.setattr(qp_allocator, "explain", _no_diagnosis)
+                with pytest.raises(InfeasibleGraspError, match=r"\(undiagnosed\): backend 'daqp'"):
+                    alloc.solve(p, n, w, diagnose=False)
+        else:  # feasible: the same forces
+            verdicts.append("ok")
+            assert np.array_equal(alloc.solve(p, n, w, diagnose=False), diagnosed)
+    assert verdicts == ["ok", "friction+max_normal_force"]
+
+
+def _no_diagnosis(*args: object) -> None:
+    raise AssertionError("diagnose=False ran the diagnosis")
 
 
 def test_friction_just_below_and_above_the_need() -> None:

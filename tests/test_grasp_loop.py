@@ -117,8 +117,11 @@ def test_failed_allocations_are_counted_and_the_last_forces_kept() -> None:
     sc = dataclasses.replace(sc, grasp=grasp)
     summary = sc.summary(sc.run())
     alloc = summary["allocation"]
-    assert alloc["failures"] == alloc["solves"] > 0
-    assert "friction" in alloc["last_error"]
+    assert alloc["failures"] == alloc["solves"] > 1
+    # the first failure is diagnosed (which constraint binds), the later ones only counted
+    assert alloc["first_error"].startswith("no feasible contact forces (friction")
+    assert "needs friction >=" in alloc["first_error"]
+    assert alloc["last_error"].startswith("no feasible contact forces (undiagnosed): backend")
 
 
 def test_chunked_and_pickled_runs_with_an_object_equal_the_whole_run() -> None:

@@ -25,7 +25,9 @@ point contacts (:math:`G f` only yields torques with
 :math:`a\cdot T = a\cdot((c_1 - p)\times F)`, :math:`a` the line's direction):
 that component is dropped (and counted) before allocation.
 A failed allocation keeps the last forces and is counted
-(:attr:`GraspController.stats`).
+(:attr:`GraspController.stats`); the first failure of a run is diagnosed
+(which constraint binds, logged once), later ones are not (the diagnosis
+solves tens of linear programs, ~40 ms, against a 1 ms control period).
 """
 
 from __future__ import annotations
@@ -88,7 +90,10 @@ class AllocationStats:
         dropped_torque: Steps whose desired torque about the line of two
             contacts was dropped (it cannot be produced).
         solve_ns: Duration of each attempted allocation [ns].
-        last_error: Message of the last failure, if any.
+        first_error: Message of the first failure, with the diagnosis of the
+            constraint that binds, if any.
+        last_error: Message of the last failure, if any (after the first one
+            undiagnosed: the backend's status only).
     """
 
     solves: int = 0
@@ -96,6 +101,7 @@ class AllocationStats:
     released: bool = False
     dropped_torque: int = 0
     solve_ns: list[int] = field(default_factory=list)
+    first_error: str = ""
     last_error: str = ""
 
     def percentile_us(self, q: float) -> float:
@@ -217,12 +223,15 @@ class GraspController(Controller):
                     stats.dropped_torque += 1
             t0 = clock()
             try:
-                forces[:] = allocator.solve(points, -normals, wrench, center=pos, active=active)
+                forces[:] = allocator.solve(
+                    points, -normals, wrench, center=pos, active=active, diagnose=not stats.failures
+                )
             except InfeasibleGraspError as e:
                 forces[~active] = 0.0  # keep the last forces only where there is contact
                 stats.failures += 1
                 if stats.failures == 1:
                     log.warning("force allocation failed (keeping the last forces): %s", e)
+                    stats.first_error = str(e)
                 stats.last_error = str(e)
             stats.solve_ns.append(clock() - t0)
             stats.solves += 1

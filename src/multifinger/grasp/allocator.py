@@ -111,6 +111,7 @@ class ForceAllocator(ABC):
         *,
         center: ArrayLike | None = None,
         active: ArrayLike | None = None,
+        diagnose: bool = True,
     ) -> NDArray:
         """Contact forces that produce ``wrench`` on the object.
 
@@ -123,6 +124,10 @@ class ForceAllocator(ABC):
             center: Torque reference point [m]; None is the origin.
             active: (N,) bool, the contacts allowed to carry force; inactive
                 contacts get exactly zero. None is all.
+            diagnose: On failure, find which constraint binds (linear programs,
+                tens of milliseconds). False raises at once with
+                ``constraint = "undiagnosed"`` and the backend's status: for a
+                control loop that has already reported the first failure.
 
         Returns:
             (N, 3) forces the fingertips exert on the object [N], hand frame.

@@ -52,12 +52,14 @@ class PinvAllocator(ForceAllocator):
         *,
         center: ArrayLike | None = None,
         active: ArrayLike | None = None,
+        diagnose: bool = True,
     ) -> NDArray:
         """Pseudo-inverse forces plus the internal squeeze; no cone enforcement.
 
         See :meth:`ForceAllocator.solve`. Raises
         :class:`~multifinger.exceptions.InfeasibleGraspError` (``"wrench"``)
-        only when ``G f = wrench`` has no solution.
+        only when ``G f = wrench`` has no solution (its message costs nothing
+        to build: ``diagnose`` changes nothing here).
         """
         e, w, p, mask = self._read(points, normals, wrench, center, active)
         n = self._n

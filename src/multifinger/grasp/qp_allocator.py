@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from multifinger.exceptions import ArgumentError, InfeasibleGraspError
-from multifinger.grasp._diagnosis import diagnose
+from multifinger.grasp._diagnosis import diagnose as explain
 from multifinger.grasp._qp_backends import make_backend
 from multifinger.grasp.allocator import ForceAllocator
 from multifinger.grasp.force_check import DEFAULT_TOLERANCE
@@ -135,6 +135,7 @@ class QPAllocator(ForceAllocator):
         *,
         center: ArrayLike | None = None,
         active: ArrayLike | None = None,
+        diagnose: bool = True,
     ) -> NDArray:
         """Minimum-norm admissible contact forces producing ``wrench``.
 
@@ -160,7 +161,13 @@ class QPAllocator(ForceAllocator):
         x = self._backend.solve(er, wr, idx)
         if x is None or not self._valid(x, ea, w, idx):
             status = self._backend.last_status if x is None else "answer failed the checks"
-            raise diagnose(
+            if not diagnose:
+                raise InfeasibleGraspError(
+                    "undiagnosed",
+                    f"backend {self.solver!r} found no admissible forces ({status}); which "
+                    "constraint binds was not diagnosed (diagnose=False)",
+                )
+            raise explain(
                 ea,
                 w,
                 self._backend.pyramid_matrix(idx),

@@ -462,6 +462,7 @@ class Scenario:
                     "released": stats.released,
                     "solve_us_p50": stats.percentile_us(50) if stats.solve_ns else None,
                     "solve_us_p99": stats.percentile_us(99) if stats.solve_ns else None,
+                    "first_error": stats.first_error or None,
                     "last_error": stats.last_error or None,
                 }
         return result
