@@ -12,13 +12,17 @@ docs' campaign). We time, in the same run:
   checks, run, summary, checkpoint-free);
 * ``workers``: the same with ``--workers`` processes over ``--trials``
   trials, wall time per trial (pool start-up included) and the projection to
-  1 000 trials.
+  1 000 trials;
+* ``workers, no early stop``: the same trials with every run simulated for
+  the whole duration (``prepare(..., early_stop=False)``): the early-stop
+  ratio is the campaign's CPU time with the stop over that without (the
+  verdicts are the same, tests/test_robustness_campaign.py checks it).
 
 Each is given as wall time and as CPU time (the thread's, ``time.thread_time``;
 for a campaign the mean of the trials' ``cpu_s``). Ratios are per-trial
-cost / single run. Variants differ in cost (a dropped
-object leaves the fingertips untouched: cheaper steps; refused variants cost
-only their checks), so the serial ratio can be below 1. Machines are shared:
+cost / single run (the unvaried scenario, which holds its object). Variants
+differ in cost (a dropped object ends its run at the drop, by default;
+refused variants cost only their checks), so the campaign ratios are below 1. Machines are shared:
 the load average is printed with the results, and only ratios measured in the
 same run mean anything. Goal: 1 000 trials in < 300 s on 2 cores.
 
@@ -95,6 +99,9 @@ def main() -> None:
     serial = campaign_cost(prepare(sc, args.serial_trials, VARY, seed=args.seed), 1)
     par_c = prepare(sc, args.trials, VARY, seed=args.seed)
     par = campaign_cost(par_c, args.workers)
+    full = campaign_cost(
+        prepare(sc, args.trials, VARY, seed=args.seed, early_stop=False), args.workers
+    )
     load_after = os.getloadavg()
     print(
         f"tripod-hold, {args.duration:g} s per trial, vary {' '.join(VARY)}; "
@@ -106,6 +113,7 @@ def main() -> None:
     for name, r in (
         (f"serial, {serial['trials']} trials", serial),
         (f"{args.workers} workers, {par['trials']} trials", par),
+        ("  the same, no early stop", full),
     ):
         print(
             f"{name:26s} {r['wall_per_trial_s']:10.3f} {r['wall_per_trial_s'] / base_wall:6.2f} "
@@ -121,6 +129,11 @@ def main() -> None:
         f"on {args.workers} otherwise idle cores); speed-up over serial "
         f"{serial['wall_per_trial_s'] / par['wall_per_trial_s']:.2f}x"
     )
+    print(
+        f"early stop: {par['cpu_per_trial_s'] / full['cpu_per_trial_s']:.2f}x the CPU time and "
+        f"{par['wall_per_trial_s'] / full['wall_per_trial_s']:.2f}x the wall time of the same "
+        f"campaign without it"
+    )
     if args.profile:
         prof = cProfile.Profile()
         prof.runcall(run_trial, par_c, 0)
@@ -132,6 +145,8 @@ def main() -> None:
             "single_run_cpu_s": base_cpu,
             "serial": serial,
             "parallel": {**par, "workers": args.workers},
+            "parallel_no_early_stop": {**full, "workers": args.workers},
+            "early_stop_cpu_ratio": par["cpu_per_trial_s"] / full["cpu_per_trial_s"],
             "projected_1000_s_at_this_load": projected,
             "cpu_1000_s_per_worker": idle,
             "load_average": [load_before[0], load_after[0]],
