@@ -4,7 +4,8 @@ Usage::
 
     multifinger robustness SCENARIO --trials N [--vary KEY=LOW:HIGH ...] [--grid]
         [--duration S] [--seed S] [--workers W | --scheduler tcp://HOST:PORT]
-        [--checkpoint DIR [--resume]] [--compare KEY=A,B,...] [--chunk-size C]
+        [--checkpoint DIR [--resume]] [--compare KEY=A,B,... ...] [--chunk-size C]
+        [--no-early-stop]
         --out DIR
 
 Writes ``DIR/campaign.json``, ``DIR/campaign.csv`` and the success figures
@@ -54,8 +55,11 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument(
         "--compare",
+        action="append",
+        default=[],
         metavar="KEY=A,B,...",
-        help="run the same trials under each value (e.g. allocation=qp,pinv)",
+        help="run the same trials under each value (e.g. allocation=qp,pinv); repeatable: "
+        "each combination; a section takes TOML inline tables, impedance={kf1 = 0, ...},{...}",
     )
     p.add_argument(
         "--duration", type=positive_float, metavar="S", help="simulated time per run [s]"
@@ -89,6 +93,12 @@ def add_parser(subparsers: Any) -> None:
         action="store_true",
         help="keep the scenario's own seed fields (noise.seed ...) instead of one per trial",
     )
+    p.add_argument(
+        "--no-early-stop",
+        action="store_true",
+        help="run every trial for the whole duration (default: a run ends once its object is "
+        "dropped; the verdict is the same, the metrics then cover the samples up to the stop)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(handler=run_cli)
 
@@ -121,6 +131,7 @@ def run_cli(args: argparse.Namespace) -> int:
         seed=args.seed,
         compare=args.compare,
         reseed=not args.no_reseed,
+        early_stop=not args.no_early_stop,
     )
     for name in output_names(campaign):
         check_output_file(out / name, "--out", create_dirs=True)
@@ -145,8 +156,8 @@ def run_cli(args: argparse.Namespace) -> int:
     paths = write_outputs(result, out)
     s = summarize(result.entries)
     lo, hi = s["success_ci95"]
-    if campaign.compare is not None:
-        print(format_table(comparison_rows(result), campaign.compare.key))
+    if campaign.compare:
+        print(format_table(comparison_rows(result), campaign.compare_keys))
     print(
         f"{campaign.scenario.name}: {s['successes']}/{s['cases']} runs held the object "
         f"({s['success_rate']:.1%}, 95 % CI {lo:.1%} - {hi:.1%}; {s['dropped']} dropped, "
