@@ -49,7 +49,7 @@ def advance(
     limit: float,
     row: int,
     first_bad: np.ndarray,
-    state_log: np.ndarray,
+    q_log: np.ndarray,
     lengths: np.ndarray,
     origins: np.ndarray,
     x_axes: np.ndarray,
@@ -59,8 +59,8 @@ def advance(
 ) -> None:  # pragma: no cover - compiled
     """One semi-implicit Euler step of P runs in place, checked, logged, then their kinematics.
 
-    ``v += a h``, then ``q += v h`` on ``state`` (2, P, n); the new state is
-    written to ``state_log[row]``; :func:`~multifinger.simulation.simulator.healthy`'s
+    ``v += a h``, then ``q += v h`` on ``state`` (2, P, n); the new positions
+    are written to ``q_log[row]``; :func:`~multifinger.simulation.simulator.healthy`'s
     rule (finite, every joint speed < ``limit``) is applied to it, and
     ``row`` goes into ``first_bad`` for runs that break it for the first
     time (``first_bad < 0``); last, the fingertips and Jacobian blocks of the
@@ -73,8 +73,7 @@ def advance(
         for j in range(n):
             vel[p, j] += acc[p, j] * h
             q[p, j] += vel[p, j] * h
-            state_log[row, 0, p, j] = q[p, j]
-            state_log[row, 1, p, j] = vel[p, j]
+            q_log[row, p, j] = q[p, j]
             if not (math.isfinite(q[p, j]) and abs(vel[p, j]) < limit):
                 ok = False
         if not ok and first_bad[p] < 0:
@@ -290,6 +289,7 @@ class BatchSimulator:
                 "reference", f"<{reference.n_joints} joints>", f"must have {plant.nq} joints"
             )
         self._pools: dict[tuple[int, tuple[float, ...]], pin.ModelPool] = {}
+        self._logs: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
 
     def _pool(self, size: int) -> pin.ModelPool:
         """A pool of ``size`` model copies, made again if the plant's gravity changed."""
@@ -298,13 +298,26 @@ class BatchSimulator:
             self._pools[key] = pin.ModelPool(self.plant.model, size)
         return self._pools[key]
 
-    def run(self, gains: np.ndarray, duration: float, q0: np.ndarray | None = None) -> BatchResult:
+    def run(
+        self,
+        gains: np.ndarray,
+        duration: float,
+        q0: np.ndarray | None = None,
+        *,
+        reuse_buffers: bool = False,
+    ) -> BatchResult:
         """Simulate one run per row of ``gains`` from ``q0`` at rest.
 
         Args:
             gains: Impedance gains (P, 4) in the order ``kf1, kf2, kp, kv``.
             duration: Simulated time [s]; ``round(duration/dt) + 1`` samples.
             q0: Initial joint angles (default the reference at t = 0).
+            reuse_buffers: Log into buffers this simulator keeps for the shape
+                (steps, P) instead of new arrays. A GA generation's 11 MB of
+                fresh logs cost ~3000 page faults (~10 % of the run); with
+                reuse the result's arrays are **overwritten by the next
+                reusing run of the same shape**, so consume it first (as the
+                tuning evaluator does).
 
         Returns:
             The series of every run.
@@ -345,9 +358,19 @@ class BatchSimulator:
         pool = self._pool(batch)
         io = BatchControlIO(q=q, v=vel, tips=sensed, jacobian_blocks=jac, pool=pool)
         control = self.controller.bind_batch(plan, io, g)
-        # Logs, step-major so that each step writes contiguous blocks.
-        state_log = np.empty((steps + 1, 2, batch, n))  # + the state after the last step
-        tip_log = np.zeros((steps, batch, 3, nf, 3))
+        # Logs, step-major so that each step writes contiguous blocks; the
+        # positions get one row more (the state after the last step).
+        if reuse_buffers:
+            key = (steps, batch)
+            if key not in self._logs:
+                self._logs.clear()  # one shape at a time: a GA's chunks share it
+                self._logs[key] = (
+                    np.empty((steps + 1, batch, n)),
+                    np.empty((steps, batch, 3, nf, 3)),
+                )
+            q_log, tip_log = self._logs[key]
+        else:
+            q_log, tip_log = np.empty((steps + 1, batch, n)), np.empty((steps, batch, 3, nf, 3))
         diverged = np.zeros(batch, dtype=bool)
         diverged_step = np.full(batch, -1)
         # First sample index at which each run broke the divergence rule (-1: none).
@@ -370,7 +393,7 @@ class BatchSimulator:
         else:  # no limit ever binds: the kernel's clamps and springs are exact no-ops
             inf, zero = np.full(n, np.inf), np.zeros(n)
             bounds = (inf, -inf, inf, zero, zero)
-        state_log[0] = state
+        q_log[0] = q
         planar_tips(q, vel, lengths, origins, x_axes, y_axes, tips, jac)
         with np.errstate(all="ignore"):
             for k in range(steps):
@@ -385,7 +408,7 @@ class BatchSimulator:
                 # their ends, and the contact's reaction J^T F pushes back.
                 plant_torques(tau, q, vel, *bounds, force, jac, plant_tau)
                 aba_parallel(1, pool, q_t, v_t, tau_t, acc_t)
-                advance(state, acc, h, limit, k + 1, first_bad, state_log, *geometry, tips, jac)
+                advance(state, acc, h, limit, k + 1, first_bad, q_log, *geometry, tips, jac)
                 if k - check_from >= CHECK_EVERY or k == steps - 1:
                     # Simulator's schedule: the runs that broke the rule in rows
                     # check_from..k + 1 are flagged (and parked, so that NaN
@@ -395,11 +418,10 @@ class BatchSimulator:
                         diverged_step[bad] = first_bad[bad]
                         diverged |= bad
                         q[bad], vel[bad] = q_d[0], 0.0
-                        state_log[k + 1] = state
+                        q_log[k + 1] = q
                         planar_tips(q, vel, lengths, origins, x_axes, y_axes, tips, jac)
                     check_from = k + 1
-        state_log = state_log[:steps]
-        q_log = state_log[:, 0].transpose(1, 0, 2)  # (P, K, n)
+        q_log = q_log[:steps].transpose(1, 0, 2)  # (P, K, n)
         tip_log = tip_log.transpose(1, 0, 2, 3, 4)  # (P, K, 3, N, 3)
         pos_log, vel_log, f_log = tip_log[:, :, 0], tip_log[:, :, 1], tip_log[:, :, 2]
         if noise is not None:

@@ -366,7 +366,7 @@ def evaluate_impedance(
     if prepared.lockstep is not None and admissible and fitness.batchable(scenario):
         batch, q0 = prepared.lockstep
         rows = g[admissible]
-        res = batch.run(rows, scenario.duration, q0)
+        res = batch.run(rows, scenario.duration, q0, reuse_buffers=True)
         scores = fitness.score_batch(scenario, res, rows)
     if res is None or scores is None:
         for i in admissible:
@@ -418,6 +418,20 @@ def evaluate_population(
     return evaluate_impedance(scenario, gains, Eq75Fitness(weights), batched=batched)
 
 
+def warm_up(scenario: Scenario) -> None:
+    """Prepare ``scenario``'s lockstep evaluation in this process, before workers fork.
+
+    Builds its lockstep simulator (the per-process cache) and runs it for
+    one step, which loads the compiled kernels from numba's disk cache.
+    Worker processes forked afterwards (the process runner's) inherit both
+    instead of each spending ~0.5 s on them in the first generation.
+    """
+    prepared = _prepared(scenario, True)
+    if prepared.lockstep is not None:
+        batch, q0 = prepared.lockstep
+        batch.run(np.zeros((1, len(IMPEDANCE_GAIN_NAMES))), batch.dt, q0)
+
+
 __all__ = [
     "TuningTarget",
     "batch_simulator",
@@ -432,4 +446,5 @@ __all__ = [
     "score_run",
     "stability_deficit",
     "tuning_target",
+    "warm_up",
 ]

@@ -550,6 +550,10 @@ def tune(
     own_runner = runner is None
     run = runner if runner is not None else make_runner(workers, scheduler)
     try:
+        if objective.gains.impedance_only:  # forked workers inherit the prepared evaluation
+            from multifinger.tuning.evaluate import warm_up
+
+            warm_up(sc)
         run.attach()  # an unreachable cluster fails here, before any file is made
         if ckpt is not None and not resume:
             ckpt.parent.mkdir(parents=True, exist_ok=True)
