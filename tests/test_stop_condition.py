@@ -9,23 +9,11 @@ from multifinger.exceptions import ArgumentError, SpecError
 from multifinger.robustness import set_path
 from multifinger.scenarios import scenario
 from multifinger.simulation import ObjectDropped, SimulationResult
+from multifinger.simulation.result import ARRAY_FIELDS
 from multifinger.simulation.simulator import CHECK_EVERY
 from multifinger.simulation.stop_condition import DROP_DISTANCE
 
-SERIES = (
-    "t",
-    "q",
-    "v",
-    "tau",
-    "q_ref",
-    "v_ref",
-    "tip_positions",
-    "tip_velocities",
-    "tip_ref",
-    "tip_vel_ref",
-    "contact_force",
-    "measured_force",
-)
+SERIES = ARRAY_FIELDS  # every array series of a result
 
 
 @pytest.fixture(scope="module")
