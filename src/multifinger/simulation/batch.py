@@ -26,7 +26,7 @@ from multifinger.control.gains import IMPEDANCE_GAIN_NAMES
 from multifinger.exceptions import ModelError, NotBatchableError, SpecError
 from multifinger.jit import jit
 from multifinger.model.hand_model import HandModel
-from multifinger.model.planar_kernels import planar_tips
+from multifinger.model.planar_kernels import add_jt, planar_tips
 from multifinger.simulation.noise import ForceNoise
 from multifinger.simulation.plant_limits import PlantLimits
 from multifinger.simulation.simulator import (
@@ -117,25 +117,20 @@ def plant_torques(
         jac: Jacobian blocks (P, N, 3, 3).
         out: Output (P, 3 N) [N m].
     """
-    n_runs, n_fingers = force.shape[0], force.shape[1]
+    n_runs, n = tau.shape
     for p in range(n_runs):
-        for f in range(n_fingers):
-            for j in range(3):
-                i = 3 * f + j
-                t = tau[p, i]  # NaN stays NaN, as with np.maximum/np.minimum
-                if t < -effort[i]:
-                    t = -effort[i]
-                elif t > effort[i]:
-                    t = effort[i]
-                above, below = q[p, i] - upper[i], q[p, i] - lower[i]
-                o = (above if not above <= 0.0 else 0.0) + (below if not below >= 0.0 else 0.0)
-                if o != 0.0:
-                    t = (t - stiffness[i] * o) - damping[i] * vel[p, i]
-                tau[p, i] = t
-                s = 0.0
-                for a in range(3):
-                    s += jac[p, f, a, j] * force[p, f, a]
-                out[p, i] = t - s
+        for i in range(n):
+            t = tau[p, i]  # NaN stays NaN, as with np.maximum/np.minimum
+            if t < -effort[i]:
+                t = -effort[i]
+            elif t > effort[i]:
+                t = effort[i]
+            above, below = q[p, i] - upper[i], q[p, i] - lower[i]
+            o = (above if not above <= 0.0 else 0.0) + (below if not below >= 0.0 else 0.0)
+            if o != 0.0:
+                t = (t - stiffness[i] * o) - damping[i] * vel[p, i]
+            tau[p, i] = t
+    add_jt(tau, -1.0, force, jac, out)
 
 
 @dataclass(frozen=True)
