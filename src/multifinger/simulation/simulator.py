@@ -355,18 +355,21 @@ def simulate(
 
 
 def _solve_spd(lhs: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """``lhs^-1 rhs`` for a symmetric positive definite ``lhs`` (LAPACK's Cholesky ``dposv``).
+    """``lhs^-1 rhs`` for a symmetric positive definite ``lhs`` given by its upper triangle.
 
-    About 1 µs for a 9x9 system against 4.5 µs for ``np.linalg.solve``
-    (its argument handling). A matrix that is not positive definite (never
-    for the implicit hand step, whose matrix is :math:`M` plus positive
-    semi-definite contact terms; a non-finite state) goes to
-    ``np.linalg.solve``, whose LU may still solve it or raises as before.
+    LAPACK's Cholesky ``dposv`` reads only the upper triangle, so the lower
+    one may hold anything (Pinocchio's ``crba`` fills only the upper). About
+    1 µs for a 9x9 system against 4.5 µs for ``np.linalg.solve`` (its
+    argument handling). A matrix that is not positive definite (never for
+    the implicit hand step, whose matrix is :math:`M` plus positive
+    semi-definite contact terms; a non-finite state) is symmetrised from its
+    upper triangle and goes to ``np.linalg.solve``, whose LU may still solve
+    it or raises as before.
     """
     _, x, info = _dposv(lhs, rhs)
     if info == 0:
         return x
-    return np.linalg.solve(lhs, rhs)
+    return np.linalg.solve(np.triu(lhs) + np.triu(lhs, 1).T, rhs)
 
 
 def _count(n: object, name: str) -> int:
@@ -679,14 +682,12 @@ class _ClosedLoop:
         q, vel, force = self.q, self.v, self.force.reshape(nf, 3)
         jac_t = plant.tip_jacobian_transpose  # (n, 3N), refreshed by the kinematics
         stiffness, damping = world.tip_stiffness, world.tip_damping
-        crba, nle, where = pin.crba, pin.nonLinearEffects, np.where
-        upper = np.triu(np.ones((n, n), dtype=bool))  # crba fills the upper triangle only
+        crba, nle = pin.crba, pin.nonLinearEffects
         h2 = h * h
 
         def step(tau: np.ndarray) -> None:
             jac = jac_t.T.reshape(nf, 3, n)
-            mass = crba(model, data, q)
-            mass = where(upper, mass, mass.T)  # symmetric, as triu(M) + triu(M, 1).T
+            mass = crba(model, data, q)  # upper triangle only: all _solve_spd reads
             kj = stiffness @ jac  # (N, 3, n)
             dj = damping @ jac
             jt = jac.transpose(0, 2, 1)  # (N, n, 3)
