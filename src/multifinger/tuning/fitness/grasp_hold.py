@@ -29,10 +29,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from multifinger.exceptions import SpecError
 from multifinger.metrics.object_hold import DROP_DISTANCE, object_summary
+from multifinger.simulation.stop_condition import target_distance
 from multifinger.tuning.fitness.fitness_function import FitnessFunction, Weights
 from multifinger.tuning.fitness.penalties import drop_penalty
 
@@ -63,8 +62,7 @@ def drop_time(result: SimulationResult, scenario: Scenario) -> float | None:
     o = result.objects
     if o is None:
         raise SpecError("object", None, "the run has no free object")
-    p_d, _, _ = scenario.object_target().sample(result.t)
-    far = np.linalg.norm(o.position - p_d, axis=1) > DROP_DISTANCE
+    far = target_distance(scenario.object_target(), result.t, o.position) > DROP_DISTANCE
     touching = (o.contact_depth > 0.0).any(axis=1)
     if far.any():
         return float(result.t[int(far.argmax())])
