@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from multifinger import metrics
-from multifinger.control import PAPER_IMPEDANCE_GAINS
 from multifinger.exceptions import SpecError
 from multifinger.scenarios import scenario
 from multifinger.tuning.evaluate import evaluate_impedance
@@ -229,6 +228,5 @@ def test_batched_contact_safety_equals_single_runs() -> None:
 def test_contact_safety_refuses_a_scenario_without_a_measurable_contact() -> None:
     with pytest.raises(SpecError, match=r"contact = None .*contact-safety needs a contact"):
         ContactSafetyFitness().check(scenario("paper-test1-step"))
-    sc = scenario("paper-test2")
-    ContactSafetyFitness().check(sc)
-    assert sc.impedance == PAPER_IMPEDANCE_GAINS
+    for measurable in ("paper-test2", "tripod-hold"):  # a contact plane; a free object
+        assert ContactSafetyFitness().check(scenario(measurable)) is None

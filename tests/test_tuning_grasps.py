@@ -288,7 +288,7 @@ def test_the_grasp_fitness_of_a_held_object_is_its_weighted_summary(hold) -> Non
 # --------------------------------------------------------------------------- the GA
 
 
-def test_a_small_grasp_ga_improves_on_or_equals_its_start(tmp_path: Path) -> None:
+def test_a_small_grasp_ga_improves_on_its_start(tmp_path: Path) -> None:
     result = tune(
         "tripod-hold",
         gains=list(GRASP_BOUNDS),
@@ -300,9 +300,13 @@ def test_a_small_grasp_ga_improves_on_or_equals_its_start(tmp_path: Path) -> Non
     )
     assert result.fitness["name"] == "grasp"  # from the scenario's [tuning]
     first = min(i["fitness"] for i in result.individuals if i["generation"] == 1)
-    assert result.best_fitness <= first
-    best = [h["best"] for h in result.history]
-    assert best == sorted(best, reverse=True) and best[0] == first
+    assert result.best_fitness < first  # later generations found better gains
+    # the history's best is the running minimum of the individuals' fitness
+    by_generation = [
+        min(i["fitness"] for i in result.individuals if i["generation"] <= h["generation"])
+        for h in result.history
+    ]
+    assert [h["best"] for h in result.history] == by_generation
     assert set(result.best_gains) == set(GRASP_BOUNDS)
     for key, (lo, hi) in GRASP_BOUNDS.items():
         assert lo <= result.best_gains[key] <= hi
@@ -321,7 +325,7 @@ def test_a_contact_safety_ga_on_test2_improves_on_its_start(test2) -> None:
     box = {n: (0.0, 2.0) for n in IMPEDANCE_GAIN_NAMES}
     result = tune(test2, fitness="contact-safety", bounds=box, generations=3, population=6)
     first = min(i["fitness"] for i in result.individuals if i["generation"] == 1)
-    assert result.best_fitness <= first
+    assert result.best_fitness < first  # later generations found better gains
     assert set(result.reference_fitness) == {"scenario", "paper", "all_ones", "off"}
     # the best individual's terms, from a fresh single run, give back its (lockstep) fitness
     tip = result.best_terms["fingertips"]["f1_tip"]
@@ -434,7 +438,8 @@ def test_contact_safety_is_given_the_impedance_gains_on_the_command_line(tmp_pat
         dataclasses.replace(sc, impedance=PAPER_IMPEDANCE_GAINS), ContactSafetyFitness()
     )
     assert paper["fitness"] == pytest.approx(want[0], rel=1e-12)
-    assert ImpedanceGains(**data["best_gains"])
+    assert set(data["best_gains"]) == set(IMPEDANCE_GAIN_NAMES)
+    ImpedanceGains(**data["best_gains"])  # valid gains (raises otherwise)
 
 
 def test_a_checkpoint_of_the_format_before_gain_sets_is_refused(tmp_path: Path) -> None:
