@@ -44,7 +44,7 @@ import numpy as np
 from multifinger.control import NO_IMPEDANCE, ImpedanceGains
 from multifinger.objects.disturbance import RandomPushes
 from multifinger.robustness import Comparison, campaign_document, prepare, run_campaign
-from multifinger.robustness.report import summarize, wilson_interval
+from multifinger.robustness.report import summarize
 from multifinger.scenarios import Scenario, scenario
 from multifinger.simulation import SensorFaults
 
@@ -413,7 +413,7 @@ def figure(name: str, block: dict[str, Any], path: Path) -> None:
     for k, col in enumerate(COLUMNS):
         cells = [f["cells"][col] for f in faults]
         rate = np.array([c["success_rate"] for c in cells])
-        ci = np.array([wilson_interval(c["successes"], c["cases"]) for c in cells])
+        ci = np.array([c["success_ci95"] for c in cells])
         err = np.abs(ci.T - rate)
         ax.bar(x + (k - 1.5) * width, rate, width, color=colors[col], label=labels[col])
         ax.errorbar(x + (k - 1.5) * width, rate, yerr=err, fmt="none", ecolor="k", capsize=2)

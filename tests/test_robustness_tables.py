@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from scipy.stats import binomtest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -34,6 +35,9 @@ def test_the_committed_table_is_the_committed_data(tables) -> None:
             for c in fault["cells"].values():
                 assert c["cases"] == block["trials"]
                 assert c["success_rate"] == pytest.approx(c["successes"] / c["cases"])
+                # the interval against scipy's own Wilson score interval
+                ci = binomtest(c["successes"], c["cases"]).proportion_ci(method="wilson")
+                assert c["success_ci95"] == pytest.approx([ci.low, ci.high], abs=1e-9)
     for name in data["scenarios"]:
         assert (ROOT / "docs" / "figures" / f"robustness_faults_{name}.png").is_file()
 
