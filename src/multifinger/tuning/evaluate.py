@@ -40,7 +40,7 @@ from multifinger.exceptions import (
     UnstableGainsError,
 )
 from multifinger.scenarios import Scenario
-from multifinger.simulation import BatchResult, BatchSimulator, SimulationResult, Simulator
+from multifinger.simulation import BatchSimulator, SimulationResult, Simulator
 from multifinger.tuning.fitness import (
     Eq75Fitness,
     FitnessFunction,
@@ -361,18 +361,15 @@ def evaluate_impedance(
             admissible.append(i)
         else:
             out[i] = penalty
-    res: BatchResult | None = None
-    scores: np.ndarray | None = None
-    if prepared.lockstep is not None and admissible and fitness.batchable(scenario):
-        batch, q0 = prepared.lockstep
-        rows = g[admissible]
-        res = batch.run(rows, scenario.duration, q0, reuse_buffers=True)
-        scores = fitness.score_batch(scenario, res, rows)
-    if res is None or scores is None:
+    if prepared.lockstep is None or not admissible or not fitness.batchable(scenario):
         for i in admissible:
             out[i], n = _evaluate_one_run(scenario, g[i], fitness, prepared.stiffness)
             steps += n
         return out, steps
+    batch, q0 = prepared.lockstep
+    rows = g[admissible]
+    res = batch.run(rows, scenario.duration, q0, reuse_buffers=True)
+    scores = fitness.score_batch(scenario, res, rows)
     dt = res.t[1] - res.t[0] if len(res.t) > 1 else 0.0
     for j, i in enumerate(admissible):
         if res.diverged[j]:

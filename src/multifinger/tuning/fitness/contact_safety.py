@@ -373,12 +373,8 @@ class ContactSafetyFitness(FitnessFunction):
         """True for a fixed object (the lockstep simulator has no free object)."""
         return scenario.object is None
 
-    def score_batch(
-        self, scenario: Scenario, batch: BatchResult, gains: np.ndarray
-    ) -> np.ndarray | None:
+    def score_batch(self, scenario: Scenario, batch: BatchResult, gains: np.ndarray) -> np.ndarray:
         """The fitness of each lockstep run (a fixed object; diverged rows are NaN)."""
-        if scenario.object is not None:
-            return None
         geometry = _fixed_geometry(scenario)
         duration = float(batch.t[-1] - batch.t[0])
         force = np.linalg.norm(batch.measured_force, axis=3)  # no noise, no sensor faults

@@ -290,9 +290,7 @@ class Eq75Fitness(FitnessFunction):
         """True: eq. (75) scores lockstep runs from their arrays."""
         return True
 
-    def score_batch(
-        self, scenario: Scenario, batch: BatchResult, gains: np.ndarray
-    ) -> np.ndarray | None:
+    def score_batch(self, scenario: Scenario, batch: BatchResult, gains: np.ndarray) -> np.ndarray:
         """Eq. (75) of the lockstep runs with :func:`score_series` (diverged rows ignored)."""
         from multifinger.tuning.evaluate import cached_target
 

@@ -163,16 +163,14 @@ class FitnessFunction(ABC):
         """Whether :meth:`score_batch` scores lockstep runs of ``scenario`` (default False)."""
         return False
 
-    def score_batch(
-        self, scenario: Scenario, batch: BatchResult, gains: np.ndarray
-    ) -> np.ndarray | None:
-        """Fitness of the lockstep runs of ``batch`` (rows of impedance ``gains``), or None.
+    def score_batch(self, scenario: Scenario, batch: BatchResult, gains: np.ndarray) -> np.ndarray:
+        """Fitness of the lockstep runs of ``batch`` (rows of impedance ``gains``).
 
-        None (the default) means this fitness scores only single runs; the
-        evaluator then simulates run by run. Diverged rows are ignored (the
-        evaluator scores them). Only called where :meth:`batchable` is True.
+        Only called where :meth:`batchable` is True; a fitness that scores
+        only single runs leaves both as they are. Diverged rows are ignored
+        (the evaluator scores them).
         """
-        return None
+        raise NotImplementedError(f"{type(self).__name__} scores single runs only")
 
 
 def fitness_function(
