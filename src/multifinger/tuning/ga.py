@@ -75,10 +75,6 @@ REFERENCE_GAINS: dict[str, ImpedanceGains] = {
 }
 
 
-#: Axis label of each registered fitness, for the convergence plot.
-FITNESS_LABELS: dict[str, str] = {name: cls.label for name, cls in FITNESS_FUNCTIONS.items()}
-
-
 class TuningError(MultifingerError):
     """A tuning checkpoint cannot be read or does not match the run asked for."""
 
@@ -230,7 +226,8 @@ class TuningResult:
             )
         ax.set_xlabel("generation")
         name = self.fitness.get("name", "eq75")
-        label = FITNESS_LABELS.get(name, f"fitness, {name}")
+        # looked up now: a fitness registered after import has its own label too
+        label = FITNESS_FUNCTIONS[name].label if name in FITNESS_FUNCTIONS else f"fitness, {name}"
         if self.robustness is not None:
             label += f", mean over {len(self.robustness['faults'])} faults"
         ax.set_ylabel(label)
@@ -676,7 +673,6 @@ def tune(
 
 __all__ = [
     "CHECKPOINT_NAME",
-    "FITNESS_LABELS",
     "PAPER_GENERATIONS",
     "PAPER_POPULATION",
     "REFERENCE_GAINS",
