@@ -40,6 +40,7 @@ from multifinger.simulation.mismatch import with_link_masses
 from multifinger.simulation.object_world import ObjectWorld
 from multifinger.simulation.plant_limits import PlantLimits
 from multifinger.simulation.sensors import SensorFaults
+from multifinger.simulation.simulator import contact_stiffness
 from multifinger.simulation.stop_condition import ObjectDropped
 
 log = logging.getLogger(__name__)
@@ -306,9 +307,7 @@ class Scenario:
             raise ModelError("fingertip references need a hand built from a spec (planar IK)")
         with _field_prefix("joint_gains"):
             joint_gains = self.joint_gains.gains()
-        stiffness = contact.stiffness_scale if contact is not None else 0.0
-        if world is not None:
-            stiffness = world.law.stiffness
+        stiffness = contact_stiffness(contact, world)
         controller: Controller = HandController(
             model,
             joint_gains,

@@ -313,6 +313,19 @@ class Simulator:
         return loop
 
 
+def contact_stiffness(contact: ContactModel | None, world: ObjectWorld | None) -> float:
+    """:math:`k_e` [N/m] of eq. (74)'s check: the fixed contact's, else the free object's law's.
+
+    0 without any contact. The one rule the scenarios' controllers and the
+    tuning's admissibility screen both use.
+    """
+    if contact is not None:
+        return float(contact.stiffness_scale)
+    if world is not None:
+        return float(world.law.stiffness)
+    return 0.0
+
+
 def healthy(q: np.ndarray, v: np.ndarray, limit: float) -> np.ndarray:
     """The divergence rule: a state is healthy if finite and every joint speed < ``limit``.
 

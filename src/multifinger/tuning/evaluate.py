@@ -41,6 +41,7 @@ from multifinger.exceptions import (
 )
 from multifinger.scenarios import Scenario
 from multifinger.simulation import BatchSimulator, SimulationResult, Simulator
+from multifinger.simulation.simulator import contact_stiffness as simulation_contact_stiffness
 from multifinger.tuning.fitness import (
     Eq75Fitness,
     FitnessFunction,
@@ -177,11 +178,7 @@ def score_run(
 
 def contact_stiffness(sim: Simulator) -> float:
     """:math:`k_e` [N/m] of eq. (74) as the scenario's build uses it (0 without contact)."""
-    if sim.contact is not None:
-        return float(sim.contact.stiffness_scale)
-    if sim.world is not None:
-        return float(sim.world.law.stiffness)
-    return 0.0
+    return simulation_contact_stiffness(sim.contact, sim.world)
 
 
 def _inadmissible_penalty(gains: np.ndarray, stiffness: float) -> float | None:
