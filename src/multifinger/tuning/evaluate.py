@@ -96,14 +96,13 @@ def tuning_target(scenario: Scenario) -> TuningTarget:
     index = sim.plant.tip_frames.index(tip)
     final = getattr(sim.reference, "final", None)  # Step and PointToPoint
     goal = np.array(final if final is not None else sim.reference.sample(np.array([1e9]))[0][0])
-    contact = sim.contact
     return TuningTarget(
         tip=tip,
         tip_index=index,
         finger_slice=sim.plant.finger_slices[index],
         q0=np.array(q0, dtype=float),
         q_goal=goal.astype(float),
-        contact_stiffness=contact.stiffness_scale if contact is not None else 0.0,
+        contact_stiffness=simulation_contact_stiffness(sim.contact, sim.world),
     )
 
 
