@@ -156,6 +156,87 @@ def test_non_finite_series_score_the_divergence_penalty_never_nan() -> None:
     assert divergence_penalty(0.0, 1.0) > divergence_penalty(0.9, 1.0) >= PENALTY
 
 
+def _responses(rng: np.random.Generator, t: np.ndarray, p_runs: int, kind: int) -> np.ndarray:
+    """Step-like progress signals (P, K): damped, too slow, oscillating, early or noisy."""
+    tau = rng.uniform(0.02, 0.3, (p_runs, 1))
+    w = rng.uniform(0.0, 60.0, (p_runs, 1))
+    y = 1.0 - np.exp(-t / tau) * np.cos(w * t)
+    if kind == 1:
+        y *= 0.6  # never reaches 90 %
+    elif kind == 2:
+        y += 0.1 * np.sin(40.0 * t)  # never settles in the 2 % band
+    elif kind == 3:
+        y = 0.5 + 0.5 * y  # already past 10 % at t[0]
+    return y + rng.normal(0.0, 0.002, y.shape)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_compiled_eq75_equals_score_series(seed: int) -> None:
+    """The GA's one-pass kernel against the numpy definition on random series (2nd formulation)."""
+    from multifinger.tuning.fitness.eq75 import joint_sizes
+    from multifinger.tuning.fitness.eq75_kernel import eq75_rows
+
+    rng = np.random.default_rng(seed)
+    p_runs, t = 7, np.arange(400) * 2e-3
+    n, j0 = 6, 3
+    start = rng.uniform(-1, 1, 3)
+    goal = start + rng.choice([-1.0, 1.0], 3) * rng.uniform(0.1, 0.8, 3)
+    goal[seed % 3] = start[seed % 3]  # one joint holds
+    q = rng.normal(0, 0.1, (p_runs, len(t), n))
+    for j in range(3):
+        y = _responses(rng, t, p_runs, (seed + j) % 4)
+        q[:, :, j0 + j] = start[j] + (goal[j] - start[j]) * y
+        if goal[j] == start[j]:
+            q[:, :, j0 + j] = start[j] + 0.05 * np.exp(-t / 0.1) * np.sin(30 * t)
+    x_ref, v_ref = rng.normal(size=(len(t), 3)), rng.normal(size=(len(t), 3))
+    x, xv = rng.normal(size=(p_runs, len(t), 3)), rng.normal(size=(p_runs, len(t), 3))
+    force = rng.normal(size=(p_runs, len(t), 3))
+    kf = rng.uniform(0, 2, (p_runs, 2))
+    diverged = np.zeros(p_runs, bool)
+    diverged[1] = True
+    q[2, 150:, 0] = np.nan  # a non-finite joint outside the finger
+    x[3, 250:] = np.inf
+    weights = FitnessWeights(position=0.05, velocity=0.03, rise=0.1, settling=0.2, overshoot=0.07)
+    q0, q_goal = np.zeros(n), np.zeros(n)
+    q0[j0:], q_goal[j0:] = start, goal
+    d_x = x_ref[None] - x - kf[:, :1, None] * force
+    d_v = v_ref[None] - xv - kf[:, 1:, None] * force
+    want = score_series(t, q, q0, q_goal, slice(j0, j0 + 3), d_x, d_v, diverged, weights)
+    moving, size = joint_sizes(start, goal)
+    w = np.array([0.05, 0.03, 0.1, 0.2, 0.07])
+    out, bad = np.empty(p_runs), np.empty(p_runs)
+    # time-major logs seen through transposed views, as the batched simulator gives them
+    q_view = np.ascontiguousarray(q.transpose(1, 0, 2)).transpose(1, 0, 2)
+    eq75_rows(t, q_view, j0, start, goal, moving, size, x_ref, x, v_ref, xv, force, kf,
+              diverged, w, out, bad)  # fmt: skip
+    assert np.isnan(out[1]) and np.isnan(bad[1])  # skipped: the caller scores it
+    assert bad[2] == t[150] and bad[3] == t[250]
+    assert want[2] == divergence_penalty(t[150], float(t[-1]))
+    good = np.isnan(bad) & ~diverged
+    assert good.sum() == p_runs - 3
+    np.testing.assert_allclose(out[good], want[good], rtol=1e-12, atol=0)
+
+
+def test_eq75_batch_scores_equal_score_series_on_simulated_runs(test2) -> None:
+    from multifinger.tuning.fitness import Eq75Fitness
+
+    gains = np.array([_row(PAPER_IMPEDANCE_GAINS), _row(ALL_ONES), [0.3, 2.0, 0.5, 0.2]])
+    batch, q0 = evaluate_module.batch_simulator(test2)
+    res = batch.run(gains, test2.duration, q0)
+    target = tuning_target(test2)
+    i = target.tip_index
+    force = res.measured_force[:, :, i]
+    d_x = res.tip_ref[None, :, i] - res.tip_positions[:, :, i] - gains[:, 0, None, None] * force
+    d_v = (
+        res.tip_vel_ref[None, :, i] - res.tip_velocities[:, :, i] - gains[:, 1, None, None] * force
+    )
+    want = score_series(
+        res.t, res.q, target.q0, target.q_goal, target.finger_slice, d_x, d_v, res.diverged
+    )
+    got = Eq75Fitness().score_batch(test2, res, gains)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=0)
+
+
 # --------------------------------------------------------------------------- evaluator
 
 

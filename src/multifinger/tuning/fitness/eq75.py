@@ -50,6 +50,7 @@ from multifinger.metrics.step_response import (
     rise_time,
     settling_time,
 )
+from multifinger.tuning.fitness.eq75_kernel import eq75_rows
 from multifinger.tuning.fitness.fitness_function import FitnessFunction, Weights
 from multifinger.tuning.fitness.penalties import divergence_penalty
 
@@ -99,21 +100,39 @@ def joint_terms(
         return _joint_terms(t, y, start, goal)
 
 
-def _joint_terms(
-    t: np.ndarray, y: np.ndarray, start: np.ndarray, goal: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    p_runs, k, m = y.shape
-    duration = float(t[-1] - t[0])
+def joint_sizes(start: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Which joints step, and the size each one's band and overshoot are fractions of.
+
+    Args:
+        start: Start angles (m,) [rad].
+        goal: Goal angles (m,) [rad].
+
+    Returns:
+        ``(moving, size)``, each (m,): a moving joint's size is its step
+        ``|goal - start|``, a hold joint's the largest step :math:`S` [rad].
+
+    Raises:
+        SpecError: If no joint steps (``goal`` is the start).
+    """
     step = goal - start
     moving = np.abs(step) > HOLD_TOLERANCE
     scale = float(np.max(np.abs(step))) if moving.any() else 0.0
     if scale == 0.0:
         raise SpecError("goal", goal.tolist(), "must differ from the start in some joint")
+    return moving, np.where(moving, np.abs(step), scale)
+
+
+def _joint_terms(
+    t: np.ndarray, y: np.ndarray, start: np.ndarray, goal: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    p_runs, k, m = y.shape
+    duration = float(t[-1] - t[0])
+    moving, size = joint_sizes(start, goal)
     # rows = (run, joint) pairs, one signal each (time on the last axis)
     rows = np.ascontiguousarray(y.transpose(0, 2, 1)).reshape(p_runs * m, k)
     start_r, goal_r = np.tile(start, p_runs), np.tile(goal, p_runs)
     moving_r = np.tile(moving, p_runs)
-    size_r = np.where(moving_r, np.abs(np.tile(step, p_runs)), scale)
+    size_r = np.tile(size, p_runs)
     # moving joints: the shared step-response metrics (never reached = inf)
     rise = np.zeros(p_runs * m)
     over = np.empty(p_runs * m)
@@ -291,33 +310,50 @@ class Eq75Fitness(FitnessFunction):
         return True
 
     def score_batch(self, scenario: Scenario, batch: BatchResult, gains: np.ndarray) -> np.ndarray:
-        """Eq. (75) of the lockstep runs with :func:`score_series` (diverged rows ignored)."""
+        """Eq. (75) of the lockstep runs in one compiled pass.
+
+        (:func:`~multifinger.tuning.fitness.eq75_kernel.eq75_rows`.)
+
+        The same numbers as :func:`score_series` of the runs' arrays (to
+        rounding); diverged rows score :func:`~multifinger.tuning.fitness.divergence_penalty`.
+        """
         from multifinger.tuning.evaluate import cached_target
 
         target = cached_target(scenario)
-        tip = target.tip_index
-        force = batch.measured_force[:, :, tip]
-        d_x = (
-            batch.tip_ref[None, :, tip]
-            - batch.tip_positions[:, :, tip]
-            - gains[:, 0, None, None] * force
-        )
-        d_v = (
-            batch.tip_vel_ref[None, :, tip]
-            - batch.tip_velocities[:, :, tip]
-            - gains[:, 1, None, None] * force
-        )
-        return score_series(
+        tip, joints = target.tip_index, target.finger_slice
+        start = np.asarray(target.q0, float)[joints]
+        goal = np.asarray(target.q_goal, float)[joints]
+        moving, size = joint_sizes(start, goal)
+        w = self.weights
+        weights = np.array([w.position, w.velocity, w.rise, w.settling, w.overshoot])
+        p_runs = len(gains)
+        out, bad_time = np.empty(p_runs), np.empty(p_runs)
+        eq75_rows(
             batch.t,
             batch.q,
-            target.q0,
-            target.q_goal,
-            target.finger_slice,
-            d_x,
-            d_v,
-            batch.diverged,
-            self.weights,
+            joints.start,
+            start,
+            goal,
+            moving,
+            size,
+            batch.tip_ref[:, tip],
+            batch.tip_positions[:, :, tip],
+            batch.tip_vel_ref[:, tip],
+            batch.tip_velocities[:, :, tip],
+            batch.measured_force[:, :, tip],
+            np.ascontiguousarray(gains[:, :2], dtype=float),
+            np.asarray(batch.diverged, dtype=bool),
+            weights,
+            out,
+            bad_time,
         )
+        # as score_series: diverged rows at an unknown time, non-finite ones at their first
+        duration = float(batch.t[-1] - batch.t[0])
+        diverged = np.asarray(batch.diverged, dtype=bool)
+        out[diverged] = divergence_penalty(np.full(diverged.sum(), np.nan), duration)
+        broken = ~np.isnan(bad_time)
+        out[broken] = divergence_penalty(bad_time[broken], duration)
+        return out
 
 
 __all__ = [
@@ -325,6 +361,7 @@ __all__ = [
     "Eq75Fitness",
     "FitnessWeights",
     "fitness_terms",
+    "joint_sizes",
     "joint_terms",
     "score_series",
 ]
