@@ -426,6 +426,28 @@ def test_checkpoints_guard_against_lost_or_mismatched_work(tmp_path: Path) -> No
 # --------------------------------------------------------------------------- runners
 
 
+def test_generations_are_split_by_the_rows_that_will_be_simulated(test2) -> None:
+    from multifinger.tuning.objective import simulated_rows
+    from multifinger.tuning.runners import split_rows
+
+    unstable = [1.0, 1.0, 1.0, 0.0]  # K'_V = 0: a penalty, no simulation (eq. 74)
+    gains = np.array([unstable] * 5 + [_row(ALL_ONES)] * 6 + [[0.3, 2.0, 0.5, 0.2]] * 3)
+    simulated = simulated_rows(test2, gains, FitnessWeights())
+    np.testing.assert_array_equal(simulated, [False] * 5 + [True] * 9)
+    for n in (1, 2, 3, 4, 20):
+        chunks = split_rows(test2, gains, FitnessWeights(), n)
+        assert len(chunks) == min(n, len(gains))
+        np.testing.assert_array_equal(np.sort(np.concatenate(chunks)), np.arange(len(gains)))
+        busy = [int(simulated[c].sum()) for c in chunks]
+        assert max(busy) - min(busy) <= 1  # contiguous halves would give 2 and 7
+        assert all(np.all(np.diff(c) > 0) for c in chunks)
+    with ProcessRunner(3) as runner:
+        pooled = runner.evaluate(test2, gains, FitnessWeights())
+    serial = SerialRunner().evaluate(test2, gains, FitnessWeights())
+    np.testing.assert_array_equal(pooled[0], serial[0])
+    assert pooled[1] == serial[1]
+
+
 def test_runners_drop_their_pool_when_pickled(test2) -> None:
     gains = np.array([_row(ALL_ONES), [0.2, 0.1, 0.5, 0.5], [0.0, 0.0, 0.0, 0.0]])
     with ProcessRunner(2) as runner:

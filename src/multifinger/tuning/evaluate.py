@@ -276,6 +276,11 @@ def _prepared(scenario: Scenario, batched: bool) -> _Prepared:
     return _remember(_CACHE, pickle.dumps((scenario, batched)), make)
 
 
+def cached_stiffness(scenario: Scenario) -> float:
+    """:math:`k_e` of eq. (74) for ``scenario`` (:func:`contact_stiffness`), once per process."""
+    return _prepared(scenario, True).stiffness
+
+
 def cached_target(scenario: Scenario) -> TuningTarget:
     """:func:`tuning_target` of ``scenario``, computed once per process.
 
@@ -428,6 +433,7 @@ def warm_up(scenario: Scenario) -> None:
 __all__ = [
     "TuningTarget",
     "batch_simulator",
+    "cached_stiffness",
     "cached_target",
     "contact_stiffness",
     "evaluate_impedance",

@@ -37,6 +37,7 @@ from multifinger.tuning.fitness import (
     REFUSED_PENALTY,
     Eq75Fitness,
     FitnessFunction,
+    FitnessWeights,
     fitness_function,
     unstable_penalty,
 )
@@ -130,6 +131,38 @@ def evaluate_objective(
     return total / len(variants), steps
 
 
+def simulated_rows(
+    scenario: Scenario, x: np.ndarray, objective: FitnessWeights | TuningObjective
+) -> np.ndarray:
+    """Which rows of a generation will be simulated, for splitting it evenly over workers.
+
+    Rows whose impedance gains break eq. (74) score a penalty without a
+    simulation (:func:`~multifinger.tuning.evaluate.evaluate_impedance`), so
+    they cost next to nothing; every other row costs one simulation per
+    robustness variant. The screen uses the nominal scenario's contact
+    stiffness: it is a cost hint only (a wrong guess makes the split
+    uneven, never a result different).
+
+    Args:
+        scenario: The scenario tuned.
+        x: (P, 4) impedance gains (with :class:`~multifinger.tuning.FitnessWeights`)
+            or (P, n_var) values of ``objective``'s gain set.
+        objective: Eq. (75)'s weights or a :class:`TuningObjective`.
+
+    Returns:
+        (P,) bool.
+    """
+    from multifinger.tuning import evaluate
+
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    if isinstance(objective, TuningObjective):
+        if not objective.gains.tunes_impedance:
+            return np.ones(len(x), dtype=bool)
+        x = objective.gains.impedance_rows(x, scenario)
+    stiffness = evaluate.cached_stiffness(scenario)
+    return np.array([evaluate._inadmissible_penalty(row, stiffness) is None for row in x])
+
+
 def run_terms(scenario: Scenario, values: np.ndarray, objective: TuningObjective) -> dict[str, Any]:
     """The fitness's unweighted terms of one individual on the nominal scenario (for reports).
 
@@ -176,4 +209,10 @@ def check_tuning_section(scenario: Scenario) -> TuningObjective | None:
     return TuningObjective(gains, fitness, faults)
 
 
-__all__ = ["TuningObjective", "check_tuning_section", "evaluate_objective", "run_terms"]
+__all__ = [
+    "TuningObjective",
+    "check_tuning_section",
+    "evaluate_objective",
+    "run_terms",
+    "simulated_rows",
+]

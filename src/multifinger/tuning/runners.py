@@ -5,9 +5,9 @@ function over a list of tasks with :meth:`Runner.map_unordered` (the
 robustness campaigns use it); results come back as they complete, so a
 task's result must say which task it belongs to.
 
-A runner splits the rows of one generation into contiguous chunks,
-evaluates each chunk with :func:`evaluate_chunk` and concatenates the
-results in the original order. A chunk of (P, 4) impedance gains with
+A runner splits the rows of one generation into chunks of even work
+(:func:`split_rows`), evaluates each chunk with :func:`evaluate_chunk` and
+puts the results back in the original order. A chunk of (P, 4) impedance gains with
 eq. (75)'s :class:`~multifinger.tuning.FitnessWeights` goes to
 :func:`multifinger.tuning.evaluate.evaluate_population`, a chunk of gain-set
 values with a :class:`~multifinger.tuning.TuningObjective` to
@@ -71,8 +71,35 @@ def evaluate_chunk(
     return evaluate.evaluate_population(scenario, gains, weights)
 
 
-def _merge(parts: list[tuple[np.ndarray, int]]) -> tuple[np.ndarray, int]:
-    fitness = np.concatenate([np.asarray(f, dtype=float) for f, _ in parts])
+def split_rows(
+    scenario: Scenario, gains: np.ndarray, weights: Objective, n_chunks: int
+) -> list[np.ndarray]:
+    """Row indices of at most ``n_chunks`` chunks of one generation, with even work.
+
+    A chunk runs its rows in lockstep, so its time is set by how many of them
+    are simulated (:func:`~multifinger.tuning.objective.simulated_rows`); rows
+    that score a penalty without simulating are shared out separately. Each
+    chunk's indices are increasing; together they cover every row once.
+    """
+    from multifinger.tuning.objective import simulated_rows
+
+    n_chunks = max(1, min(n_chunks, len(gains)))
+    if n_chunks == 1:
+        return [np.arange(len(gains))]
+    simulated = simulated_rows(scenario, gains, weights)
+    busy = np.array_split(np.flatnonzero(simulated), n_chunks)
+    idle = np.array_split(np.flatnonzero(~simulated), n_chunks)[::-1]  # fill the short ones
+    chunks = [np.sort(np.concatenate([b, i])) for b, i in zip(busy, idle)]
+    return [c for c in chunks if len(c)]
+
+
+def _merge(
+    parts: list[tuple[np.ndarray, int]], chunks: list[np.ndarray], size: int
+) -> tuple[np.ndarray, int]:
+    """The chunks' fitness back in row order, and their total simulated steps."""
+    fitness = np.empty(size)
+    for (f, _), rows in zip(parts, chunks):
+        fitness[rows] = np.asarray(f, dtype=float)
     return fitness, int(sum(int(n) for _, n in parts))
 
 
@@ -150,10 +177,10 @@ class ProcessRunner(Runner):
             return np.zeros(0), 0
         self.attach()
         assert self._pool is not None
-        chunks = np.array_split(gains, min(self.workers, len(gains)))
-        futures = [self._pool.submit(evaluate_chunk, scenario, c, weights) for c in chunks]
+        chunks = split_rows(scenario, gains, weights, self.workers)
+        futures = [self._pool.submit(evaluate_chunk, scenario, gains[c], weights) for c in chunks]
         try:
-            return _merge([f.result() for f in futures])
+            return _merge([f.result() for f in futures], chunks, len(gains))
         except BaseException as e:
             for f in futures:
                 f.cancel()
@@ -287,10 +314,12 @@ class DaskRunner(Runner):
             return np.zeros(0), 0
         self.attach()
         client = self._client
-        chunks = np.array_split(gains, self._n_chunks(len(gains)))
-        futures = [client.submit(evaluate_chunk, scenario, c, weights, pure=False) for c in chunks]
+        chunks = split_rows(scenario, gains, weights, self._n_chunks(len(gains)))
+        futures = [
+            client.submit(evaluate_chunk, scenario, gains[c], weights, pure=False) for c in chunks
+        ]
         try:
-            return _merge(client.gather(futures))
+            return _merge(client.gather(futures), chunks, len(gains))
         except BaseException:
             client.cancel(futures)
             raise
@@ -353,4 +382,5 @@ __all__ = [
     "SerialRunner",
     "evaluate_chunk",
     "make_runner",
+    "split_rows",
 ]
