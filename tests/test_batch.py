@@ -5,12 +5,14 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from multifinger import HandModel, preset
 from multifinger.control import ImpedanceGains
 from multifinger.exceptions import ModelError, SimulationDivergedError, SpecError
 from multifinger.model import allegro_hand
+from multifinger.model.planar_kernels import torque_bound
 from multifinger.scenarios import LimitsSpec, scenario
 from multifinger.simulation import BatchSimulator, ForceNoise, PlanarFingers
 
@@ -48,10 +50,64 @@ def test_batch_equals_single_runs(name: str) -> None:
     assert np.array_equal(result.t, single.t)
 
 
+def _torque_bounds(hand: HandModel, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    fingers = PlanarFingers.from_model(hand)
+    g = fingers.in_plane(hand.model.gravity.linear)
+    out = np.empty((hand.n_fingers, 3))
+    for f in range(hand.n_fingers):
+        inertial = (fingers.masses, fingers.com_radii, fingers.izz, fingers.armature)
+        torque_bound(v[None], a[None], 0, f, fingers.lengths, *inertial, g[3 * f], out[f])
+    return out.ravel()
+
+
+@pytest.mark.parametrize("name", ["paper", "three", "five"])
+@pytest.mark.parametrize("perturbed", [False, True])
+@pytest.mark.parametrize("regime", ["gravity", "speed", "acceleration", "all"])
+def test_torque_bound_holds_for_every_state_and_is_tight(
+    name: str, perturbed: bool, regime: str
+) -> None:
+    """|RNEA(q, v, a)| <= the planar bound at random states; at some, nearly equal.
+
+    Each regime isolates terms (only gravity, only joint speeds, only
+    accelerations), so that a term missing from the bound shows.
+    """
+    rng = np.random.default_rng(7)
+    hand = HandModel.from_spec(preset(name))
+    m = hand.model
+    if perturbed:  # centres of mass off the link axis, rotors, gravity out of the plane
+        for j in range(1, m.njoints):
+            inertia = m.inertias[j]
+            inertia.lever = inertia.lever + rng.uniform(-0.01, 0.01, 3)
+            m.inertias[j] = inertia
+        m.armature = rng.uniform(0.0, 1e-4, m.nv)
+        m.gravity = pin.Motion(np.append(rng.normal(size=3) * 5.0, np.zeros(3)))
+    if regime in ("speed", "acceleration"):
+        m.gravity = pin.Motion.Zero()
+    data = m.createData()
+    worst = 0.0
+    for _ in range(400):
+        q = rng.uniform(-np.pi, np.pi, m.nq)
+        v = rng.normal(0.0, 30.0, m.nv) if regime in ("speed", "all") else np.zeros(m.nv)
+        a = rng.normal(0.0, 300.0, m.nv) if regime in ("acceleration", "all") else np.zeros(m.nv)
+        tau = np.abs(pin.rnea(m, data, q, v, a))
+        bound = _torque_bounds(hand, v, a)
+        assert np.all(tau <= bound * (1 + 1e-12)), tau / bound
+        worst = max(worst, float(np.max(tau / bound)))
+    tight = {"gravity": 0.99, "speed": 0.5, "acceleration": 0.5, "all": 0.4}[regime]
+    assert worst > (0.25 if perturbed else tight)  # not a uselessly loose bound
+
+
+def test_nominal_test2_needs_no_inverse_dynamics() -> None:
+    """The paper's gains never come near the 10 N m motors: every step takes the one-call path."""
+    sc, batch, q0 = _batch_for("paper-test2", duration=0.8)
+    assert batch.run(GAINS, sc.duration, q0).explicit_torque_steps == 0
+
+
 def test_batch_applies_the_plant_limits_as_the_single_run() -> None:
     """Weak motors (4 mN m): torques saturate and joints hit their stops, in both."""
     sc, batch, q0 = _batch_for("paper-test2", duration=0.8, limits=LimitsSpec(effort=0.004))
     result = batch.run(GAINS[:1], sc.duration, q0)
+    assert result.explicit_torque_steps > 100  # the runs' own torques, where they may saturate
     for i, g in enumerate(GAINS[:1]):  # (without impedance the fingers flail: chaotic)
         single = dataclasses.replace(sc, impedance=ImpedanceGains(*g)).run()
         assert np.abs(single.tau_command).max() > 10 * 0.004  # the limits bind

@@ -22,4 +22,8 @@ JIT_OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "
 #: The decorator with :data:`JIT_OPTIONS`.
 jit = njit(**JIT_OPTIONS)
 
-__all__ = ["JIT_OPTIONS", "jit"]
+#: The same for small helpers called inside other kernels: inlined where they
+#: are called (a compiled call passing arrays costs ~0.15 µs, more than their work).
+jit_inline = njit(inline="always", **JIT_OPTIONS)
+
+__all__ = ["JIT_OPTIONS", "jit", "jit_inline"]

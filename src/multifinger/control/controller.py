@@ -127,6 +127,11 @@ class BatchControlIO:
 #: ``kernel(i, out)`` writing the torques (P, n) of every run at step ``i``.
 BatchControlKernel = Callable[[int, np.ndarray], np.ndarray]
 
+#: ``kernel(i, accel, extra)`` writing the law of every run at step ``i`` in
+#: computed-torque form: ``tau = ID(q, v, accel) + extra``, with ``ID`` the
+#: controller model's inverse dynamics (accel [rad/s^2], extra [N m], both (P, n)).
+BatchComputedTorqueKernel = Callable[[int, np.ndarray, np.ndarray], None]
+
 
 class Controller(ABC):
     """A hand controller: binds to a plan and sensor buffers, returns a torque kernel.
@@ -163,6 +168,24 @@ class Controller(ABC):
             f"{type(self).__name__} has no batched form: use the single-run Simulator"
         )
 
+    def bind_batch_computed_torque(
+        self, plan: ControlPlan, io: BatchControlIO, variants: np.ndarray
+    ) -> BatchComputedTorqueKernel | None:
+        r"""The law of :meth:`bind_batch` as :math:`\tau = ID(q, \dot q, a) + \tau_e`, if it is one.
+
+        A computed-torque law is the model's inverse dynamics at a commanded
+        acceleration :math:`a` plus other torques :math:`\tau_e`. When the
+        plant *is* the controller's model and the motors do not saturate, the
+        closed loop's acceleration is then :math:`a + M^{-1}(\tau_e - J^T F)`
+        exactly, which a simulator gets from one forward-dynamics call instead
+        of an inverse plus a forward one.
+
+        Returns:
+            The kernel, or None (the default: the law has no such form, and
+            the simulator uses :meth:`bind_batch`).
+        """
+        return None
+
     def tracked(self, plan: ControlPlan) -> ControlPlan:
         """The reference this controller actually tracks over a bound ``plan`` (logged as q_ref).
 
@@ -177,6 +200,7 @@ class Controller(ABC):
 
 
 __all__ = [
+    "BatchComputedTorqueKernel",
     "BatchControlIO",
     "BatchControlKernel",
     "ControlIO",

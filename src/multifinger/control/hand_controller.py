@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pinocchio as pin
 
 from multifinger.control.computed_torque import ComputedTorque
 from multifinger.control.controller import (
+    BatchComputedTorqueKernel,
     BatchControlIO,
     BatchControlKernel,
     ControlIO,
@@ -250,6 +253,45 @@ class HandController(Controller):
         Returns:
             ``kernel(i, out)`` writing the torques (P, n).
         """
+        terms, a_cmd, wrench = self._batch_terms(plan, io, variants)
+        q, vel, jac, pool = io.q, io.v, io.jacobian_blocks, io.pool
+        rnea_out = np.empty_like(a_cmd)
+        q_t, v_t, a_t, r_t = q.T, vel.T, a_cmd.T, rnea_out.T
+        rnea_parallel = pin.rneaInParallel
+
+        def kernel(i: int, out: np.ndarray) -> np.ndarray:
+            terms(i, a_cmd)
+            rnea_parallel(1, pool, q_t, v_t, a_t, r_t)
+            add_jt(rnea_out, 1.0, wrench, jac, out)  # + J^T w per finger
+            return out
+
+        return kernel
+
+    def bind_batch_computed_torque(
+        self, plan: ControlPlan, io: BatchControlIO, variants: np.ndarray
+    ) -> BatchComputedTorqueKernel:
+        """:meth:`bind_batch`'s law as ``RNEA(q, v, a_cmd) + J^T w``: ``kernel(i, a_cmd, J^T w)``.
+
+        See :meth:`~multifinger.control.Controller.bind_batch_computed_torque`.
+        """
+        terms, a_cmd, wrench = self._batch_terms(plan, io, variants)
+        jac, zero = io.jacobian_blocks, np.zeros_like(a_cmd)
+
+        def kernel(i: int, accel: np.ndarray, extra: np.ndarray) -> None:
+            terms(i, accel)
+            add_jt(zero, 1.0, wrench, jac, extra)
+
+        return kernel
+
+    def _batch_terms(
+        self, plan: ControlPlan, io: BatchControlIO, variants: np.ndarray
+    ) -> tuple[Callable[[int, np.ndarray], None], np.ndarray, np.ndarray]:
+        """``terms(i, a_cmd)`` writing the commanded accelerations and the wrench buffer.
+
+        Returns:
+            ``(terms, a_cmd, wrench)``: the kernel, an (P, n) buffer for its
+            accelerations and the (P, N, 3) task-space forces it writes.
+        """
         g = np.asarray(variants, dtype=float)
         if g.ndim != 2 or g.shape[1] != len(IMPEDANCE_GAIN_NAMES):
             raise ShapeError("variants", g.shape, (len(g), len(IMPEDANCE_GAIN_NAMES)))
@@ -265,20 +307,13 @@ class HandController(Controller):
         tip_coeff = np.concatenate([-kpt, -kvt, force_coeff], axis=2).reshape(batch, 3)
         if io.q.shape != (batch, n):
             raise ShapeError("io.q", io.q.shape, (batch, n))
-        q, vel, tips, jac, pool = io.q, io.v, io.tips, io.jacobian_blocks, io.pool
-        a_cmd = np.empty((batch, n))
-        rnea_out = np.empty((batch, n))
+        q, vel, tips = io.q, io.v, io.tips
         wrench = np.empty((batch, nf, 3))
-        q_t, v_t, a_t, r_t = q.T, vel.T, a_cmd.T, rnea_out.T
-        rnea_parallel = pin.rneaInParallel
 
-        def kernel(i: int, out: np.ndarray) -> np.ndarray:
+        def terms(i: int, a_cmd: np.ndarray) -> None:
             impedance_terms(i, q, vel, tips, joint_ref, kp, kv, task_ref, tip_coeff, a_cmd, wrench)
-            rnea_parallel(1, pool, q_t, v_t, a_t, r_t)
-            add_jt(rnea_out, 1.0, wrench, jac, out)  # + J^T w per finger
-            return out
 
-        return kernel
+        return terms, np.empty((batch, n)), wrench
 
     def describe(self) -> dict[str, object]:
         """The gains of both loops."""

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from multifinger.jit import jit
+from multifinger.jit import jit, jit_inline
 
 
 @jit
@@ -100,4 +100,70 @@ def add_jt(
                 out[p, 3 * f + j] = base[p, 3 * f + j] + sign * s
 
 
-__all__ = ["add_jt", "planar_tips"]
+@jit_inline
+def torque_bound(
+    vel: np.ndarray,
+    acc: np.ndarray,
+    p: int,
+    f: int,
+    lengths: np.ndarray,
+    masses: np.ndarray,
+    com_radii: np.ndarray,
+    izz: np.ndarray,
+    armature: np.ndarray,
+    gravity: float,
+    out: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    r"""An upper bound on :math:`|ID(q, \dot q, \ddot q)|` of finger ``f``'s joints, any q [N m].
+
+    For a planar chain the torque of joint i is that of its outboard links
+    k >= i: :math:`\tau_i = \sum_{k \ge i} [(c_k - o_i) \times m_k (\ddot c_k - g)]_z
+    + I_{zz,k} \alpha_k + a_i \ddot q_i`, with :math:`\alpha_k, \omega_k` the
+    links' absolute angular acceleration and speed (sums of the joints'), so
+    with the triangle inequality (only in-plane components enter a torque
+    about the plane's normal) :math:`|c_k - o_i| \le \sum_{i \le m < k} L_m + r_k`
+    and :math:`|\ddot c_k| \le \sum_{m < k} (|\alpha_m| + \omega_m^2) L_m
+    + (|\alpha_k| + \omega_k^2) r_k`
+    (:math:`r_k` the in-plane distance of link k's centre of mass from its
+    axis, :math:`a_i` the armature). ``tests/test_batch.py`` checks it
+    against Pinocchio's RNEA.
+
+    Args:
+        vel: Joint velocities (P, 3 N) [rad/s].
+        acc: Joint accelerations (P, 3 N) [rad/s^2].
+        p: The run.
+        f: The finger.
+        lengths: Joint-to-joint lengths (N, 3) [m] (the third, joint to tip, is unused).
+        masses: Link masses (N, 3) [kg].
+        com_radii: In-plane distances of the links' centres of mass from their axes (N, 3) [m].
+        izz: Link inertias about the axis through the centre of mass (N, 3) [kg m^2].
+        armature: Rotor inertias of the joints (N, 3) [kg m^2].
+        gravity: Norm of gravity's component in the finger's plane [m/s^2].
+        out: Output (3,) [N m].
+    """
+    j0 = 3 * f
+    # links k = 0, 1, 2: absolute speed and acceleration, then |alpha_k| and
+    # the bound on |c_k''| (scalars: no allocation in this per-finger call)
+    w0 = vel[p, j0]
+    w1 = w0 + vel[p, j0 + 1]
+    w2 = w1 + vel[p, j0 + 2]
+    s0 = abs(acc[p, j0])
+    s1 = abs(acc[p, j0] + acc[p, j0 + 1])
+    s2 = abs(acc[p, j0] + acc[p, j0 + 1] + acc[p, j0 + 2])
+    l0, l1 = lengths[f, 0], lengths[f, 1]
+    r0, r1, r2 = com_radii[f, 0], com_radii[f, 1], com_radii[f, 2]
+    e0, e1, e2 = s0 + w0 * w0, s1 + w1 * w1, s2 + w2 * w2
+    c0 = e0 * r0 + gravity
+    c1 = e0 * l0 + e1 * r1 + gravity
+    c2 = e0 * l0 + e1 * l1 + e2 * r2 + gravity
+    m0, m1, m2 = masses[f, 0], masses[f, 1], masses[f, 2]
+    t0 = m0 * r0 * c0 + m1 * (l0 + r1) * c1 + m2 * (l0 + l1 + r2) * c2
+    t1 = m1 * r1 * c1 + m2 * (l1 + r2) * c2
+    t2 = m2 * r2 * c2
+    i0, i1, i2 = izz[f, 0] * s0, izz[f, 1] * s1, izz[f, 2] * s2
+    out[0] = t0 + i0 + i1 + i2 + armature[f, 0] * abs(acc[p, j0])
+    out[1] = t1 + i1 + i2 + armature[f, 1] * abs(acc[p, j0 + 1])
+    out[2] = t2 + i2 + armature[f, 2] * abs(acc[p, j0 + 2])
+
+
+__all__ = ["add_jt", "planar_tips", "torque_bound"]

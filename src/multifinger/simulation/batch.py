@@ -26,7 +26,7 @@ from multifinger.control.gains import IMPEDANCE_GAIN_NAMES
 from multifinger.exceptions import ModelError, NotBatchableError, SpecError
 from multifinger.jit import jit
 from multifinger.model.hand_model import HandModel
-from multifinger.model.planar_kernels import add_jt, planar_tips
+from multifinger.model.planar_kernels import add_jt, planar_tips, torque_bound
 from multifinger.simulation.noise import ForceNoise
 from multifinger.simulation.plant_limits import PlantLimits
 from multifinger.simulation.simulator import (
@@ -45,6 +45,7 @@ _TOL = 1e-12
 def advance(
     state: np.ndarray,
     acc: np.ndarray,
+    acc_more: np.ndarray,
     h: float,
     limit: float,
     row: int,
@@ -59,7 +60,8 @@ def advance(
 ) -> None:  # pragma: no cover - compiled
     """One semi-implicit Euler step of P runs in place, checked, logged, then their kinematics.
 
-    ``v += a h``, then ``q += v h`` on ``state`` (2, P, n); the new positions
+    ``v += a h`` with ``a = acc + acc_more`` (the acceleration in two parts,
+    or ``acc_more`` zero), then ``q += v h`` on ``state`` (2, P, n); the new positions
     are written to ``q_log[row]``; :func:`~multifinger.simulation.simulator.healthy`'s
     rule (finite, every joint speed < ``limit``) is applied to it, and
     ``row`` goes into ``first_bad`` for runs that break it for the first
@@ -71,7 +73,7 @@ def advance(
     for p in range(n_runs):
         ok = True
         for j in range(n):
-            vel[p, j] += acc[p, j] * h
+            vel[p, j] += (acc[p, j] + acc_more[p, j]) * h
             q[p, j] += vel[p, j] * h
             q_log[row, p, j] = q[p, j]
             if not (math.isfinite(q[p, j]) and abs(vel[p, j]) < limit):
@@ -133,6 +135,84 @@ def plant_torques(
     add_jt(tau, -1.0, force, jac, out)
 
 
+@jit
+def split_plant_torques(
+    extra: np.ndarray,
+    q: np.ndarray,
+    vel: np.ndarray,
+    acc: np.ndarray,
+    plant: np.ndarray,
+    force: np.ndarray,
+    jac: np.ndarray,
+    doomed: np.ndarray,
+    out: np.ndarray,
+    explicit: np.ndarray,
+) -> int:  # pragma: no cover - compiled
+    r"""The plant's torques beyond inverse dynamics for a law in computed-torque form.
+
+    With :math:`\tau = ID(q, \dot q, a) + \tau_e` commanded and no motor
+    saturating, the plant applies :math:`\tau` plus the joint-stop springs
+    (as :func:`plant_torques`), so its acceleration is :math:`a + M^{-1} x`
+    with :math:`x = \tau_e - k o - d \dot q - J^T F`, written to ``out``.
+    Whether a motor may saturate is decided without :math:`ID`: from
+    :func:`~multifinger.model.planar_kernels.torque_bound`, an upper bound on
+    :math:`|ID|` at the commanded ``acc``.
+
+    Args:
+        extra: :math:`\tau_e` (P, 3 N) [N m].
+        q: Joint positions (P, 3 N) [rad].
+        vel: Joint velocities (P, 3 N) [rad/s].
+        acc: The commanded accelerations :math:`a` (P, 3 N) [rad/s^2].
+        plant: Per joint (11, 3 N): the effort limits, lower and upper
+            limits, stop stiffness and damping of :func:`plant_torques`, then
+            the :class:`PlanarFingers` lengths, masses, com_radii, izz and
+            armature (flattened finger-major), last the norm of gravity's
+            component in the joint's finger plane [m/s^2].
+        force: Fingertip forces on the object (P, N, 3) [N].
+        jac: Jacobian blocks (P, N, 3, 3).
+        doomed: First bad step of each run (P,), -1 if none: a run that broke
+            the divergence rule is flagged whatever it does next, so it is
+            never sent to the explicit path.
+        out: :math:`x` (P, 3 N) [N m].
+        explicit: Output (P,): True for the runs whose motors may saturate (or
+            whose values are not finite); their ``out`` is not meaningful and
+            the caller computes their torques themselves.
+
+    Returns:
+        The number of such runs.
+    """
+    n_runs, n = extra.shape
+    n_fingers = n // 3
+    effort, lower, upper, stiffness, damping = plant[0], plant[1], plant[2], plant[3], plant[4]
+    lengths = plant[5].reshape((n_fingers, 3))
+    masses = plant[6].reshape((n_fingers, 3))
+    com_radii = plant[7].reshape((n_fingers, 3))
+    izz = plant[8].reshape((n_fingers, 3))
+    armature = plant[9].reshape((n_fingers, 3))
+    gravity = plant[10]
+    bound = np.empty(3)
+    count = 0
+    for p in range(n_runs):
+        ok = True
+        for f in range(n_fingers):
+            g = gravity[3 * f]
+            torque_bound(vel, acc, p, f, lengths, masses, com_radii, izz, armature, g, bound)
+            for i in range(3):
+                j = 3 * f + i
+                t = extra[p, j]
+                if not (bound[i] * (1.0 + 1e-9) + abs(t) <= effort[j]):
+                    ok = False
+                above, below = q[p, j] - upper[j], q[p, j] - lower[j]
+                o = (above if not above <= 0.0 else 0.0) + (below if not below >= 0.0 else 0.0)
+                if o != 0.0:
+                    t = (t - stiffness[j] * o) - damping[j] * vel[p, j]
+                out[p, j] = t
+        explicit[p] = not ok and doomed[p] < 0
+        count += explicit[p]
+    add_jt(out, -1.0, force, jac, out)
+    return count
+
+
 @dataclass(frozen=True)
 class PlanarFingers:
     """Geometry of a hand whose fingers are planar chains of three z-revolutes.
@@ -145,12 +225,29 @@ class PlanarFingers:
         origins: MCP joint positions in the hand base frame (N, 3) [m].
         x_axes: Each finger's stretched direction in the hand base frame (N, 3).
         y_axes: Each finger's flexion direction in the hand base frame (N, 3).
+        masses: Link masses (N, 3) [kg].
+        com_radii: In-plane distance of each link's centre of mass from its
+            joint axis (N, 3) [m].
+        izz: Each link's inertia about the axis through its centre of mass
+            (N, 3) [kg m^2].
+        armature: Rotor inertia of each joint (N, 3) [kg m^2].
     """
 
     lengths: np.ndarray
     origins: np.ndarray
     x_axes: np.ndarray
     y_axes: np.ndarray
+    masses: np.ndarray
+    com_radii: np.ndarray
+    izz: np.ndarray
+    armature: np.ndarray
+
+    def in_plane(self, vector: np.ndarray) -> np.ndarray:
+        """Norm of ``vector``'s component in each finger's plane, per joint (3 N,)."""
+        normals = np.cross(self.x_axes, self.y_axes)
+        along = normals @ np.asarray(vector, dtype=float)
+        planar = np.linalg.norm(vector - along[:, None] * normals, axis=1)
+        return np.repeat(planar, 3)
 
     @classmethod
     def from_model(cls, hand: HandModel) -> PlanarFingers:
@@ -162,7 +259,7 @@ class PlanarFingers:
                 ending in a tip frame on that axis.
         """
         m = hand.model
-        lengths, origins, xs, ys = [], [], [], []
+        lengths, origins, xs, ys, inertial = [], [], [], [], []
         for name, fid, sl in zip(hand.tip_frames, hand.tip_frame_ids, hand.finger_slices):
             joints = [j for j in range(1, m.njoints) if sl.start <= m.joints[j].idx_v < sl.stop]
             ok = len(joints) == 3 and all(m.joints[j].shortname() == "JointModelRZ" for j in joints)
@@ -185,7 +282,26 @@ class PlanarFingers:
             origins.append(base.translation.copy())
             xs.append(base.rotation[:, 0].copy())
             ys.append(base.rotation[:, 1].copy())
-        return cls(np.array(lengths), np.array(origins), np.array(xs), np.array(ys))
+            links = [m.inertias[j] for j in joints]
+            inertial.append(
+                [
+                    [b.mass for b in links],
+                    [math.hypot(b.lever[0], b.lever[1]) for b in links],
+                    [b.inertia[2, 2] for b in links],
+                    [m.armature[m.joints[j].idx_v] for j in joints],
+                ]
+            )
+        masses, radii, izz, armature = np.array(inertial).transpose(1, 0, 2)
+        return cls(
+            np.array(lengths),
+            np.array(origins),
+            np.array(xs),
+            np.array(ys),
+            np.ascontiguousarray(masses),
+            np.ascontiguousarray(radii),
+            np.ascontiguousarray(izz),
+            np.ascontiguousarray(armature),
+        )
 
 
 @dataclass
@@ -206,6 +322,11 @@ class BatchResult:
             step :class:`Simulator` would name in its SimulationDivergedError
             (same check schedule).
         steps: Simulated steps per run.
+        explicit_torque_steps: Run-steps (summed over the runs) at which the
+            torques were computed explicitly (inverse then forward dynamics),
+            because a motor might saturate or the law has no computed-torque
+            form; at the others one forward-dynamics call did
+            (:meth:`BatchSimulator.run`).
     """
 
     t: np.ndarray
@@ -218,6 +339,7 @@ class BatchResult:
     diverged: np.ndarray
     diverged_step: np.ndarray
     steps: int
+    explicit_torque_steps: int = 0
 
 
 class BatchSimulator:
@@ -283,14 +405,24 @@ class BatchSimulator:
             raise SpecError(
                 "reference", f"<{reference.n_joints} joints>", f"must have {plant.nq} joints"
             )
-        self._pools: dict[tuple[int, tuple[float, ...]], pin.ModelPool] = {}
+        self._pools: dict[tuple[int, tuple[float, ...] | None], pin.ModelPool] = {}
+        self._data = pin.Data(plant.model)  # the explicit path's single-run calls
         self._logs: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
 
-    def _pool(self, size: int) -> pin.ModelPool:
-        """A pool of ``size`` model copies, made again if the plant's gravity changed."""
-        key = (size, tuple(self.plant.gravity_vector))
+    def _pool(self, size: int, gravity: bool = True) -> pin.ModelPool:
+        r"""A pool of ``size`` copies of the plant (made again if its gravity changed).
+
+        With ``gravity=False`` the copies have no gravity, so that forward
+        dynamics at rest is :math:`M(q)^{-1}\tau`.
+        """
+        g = tuple(self.plant.gravity_vector) if gravity else None
+        key = (size, g)
         if key not in self._pools:
-            self._pools[key] = pin.ModelPool(self.plant.model, size)
+            model = self.plant.model
+            if not gravity:
+                model = pin.Model(model)
+                model.gravity = pin.Motion.Zero()
+            self._pools[key] = pin.ModelPool(model, size)
         return self._pools[key]
 
     def run(
@@ -352,7 +484,13 @@ class BatchSimulator:
         jac = np.zeros((batch, nf, 3, 3))
         pool = self._pool(batch)
         io = BatchControlIO(q=q, v=vel, tips=sensed, jacobian_blocks=jac, pool=pool)
-        control = self.controller.bind_batch(plan, io, g)
+        # The closed loop's acceleration. A law in computed-torque form on the
+        # plant's own model, with motors that do not saturate, gives
+        # a + M^-1 (tau_e - J^T F) exactly (Controller.bind_batch_computed_torque):
+        # one forward-dynamics call, on the gravity-free plant at rest (M^-1 x).
+        # Otherwise the torques, limited as the motors and joint stops allow, and ABA.
+        split = self.controller.bind_batch_computed_torque(plan, io, g)
+        control = self.controller.bind_batch(plan, io, g) if split is None else None
         # Logs, step-major so that each step writes contiguous blocks; the
         # positions get one row more (the state after the last step).
         if reuse_buffers:
@@ -388,6 +526,30 @@ class BatchSimulator:
         else:  # no limit ever binds: the kernel's clamps and springs are exact no-ops
             inf, zero = np.full(n, np.inf), np.zeros(n)
             bounds = (inf, -inf, inf, zero, zero)
+        acc_more = np.zeros((batch, n))  # M^-1 x in the split form, else 0
+        free_pool = self._pool(batch, gravity=False) if split is not None else None
+        rest_t, rhs_t, more_t = np.zeros((batch, n)).T, plant_tau.T, acc_more.T
+        extra = np.zeros((batch, n))
+        inertial = (lengths, fingers.masses, fingers.com_radii, fingers.izz, fingers.armature)
+        constants = np.vstack(  # split_plant_torques' plant
+            [*bounds, *(a.ravel() for a in inertial), fingers.in_plane(plant.gravity_vector)]
+        )
+        explicit = np.zeros(batch, dtype=bool)
+        explicit_runs = 0  # run-steps at which a motor might saturate: torques computed
+        model, data = plant.model, self._data
+
+        def explicit_step(p: int) -> None:
+            """Run p from its torques, ID(q, v, a) + tau_e limited by the plant, and ABA.
+
+            ``acc[p]`` holds the law's acceleration on entry and the plant's
+            on exit (``acc_more[p]`` zeroed): the two-call path for one run.
+            """
+            row = slice(p, p + 1)
+            np.add(pin.rnea(model, data, q[p], vel[p], acc[p]), extra[p], out=tau[p])
+            plant_torques(tau[row], q[row], vel[row], *bounds, force[row], jac[row], plant_tau[row])
+            acc[p] = pin.aba(model, data, q[p], vel[p], plant_tau[p])
+            acc_more[p] = 0.0
+
         q_log[0] = q
         planar_tips(q, vel, lengths, origins, x_axes, y_axes, tips, jac)
         with np.errstate(all="ignore"):
@@ -398,12 +560,26 @@ class BatchSimulator:
                     sensed[:] = tips
                     sensed[:, 2] += noise[k]
                 tip_log[k] = tips
-                control(k, tau)
-                # The plant: the motors give what they can, the joints stop at
-                # their ends, and the contact's reaction J^T F pushes back.
-                plant_torques(tau, q, vel, *bounds, force, jac, plant_tau)
-                aba_parallel(1, pool, q_t, v_t, tau_t, acc_t)
-                advance(state, acc, h, limit, k + 1, first_bad, q_log, *geometry, tips, jac)
+                if split is not None:
+                    split(k, acc, extra)  # a and tau_e
+                    n_explicit = split_plant_torques(
+                        extra, q, vel, acc, constants, force, jac, first_bad, plant_tau,
+                        explicit,
+                    )  # fmt: skip
+                    aba_parallel(1, free_pool, q_t, rest_t, rhs_t, more_t)  # M^-1 x
+                    if n_explicit:  # a motor may saturate: tau = ID(q, v, a) + tau_e, limited
+                        explicit_runs += n_explicit
+                        for p in np.flatnonzero(explicit):
+                            explicit_step(p)
+                else:
+                    control(k, tau)
+                    # The plant: the motors give what they can, the joints stop at
+                    # their ends, and the contact's reaction J^T F pushes back.
+                    plant_torques(tau, q, vel, *bounds, force, jac, plant_tau)
+                    aba_parallel(1, pool, q_t, v_t, tau_t, acc_t)
+                advance(
+                    state, acc, acc_more, h, limit, k + 1, first_bad, q_log, *geometry, tips, jac
+                )
                 if k - check_from >= CHECK_EVERY or k == steps - 1:
                     # Simulator's schedule: the runs that broke the rule in rows
                     # check_from..k + 1 are flagged (and parked, so that NaN
@@ -434,4 +610,5 @@ class BatchSimulator:
             diverged=diverged,
             diverged_step=diverged_step,
             steps=steps,
+            explicit_torque_steps=explicit_runs if split is not None else steps * batch,
         )
