@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 import pinocchio as pin
 
@@ -26,12 +24,12 @@ from multifinger.control.gains import (
 )
 from multifinger.control.impedance import Impedance
 from multifinger.exceptions import ShapeError
-from multifinger.jit import jit
+from multifinger.jit import jit, jit_inline
 from multifinger.model.hand_model import HandModel
 from multifinger.model.planar_kernels import add_jt
 
 
-@jit
+@jit_inline
 def impedance_terms(
     k: int,
     q: np.ndarray,
@@ -74,6 +72,28 @@ def impedance_terms(
             for a in range(3):
                 state = cx * tips[p, 0, f, a] + cv * tips[p, 1, f, a] + cf * tips[p, 2, f, a]
                 wrench[p, f, a] = task_ref[k, p, f, a] + state
+
+
+@jit
+def impedance_split(
+    k: int,
+    q: np.ndarray,
+    vel: np.ndarray,
+    tips: np.ndarray,
+    joint_ref: np.ndarray,
+    kp: float,
+    kv: float,
+    task_ref: np.ndarray,
+    tip_coeff: np.ndarray,
+    jac: np.ndarray,
+    zero: np.ndarray,
+    a_cmd: np.ndarray,
+    wrench: np.ndarray,
+    extra: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """:func:`impedance_terms`, then ``extra = J^T w`` (``zero``: a zero (P, n) array): one call."""
+    impedance_terms(k, q, vel, tips, joint_ref, kp, kv, task_ref, tip_coeff, a_cmd, wrench)
+    add_jt(zero, 1.0, wrench, jac, extra)
 
 
 class HandController(Controller):
@@ -253,14 +273,19 @@ class HandController(Controller):
         Returns:
             ``kernel(i, out)`` writing the torques (P, n).
         """
-        terms, a_cmd, wrench = self._batch_terms(plan, io, variants)
-        q, vel, jac, pool = io.q, io.v, io.jacobian_blocks, io.pool
-        rnea_out = np.empty_like(a_cmd)
+        q, vel, tips, joint_ref, task_ref, tip_coeff = self._batch_terms(plan, io, variants)
+        kp, kv, jac, pool = self._kp, self._kv, io.jacobian_blocks, io.pool
+        batch, n, nf = len(q), self.model.nq, self.model.n_fingers
+        a_cmd, rnea_out, wrench = (
+            np.empty((batch, n)),
+            np.empty((batch, n)),
+            np.empty((batch, nf, 3)),
+        )
         q_t, v_t, a_t, r_t = q.T, vel.T, a_cmd.T, rnea_out.T
         rnea_parallel = pin.rneaInParallel
 
         def kernel(i: int, out: np.ndarray) -> np.ndarray:
-            terms(i, a_cmd)
+            impedance_terms(i, q, vel, tips, joint_ref, kp, kv, task_ref, tip_coeff, a_cmd, wrench)
             rnea_parallel(1, pool, q_t, v_t, a_t, r_t)
             add_jt(rnea_out, 1.0, wrench, jac, out)  # + J^T w per finger
             return out
@@ -274,29 +299,32 @@ class HandController(Controller):
 
         See :meth:`~multifinger.control.Controller.bind_batch_computed_torque`.
         """
-        terms, a_cmd, wrench = self._batch_terms(plan, io, variants)
-        jac, zero = io.jacobian_blocks, np.zeros_like(a_cmd)
+        q, vel, tips, joint_ref, task_ref, tip_coeff = self._batch_terms(plan, io, variants)
+        kp, kv, jac = self._kp, self._kv, io.jacobian_blocks
+        batch, n, nf = len(q), self.model.nq, self.model.n_fingers
+        zero, wrench = np.zeros((batch, n)), np.empty((batch, nf, 3))
 
         def kernel(i: int, accel: np.ndarray, extra: np.ndarray) -> None:
-            terms(i, accel)
-            add_jt(zero, 1.0, wrench, jac, extra)
+            impedance_split(
+                i, q, vel, tips, joint_ref, kp, kv, task_ref, tip_coeff, jac, zero, accel, wrench,
+                extra,
+            )  # fmt: skip
 
         return kernel
 
     def _batch_terms(
         self, plan: ControlPlan, io: BatchControlIO, variants: np.ndarray
-    ) -> tuple[Callable[[int, np.ndarray], None], np.ndarray, np.ndarray]:
-        """``terms(i, a_cmd)`` writing the commanded accelerations and the wrench buffer.
+    ) -> tuple[np.ndarray, ...]:
+        """The arrays :func:`impedance_terms` reads, for P runs of ``variants``' gains.
 
         Returns:
-            ``(terms, a_cmd, wrench)``: the kernel, an (P, n) buffer for its
-            accelerations and the (P, N, 3) task-space forces it writes.
+            ``(q, v, tips, joint_ref, task_ref, tip_coeff)``: the io's buffers
+            and the run-specific references and coefficients.
         """
         g = np.asarray(variants, dtype=float)
         if g.ndim != 2 or g.shape[1] != len(IMPEDANCE_GAIN_NAMES):
             raise ShapeError("variants", g.shape, (len(g), len(IMPEDANCE_GAIN_NAMES)))
-        batch, nf = len(g), self.model.n_fingers
-        n = self.model.nq
+        batch, n = len(g), self.model.nq
         kp, kv = self._kp, self._kv
         joint_ref = plan.a_d + kv * plan.v_d + kp * plan.q_d  # (K, n), as reference_terms
         kf1, kf2, kpt, kvt = (g[:, i].reshape(batch, 1, 1) for i in range(4))
@@ -307,13 +335,7 @@ class HandController(Controller):
         tip_coeff = np.concatenate([-kpt, -kvt, force_coeff], axis=2).reshape(batch, 3)
         if io.q.shape != (batch, n):
             raise ShapeError("io.q", io.q.shape, (batch, n))
-        q, vel, tips = io.q, io.v, io.tips
-        wrench = np.empty((batch, nf, 3))
-
-        def terms(i: int, a_cmd: np.ndarray) -> None:
-            impedance_terms(i, q, vel, tips, joint_ref, kp, kv, task_ref, tip_coeff, a_cmd, wrench)
-
-        return terms, np.empty((batch, n)), wrench
+        return io.q, io.v, io.tips, joint_ref, task_ref, tip_coeff
 
     def describe(self) -> dict[str, object]:
         """The gains of both loops."""

@@ -77,7 +77,7 @@ def planar_tips(
                 tips[p, 1, f, a] = ex * vx + ey * vy
 
 
-@jit
+@jit_inline
 def add_jt(
     base: np.ndarray, sign: float, forces: np.ndarray, jac: np.ndarray, out: np.ndarray
 ) -> None:  # pragma: no cover - compiled
