@@ -426,6 +426,16 @@ def test_checkpoints_guard_against_lost_or_mismatched_work(tmp_path: Path) -> No
 # --------------------------------------------------------------------------- runners
 
 
+@pytest.mark.parametrize("name", ["eq75", "contact-safety"])
+def test_warm_up_runs_every_kernel_of_a_lockstep_evaluation(test2, name: str) -> None:
+    from multifinger.tuning.fitness import fitness_function
+
+    batch, q0 = evaluate_module.batch_simulator(test2)
+    result = batch.warm_up(q0)
+    assert result.steps == 2 and not result.diverged.any()
+    evaluate_module.warm_up(test2, fitness_function(name, {}))  # scores a two-sample run
+
+
 def test_generations_are_split_by_the_rows_that_will_be_simulated(test2) -> None:
     from multifinger.tuning.objective import simulated_rows
     from multifinger.tuning.runners import split_rows

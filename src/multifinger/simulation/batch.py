@@ -425,6 +425,22 @@ class BatchSimulator:
             self._pools[key] = pin.ModelPool(model, size)
         return self._pools[key]
 
+    def warm_up(self, q0: np.ndarray | None = None) -> BatchResult:
+        """Load every compiled kernel :meth:`run` may call (from numba's disk cache).
+
+        For a process about to fork workers: they inherit the kernels instead
+        of each loading them in its first chunk. Runs one step of one run
+        (returned), then the two-call path's :func:`plant_torques`, which a
+        run whose motors never saturate does not reach.
+        """
+        result = self.run(np.zeros((1, len(IMPEDANCE_GAIN_NAMES))), self.dt, q0)
+        n, nf = self.plant.nq, self.plant.n_fingers
+        state, tips, tau = np.zeros((2, 1, n)), np.zeros((1, 3, nf, 3)), np.zeros((1, n))
+        inf, zero = np.full(n, np.inf), np.zeros(n)
+        jac = np.zeros((1, nf, 3, 3))
+        plant_torques(tau, state[0], state[1], inf, -inf, inf, zero, zero, tips[:, 2], jac, tau)
+        return result
+
     def run(
         self,
         gains: np.ndarray,

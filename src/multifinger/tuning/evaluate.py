@@ -416,18 +416,22 @@ def evaluate_population(
     return evaluate_impedance(scenario, gains, Eq75Fitness(weights), batched=batched)
 
 
-def warm_up(scenario: Scenario) -> None:
+def warm_up(scenario: Scenario, fitness: FitnessFunction | None = None) -> None:
     """Prepare ``scenario``'s lockstep evaluation in this process, before workers fork.
 
-    Builds its lockstep simulator (the per-process cache) and runs it for
-    one step, which loads the compiled kernels from numba's disk cache.
-    Worker processes forked afterwards (the process runner's) inherit both
-    instead of each spending ~0.5 s on them in the first generation.
+    Builds its lockstep simulator (the per-process cache) and loads its
+    compiled kernels from numba's disk cache
+    (:meth:`~multifinger.simulation.BatchSimulator.warm_up`), and those of
+    ``fitness``'s batch scoring if it has one. Worker processes forked
+    afterwards (the process runner's) inherit them instead of each spending
+    ~0.5 s on them in the first generation.
     """
     prepared = _prepared(scenario, True)
     if prepared.lockstep is not None:
         batch, q0 = prepared.lockstep
-        batch.run(np.zeros((1, len(IMPEDANCE_GAIN_NAMES))), batch.dt, q0)
+        result = batch.warm_up(q0)
+        if fitness is not None and fitness.batchable(scenario):
+            fitness.score_batch(scenario, result, np.zeros((1, len(IMPEDANCE_GAIN_NAMES))))
 
 
 __all__ = [

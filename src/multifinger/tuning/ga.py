@@ -550,7 +550,7 @@ def tune(
         if objective.gains.impedance_only:  # forked workers inherit the prepared evaluation
             from multifinger.tuning.evaluate import warm_up
 
-            warm_up(sc)
+            warm_up(sc, objective.fitness)
         run.attach()  # an unreachable cluster fails here, before any file is made
         if ckpt is not None and not resume:
             ckpt.parent.mkdir(parents=True, exist_ok=True)
