@@ -119,14 +119,10 @@ class GainProblem(Problem):
         out["F"] = fitness[:, None]
         self.evaluations += len(x)
         self.sim_steps += int(steps)
-        report = self.objective.gains.report
-        for row, f in zip(x, fitness):
+        reports = self.objective.gains.report_rows(x, self.scenario)
+        for gains, f in zip(reports, fitness):
             self.individuals.append(
-                {
-                    "generation": self.generation,
-                    "gains": report(row, self.scenario),
-                    "fitness": float(f),
-                }
+                {"generation": self.generation, "gains": gains, "fitness": float(f)}
             )
 
     def __getstate__(self) -> dict[str, Any]:

@@ -223,14 +223,21 @@ class GainSet:
         (the untuned ones at the scenario's values), then the other tuned
         fields by their dotted paths.
         """
-        row = np.asarray(row, dtype=float)
-        out: dict[str, float] = {}
-        if self.tunes_impedance:
-            full = self.impedance_rows(row, scenario)[0]
-            out.update({n: float(x) for n, x in zip(IMPEDANCE_GAIN_NAMES, full)})
-        for key, value in zip(self.keys, row):
-            if not key.startswith(IMPEDANCE):
-                out[key] = float(value)
+        return self.report_rows(np.asarray(row, dtype=float)[None], scenario)[0]
+
+    def report_rows(self, x: np.ndarray, scenario: Scenario) -> list[dict[str, float]]:
+        """:meth:`report` of every row of (P, n_var) values (one gain-space lookup for all)."""
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        full = self.impedance_rows(x, scenario) if self.tunes_impedance else None
+        out = []
+        for i, row in enumerate(x):
+            entry: dict[str, float] = {}
+            if full is not None:
+                entry.update({n: float(v) for n, v in zip(IMPEDANCE_GAIN_NAMES, full[i])})
+            for key, value in zip(self.keys, row):
+                if not key.startswith(IMPEDANCE):
+                    entry[key] = float(value)
+            out.append(entry)
         return out
 
     def as_dict(self, scenario: Scenario) -> dict[str, Any]:
