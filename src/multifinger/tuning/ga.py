@@ -17,6 +17,7 @@ exactly the result of an uninterrupted one.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import io
 import json
@@ -275,6 +276,39 @@ def _write_atomic(path: Path, blob: bytes) -> None:
     atomic_write_bytes(path, blob, "--checkpoint")
 
 
+class _CheckpointWriter:
+    """Writes each generation's checkpoint in a background thread while the next one runs.
+
+    The write (with its fsync, ~2.5 ms) was serial time in which the workers
+    wait. One write is in flight at a time: :meth:`put` first waits for the
+    previous one (re-raising its error), :meth:`flush` for the last.
+    """
+
+    def __init__(self) -> None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        self._pool = ThreadPoolExecutor(1, thread_name_prefix="multifinger-checkpoint")
+        self._pending: Any = None
+
+    def put(self, path: Path, blob: bytes) -> None:
+        """Write ``blob`` to ``path`` atomically, in the background."""
+        self.flush()
+        self._pending = self._pool.submit(_write_atomic, path, blob)
+
+    def flush(self) -> None:
+        """Wait for the write in flight, if any (its error is raised here)."""
+        pending, self._pending = self._pending, None
+        if pending is not None:
+            pending.result()
+
+    def close(self) -> None:
+        """Finish the write in flight and stop the thread."""
+        try:
+            self.flush()
+        finally:
+            self._pool.shutdown(wait=True)
+
+
 def _config(sc: Scenario, objective: TuningObjective, population: int, seed: int) -> dict[str, Any]:
     """What a checkpoint must match to be resumed (compared with ==)."""
     return {
@@ -300,18 +334,55 @@ def _show(value: Any) -> Any:
     return value
 
 
-class _CheckpointPickler(pickle.Pickler):
-    """The C pickler, with dill for the few objects it cannot pickle.
+def _named(module: str, qualname: str) -> Any:
+    """The object at ``module.qualname`` (how a checkpoint names a decorated function)."""
+    import importlib
 
-    pymoo's algorithms hold local functions (decorator wrappers) that only
-    dill pickles; dill's pure-Python pickler took 25 ms per generation for
-    the whole algorithm, serial time in which the workers wait. Here the C
-    pickler does everything else (~1 ms) and hands dill just those functions.
-    The stream is a plain pickle: ``dill.load`` (or ``pickle.load``) reads it.
+    target: Any = importlib.import_module(module)
+    for part in qualname.split("."):
+        target = getattr(target, part)
+    return target
+
+
+def _decorated_name(wrapper: types.FunctionType) -> tuple[str, str] | None:
+    """``(module, qualname)`` under which ``wrapper`` (a decorator's closure) is defined, if any.
+
+    A decorated module-level function or method is stored under its
+    original function's name: the wrapper is whatever that name resolves to.
+    """
+    for cell in wrapper.__closure__ or ():
+        try:
+            inner = cell.cell_contents
+        except ValueError:  # an empty cell
+            continue
+        if not isinstance(inner, types.FunctionType) or "<locals>" in inner.__qualname__:
+            continue
+        try:
+            if _named(inner.__module__, inner.__qualname__) is wrapper:
+                return inner.__module__, inner.__qualname__
+        except (ImportError, AttributeError):
+            continue
+    return None
+
+
+class _CheckpointPickler(pickle.Pickler):
+    """The C pickler, which names decorated functions instead of copying them.
+
+    pymoo's algorithms hold local functions (the wrappers of its
+    ``default_random_state`` decorator) that the C pickler cannot pickle.
+    Each is saved as the name of the module-level function or method it
+    decorates (which is the wrapper itself once imported); any other local
+    function goes to dill. dill's pure-Python pickler took 25 ms per
+    generation for the whole algorithm, and 2.5 ms for those functions
+    alone: serial time in which the workers wait. The stream is a plain
+    pickle: ``dill.load`` (or ``pickle.load``) reads it.
     """
 
     def reducer_override(self, obj: Any) -> Any:
         if isinstance(obj, types.FunctionType) and "<locals>" in obj.__qualname__:
+            name = _decorated_name(obj)
+            if name is not None:
+                return _named, name
             import dill
 
             return dill.loads, (dill.dumps(obj),)
@@ -610,6 +681,7 @@ def tune(
             disable=not progress,
             dynamic_ncols=True,
         )
+        writer = _CheckpointWriter()
         try:
             with bar:
                 while done < generations:
@@ -630,14 +702,20 @@ def tune(
                     problem.wall_s = wall0 + elapsed
                     if ckpt is not None:
                         blob = snapshot()
-                        _write_atomic(ckpt, blob)
+                        writer.put(ckpt, blob)
                     rate = (problem.evaluations - evals0) / elapsed if elapsed > 0 else 0.0
                     bar.set_postfix(best=f"{best:.5g}", evals_per_s=f"{rate:.1f}", refresh=False)
                     bar.update(1)
+            writer.close()
         except KeyboardInterrupt:
+            with contextlib.suppress(Exception):
+                writer.close()  # a failed write is replaced by the one below
             if ckpt is not None and blob:
                 _write_atomic(ckpt, blob)  # the last completed generation
             raise
+        finally:
+            with contextlib.suppress(Exception):
+                writer.close()
         opt = algorithm.opt[0]
         best_x = np.asarray(opt.X, dtype=float)
         refs = reference_fitness(sc, objective, terms=True)
