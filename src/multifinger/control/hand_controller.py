@@ -38,7 +38,8 @@ def impedance_terms(
     joint_ref: np.ndarray,
     kp: float,
     kv: float,
-    task_ref: np.ndarray,
+    x_d: np.ndarray,
+    xdot_d: np.ndarray,
     tip_coeff: np.ndarray,
     a_cmd: np.ndarray,
     wrench: np.ndarray,
@@ -46,8 +47,10 @@ def impedance_terms(
     r"""The state-dependent terms of eq. (34) + eq. (56) at step ``k`` for P runs (compiled).
 
     ``a_cmd = joint_ref[k] - K_p q - K_v v`` (the computed-torque
-    acceleration) and per fingertip ``w = task_ref[k] - K'_P X - K'_V Xdot + c_F F``
-    with the run's coefficients ``tip_coeff[p] = (-K'_P, -K'_V, c_F)``.
+    acceleration) and per fingertip
+    ``w = (K'_P X_D[k] + K'_V Xdot_D[k]) - K'_P X - K'_V Xdot + c_F F`` with the
+    run's coefficients ``tip_coeff[p] = (-K'_P, -K'_V, c_F)`` (the reference
+    part as :meth:`HandController.reference_terms` computes it).
 
     Args:
         k: Step index into the references.
@@ -57,7 +60,8 @@ def impedance_terms(
         joint_ref: :math:`\ddot q_d + K_v \dot q_d + K_p q_d` (K, n).
         kp: Joint stiffness [1/s^2].
         kv: Joint damping [1/s].
-        task_ref: :math:`K'_P X_D + K'_V \dot X_D` of each run (K, P, N, 3).
+        x_d: Desired fingertip positions (K, N, 3) [m].
+        xdot_d: Desired fingertip velocities (K, N, 3) [m/s].
         tip_coeff: Coefficients of X, Xdot and F per run (P, 3).
         a_cmd: Output (P, n) [rad/s^2].
         wrench: Output task-space force per fingertip (P, N, 3) [N].
@@ -68,10 +72,12 @@ def impedance_terms(
         for j in range(n):
             a_cmd[p, j] = (joint_ref[k, j] - kp * q[p, j]) - kv * vel[p, j]
         cx, cv, cf = tip_coeff[p, 0], tip_coeff[p, 1], tip_coeff[p, 2]
+        kpt, kvt = -cx, -cv  # exact
         for f in range(n_fingers):
             for a in range(3):
+                task = kpt * x_d[k, f, a] + kvt * xdot_d[k, f, a]
                 state = cx * tips[p, 0, f, a] + cv * tips[p, 1, f, a] + cf * tips[p, 2, f, a]
-                wrench[p, f, a] = task_ref[k, p, f, a] + state
+                wrench[p, f, a] = task + state
 
 
 @jit
@@ -83,7 +89,8 @@ def impedance_split(
     joint_ref: np.ndarray,
     kp: float,
     kv: float,
-    task_ref: np.ndarray,
+    x_d: np.ndarray,
+    xdot_d: np.ndarray,
     tip_coeff: np.ndarray,
     jac: np.ndarray,
     zero: np.ndarray,
@@ -92,7 +99,7 @@ def impedance_split(
     extra: np.ndarray,
 ) -> None:  # pragma: no cover - compiled
     """:func:`impedance_terms`, then ``extra = J^T w`` (``zero``: a zero (P, n) array): one call."""
-    impedance_terms(k, q, vel, tips, joint_ref, kp, kv, task_ref, tip_coeff, a_cmd, wrench)
+    impedance_terms(k, q, vel, tips, joint_ref, kp, kv, x_d, xdot_d, tip_coeff, a_cmd, wrench)
     add_jt(zero, 1.0, wrench, jac, extra)
 
 
@@ -273,7 +280,7 @@ class HandController(Controller):
         Returns:
             ``kernel(i, out)`` writing the torques (P, n).
         """
-        q, vel, tips, joint_ref, task_ref, tip_coeff = self._batch_terms(plan, io, variants)
+        q, vel, tips, joint_ref, x_d, xdot_d, tip_coeff = self._batch_terms(plan, io, variants)
         kp, kv, jac, pool = self._kp, self._kv, io.jacobian_blocks, io.pool
         batch, n, nf = len(q), self.model.nq, self.model.n_fingers
         a_cmd, rnea_out, wrench = (
@@ -285,7 +292,9 @@ class HandController(Controller):
         rnea_parallel = pin.rneaInParallel
 
         def kernel(i: int, out: np.ndarray) -> np.ndarray:
-            impedance_terms(i, q, vel, tips, joint_ref, kp, kv, task_ref, tip_coeff, a_cmd, wrench)
+            impedance_terms(
+                i, q, vel, tips, joint_ref, kp, kv, x_d, xdot_d, tip_coeff, a_cmd, wrench
+            )
             rnea_parallel(1, pool, q_t, v_t, a_t, r_t)
             add_jt(rnea_out, 1.0, wrench, jac, out)  # + J^T w per finger
             return out
@@ -299,15 +308,15 @@ class HandController(Controller):
 
         See :meth:`~multifinger.control.Controller.bind_batch_computed_torque`.
         """
-        q, vel, tips, joint_ref, task_ref, tip_coeff = self._batch_terms(plan, io, variants)
+        q, vel, tips, joint_ref, x_d, xdot_d, tip_coeff = self._batch_terms(plan, io, variants)
         kp, kv, jac = self._kp, self._kv, io.jacobian_blocks
         batch, n, nf = len(q), self.model.nq, self.model.n_fingers
         zero, wrench = np.zeros((batch, n)), np.empty((batch, nf, 3))
 
         def kernel(i: int, accel: np.ndarray, extra: np.ndarray) -> None:
             impedance_split(
-                i, q, vel, tips, joint_ref, kp, kv, task_ref, tip_coeff, jac, zero, accel, wrench,
-                extra,
+                i, q, vel, tips, joint_ref, kp, kv, x_d, xdot_d, tip_coeff, jac, zero, accel,
+                wrench, extra,
             )  # fmt: skip
 
         return kernel
@@ -318,8 +327,8 @@ class HandController(Controller):
         """The arrays :func:`impedance_terms` reads, for P runs of ``variants``' gains.
 
         Returns:
-            ``(q, v, tips, joint_ref, task_ref, tip_coeff)``: the io's buffers
-            and the run-specific references and coefficients.
+            ``(q, v, tips, joint_ref, x_d, xdot_d, tip_coeff)``: the io's
+            buffers, the shared references and the runs' coefficients.
         """
         g = np.asarray(variants, dtype=float)
         if g.ndim != 2 or g.shape[1] != len(IMPEDANCE_GAIN_NAMES):
@@ -329,13 +338,11 @@ class HandController(Controller):
         joint_ref = plan.a_d + kv * plan.v_d + kp * plan.q_d  # (K, n), as reference_terms
         kf1, kf2, kpt, kvt = (g[:, i].reshape(batch, 1, 1) for i in range(4))
         force_coeff = float(self.joint.compensate_contact) - kpt * kf1 - kvt * kf2  # (P, 1, 1)
-        with np.errstate(over="ignore", invalid="ignore"):  # huge gains diverge, flagged later
-            task_ref = kpt[None] * plan.x_d[:, None] + kvt[None] * plan.xdot_d[:, None]
-        task_ref = np.ascontiguousarray(task_ref)  # (K, P, N, 3)
         tip_coeff = np.concatenate([-kpt, -kvt, force_coeff], axis=2).reshape(batch, 3)
         if io.q.shape != (batch, n):
             raise ShapeError("io.q", io.q.shape, (batch, n))
-        return io.q, io.v, io.tips, joint_ref, task_ref, tip_coeff
+        x_d, xdot_d = np.ascontiguousarray(plan.x_d), np.ascontiguousarray(plan.xdot_d)
+        return io.q, io.v, io.tips, joint_ref, x_d, xdot_d, tip_coeff
 
     def describe(self) -> dict[str, object]:
         """The gains of both loops."""
