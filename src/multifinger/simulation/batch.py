@@ -39,6 +39,9 @@ from multifinger.simulation.simulator import (
 from multifinger.trajectory import JointTrajectory, fingertip_reference
 
 _TOL = 1e-12
+#: Log shapes :meth:`BatchSimulator.run` keeps with ``reuse_buffers`` (9 MB each for
+#: a 15-run chunk of Test 2): a GA's chunks differ by the runs eq. (74) screens out.
+_LOG_SHAPES = 4
 
 
 @jit
@@ -456,11 +459,11 @@ class BatchSimulator:
             duration: Simulated time [s]; ``round(duration/dt) + 1`` samples.
             q0: Initial joint angles (default the reference at t = 0).
             reuse_buffers: Log into buffers this simulator keeps for the shape
-                (steps, P) instead of new arrays. A GA generation's 11 MB of
-                fresh logs cost ~3000 page faults (~10 % of the run); with
-                reuse the result's arrays are **overwritten by the next
-                reusing run of the same shape**, so consume it first (as the
-                tuning evaluator does).
+                (steps, P) (the last few shapes) instead of new arrays. A GA
+                generation's 11 MB of fresh logs cost ~3000 page faults (~10 %
+                of the run); with reuse the result's arrays are **overwritten
+                by the next reusing run of the same shape**, so consume it
+                first (as the tuning evaluator does).
 
         Returns:
             The series of every run.
@@ -512,7 +515,8 @@ class BatchSimulator:
         if reuse_buffers:
             key = (steps, batch)
             if key not in self._logs:
-                self._logs.clear()  # one shape at a time: a GA's chunks share it
+                if len(self._logs) >= _LOG_SHAPES:  # a GA's chunks come in a few sizes
+                    self._logs.pop(next(iter(self._logs)))
                 self._logs[key] = (
                     np.empty((steps + 1, batch, n)),
                     np.empty((steps, batch, 3, nf, 3)),
