@@ -24,7 +24,7 @@ from multifinger.contact.contact_model import ContactModel
 from multifinger.control.controller import BatchControlIO, Controller, ControlPlan
 from multifinger.control.gains import IMPEDANCE_GAIN_NAMES
 from multifinger.exceptions import ModelError, NotBatchableError, SpecError
-from multifinger.jit import jit
+from multifinger.jit import jit, jit_inline
 from multifinger.model.hand_model import HandModel
 from multifinger.model.planar_kernels import add_jt, planar_tips, torque_bound
 from multifinger.simulation.noise import ForceNoise
@@ -86,6 +86,21 @@ def advance(
     planar_tips(q, vel, lengths, origins, x_axes, y_axes, tips, jac)
 
 
+@jit_inline
+def with_stop(
+    t: float, q: float, v: float, lower: float, upper: float, k: float, d: float
+) -> float:  # pragma: no cover - compiled
+    """Torque ``t`` plus a joint's stop spring ``-k o - d v``, ``o`` its signed penetration.
+
+    As :class:`Simulator`; ``t`` is returned unchanged inside the limits.
+    """
+    above, below = q - upper, q - lower
+    o = (above if not above <= 0.0 else 0.0) + (below if not below >= 0.0 else 0.0)
+    if o != 0.0:
+        t = (t - k * o) - d * v
+    return t
+
+
 @jit
 def plant_torques(
     tau: np.ndarray,
@@ -130,10 +145,7 @@ def plant_torques(
                 t = -effort[i]
             elif t > effort[i]:
                 t = effort[i]
-            above, below = q[p, i] - upper[i], q[p, i] - lower[i]
-            o = (above if not above <= 0.0 else 0.0) + (below if not below >= 0.0 else 0.0)
-            if o != 0.0:
-                t = (t - stiffness[i] * o) - damping[i] * vel[p, i]
+            t = with_stop(t, q[p, i], vel[p, i], lower[i], upper[i], stiffness[i], damping[i])
             tau[p, i] = t
     add_jt(tau, -1.0, force, jac, out)
 
@@ -205,10 +217,7 @@ def split_plant_torques(
                 t = extra[p, j]
                 if not (bound[i] * (1.0 + 1e-9) + abs(t) <= effort[j]):
                     ok = False
-                above, below = q[p, j] - upper[j], q[p, j] - lower[j]
-                o = (above if not above <= 0.0 else 0.0) + (below if not below >= 0.0 else 0.0)
-                if o != 0.0:
-                    t = (t - stiffness[j] * o) - damping[j] * vel[p, j]
+                t = with_stop(t, q[p, j], vel[p, j], lower[j], upper[j], stiffness[j], damping[j])
                 out[p, j] = t
         explicit[p] = not ok and doomed[p] < 0
         count += explicit[p]
