@@ -303,11 +303,15 @@ class HandController(Controller):
 
     def bind_batch_computed_torque(
         self, plan: ControlPlan, io: BatchControlIO, variants: np.ndarray
-    ) -> BatchComputedTorqueKernel:
+    ) -> BatchComputedTorqueKernel | None:
         """:meth:`bind_batch`'s law as ``RNEA(q, v, a_cmd) + J^T w``: ``kernel(i, a_cmd, J^T w)``.
 
         See :meth:`~multifinger.control.Controller.bind_batch_computed_torque`.
+        None for a subclass that overrides :meth:`bind_batch`: its law is
+        not this one, so the simulator must use its own.
         """
+        if type(self).bind_batch is not HandController.bind_batch:
+            return None
         q, vel, tips, joint_ref, x_d, xdot_d, tip_coeff = self._batch_terms(plan, io, variants)
         kp, kv, jac = self._kp, self._kv, io.jacobian_blocks
         batch, n, nf = len(q), self.model.nq, self.model.n_fingers
