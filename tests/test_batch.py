@@ -138,6 +138,42 @@ def test_rows_do_not_depend_on_batch_composition() -> None:
         assert np.array_equal(alone.q[0], full.q[i])
 
 
+def test_rows_do_not_depend_on_batch_composition_when_motors_saturate() -> None:
+    """Also when some runs take the explicit-torque path and others not."""
+    sc, batch, q0 = _batch_for("paper-test2", duration=0.3, limits=LimitsSpec(effort=0.004))
+    full = batch.run(GAINS, sc.duration, q0)
+    assert full.explicit_torque_steps > 0
+    for i in range(len(GAINS)):
+        alone = batch.run(GAINS[i : i + 1], sc.duration, q0)
+        assert np.array_equal(alone.q[0], full.q[i])
+
+
+def test_a_subclass_with_its_own_batched_law_is_not_split() -> None:
+    """Overriding bind_batch opts out of the computed-torque form (its law is another)."""
+    from multifinger.control import HandController
+
+    class Doubled(HandController):
+        def bind_batch(self, plan, io, variants):  # type: ignore[no-untyped-def]
+            inner = super().bind_batch(plan, io, variants)
+
+            def kernel(i: int, out: np.ndarray) -> np.ndarray:
+                inner(i, out)
+                out *= 2.0
+                return out
+
+            return kernel
+
+    sc, batch, q0 = _batch_for("paper-test2", duration=0.2)
+    base = batch.controller
+    doubled = Doubled(base.model, base.joint_gains, contact_stiffness=1.0)
+    assert doubled.bind_batch_computed_torque(None, None, None) is None  # type: ignore[arg-type]
+    other = BatchSimulator(batch.plant, doubled, batch.reference, batch.contact, dt=batch.dt)
+    plain = batch.run(GAINS[1:2], sc.duration, q0)
+    twice = other.run(GAINS[1:2], sc.duration, q0)
+    assert twice.explicit_torque_steps == twice.steps  # the two-call path throughout
+    assert not np.allclose(twice.q, plain.q)
+
+
 def test_diverging_runs_are_flagged_not_raised() -> None:
     sc, batch, q0 = _batch_for("paper-test2", duration=0.3)
     gains = np.array([[1.8089, 1.0, 1.0, 1.0], [0.0, 0.0, 1e9, 1e9]])

@@ -418,7 +418,6 @@ class BatchSimulator:
                 "reference", f"<{reference.n_joints} joints>", f"must have {plant.nq} joints"
             )
         self._pools: dict[tuple[int, tuple[float, ...] | None], pin.ModelPool] = {}
-        self._data = pin.Data(plant.model)  # the explicit path's single-run calls
         self._logs: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
 
     def _pool(self, size: int, gravity: bool = True) -> pin.ModelPool:
@@ -448,9 +447,10 @@ class BatchSimulator:
         result = self.run(np.zeros((1, len(IMPEDANCE_GAIN_NAMES))), self.dt, q0)
         n, nf = self.plant.nq, self.plant.n_fingers
         state, tips, tau = np.zeros((2, 1, n)), np.zeros((1, 3, nf, 3)), np.zeros((1, n))
-        inf, zero = np.full(n, np.inf), np.zeros(n)
+        bounds = (np.full(n, np.inf), np.full(n, -np.inf), np.full(n, np.inf), *np.zeros((2, n)))
         jac = np.zeros((1, nf, 3, 3))
-        plant_torques(tau, state[0], state[1], inf, -inf, inf, zero, zero, tips[:, 2], jac, tau)
+        for force in (tips[:, 2], np.zeros((1, nf, 3))):  # as the two-call path, as run-gathered
+            plant_torques(tau, state[0], state[1], *bounds, force, jac, tau)
         return result
 
     def run(
@@ -565,19 +565,24 @@ class BatchSimulator:
         )
         explicit = np.zeros(batch, dtype=bool)
         explicit_runs = 0  # run-steps at which a motor might saturate: torques computed
-        model, data = plant.model, self._data
+        rnea_parallel = pin.rneaInParallel
 
-        def explicit_step(p: int) -> None:
-            """Run p from its torques, ID(q, v, a) + tau_e limited by the plant, and ABA.
+        def explicit_step(rows: np.ndarray) -> None:
+            """The runs ``rows`` from their torques: ID(q, v, a) + tau_e, limited, then ABA.
 
-            ``acc[p]`` holds the law's acceleration on entry and the plant's
-            on exit (``acc_more[p]`` zeroed): the two-call path for one run.
+            ``acc[rows]`` holds the law's accelerations on entry and the
+            plant's on exit (``acc_more[rows]`` zeroed). The runs are gathered
+            into a compact batch for the pool calls, so each run's numbers are
+            the same however many others take this path.
             """
-            row = slice(p, p + 1)
-            np.add(pin.rnea(model, data, q[p], vel[p], acc[p]), extra[p], out=tau[p])
-            plant_torques(tau[row], q[row], vel[row], *bounds, force[row], jac[row], plant_tau[row])
-            acc[p] = pin.aba(model, data, q[p], vel[p], plant_tau[p])
-            acc_more[p] = 0.0
+            qs, vs, a_x = q[rows], vel[rows], acc[rows]
+            tau_x, out_x = np.empty_like(qs), np.empty_like(qs)
+            rnea_parallel(1, pool, qs.T, vs.T, a_x.T, tau_x.T)
+            tau_x += extra[rows]
+            plant_torques(tau_x, qs, vs, *bounds, force[rows], jac[rows], out_x)
+            aba_parallel(1, pool, qs.T, vs.T, out_x.T, a_x.T)
+            acc[rows] = a_x
+            acc_more[rows] = 0.0
 
         q_log[0] = q
         planar_tips(q, vel, lengths, origins, x_axes, y_axes, tips, jac)
@@ -595,11 +600,11 @@ class BatchSimulator:
                         extra, q, vel, acc, constants, force, jac, first_bad, plant_tau,
                         explicit,
                     )  # fmt: skip
-                    aba_parallel(1, free_pool, q_t, rest_t, rhs_t, more_t)  # M^-1 x
+                    if n_explicit < batch:
+                        aba_parallel(1, free_pool, q_t, rest_t, rhs_t, more_t)  # M^-1 x
                     if n_explicit:  # a motor may saturate: tau = ID(q, v, a) + tau_e, limited
                         explicit_runs += n_explicit
-                        for p in np.flatnonzero(explicit):
-                            explicit_step(p)
+                        explicit_step(np.flatnonzero(explicit))
                 else:
                     control(k, tau)
                     # The plant: the motors give what they can, the joints stop at
