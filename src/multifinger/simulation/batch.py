@@ -363,7 +363,9 @@ class BatchSimulator:
     of gains; a controller without a batched form is refused with
     :class:`~multifinger.exceptions.NotBatchableError`. The controller's
     model is the plant (no mismatch): the batched evaluation is for tuning on
-    a known hand.
+    a known hand. The plant's geometry and inertia are read when the
+    simulator is made (as are the model copies of its pools, except that a
+    change of gravity is noticed): edit the model before, not after.
 
     Args:
         plant: The hand (generated: planar fingers).
