@@ -224,24 +224,6 @@ def _evaluate_one_run(
     return value, steps
 
 
-def evaluate_one(
-    scenario: Scenario,
-    gains: np.ndarray,
-    weights: FitnessWeights | None = None,
-    *,
-    target: TuningTarget | None = None,
-) -> tuple[float, int]:
-    """Simulate and score one individual (eq. 75) with the single-run simulator.
-
-    Returns ``(fitness, simulated control steps)``. Unstable gains (eq. 74)
-    score :func:`~multifinger.tuning.fitness.unstable_penalty` without
-    simulating; a diverging run scores
-    :func:`~multifinger.tuning.fitness.divergence_penalty` at its divergence time.
-    """
-    tg = target if target is not None else tuning_target(scenario)
-    return _evaluate_one_run(scenario, gains, Eq75Fitness(weights), tg.contact_stiffness)
-
-
 @dataclass(frozen=True)
 class _Prepared:
     """What a process keeps per scenario: k_e [N/m] and the lockstep simulator."""
@@ -270,8 +252,9 @@ def _prepared(scenario: Scenario, batched: bool) -> _Prepared:
     """The contact stiffness and lockstep simulator of a scenario, built once per process."""
 
     def make() -> _Prepared:
-        sim, _ = dataclasses.replace(scenario, impedance=NO_IMPEDANCE, noise=None).build()
-        return _Prepared(contact_stiffness(sim), batch_simulator(scenario) if batched else None)
+        sim, q0 = dataclasses.replace(scenario, impedance=NO_IMPEDANCE, noise=None).build()
+        lockstep = _lockstep(scenario, sim, q0) if batched else None
+        return _Prepared(contact_stiffness(sim), lockstep)
 
     return _remember(_CACHE, pickle.dumps((scenario, batched)), make)
 
@@ -299,6 +282,13 @@ def batch_simulator(scenario: Scenario) -> tuple[BatchSimulator, np.ndarray] | N
     no force-sensor faults (the lockstep simulator does not model them).
     """
     sim, q0 = dataclasses.replace(scenario, impedance=NO_IMPEDANCE, noise=None).build()
+    return _lockstep(scenario, sim, q0)
+
+
+def _lockstep(
+    scenario: Scenario, sim: Simulator, q0: np.ndarray
+) -> tuple[BatchSimulator, np.ndarray] | None:
+    """:func:`batch_simulator` from the scenario's built simulator (without impedance, noise)."""
     if sim.controller.model is not sim.plant or sim.substeps != 1:
         return None
     if sim.sensors is not None and sim.sensors.active:
@@ -441,7 +431,6 @@ __all__ = [
     "cached_target",
     "contact_stiffness",
     "evaluate_impedance",
-    "evaluate_one",
     "evaluate_population",
     "gains_vector",
     "run_deviations",
