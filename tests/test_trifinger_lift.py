@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from multifinger.control.object_trajectory import DROP_DISTANCE
 from multifinger.scenarios import scenario
 
 LIMIT = 0.396  # [N m]
@@ -26,6 +27,7 @@ def test_the_cube_is_lifted_5_cm_within_the_torque_limit(lift) -> None:
     summary = sc.summary(result)
     assert summary["torque"]["limited"] and summary["torque"]["max_abs_Nm"] < LIMIT
     assert not summary["object"]["dropped"]
+    assert not result.metadata["allocation"]["released"]
     assert summary["object"]["final_position_error_mm"] < 2.0
     assert summary["allocation"]["failures"] == 0
     sim, _ = sc.build()
@@ -39,8 +41,14 @@ def test_three_times_the_mass_is_reported_as_a_drop() -> None:
         object=dataclasses.replace(sc.object, mass=3 * sc.object.mass),
         grasp=dataclasses.replace(sc.grasp, object_mass=sc.object.mass),  # still believes 94 g
     )
-    summary = heavy.summary(heavy.run())
+    result = heavy.run()
+    summary = heavy.summary(result)
     assert summary["object"]["dropped"]
+    # the grasp let go when the drop rule fired (the same distance from the target)
+    assert result.metadata["allocation"]["released"]
+    target = heavy.object_target().sample(result.t)[0]
+    far = np.linalg.norm(result.objects.position - target, axis=1)
+    assert far.max() > DROP_DISTANCE
 
 
 def test_friction_too_low_for_the_squeeze_is_reported_as_a_drop() -> None:

@@ -42,7 +42,7 @@ import pinocchio as pin
 
 from multifinger import validation as v
 from multifinger.control.controller import ControlIO, ControlKernel, Controller, ControlPlan
-from multifinger.control.object_trajectory import ObjectTrajectory
+from multifinger.control.object_trajectory import DROP_DISTANCE, ObjectTrajectory
 from multifinger.exceptions import InfeasibleGraspError, SpecError
 from multifinger.grasp import ForceAllocator
 from multifinger.objects.disturbance import Disturbance, disturbance_wrench
@@ -126,8 +126,8 @@ class GraspController(Controller):
         disturbances: Pushes; those marked ``known`` are fed forward.
         min_contacts: Contacts needed before the allocator engages, >= 1.
         release_distance: The grasp lets go (allocates no more forces) once the
-            object is this far from its target along any axis [m] (a dropped
-            object; pushing on would fling the fingers).
+            object's centre is this far from its target [m] (default the drop
+            distance: a dropped object; pushing on would fling the fingers).
     """
 
     def __init__(
@@ -142,7 +142,7 @@ class GraspController(Controller):
         gains: ObjectGains | None = None,
         disturbances: Sequence[Disturbance] = (),
         min_contacts: int = 2,
-        release_distance: float = 0.03,
+        release_distance: float = DROP_DISTANCE,
     ) -> None:
         self.hand = hand
         self.model = hand.model
@@ -189,7 +189,7 @@ class GraspController(Controller):
         )
         points, normals, depth = grasp.contact_points, grasp.contact_normals, grasp.depth
         allocator, stats, forces = self.allocator, self.stats, self.forces
-        min_contacts, release = self.min_contacts, self.release_distance
+        min_contacts, release_sq = self.min_contacts, self.release_distance**2
         kp_m, kv_m, kr, kw = m * g.kp, m * g.kv, g.kr, g.kw
         wrench = np.zeros(6)
         log3, clock = pin.log3, time.perf_counter_ns
@@ -201,11 +201,13 @@ class GraspController(Controller):
             if n_active < min_contacts or stats.released:
                 forces[:] = 0.0
                 return tau
-            if float(np.abs(pos - p_d[i]).max()) > release:  # the object is gone: let go
+            off = pos - p_d[i]
+            if float(off @ off) > release_sq:  # the object is gone (dropped): let go
                 stats.released = True
                 forces[:] = 0.0
                 log.warning(
-                    "the object left its target by more than %g m: the grasp lets go", release
+                    "the object left its target by more than %g m: the grasp lets go",
+                    self.release_distance,
                 )
                 return tau
             wrench[:3] = feed_force[i] - kp_m * pos - kv_m * vel

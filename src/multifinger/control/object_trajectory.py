@@ -92,4 +92,10 @@ class ObjectTrajectory:
         return p, vel, acc
 
 
-__all__ = ["ObjectTrajectory", "ObjectWaypoint"]
+#: Distance from its target beyond which an object counts as dropped [m]:
+#: ``object.dropped``, :class:`~multifinger.simulation.ObjectDropped` and the
+#: grasp controller's ``release_distance`` all use it, with the Euclidean
+#: distance :math:`\lVert p - p_d \rVert`.
+DROP_DISTANCE = 0.03
+
+__all__ = ["DROP_DISTANCE", "ObjectTrajectory", "ObjectWaypoint"]

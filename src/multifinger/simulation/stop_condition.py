@@ -32,11 +32,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from multifinger import validation as v
-from multifinger.control.object_trajectory import ObjectTrajectory
-
-#: Distance from the target beyond which the object counts as dropped [m]
-#: (``object.dropped`` and the grasp controller's ``release_distance``).
-DROP_DISTANCE = 0.03
+from multifinger.control.object_trajectory import DROP_DISTANCE, ObjectTrajectory
 
 
 class StopCondition(ABC):
