@@ -101,6 +101,7 @@ def test_a_stopped_record_leaves_the_loop_where_it_stopped(slipping) -> None:
     result = sim.record(600, stop_when=ObjectDropped(slipping.object_target()))
     k = result.n_samples
     assert k < 600 and sim.state.step == k
+    assert result.stopped_early["requested_duration"] == pytest.approx(599 * 1e-3)  # 600 samples
     # and it continues from there without repeating a sample
     more = sim.record(10)
     assert more.t[0] == pytest.approx(k * 1e-3)

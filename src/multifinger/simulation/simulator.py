@@ -290,7 +290,7 @@ class Simulator:
         if stopped is None:
             result.metadata["duration"] = duration
         else:
-            stopped["requested_duration"] = duration
+            stopped["requested_duration"] = duration  # as asked, not rounded to the steps
         return result
 
     def __getstate__(self) -> dict[str, object]:
@@ -752,12 +752,13 @@ class _ClosedLoop:
                 **stop_when.describe(),  # type: ignore[union-attr]
                 "detected_time": (k0 + first) * dt,
                 "time": (k0 + m - 1) * dt,
+                "requested_duration": (k0 + len(self.plan.t) - 1) * dt,
             }
             log.info(
                 "stopped early (%s) at %.3f s of %.3f s",
                 metadata["stopped_early"]["reason"],  # type: ignore[index]
                 (k0 + m - 1) * dt,
-                (k0 + len(self.plan.t) - 1) * dt,
+                metadata["stopped_early"]["requested_duration"],  # type: ignore[index]
             )
         metadata["duration"] = (m - 1) * dt
         q_log, v_log = rows[:m, :n], rows[:m, n : 2 * n]
