@@ -576,3 +576,15 @@ def test_cli_takes_several_compares_and_a_section_table(capsys, tmp_path) -> Non
     rows = (out / "campaign.csv").read_text().splitlines()
     assert rows[0].startswith("case,trial,impedance,grasp.allocation,status")
     assert rows[3].startswith('2,0,"{kf1 = 0.005, kf2 = 0, kp = 100, kv = 1}",qp,ok')
+
+
+def test_a_setting_is_found_by_its_label_not_by_equality(tripod) -> None:
+    """Labels 1 and True are distinct (by repr) though 1 == True: each picks its own value."""
+    from multifinger.robustness import Comparison
+
+    c = prepare(tripod, 1, compare=Comparison("contact.friction", (0.5, 0.9), labels=(1, True)))
+    assert c.settings == (1, True)
+    assert c.variant(0, 1).contact.friction == 0.5
+    assert c.variant(0, True).contact.friction == 0.9
+    with pytest.raises(SpecError, match="setting"):
+        c.variant(0, "0.7")

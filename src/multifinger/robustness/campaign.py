@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import hashlib
 import json
 import logging
@@ -107,7 +108,12 @@ class Campaign:
         """The compared fields, in ``--compare`` order."""
         return tuple(c.key for c in self.compare)
 
-    @property
+    @functools.cached_property
+    def _combos(self) -> list[Any]:
+        """:func:`settings_product` of the comparisons (computed once)."""
+        return settings_product(self.compare)
+
+    @functools.cached_property
     def settings(self) -> tuple[Any, ...]:
         """Each setting as ``campaign.json`` records it (``entry["setting"]``).
 
@@ -117,7 +123,7 @@ class Campaign:
         """
         if not self.compare:
             return (None,)
-        combos = settings_product(self.compare)
+        combos = self._combos
         if len(self.compare) == 1:
             return tuple(combo[0][1] for combo in combos)
         return tuple(
@@ -152,7 +158,12 @@ class Campaign:
         """
         sc = self.scenario
         if self.compare:
-            combo = settings_product(self.compare)[self.settings.index(setting)]
+            # by repr, as Comparison tells its labels apart (1 == True, yet they differ)
+            wanted = repr(setting)
+            j = next((j for j, s in enumerate(self.settings) if repr(s) == wanted), None)
+            if j is None:
+                raise SpecError("setting", setting, f"must be one of {list(self.settings)}")
+            combo = self._combos[j]
             for c, (value, _) in zip(self.compare, combo, strict=True):
                 sc = set_path(sc, c.key, value)
         for path, value in self.trial_seeds(trial).items():
@@ -311,7 +322,7 @@ def _compare_value(scenario: Scenario, key: str, text: str) -> Any:
 
 
 def _compare_config(c: Comparison) -> dict[str, Any]:
-    out: dict[str, Any] = {"key": c.key, "values": list(c.labels or c.values)}
+    out: dict[str, Any] = {"key": c.key, "values": list(c.labels)}  # set by Comparison
     if list(c.values) != out["values"]:  # labels stand for other values: identify those too
         out["values_sha256"] = hashlib.sha256(repr(c.values).encode()).hexdigest()
     return out

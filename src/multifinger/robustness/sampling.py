@@ -125,7 +125,7 @@ class Comparison:
         labels: How each value is named in ``campaign.json``, the CSV and the
             tables (JSON scalars, distinct); default: the values themselves
             when they are numbers, text, booleans or None, else their
-            :func:`label`.
+            :func:`label`. Always set after construction.
     """
 
     key: str
@@ -218,9 +218,7 @@ def settings_product(comparisons: Sequence[Comparison]) -> list[tuple[tuple[Any,
     comparison gives one empty setting.
     """
     return list(
-        itertools.product(
-            *[tuple(zip(c.values, c.labels or c.values, strict=True)) for c in comparisons]
-        )
+        itertools.product(*[tuple(zip(c.values, c.labels, strict=True)) for c in comparisons])
     )
 
 
