@@ -271,6 +271,11 @@ def test_a_drop_is_penalised_by_its_time(hold) -> None:
     )
     k = int(np.flatnonzero(distance > 0.03)[0])  # the first sample beyond 3 cm
     assert t_drop == result.t[k]
+    # the evaluator stopped the run at the drop: the whole run scores the same
+    full = dataclasses.replace(sc, noise=None).run()
+    assert full.stopped_early is None and len(full.t) == 1001 > len(result.t)
+    assert result.stopped_early["reason"] == "dropped"
+    assert GraspFitness().score(sc, full) == value
 
 
 def test_the_grasp_fitness_of_a_held_object_is_its_weighted_summary(hold) -> None:

@@ -40,7 +40,7 @@ from multifinger.exceptions import (
     UnstableGainsError,
 )
 from multifinger.scenarios import Scenario
-from multifinger.simulation import BatchSimulator, SimulationResult, Simulator
+from multifinger.simulation import BatchSimulator, ObjectDropped, SimulationResult, Simulator
 from multifinger.simulation.simulator import contact_stiffness as simulation_contact_stiffness
 from multifinger.tuning.fitness import (
     Eq75Fitness,
@@ -200,11 +200,16 @@ def run_scored(
     """Simulate ``scenario`` once (noise-free) and score it: ``(fitness, steps, result)``.
 
     A diverging run scores :func:`~multifinger.tuning.fitness.divergence_penalty`
-    at its divergence time (and no result is returned).
+    at its divergence time (and no result is returned). For a fitness whose
+    score a drop settles (``stops_on_drop``), a run is stopped once it drops
+    its object: the score is the same, the steps (and the result) fewer.
     """
     sim, q0 = dataclasses.replace(scenario, noise=None).build()
+    stop = None
+    if fitness.stops_on_drop and scenario.object is not None:
+        stop = ObjectDropped(scenario.object_target())
     try:
-        result = sim.run(scenario.duration, q0)
+        result = sim.run(scenario.duration, q0, stop_when=stop)
     except SimulationDivergedError as e:
         fitness_value = divergence_penalty(min(e.time, scenario.duration), scenario.duration)
         return float(fitness_value), int(e.step), None

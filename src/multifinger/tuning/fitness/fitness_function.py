@@ -86,6 +86,21 @@ class Weights:
         return cls(**dict(values))
 
 
+def requested_span(result: SimulationResult) -> float:
+    """The time span [s] a run was asked for: ``t[-1] - t[0]``, or the full run's if stopped early.
+
+    A run stopped by a :class:`~multifinger.simulation.StopCondition` holds
+    fewer samples; its span is that of the run it would have been
+    (``round(requested / dt)`` steps of ``dt``, as :meth:`Simulator.run`
+    samples it), so a score that depends on the duration is the same.
+    """
+    stopped = result.stopped_early
+    if stopped is None:
+        return float(result.t[-1] - result.t[0])
+    dt = float(result.metadata["dt"])
+    return round(float(stopped["requested_duration"]) / dt) * dt
+
+
 class FitnessFunction(ABC):
     """Base class: scores finished runs of a scenario (lower is better).
 
@@ -110,6 +125,11 @@ class FitnessFunction(ABC):
     weights_type: ClassVar[type[Weights]] = Weights
     #: What the fitness is, for plot axes.
     label: ClassVar[str] = "fitness"
+    #: Whether a run that drops its object scores the same whatever follows
+    #: the drop, so that the evaluator may stop it there
+    #: (:class:`~multifinger.simulation.ObjectDropped`); :meth:`score` must
+    #: then read the run's duration as asked, :func:`requested_span`.
+    stops_on_drop: ClassVar[bool] = False
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -189,4 +209,10 @@ def fitness_function(
     return FITNESS_FUNCTIONS.get(name, "fitness")(weights)
 
 
-__all__ = ["FITNESS_FUNCTIONS", "FitnessFunction", "Weights", "fitness_function"]
+__all__ = [
+    "FITNESS_FUNCTIONS",
+    "FitnessFunction",
+    "Weights",
+    "fitness_function",
+    "requested_span",
+]

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 from multifinger.exceptions import SpecError
 from multifinger.metrics.object_hold import DROP_DISTANCE, object_summary
 from multifinger.simulation.stop_condition import target_distance
-from multifinger.tuning.fitness.fitness_function import FitnessFunction, Weights
+from multifinger.tuning.fitness.fitness_function import FitnessFunction, Weights, requested_span
 from multifinger.tuning.fitness.penalties import drop_penalty
 
 if TYPE_CHECKING:
@@ -113,6 +113,7 @@ class GraspFitness(FitnessFunction):
     weights_type = GraspWeights
     label = "fitness, grasp"
     weights: GraspWeights
+    stops_on_drop = True  # a drop scores drop_penalty(drop time) whatever follows
 
     def check(self, scenario: Scenario) -> None:
         """Raise SpecError naming ``object`` for a scenario without a free object."""
@@ -131,8 +132,7 @@ class GraspFitness(FitnessFunction):
 
     def score(self, scenario: Scenario, result: SimulationResult) -> float:
         """The fitness of one run."""
-        duration = float(result.t[-1] - result.t[0])
-        return grasp_score(grasp_terms(scenario, result), duration, self.weights)
+        return grasp_score(grasp_terms(scenario, result), requested_span(result), self.weights)
 
 
 __all__ = ["GraspFitness", "GraspWeights", "drop_time", "grasp_score", "grasp_terms"]
