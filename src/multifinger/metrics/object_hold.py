@@ -8,6 +8,9 @@ a free object, :math:`p_d(t), R_d` the object's target:
 * ``object.dropped``: the object was at some sample farther than
   ``drop_distance`` (default 3 cm) from its target, or no fingertip touches
   it at the end.
+* ``object.drop_time_s``: when it dropped: the first sample beyond
+  ``drop_distance``, else the last sample at which a fingertip touched it
+  (:math:`t_0` if none ever did); None if it was held (:func:`drop_time`).
 * ``contacts.max_slip_mm``: for each fingertip, the length of its path over
   the object's surface while touching, :math:`\sum_k \lVert v_{t,k}\rVert\,dt`
   (relative tangential velocity); the largest over the fingertips.
@@ -36,6 +39,32 @@ from multifinger.grasp import friction_margin
 from multifinger.objects.body_state import quaternion_to_rotation
 from multifinger.simulation.result import SimulationResult
 from multifinger.simulation.stop_condition import DROP_DISTANCE, target_distance
+
+
+def drop_time(
+    t: np.ndarray,
+    distance: np.ndarray,
+    touching: np.ndarray,
+    drop_distance: float = DROP_DISTANCE,
+) -> float | None:
+    """When a run dropped its object [s], or None if it held it (``object.dropped``).
+
+    Args:
+        t: Sample times (K,) [s].
+        distance: The object's distance from its target (K,) [m]
+            (:func:`~multifinger.simulation.stop_condition.target_distance`).
+        touching: Whether each fingertip touches it (K, N).
+        drop_distance: See the module docstring [m].
+    """
+    far = distance > drop_distance
+    if far.any():
+        return float(t[int(far.argmax())])
+    touched = touching.any(axis=1)
+    if touched[-1]:
+        return None
+    if not touched.any():
+        return float(t[0])
+    return float(t[len(touched) - 1 - int(touched[::-1].argmax())])
 
 
 def object_summary(
@@ -77,10 +106,11 @@ def object_summary(
             -o.contact_normals[touching], result.contact_force[touching], friction, normalized=True
         )
         margin = float(np.min(margins))
-    dropped = bool(distance.max() > drop_distance or not touching[-1].any())
+    t_drop = drop_time(result.t, distance, touching, drop_distance)
     return {
         "object": {
-            "dropped": dropped,
+            "dropped": t_drop is not None,
+            "drop_time_s": t_drop,
             "max_position_error_mm": float(distance.max() * 1e3),
             "final_position_error_mm": float(distance[-1] * 1e3),
             "max_orientation_error_deg": float(np.degrees(np.arccos(cos)).max()),
@@ -96,4 +126,4 @@ def object_summary(
     }
 
 
-__all__ = ["DROP_DISTANCE", "object_summary"]
+__all__ = ["DROP_DISTANCE", "drop_time", "object_summary"]

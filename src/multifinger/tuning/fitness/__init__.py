@@ -42,7 +42,6 @@ from multifinger.tuning.fitness.fitness_function import (
 from multifinger.tuning.fitness.grasp_hold import (
     GraspFitness,
     GraspWeights,
-    drop_time,
     grasp_score,
     grasp_terms,
 )
@@ -74,7 +73,6 @@ __all__ = [
     "contact_terms",
     "divergence_penalty",
     "drop_penalty",
-    "drop_time",
     "fitness_function",
     "fitness_terms",
     "grasp_score",

@@ -20,8 +20,9 @@ definitions in ``docs/grasping.md``; ``docs/tuning.md`` repeats them):
 A run that **drops** the object (``object.dropped``: farther than 3 cm from
 its target at some sample, or no fingertip touching at the end) scores
 :func:`~multifinger.tuning.fitness.penalties.drop_penalty` of its drop time
-:math:`t_d`: the first sample beyond 3 cm, else the last sample at which a
-fingertip touched (:math:`t_0` if none ever did).
+:math:`t_d` = ``object.drop_time_s`` (:func:`~multifinger.metrics.object_hold.drop_time`:
+the first sample beyond 3 cm, else the last sample at which a fingertip
+touched, :math:`t_0` if none ever did).
 """
 
 from __future__ import annotations
@@ -30,8 +31,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from multifinger.exceptions import SpecError
-from multifinger.metrics.object_hold import DROP_DISTANCE, object_summary
-from multifinger.simulation.stop_condition import target_distance
+from multifinger.metrics.object_hold import object_summary
 from multifinger.tuning.fitness.fitness_function import FitnessFunction, Weights, requested_span
 from multifinger.tuning.fitness.penalties import drop_penalty
 
@@ -57,31 +57,14 @@ class GraspWeights(Weights):
     friction_margin: float = 10.0
 
 
-def drop_time(result: SimulationResult, scenario: Scenario) -> float | None:
-    """When a run dropped its object [s] (module docstring), or None if it held it."""
-    o = result.objects
-    if o is None:
-        raise SpecError("object", None, "the run has no free object")
-    far = target_distance(scenario.object_target(), result.t, o.position) > DROP_DISTANCE
-    touching = (o.contact_depth > 0.0).any(axis=1)
-    if far.any():
-        return float(result.t[int(far.argmax())])
-    if touching[-1]:
-        return None
-    if not touching.any():
-        return float(result.t[0])
-    return float(result.t[len(touching) - 1 - int(touching[::-1].argmax())])
-
-
 def grasp_terms(scenario: Scenario, result: SimulationResult) -> dict[str, Any]:
     """The unweighted terms of one run: the object summary's four, ``dropped``, ``drop_time_s``."""
     friction = float(getattr(scenario.contact, "friction", 0.0))
     summary = object_summary(result, scenario.object_target(), friction)
     obj, contacts = summary["object"], summary["contacts"]
-    t_drop = drop_time(result, scenario)
     return {
-        "dropped": t_drop is not None,
-        "drop_time_s": t_drop,
+        "dropped": obj["dropped"],
+        "drop_time_s": obj["drop_time_s"],
         "max_position_error_mm": obj["max_position_error_mm"],
         "max_orientation_error_deg": obj["max_orientation_error_deg"],
         "max_slip_mm": contacts["max_slip_mm"],
@@ -135,4 +118,4 @@ class GraspFitness(FitnessFunction):
         return grasp_score(grasp_terms(scenario, result), requested_span(result), self.weights)
 
 
-__all__ = ["GraspFitness", "GraspWeights", "drop_time", "grasp_score", "grasp_terms"]
+__all__ = ["GraspFitness", "GraspWeights", "grasp_score", "grasp_terms"]
