@@ -68,22 +68,18 @@ class TuningObjective:
 def _evaluate_runs(
     scenario: Scenario, x: np.ndarray, objective: TuningObjective
 ) -> tuple[np.ndarray, int]:
-    """One single-run simulation per individual (any gain set)."""
+    """One single-run simulation per individual (any gain set).
+
+    Impedance gains that break eq. (74) are refused by the variant's build
+    (:class:`~multifinger.exceptions.UnstableGainsError`, with the variant's
+    own contact stiffness) before anything is simulated.
+    """
     from multifinger.tuning import evaluate
 
     gains, fitness = objective.gains, objective.fitness
     out = np.empty(len(x))
     steps = 0
-    stiffness = None
     for i, row in enumerate(x):
-        if gains.tunes_impedance:  # eq. (74) without simulating, as for the impedance gains
-            if stiffness is None:
-                stiffness = evaluate._prepared(scenario, False).stiffness
-            impedance = gains.impedance_rows(row, scenario)[0]
-            penalty = evaluate._inadmissible_penalty(impedance, stiffness)
-            if penalty is not None:
-                out[i] = penalty
-                continue
         try:
             variant = gains.apply(scenario, row)
             out[i], n, _ = evaluate.run_scored(variant, fitness)
