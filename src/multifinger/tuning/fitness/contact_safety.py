@@ -64,6 +64,7 @@ from multifinger.metrics import (
     json_safe,
     settling_time,
 )
+from multifinger.metrics.step_response import _first_crossing, _tail  # shared, as metrics.grasp
 from multifinger.tuning.fitness.fitness_function import FitnessFunction, Weights
 from multifinger.tuning.fitness.penalties import contact_penalty, divergence_penalty
 
@@ -157,15 +158,11 @@ def contact_terms(
         inf = math.inf
         return ContactTerms(inf, inf, inf, 0.0, 0.0, inf, inf, closest)
     k = int(touching.argmax())
-    if k == 0:
-        t_c = float(t[0])
-    else:
-        frac = gap[k - 1] / (gap[k - 1] - gap[k])
-        t_c = float(t[k - 1] + frac * (t[k] - t[k - 1]))
+    t_c = float(_first_crossing(t, -gap, 0.0))  # gap <= 0 first, interpolated
     u_c = float(np.interp(t_c, t, closing_speed))
     v_c = [float(np.interp(t_c, t, relative_velocity[:, j])) for j in range(3)]
     after_t, after_f = t[k:], np.abs(np.asarray(force, dtype=float)[k:])
-    tail = (after_t[-1] - after_t) <= window * (after_t[-1] - after_t[0])
+    tail = _tail(after_t, window)
     settled = float(np.mean(after_f[tail]))
     peak = float(after_f.max())
     if len(after_t) > 1:
