@@ -239,9 +239,10 @@ def test_a_robustness_set_averages_the_fitness_over_its_variants(hold) -> None:
 
 
 def test_an_impedance_gain_set_with_eq75_is_the_batched_seam_exactly(test2) -> None:
-    gs = GainSet.create(test2)
+    """Gains tuned in another order reach evaluate_population in kf1, kf2, kp, kv order."""
+    gs = GainSet.create(test2, ["kv", "kp", "kf2", "kf1"])
     x = np.array([[1.8089, 1.0, 1.0, 1.0], [0.0, 0.0, 0.0, 0.0], [0.2, 0.1, 0.5, 0.5]])
-    got = evaluate_objective(test2, x, TuningObjective(gs, Eq75Fitness()))
+    got = evaluate_objective(test2, x[:, ::-1], TuningObjective(gs, Eq75Fitness()))
     want = evaluate_population(test2, x)
     np.testing.assert_array_equal(got[0], want[0])
     assert got[1] == want[1]
