@@ -432,8 +432,41 @@ def test_warm_up_runs_every_kernel_of_a_lockstep_evaluation(test2, name: str) ->
 
     batch, q0 = evaluate_module.batch_simulator(test2)
     result = batch.warm_up(q0)
-    assert result.steps == 2 and not result.diverged.any()
+    assert result.steps == 2 and len(result.diverged) == 2 and not result.diverged.any()
     evaluate_module.warm_up(test2, fitness_function(name, {}))  # scores a two-sample run
+
+
+def test_warm_up_leaves_no_kernel_for_a_forked_worker_to_load() -> None:
+    """In a fresh process, warm_up compiles (or loads) every kernel a chunk calls."""
+    import subprocess
+    import sys
+
+    code = """
+import numpy as np
+from multifinger.scenarios import scenario
+from multifinger.tuning import evaluate
+from multifinger.tuning.fitness import Eq75Fitness
+from multifinger.simulation import batch
+from multifinger.control import hand_controller
+from multifinger.tuning.fitness import eq75_kernel
+from multifinger.contact import linear_spring
+kernels = [batch.advance, batch.plant_torques, batch.split_plant_torques,
+           hand_controller.impedance_split, eq75_kernel.eq75_rows, linear_spring._spring_forces]
+assert not any(k.signatures for k in kernels)
+sc = scenario("paper-test2", {"duration": 0.3})
+evaluate.warm_up(sc, Eq75Fitness())
+warm = [len(k.signatures) for k in kernels]
+rng = np.random.default_rng(0)
+gains = np.vstack([rng.uniform(0.1, 2.0, (14, 4)), [[50.0, 50.0, 50.0, 50.0]]])  # one diverges
+evaluate.evaluate_population(sc, gains)  # a worker's chunk
+print((warm, [len(k.signatures) for k in kernels]))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    warm, after = eval(out.stdout.strip().splitlines()[-1])
+    assert all(c >= 1 for c in warm)
+    assert warm[1] == 2  # plant_torques: the two-call path's views and the gathered rows
+    assert after == warm  # the chunk compiled nothing more
 
 
 def test_generations_are_split_by_the_rows_that_will_be_simulated(test2) -> None:

@@ -442,16 +442,20 @@ class BatchSimulator:
         """Load every compiled kernel :meth:`run` may call (from numba's disk cache).
 
         For a process about to fork workers: they inherit the kernels instead
-        of each loading them in its first chunk. Runs one step of one run
-        (returned), then the two-call path's :func:`plant_torques`, which a
-        run whose motors never saturate does not reach.
+        of each loading them in its first chunk. Runs one step of two runs
+        (returned; with one, numpy would call the strided views of the
+        buffers contiguous and numba compile other variants than a chunk
+        uses), then :func:`plant_torques` as the two-call path and the
+        explicit rows call it, which a run whose motors never saturate does
+        not reach.
         """
-        result = self.run(np.zeros((1, len(IMPEDANCE_GAIN_NAMES))), self.dt, q0)
+        runs = 2
+        result = self.run(np.zeros((runs, len(IMPEDANCE_GAIN_NAMES))), self.dt, q0)
         n, nf = self.plant.nq, self.plant.n_fingers
-        state, tips, tau = np.zeros((2, 1, n)), np.zeros((1, 3, nf, 3)), np.zeros((1, n))
+        state, tips, tau = np.zeros((2, runs, n)), np.zeros((runs, 3, nf, 3)), np.zeros((runs, n))
         bounds = (np.full(n, np.inf), np.full(n, -np.inf), np.full(n, np.inf), *np.zeros((2, n)))
-        jac = np.zeros((1, nf, 3, 3))
-        for force in (tips[:, 2], np.zeros((1, nf, 3))):  # as the two-call path, as run-gathered
+        jac = np.zeros((runs, nf, 3, 3))
+        for force in (tips[:, 2], np.zeros((runs, nf, 3))):  # a strided view, gathered rows
             plant_torques(tau, state[0], state[1], *bounds, force, jac, tau)
         return result
 

@@ -426,7 +426,8 @@ def warm_up(scenario: Scenario, fitness: FitnessFunction | None = None) -> None:
         batch, q0 = prepared.lockstep
         result = batch.warm_up(q0)
         if fitness is not None and fitness.batchable(scenario):
-            fitness.score_batch(scenario, result, np.zeros((1, len(IMPEDANCE_GAIN_NAMES))))
+            runs = len(result.diverged)
+            fitness.score_batch(scenario, result, np.zeros((runs, len(IMPEDANCE_GAIN_NAMES))))
 
 
 __all__ = [
