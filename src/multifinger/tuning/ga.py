@@ -736,8 +736,7 @@ def tune(
             sim_steps_total=problem.sim_steps,
             wall_s=problem.wall_s,
             runner=run.describe(),
-            fitness=objective.fitness.describe(),
-            robustness=objective.robustness.describe(),
+            **objective.describe(),  # fitness, robustness
             best_terms=run_terms(sc, best_x, objective),
         )
     finally:
