@@ -106,22 +106,23 @@ def _with_section(scenario: Scenario, path: str) -> Scenario:
     return dataclasses.replace(scenario, **{top: section})
 
 
-FaultMaker = Callable[[Scenario], "Fault | None"]
+#: A fault's overrides for a scenario, or None if it has no field for them.
+FaultMaker = Callable[[Scenario], "tuple[tuple[str, Any], ...] | None"]
 
 
-def _nominal(sc: Scenario) -> Fault:
-    return Fault("nominal")
+def _nominal(sc: Scenario) -> tuple[tuple[str, Any], ...]:
+    return ()
 
 
-def _force_bias(sc: Scenario) -> Fault:
-    return Fault("force-bias", (("sensors.force_bias", FORCE_BIAS),))
+def _force_bias(sc: Scenario) -> tuple[tuple[str, Any], ...]:
+    return (("sensors.force_bias", FORCE_BIAS),)
 
 
-def _force_delay(sc: Scenario) -> Fault:
-    return Fault("force-delay", (("sensors.force_delay", FORCE_DELAY),))
+def _force_delay(sc: Scenario) -> tuple[tuple[str, Any], ...]:
+    return (("sensors.force_delay", FORCE_DELAY),)
 
 
-def _heavier(sc: Scenario) -> Fault | None:
+def _heavier(sc: Scenario) -> tuple[tuple[str, Any], ...] | None:
     if sc.object is None:
         return None
     overrides: list[tuple[str, Any]] = []
@@ -136,30 +137,30 @@ def _heavier(sc: Scenario) -> Fault | None:
     if sc.object.inertia is not None:
         scaled = tuple(tuple(x * MASS_FACTOR for x in row) for row in sc.object.inertia)
         overrides.append(("object.inertia", scaled))
-    return Fault("mass+50%", tuple(overrides))
+    return tuple(overrides)
 
 
-def _low_friction(sc: Scenario) -> Fault | None:
+def _low_friction(sc: Scenario) -> tuple[tuple[str, Any], ...] | None:
     mu = getattr(sc.contact, "friction", None)
     if mu is None:
         return None
-    return Fault("mu-low", (("contact.friction", float(mu) * FRICTION_FACTOR),))
+    return (("contact.friction", float(mu) * FRICTION_FACTOR),)
 
 
-#: The built-in robustness sets: name -> the makers of its faults.
-ROBUSTNESS_SETS: Registry[tuple[FaultMaker, ...]] = Registry("robustness set", key="robustness_set")
-ROBUSTNESS_SETS.register("faults")((_nominal, _force_bias, _force_delay, _heavier, _low_friction))
-ROBUSTNESS_SETS.register("object")((_nominal, _heavier, _low_friction))
-ROBUSTNESS_SETS.register("sensors")((_nominal, _force_bias, _force_delay))
-
-#: Names of every maker's fault, for the "left out" list.
-_MAKER_NAMES = {
-    _nominal: "nominal",
-    _force_bias: "force-bias",
-    _force_delay: "force-delay",
-    _heavier: "mass+50%",
-    _low_friction: "mu-low",
+#: The built-in faults: name -> the maker of its overrides.
+_FAULTS: dict[str, FaultMaker] = {
+    "nominal": _nominal,
+    "force-bias": _force_bias,
+    "force-delay": _force_delay,
+    "mass+50%": _heavier,
+    "mu-low": _low_friction,
 }
+
+#: The built-in robustness sets: name -> the names of its faults (:data:`_FAULTS`).
+ROBUSTNESS_SETS: Registry[tuple[str, ...]] = Registry("robustness set", key="robustness_set")
+ROBUSTNESS_SETS.register("faults")(("nominal", "force-bias", "force-delay", "mass+50%", "mu-low"))
+ROBUSTNESS_SETS.register("object")(("nominal", "mass+50%", "mu-low"))
+ROBUSTNESS_SETS.register("sensors")(("nominal", "force-bias", "force-delay"))
 
 
 @dataclass(frozen=True)
@@ -210,14 +211,13 @@ def robustness_set(
     if spec is None or isinstance(spec, RobustnessSet):
         return spec if spec is not None else RobustnessSet()
     if isinstance(spec, str):
-        makers = ROBUSTNESS_SETS.get(spec, "robustness_set")
         faults, skipped = [], []
-        for make in makers:
-            fault = make(scenario)
-            if fault is None:
-                skipped.append(_MAKER_NAMES[make])
+        for fault_name in ROBUSTNESS_SETS.get(spec, "robustness_set"):
+            overrides = _FAULTS[fault_name](scenario)
+            if overrides is None:
+                skipped.append(fault_name)
             else:
-                faults.append(fault)
+                faults.append(Fault(fault_name, overrides))
         if skipped:
             log.info("%s: robustness set %s leaves out %s", scenario.name, spec, skipped)
         name = spec
