@@ -149,6 +149,7 @@ def test_bad_gain_keys_and_bounds_are_spec_errors_naming_the_field(
         ('robustness_set = "nope"', r"tuning\.robustness_set = 'nope' .*faults, object, sensors"),
         ("colour = 1", r"tuning\.colour .*unknown key"),
         ("duration = -1.0", r"tuning\.duration"),
+        ("weights = [1.0]", r"tuning\.weights = \[1\.0\] .*table of weight name = value"),
     ],
 )
 def test_bad_tuning_sections_fail_at_load_time_located(section: str, match: str) -> None:
@@ -170,6 +171,15 @@ def test_a_tuning_section_may_write_dotted_keys_quoted_or_nested() -> None:
     a = loads_scenario(_tripod_text() + nested, "<a>").tuning
     b = loads_scenario(_tripod_text() + quoted, "<b>").tuning
     assert a == b and a.gains == (("grasp.kv", 1.0, 9.0),)
+
+
+def test_a_tuning_section_made_in_python_checks_its_weights() -> None:
+    from multifinger.scenarios.tuning_section import TuningSpec
+
+    assert TuningSpec(weights={"slip": 2}).weights == TuningSpec(weights=[("slip", 2.0)]).weights
+    for bad, match in (([1], r"weights = \[1\]"), ({"slip": "a"}, r"weights\.slip = 'a'")):
+        with pytest.raises(SpecError, match=match):
+            TuningSpec(weights=bad)
 
 
 # --------------------------------------------------------------------------- robustness sets

@@ -53,6 +53,24 @@ def _bounds(key: str, value: Any, path: str) -> tuple[str, float, float]:
     return key, low, high
 
 
+def _gain_rows(table: Any, path: str) -> tuple[tuple[str, float, float], ...]:
+    """``(dotted field, low, high)`` rows of a (possibly nested) table of bounds."""
+    return tuple(_bounds(k, b, path) for k, b in _flatten(table, path))
+
+
+def _weight_rows(data: Any, path: str) -> tuple[tuple[str, float], ...]:
+    """``(name, value)`` rows of a table of weights, or of such pairs."""
+    if isinstance(data, dict):
+        items = list(data.items())
+    elif isinstance(data, (list, tuple)) and all(
+        isinstance(x, (list, tuple)) and len(x) == 2 for x in data
+    ):
+        items = list(data)
+    else:
+        raise SpecError(path, data, "must be a table of weight name = value")
+    return tuple((str(k), v.number(w, f"{path}.{k}")) for k, w in items)
+
+
 @dataclass(frozen=True)
 class TuningSpec:
     """What ``multifinger tune`` tunes in this scenario, and how, unless told otherwise.
@@ -76,7 +94,7 @@ class TuningSpec:
 
     def __post_init__(self) -> None:
         if isinstance(self.gains, dict):  # {"grasp.kp": [lo, hi]} or nested tables
-            rows = [_bounds(k, b, "gains") for k, b in _flatten(self.gains, "gains")]
+            rows = list(_gain_rows(self.gains, "gains"))
         else:
             rows = []
             for i, row in enumerate(self.gains):
@@ -90,12 +108,7 @@ class TuningSpec:
             raise SpecError(f"gains.{repeated[0]}", repeated[0], "is declared twice")
         if not isinstance(self.fitness, str) or not self.fitness:
             raise SpecError("fitness", self.fitness, "must be the name of a fitness, e.g. eq75")
-        weights = self.weights.items() if isinstance(self.weights, dict) else self.weights
-        object.__setattr__(
-            self,
-            "weights",
-            tuple((str(k), v.number(w, f"weights.{k}")) for k, w in weights),
-        )
+        object.__setattr__(self, "weights", _weight_rows(self.weights, "weights"))
         if self.robustness_set is not None and not isinstance(self.robustness_set, str):
             raise SpecError(
                 "robustness_set", self.robustness_set, "must be the name of a robustness set"
@@ -110,16 +123,7 @@ class TuningSpec:
     @staticmethod
     def toml_fields() -> dict[str, Any]:
         """Builders of the nested fields (``[tuning.gains]`` may nest: ``grasp.kp = [...]``)."""
-
-        def gains(data: Any, path: str) -> tuple[tuple[str, float, float], ...]:
-            return tuple(_bounds(k, b, path) for k, b in _flatten(data, path))
-
-        def weights(data: Any, path: str) -> tuple[tuple[str, float], ...]:
-            if not isinstance(data, dict):
-                raise SpecError(path, data, "must be a table of weight name = value")
-            return tuple((k, v.number(w, f"{path}.{k}")) for k, w in data.items())
-
-        return {"gains": gains, "weights": weights}
+        return {"gains": _gain_rows, "weights": _weight_rows}
 
     def bounds(self) -> dict[str, tuple[float, float]]:
         """Declared field -> (low, high)."""
