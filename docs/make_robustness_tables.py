@@ -44,7 +44,6 @@ import numpy as np
 from multifinger.control import NO_IMPEDANCE, ImpedanceGains
 from multifinger.objects.disturbance import RandomPushes
 from multifinger.robustness import Comparison, campaign_document, prepare, run_campaign
-from multifinger.robustness.report import summarize
 from multifinger.scenarios import Scenario, scenario
 from multifinger.simulation import SensorFaults
 
@@ -269,22 +268,27 @@ def campaign_of(setup: Setup, fault: Fault, trials: int, duration: float, seed: 
     return prepare(base, trials, fault.vary(setup, base), seed=seed, compare=list(SETTINGS))
 
 
-def cell(entries: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """The numbers of one cell of the table."""
-    s = summarize(entries)
+#: What a cell takes from its setting's row of ``campaign.json``'s comparison table.
+_CELL_KEYS = (
+    "cases",
+    "successes",
+    "success_rate",
+    "success_ci95",
+    "dropped",
+    "error",
+    "diverged",
+    "stopped_early",
+)
+
+
+def cell(row: dict[str, Any], entries: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """One cell: its setting's comparison row (``summarize``) and the held runs' largest error."""
     held = [e["max_position_error_mm"] for e in entries if e["success"]]
     return {
-        "cases": s["cases"],
-        "successes": s["successes"],
-        "success_rate": s["success_rate"],
-        "success_ci95": s["success_ci95"],
-        "dropped": s["dropped"],
-        "error": s["error"],
-        "diverged": s["diverged"],
-        "stopped_early": s["stopped_early"],
-        "held_error_mm_median": float(np.median(held)) if held else None,
+        **{k: row[k] for k in _CELL_KEYS},
+        "held_error_mm_median": row["median_max_position_error_mm_held"],
         "held_error_mm_max": float(max(held)) if held else None,
-        "allocation_failures": s["allocation_failures"],
+        "allocation_failures": row["allocation_failures"],
     }
 
 
@@ -322,9 +326,10 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             (out / name).mkdir(parents=True, exist_ok=True)
             (out / name / f"{fault.key}.json").write_text(json.dumps(doc, indent=1) + "\n")
             cells = {}
-            for setting in c.settings:
+            for row in doc["compare"]["table"]:  # one per setting, already summarized
+                setting = row["setting"]
                 mine = [e for e in result.entries if e["setting"] == setting]
-                cells[f"{setting['impedance']}/{setting['grasp.allocation']}"] = cell(mine)
+                cells[f"{setting['impedance']}/{setting['grasp.allocation']}"] = cell(row, mine)
             block["faults"][fault.key] = {
                 "label": fault.label,
                 "description": fault.description,
