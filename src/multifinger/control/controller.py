@@ -186,6 +186,14 @@ class Controller(ABC):
         """
         return None
 
+    def reset(self) -> None:
+        """Put the controller's memory at its start (the default has none).
+
+        The simulator calls it whenever a run starts, so that nothing one run
+        left (a warm-started solver, counters, a released grasp) changes the
+        next one.
+        """
+
     def tracked(self, plan: ControlPlan) -> ControlPlan:
         """The reference this controller actually tracks over a bound ``plan`` (logged as q_ref).
 

@@ -104,6 +104,13 @@ class AllocationStats:
     first_error: str = ""
     last_error: str = ""
 
+    def clear(self) -> None:
+        """Zero every count, in place (kernels already bound keep this object)."""
+        self.solves = self.failures = self.dropped_torque = 0
+        self.released = False
+        self.solve_ns.clear()
+        self.first_error = self.last_error = ""
+
     def percentile_us(self, q: float) -> float:
         """The ``q``-th percentile of the solve time [µs] (NaN without solves)."""
         if not self.solve_ns:
@@ -165,6 +172,13 @@ class GraspController(Controller):
         self.release_distance = v.positive(release_distance, "release_distance", "m")
         self.stats = AllocationStats()
         self.forces = np.zeros((self.model.n_fingers, 3))  # the last allocated forces [N]
+
+    def reset(self) -> None:
+        """Forget the last run: no forces, zero counts, a cold allocator."""
+        self.hand.reset()
+        self.stats.clear()
+        self.forces[:] = 0.0
+        self.allocator.reset()
 
     def bind(self, plan: ControlPlan, io: ControlIO) -> ControlKernel:
         """The hand controller's kernel plus :math:`J^T f` of the allocated forces."""

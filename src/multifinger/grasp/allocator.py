@@ -97,6 +97,9 @@ class ForceAllocator(ABC):
         """Slack of the answer checks [N]."""
         return self._tolerance
 
+    def reset(self) -> None:
+        """Forget what earlier solves left (a warm start); the default keeps nothing."""
+
     @property
     @abstractmethod
     def solver(self) -> str:

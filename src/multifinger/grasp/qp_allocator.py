@@ -115,6 +115,12 @@ class QPAllocator(ForceAllocator):
         """Name of the QP backend."""
         return self._backend.name
 
+    def reset(self) -> None:
+        """A cold solver: the next solve does not warm-start from earlier ones."""
+        self._backend = make_backend(
+            self._backend.name, self._friction, self._facets, self._min, self._max
+        )
+
     def __getstate__(self) -> dict[str, object]:
         """Pickle the problem, not the solver handle (it is set up again on load)."""
         state = dict(self.__dict__)

@@ -419,6 +419,7 @@ class _ClosedLoop:
             if not np.all(np.isfinite(arr)):
                 raise SpecError(name, arr.tolist(), "must be finite")
         self.k = k0
+        ctrl.reset()  # nothing an earlier run left (a warm-started solver, counts) carries over
         width = 2 * n + 9 * nf
         self.row = row = np.zeros(width)
         row[:n], row[n : 2 * n] = q, vel
