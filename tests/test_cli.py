@@ -9,6 +9,8 @@ import pytest
 
 from conftest import cli_error_line
 from multifinger.cli import main
+from multifinger.spec import preset
+from multifinger.urdf import urdf_differences, urdf_string
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = {"paper": "two_finger_paper", "three": "three_finger", "five": "five_finger"}
@@ -364,26 +366,27 @@ def test_urdf_from_preset_matches_committed(tmp_path, capsys, name):
     out_file = tmp_path / "x.urdf"
     code, out, err = run(capsys, ["urdf", name, "-o", str(out_file)])
     assert (code, out, err) == (0, "", "")
-    assert out_file.read_bytes() == committed.read_bytes()
+    # as documents, numbers to 1e-9: the last digit may differ on another processor
+    assert urdf_differences(out_file.read_text(), committed.read_text()) == []
 
 
 @pytest.mark.parametrize("name", sorted(ROBOTS))
 def test_urdf_from_toml_matches_committed(tmp_path, capsys, monkeypatch, name):
     robot = ROBOTS[name]
-    committed = (ROOT / "robots" / robot / f"{robot}.urdf").read_bytes()
+    committed = (ROOT / "robots" / robot / f"{robot}.urdf").read_text()
     # relative path, as in the issue: multifinger urdf robots/five_finger/five_finger.toml -o x.urdf
     monkeypatch.chdir(ROOT)
     out_file = tmp_path / "x.urdf"
     code, out, err = run(capsys, ["urdf", f"robots/{robot}/{robot}.toml", "-o", str(out_file)])
     assert (code, out, err) == (0, "", "")
-    assert out_file.read_bytes() == committed
+    assert urdf_differences(out_file.read_text(), committed) == []
     # and an absolute path
     out_abs = tmp_path / "y.urdf"
     code, _, _ = run(
         capsys, ["urdf", str(ROOT / "robots" / robot / f"{robot}.toml"), "-o", str(out_abs)]
     )
     assert code == 0
-    assert out_abs.read_bytes() == committed
+    assert out_abs.read_bytes() == out_file.read_bytes()  # one process: the same bytes
 
 
 @pytest.mark.parametrize("stdout_args", [[], ["-o", "-"]])
@@ -392,7 +395,8 @@ def test_urdf_to_stdout(capsys, stdout_args):
     code, out, err = run(capsys, ["urdf", "five", *stdout_args])
     assert code == 0
     assert err == ""
-    assert out == committed
+    assert urdf_differences(out, committed) == []
+    assert out == urdf_string(preset("five"))
     assert out.lstrip().startswith("<?xml") or out.lstrip().startswith("<robot")
     assert '<robot name="five_finger"' in out
 

@@ -29,6 +29,7 @@ from multifinger.spec import (
     preset,
     save_spec,
 )
+from multifinger.spec.toml_io import spec_to_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = {"paper": "two_finger_paper", "three": "three_finger", "five": "five_finger"}
@@ -371,10 +372,30 @@ def test_preset_round_trip(name):
 @pytest.mark.parametrize("name", sorted(ROBOTS))
 def test_committed_toml_matches_preset(name):
     path = ROOT / "robots" / ROBOTS[name] / f"{ROBOTS[name]}.toml"
-    committed = path.read_bytes()
-    assert dumps_spec(preset(name)).encode("utf-8") == committed
-    assert load_spec(path) == preset(name)
-    assert dumps_spec(loads_spec(committed.decode("utf-8"))).encode("utf-8") == committed
+    committed = path.read_text(encoding="utf-8")
+    # parsed and compared to 1e-12: the committed file was written on some processor
+    assert _close(spec_to_dict(load_spec(path)), spec_to_dict(preset(name)))
+    # writing is exact in one process: text -> spec -> text gives the same text
+    assert dumps_spec(loads_spec(committed)) == committed
+    assert dumps_spec(loads_spec(dumps_spec(preset(name)))) == dumps_spec(preset(name))
+
+
+def _close(a, b, rel=1e-12):
+    """Nested dicts/lists equal, floats within ``rel`` (the rule for committed files)."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_close(a[k], b[k]) for k in a)
+    if isinstance(a, list):
+        return isinstance(b, list) and len(a) == len(b) and all(map(_close, a, b))
+    if isinstance(a, float) and isinstance(b, float):
+        return math.isclose(a, b, rel_tol=rel, abs_tol=1e-15)
+    return a == b
+
+
+def test_close_tells_a_changed_number():
+    d = spec_to_dict(preset("three"))
+    assert _close(d, spec_to_dict(preset("three")))
+    d["fingers"][1]["base_position"][0] *= 1 + 1e-9
+    assert not _close(d, spec_to_dict(preset("three")))
 
 
 def test_save_and_load(tmp_path):

@@ -38,6 +38,7 @@ from multifinger.model.trifinger import (
     trifinger_joint_names,
 )
 from multifinger.model.urdf_check import check_urdf_inertials
+from multifinger.urdf import urdf_differences
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "robots" / "trifinger" / "trifinger.urdf"
@@ -287,7 +288,8 @@ def test_mujoco_agrees_on_m_and_bias(written: Path, hand: HandModel, rng) -> Non
 
 
 def test_committed_robot_folder_is_fresh() -> None:
-    assert COMMITTED.read_text(encoding="utf-8") == trifinger_urdf_string(), (
+    # as documents, numbers to 1e-9 (not bytes: the last digit is the processor's)
+    assert urdf_differences(trifinger_urdf_string(), COMMITTED.read_text(encoding="utf-8")) == [], (
         "robots/trifinger/trifinger.urdf is stale: regenerate it with "
         "multifinger urdf trifinger -o robots/trifinger/trifinger.urdf"
     )

@@ -11,7 +11,7 @@ from lxml import etree
 
 from multifinger.exceptions import ModelError
 from multifinger.spec import load_spec, preset
-from multifinger.urdf import ROOT_LINK, urdf_string, validate_urdf
+from multifinger.urdf import ROOT_LINK, urdf_differences, urdf_string, validate_urdf
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = {"paper": "two_finger_paper", "three": "three_finger", "five": "five_finger"}
@@ -38,7 +38,7 @@ def test_names_are_the_public_contract(key: str) -> None:
     assert {f"f{i}_tip" for i in range(1, n + 1)} <= frames
     for j in root.iter("joint"):
         if j.get("type") == "revolute":
-            assert j.find("axis").get("xyz").split() == ["0.0", "0.0", "1.0"]
+            assert [float(x) for x in j.find("axis").get("xyz").split()] == [0.0, 0.0, 1.0]
 
 
 @pytest.mark.parametrize("key", ROBOTS)
@@ -73,7 +73,8 @@ def test_committed_robot_folder_is_fresh(key: str) -> None:
     spec = load_spec(folder / f"{ROBOTS[key]}.toml")
     assert spec == preset(key)
     committed = (folder / f"{ROBOTS[key]}.urdf").read_text(encoding="utf-8")
-    assert committed == urdf_string(spec), (
+    # as documents, numbers to 1e-9 (not bytes: the last digit is the processor's)
+    assert urdf_differences(urdf_string(spec), committed) == [], (
         f"{folder.name}.urdf is stale: regenerate it with "
         f"multifinger urdf robots/{folder.name}/{folder.name}.toml -o "
         f"robots/{folder.name}/{folder.name}.urdf"

@@ -4,485 +4,485 @@
   <link name="base_link"/>
   <link name="finger0_base_link">
     <inertial>
-      <origin xyz="-0.1 0.0 0.4" rpy="0.0 -0.0 0.0"/>
-      <mass value="1.0"/>
-      <inertia ixx="0.0608333333333" ixy="0.0" ixz="0.0" iyy="0.0566666666667" iyz="0.0" izz="0.0108333333333"/>
+      <origin xyz="-0.1 0 0.4" rpy="0 0 0"/>
+      <mass value="1"/>
+      <inertia ixx="0.0608333333333" ixy="0" ixz="0" iyy="0.0566666666667" iyz="0" izz="0.0108333333333"/>
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_back.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_back.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="-0.17995 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="-0.17995 0 0" rpy="0 0 0"/>
       <material name="finger0_material"/>
     </visual>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_front.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_front.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0 0" rpy="0 0 0"/>
       <material name="finger0_material"/>
     </visual>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_side_left.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_side_left.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.02 0.08" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0.02 0.08" rpy="0 0 0"/>
       <material name="finger0_material"/>
     </visual>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_top.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_top.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.0 0.08" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0 0.08" rpy="0 0 0"/>
       <material name="finger0_material"/>
     </visual>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_back.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_back.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="-0.17995 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="-0.17995 0 0" rpy="0 0 0"/>
     </collision>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_front.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_front.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0 0" rpy="0 0 0"/>
     </collision>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_side_left.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_side_left.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.02 0.08" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0.02 0.08" rpy="0 0 0"/>
     </collision>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_top.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_top.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.0 0.08" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0 0.08" rpy="0 0 0"/>
     </collision>
   </link>
   <link name="finger0_upper_link">
     <inertial>
-      <origin xyz="-0.079 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="-0.079 0 0" rpy="0 0 0"/>
       <mass value="0.14854"/>
-      <inertia ixx="3e-05" ixy="5e-05" ixz="0.0" iyy="0.00041" iyz="0.0" izz="0.00041"/>
+      <inertia ixx="3e-05" ixy="5e-05" ixz="0" iyy="0.00041" iyz="0" izz="0.00041"/>
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/upper_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/upper_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0195 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0195 0 0" rpy="0 0 0"/>
       <material name="finger0_material"/>
     </visual>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/upper_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/upper_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0195 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0195 0 0" rpy="0 0 0"/>
     </collision>
   </link>
   <link name="finger0_middle_link">
     <inertial>
-      <origin xyz="0.0 -0.019 -0.079" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 -0.019 -0.079" rpy="0 0 0"/>
       <mass value="0.14854"/>
-      <inertia ixx="0.00041" ixy="0.0" ixz="0.0" iyy="0.00041" iyz="5e-05" izz="3e-05"/>
+      <inertia ixx="0.00041" ixy="0" ixz="0" iyy="0.00041" iyz="5e-05" izz="3e-05"/>
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/middle_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/middle_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
       <material name="finger0_material"/>
     </visual>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/middle_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/middle_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
     </collision>
   </link>
   <link name="finger0_lower_link">
     <inertial>
-      <origin xyz="0.0 -0.009 -0.089" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 -0.009 -0.089" rpy="0 0 0"/>
       <mass value="0.0307"/>
-      <inertia ixx="0.00012" ixy="0.0" ixz="0.0" iyy="0.00012" iyz="0.0" izz="2.16e-06"/>
+      <inertia ixx="0.00012" ixy="0" ixz="0" iyy="0.00012" iyz="0" izz="2.16e-06"/>
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/lower_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/lower_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
       <material name="finger0_material"/>
     </visual>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/lower_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/lower_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
     </collision>
   </link>
   <link name="finger0_tip">
     <inertial>
-      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.01"/>
-      <inertia ixx="1.66666666667e-07" ixy="0.0" ixz="0.0" iyy="1.66666666667e-07" iyz="0.0" izz="1.66666666667e-07"/>
+      <inertia ixx="1.66666666667e-07" ixy="0" ixz="0" iyy="1.66666666667e-07" iyz="0" izz="1.66666666667e-07"/>
     </inertial>
   </link>
   <link name="finger120_base_link">
     <inertial>
-      <origin xyz="-0.1 0.0 0.4" rpy="0.0 -0.0 0.0"/>
-      <mass value="1.0"/>
-      <inertia ixx="0.0608333333333" ixy="0.0" ixz="0.0" iyy="0.0566666666667" iyz="0.0" izz="0.0108333333333"/>
+      <origin xyz="-0.1 0 0.4" rpy="0 0 0"/>
+      <mass value="1"/>
+      <inertia ixx="0.0608333333333" ixy="0" ixz="0" iyy="0.0566666666667" iyz="0" izz="0.0108333333333"/>
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_back.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_back.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="-0.17995 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="-0.17995 0 0" rpy="0 0 0"/>
       <material name="finger120_material"/>
     </visual>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_front.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_front.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0 0" rpy="0 0 0"/>
       <material name="finger120_material"/>
     </visual>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_side_left.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_side_left.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.02 0.08" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0.02 0.08" rpy="0 0 0"/>
       <material name="finger120_material"/>
     </visual>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_top.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_top.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.0 0.08" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0 0.08" rpy="0 0 0"/>
       <material name="finger120_material"/>
     </visual>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_back.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_back.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="-0.17995 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="-0.17995 0 0" rpy="0 0 0"/>
     </collision>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_front.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_front.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0 0" rpy="0 0 0"/>
     </collision>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_side_left.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_side_left.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.02 0.08" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0.02 0.08" rpy="0 0 0"/>
     </collision>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_top.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_top.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.0 0.08" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0 0.08" rpy="0 0 0"/>
     </collision>
   </link>
   <link name="finger120_upper_link">
     <inertial>
-      <origin xyz="-0.079 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="-0.079 0 0" rpy="0 0 0"/>
       <mass value="0.14854"/>
-      <inertia ixx="3e-05" ixy="5e-05" ixz="0.0" iyy="0.00041" iyz="0.0" izz="0.00041"/>
+      <inertia ixx="3e-05" ixy="5e-05" ixz="0" iyy="0.00041" iyz="0" izz="0.00041"/>
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/upper_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/upper_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0195 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0195 0 0" rpy="0 0 0"/>
       <material name="finger120_material"/>
     </visual>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/upper_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/upper_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0195 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0195 0 0" rpy="0 0 0"/>
     </collision>
   </link>
   <link name="finger120_middle_link">
     <inertial>
-      <origin xyz="0.0 -0.019 -0.079" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 -0.019 -0.079" rpy="0 0 0"/>
       <mass value="0.14854"/>
-      <inertia ixx="0.00041" ixy="0.0" ixz="0.0" iyy="0.00041" iyz="5e-05" izz="3e-05"/>
+      <inertia ixx="0.00041" ixy="0" ixz="0" iyy="0.00041" iyz="5e-05" izz="3e-05"/>
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/middle_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/middle_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
       <material name="finger120_material"/>
     </visual>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/middle_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/middle_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
     </collision>
   </link>
   <link name="finger120_lower_link">
     <inertial>
-      <origin xyz="0.0 -0.009 -0.089" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 -0.009 -0.089" rpy="0 0 0"/>
       <mass value="0.0307"/>
-      <inertia ixx="0.00012" ixy="0.0" ixz="0.0" iyy="0.00012" iyz="0.0" izz="2.16e-06"/>
+      <inertia ixx="0.00012" ixy="0" ixz="0" iyy="0.00012" iyz="0" izz="2.16e-06"/>
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/lower_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/lower_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
       <material name="finger120_material"/>
     </visual>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/lower_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/lower_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
     </collision>
   </link>
   <link name="finger120_tip">
     <inertial>
-      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.01"/>
-      <inertia ixx="1.66666666667e-07" ixy="0.0" ixz="0.0" iyy="1.66666666667e-07" iyz="0.0" izz="1.66666666667e-07"/>
+      <inertia ixx="1.66666666667e-07" ixy="0" ixz="0" iyy="1.66666666667e-07" iyz="0" izz="1.66666666667e-07"/>
     </inertial>
   </link>
   <link name="finger240_base_link">
     <inertial>
-      <origin xyz="-0.1 0.0 0.4" rpy="0.0 -0.0 0.0"/>
-      <mass value="1.0"/>
-      <inertia ixx="0.0608333333333" ixy="0.0" ixz="0.0" iyy="0.0566666666667" iyz="0.0" izz="0.0108333333333"/>
+      <origin xyz="-0.1 0 0.4" rpy="0 0 0"/>
+      <mass value="1"/>
+      <inertia ixx="0.0608333333333" ixy="0" ixz="0" iyy="0.0566666666667" iyz="0" izz="0.0108333333333"/>
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_back.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_back.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="-0.17995 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="-0.17995 0 0" rpy="0 0 0"/>
       <material name="finger240_material"/>
     </visual>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_front.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_front.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0 0" rpy="0 0 0"/>
       <material name="finger240_material"/>
     </visual>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_side_left.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_side_left.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.02 0.08" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0.02 0.08" rpy="0 0 0"/>
       <material name="finger240_material"/>
     </visual>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_top.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_top.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.0 0.08" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0 0.08" rpy="0 0 0"/>
       <material name="finger240_material"/>
     </visual>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_back.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_back.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="-0.17995 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="-0.17995 0 0" rpy="0 0 0"/>
     </collision>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_front.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_front.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0 0" rpy="0 0 0"/>
     </collision>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_side_left.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_side_left.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.02 0.08" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0.02 0.08" rpy="0 0 0"/>
     </collision>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_top.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/base_top.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0255 0.0 0.08" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0255 0 0.08" rpy="0 0 0"/>
     </collision>
   </link>
   <link name="finger240_upper_link">
     <inertial>
-      <origin xyz="-0.079 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="-0.079 0 0" rpy="0 0 0"/>
       <mass value="0.14854"/>
-      <inertia ixx="3e-05" ixy="5e-05" ixz="0.0" iyy="0.00041" iyz="0.0" izz="0.00041"/>
+      <inertia ixx="3e-05" ixy="5e-05" ixz="0" iyy="0.00041" iyz="0" izz="0.00041"/>
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/upper_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/upper_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0195 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0195 0 0" rpy="0 0 0"/>
       <material name="finger240_material"/>
     </visual>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/upper_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/upper_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0195 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0.0195 0 0" rpy="0 0 0"/>
     </collision>
   </link>
   <link name="finger240_middle_link">
     <inertial>
-      <origin xyz="0.0 -0.019 -0.079" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 -0.019 -0.079" rpy="0 0 0"/>
       <mass value="0.14854"/>
-      <inertia ixx="0.00041" ixy="0.0" ixz="0.0" iyy="0.00041" iyz="5e-05" izz="3e-05"/>
+      <inertia ixx="0.00041" ixy="0" ixz="0" iyy="0.00041" iyz="5e-05" izz="3e-05"/>
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/middle_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/middle_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
       <material name="finger240_material"/>
     </visual>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/middle_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/middle_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
     </collision>
   </link>
   <link name="finger240_lower_link">
     <inertial>
-      <origin xyz="0.0 -0.009 -0.089" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 -0.009 -0.089" rpy="0 0 0"/>
       <mass value="0.0307"/>
-      <inertia ixx="0.00012" ixy="0.0" ixz="0.0" iyy="0.00012" iyz="0.0" izz="2.16e-06"/>
+      <inertia ixx="0.00012" ixy="0" ixz="0" iyy="0.00012" iyz="0" izz="2.16e-06"/>
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/lower_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/lower_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
       <material name="finger240_material"/>
     </visual>
     <collision>
       <geometry>
-        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/lower_link.stl" scale="1.0 1.0 1.0"/>
+        <mesh filename="package://example-robot-data/robots/finger_edu_description/meshes/lower_link.stl" scale="1 1 1"/>
       </geometry>
-      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
     </collision>
   </link>
   <link name="finger240_tip">
     <inertial>
-      <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.01"/>
-      <inertia ixx="1.66666666667e-07" ixy="0.0" ixz="0.0" iyy="1.66666666667e-07" iyz="0.0" izz="1.66666666667e-07"/>
+      <inertia ixx="1.66666666667e-07" ixy="0" ixz="0" iyy="1.66666666667e-07" iyz="0" izz="1.66666666667e-07"/>
     </inertial>
   </link>
   <joint name="finger0_base_joint" type="fixed">
     <parent link="base_link"/>
     <child link="finger0_base_link"/>
-    <origin xyz="-0.0455 0.0 0.283" rpy="0.0 -0.0 -0.0"/>
+    <origin xyz="-0.0455 0 0.283" rpy="0 0 0"/>
   </joint>
   <joint name="finger0_lower_to_tip_joint" type="fixed">
     <parent link="finger0_lower_link"/>
     <child link="finger0_tip"/>
-    <origin xyz="0.0 -0.008 -0.16" rpy="0.0 -0.0 0.0"/>
-    <axis xyz="1.0 0.0 0.0"/>
+    <origin xyz="0 -0.008 -0.16" rpy="0 0 0"/>
+    <axis xyz="1 0 0"/>
   </joint>
   <joint name="finger0_base_to_upper_joint" type="revolute">
     <parent link="finger0_base_link"/>
     <child link="finger0_upper_link"/>
-    <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
-    <axis xyz="-1.0 0.0 0.0"/>
-    <limit effort="0.396" velocity="10.0" lower="-0.33" upper="1.0"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="-1 0 0"/>
+    <limit effort="0.396" velocity="10" lower="-0.33" upper="1"/>
   </joint>
   <joint name="finger0_upper_to_middle_joint" type="revolute">
     <parent link="finger0_upper_link"/>
     <child link="finger0_middle_link"/>
-    <origin xyz="0.0 -0.014 0.0" rpy="0.0 -0.0 0.0"/>
-    <axis xyz="0.0 1.0 0.0"/>
-    <limit effort="0.396" velocity="10.0" lower="0.0" upper="1.57"/>
+    <origin xyz="0 -0.014 0" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/>
+    <limit effort="0.396" velocity="10" lower="0" upper="1.57"/>
   </joint>
   <joint name="finger0_middle_to_lower_joint" type="revolute">
     <parent link="finger0_middle_link"/>
     <child link="finger0_lower_link"/>
-    <origin xyz="0.0 -0.03745 -0.16" rpy="0.0 -0.0 0.0"/>
-    <axis xyz="0.0 1.0 0.0"/>
-    <limit effort="0.396" velocity="10.0" lower="-2.7" upper="0.0"/>
+    <origin xyz="0 -0.03745 -0.16" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/>
+    <limit effort="0.396" velocity="10" lower="-2.7" upper="0"/>
   </joint>
   <joint name="finger120_base_joint" type="fixed">
     <parent link="base_link"/>
     <child link="finger120_base_link"/>
-    <origin xyz="0.02274999999999999 0.03940415587219196 0.283" rpy="0.0 -0.0 -2.0943951023931953"/>
+    <origin xyz="0.02275 0.0394041558722 0.283" rpy="0 0 -2.09439510239"/>
   </joint>
   <joint name="finger120_lower_to_tip_joint" type="fixed">
     <parent link="finger120_lower_link"/>
     <child link="finger120_tip"/>
-    <origin xyz="0.0 -0.008 -0.16" rpy="0.0 -0.0 0.0"/>
-    <axis xyz="1.0 0.0 0.0"/>
+    <origin xyz="0 -0.008 -0.16" rpy="0 0 0"/>
+    <axis xyz="1 0 0"/>
   </joint>
   <joint name="finger120_base_to_upper_joint" type="revolute">
     <parent link="finger120_base_link"/>
     <child link="finger120_upper_link"/>
-    <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
-    <axis xyz="-1.0 0.0 0.0"/>
-    <limit effort="0.396" velocity="10.0" lower="-0.33" upper="1.0"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="-1 0 0"/>
+    <limit effort="0.396" velocity="10" lower="-0.33" upper="1"/>
   </joint>
   <joint name="finger120_upper_to_middle_joint" type="revolute">
     <parent link="finger120_upper_link"/>
     <child link="finger120_middle_link"/>
-    <origin xyz="0.0 -0.014 0.0" rpy="0.0 -0.0 0.0"/>
-    <axis xyz="0.0 1.0 0.0"/>
-    <limit effort="0.396" velocity="10.0" lower="0.0" upper="1.57"/>
+    <origin xyz="0 -0.014 0" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/>
+    <limit effort="0.396" velocity="10" lower="0" upper="1.57"/>
   </joint>
   <joint name="finger120_middle_to_lower_joint" type="revolute">
     <parent link="finger120_middle_link"/>
     <child link="finger120_lower_link"/>
-    <origin xyz="0.0 -0.03745 -0.16" rpy="0.0 -0.0 0.0"/>
-    <axis xyz="0.0 1.0 0.0"/>
-    <limit effort="0.396" velocity="10.0" lower="-2.7" upper="0.0"/>
+    <origin xyz="0 -0.03745 -0.16" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/>
+    <limit effort="0.396" velocity="10" lower="-2.7" upper="0"/>
   </joint>
   <joint name="finger240_base_joint" type="fixed">
     <parent link="base_link"/>
     <child link="finger240_base_link"/>
-    <origin xyz="0.02275000000000002 -0.03940415587219195 0.283" rpy="0.0 -0.0 2.0943951023931957"/>
+    <origin xyz="0.02275 -0.0394041558722 0.283" rpy="0 0 2.09439510239"/>
   </joint>
   <joint name="finger240_lower_to_tip_joint" type="fixed">
     <parent link="finger240_lower_link"/>
     <child link="finger240_tip"/>
-    <origin xyz="0.0 -0.008 -0.16" rpy="0.0 -0.0 0.0"/>
-    <axis xyz="1.0 0.0 0.0"/>
+    <origin xyz="0 -0.008 -0.16" rpy="0 0 0"/>
+    <axis xyz="1 0 0"/>
   </joint>
   <joint name="finger240_base_to_upper_joint" type="revolute">
     <parent link="finger240_base_link"/>
     <child link="finger240_upper_link"/>
-    <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
-    <axis xyz="-1.0 0.0 0.0"/>
-    <limit effort="0.396" velocity="10.0" lower="-0.33" upper="1.0"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="-1 0 0"/>
+    <limit effort="0.396" velocity="10" lower="-0.33" upper="1"/>
   </joint>
   <joint name="finger240_upper_to_middle_joint" type="revolute">
     <parent link="finger240_upper_link"/>
     <child link="finger240_middle_link"/>
-    <origin xyz="0.0 -0.014 0.0" rpy="0.0 -0.0 0.0"/>
-    <axis xyz="0.0 1.0 0.0"/>
-    <limit effort="0.396" velocity="10.0" lower="0.0" upper="1.57"/>
+    <origin xyz="0 -0.014 0" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/>
+    <limit effort="0.396" velocity="10" lower="0" upper="1.57"/>
   </joint>
   <joint name="finger240_middle_to_lower_joint" type="revolute">
     <parent link="finger240_middle_link"/>
     <child link="finger240_lower_link"/>
-    <origin xyz="0.0 -0.03745 -0.16" rpy="0.0 -0.0 0.0"/>
-    <axis xyz="0.0 1.0 0.0"/>
-    <limit effort="0.396" velocity="10.0" lower="-2.7" upper="0.0"/>
+    <origin xyz="0 -0.03745 -0.16" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/>
+    <limit effort="0.396" velocity="10" lower="-2.7" upper="0"/>
   </joint>
   <material name="finger0_material">
-    <color rgba="0.6 0.0 0.0 1.0"/>
+    <color rgba="0.6 0 0 1"/>
   </material>
   <material name="finger120_material">
-    <color rgba="0.0 0.6 0.0 1.0"/>
+    <color rgba="0 0.6 0 1"/>
   </material>
   <material name="finger240_material">
-    <color rgba="0.0 0.0 0.6 1.0"/>
+    <color rgba="0 0 0.6 1"/>
   </material>
 </robot>

@@ -60,7 +60,7 @@ from multifinger.trajectory import JointTrajectory, fingertip_reference
 
 if TYPE_CHECKING:
     from multifinger.scenarios.scenario import Scenario
-from multifinger.urdf import urdf_string
+from multifinger.urdf.generator import exact_urdf_string
 
 #: Collision bits: fingertip spheres collide with the object only.
 _TIP_BIT, _OBJECT_BIT = 2, 4
@@ -200,7 +200,7 @@ def build_mujoco_model(
     if urdf is not None:
         spec = mujoco.MjSpec.from_file(str(urdf))
     elif plant.spec is not None:
-        spec = mujoco.MjSpec.from_string(urdf_string(plant.spec))
+        spec = mujoco.MjSpec.from_string(exact_urdf_string(plant.spec))
     else:
         raise ModelError("the hand has no spec: pass its URDF file (urdf=...) to MuJoCo")
     opt = spec.option

@@ -32,7 +32,7 @@ from multifinger.exceptions import (
 )
 from multifinger.model.orientation import STANDARD_GRAVITY, Orientation
 from multifinger.spec.hand import HandSpec
-from multifinger.urdf.generator import urdf_string
+from multifinger.urdf.generator import exact_urdf_string
 
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _LOG = logging.getLogger("multifinger.model")
@@ -253,7 +253,7 @@ class HandModel:
 
         spec = as_spec(spec)
         with _quiet_stderr():
-            model = pin.buildModelFromXML(urdf_string(spec))
+            model = pin.buildModelFromXML(exact_urdf_string(spec))
         model = finger_major(model, spec.tip_frames())
         return cls(model, spec.tip_frames(), orientation=orientation, gravity=gravity, spec=spec)
 

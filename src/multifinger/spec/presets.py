@@ -138,9 +138,12 @@ def three_finger_hand() -> HandSpec:
     phalanges = _paper_phalanges()
     radius = mm(35)
     fingers = []
-    for k in range(3):
+    # cos and sin of the headings built exactly (libm's cos(2 pi / 3) differs between
+    # processors in the last bit; sqrt is correctly rounded everywhere)
+    half_root3 = math.sqrt(3.0) / 2
+    for k, (cos_psi, sin_psi) in enumerate(((1.0, 0.0), (-0.5, half_root3), (-0.5, -half_root3))):
         psi = 2 * math.pi * k / 3
-        position = (radius * math.cos(psi), palm.height, -palm.width / 2 + radius * math.sin(psi))
+        position = (radius * cos_psi, palm.height, -palm.width / 2 + radius * sin_psi)
         fingers.append(radial_finger(psi, position, phalanges))
     return HandSpec(name="three_finger", palm=palm, fingers=tuple(fingers))
 

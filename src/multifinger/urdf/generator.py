@@ -25,6 +25,7 @@ from multifinger.exceptions import ModelError
 from multifinger.spec.finger import JOINT_SUFFIXES, PHALANX_SUFFIXES, rpy_to_matrix
 from multifinger.spec.hand import HandSpec
 from multifinger.spec.presets import as_spec
+from multifinger.urdf.canonical import canonical_text
 
 #: Root link name of every generated hand.
 ROOT_LINK = "palm"
@@ -172,10 +173,24 @@ def hand_to_urdf(spec: HandSpec | str) -> yourdfpy.URDF:
 
 
 def urdf_string(spec: HandSpec | str) -> str:
-    """Return the URDF text of a hand or preset (deterministic: same spec, same bytes)."""
+    """Return the URDF text of a hand or preset.
+
+    Deterministic on every machine: the same spec gives the same bytes, numbers
+    written with 12 significant digits (:mod:`multifinger.urdf.canonical`).
+    """
+    return canonical_text(hand_to_urdf(spec).write_xml())
+
+
+def exact_urdf_string(spec: HandSpec | str) -> str:
+    """The URDF text of a hand with every number in full precision (``repr``).
+
+    What :class:`~multifinger.model.HandModel` is built from: the model's joint
+    limits are then exactly the spec's (a joint at -pi/2 is inside a -pi/2
+    limit). The last digit may differ between processors; files are written
+    with :func:`urdf_string`.
+    """
     tree = hand_to_urdf(spec).write_xml()
-    text = etree.tostring(tree, xml_declaration=True, pretty_print=True, encoding="utf-8")
-    return text.decode("utf-8")
+    return etree.tostring(tree, xml_declaration=True, pretty_print=True, encoding="utf-8").decode()
 
 
 def write_urdf(spec: HandSpec | str, path: str | Path) -> None:
