@@ -84,7 +84,7 @@ def test_commands_work_without_meshcat(tmp_path) -> None:
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 2
     assert "Traceback" not in done.stderr
-    assert "pip install 'multifinger[viz]'" in done.stderr
+    assert "pip install meshcat" in done.stderr
 
 
 def test_absurd_tuning_bounds_are_refused() -> None:

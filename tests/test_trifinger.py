@@ -313,7 +313,7 @@ def test_missing_example_robot_data_is_one_clear_error(monkeypatch) -> None:
     tf = importlib.import_module("multifinger.model.trifinger")
 
     def missing(relative: str) -> Path:
-        raise ModelError("example-robot-data is not installed: pip install 'multifinger[allegro]'")
+        raise ModelError("example-robot-data is not installed: pip install example-robot-data")
 
     tf._finger_edu.cache_clear()
     monkeypatch.setattr(tf, "example_robot_data_file", missing)

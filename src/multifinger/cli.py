@@ -129,7 +129,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
         except ModuleNotFoundError as e:
             print(
                 f"multifinger paper: error: --view needs meshcat ({e}): "
-                "pip install 'multifinger[viz]'",
+                "pip install meshcat (a dependency of multifinger)",
                 file=sys.stderr,
             )
             return 2
@@ -289,18 +289,19 @@ def get_argument_parser() -> argparse.ArgumentParser:
 
 
 #: Subcommands that live with their feature: (module with add_parser/run_cli, command,
-#: the pip extra its optional dependencies come with, or None if they are core).
+#: the package to install if its import fails, or None to let the error through).
+#: meshcat is a core dependency: it is missing only from a broken or partial install.
 PLUGGED_COMMANDS = (
     ("multifinger.tuning.cli", "tune", None),
     ("multifinger.robustness.cli", "robustness", None),
-    ("multifinger.viz.cli", "view", "viz"),
+    ("multifinger.viz.cli", "view", "meshcat"),
 )
 
 
 def _add_plugged(
     sub: argparse._SubParsersAction, module: str, command: str, extra: str | None
 ) -> None:
-    """Let ``module`` add its subcommand (naming the pip extra if a dependency is missing)."""
+    """Let ``module`` add its subcommand (naming the package to install if one is missing)."""
     import importlib
 
     try:
@@ -308,7 +309,7 @@ def _add_plugged(
     except ImportError as e:  # ModuleNotFoundError, or a feature's own "needs X"
         if extra is None or (getattr(e, "name", None) or "").startswith("multifinger"):
             raise
-        hint = f"pip install 'multifinger[{extra}]'"
+        hint = f"pip install {extra}"
         p = sub.add_parser(command, help=f"(needs: {hint})")
         p.add_argument("arguments", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
         p.set_defaults(handler=None, missing=f"{e}; install it with {hint}")

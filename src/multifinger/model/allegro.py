@@ -36,7 +36,8 @@ def example_robot_data_file(relative: str) -> Path:
         files = importlib.metadata.files("example-robot-data") or []
     except importlib.metadata.PackageNotFoundError:
         raise ModelError(
-            "example-robot-data is not installed: pip install 'multifinger[allegro]'"
+            "example-robot-data is not installed: pip install example-robot-data "
+            "(a dependency of multifinger)"
         ) from None
     suffix = f"share/example-robot-data/robots/{relative}"
     for f in files:

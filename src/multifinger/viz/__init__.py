@@ -9,7 +9,7 @@
 * :mod:`multifinger.viz.browser` — headless-Chromium screenshots of a page.
 * :mod:`multifinger.viz.cli` — the ``multifinger view`` subcommand.
 
-Needs ``meshcat`` (``pip install 'multifinger[viz]'``). The names below are
+Uses ``meshcat`` (a core dependency). The names below are
 imported on first use, so ``import multifinger.viz.cli`` (the command-line
 parser) stays cheap.
 """

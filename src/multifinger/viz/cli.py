@@ -71,7 +71,7 @@ def _require_meshcat() -> None:
     import importlib.util
 
     if importlib.util.find_spec("meshcat") is None:
-        raise ImportError("multifinger view needs meshcat: pip install 'multifinger[viz]'")
+        raise ImportError("multifinger view needs meshcat: pip install meshcat (a dependency of multifinger)")
 
 
 def add_parser(subparsers: Any) -> None:
