@@ -91,3 +91,20 @@ def random_state(model: HandModel, rng: np.random.Generator) -> tuple[np.ndarray
     v = rng.uniform(-2.0, 2.0, model.nv)
     a = rng.uniform(-5.0, 5.0, model.nv)
     return q, v, a
+
+
+def skip_without_chromium() -> bool:
+    """True where Chromium is missing on a developer's machine (browser tests skip).
+
+    On CI (``CI=true``, whose .ci/run installs Chromium) a missing browser is
+    an error, so the browser tests can never pass by skipping there.
+    """
+    import os
+
+    from multifinger.viz.browser import find_chromium
+
+    if find_chromium() is not None:
+        return False
+    if os.environ.get("CI", "").lower() in ("1", "true", "yes"):
+        raise RuntimeError("CI=true but no Chromium: .ci/run must run scripts/install_chromium.sh")
+    return True

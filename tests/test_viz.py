@@ -23,14 +23,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("meshcat")
-
+from conftest import skip_without_chromium
 from multifinger.model import ALLEGRO_TIP_FRAMES, HandModel
 from multifinger.scenarios import scenario
 from multifinger.spec import preset
 from multifinger.viz import ForceScale, HandViewer, ViewObject
 from multifinger.viz import cli as viz_cli
-from multifinger.viz.browser import changed_fraction, find_chromium, load_rgb, screenshot
+from multifinger.viz.browser import changed_fraction, load_rgb, screenshot
 from multifinger.viz.live import ChunkedRun, stream_scenario
 from multifinger.viz.viewer import allegro_urdf, geometry_bounds
 
@@ -38,7 +37,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DOCS_SHOTS = ROOT / "docs" / "screenshots"
 UPDATE = os.environ.get("MULTIFINGER_UPDATE_SCREENSHOTS") == "1"
 needs_chromium = pytest.mark.skipif(
-    find_chromium() is None,
+    skip_without_chromium(),
     reason="no Chromium: run scripts/install_chromium.sh (CI does)",
 )
 
@@ -86,7 +85,7 @@ def shots(
     tmp_path_factory: pytest.TempPathFactory, allegro_run: Path
 ) -> dict[str, dict[str, Path]]:
     """Each scene's page and screenshot, and its empty stage's (same viewer, nothing drawn)."""
-    if find_chromium() is None:
+    if skip_without_chromium():
         pytest.skip("no Chromium: run scripts/install_chromium.sh (CI does)")
     out = tmp_path_factory.mktemp("screenshots")
     pages: dict[str, dict[str, Path]] = {}
@@ -250,10 +249,8 @@ def test_cli_errors_exit_2_with_one_line(
 def test_cli_wired_into_multifinger(capsys: pytest.CaptureFixture[str]) -> None:
     from multifinger import cli
 
-    try:
-        cli.get_argument_parser().parse_args(["view", "paper", "--html", "x.html"])
-    except SystemExit:
-        pytest.skip("`view` is not wired into multifinger.cli yet")
+    args = cli.get_argument_parser().parse_args(["view", "paper", "--html", "x.html"])
+    assert args.command == "view" and args.handler is not None  # wired, meshcat present
     capsys.readouterr()
     assert cli.main(["view", "no-such-hand"]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1

@@ -21,19 +21,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-pytest.importorskip("meshcat")
-
 import umsgpack
 from meshcat.servers.tree import find_node
 
+from conftest import skip_without_chromium
 from multifinger.objects.body_state import quaternion_to_rotation
 from multifinger.scenarios import scenario
 from multifinger.scenarios.grasp_sections import GroundSpec
 from multifinger.simulation import SimulationResult
 from multifinger.viz import HandViewer, ViewerError, ViewObject
 from multifinger.viz import cli as viz_cli
-from multifinger.viz.browser import changed_fraction, find_chromium, load_rgb
+from multifinger.viz.browser import changed_fraction, load_rgb
 from multifinger.viz.live import ChunkedRun, stream_scenario
 from multifinger.viz.object_view import Y_TO_Z, FrictionCones
 
@@ -331,7 +329,7 @@ def test_live_cli_streams_tripod_hold(tmp_path: Path) -> None:
 
 
 # ---------------------------------------------------------------------- browser
-@pytest.mark.skipif(find_chromium() is None, reason="no Chromium: run scripts/install_chromium.sh")
+@pytest.mark.skipif(skip_without_chromium(), reason="no Chromium: run scripts/install_chromium.sh")
 def test_screenshot_of_tripod_hold(tmp_path: Path) -> None:
     args = ["three", "--scenario", "tripod-hold", "--duration", str(DURATION), "--cones"]
     shots = {}

@@ -9,7 +9,11 @@ loop around MuJoCo instead of our simulator:
 * **The scene.** The hand's URDF (generated from its spec, or given) loaded
   by ``mujoco.MjSpec``; the hand base frame is MuJoCo's world frame and
   gravity is the hand's ``gravity_vector``. The URDF's own collision geoms
-  are switched off and its joint limits dropped (our plant has neither). A
+  are switched off (our plant has no link collisions) and its joint limits
+  dropped: MuJoCo's hard limits are not our plant's joint-stop springs and
+  torque saturation (:class:`~multifinger.simulation.PlantLimits`), which this
+  cross-check does not apply yet (the built-in grasps start inside the limits:
+  the scenario checks refuse a ``q0`` or reference outside them). A
   sphere of the hand's fingertip radius is added on the body of each
   fingertip frame's parent joint, at the frame's placement (the sphere's
   centre is the fingertip point :math:`X_i`), and the object (sphere, box or
@@ -210,7 +214,7 @@ def build_mujoco_model(
     opt.impratio = contact.impratio
     for geom in spec.geoms:  # the URDF's collision shapes: not in our plant
         geom.contype, geom.conaffinity = 0, 0
-    for joint in spec.joints:  # our plant has no joint limits
+    for joint in spec.joints:  # not our plant's limit springs (see the module docstring)
         joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
     mu = world.law.friction
     common = {

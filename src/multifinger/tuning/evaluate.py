@@ -391,7 +391,8 @@ def evaluate_population(
     :func:`evaluate_impedance` with :class:`~multifinger.tuning.fitness.Eq75Fitness`:
     the admissible individuals run in lockstep on the
     :class:`~multifinger.simulation.BatchSimulator` (same numbers as one
-    :func:`evaluate_one` each; ``tests/test_tuning.py`` holds them equal);
+    single-run simulation each, ``_evaluate_one_run``; ``tests/test_tuning.py``
+    holds them equal);
     scenarios it does not cover fall back to the single-run loop.
 
     Args:
