@@ -2,11 +2,21 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from multifinger.model import HandModel, allegro_hand
 from multifinger.spec import PRESETS, preset
+
+# Property tests draw the same examples on every run and machine: a failure is
+# reproducible, and the suite cannot turn red by exploring a new random corner
+# (new corners are explored on purpose: HYPOTHESIS_PROFILE=explore).
+settings.register_profile("repro", derandomize=True, print_blob=True)
+settings.register_profile("explore", derandomize=False, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repro"))
 
 PRESET_NAMES = tuple(PRESETS)
 
