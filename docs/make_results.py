@@ -24,13 +24,17 @@ FIGURES = DOCS / "figures"
 #: Figure file -> caption (the paper's figure it stands for).
 CAPTIONS = {
     "fig06_joint_tracking_sine.png": "Figure 6: joint tracking of 0.2 sin(πt)",
-    "fig07_step_errors_finger1.png": "Figure 7: finger 1 joint errors for a 20° step",
+    "fig07_step_errors_finger1.png": (
+        "Figure 7: finger 1 joint errors for a 20° step (the three curves coincide)"
+    ),
     "fig08_tip1_with_impedance.png": "Figure 8: fingertip 1 with impedance",
     "fig09_contact_force.png": "Figure 9: fingertip 1 contact force",
     "fig10_tip1_without_impedance.png": "Figure 10: fingertip 1 without impedance",
     "fig11_noisy_contact_force.png": "Figure 11: contact force with white Gaussian noise",
     "fig12_noise_parameters.png": "Figure 12: the applied noise",
-    "fig13_response_under_noise.png": "Figure 13: fingertip 1 under force-measurement noise",
+    "fig13_response_under_noise.png": (
+        "Figure 13: fingertip 1 under force-measurement noise, and the difference"
+    ),
 }
 
 
@@ -62,6 +66,25 @@ def key_numbers(r: dict) -> list[str]:
     ]
 
 
+def spring_note(r: dict) -> list[str]:
+    """Why Figures 9 and 11 start at 55 mN with fingertip 1 far from the object."""
+    f0 = r["test2"]["with_impedance"]["initial_contact_force_N"] * 1e3
+    d0 = r["test2"]["with_impedance"]["initial_distance_to_object_mm"]
+    k = r["test2"]["object_stiffness_N_per_m"]
+    dx, dy = (abs(c) for c in r["test2"]["with_impedance"]["initial_offset_to_object_mm"][:2])
+    return [
+        f"**The {f0:.1f} mN at t = 0 in Figures 9 and 11 is the paper's law, not a bug.**",
+        f"Fingertip 1 starts {d0:.1f} mm from its object point ({dx:.3g} mm in x, "
+        f"{dy:.3g} mm in y),",
+        "not touching anything. Eqs. (10)–(12), $F = k_{object}(X_{tip} - X_{object})$,",
+        "have no contact condition: the spring acts at every distance, pulling the tip",
+        f"towards the point from the start ({k:g} N/m × {d0:.1f} mm = {f0:.1f} mN) and",
+        "fading as it arrives. The figures say so under the plot. For a contact that",
+        "exerts no force before touching, use the `spring_damper` law",
+        "([control.md](control.md#k_object-1-nm-by-default-and-why)).",
+    ]
+
+
 def main() -> None:
     """Run the experiments, copy the figures and write results.md."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -84,6 +107,8 @@ def main() -> None:
         "numbers differ from the paper's (the unknown $k_{object}$, the spring that acts",
         "before contact, the metric definitions):",
         "[control.md](control.md#k_object-1-nm-by-default-and-why).",
+        "",
+        *spring_note(results),
         "",
         *key_numbers(results),
         "",

@@ -17,7 +17,9 @@ from multifinger.paper import (
     critically_damped_step_metrics,
     reproduce,
     results_table,
+    run_experiments,
 )
+from multifinger.paper.figures import make_figures
 from multifinger.simulation import SimulationResult
 
 SCALE = 0.5
@@ -129,6 +131,74 @@ def test_figures_are_valid_pngs(paper_out, results):
             im.load()
             pixels = np.asarray(im.convert("L"), dtype=float)
         assert pixels.std() > 1.0, f"{p.name} looks blank"
+
+
+@pytest.fixture(scope="module")
+def figures():
+    import matplotlib.pyplot as plt
+
+    exp = run_experiments(SCALE)
+    figs = make_figures(exp)
+    yield exp, figs
+    for fig in figs.values():
+        plt.close(fig)
+
+
+def _texts(fig):
+    return " ".join(t.get_text() for t in fig.findobj(lambda a: hasattr(a, "get_text")))
+
+
+def test_fig07_coinciding_errors_are_told_apart(figures):
+    exp, figs = figures
+    ax = figs["fig07_step_errors_finger1.png"].axes[0]
+    lines = [ln for ln in ax.get_lines() if not ln.get_label().startswith("_")]
+    assert [ln.get_label() for ln in lines] == ["f1_mcp", "f1_pip", "f1_dip"]
+    styles = {(ln.get_linestyle(), ln.get_marker()) for ln in lines}
+    assert len(styles) == 3, styles  # each curve its own dash pattern and marker
+    assert len({ln.get_linestyle() for ln in lines}) == 3
+    # the curves do coincide, and the figure says so with the measured spread
+    e = np.degrees(exp.results["step"].joint_error[:, :3])
+    spread = float(np.ptp(e, axis=1).max())
+    assert spread < 1e-6
+    assert "coincide" in _texts(figs["fig07_step_errors_finger1.png"])
+    assert f"{spread:.1g}°" in _texts(figs["fig07_step_errors_finger1.png"])
+
+
+def test_fig12_density_axis_is_labelled(figures):
+    _, figs = figures
+    ax = figs["fig12_noise_parameters.png"].axes[0]
+    assert ax.get_ylabel() == "probability density [1/mN]"
+    # the bars are a density in 1/mN: their area is 1
+    bars = [p for p in ax.patches if p.get_width() > 0]
+    assert sum(p.get_width() * p.get_height() for p in bars) == pytest.approx(1.0, rel=1e-9)
+
+
+def test_fig13_shows_the_difference_of_the_runs(figures):
+    exp, figs = figures
+    fig = figs["fig13_response_under_noise.png"]
+    assert len(fig.axes) == 4
+    noisy, clean = exp.results["noisy"], exp.results["with_impedance"]
+    for k, ax in enumerate(fig.axes[1::2]):  # right column: noisy - noise-free [um]
+        assert "[µm]" in ax.get_ylabel()
+        _, d = ax.get_lines()[0].get_data()
+        expected = (noisy.tip_positions[:, 0, k] - clean.tip_positions[:, 0, k]) * 1e6
+        np.testing.assert_allclose(d, expected, rtol=1e-12, atol=1e-9)
+        assert 0 < np.abs(d).max() < 1e3  # some µm: invisible at the mm scale on the left
+    left = fig.axes[0].get_lines()[:2]
+    assert left[0].get_linestyle() != left[1].get_linestyle()
+    assert left[0].get_linewidth() != left[1].get_linewidth()
+
+
+@pytest.mark.parametrize("name", ["fig09_contact_force.png", "fig11_noisy_contact_force.png"])
+def test_force_at_t0_is_explained(figures, name):
+    _, figs = figures
+    # fingertip 1 starts at (135, 100) mm, its object point is (118, 152.7) mm, k = 1 N/m
+    gap_mm = math.hypot(135.0 - 118.0, 100.0 - 152.7)
+    assert gap_mm == pytest.approx(55.37, abs=0.01)
+    text = _texts(figs[name])
+    assert f"feels {gap_mm * 1.0:.1f} mN" in text
+    assert f"{gap_mm:.1f} mm from its object point" in text
+    assert "acts at every distance" in text
 
 
 def test_runs_load(runs):

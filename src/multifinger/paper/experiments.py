@@ -90,6 +90,10 @@ def _tip_metrics(sc: Scenario, r: SimulationResult) -> dict[str, Any]:
         "final_tip_error_mm": float(np.linalg.norm(x[-1] - target) * 1e3),
         "final_distance_to_object_mm": float(np.linalg.norm(x[-1] - obj) * 1e3),
         "final_contact_force_N": float(np.linalg.norm(f[-1])),
+        # eqs (10)-(12) act at every distance: the force at t = 0, far from the object
+        "initial_distance_to_object_mm": float(np.linalg.norm(x[0] - obj) * 1e3),
+        "initial_offset_to_object_mm": ((x[0] - obj) * 1e3).tolist(),
+        "initial_contact_force_N": float(np.linalg.norm(f[0])),
         "final_tip_mm": (x[-1] * 1e3).tolist(),
     }
 
