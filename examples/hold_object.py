@@ -24,6 +24,7 @@ from multifinger.reports import (
     allocation_comparison_figure,
     contact_force_figure,
     object_error_figure,
+    scenario_windows,
 )
 from multifinger.scenarios import scenario
 
@@ -52,9 +53,12 @@ def main(argv: list[str] | None = None) -> int:
             f"solve p50 {a['solve_us_p50']:.1f} us"
         )
     target = base.object_target()
-    object_error_figure(results["qp"], target, out / "object_error.png")
-    contact_force_figure(results["qp"], friction, out / "contact_forces.png")
-    allocation_comparison_figure(results, target, friction, out / "allocation_comparison.png")
+    windows = scenario_windows(base)  # the push and the lift, shaded in every figure
+    object_error_figure(results["qp"], target, out / "object_error.png", windows)
+    contact_force_figure(results["qp"], friction, out / "contact_forces.png", windows)
+    allocation_comparison_figure(
+        results, target, friction, out / "allocation_comparison.png", windows
+    )
     (out / "hold_object.json").write_text(json.dumps(summaries, indent=2) + "\n")
     print(f"wrote {out}/hold_object.json and three figures")
     return 0

@@ -305,3 +305,72 @@ def test_an_object_rests_on_the_ground_at_mg_over_k_beside_an_open_hand() -> Non
     sink = 0.145 - o.position[-1, 1]
     assert sink == pytest.approx(0.05 * 9.81 / 2000.0, rel=1e-3)
     assert result.metadata["contact"]["friction"] == 0.8
+
+
+def _spans(ax):
+    """(start, end, label) of the axvspan rectangles of an axis."""
+    from matplotlib.patches import Rectangle
+
+    out = []
+    for p in ax.patches:
+        if isinstance(p, Rectangle):
+            x0 = p.get_x()
+            out.append((round(x0, 9), round(x0 + p.get_width(), 9), p.get_label()))
+    return sorted(out)
+
+
+def test_grasp_figures_shade_the_push_and_the_lift() -> None:
+    import matplotlib.pyplot as plt
+
+    from multifinger.reports import (
+        EventWindow,
+        contact_force_plot,
+        object_error_plot,
+        scenario_windows,
+    )
+    from multifinger.reports.grasp_figures import allocation_comparison_plot
+
+    sc = _short("tripod-hold", duration=0.3)
+    # tripod-hold.toml: a push over 1-1.2 s, a 2 cm lift up (against gravity) reached at 3 s in 1 s
+    windows = scenario_windows(sc)
+    assert windows == (EventWindow("push", 1.0, 1.2), EventWindow("lift", 2.0, 3.0))
+    result = sc.run()
+    friction = sc.contact.friction
+    figs = [
+        object_error_plot(result, sc.object_target(), windows),
+        contact_force_plot(result, friction, windows),
+        allocation_comparison_plot({"qp": result}, sc.object_target(), friction, windows),
+    ]
+    try:
+        for fig in figs:
+            for ax in fig.axes:
+                spans = _spans(ax)
+                assert [(a, b) for a, b, _ in spans] == [(1.0, 1.2), (2.0, 3.0)], spans
+            labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+            assert labels[:2] == ["push", "lift"]
+        assert _spans(object_error_plot(result, sc.object_target()).axes[0]) == []
+    finally:
+        plt.close("all")
+
+
+def test_windows_of_random_pushes_and_of_a_move_down() -> None:
+    from multifinger.objects.disturbance import RandomPushes
+    from multifinger.reports import EventWindow, scenario_windows
+
+    sc = _short("tripod-hold")
+    pushes = RandomPushes(count=3, duration=0.1, start=0.5, end=2.0, seed=4)
+    down = dataclasses.replace(sc.grasp.waypoints[0], position=(0.0, 0.15, -0.035))
+    sc = dataclasses.replace(
+        sc,
+        disturbance=(),
+        random_pushes=pushes,
+        grasp=dataclasses.replace(sc.grasp, waypoints=(down,)),
+    )
+    g = sc.plant().gravity_vector
+    assert g[1] < 0  # up is +y here: the waypoint at y = 0.15 m is below the start (0.17 m)
+    drawn = sorted(d.start for d in pushes.draw(g))
+    windows = scenario_windows(sc)
+    assert [w for w in windows if w.kind == "push"] == [
+        EventWindow("push", t, t + 0.1) for t in drawn
+    ]
+    assert [w for w in windows if w.kind != "push"] == [EventWindow("move", 2.0, 3.0)]

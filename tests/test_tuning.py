@@ -37,6 +37,7 @@ from multifinger.tuning import (
 from multifinger.tuning import evaluate as evaluate_module
 from multifinger.tuning.cli import add_parser, run_cli
 from multifinger.tuning.fitness import joint_terms
+from multifinger.tuning.ga import TuningResult
 from multifinger.tuning.runners import DaskRunner
 
 #: A short Test 2 keeps every GA here to a fraction of a second per generation.
@@ -662,3 +663,64 @@ def test_cli_interrupted_after_the_last_generation_resumes_to_the_same_result(
     got = json.loads((cut / "tuning.json").read_text())
     for key in ("best_gains", "best_fitness", "history", "individuals", "evaluations"):
         assert got[key] == whole[key]
+
+
+def test_convergence_plot_labels_stay_clear_of_the_data() -> None:
+    import matplotlib.pyplot as plt
+
+    history = [
+        {
+            "generation": g,
+            "evaluations": 30 * g,
+            "best": 80.0 / g**2 + 0.57,
+            "mean": 1e4 / g**3 + 0.6,
+        }
+        for g in range(1, 41)
+    ]
+    refs = {  # two references with nearly the same fitness: their labels once overlapped
+        "scenario": {"gains": {}, "fitness": 2.292, "terms": {}},
+        "paper": {"gains": {}, "fitness": 2.292, "terms": {}},
+        "all_ones": {"gains": {}, "fitness": 2.65, "terms": {}},
+        "off": {"gains": {}, "fitness": 3.436, "terms": {}},
+    }
+    result = TuningResult(
+        scenario="paper-test2",
+        duration=3.0,
+        space={},
+        generations=40,
+        population=30,
+        seed=0,
+        weights={},
+        best_gains={},
+        best_fitness=0.58,
+        history=history,
+        individuals=[],
+        reference_fitness=refs,
+        evaluations=1200,
+        sim_steps_total=1,
+        wall_s=1.0,
+        fitness={"name": "contact-safety"},
+    )
+    fig = result.figure()
+    try:
+        fig.canvas.draw()
+        ax = fig.axes[0]
+        assert not ax.texts  # no annotation on the axes
+        legend = fig.legends[0]
+        names = [t.get_text() for t in legend.get_texts()]
+        assert names == [
+            "best",
+            "population mean",
+            "scenario = paper gains: 2.292",
+            "all_ones gains: 2.65",
+            "off gains: 3.436",
+        ]
+        renderer = fig.canvas.get_renderer()
+        box, plot = legend.get_window_extent(renderer), ax.get_window_extent(renderer)
+        assert not box.overlaps(plot), (box, plot)  # the legend is outside the data area
+        # ... and inside the figure
+        assert fig.bbox.contains(box.x0, box.y0) and fig.bbox.contains(box.x1, box.y1)
+        refs_drawn = sorted(ln.get_ydata()[0] for ln in ax.get_lines()[2:])
+        assert refs_drawn == [2.292, 2.65, 3.436]
+    finally:
+        plt.close(fig)

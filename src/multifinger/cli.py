@@ -189,11 +189,16 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         result.save_csv(group.path(names[1]))
         group.write_text(names[2], json.dumps(summary, indent=2) + "\n")
         if figures:
-            from multifinger.reports import contact_force_figure, object_error_figure
+            from multifinger.reports import (
+                contact_force_figure,
+                object_error_figure,
+                scenario_windows,
+            )
 
-            object_error_figure(result, sc.object_target(), group.path(figures[0]))
+            windows = scenario_windows(sc)  # the pushes and lifts, shaded
+            object_error_figure(result, sc.object_target(), group.path(figures[0]), windows)
             friction = float(getattr(sc.contact, "friction", 0.0))
-            contact_force_figure(result, friction, group.path(figures[1]))
+            contact_force_figure(result, friction, group.path(figures[1]), windows)
     held = ""
     if "object" in summary:
         o = summary["object"]

@@ -196,30 +196,31 @@ class TuningResult:
         """Write :meth:`to_dict` as JSON."""
         return atomic_write_text(path, json.dumps(self.to_dict(), indent=1) + "\n", "--out")
 
-    def plot(self, path: str | Path) -> Path:
-        """Convergence plot (best and mean fitness per generation), PNG."""
+    def figure(self) -> Any:
+        """The convergence plot as a matplotlib Figure (best and mean fitness per generation).
+
+        The fitness of the reference gains are horizontal lines, named in the
+        legend, which sits under the axes: no label covers the data.
+        """
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
         gen = [h["generation"] for h in self.history]
-        fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=110)
+        fig, ax = plt.subplots(figsize=(6.4, 4.6), dpi=110, layout="constrained")
         ax.semilogy(gen, [h["best"] for h in self.history], "o-", ms=3, label="best")
         ax.semilogy(gen, [h["mean"] for h in self.history], "s--", ms=3, label="population mean")
         labels: dict[float, list[str]] = {}
         for name, ref in self.reference_fitness.items():
             labels.setdefault(ref["fitness"], []).append(name)
         for k, (value, names) in enumerate(sorted(labels.items())):
-            color = f"C{k + 2}"
-            ax.axhline(value, lw=0.9, ls=":", color=color)
-            ax.annotate(
-                f"{' = '.join(names)} gains: {value:.4g}",
-                (gen[-1] if gen else 1, value),
-                ha="right",
-                va="bottom",
-                fontsize=8,
-                color=color,
+            ax.axhline(
+                value,
+                lw=1.0,
+                ls=":",
+                color=f"C{k + 2}",
+                label=f"{' = '.join(names)} gains: {value:.4g}",
             )
         ax.set_xlabel("generation")
         name = self.fitness.get("name", "eq75")
@@ -230,8 +231,14 @@ class TuningResult:
         ax.set_ylabel(label)
         ax.set_title(f"GA on {self.scenario}: population {self.population}, seed {self.seed}")
         ax.grid(True, which="both", lw=0.3)
-        ax.legend()
-        fig.tight_layout()
+        fig.legend(loc="outside lower center", ncol=2, fontsize=8, frameon=False)
+        return fig
+
+    def plot(self, path: str | Path) -> Path:
+        """Write :meth:`figure` as a PNG."""
+        import matplotlib.pyplot as plt
+
+        fig = self.figure()
         try:
             with atomic_path(path, "--out") as tmp:
                 fig.savefig(tmp)
