@@ -588,3 +588,125 @@ def test_a_setting_is_found_by_its_label_not_by_equality(tripod) -> None:
     assert c.variant(0, True).contact.friction == 0.9
     with pytest.raises(SpecError, match="setting"):
         c.variant(0, "0.7")
+
+
+# --------------------------------------------------------------------------- figures
+def _synthetic_result(tripod, trials: int = 150):
+    """A campaign result without running it: success iff mu > 0.5 and mass < 0.15 kg."""
+    from multifinger.robustness import CampaignResult
+
+    campaign = prepare(tripod, trials, VARY, seed=7, compare="allocation=qp,pinv")
+    entries = []
+    for c in range(campaign.n_cases):
+        trial, setting = campaign.case(c)
+        p = campaign.params(trial)
+        ok = p["contact.friction"] > 0.5 and (setting == "qp" or p["object.mass"] < 0.15)
+        entries.append(
+            {
+                "case": c,
+                "trial": trial,
+                "setting": setting,
+                "params": p,
+                "status": "ok",
+                "success": bool(ok),
+            }
+        )
+    return CampaignResult(campaign, entries, 0.0)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_count_bins_hold_the_minimum(seed) -> None:
+    from multifinger.robustness.report import MIN_BIN_RUNS, count_bins
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(10, 400))
+    values = rng.uniform(0.2, 0.9, n)
+    if seed % 2:  # ties: a grid of points, each repeated
+        values = np.repeat(np.linspace(0.2, 0.9, int(rng.integers(2, 12))), max(1, n // 11))
+    edges = count_bins(values, 0.2, 0.9)
+    counts = np.histogram(values, bins=edges)[0]
+    assert counts.sum() == values.size  # every value in a bin
+    assert counts.min() >= MIN_BIN_RUNS, (counts, edges)
+    assert len(counts) <= 10 and np.all(np.diff(edges) > 0)
+    assert edges[0] == 0.2 and edges[-1] == 0.9
+    for e in edges[1:-1]:  # no edge splits equal values
+        assert not np.any(values == e)
+    if values.size >= 2 * MIN_BIN_RUNS and np.unique(values).size >= 2 * values.size / 10:
+        assert len(counts) >= 2  # enough distinct draws give several bins
+
+
+def test_count_bins_of_few_runs_is_one_bin() -> None:
+    from multifinger.robustness.report import count_bins
+
+    assert count_bins([0.3, 0.5, 0.4], 0.2, 0.9).tolist() == [0.2, 0.9]
+    assert count_bins([], 0.2, 0.9).tolist() == [0.2, 0.9]
+
+
+def test_field_units_come_from_the_docstrings(tripod) -> None:
+    from multifinger.robustness.paths import axis_label, field_unit
+
+    assert field_unit(tripod, "object.mass") == "kg"
+    assert field_unit(tripod, "contact.stiffness") == "N/m"
+    assert field_unit(tripod, "contact.damping") == "N s/m"
+    assert field_unit(tripod, "contact.friction") == "-"  # a coefficient; not "[grasp]"
+    assert field_unit(tripod, "grasp.facets") == "-"  # an integer
+    assert field_unit(tripod, "disturbance[0].force[0]") == "N"
+    assert field_unit(tripod, "grasp.kp") == "1/s^2"
+    assert axis_label(tripod, "object.mass") == "object.mass [kg]"
+    with pytest.raises(FieldPathError, match="no field 'nope'"):
+        field_unit(tripod, "object.nope")
+
+
+def test_campaign_figures_bins_units_and_wilson_points(tripod) -> None:
+    import matplotlib.pyplot as plt
+    from scipy.stats import binomtest
+
+    from multifinger.robustness.report import MIN_BIN_RUNS, make_figures
+
+    result = _synthetic_result(tripod)
+    figs = make_figures(result)
+    try:
+        assert sorted(figs) == [
+            "success_heatmap.png",
+            "success_vs_contact_friction.png",
+            "success_vs_object_mass.png",
+        ]
+        for name, key, unit in (
+            ("success_vs_contact_friction.png", "contact.friction", "[-]"),
+            ("success_vs_object_mass.png", "object.mass", "[kg]"),
+        ):
+            ax = figs[name].axes[0]
+            assert ax.get_xlabel() == f"{key} {unit}"
+            assert ax.get_ylabel() == "success rate [%]"
+            assert len(ax.containers) == 2  # one series per compared setting
+            for container, setting in zip(ax.containers, ("qp", "pinv")):
+                line, _, (xbars, ybars) = container.lines
+                assert line.get_linestyle() == "None"  # points, not a line through them
+                group = [e for e in result.entries if e["setting"] == setting]
+                values = np.array([e["params"][key] for e in group])
+                ok = np.array([e["success"] for e in group])
+                spans = [seg[:, 0] for seg in xbars.get_segments()]  # each bin's extent
+                assert len(spans) >= 2
+                for (lo, hi), y, seg in zip(spans, line.get_ydata(), ybars.get_segments()):
+                    inside = (values >= lo) & (values < hi) | (values == hi)
+                    n, s = int(inside.sum()), int(ok[inside].sum())
+                    assert n >= MIN_BIN_RUNS
+                    assert y == pytest.approx(100 * s / n, abs=1e-9)
+                    ci = binomtest(s, n).proportion_ci(0.95, method="wilson")
+                    assert sorted(seg[:, 1]) == pytest.approx(
+                        [100 * ci.low, 100 * ci.high], abs=1e-6
+                    )
+                assert sum(
+                    int(((values >= lo) & (values < hi) | (values == hi)).sum()) for lo, hi in spans
+                ) == len(values)
+        heat = figs["success_heatmap.png"]
+        panels = [ax for ax in heat.axes if ax.get_label() != "<colorbar>"]
+        assert len(panels) == 2
+        assert panels[0].get_xlabel() == "contact.friction [-]"
+        assert panels[0].get_ylabel() == "object.mass [kg]"
+        assert heat.axes[-1].get_ylabel() == "success rate [%]"
+        counts = [int(re.search(r"\((\d+)\)", t.get_text()).group(1)) for t in panels[0].texts]
+        assert len(counts) >= 4 and sum(counts) == 150
+        assert min(counts) >= MIN_BIN_RUNS, counts  # no 3-run cells
+    finally:
+        plt.close("all")

@@ -30,6 +30,7 @@ import numpy as np
 
 from multifinger.io_utils import OutputGroup
 from multifinger.robustness.campaign import METRICS, CampaignResult
+from multifinger.robustness.paths import axis_label
 
 #: Φ⁻¹(0.975): the two-sided 95 % normal quantile.
 Z95 = 1.959963984540054
@@ -244,33 +245,179 @@ def figure_names(campaign: Any) -> list[str]:
     return names
 
 
-def _bins(campaign: Any, k: int, per_axis: int) -> np.ndarray:
-    """Bin edges of variation ``k``: around the grid points, or ``per_axis`` equal bins."""
-    var = campaign.variations[k]
-    if campaign.grid:
-        points = np.linspace(var.low, var.high, campaign.trials)
-        if campaign.trials == 1:
-            return np.array([var.low - 0.5, var.low + 0.5])
-        mids = (points[1:] + points[:-1]) / 2
-        step = points[1] - points[0]
-        return np.concatenate([[points[0] - step / 2], mids, [points[-1] + step / 2]])
-    return np.linspace(var.low, var.high, per_axis + 1)
+#: Fewest runs a bin (1-D) or a cell (heat map) of the figures holds.
+MIN_BIN_RUNS = 10
+#: Most bins of a 1-D figure, and most per axis of the heat map.
+MAX_BINS = 10
+MAX_HEAT_BINS = 8
+
+
+def quantile_bins(values: Sequence[float] | np.ndarray, k: int) -> list[tuple[int, int]]:
+    """Split the sorted distinct values into at most ``k`` runs of about equal counts.
+
+    Returns index ranges ``(first, last)`` into ``np.unique(values)``; equal
+    values never fall into two bins, so a grid point stays whole.
+    """
+    uniq, counts = np.unique(np.asarray(values, dtype=float), return_counts=True)
+    if uniq.size == 0:
+        return []
+    cum = np.cumsum(counts)
+    n = int(cum[-1])
+    bins, start = [], 0
+    for b in range(1, max(1, k)):
+        j = int(np.searchsorted(cum, n * b / k - 1e-9))  # first value reaching the quantile
+        if start <= j < uniq.size - 1:
+            bins.append((start, j))
+            start = j + 1
+    bins.append((start, uniq.size - 1))
+    return bins
+
+
+def _edges(values: np.ndarray, bins: list[tuple[int, int]], low: float, high: float) -> np.ndarray:
+    """Bin edges: halfway between neighbouring bins' values, the range at the ends."""
+    uniq = np.unique(values)
+    inner = [(uniq[b] + uniq[b + 1]) / 2 for _, b in bins[:-1]]
+    return np.array([min(low, uniq[0]), *inner, max(high, uniq[-1])], dtype=float)
+
+
+def count_bins(
+    values: Sequence[float] | np.ndarray,
+    low: float,
+    high: float,
+    *,
+    min_count: int = MIN_BIN_RUNS,
+    max_bins: int = MAX_BINS,
+) -> np.ndarray:
+    """Bin edges sized by counts: quantile bins, each holding >= ``min_count`` values.
+
+    ``min(max_bins, n // min_count)`` bins at the quantiles of the values
+    (ties kept together); a bin left with fewer than ``min_count`` values
+    (ties, a grid) is merged into its smaller neighbour. Fewer than
+    ``min_count`` values give one bin.
+
+    Args:
+        values: The varied values of the trials.
+        low: Lower end of the varied range (the first edge, unless a value is below).
+        high: Upper end (the last edge, unless a value is above).
+        min_count: Fewest values per bin, >= 1.
+        max_bins: Most bins, >= 1.
+
+    Returns:
+        The edges, ascending, one more than the bins.
+    """
+    v = np.asarray(values, dtype=float)
+    if v.size == 0:
+        return np.array([low, high], dtype=float)
+    bins = quantile_bins(v, min(max_bins, max(1, v.size // min_count)))
+    _, counts = np.unique(v, return_counts=True)
+    cum = np.concatenate([[0], np.cumsum(counts)])
+    sizes = [int(cum[b + 1] - cum[a]) for a, b in bins]
+    while len(bins) > 1 and min(sizes) < min_count:
+        i = int(np.argmin(sizes))
+        if i == 0:
+            j = 1
+        elif i == len(bins) - 1:
+            j = i - 1
+        else:
+            j = i - 1 if sizes[i - 1] <= sizes[i + 1] else i + 1
+        a, b = sorted((i, j))
+        bins[a : b + 1] = [(bins[a][0], bins[b][1])]
+        sizes[a : b + 1] = [sizes[a] + sizes[b]]
+    return _edges(v, bins, low, high)
+
+
+def count_grid(
+    x: np.ndarray,
+    y: np.ndarray,
+    x_range: tuple[float, float],
+    y_range: tuple[float, float],
+    *,
+    min_count: int = MIN_BIN_RUNS,
+    max_bins: int = MAX_HEAT_BINS,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Heat-map edges: the most cells with >= ``min_count`` runs in every one.
+
+    Tries quantile bins of ``kx`` by ``ky`` (each up to ``max_bins``) and keeps
+    the split with the most cells whose emptiest cell still holds
+    ``min_count`` runs (ties: the squarer split); one cell if none does.
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    best: tuple[int, int, np.ndarray, np.ndarray] | None = None
+    for kx in range(1, max_bins + 1):
+        ex = _edges(x, quantile_bins(x, kx), *x_range) if x.size else np.array(x_range)
+        for ky in range(1, max_bins + 1):
+            ey = _edges(y, quantile_bins(y, ky), *y_range) if y.size else np.array(y_range)
+            counts, _, _ = np.histogram2d(x, y, bins=(ex, ey))
+            if counts.min() < min_count:
+                continue
+            cells = counts.size
+            score = (cells, -abs((len(ex) - 1) - (len(ey) - 1)))
+            if best is None or score > best[:2]:
+                best = (*score, ex, ey)
+    if best is None:
+        return np.array(x_range, dtype=float), np.array(y_range, dtype=float)
+    return best[2], best[3]
+
+
+def _bin_index(values: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    return np.clip(np.searchsorted(edges, values, side="right") - 1, 0, len(edges) - 2)
 
 
 def _rates(values: np.ndarray, success: np.ndarray, edges: np.ndarray):
-    idx = np.clip(np.searchsorted(edges, values, side="right") - 1, 0, len(edges) - 2)
+    idx = _bin_index(values, edges)
     n = np.bincount(idx, minlength=len(edges) - 1)
     s = np.bincount(idx, weights=success.astype(float), minlength=len(edges) - 1)
     return idx, n, s
 
 
+def variation_label(campaign: Any, k: int) -> str:
+    """The axis label of varied key ``k``, with its unit (e.g. ``object.mass [kg]``)."""
+    return axis_label(campaign.scenario, campaign.variations[k].key)
+
+
+def binned_success(
+    values: np.ndarray, success: np.ndarray, edges: np.ndarray
+) -> dict[str, np.ndarray]:
+    """Per bin: ``count``, ``successes``, ``rate``, Wilson ``low``/``high`` and the median value.
+
+    Bins without runs have rate NaN and the whole [0, 1] interval.
+    """
+    idx, counts, succ = _rates(values, success, edges)
+    has = counts > 0
+    rate = np.where(has, succ / np.maximum(counts, 1), np.nan)
+    ci = np.array([wilson_interval(int(s), int(c)) for s, c in zip(succ, counts)]).reshape(-1, 2)
+    median = np.array(
+        [np.median(values[idx == b]) if counts[b] else np.nan for b in range(len(counts))]
+    )
+    return {
+        "count": counts,
+        "successes": succ.astype(int),
+        "rate": rate,
+        "low": ci[:, 0],
+        "high": ci[:, 1],
+        "median": median,
+    }
+
+
 def write_figures(result: CampaignResult, paths: dict[str, Path]) -> list[Path]:
-    """Success against each varied value (binned, Wilson 95 % bars), and a heat map for two.
+    """Success against each varied value (binned by counts, Wilson 95 % bars), a heat map for two.
+
+    Bins and cells hold :data:`MIN_BIN_RUNS` runs or more (:func:`count_bins`,
+    :func:`count_grid`); every axis has its unit (:func:`variation_label`;
+    success rates in %).
 
     Args:
         result: The campaign.
         paths: File name (from :func:`figure_names`) -> where to write it.
     """
+    written: list[Path] = []
+    for name, fig in make_figures(result).items():
+        written.append(_save(fig, paths[name]))
+    return written
+
+
+def make_figures(result: CampaignResult) -> dict[str, Any]:
+    """The figures of :func:`write_figures` as matplotlib Figures, by file name."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -278,9 +425,8 @@ def write_figures(result: CampaignResult, paths: dict[str, Path]) -> list[Path]:
 
     campaign = result.campaign
     entries = result.entries
-    written: list[Path] = []
+    figs: dict[str, Any] = {}
     n = campaign.n_trials
-    per_axis = int(np.clip(round(math.sqrt(n / 4)), 2, 10))
     single = len(campaign.compare) == 1
     labels = [
         f"{campaign.compare_keys[0]} = {s}" if single else setting_text(s)
@@ -290,42 +436,58 @@ def write_figures(result: CampaignResult, paths: dict[str, Path]) -> list[Path]:
     groups = [
         [e for e in entries if not campaign.compare or e["setting"] == s] for s in campaign.settings
     ]
+    names = figure_names(campaign)
+    markers = "osD^vP*X"
     for k, var in enumerate(campaign.variations):
-        edges = _bins(campaign, k, per_axis)
-        centres = (edges[1:] + edges[:-1]) / 2
-        fig, ax = plt.subplots(figsize=(6.0, 3.6))
-        for label, group in zip(labels, groups):
+        trial_x = np.array([e["params"][var.key] for e in groups[0]], dtype=float)
+        edges = count_bins(trial_x, var.low, var.high)
+        fig, ax = plt.subplots(figsize=(6.0, 3.8), layout="constrained")
+        m = len(groups)
+        for i, (label, group) in enumerate(zip(labels, groups)):
             x = np.array([e["params"][var.key] for e in group], dtype=float)
             ok = np.array([e["success"] for e in group], dtype=bool)
-            _, counts, succ = _rates(x, ok, edges)
-            has = counts > 0
-            rate = np.divide(succ, counts, out=np.zeros_like(succ), where=has)
-            ci = np.array([wilson_interval(int(s), int(c)) for s, c in zip(succ, counts)]).reshape(
-                -1, 2
-            )
-            err = np.abs(ci.T - rate)
+            b = binned_success(x, ok, edges)
+            has = b["count"] > 0
+            width = np.diff(edges)
+            # the point at the bin's median value (nudged apart per setting), the bar its extent
+            centre = b["median"] + (i - (m - 1) / 2) * 0.06 * width
+            rate = b["rate"] * 100
             ax.errorbar(
-                centres[has],
+                centre[has],
                 rate[has],
-                yerr=err[:, has],
-                marker="o",
+                yerr=np.abs(np.vstack([b["low"], b["high"]]) * 100 - rate)[:, has],
+                xerr=np.vstack([centre - edges[:-1], edges[1:] - centre])[:, has],
+                marker=markers[i % len(markers)],
+                ls="none",
                 capsize=3,
+                elinewidth=1.0,
                 label=label if key else None,
             )
-        ax.set_xlabel(var.key)
-        ax.set_ylabel("success rate")
-        ax.set_ylim(-0.03, 1.03)
-        ax.set_title(f"{campaign.scenario.name}: {n} trials, 95 % Wilson intervals", fontsize=9)
+        counts = np.histogram(trial_x, bins=edges)[0]
+        ax.set_xlabel(variation_label(campaign, k))
+        ax.set_ylabel("success rate [%]")
+        ax.set_ylim(-3, 103)
+        ax.set_title(
+            f"{campaign.scenario.name}: {n} trials in {len(counts)} bins of "
+            f"{counts.min()}–{counts.max()} runs, 95 % Wilson intervals",
+            fontsize=9,
+        )
         ax.grid(alpha=0.3)
         if key:
             ax.legend(fontsize=8)
-        written.append(_save(fig, paths[figure_names(campaign)[k]]))
+        figs[names[k]] = fig
     if len(campaign.variations) == 2:
-        heat_axis = int(np.clip(round(math.sqrt(n / 5)), 2, 8))
-        ex, ey = (_bins(campaign, k, heat_axis) for k in (0, 1))
         vx, vy = campaign.variations
+        tx = np.array([e["params"][vx.key] for e in groups[0]], dtype=float)
+        ty = np.array([e["params"][vy.key] for e in groups[0]], dtype=float)
+        ex, ey = count_grid(tx, ty, (vx.low, vx.high), (vy.low, vy.high))
         fig, axes = plt.subplots(
-            1, len(groups), figsize=(4.2 * len(groups) + 1.0, 3.8), squeeze=False, sharey=True
+            1,
+            len(groups),
+            figsize=(4.2 * len(groups) + 1.0, 3.8),
+            squeeze=False,
+            sharey=True,
+            layout="constrained",
         )
         image = None
         for ax, label, group in zip(axes[0], labels, groups):
@@ -334,27 +496,32 @@ def write_figures(result: CampaignResult, paths: dict[str, Path]) -> list[Path]:
             ok = np.array([e["success"] for e in group], dtype=float)
             counts, _, _ = np.histogram2d(x, y, bins=(ex, ey))
             succ, _, _ = np.histogram2d(x, y, bins=(ex, ey), weights=ok)
-            rate = np.where(counts > 0, succ / np.maximum(counts, 1), np.nan)
-            image = ax.pcolormesh(ex, ey, rate.T, vmin=0.0, vmax=1.0, cmap="RdYlGn")
+            rate = np.where(counts > 0, 100 * succ / np.maximum(counts, 1), np.nan)
+            image = ax.pcolormesh(ex, ey, rate.T, vmin=0.0, vmax=100.0, cmap="RdYlGn")
             for i in range(len(ex) - 1):
                 for j in range(len(ey) - 1):
                     if counts[i, j]:
                         ax.text(
                             (ex[i] + ex[i + 1]) / 2,
                             (ey[j] + ey[j + 1]) / 2,
-                            f"{rate[i, j]:.0%}\n({int(counts[i, j])})",
+                            f"{rate[i, j]:.0f} %\n({int(counts[i, j])})",
                             ha="center",
                             va="center",
                             fontsize=7,
                         )
-            ax.set_xlabel(vx.key)
+            ax.set_xlabel(variation_label(campaign, 0))
             if key:
                 ax.set_title(label, fontsize=9)
-        axes[0][0].set_ylabel(vy.key)
-        fig.suptitle(f"{campaign.scenario.name}: success rate (runs per cell)", fontsize=9)
-        fig.colorbar(image, ax=list(axes[0]), label="success rate")
-        written.append(_save(fig, paths["success_heatmap.png"]))
-    return written
+        axes[0][0].set_ylabel(variation_label(campaign, 1))
+        fig.suptitle(
+            f"{campaign.scenario.name}: success rate (runs per cell; cells by count, "
+            f">= {MIN_BIN_RUNS} runs each)",
+            fontsize=9,
+        )
+        assert image is not None
+        fig.colorbar(image, ax=list(axes[0]), label="success rate [%]")
+        figs["success_heatmap.png"] = fig
+    return figs
 
 
 def output_names(campaign: Any) -> list[str]:
@@ -389,16 +556,25 @@ def _save(fig: Any, path: Path) -> Path:
 
 __all__ = [
     "FORMAT",
+    "MAX_BINS",
+    "MAX_HEAT_BINS",
+    "MIN_BIN_RUNS",
     "Z95",
+    "binned_success",
     "campaign_csv",
     "campaign_document",
     "comparison_rows",
+    "count_bins",
+    "count_grid",
     "figure_names",
     "format_table",
+    "make_figures",
     "output_names",
+    "quantile_bins",
     "setting_text",
     "setting_values",
     "summarize",
+    "variation_label",
     "wilson_interval",
     "write_figures",
     "write_outputs",
