@@ -417,14 +417,14 @@ def figure(name: str, block: dict[str, Any], path: Path) -> None:
     colors = {"off/qp": "#1f77b4", "off/pinv": "#9ecae1", "on/qp": "#d62728", "on/pinv": "#fc9272"}
     for k, col in enumerate(COLUMNS):
         cells = [f["cells"][col] for f in faults]
-        rate = np.array([c["success_rate"] for c in cells])
-        ci = np.array([c["success_ci95"] for c in cells])
+        rate = 100 * np.array([c["success_rate"] for c in cells])  # [%]
+        ci = 100 * np.array([c["success_ci95"] for c in cells])
         err = np.abs(ci.T - rate)
         ax.bar(x + (k - 1.5) * width, rate, width, color=colors[col], label=labels[col])
         ax.errorbar(x + (k - 1.5) * width, rate, yerr=err, fmt="none", ecolor="k", capsize=2)
     ax.set_xticks(x, [f["label"] for f in faults], rotation=35, ha="right", fontsize=8)
-    ax.set_ylabel("success rate")
-    ax.set_ylim(0.0, 1.05)
+    ax.set_ylabel("success rate [%]")
+    ax.set_ylim(0.0, 105.0)
     ax.set_title(
         f"{name}: {block['trials']} trials per fault and setting, 95 % Wilson intervals",
         fontsize=9,

@@ -337,9 +337,10 @@ def count_grid(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Heat-map edges: the most cells with >= ``min_count`` runs in every one.
 
-    Tries quantile bins of ``kx`` by ``ky`` (each up to ``max_bins``) and keeps
-    the split with the most cells whose emptiest cell still holds
-    ``min_count`` runs (ties: the squarer split); one cell if none does.
+    Tries quantile bins of ``kx`` by ``ky`` (each up to ``max_bins``) whose
+    emptiest cell still holds ``min_count`` runs, and keeps the one with the
+    most bins on its coarser axis, then the most cells (a 3 x 3 split before a
+    2 x 5: both keys resolved); one cell if none qualifies.
     """
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     best: tuple[int, int, np.ndarray, np.ndarray] | None = None
@@ -350,8 +351,8 @@ def count_grid(
             counts, _, _ = np.histogram2d(x, y, bins=(ex, ey))
             if counts.min() < min_count:
                 continue
-            cells = counts.size
-            score = (cells, -abs((len(ex) - 1) - (len(ey) - 1)))
+            nx, ny = len(ex) - 1, len(ey) - 1
+            score = (min(nx, ny), counts.size)
             if best is None or score > best[:2]:
                 best = (*score, ex, ey)
     if best is None:
@@ -464,12 +465,15 @@ def make_figures(result: CampaignResult) -> dict[str, Any]:
                 label=label if key else None,
             )
         counts = np.histogram(trial_x, bins=edges)[0]
+        sizes = (
+            f"{counts.min()}" if counts.min() == counts.max() else f"{counts.min()}–{counts.max()}"
+        )
         ax.set_xlabel(variation_label(campaign, k))
         ax.set_ylabel("success rate [%]")
         ax.set_ylim(-3, 103)
         ax.set_title(
-            f"{campaign.scenario.name}: {n} trials in {len(counts)} bins of "
-            f"{counts.min()}–{counts.max()} runs, 95 % Wilson intervals",
+            f"{campaign.scenario.name}: {n} trials in {len(counts)} bins of {sizes} runs "
+            "(by count), 95 % Wilson intervals",
             fontsize=9,
         )
         ax.grid(alpha=0.3)
