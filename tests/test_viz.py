@@ -9,6 +9,7 @@ MULTIFINGER_UPDATE_SCREENSHOTS=1 they are also copied to docs/screenshots/
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import json
 import math
 import os
@@ -165,7 +166,7 @@ def test_animation_has_the_right_number_of_frames(fps: float, speed: float) -> N
     hand_nodes = [p for p in keys if "/hand/visuals/" in p]
     assert len(hand_nodes) == len(viewer.visual_model.geometryObjects)
     assert set(keys.values()) == {expected}  # every track: one key per frame
-    assert any("force arrows: 1 cm = " in p for p in keys)
+    assert any("force arrows: " in p and " N per m of arrow (1 cm = " in p for p in keys)
     assert np.allclose(np.diff(viewer.frame_times), speed / fps, atol=1.5e-3)
 
 
@@ -202,7 +203,7 @@ def test_markers_and_legend() -> None:
     assert any(p.startswith("/meshcat/multifinger/object/sphere") for p in paths)
     assert sum(p.startswith("/meshcat/multifinger/targets/") for p in paths) == 3
     label = viewer.force_scale.label
-    assert label == "force arrows: 1 cm = 5 mN"
+    assert label == "force arrows: 0.5 N per m of arrow (1 cm = 5 mN)"
     assert sum(p.startswith(f"/meshcat/multifinger/{label}/") for p in paths) == 6
     page = viewer.to_html()
     assert label in page and "fingertip targets" in page
@@ -213,8 +214,76 @@ def test_markers_and_legend() -> None:
 
 def test_force_scale_is_round() -> None:
     assert ForceScale.for_max_force(0.055, 0.1).newtons_per_cm == 0.01
-    assert ForceScale.for_max_force(3.0, 0.05).label == "force arrows: 1 cm = 1 N"
+    assert (
+        ForceScale.for_max_force(3.0, 0.05).label
+        == "force arrows: 100 N per m of arrow (1 cm = 1 N)"
+    )
     assert ForceScale.for_max_force(0.0, 0.1).newtons_per_cm == 0.1
+
+
+def test_force_arrows_start_at_the_contact_with_the_stated_scale() -> None:
+    viewer = HandViewer("three")
+    sc = scenario("tripod-grasp")
+    viewer.add_object(sc.contact)
+    forces = np.array([[0.0, 0.0, -0.02], [0.01, 0.0, 0.0], [0.0, 0.015, 0.0]])  # [N]
+    viewer.add_forces(forces)
+    scale = viewer.force_scale
+    assert scale.newtons_per_metre == pytest.approx(0.5)  # 1 cm = 5 mN
+    assert scale.label.startswith("force arrows: 0.5 N per m of arrow")
+    assert scale.label in viewer.to_html()  # stated in the page's legend
+    rec = viewer.recorder
+    centre, radius = np.array(sc.contact.center), sc.contact.radius
+    tips = viewer.hand.fingertip_positions(viewer.hand.neutral())
+    _, head_length, _ = viewer._arrow_dims()
+    for k, tip in enumerate(viewer.tip_frames):
+        base = f"meshcat/multifinger/{scale.label}/{tip}".split("/")
+        m = np.array(rec.transform(base)).reshape(4, 4).T
+        # the tail: the sphere's surface point under the fingertip
+        d = tips[k] - centre
+        assert np.allclose(m[:3, 3], centre + radius * d / np.linalg.norm(d), atol=1e-12)
+        assert np.allclose(m[:3, 1], forces[k] / np.linalg.norm(forces[k]), atol=1e-12)  # +y
+        shaft = np.array(rec.transform([*base, "shaft"])).reshape(4, 4).T
+        head = np.array(rec.transform([*base, "head"])).reshape(4, 4).T
+        length = np.linalg.norm(shaft[:3, 1]) + head_length  # shaft scaled along y, then head
+        assert length == pytest.approx(np.linalg.norm(forces[k]) / scale.newtons_per_metre)
+        assert head[1, 3] == pytest.approx(np.linalg.norm(shaft[:3, 1]))
+
+
+def test_the_page_shows_the_simulated_time() -> None:
+    sc = dataclasses.replace(scenario("paper-test2"), duration=0.5)
+    run = sc.run()
+    viewer = HandViewer(sc.plant())
+    viewer.add_object(sc.contact)
+    assert "<div id=\"mf-time\"" not in viewer.to_html()  # no run played: no time
+    viewer.play(run, fps=10, at=0.2)
+    page = viewer.to_html()
+    assert viewer.still_time == pytest.approx(0.2, abs=1e-9)
+    assert '<div id="mf-time">t = 0.200 s</div>' in page
+    times = re.search(r"var times = \[([^\]]*)\];", page).group(1)
+    assert np.allclose([float(x) for x in times.split(",")], viewer.frame_times, atol=1e-6)
+    assert np.allclose(viewer.frame_times, np.arange(6) * 0.1, atol=1e-9)
+    assert "var fps = 10," in page
+    viewer.play(run, fps=10)  # no --at: the still scene is the last frame
+    assert '<div id="mf-time">t = 0.500 s</div>' in viewer.to_html()
+
+
+@needs_chromium
+def test_the_time_overlay_follows_the_animation_in_a_browser(tmp_path: Path) -> None:
+    from multifinger.viz.browser import page_dom
+
+    sc = dataclasses.replace(scenario("paper-test2"), duration=0.5)
+    run = sc.run()
+    found = {}
+    for name, at in (("still", 0.2), ("played", None)):
+        viewer = HandViewer(sc.plant())
+        viewer.add_object(sc.contact)
+        viewer.play(run, fps=10, at=at)
+        dom = page_dom(viewer.save_html(tmp_path / f"{name}.html"))
+        found[name] = re.search(r'<div id="mf-time" data-source="(\w+)">([^<]*)</div>', dom)
+    # the script ran (only it sets data-source); the still page keeps its frame's time,
+    # the played one follows the animation to its end
+    assert found["still"].groups() == ("still", "t = 0.200 s")
+    assert found["played"].groups() == ("animation", "t = 0.500 s")
 
 
 def test_object_from_result_metadata() -> None:
@@ -268,7 +337,7 @@ def test_cli_writes_a_playback_page(tmp_path: Path) -> None:
     out = tmp_path / "out.html"
     assert _view("paper", "--result", str(run), "--html", str(out), "--fps", "10") == 0
     text = out.read_text(encoding="utf-8")
-    assert "mfCommands" in text and "force arrows: 1 cm =" in text
+    assert "mfCommands" in text and "force arrows: " in text and "N per m of arrow" in text
     assert f"{math.floor(result.t[-1] * 10 + 1e-9) + 1} frames" in text
 
 

@@ -189,9 +189,15 @@ def test_cones_only_with_the_option(hold: tuple) -> None:
     assert sum(p.startswith(f"{CONES}/") for p in viewer.recorder.paths()) == 3
     # The allocator's 8-edge pyramid: every edge atan(mu) from the axis (+z of its frame).
     packed = _geometry(viewer, f"{CONES}/f1_tip")["data"]["attributes"]["position"]["array"]
-    edges = np.frombuffer(packed.data, dtype=np.float32).reshape(-1, 3)[1:9].astype(float)
+    vertices = np.frombuffer(packed.data, dtype=np.float32).reshape(-1, 3).astype(float)
+    edges = vertices[1:9]
     aperture = np.arctan2(np.hypot(edges[:, 0], edges[:, 1]), edges[:, 2])
     assert np.allclose(aperture, math.atan(0.6), atol=1e-6)
+    # scaled to be seen: as high as the sphere's radius (25 mm), past the fingertip at its apex
+    assert viewer.cone_height() == pytest.approx(max(0.025, 3 * viewer._marker_size()))
+    assert np.allclose(edges[:, 2], viewer.cone_height(), atol=1e-6)
+    assert viewer.cone_height() > 2 * float(sc.plant().tip_radii.max())
+    assert f"{viewer.cone_height() * 1e3:.3g} mm high" in viewer.to_html()
     tracks = _tracks(viewer)
     idx = viewer.frame_indices(result, 30)
     for k, tip in enumerate(viewer.tip_frames):
@@ -201,9 +207,15 @@ def test_cones_only_with_the_option(hold: tuple) -> None:
         assert np.allclose(
             cone["position"][touching], result.objects.contact_points[idx, k][touching]
         )
-        axes = np.array([quaternion_to_rotation(q)[:, 2] for q in cone["quaternion"][touching]])
-        inward = -result.objects.contact_normals[idx, k][touching]
-        assert np.allclose(axes, inward, atol=1e-9)  # along the inward normal
+        rots = np.array([quaternion_to_rotation(q) for q in cone["quaternion"][touching]])
+        outward = result.objects.contact_normals[idx, k][touching]
+        assert np.allclose(rots[:, :, 2], outward, atol=1e-9)  # along the OUTWARD normal
+        # the whole pyramid lies outside the sphere: apex on its surface, base beyond
+        centres = result.objects.position[idx][touching]
+        world = np.einsum("kij,vj->kvi", rots, vertices) + cone["position"][touching][:, None]
+        dist = np.linalg.norm(world - centres[:, None], axis=2)
+        assert np.all(dist[:, 1:] > 0.025 + 1e-4), dist.min()  # every vertex but the apex
+        assert np.allclose(dist[:, 0], 0.025, atol=2e-3)  # the apex: at the contact
     # Without a [grasp]: the plant's mu, a near-cone pyramid.
     ungrasped = dataclasses.replace(sc, grasp=None, disturbance=())
     assert FrictionCones.from_scenario(ungrasped) == FrictionCones(0.8, 32, "[contact].friction")

@@ -191,6 +191,9 @@ _TEMPLATE = """<!DOCTYPE html>
                background: rgba(255, 255, 255, 0.8); color: #111; padding: 4px 8px;
                border-radius: 4px; font-size: 11px; line-height: 1.4; }}
   #mf-legend b {{ font-size: 12px; }}
+  #mf-time {{ position: absolute; left: 6px; top: 6px; background: rgba(255, 255, 255, 0.8);
+             color: #111; padding: 2px 8px; border-radius: 4px; font-size: 14px;
+             font-family: monospace; }}
   .mf-swatch {{ display: inline-block; width: 10px; height: 10px; margin-right: 4px;
                 border-radius: 2px; vertical-align: -1px; }}
 </style>

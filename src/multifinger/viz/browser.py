@@ -127,6 +127,42 @@ def screenshot(
     return png
 
 
+def page_dom(page: str | Path, *, virtual_time_ms: int = 10000, timeout: float = 120.0) -> str:
+    """The page's DOM after its scripts ran for ``virtual_time_ms`` (headless Chromium, offline).
+
+    Raises:
+        ViewerError: If Chromium is missing, fails or times out.
+    """
+    chromium = find_chromium()
+    if chromium is None:
+        raise ViewerError(
+            "no Chromium found (tried " + ", ".join(CHROMIUM_NAMES) + "): "
+            "run scripts/install_chromium.sh or apt-get install chromium"
+        )
+    page = Path(page).resolve()
+    if not page.is_file():
+        raise ViewerError(f"{page}: no such page")
+    with tempfile.TemporaryDirectory(prefix="mf-chromium-") as profile:
+        cmd = chromium_command(
+            chromium,
+            page.as_uri(),
+            Path(profile) / "unused.png",
+            Path(profile),
+            virtual_time_ms=virtual_time_ms,
+        )
+        cmd = [c if not c.startswith("--screenshot=") else "--dump-dom" for c in cmd]
+        try:
+            done = subprocess.run(
+                cmd, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL
+            )
+        except subprocess.TimeoutExpired:
+            raise ViewerError(f"chromium took more than {timeout:g} s for {page}") from None
+    if done.returncode != 0 or "<html" not in done.stdout:
+        tail = (done.stderr or "").strip().splitlines()[-3:]
+        raise ViewerError(f"chromium gave no DOM (exit {done.returncode}): {' | '.join(tail)}")
+    return done.stdout
+
+
 def load_rgb(png: str | Path) -> np.ndarray:
     """A PNG as an (H, W, 3) uint8 array."""
     from PIL import Image

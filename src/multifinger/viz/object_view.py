@@ -9,8 +9,11 @@ that do not depend on the hand:
   body axes (Meshcat's cylinder is along its y axis, ours along body z: the
   mesh gets a fixed :math:`R_x(+90°)` under the body node);
 * :class:`FrictionCones` and :func:`cone_mesh`: the friction cone drawn at a
-  touching contact, apex at the contact point, axis along the inward normal,
-  half-angle :math:`\arctan\mu`; it is the inscribed pyramid of the
+  touching contact, apex at the contact point, axis along the OUTWARD normal
+  (the mirror image of the cone of forces on the object, drawn outside it
+  where the body does not hide it: a force arrow, which points into the
+  object, is inside the cone when its line continued outward runs inside the
+  pyramid), half-angle :math:`\arctan\mu`; it is the inscribed pyramid of the
   controller's ``[grasp]`` (its ``friction`` and ``facets``: exactly what the
   force allocator enforces), or, without a ``[grasp]``, a 32-facet pyramid
   (within 0.5 % of the cone) of the plant's ``[contact].friction``;

@@ -24,10 +24,14 @@ whose transform turns the hand base frame so that the earth's up (the paper's
 orbit controls look; the camera is placed from that box (see
 :meth:`HandViewer.frame_camera`), the grid is scaled to the hand and laid under
 it. Colours: targets green wire spheres, contact points dark red, force arrows
-red (length = force, the scale is in the legend and in the scene-tree name
-``force arrows: 1 cm = X mN``), object translucent amber (a sphere, or a free
-sphere, box or cylinder moved to its recorded pose) or purple points (the
-paper's spring anchors), friction cones translucent purple, the ground grey.
+red, each starting at the point where its force acts (length = force; the
+scale is in the legend and in the scene-tree name
+``force arrows: 10 N per m of arrow (1 cm = 100 mN)``), object translucent
+amber (a sphere, or a free sphere, box or cylinder moved to its recorded pose)
+or purple points (the paper's spring anchors), friction cones translucent
+purple, outside the object (:meth:`HandViewer.cone_height` high), the ground
+grey. A played run shows the simulated time of the frame on view (top left,
+``#mf-time``; kept up to date by the page's script while the animation plays).
 """
 
 from __future__ import annotations
@@ -336,7 +340,7 @@ class ViewObject:
 
     @property
     def inner_radius(self) -> float:
-        """A free object's smallest half-extent [m] (the friction cones are 0.6 of it high)."""
+        """A free object's smallest half-extent [m] (see :meth:`HandViewer.cone_height`)."""
         if self.shape == "box" and self.size is not None:
             return 0.5 * float(min(self.size))
         if self.shape == "cylinder":
@@ -561,9 +565,21 @@ class ForceScale:
         return 0.01 / self.newtons_per_cm
 
     @property
+    def newtons_per_metre(self) -> float:
+        """The force a 1 m arrow stands for [N/m of arrow]."""
+        return float(f"{100.0 * self.newtons_per_cm:.6g}")
+
+    @property
     def label(self) -> str:
-        """E.g. ``force arrows: 1 cm = 20 mN``."""
-        return f"force arrows: 1 cm = {_format_force(self.newtons_per_cm)}"
+        """E.g. ``force arrows: 2 N per m of arrow (1 cm = 20 mN)``.
+
+        ``per m``, not ``/m``: the label is also a scene-tree name, where ``/``
+        separates paths.
+        """
+        return (
+            f"force arrows: {self.newtons_per_metre:g} N per m of arrow "
+            f"(1 cm = {_format_force(self.newtons_per_cm)})"
+        )
 
     @classmethod
     def for_max_force(cls, max_force: float, longest: float) -> ForceScale:
@@ -696,6 +712,7 @@ class HandViewer:
         self.animation: Animation | None = None
         self.n_frames = 0
         self.frame_times: np.ndarray = np.zeros(0)
+        self.still_time: float | None = None  # simulated time of the still scene [s]
         self._targets_drawn = False
         self._arrows_drawn = False
         self._q = np.clip(
@@ -841,14 +858,26 @@ class HandViewer:
         if self.cones is not None:
             self.vis[f"{ROOT}/{self.cones.label}"].delete()
         self.cones = cones
-        height = 0.6 * self.object.inner_radius
-        mesh = cone_mesh(cones.friction, cones.facets, height)
-        mat = mg.MeshPhongMaterial(color=CONE_COLOR, opacity=0.5, transparent=True)
+        mesh = cone_mesh(cones.friction, cones.facets, self.cone_height())
+        # Drawn over the fingertip at its apex (no depth test), translucent.
+        mat = mg.MeshPhongMaterial(
+            color=CONE_COLOR, opacity=0.4, transparent=True, depthTest=False, depthWrite=False
+        )
         for tip in self.tip_frames:
             node = self.vis[f"{ROOT}/{cones.label}/{tip}"]
             node.set_object(mesh, mat)
             _set_pose(node, np.eye(3), np.zeros(3), (_HIDDEN,) * 3)  # shown while touching
         return cones
+
+    def cone_height(self) -> float:
+        """Height of the drawn friction pyramids [m] (a drawing size, not a force).
+
+        The object's smallest half-extent, and at least three fingertip-marker
+        radii, so that each pyramid reaches out past the fingertip that sits
+        at its apex.
+        """
+        inner = self.object.inner_radius if self.object is not None else 0.0
+        return max(inner, 3.0 * self._marker_size())
 
     def add_scenario(self, sc: Any, *, cones: bool = False, object_view: Any = None) -> None:
         """Draw what a scenario puts around the hand: its object, its ground, optionally cones.
@@ -1021,8 +1050,15 @@ class HandViewer:
         )
 
     def _draw_cones(self, target: Any, frame: ObjectFrame) -> None:
+        """Each touching contact's pyramid: apex at the contact, axis along the OUTWARD normal.
+
+        Drawn outside the object (the mirror image of the cone of forces on
+        it), where the body does not hide it: a force on the object (its arrow
+        points in) is inside the friction cone when the arrow's line, continued
+        out of the object, runs inside the pyramid.
+        """
         assert self.cones is not None
-        frames = contact_rotations(frame.contact_normals)
+        frames = contact_rotations(-np.asarray(frame.contact_normals, dtype=float))
         touching = frame.touching
         for k, tip in enumerate(self.tip_frames):
             p = frame.contact_points[k]
@@ -1229,6 +1265,7 @@ class HandViewer:
         self.animation = anim
         self.n_frames = len(idx)
         self.frame_times = times
+        self.still_time = float(times[j])
         self._result_info = (float(result.t[-1] - result.t[0]), fps, speed)
         return anim
 
@@ -1327,7 +1364,10 @@ class HandViewer:
                 else ("#9467bd", "object points (springs)")
             )
         if self.cones is not None:
-            items.append(("#9467bd", _esc(self.cones.label)))
+            h = self.cone_height() * 1e3
+            items.append(
+                ("#9467bd", _esc(f"{self.cones.label}, drawn outside the object, {h:.3g} mm high"))
+            )
         if self.ground is not None:
             items.append(("#8c8c8c", "ground"))
         swatches = " &nbsp; ".join(
@@ -1337,12 +1377,25 @@ class HandViewer:
         if self.animation is not None:
             tail = "time controls: Open Controls &rarr; Animations &middot; " + tail
         rows = [head] + ([swatches] if swatches else []) + [tail]
-        return '<div id="mf-legend">' + "<br>".join(rows) + "</div>"
+        legend = '<div id="mf-legend">' + "<br>".join(rows) + "</div>"
+        if self.still_time is None:
+            return legend
+        return f'<div id="mf-time">{time_text(self.still_time)}</div>\n' + legend
 
     def _extra_js(self) -> str:
-        # Meshcat's controls (dat.GUI) start closed, so that they do not cover
-        # the hand: "Open Controls" (top right) -> Animations has the time controls.
-        return ""
+        """The simulated time of the frame shown, kept up to date in ``#mf-time``.
+
+        Frame k of the animation is at animation time k / fps and shows the
+        sample at ``frame_times[k]``. Until the animation is played or the time
+        slider moved, the page shows the still scene and its time. (Meshcat's
+        controls start closed so that they do not cover the hand: "Open
+        Controls" -> Animations has the time controls.)
+        """
+        if self.still_time is None or self.animation is None:
+            return ""
+        _, fps, _ = self._result_info
+        times = ",".join(f"{t:.6f}" for t in self.frame_times)
+        return _TIME_JS.format(times=times, fps=f"{fps:g}", still=f"{self.still_time:.6f}")
 
     def to_html(self, *, content: bool = True) -> str:
         """One standalone HTML page of the scene (no network, no server needed).
@@ -1387,6 +1440,35 @@ class HandViewer:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def time_text(t: float) -> str:
+    """The time overlay's text: ``t = 0.200 s`` (simulated time)."""
+    return f"t = {t:.3f} s"
+
+
+#: Keeps ``#mf-time`` on the simulated time of the frame Meshcat shows.
+_TIME_JS = """
+(function () {{
+  var times = [{times}];  // simulated time of each animation frame [s]
+  var fps = {fps}, still = {still};
+  var box = document.getElementById("mf-time");
+  var animator = viewer.animator, started = false, last = animator.time;
+  function tick() {{
+    if (animator.playing || animator.time !== last) started = true;
+    last = animator.time;
+    var t = still;
+    if (started) {{
+      var k = Math.round(animator.time * fps);
+      t = times[Math.min(times.length - 1, Math.max(0, k))];
+    }}
+    box.textContent = "t = " + t.toFixed(3) + " s";
+    box.dataset.source = started ? "animation" : "still";  // set by this script only
+    window.requestAnimationFrame(tick);
+  }}
+  tick();
+}})();
+"""
 
 
 def _esc(text: str) -> str:
