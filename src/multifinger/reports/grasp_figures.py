@@ -185,7 +185,7 @@ def contact_force_plot(
     fig, axes = plt.subplots(
         n, 1, figsize=(8, 1.9 * n + 1.0), sharex=True, squeeze=False, layout="constrained"
     )
-    shade_windows(axes[:, 0], windows)
+    shade_windows(list(axes[:, 0]), windows)
     for i, name in enumerate(result.tip_frames):
         ax = axes[i, 0]
         ax.plot(result.t, fn[:, i], label="normal $f_n$")
