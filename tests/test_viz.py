@@ -254,7 +254,7 @@ def test_the_page_shows_the_simulated_time() -> None:
     run = sc.run()
     viewer = HandViewer(sc.plant())
     viewer.add_object(sc.contact)
-    assert "<div id=\"mf-time\"" not in viewer.to_html()  # no run played: no time
+    assert '<div id="mf-time"' not in viewer.to_html()  # no run played: no time
     viewer.play(run, fps=10, at=0.2)
     page = viewer.to_html()
     assert viewer.still_time == pytest.approx(0.2, abs=1e-9)
