@@ -2,7 +2,8 @@
 
 Run from anywhere:
 
-    python docs/make_results.py
+    python docs/make_results.py            # rewrite results.md and the figures
+    python docs/make_results.py --check    # exit 1 if results.md is stale
 
 It runs :func:`multifinger.paper.reproduce` into a temporary folder, copies the
 PNG figures to ``docs/figures/`` and writes ``docs/results.md``: the table of
@@ -12,6 +13,8 @@ figures. Nothing else is written.
 
 from __future__ import annotations
 
+import argparse
+import re
 import shutil
 import tempfile
 from pathlib import Path
@@ -85,13 +88,12 @@ def spring_note(r: dict) -> list[str]:
     ]
 
 
-def main() -> None:
-    """Run the experiments, copy the figures and write results.md."""
-    with tempfile.TemporaryDirectory() as tmp:
-        results = reproduce(tmp)
-        FIGURES.mkdir(exist_ok=True)
-        for name in results["figures"]:
-            shutil.copyfile(Path(tmp) / name, FIGURES / name)
+def render(results: dict) -> str:
+    """The text of docs/results.md for ``results`` (what :func:`reproduce` returns).
+
+    Nothing machine-dependent goes in (no wall time), so the committed file is
+    what any machine renders, up to the last digit of a number.
+    """
     lines = [
         "# Results: the paper's Tests 1-3",
         "",
@@ -112,18 +114,67 @@ def main() -> None:
         "",
         *key_numbers(results),
         "",
-        f"All five runs: {results['simulated_s']:g} s simulated in "
-        f"{results['wall_s']:.2f} s of wall time.",
+        f"All five runs: {results['simulated_s']:g} s simulated.",
         "",
         "## Figures",
         "",
     ]
-    for name in results["figures"]:
-        caption = CAPTIONS.get(name, name)
+    for name, caption in CAPTIONS.items():
         lines += [f"![{caption}](figures/{name})", ""]
-    (DOCS / "results.md").write_text("\n".join(lines), encoding="utf-8")
+    return "\n".join(lines)
+
+
+#: A number in the text (the freshness check compares these to a tolerance).
+NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+
+
+def differences(text: str, reference: str, *, rtol: float = 2e-3, floor: float = 1e-6) -> list[str]:
+    """Where ``text`` and ``reference`` differ, numbers compared to a tolerance.
+
+    The words must be equal; numbers within ``rtol`` (the printed digits), and
+    two numbers both below ``floor`` in magnitude count as equal (round-off
+    residues such as a 1e-10 % error, whose digits are the processor's).
+    """
+    out = []
+    a_lines, b_lines = text.splitlines(), reference.splitlines()
+    if len(a_lines) != len(b_lines):
+        out.append(f"{len(a_lines)} lines instead of {len(b_lines)}")
+    for k, (a, b) in enumerate(zip(a_lines, b_lines), 1):
+        if NUMBER.sub("#", a) != NUMBER.sub("#", b):
+            out.append(f"line {k}: {a!r} instead of {b!r}")
+            continue
+        for x, y in zip(map(float, NUMBER.findall(a)), map(float, NUMBER.findall(b))):
+            if not (abs(x - y) <= rtol * abs(y) or max(abs(x), abs(y)) < floor):
+                out.append(f"line {k}: {x:g} instead of {y:g}: {b!r}")
+                break
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the experiments, copy the figures and write results.md (``--check``: compare only)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--check", action="store_true", help="exit 1 if docs/results.md is stale; write nothing"
+    )
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        results = reproduce(tmp, figures=not args.check)
+        if not args.check:
+            if list(results["figures"]) != list(CAPTIONS):
+                raise SystemExit(f"figures {results['figures']} are not CAPTIONS' {list(CAPTIONS)}")
+            FIGURES.mkdir(exist_ok=True)
+            for name in results["figures"]:
+                shutil.copyfile(Path(tmp) / name, FIGURES / name)
+    text = render(results)
+    if args.check:
+        stale = differences(text, (DOCS / "results.md").read_text(encoding="utf-8"))
+        for line in stale:
+            print(line)
+        return 1 if stale else 0
+    (DOCS / "results.md").write_text(text, encoding="utf-8")
     print(f"wrote {DOCS / 'results.md'} and {len(results['figures'])} figures")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())
