@@ -9,7 +9,6 @@ import math
 import pickle
 from pathlib import Path
 
-import dill
 import numpy as np
 import pytest
 
@@ -37,6 +36,7 @@ from multifinger.tuning import (
 from multifinger.tuning import evaluate as evaluate_module
 from multifinger.tuning.cli import add_parser, run_cli
 from multifinger.tuning.fitness import joint_terms
+from multifinger.tuning.ga import read_checkpoint
 from multifinger.tuning.runners import DaskRunner
 
 #: A short Test 2 keeps every GA here to a fraction of a second per generation.
@@ -391,7 +391,7 @@ def test_an_interrupted_run_resumed_equals_the_uninterrupted_run(
     with pytest.raises(KeyboardInterrupt):
         tune("paper-test2", generations=4, checkpoint=tmp_path / "cut", **kw)
     monkeypatch.setattr(evaluate_module, "evaluate_population", real)
-    saved = dill.load(open(tmp_path / "cut" / CHECKPOINT_NAME, "rb"))
+    saved = read_checkpoint(tmp_path / "cut" / CHECKPOINT_NAME)
     assert saved["done"] == 2
     resumed = tune("paper-test2", generations=4, checkpoint=tmp_path / "cut", resume=True, **kw)
     assert _comparable(resumed) == _comparable(whole)

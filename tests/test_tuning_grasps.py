@@ -7,7 +7,6 @@ import json
 from importlib import resources
 from pathlib import Path
 
-import dill
 import numpy as np
 import pytest
 
@@ -42,6 +41,7 @@ from multifinger.tuning.fitness import (
     grasp_score,
     unstable_penalty,
 )
+from multifinger.tuning.ga import read_checkpoint
 
 #: Short grasp runs: 0.4 s holds the sphere (the push comes at 1 s).
 SHORT = 0.4
@@ -375,8 +375,8 @@ def test_an_interrupted_grasp_tuning_resumes_to_the_uninterrupted_run(
     with pytest.raises(KeyboardInterrupt):
         tune("tripod-hold", generations=3, checkpoint=tmp_path / "cut", **kw)
     monkeypatch.setattr(objective_module, "evaluate_objective", real)
-    saved = dill.load(open(tmp_path / "cut" / CHECKPOINT_NAME, "rb"))
-    assert saved["done"] == 2 and saved["config"]["fitness"] == GraspFitness()
+    saved = read_checkpoint(tmp_path / "cut" / CHECKPOINT_NAME)
+    assert saved["done"] == 2 and saved["config"]["fitness"]["shown"] == repr(GraspFitness())
     again = tune("tripod-hold", generations=3, checkpoint=tmp_path / "cut", resume=True, **kw)
     keys = ("best_gains", "best_fitness", "history", "individuals", "evaluations")
     assert {k: getattr(again, k) for k in keys} == {k: getattr(whole, k) for k in keys}
@@ -458,11 +458,17 @@ def test_contact_safety_is_given_the_impedance_gains_on_the_command_line(tmp_pat
     ImpedanceGains(**data["best_gains"])  # valid gains (raises otherwise)
 
 
-def test_a_checkpoint_of_the_format_before_gain_sets_is_refused(tmp_path: Path) -> None:
+def test_a_checkpoint_of_another_format_is_refused(tmp_path: Path) -> None:
+    import pickle
+
     from multifinger.tuning import TuningError
 
-    (tmp_path / CHECKPOINT_NAME).write_bytes(
-        dill.dumps({"format": "multifinger-tuning-checkpoint/1", "config": {}})
-    )
-    with pytest.raises(TuningError, match=r"another multifinger version .*checkpoint/1.*/2"):
+    path = tmp_path / CHECKPOINT_NAME
+    path.write_bytes(pickle.dumps({"format": "multifinger-tuning-checkpoint/2", "config": {}}))
+    with pytest.raises(TuningError, match=r"a pickled checkpoint .*not read"):
+        tune("paper-test2", generations=1, population=2, checkpoint=tmp_path, resume=True)
+    document = json.dumps({"format": "multifinger-tuning-checkpoint/2"})
+    with open(path, "wb") as f:
+        np.savez(f, document=np.array(document))
+    with pytest.raises(TuningError, match=r"another multifinger version .*checkpoint/2.*/3"):
         tune("paper-test2", generations=1, population=2, checkpoint=tmp_path, resume=True)

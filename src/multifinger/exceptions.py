@@ -296,7 +296,42 @@ class OutputPathError(MultifingerError, OSError):
         return str(self.args[0])
 
 
-__all__ += ["OutputPathError", "URDFInertialError"]
+class OutputLockedError(OutputPathError):
+    """An output folder is held by another multifinger run (its ``.multifinger.lock``).
+
+    Attributes:
+        option: The option that named the folder, e.g. ``--out``.
+        path: The folder.
+        holder: `` (process PID)`` of the run holding it, or empty if unknown.
+    """
+
+    def __init__(self, option: str, path: str, holder: str = "") -> None:
+        self.holder = holder
+        super().__init__(
+            option,
+            path,
+            f"is in use by another multifinger run{holder}; wait for it to finish, or "
+            "choose another folder",
+        )
+
+
+class DamagedFileError(MultifingerError, ValueError):
+    """A checkpoint or result file is readable but its content is not what we wrote.
+
+    Attributes:
+        kind: ``checkpoint`` or ``result``.
+        source: The file.
+        reason: What is wrong, e.g. ``t is not increasing at sample 3``.
+    """
+
+    def __init__(self, kind: str, source: str, reason: str) -> None:
+        self.kind = kind
+        self.source = source
+        self.reason = reason
+        super().__init__(f"damaged {kind}: {source}: {reason}")
+
+
+__all__ += ["DamagedFileError", "OutputLockedError", "OutputPathError", "URDFInertialError"]
 
 
 class FieldPathError(SpecError):

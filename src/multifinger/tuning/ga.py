@@ -10,22 +10,28 @@ What is tuned (a :class:`~multifinger.tuning.GainSet`), by which fitness
 :data:`~multifinger.tuning.fitness.FITNESS_FUNCTIONS`) and over which faults
 (:mod:`~multifinger.tuning.faults`) comes from the arguments or the
 scenario's ``[tuning]`` section. The run is seeded (pymoo keeps its random
-generator in the algorithm) and checkpointed with dill after every
-generation, so an interrupted run resumed from its checkpoint ends with
-exactly the result of an uninterrupted one.
+generator in the algorithm) and checkpointed after every generation, as
+data, never a pickle: the GA's population and the record of every
+individual as ``.npz`` arrays (read with ``allow_pickle=False``), the rest
+(counters, history, the random generator's state, fingerprints of the
+settings) as JSON. A resume rebuilds the GA from them, so an interrupted
+run resumed from its checkpoint ends with exactly the result of an
+uninterrupted one (``docs/files.md``).
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
+import enum
+import hashlib
 import io
 import json
 import math
-import pickle
 import sys
 import time
-import types
+import zipfile
+import zlib
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,7 +46,7 @@ from multifinger.control import (
     PAPER_IMPEDANCE_GAINS,
     ImpedanceGains,
 )
-from multifinger.exceptions import MultifingerError, SpecError
+from multifinger.exceptions import DamagedFileError, MultifingerError, SpecError
 from multifinger.io_utils import (
     OutputGroup,
     atomic_path,
@@ -67,7 +73,8 @@ PAPER_GENERATIONS = 80
 PAPER_POPULATION = 30
 #: File name of the checkpoint inside the checkpoint folder.
 CHECKPOINT_NAME = "tuning.ckpt"
-CHECKPOINT_FORMAT = "multifinger-tuning-checkpoint/2"
+#: Version 3: an ``.npz`` of arrays and one JSON document (2 and before: pickles, not read).
+CHECKPOINT_FORMAT = "multifinger-tuning-checkpoint/3"
 #: Gains scored beside the GA's result in every report ("untuned" references).
 REFERENCE_GAINS: dict[str, ImpedanceGains] = {
     "paper": PAPER_IMPEDANCE_GAINS,
@@ -90,8 +97,8 @@ class GainProblem(Problem):
     X holds the values of the objective's gain set, in its key order.
 
     It also keeps the run's bookkeeping (every individual, the per-generation
-    history, counters), so that one dill pickle of the algorithm holds it all.
-    The runner is dropped when pickled and re-attached by :func:`tune`.
+    history, counters), which the checkpoint saves beside the GA's state.
+    The runner is dropped when pickled (for worker processes).
     """
 
     def __init__(self, scenario: Scenario, objective: TuningObjective, runner: Runner) -> None:
@@ -334,100 +341,369 @@ def _show(value: Any) -> Any:
     return value
 
 
-def _named(module: str, qualname: str) -> Any:
-    """The object at ``module.qualname`` (how a checkpoint names a decorated function)."""
-    import importlib
+def _canonical(value: Any) -> Any:
+    """A JSON form of a config value that two equal values share (for fingerprints).
 
-    target: Any = importlib.import_module(module)
-    for part in qualname.split("."):
-        target = getattr(target, part)
-    return target
-
-
-def _decorated_name(wrapper: types.FunctionType) -> tuple[str, str] | None:
-    """``(module, qualname)`` under which ``wrapper`` (a decorator's closure) is defined, if any.
-
-    A decorated module-level function or method is stored under its
-    original function's name: the wrapper is whatever that name resolves to.
+    Dataclasses by their type and compared fields, fitness functions by their
+    type and weights, arrays by dtype, shape and values; floats exactly
+    (JSON writes their shortest round-trip text).
     """
-    for cell in wrapper.__closure__ or ():
-        try:
-            inner = cell.cell_contents
-        except ValueError:  # an empty cell
-            continue
-        if not isinstance(inner, types.FunctionType) or "<locals>" in inner.__qualname__:
-            continue
-        try:
-            if _named(inner.__module__, inner.__qualname__) is wrapper:
-                return inner.__module__, inner.__qualname__
-        except (ImportError, AttributeError):
-            continue
-    return None
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else repr(value)
+    if isinstance(value, np.generic):
+        return _canonical(value.item())
+    if isinstance(value, np.ndarray):
+        return {"ndarray": value.dtype.str, "shape": list(value.shape), "values": value.tolist()}
+    if isinstance(value, enum.Enum):
+        return {"enum": f"{type(value).__module__}.{type(value).__qualname__}", "value": value.name}
+    if isinstance(value, Path):
+        return str(value)
+    kind = f"{type(value).__module__}.{type(value).__qualname__}"
+    if isinstance(value, FitnessFunction):
+        return {"type": kind, "weights": _canonical(value.weights)}
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        fields = {
+            f.name: _canonical(getattr(value, f.name))
+            for f in dataclasses.fields(value)
+            if f.compare
+        }
+        return {"type": kind, "fields": fields}
+    if isinstance(value, Mapping):
+        items = [[_canonical(k), _canonical(x)] for k, x in value.items()]
+        return {"mapping": sorted(items, key=lambda kv: json.dumps(kv[0], sort_keys=True))}
+    if isinstance(value, (list, tuple)):
+        return [_canonical(x) for x in value]
+    return {"type": kind, "repr": repr(value)}
 
 
-class _CheckpointPickler(pickle.Pickler):
-    """The C pickler, which names decorated functions instead of copying them.
+def _fingerprint(value: Any) -> str:
+    """SHA-256 of :func:`_canonical` (what a checkpoint keeps of each setting)."""
+    text = json.dumps(_canonical(value), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
-    pymoo's algorithms hold local functions (the wrappers of its
-    ``default_random_state`` decorator) that the C pickler cannot pickle.
-    Each is saved as the name of the module-level function or method it
-    decorates (which is the wrapper itself once imported); any other local
-    function goes to dill. dill's pure-Python pickler took 25 ms per
-    generation for the whole algorithm, and 2.5 ms for those functions
-    alone: serial time in which the workers wait. The stream is a plain
-    pickle: ``dill.load`` (or ``pickle.load``) reads it.
+
+def _plain(value: Any) -> Any:
+    """``value`` as JSON types (tuples as lists, numpy scalars as numbers)."""
+    return json.loads(
+        json.dumps(value, default=lambda x: x.item() if hasattr(x, "item") else str(x))
+    )
+
+
+def _config_record(config: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Each setting's fingerprint and how an error message shows it."""
+    return {
+        key: {"sha256": _fingerprint(value), "shown": _plain(_show(value))}
+        for key, value in config.items()
+    }
+
+
+#: Per-individual arrays of the GA's population in a checkpoint (pymoo's names).
+_POP_ARRAYS = ("X", "F", "G", "H", "CV")
+#: What pymoo may have evaluated of an individual.
+_EVALUATED = ("F", "G", "H")
+
+
+def _checkpoint_blob(
+    config: dict[str, dict[str, Any]], algorithm: Any, problem: GainProblem, done: int
+) -> bytes:
+    """The checkpoint of a GA after ``done`` generations: ``.npz`` bytes (no pickles).
+
+    Arrays: the population's ``pop_X``, ``pop_F``, ``pop_G``, ``pop_H``,
+    ``pop_CV`` and the record of every individual, ``ind_generation``,
+    ``ind_gains`` (one column per reported gain) and ``ind_fitness``; the
+    rest is the JSON text in ``document``.
     """
-
-    def reducer_override(self, obj: Any) -> Any:
-        if isinstance(obj, types.FunctionType) and "<locals>" in obj.__qualname__:
-            name = _decorated_name(obj)
-            if name is not None:
-                return _named, name
-            import dill
-
-            return dill.loads, (dill.dumps(obj),)
-        return NotImplemented
-
-
-def checkpoint_bytes(obj: Any) -> bytes:
-    """``obj`` pickled for a checkpoint (see :class:`_CheckpointPickler`)."""
+    arrays: dict[str, np.ndarray] = {}
+    pop = algorithm.pop if done else None
+    data: list[dict[str, Any]] = []
+    evaluated: list[list[str]] = []
+    if pop is not None:
+        for name in _POP_ARRAYS:
+            rows = [np.asarray(getattr(ind, name), dtype=float) for ind in pop]
+            arrays[f"pop_{name}"] = np.array(rows, dtype=float).reshape(len(pop), -1)
+        data = [_plain(ind.data) for ind in pop]
+        evaluated = [sorted(ind.evaluated) for ind in pop]
+    individuals = problem.individuals
+    gain_names = list(individuals[0]["gains"]) if individuals else []
+    for row in individuals:
+        if list(row["gains"]) != gain_names:  # one gain set: the same names for all
+            raise TuningError("the record of individuals mixes gain names (a bug)")
+    arrays["ind_generation"] = np.array([r["generation"] for r in individuals], dtype=np.int64)
+    arrays["ind_gains"] = np.array(
+        [[r["gains"][n] for n in gain_names] for r in individuals], dtype=float
+    ).reshape(len(individuals), len(gain_names))
+    arrays["ind_fitness"] = np.array([r["fitness"] for r in individuals], dtype=float)
+    document = {
+        "format": CHECKPOINT_FORMAT,
+        "config": config,  # from _config_record
+        "done": done,
+        "problem": {
+            "generation": problem.generation,
+            "evaluations": problem.evaluations,
+            "sim_steps": problem.sim_steps,
+            "wall_s": problem.wall_s,
+            "history": _plain(problem.history),
+            "gain_names": gain_names,
+        },
+        "algorithm": {
+            "n_iter": algorithm.n_iter if done else None,
+            "n_eval": algorithm.evaluator.n_eval,
+            "random_state": _plain(algorithm.random_state.bit_generator.state),
+            "pop_data": data,
+            "pop_evaluated": evaluated,
+        },
+    }
+    arrays["document"] = np.array(json.dumps(document, allow_nan=True))
     buffer = io.BytesIO()
-    _CheckpointPickler(buffer, protocol=pickle.HIGHEST_PROTOCOL).dump(obj)
+    np.savez(buffer, **arrays)
     return buffer.getvalue()
 
 
-def _load_checkpoint(path: Path) -> dict[str, Any]:
-    import dill
+@dataclass(frozen=True)
+class _Checkpoint:
+    """A checked checkpoint: its JSON document and its arrays."""
 
+    document: dict[str, Any]
+    arrays: dict[str, np.ndarray]
+
+    @property
+    def done(self) -> int:
+        return int(self.document["done"])
+
+    @property
+    def config(self) -> dict[str, dict[str, Any]]:
+        return self.document["config"]
+
+
+def _damaged(path: Path, reason: str) -> DamagedFileError:
+    return DamagedFileError(
+        "checkpoint", str(path), f"{reason}; start a new run in another --checkpoint folder"
+    )
+
+
+def _need(cond: bool, path: Path, reason: str) -> None:
+    if not cond:
+        raise _damaged(path, reason)
+
+
+def _is_int(x: Any, low: int = 0) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool) and x >= low
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def read_checkpoint(path: str | Path) -> dict[str, Any]:
+    """The JSON document of a tuning checkpoint (``done``, ``config``, ...), checked.
+
+    Nothing in the file is unpickled: it is read as an ``.npz`` with
+    ``allow_pickle=False``.
+
+    Raises:
+        TuningError: If the file is missing, not a tuning checkpoint (a
+            pickle of an older multifinger is refused unread) or of another version.
+        DamagedFileError: If its content is not what :func:`tune` writes.
+    """
+    return _load_checkpoint(Path(path)).document
+
+
+def _load_checkpoint(path: Path) -> _Checkpoint:
     try:
         with open(path, "rb") as f:
-            state = dill.load(f)
+            head = f.read(4)
     except FileNotFoundError:
         raise TuningError(
             f"{path}: no checkpoint to resume; run without --resume to start a new tuning"
         ) from None
-    except Exception as e:  # a truncated or foreign file
-        raise TuningError(f"{path}: not a readable tuning checkpoint ({e})") from None
-    if isinstance(state, dict) and str(state.get("format", "")).startswith(
-        "multifinger-tuning-checkpoint/"
-    ):
-        if state["format"] != CHECKPOINT_FORMAT:
-            raise TuningError(
-                f"{path}: a tuning checkpoint of another multifinger version "
-                f"({state['format']}, this one reads {CHECKPOINT_FORMAT}); start a new run "
-                "in another --checkpoint folder"
-            )
-    else:
+    except OSError as e:
+        raise TuningError(f"{path}: not a readable tuning checkpoint ({e.strerror or e})") from None
+    if head[:1] == b"\x80":  # a pickle (protocol 2+): checkpoints of multifinger before format 3
+        raise TuningError(
+            f"{path}: a pickled checkpoint (of an older multifinger); it is not read, since "
+            "unpickling can run code: start a new run in another --checkpoint folder"
+        )
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: np.asarray(data[k]) for k in data.files}
+    except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as e:
+        reason = " ".join(str(e).split()) or type(e).__name__
+        raise TuningError(f"{path}: not a readable tuning checkpoint ({reason})") from None
+    text = arrays.pop("document", None)
+    if text is None or text.shape != () or text.dtype.kind != "U":
         raise TuningError(f"{path}: not a multifinger tuning checkpoint")
-    state["algorithm"].problem.individuals = pickle.loads(state.pop("individuals"))
-    return state
+    try:
+        document = json.loads(str(text))
+    except ValueError as e:
+        raise _damaged(path, f"its document is not JSON ({e})") from None
+    fmt = document.get("format") if isinstance(document, dict) else None
+    if not (isinstance(fmt, str) and fmt.startswith("multifinger-tuning-checkpoint/")):
+        raise TuningError(f"{path}: not a multifinger tuning checkpoint")
+    if fmt != CHECKPOINT_FORMAT:
+        raise TuningError(
+            f"{path}: a tuning checkpoint of another multifinger version ({fmt}, this one "
+            f"reads {CHECKPOINT_FORMAT}); start a new run in another --checkpoint folder"
+        )
+    _check_document(document, arrays, path)
+    return _Checkpoint(document, arrays)
+
+
+def _check_document(doc: dict[str, Any], arrays: dict[str, np.ndarray], path: Path) -> None:
+    """Raise :class:`DamagedFileError` unless ``doc`` and ``arrays`` are as written."""
+    done = doc.get("done")
+    _need(_is_int(done), path, f"done = {done!r} is not a generation count")
+    config = doc.get("config")
+    _need(isinstance(config, dict), path, "config is not a table")
+    for key in ("scenario", "gains", "fitness", "robustness", "population", "seed"):
+        entry = config.get(key)
+        _need(
+            isinstance(entry, dict) and isinstance(entry.get("sha256"), str) and "shown" in entry,
+            path,
+            f"config.{key} is missing or not a fingerprint",
+        )
+    prob, algo = doc.get("problem"), doc.get("algorithm")
+    _need(isinstance(prob, dict) and isinstance(algo, dict), path, "problem/algorithm missing")
+    for key in ("generation", "evaluations", "sim_steps"):
+        _need(_is_int(prob.get(key)), path, f"problem.{key} = {prob.get(key)!r} is not a count")
+    _need(_is_number(prob.get("wall_s")), path, "problem.wall_s is not a number")
+    history = prob.get("history")
+    _need(
+        isinstance(history, list) and len(history) == done,
+        path,
+        f"history has {len(history) if isinstance(history, list) else 'no'} entries, not "
+        f"done = {done}",
+    )
+    for k, h in enumerate(history):
+        _need(
+            isinstance(h, dict)
+            and _is_int(h.get("generation"), 1)
+            and _is_int(h.get("evaluations"))
+            and _is_number(h.get("best"))
+            and _is_number(h.get("mean")),
+            path,
+            f"history[{k}] is not a generation's record",
+        )
+    names = prob.get("gain_names")
+    _need(
+        isinstance(names, list) and all(isinstance(n, str) for n in names),
+        path,
+        "problem.gain_names is not a list of names",
+    )
+    gen, gains, fit = (arrays.get(k) for k in ("ind_generation", "ind_gains", "ind_fitness"))
+    _need(
+        gen is not None and gains is not None and fit is not None,
+        path,
+        "the record of individuals is missing",
+    )
+    n = len(fit) if fit.ndim == 1 else -1
+    _need(
+        gen.shape == (n,) and gen.dtype.kind in "iu" and fit.dtype.kind == "f",
+        path,
+        f"ind_generation {gen.shape} and ind_fitness {fit.shape} differ",
+    )
+    _need(
+        gains.shape == (n, len(names)) and gains.dtype.kind == "f",
+        path,
+        f"ind_gains has shape {gains.shape}, expected {(n, len(names))}",
+    )
+    _need(
+        n == prob["evaluations"], path, f"{n} individuals recorded, {prob['evaluations']} evaluated"
+    )
+    state = algo.get("random_state")
+    _need(
+        isinstance(state, dict)
+        and state.get("bit_generator") == "PCG64"
+        and isinstance(state.get("state"), dict)
+        and all(_is_int(state["state"].get(k)) for k in ("state", "inc")),
+        path,
+        "algorithm.random_state is not a PCG64 state",
+    )
+    _need(_is_int(algo.get("n_eval")), path, "algorithm.n_eval is not a count")
+    if done == 0:
+        return
+    _need(
+        algo.get("n_iter") == done + 1,
+        path,
+        f"algorithm.n_iter = {algo.get('n_iter')!r}, expected done + 1 = {done + 1}",
+    )
+    pop = {name: arrays.get(f"pop_{name}") for name in _POP_ARRAYS}
+    x = pop["X"]
+    _need(x is not None and x.ndim == 2 and len(x) > 0, path, "the population (pop_X) is missing")
+    size = len(x)
+    for name, arr in pop.items():
+        _need(
+            arr is not None and arr.ndim == 2 and len(arr) == size and arr.dtype.kind == "f",
+            path,
+            f"pop_{name} is missing or not one row per individual",
+        )
+    _need(pop["F"].shape[1] == 1 and pop["CV"].shape[1] == 1, path, "pop_F/pop_CV not (P, 1)")
+    data, evaluated = algo.get("pop_data"), algo.get("pop_evaluated")
+    _need(
+        isinstance(data, list) and len(data) == size and all(isinstance(d, dict) for d in data),
+        path,
+        "algorithm.pop_data is not one table per individual",
+    )
+    _need(
+        isinstance(evaluated, list)
+        and len(evaluated) == size
+        and all(isinstance(e, list) and set(e) <= set(_EVALUATED) for e in evaluated),
+        path,
+        "algorithm.pop_evaluated is not one list of F, G, H per individual",
+    )
+
+
+def _restore(ckpt: _Checkpoint, algorithm: Any, problem: GainProblem, path: Path) -> None:
+    """Set a freshly set-up GA and its problem to the state saved in ``ckpt``."""
+    from pymoo.core.individual import Individual
+    from pymoo.core.population import Population
+    from pymoo.util.optimum import filter_optimum
+
+    doc, arrays = ckpt.document, ckpt.arrays
+    prob, algo = doc["problem"], doc["algorithm"]
+    if problem.n_var != (arrays["pop_X"].shape[1] if "pop_X" in arrays else problem.n_var):
+        raise _damaged(path, f"pop_X has {arrays['pop_X'].shape[1]} gains, not {problem.n_var}")
+    problem.generation = prob["generation"]
+    problem.evaluations = prob["evaluations"]
+    problem.sim_steps = prob["sim_steps"]
+    problem.wall_s = float(prob["wall_s"])
+    problem.history = list(prob["history"])
+    names = prob["gain_names"]
+    problem.individuals = [
+        {
+            "generation": int(g),
+            "gains": dict(zip(names, (float(x) for x in row))),
+            "fitness": float(f),
+        }
+        for g, row, f in zip(arrays["ind_generation"], arrays["ind_gains"], arrays["ind_fitness"])
+    ]
+    try:
+        algorithm.random_state.bit_generator.state = algo["random_state"]
+    except (TypeError, ValueError, KeyError) as e:
+        raise _damaged(path, f"algorithm.random_state is refused ({e})") from None
+    algorithm.evaluator.n_eval = algo["n_eval"]
+    if ckpt.done == 0:
+        return
+    individuals = []
+    for i in range(len(arrays["pop_X"])):
+        ind = Individual(**{name: arrays[f"pop_{name}"][i].copy() for name in _POP_ARRAYS})
+        ind.evaluated = set(algo["pop_evaluated"][i])
+        ind.data = dict(algo["pop_data"][i])
+        individuals.append(ind)
+    algorithm.pop = Population.create(*individuals)
+    algorithm.opt = filter_optimum(algorithm.pop, least_infeasible=True)
+    algorithm.n_iter = algo["n_iter"]
+    algorithm.is_initialized = True
+    algorithm.start_time = time.time()
 
 
 def _check_same(saved: dict[str, Any], wanted: dict[str, Any], path: Path) -> None:
+    """Refuse a resume whose settings' fingerprints differ from the checkpoint's."""
     for key, value in wanted.items():
-        old = saved[key]
-        if old != value:
-            show_old, show_new = _show(old), _show(value)
+        entry = saved[key]
+        if entry["sha256"] != _fingerprint(value):
+            show_old, show_new = entry["shown"], _plain(_show(value))
             if show_old == show_new:
                 show_old, show_new = "<another scenario>", "<this scenario>"
             raise SpecError(
@@ -621,51 +897,35 @@ def tune(
         run.attach()  # an unreachable cluster fails here, before any file is made
         if ckpt is not None and not resume:
             ckpt.parent.mkdir(parents=True, exist_ok=True)
+        problem = GainProblem(sc, objective, run)
+        algorithm = GA(pop_size=population, n_offsprings=population, eliminate_duplicates=True)
+        algorithm.setup(
+            problem,
+            termination=MaximumGenerationTermination(generations),
+            seed=seed,
+            verbose=False,
+        )
+        done = 0
         if resume:
             assert ckpt is not None
-            state = _load_checkpoint(ckpt)
-            _check_same(state["config"], config, ckpt)
-            algorithm = state["algorithm"]
-            done = int(state["done"])
+            saved = _load_checkpoint(ckpt)
+            _check_same(saved.config, config, ckpt)
+            done = saved.done
             if generations < done:
                 raise SpecError(
                     "generations",
                     generations,
                     f"must be >= {done}: the checkpoint {ckpt} already holds {done} generations",
                 )
-            problem = algorithm.problem
-        else:
-            problem = GainProblem(sc, objective, run)
-            algorithm = GA(pop_size=population, n_offsprings=population, eliminate_duplicates=True)
-            algorithm.setup(
-                problem,
-                termination=MaximumGenerationTermination(generations),
-                seed=seed,
-                verbose=False,
-            )
-            done = 0
-        problem.runner = run
+            _restore(saved, algorithm, problem, ckpt)
         algorithm.termination = MaximumGenerationTermination(generations)
         if done:
             algorithm.termination.update(algorithm)
 
+        record = _config_record(config)
+
         def snapshot() -> bytes:
-            # The record of every individual grows to thousands of plain dicts;
-            # they travel beside the algorithm as one C-pickled blob.
-            individuals = problem.individuals
-            problem.individuals = []
-            try:
-                return checkpoint_bytes(
-                    {
-                        "format": CHECKPOINT_FORMAT,
-                        "config": config,
-                        "algorithm": algorithm,
-                        "done": done,
-                        "individuals": pickle.dumps(individuals, protocol=pickle.HIGHEST_PROTOCOL),
-                    }
-                )
-            finally:
-                problem.individuals = individuals
+            return _checkpoint_blob(record, algorithm, problem, done)
 
         blob = snapshot() if ckpt is not None else b""
         if ckpt is not None and not resume:
@@ -753,6 +1013,7 @@ __all__ = [
     "TuningError",
     "TuningInterrupted",
     "TuningResult",
+    "read_checkpoint",
     "reference_fitness",
     "reference_points",
     "resolve_objective",
