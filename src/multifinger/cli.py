@@ -23,6 +23,8 @@ from multifinger.io_utils import (
     atomic_write_text,
     check_output_dir,
     check_output_file,
+    locks_folders,
+    output_file,
     staged_dir,
 )
 from multifinger.lifecycle import sigterm_as_interrupt
@@ -110,6 +112,7 @@ def model_summary(hand: HandModel) -> str:
     return "\n".join(lines)
 
 
+@locks_folders("--out")
 def _cmd_paper(args: argparse.Namespace) -> int:
     from multifinger.paper import reproduce, results_table
 
@@ -143,6 +146,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     return 0
 
 
+@locks_folders("--out")
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import json
 
@@ -155,7 +159,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.allow_out_of_limits:
         overrides["allow_out_of_limits"] = True
     sc = scenario(args.scenario, overrides)
-    names = [out / f"{sc.name}.{ext}" for ext in ("npz", "csv")] + [out / "summary.json"]
+    names = [output_file(out, f"{sc.name}.{ext}") for ext in ("npz", "csv")]
+    names.append(out / "summary.json")
     figures = [out / "object_error.png", out / "contact_forces.png"] if sc.object else []
     for name in names + figures:
         check_output_file(name, "--out", create_dirs=True)

@@ -23,7 +23,7 @@ from typing import Any
 
 from multifinger.cli_types import count, positive_float
 from multifinger.exceptions import CampaignError
-from multifinger.io_utils import check_output_dir, check_output_file
+from multifinger.io_utils import check_output_dir, check_output_file, locks_folders
 from multifinger.lifecycle import sigterm_as_interrupt
 
 HELP = "run a robustness campaign: many varied runs of a grasp scenario, success rates"
@@ -103,6 +103,7 @@ def add_parser(subparsers: Any) -> None:
     p.set_defaults(handler=run_cli)
 
 
+@locks_folders("--out", "--checkpoint")
 def run_cli(args: argparse.Namespace) -> int:
     """Run ``multifinger robustness``; return the exit code (errors raise MultifingerError)."""
     from multifinger.robustness.campaign import prepare, run_campaign

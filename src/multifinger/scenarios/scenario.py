@@ -25,6 +25,7 @@ from multifinger.control.grasp_controller import GraspController
 from multifinger.control.object_trajectory import ObjectTrajectory
 from multifinger.exceptions import ModelError, SpecError
 from multifinger.grasp import make_allocator
+from multifinger.io_utils import check_file_name
 from multifinger.metrics.object_hold import object_summary
 from multifinger.metrics.torque import torque_summary
 from multifinger.model import HandModel, Orientation, resolve_hand
@@ -177,7 +178,8 @@ class Scenario:
     """Everything one closed-loop simulation needs.
 
     Args:
-        name: Scenario name (used in file names and reports).
+        name: Scenario name (used in file names and reports): 1-100 letters,
+            digits, ``_``, ``-``, ``.`` (not first), no ``..``.
         hand: A name :func:`~multifinger.model.resolve_hand` knows (a preset, a
             named URDF hand such as ``allegro`` or ``trifinger``, whose
             platform is upright with ``orientation`` roll = -π/2) or a hand TOML path (relative
@@ -237,8 +239,7 @@ class Scenario:
     base_dir: str = "."
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise SpecError("name", self.name, "must be a non-empty string")
+        check_file_name(self.name, "name")  # it names the output files (docs/files.md)
         object.__setattr__(self, "duration", v.in_range(self.duration, "duration", 0, 1e4, "s"))
         object.__setattr__(self, "dt", v.in_range(self.dt, "dt", 1e-6, 0.1, "s"))
         if self.duration < self.dt:

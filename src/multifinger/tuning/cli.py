@@ -26,7 +26,7 @@ from typing import Any
 
 from multifinger.cli_types import count, positive_float
 from multifinger.exceptions import SpecError
-from multifinger.io_utils import check_output_dir, check_output_file
+from multifinger.io_utils import check_output_dir, check_output_file, locks_folders
 from multifinger.lifecycle import sigterm_as_interrupt
 from multifinger.tuning.faults import ROBUSTNESS_SETS
 from multifinger.tuning.fitness import FITNESS_FUNCTIONS
@@ -163,6 +163,7 @@ def parse_weights(items: list[str]) -> dict[str, float] | None:
     return out
 
 
+@locks_folders("--out", "--checkpoint")
 def run_cli(args: argparse.Namespace) -> int:
     """Run ``multifinger tune``; return the exit code (errors raise MultifingerError)."""
     out = Path(args.out)
