@@ -279,15 +279,16 @@ def resolve_scenario(sc: Scenario | str | Path, duration: float | None = None) -
     return out
 
 
-def _write_atomic(path: Path, blob: bytes) -> None:
-    atomic_write_bytes(path, blob, "--checkpoint")
+def _write_atomic(path: Path, state: tuple[dict[str, Any], dict[str, np.ndarray]]) -> None:
+    atomic_write_bytes(path, _encode_checkpoint(*state), "--checkpoint")
 
 
 class _CheckpointWriter:
     """Writes each generation's checkpoint in a background thread while the next one runs.
 
-    The write (with its fsync, ~2.5 ms) was serial time in which the workers
-    wait. One write is in flight at a time: :meth:`put` first waits for the
+    The encoding (JSON and ``.npz``, ~2 ms for the paper's GA) and the write
+    (with its fsync, ~2.5 ms) were serial time in which the workers wait.
+    One write is in flight at a time: :meth:`put` first waits for the
     previous one (re-raising its error), :meth:`flush` for the last.
     """
 
@@ -297,10 +298,10 @@ class _CheckpointWriter:
         self._pool = ThreadPoolExecutor(1, thread_name_prefix="multifinger-checkpoint")
         self._pending: Any = None
 
-    def put(self, path: Path, blob: bytes) -> None:
-        """Write ``blob`` to ``path`` atomically, in the background."""
+    def put(self, path: Path, state: tuple[dict[str, Any], dict[str, np.ndarray]]) -> None:
+        """Write a checkpoint ``(document, arrays)`` to ``path`` atomically, in the background."""
         self.flush()
-        self._pending = self._pool.submit(_write_atomic, path, blob)
+        self._pending = self._pool.submit(_write_atomic, path, state)
 
     def flush(self) -> None:
         """Wait for the write in flight, if any (its error is raised here)."""
@@ -405,15 +406,72 @@ _POP_ARRAYS = ("X", "F", "G", "H", "CV")
 _EVALUATED = ("F", "G", "H")
 
 
-def _checkpoint_blob(
-    config: dict[str, dict[str, Any]], algorithm: Any, problem: GainProblem, done: int
-) -> bytes:
-    """The checkpoint of a GA after ``done`` generations: ``.npz`` bytes (no pickles).
+def _scalar(x: Any) -> Any:
+    return x.item() if isinstance(x, np.generic) else x
+
+
+class _RecordArrays:
+    """The record of every individual as arrays, extended by the rows added since last time.
+
+    The record only grows (one generation's rows at a time), so each
+    checkpoint converts only the new rows (converting all 2400 of the
+    paper's GA every generation took ~10 ms).
+    """
+
+    def __init__(self) -> None:
+        self._reset()
+
+    def _reset(self) -> None:
+        self.names: list[str] | None = None
+        self.count = 0
+        self.parts: dict[str, list[np.ndarray]] = {"generation": [], "gains": [], "fitness": []}
+
+    def arrays(self, individuals: list[dict[str, Any]]) -> tuple[list[str], dict[str, np.ndarray]]:
+        """Gain names and ``ind_generation``, ``ind_gains``, ``ind_fitness`` of ``individuals``."""
+        if len(individuals) < self.count:  # not the record seen so far: start again
+            self._reset()
+        new = individuals[self.count :]
+        if new:
+            if self.names is None:
+                self.names = list(new[0]["gains"])
+            names = self.names
+            for row in new:
+                if list(row["gains"]) != names:  # one gain set: the same names for all
+                    raise TuningError("the record of individuals mixes gain names (a bug)")
+            self.parts["generation"].append(
+                np.array([r["generation"] for r in new], dtype=np.int64)
+            )
+            gains = np.array([[r["gains"][n] for n in names] for r in new], dtype=float)
+            self.parts["gains"].append(gains.reshape(len(new), len(names)))
+            self.parts["fitness"].append(np.array([r["fitness"] for r in new], dtype=float))
+            self.count = len(individuals)
+        names = self.names or []
+        empty = {
+            "generation": np.zeros(0, dtype=np.int64),
+            "gains": np.zeros((0, len(names))),
+            "fitness": np.zeros(0),
+        }
+        out = {
+            f"ind_{k}": np.concatenate(parts) if parts else empty[k]
+            for k, parts in self.parts.items()
+        }
+        return names, out
+
+
+def _checkpoint_state(
+    config: dict[str, dict[str, Any]],
+    algorithm: Any,
+    problem: GainProblem,
+    done: int,
+    record: _RecordArrays | None = None,
+) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The checkpoint of a GA after ``done`` generations: its JSON document and arrays.
 
     Arrays: the population's ``pop_X``, ``pop_F``, ``pop_G``, ``pop_H``,
     ``pop_CV`` and the record of every individual, ``ind_generation``,
-    ``ind_gains`` (one column per reported gain) and ``ind_fitness``; the
-    rest is the JSON text in ``document``.
+    ``ind_gains`` (one column per reported gain) and ``ind_fitness``. Both
+    are copies: the GA may go on while they are written
+    (:func:`_encode_checkpoint`).
     """
     arrays: dict[str, np.ndarray] = {}
     pop = algorithm.pop if done else None
@@ -423,18 +481,10 @@ def _checkpoint_blob(
         for name in _POP_ARRAYS:
             rows = [np.asarray(getattr(ind, name), dtype=float) for ind in pop]
             arrays[f"pop_{name}"] = np.array(rows, dtype=float).reshape(len(pop), -1)
-        data = [_plain(ind.data) for ind in pop]
+        data = [{k: _scalar(x) for k, x in ind.data.items()} for ind in pop]
         evaluated = [sorted(ind.evaluated) for ind in pop]
-    individuals = problem.individuals
-    gain_names = list(individuals[0]["gains"]) if individuals else []
-    for row in individuals:
-        if list(row["gains"]) != gain_names:  # one gain set: the same names for all
-            raise TuningError("the record of individuals mixes gain names (a bug)")
-    arrays["ind_generation"] = np.array([r["generation"] for r in individuals], dtype=np.int64)
-    arrays["ind_gains"] = np.array(
-        [[r["gains"][n] for n in gain_names] for r in individuals], dtype=float
-    ).reshape(len(individuals), len(gain_names))
-    arrays["ind_fitness"] = np.array([r["fitness"] for r in individuals], dtype=float)
+    gain_names, ind = (record or _RecordArrays()).arrays(problem.individuals)
+    arrays.update(ind)
     document = {
         "format": CHECKPOINT_FORMAT,
         "config": config,  # from _config_record
@@ -444,7 +494,7 @@ def _checkpoint_blob(
             "evaluations": problem.evaluations,
             "sim_steps": problem.sim_steps,
             "wall_s": problem.wall_s,
-            "history": _plain(problem.history),
+            "history": [dict(h) for h in problem.history],
             "gain_names": gain_names,
         },
         "algorithm": {
@@ -455,9 +505,13 @@ def _checkpoint_blob(
             "pop_evaluated": evaluated,
         },
     }
-    arrays["document"] = np.array(json.dumps(document, allow_nan=True))
+    return document, arrays
+
+
+def _encode_checkpoint(document: dict[str, Any], arrays: dict[str, np.ndarray]) -> bytes:
+    """The ``.npz`` bytes of a checkpoint: ``arrays`` and the JSON text as ``document``."""
     buffer = io.BytesIO()
-    np.savez(buffer, **arrays)
+    np.savez(buffer, document=np.array(json.dumps(document)), **arrays)
     return buffer.getvalue()
 
 
@@ -922,14 +976,14 @@ def tune(
         if done:
             algorithm.termination.update(algorithm)
 
-        record = _config_record(config)
+        settings, record = _config_record(config), _RecordArrays()
 
-        def snapshot() -> bytes:
-            return _checkpoint_blob(record, algorithm, problem, done)
+        def snapshot() -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+            return _checkpoint_state(settings, algorithm, problem, done, record)
 
-        blob = snapshot() if ckpt is not None else b""
-        if ckpt is not None and not resume:
-            _write_atomic(ckpt, blob)
+        state = snapshot() if ckpt is not None else None
+        if ckpt is not None and state is not None and not resume:
+            _write_atomic(ckpt, state)
         started, evals0 = time.perf_counter(), problem.evaluations
         wall0 = problem.wall_s
         bar = tqdm(
@@ -961,8 +1015,8 @@ def tune(
                     elapsed = time.perf_counter() - started
                     problem.wall_s = wall0 + elapsed
                     if ckpt is not None:
-                        blob = snapshot()
-                        writer.put(ckpt, blob)
+                        state = snapshot()
+                        writer.put(ckpt, state)
                     rate = (problem.evaluations - evals0) / elapsed if elapsed > 0 else 0.0
                     bar.set_postfix(best=f"{best:.5g}", evals_per_s=f"{rate:.1f}", refresh=False)
                     bar.update(1)
@@ -970,8 +1024,8 @@ def tune(
         except KeyboardInterrupt:
             with contextlib.suppress(Exception):
                 writer.close()  # a failed write is replaced by the one below
-            if ckpt is not None and blob:
-                _write_atomic(ckpt, blob)  # the last completed generation
+            if ckpt is not None and state is not None:
+                _write_atomic(ckpt, state)  # the last completed generation
             raise
         finally:
             with contextlib.suppress(Exception):
