@@ -28,6 +28,7 @@ from typing import Any
 
 from multifinger.exceptions import (
     CampaignError,
+    DamagedFileError,
     FieldPathError,
     MultifingerError,
     OutputPathError,
@@ -448,7 +449,73 @@ def _read_checkpoint(path: Path, campaign: Campaign) -> dict[int, dict[str, Any]
             f"{path} was written for another campaign (different {what}); resume with the same "
             "scenario and options, or use another --checkpoint folder"
         )
-    return {int(c): e for c, e in state["entries"].items()}
+    return _checked_entries(path, campaign, state.get("entries"))
+
+
+#: Type of each field of a checkpointed entry (besides ``case``, ``trial``,
+#: ``setting``, ``params``, ``seeds``, which must equal what the campaign gives).
+_ENTRY_TYPES: dict[str, tuple[type, ...]] = {
+    "status": (str,),
+    "success": (bool,),
+    "error": (str, type(None)),
+    "diverged": (bool,),
+    "dropped": (bool, type(None)),
+    "max_position_error_mm": (int, float, type(None)),
+    "max_slip_mm": (int, float, type(None)),
+    "min_friction_margin": (int, float, type(None)),
+    "allocation_failures": (int, type(None)),
+    "stopped_early": (str, type(None)),
+    "simulated_s": (int, float, type(None)),
+    "wall_s": (int, float),
+    "cpu_s": (int, float),
+}
+
+
+def _checked_entries(path: Path, campaign: Campaign, entries: Any) -> dict[int, dict[str, Any]]:
+    """The checkpoint's entries by case, each checked against what the campaign would run.
+
+    Raises:
+        DamagedFileError: For entries that are not a table, a case out of
+            range, an entry of the wrong trial, setting, values or seeds, a
+            missing field or one of the wrong type.
+    """
+
+    def damaged(reason: str) -> DamagedFileError:
+        return DamagedFileError(
+            "checkpoint", str(path), f"{reason}; start again in another --checkpoint folder"
+        )
+
+    if not isinstance(entries, dict):
+        raise damaged("entries is not a table of case -> entry")
+    out: dict[int, dict[str, Any]] = {}
+    for key, entry in entries.items():
+        if not (isinstance(key, str) and key.isdigit() and int(key) < campaign.n_cases):
+            raise damaged(f"entry {key!r} is not a case of 0..{campaign.n_cases - 1}")
+        c = int(key)
+        if not isinstance(entry, dict) or not entry:
+            raise damaged(f"entry {c} is {entry!r}, not a run's record")
+        trial, setting = campaign.case(c)
+        wanted = {"case": c, "trial": trial, "params": campaign.params(trial)}
+        wanted["seeds"] = campaign.trial_seeds(trial)
+        if campaign.compare:
+            wanted["setting"] = setting
+        for name, value in _jsonable(wanted).items():
+            if name not in entry:
+                raise damaged(f"entry {c} has no {name}")
+            if entry[name] != value or type(entry[name]) is not type(value):
+                raise damaged(f"entry {c}: {name} = {entry[name]!r}, the campaign has {value!r}")
+        for name, kinds in _ENTRY_TYPES.items():
+            if name not in entry:
+                raise damaged(f"entry {c} has no {name}")
+            value = entry[name]
+            if not isinstance(value, kinds) or (isinstance(value, bool) and bool not in kinds):
+                raise damaged(f"entry {c}: {name} = {value!r} is of the wrong type")
+        if entry["status"] not in ("ok", "error", "diverged"):
+            raise damaged(f"entry {c}: status = {entry['status']!r} is not ok, error or diverged")
+        if entry["status"] == "ok" and entry["dropped"] is None:
+            raise damaged(f"entry {c}: a finished run without its dropped verdict")
+        out[c] = entry
+    return out
 
 
 def _write_checkpoint(path: Path, campaign: Campaign, done: dict[int, dict[str, Any]]) -> None:

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from multifinger.exceptions import SpecFileError
+from multifinger.exceptions import DamagedFileError, SpecFileError
 from multifinger.io_utils import atomic_path
 from multifinger.simulation.object_series import ObjectSeries
 
@@ -130,8 +130,14 @@ class SimulationResult:
     def load_npz(cls, path: str | Path) -> SimulationResult:
         """Read a result written by :meth:`save_npz`.
 
+        Nothing is unpickled (``allow_pickle=False``), and the content is
+        checked (:func:`check_loaded`): shapes against the joint and fingertip
+        names, a finite and increasing time axis, unit quaternions, metadata a
+        JSON table with the types :meth:`save_npz` writes.
+
         Raises:
             SpecFileError: If the file is missing or not a multifinger result.
+            DamagedFileError: If it is one, but its content is inconsistent.
         """
         p = Path(path)
         try:
@@ -147,6 +153,7 @@ class SimulationResult:
         except (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as e:
             reason = " ".join(str(e).split()) or type(e).__name__
             raise SpecFileError(str(p), f"not a multifinger result file ({reason})") from None
+        check_loaded(str(p), arrays, names, tips, meta, objects, command)
         return cls(
             **arrays,
             joint_names=names,
@@ -218,3 +225,107 @@ class SimulationResult:
             return bool(a == b)
 
         return all(same(f.name) for f in fields(self))
+
+
+#: Largest deviation of a stored quaternion's norm from 1 (they are written normalised).
+QUATERNION_TOLERANCE = 1e-6
+
+#: Metadata keys whose type the readers (``multifinger view``) rely on.
+_METADATA_TYPES: dict[str, tuple[type, ...]] = {
+    "scenario": (str,),
+    "hand": (str,),
+    "dt": (int, float),
+    "orientation": (dict,),
+    "object": (dict, str),
+    "stopped_early": (dict, type(None)),
+}
+
+
+def check_loaded(
+    source: str,
+    arrays: dict[str, np.ndarray],
+    joint_names: list[str],
+    tip_frames: list[str],
+    metadata: Any,
+    objects: ObjectSeries | None,
+    tau_command: np.ndarray | None,
+) -> None:
+    """Check the content of a loaded result; raise :class:`DamagedFileError` if inconsistent.
+
+    Args:
+        source: The file, named in the error.
+        arrays: :data:`ARRAY_FIELDS` by name.
+        joint_names: The n joint names.
+        tip_frames: The N fingertip frame names.
+        metadata: The decoded metadata.
+        objects: The object series, if any.
+        tau_command: The requested torques, if stored.
+    """
+
+    def damaged(reason: str) -> DamagedFileError:
+        return DamagedFileError("result", source, reason)
+
+    if not isinstance(metadata, dict):
+        raise damaged(f"metadata is a {type(metadata).__name__}, not a JSON table")
+    for key, kinds in _METADATA_TYPES.items():
+        value = metadata.get(key)
+        if key in metadata and (not isinstance(value, kinds) or isinstance(value, bool)):
+            raise damaged(f"metadata {key} = {value!r} is of the wrong type")
+    orientation = metadata.get("orientation")
+    if orientation is not None:
+        bad = set(orientation) - {"roll", "pitch", "yaw"}
+        values = list(orientation.values())
+        if bad or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and np.isfinite(x)
+            for x in values
+        ):
+            raise damaged(
+                f"metadata orientation = {orientation!r} is not roll, pitch, yaw in rad (finite)"
+            )
+    t = arrays["t"]
+    if t.ndim != 1 or len(t) < 1 or t.dtype.kind != "f":
+        raise damaged(f"t has shape {t.shape} ({t.dtype}), expected (K,) floats with K >= 1")
+    if not np.all(np.isfinite(t)):
+        k = int(np.argmax(~np.isfinite(t)))
+        raise damaged(f"t is not finite at sample {k}")
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        k = int(np.argmax(steps <= 0)) + 1
+        raise damaged(f"t is not increasing at sample {k} ({t[k - 1]:g} s, then {t[k]:g} s)")
+    k, n, m = len(t), len(joint_names), len(tip_frames)
+    expected = {name: (k, n) for name in ("q", "v", "tau", "q_ref", "v_ref")}
+    expected.update({name: (k, m, 3) for name in ARRAY_FIELDS[6:]})
+    if tau_command is not None:
+        arrays = {**arrays, "tau_command": tau_command}
+        expected["tau_command"] = (k, n)
+    for name, shape in expected.items():
+        a = arrays[name]
+        if a.shape != shape or a.dtype.kind != "f":
+            raise damaged(
+                f"{name} has shape {a.shape} ({a.dtype}), expected {shape} floats for "
+                f"{k} samples, {n} joints, {m} fingertips"
+            )
+    if objects is None:
+        return
+    series = {f.name: getattr(objects, f.name) for f in fields(objects)}
+    shapes = {
+        "position": (k, 3),
+        "quaternion": (k, 4),
+        "velocity": (k, 3),
+        "angular_velocity": (k, 3),
+        "contact_points": (k, m, 3),
+        "contact_normals": (k, m, 3),
+        "contact_depth": (k, m),
+        "contact_sliding": (k, m),
+        "slip_velocity": (k, m, 3),
+    }
+    for name, shape in shapes.items():
+        a = series[name]
+        kind_ok = a.dtype.kind == "b" if name == "contact_sliding" else a.dtype.kind == "f"
+        if a.shape != shape or not kind_ok:
+            raise damaged(f"the object's {name} has shape {a.shape} ({a.dtype}), expected {shape}")
+    norm = np.linalg.norm(series["quaternion"], axis=1)
+    off = np.abs(norm - 1.0) > QUATERNION_TOLERANCE
+    if np.any(off):  # NaN compares False: the viewer reports non-finite series itself
+        j = int(np.argmax(off))
+        raise damaged(f"the object's quaternion at sample {j} has norm {norm[j]:.6g}, not 1")

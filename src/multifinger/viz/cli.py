@@ -281,7 +281,7 @@ def _build_viewer(args: argparse.Namespace, inputs: dict[str, Any], live: bool):
     if args.sphere is not None:
         obj = ViewObject.sphere(args.sphere[:3], args.sphere[3])
     elif isinstance(meta.get("object"), dict):
-        obj = ViewObject.from_any(meta["object"])
+        obj = _object_of_result(meta["object"], args.result)
     if sc is not None:
         viewer.add_scenario(sc, cones=args.cones, object_view=obj)
     else:
@@ -295,6 +295,23 @@ def _build_viewer(args: argparse.Namespace, inputs: dict[str, Any], live: bool):
         if obj is not None:
             viewer.add_object(obj)
     return viewer
+
+
+def _object_of_result(description: dict[str, Any], source: str | None) -> Any:
+    """The object a result's ``metadata["object"]`` describes, or a one-line damaged-file error."""
+    from multifinger.exceptions import DamagedFileError
+    from multifinger.viz.viewer import ViewObject
+
+    try:
+        return ViewObject.from_any(description)
+    except MultifingerError:
+        raise
+    except (ValueError, TypeError, KeyError, IndexError) as e:  # a hand-edited description
+        raise DamagedFileError(
+            "result",
+            str(source),
+            f"metadata object = {description!r} cannot be drawn ({type(e).__name__}: {e})",
+        ) from None
 
 
 def run_cli(args: argparse.Namespace) -> int:
