@@ -42,7 +42,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 def one_line(capsys, argv: list[str], *needles: str) -> str:
     """Run the CLI in-process; assert exit 2 and one stderr line holding every needle."""
     code = main(argv)
-    out, err = capsys.readouterr()
+    _out, err = capsys.readouterr()
     lines = err.strip().splitlines()
     assert code == 2, err
     assert len(lines) == 1, err
@@ -359,6 +359,7 @@ DAMAGED_RESULTS = {
     "reversed_time": (dict(t=lambda t: t[::-1].copy()), "t is not increasing at sample 1"),
     "repeated_time": (dict(t=lambda t: np.r_[t[:2], t[1:-1]]), "t is not increasing at sample 2"),
     "q_shape": (dict(q=lambda q: q[:, :2].copy()), "q has shape"),
+    "joint_names_numbers": (dict(joint_names=np.arange(9.0)), "joint_names is not a list"),
     "quaternion_norm": (
         dict(object_quaternion=_unit_off),
         "quaternion at sample 2 has norm",
@@ -375,12 +376,8 @@ def test_view_of_a_damaged_result_is_one_line(
     pytest.importorskip("meshcat")
     bad = _result_with(saved_run, tmp_path / "bad.npz", **changes)
     html = tmp_path / "v.html"
-    one_line(
-        capsys,
-        ["view", "--result", str(bad), "--html", str(html)],
-        f"damaged result: {bad}:",
-        needle,
-    )
+    line = one_line(capsys, ["view", "--result", str(bad), "--html", str(html)], needle)
+    assert line.startswith(f"multifinger view: error: damaged result: {bad}: "), line
     assert not html.exists()
 
 
@@ -468,10 +465,8 @@ def test_the_next_run_removes_what_a_sigkilled_run_left(tmp_path: Path, capsys) 
         p.write_text("mine", encoding="utf-8")
     assert main(["simulate", "paper-test2", "--duration", "0.01", "--out", str(out)]) == 0
     names = sorted(str(p.relative_to(out)) for p in files_under(out))
-    assert names == sorted(
-        [".notes.tmp", ".x.12345678.tmp.keep.txt", "notes.tmp"]
-        + ["paper-test2.csv", "paper-test2.npz", "summary.json"]
-    )
+    outputs = ["paper-test2.csv", "paper-test2.npz", "summary.json"]
+    assert names == sorted([".notes.tmp", ".x.12345678.tmp.keep.txt", "notes.tmp", *outputs])
 
 
 def test_stale_temporaries_are_only_our_pattern(tmp_path: Path) -> None:

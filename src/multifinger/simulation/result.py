@@ -143,11 +143,18 @@ class SimulationResult:
         try:
             with np.load(p, allow_pickle=False) as data:
                 arrays = {name: data[name] for name in ARRAY_FIELDS}
+                for key in ("joint_names", "tip_frames"):
+                    if data[key].ndim != 1 or data[key].dtype.kind != "U":
+                        raise DamagedFileError(
+                            "result", str(p), f"{key} is not a list of names ({data[key].dtype})"
+                        )
                 names = [str(x) for x in data["joint_names"]]
                 tips = [str(x) for x in data["tip_frames"]]
                 meta = json.loads(str(data["metadata"]))
                 objects = ObjectSeries.from_arrays(data)
                 command = np.asarray(data["tau_command"]) if "tau_command" in data else None
+        except DamagedFileError:
+            raise
         except FileNotFoundError:
             raise SpecFileError(str(p), "no such file") from None
         except (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as e:
