@@ -203,6 +203,7 @@ DAMAGED_CHECKPOINTS = {
     "pop_F_shape": (_array("pop_F", np.zeros((3, 2))), "pop_F/pop_CV not (P, 1)"),
     "no_record": (_array("ind_fitness", None), "the record of individuals is missing"),
     "pop_data": (_set(("algorithm", "pop_data"), [1, 2, 3]), "pop_data is not one table"),
+    "pop_X_out_of_bounds": (_array("pop_X", np.full((3, 4), 9.0)), "outside the gain bounds"),
 }
 
 
@@ -216,6 +217,28 @@ def test_a_damaged_tuning_checkpoint_is_refused(
     pattern = rf"^damaged checkpoint: {re.escape(str(bad))}: .*{re.escape(needle)}"
     with pytest.raises(DamagedFileError, match=pattern):
         tune("paper-test2", generations=3, duration=0.02, checkpoint=tmp_path, resume=True, **KW)
+
+
+def test_a_run_interrupted_in_its_first_generation_resumes_to_the_same_result(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from multifinger.tuning import evaluate as evaluate_module
+
+    kw = dict(KW, generations=2, duration=0.02)
+    whole = tune("paper-test2", **kw)
+    real = evaluate_module.evaluate_population
+
+    def interrupted(*args, **kwargs):  # type: ignore[no-untyped-def]
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(evaluate_module, "evaluate_population", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        tune("paper-test2", checkpoint=tmp_path, **kw)
+    monkeypatch.setattr(evaluate_module, "evaluate_population", real)
+    assert read_checkpoint(tmp_path / CHECKPOINT_NAME)["done"] == 0
+    again = tune("paper-test2", checkpoint=tmp_path, resume=True, **kw)
+    keys = ("best_gains", "best_fitness", "history", "individuals", "evaluations")
+    assert {k: getattr(again, k) for k in keys} == {k: getattr(whole, k) for k in keys}
 
 
 def test_a_damaged_checkpoint_in_the_cli_is_one_line(tmp_path: Path, capsys, checkpoint) -> None:

@@ -739,8 +739,14 @@ def _restore(ckpt: _Checkpoint, algorithm: Any, problem: GainProblem, path: Path
     algorithm.evaluator.n_eval = algo["n_eval"]
     if ckpt.done == 0:
         return
+    x = arrays["pop_X"]
+    low, high = np.asarray(problem.xl, dtype=float), np.asarray(problem.xu, dtype=float)
+    if not (np.all(np.isfinite(x)) and np.all(x >= low) and np.all(x <= high)):
+        raise _damaged(path, "pop_X holds values outside the gain bounds (or not finite)")
+    if not np.all(np.isfinite(arrays["pop_F"])):
+        raise _damaged(path, "pop_F is not finite")
     individuals = []
-    for i in range(len(arrays["pop_X"])):
+    for i in range(len(x)):
         ind = Individual(**{name: arrays[f"pop_{name}"][i].copy() for name in _POP_ARRAYS})
         ind.evaluated = set(algo["pop_evaluated"][i])
         ind.data = dict(algo["pop_data"][i])
