@@ -462,6 +462,28 @@ def test_a_second_run_into_a_locked_out_is_refused(tmp_path: Path, capsys) -> No
     ]  # the lock file is gone once the run ends
 
 
+def test_a_checkpoint_folder_in_use_is_refused_to_the_cli_and_the_library(
+    tmp_path: Path, capsys
+) -> None:
+    from multifinger.robustness.campaign import prepare, run_campaign
+
+    ck = tmp_path / "ck"
+    holder = _holder(ck)
+    try:
+        argv = ["robustness", "tripod-hold", "--trials", "1", "--duration", "0.02"]
+        argv += ["--out", str(tmp_path / "out"), "--checkpoint", str(ck)]
+        one_line(capsys, argv, f"--checkpoint {ck}: is in use by another multifinger run")
+        with pytest.raises(OutputLockedError, match="is in use"):
+            tune("paper-test2", generations=1, duration=0.02, checkpoint=ck, **KW)
+        campaign = prepare(scenario("tripod-hold", {"duration": 0.02}), 1)
+        with pytest.raises(OutputLockedError, match="is in use"):
+            run_campaign(campaign, checkpoint=ck)
+        assert sorted(p.name for p in ck.iterdir()) == [LOCK_NAME]
+    finally:
+        holder.communicate("", timeout=30)
+    assert not (tmp_path / "out").exists() and not ck.exists()
+
+
 KILLED = textwrap.dedent(
     """
     import os, signal, sys

@@ -498,7 +498,7 @@ def output_lock(folder: str | Path, option: str = "--out") -> Iterator[Path]:
         _remove_dirs(created)
 
 
-_Handler = TypeVar("_Handler", bound=Callable[..., int])
+_Handler = TypeVar("_Handler", bound=Callable[..., Any])
 
 
 def locks_folders(*options: str) -> Callable[[_Handler], _Handler]:
@@ -527,6 +527,29 @@ def locks_folders(*options: str) -> Callable[[_Handler], _Handler]:
     return decorate
 
 
+def locks_keyword(keyword: str, option: str) -> Callable[[_Handler], _Handler]:
+    """Decorate a library function to hold the folder given as its ``keyword`` argument.
+
+    For :func:`~multifinger.tuning.tune` and
+    :func:`~multifinger.robustness.run_campaign`, whose ``checkpoint=``
+    folder two runs must not share; nested in the CLI's lock of the same
+    folder it is a no-op (see :func:`output_lock`).
+    """
+
+    def decorate(fn: _Handler) -> _Handler:
+        @functools.wraps(fn)
+        def run(*args: Any, **kwargs: Any) -> Any:
+            folder = kwargs.get(keyword)
+            if folder is None:
+                return fn(*args, **kwargs)
+            with output_lock(folder, option):
+                return fn(*args, **kwargs)
+
+        return run  # type: ignore[return-value]
+
+    return decorate
+
+
 __all__ = [
     "LOCK_NAME",
     "NAME_PATTERN",
@@ -539,6 +562,7 @@ __all__ = [
     "check_output_dir",
     "check_output_file",
     "locks_folders",
+    "locks_keyword",
     "output_file",
     "output_lock",
     "remove_stale_temporaries",

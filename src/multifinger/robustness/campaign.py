@@ -35,7 +35,7 @@ from multifinger.exceptions import (
     SimulationDivergedError,
     SpecError,
 )
-from multifinger.io_utils import atomic_write_text, check_output_dir
+from multifinger.io_utils import atomic_write_text, check_output_dir, locks_keyword
 from multifinger.robustness.paths import (
     coerce,
     get_path,
@@ -558,6 +558,7 @@ class CampaignResult:
     resumed: int = 0
 
 
+@locks_keyword("checkpoint", "--checkpoint")
 def run_campaign(
     campaign: Campaign,
     *,
@@ -583,6 +584,7 @@ def run_campaign(
             results do not depend on it.
         checkpoint: Folder for ``campaign-checkpoint.json``, rewritten
             (atomically) after every completed chunk; None: no checkpoint.
+            The folder is locked while the call runs (``docs/files.md``).
         resume: Continue the checkpoint in ``checkpoint``: only the cases it
             lacks run.
         progress: A tqdm bar on stderr.

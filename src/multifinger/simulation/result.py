@@ -300,7 +300,9 @@ def check_loaded(
         k = int(np.argmax(steps <= 0)) + 1
         raise damaged(f"t is not increasing at sample {k} ({t[k - 1]:g} s, then {t[k]:g} s)")
     k, n, m = len(t), len(joint_names), len(tip_frames)
-    expected = {name: (k, n) for name in ("q", "v", "tau", "q_ref", "v_ref")}
+    expected: dict[str, tuple[int, ...]] = {
+        name: (k, n) for name in ("q", "v", "tau", "q_ref", "v_ref")
+    }
     expected.update({name: (k, m, 3) for name in ARRAY_FIELDS[6:]})
     if tau_command is not None:
         arrays = {**arrays, "tau_command": tau_command}
@@ -315,7 +317,7 @@ def check_loaded(
     if objects is None:
         return
     series = {f.name: getattr(objects, f.name) for f in fields(objects)}
-    shapes = {
+    shapes: dict[str, tuple[int, ...]] = {
         "position": (k, 3),
         "quaternion": (k, 4),
         "velocity": (k, 3),

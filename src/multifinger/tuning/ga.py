@@ -53,6 +53,7 @@ from multifinger.io_utils import (
     atomic_write_bytes,
     atomic_write_text,
     check_output_dir,
+    locks_keyword,
 )
 from multifinger.scenarios import Scenario
 from multifinger.scenarios import scenario as load_named_scenario
@@ -606,9 +607,9 @@ def _load_checkpoint(path: Path) -> _Checkpoint:
 
 def _check_document(doc: dict[str, Any], arrays: dict[str, np.ndarray], path: Path) -> None:
     """Raise :class:`DamagedFileError` unless ``doc`` and ``arrays`` are as written."""
-    done = doc.get("done")
+    done: Any = doc.get("done")
     _need(_is_int(done), path, f"done = {done!r} is not a generation count")
-    config = doc.get("config")
+    config: Any = doc.get("config")
     _need(isinstance(config, dict), path, "config is not a table")
     for key in ("scenario", "gains", "fitness", "robustness", "population", "seed"):
         entry = config.get(key)
@@ -617,12 +618,13 @@ def _check_document(doc: dict[str, Any], arrays: dict[str, np.ndarray], path: Pa
             path,
             f"config.{key} is missing or not a fingerprint",
         )
-    prob, algo = doc.get("problem"), doc.get("algorithm")
+    prob: Any = doc.get("problem")
+    algo: Any = doc.get("algorithm")
     _need(isinstance(prob, dict) and isinstance(algo, dict), path, "problem/algorithm missing")
     for key in ("generation", "evaluations", "sim_steps"):
         _need(_is_int(prob.get(key)), path, f"problem.{key} = {prob.get(key)!r} is not a count")
     _need(_is_number(prob.get("wall_s")), path, "problem.wall_s is not a number")
-    history = prob.get("history")
+    history: Any = prob.get("history")
     _need(
         isinstance(history, list) and len(history) == done,
         path,
@@ -639,13 +641,15 @@ def _check_document(doc: dict[str, Any], arrays: dict[str, np.ndarray], path: Pa
             path,
             f"history[{k}] is not a generation's record",
         )
-    names = prob.get("gain_names")
+    names: Any = prob.get("gain_names")
     _need(
         isinstance(names, list) and all(isinstance(n, str) for n in names),
         path,
         "problem.gain_names is not a list of names",
     )
-    gen, gains, fit = (arrays.get(k) for k in ("ind_generation", "ind_gains", "ind_fitness"))
+    gen: Any = arrays.get("ind_generation")
+    gains: Any = arrays.get("ind_gains")
+    fit: Any = arrays.get("ind_fitness")
     _need(
         gen is not None and gains is not None and fit is not None,
         path,
@@ -665,7 +669,7 @@ def _check_document(doc: dict[str, Any], arrays: dict[str, np.ndarray], path: Pa
     _need(
         n == prob["evaluations"], path, f"{n} individuals recorded, {prob['evaluations']} evaluated"
     )
-    state = algo.get("random_state")
+    state: Any = algo.get("random_state")
     _need(
         isinstance(state, dict)
         and state.get("bit_generator") == "PCG64"
@@ -682,7 +686,7 @@ def _check_document(doc: dict[str, Any], arrays: dict[str, np.ndarray], path: Pa
         path,
         f"algorithm.n_iter = {algo.get('n_iter')!r}, expected done + 1 = {done + 1}",
     )
-    pop = {name: arrays.get(f"pop_{name}") for name in _POP_ARRAYS}
+    pop: dict[str, Any] = {name: arrays.get(f"pop_{name}") for name in _POP_ARRAYS}
     x = pop["X"]
     _need(x is not None and x.ndim == 2 and len(x) > 0, path, "the population (pop_X) is missing")
     size = len(x)
@@ -693,7 +697,8 @@ def _check_document(doc: dict[str, Any], arrays: dict[str, np.ndarray], path: Pa
             f"pop_{name} is missing or not one row per individual",
         )
     _need(pop["F"].shape[1] == 1 and pop["CV"].shape[1] == 1, path, "pop_F/pop_CV not (P, 1)")
-    data, evaluated = algo.get("pop_data"), algo.get("pop_evaluated")
+    data: Any = algo.get("pop_data")
+    evaluated: Any = algo.get("pop_evaluated")
     _need(
         isinstance(data, list) and len(data) == size and all(isinstance(d, dict) for d in data),
         path,
@@ -716,7 +721,7 @@ def _restore(ckpt: _Checkpoint, algorithm: Any, problem: GainProblem, path: Path
 
     doc, arrays = ckpt.document, ckpt.arrays
     prob, algo = doc["problem"], doc["algorithm"]
-    if problem.n_var != (arrays["pop_X"].shape[1] if "pop_X" in arrays else problem.n_var):
+    if "pop_X" in arrays and arrays["pop_X"].shape[1] != problem.n_var:
         raise _damaged(path, f"pop_X has {arrays['pop_X'].shape[1]} gains, not {problem.n_var}")
     problem.generation = prob["generation"]
     problem.evaluations = prob["evaluations"]
@@ -850,6 +855,7 @@ def resolve_objective(
     return TuningObjective(gain_set, fn, robustness_set(robustness, sc))
 
 
+@locks_keyword("checkpoint", "--checkpoint")
 def tune(
     scenario: Scenario | str | Path = "paper-test2",
     *,
@@ -900,7 +906,8 @@ def tune(
         runner: An explicit runner (overrides ``workers`` and ``scheduler``;
             not closed here).
         checkpoint: Folder for ``tuning.ckpt`` (written after every
-            generation and on KeyboardInterrupt); None: no checkpoint.
+            generation and on KeyboardInterrupt); None: no checkpoint. The
+            folder is locked while the call runs (``docs/files.md``).
         resume: Continue the checkpoint in ``checkpoint`` (same scenario,
             gains, bounds, fitness, weights, robustness set, population and
             seed; ``generations`` may grow).
@@ -914,6 +921,8 @@ def tune(
             counts, duration, unknown scenario, a fitness that cannot score
             the scenario, or a checkpoint written for other settings.
         TuningError: A missing (with ``resume``) or unreadable checkpoint.
+        DamagedFileError: A checkpoint whose content is not what was written.
+        OutputLockedError: If another run holds the checkpoint folder.
         KeyboardInterrupt: Re-raised after the checkpoint is saved.
     """
     from pymoo.algorithms.soo.nonconvex.ga import GA
