@@ -446,3 +446,40 @@ W = np.array([0, 0, 1.0, 0, 0, 0])
 def test_invalid_arguments_name_the_argument(call, match: str) -> None:
     with pytest.raises(ArgumentError, match=match):
         call()
+
+
+# ---------------------------------------------------------------- outward normals (issue 16)
+def test_normals_pointing_out_of_the_object_are_refused_naming_the_contact() -> None:
+    # contact 1's normal flipped: it points away from the sphere's centre
+    normals = -P3 / np.linalg.norm(P3, axis=1)[:, None]
+    flipped = normals.copy()
+    flipped[1] *= -1.0
+    # unchecked, the flipped grasp is solved, and contact 1 pulls on the real sphere
+    pulled = allocate_forces(P3, flipped, W, friction=1.0, allow_outward_normals=True)
+    assert pulled[1] @ normals[1] < -0.1  # [N]
+    with pytest.raises(
+        ArgumentError, match=r"argument normals\[1\] = .* points away from center = \[0.0, 0.0"
+    ):
+        allocate_forces(P3, flipped, W, friction=1.0, center=np.zeros(3))
+    # without a center, the contacts' centroid (inside any convex object) decides
+    with pytest.raises(ArgumentError, match=r"normals\[1\] .* points away from the other contac"):
+        allocate_forces(P3, flipped, W, friction=1.0)
+    f = allocate_forces(P3, normals, W, friction=0.5, center=np.zeros(3))
+    assert ((f * normals).sum(axis=1) >= -1e-9).all()  # inward normals: every contact pushes
+
+
+def test_outward_normals_are_allowed_only_on_request() -> None:
+    # a non-convex object (a ring held from inside): the flag skips the check
+    normals = P3 / np.linalg.norm(P3, axis=1)[:, None]  # out of the centre, into the ring
+    f = allocate_forces(P3, normals, W, friction=0.5, allow_outward_normals=True)
+    assert np.allclose(f.sum(axis=0), W[:3], atol=1e-7)
+    with pytest.raises(ArgumentError, match=r"allow_outward_normals = 'yes' is invalid: True o"):
+        allocate_forces(P3, normals, W, friction=0.5, allow_outward_normals="yes")
+
+
+def test_two_contacts_on_one_face_pass_the_centroid_check() -> None:
+    # both normals along +z at z = 0: n . (centroid - p) = 0 exactly, a valid convex grasp
+    points = np.array([[-0.01, 0, 0], [0.01, 0, 0]])
+    normals = np.array([[0, 0, 1.0], [0, 0, 1.0]])
+    f = allocate_forces(points, normals, [0, 0, 1.0, 0, 0, 0], friction=0.5)
+    assert np.allclose(f.sum(axis=0), [0, 0, 1.0], atol=1e-7)

@@ -60,6 +60,51 @@ def unit_normals(value: ArrayLike, n: int | None = None, name: str = "normals") 
     return a / lengths[:, None]
 
 
+def inward_normals(points: NDArray, normals: NDArray, center: NDArray | None) -> None:
+    """Refuse a normal that points out of a convex object (it would ask for a pull).
+
+    A unit normal ``n_i`` at ``p_i`` into a convex object has
+    ``n_i . (x - p_i) >= 0`` for every point ``x`` of the object: for the
+    centroid of the contact points (on or inside the object), and for
+    ``center`` when given (the object's centre of mass), strictly.
+
+    Args:
+        points: (N, 3) contact points [m].
+        normals: (N, 3) unit normals.
+        center: The object's centre [m], or None (only the centroid test).
+
+    Raises:
+        ArgumentError: Naming ``normals[i]`` and the test it fails.
+    """
+    fix = (
+        "normals must point into the object (from each contact point towards its inside); "
+        "flip it, or pass allow_outward_normals=True for a non-convex object or a "
+        "torque reference point outside it"
+    )
+    if center is not None:
+        towards = np.einsum("ij,ij->i", normals, center - points)
+        if towards.min() <= 0.0:
+            i = int(np.argmin(towards))
+            raise ArgumentError(
+                f"normals[{i}]",
+                normals[i].tolist(),
+                f"{fix}: it points away from center = {center.tolist()} "
+                f"(n . (center - point) = {towards[i]:.3g} m <= 0)",
+            )
+    if len(points) > 1:
+        centroid = points.mean(axis=0)
+        towards = np.einsum("ij,ij->i", normals, centroid - points)
+        spread = float(np.abs(points - centroid).max())
+        if towards.min() < -1e-9 * max(spread, 1e-12):
+            i = int(np.argmin(towards))
+            raise ArgumentError(
+                f"normals[{i}]",
+                normals[i].tolist(),
+                f"{fix}: it points away from the other contacts (n . (centroid - point) = "
+                f"{towards[i]:.3g} m < 0, impossible on a convex object)",
+            )
+
+
 def point(value: ArrayLike | None, name: str = "center") -> NDArray:
     """A finite 3-vector [m]; None is the origin."""
     if value is None:
