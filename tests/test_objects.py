@@ -119,11 +119,11 @@ def test_make_object() -> None:
 @pytest.mark.parametrize(
     "build, field, message",
     [
-        (lambda: Sphere(0.0, 0.1), "mass", r"must be in \[1e-05, 1000\] \[kg\]"),
+        (lambda: Sphere(0.0, 0.1), "mass", r"must be in \[1 mg, 100 kg\]"),
         (lambda: Sphere(-1.0, 0.1), "mass", r"must be in"),
         (lambda: Sphere(math.nan, 0.1), "mass", r"finite"),
         (lambda: Sphere(5e3, 0.1), "mass", r"must be in"),
-        (lambda: Sphere(1.0, 0.0), "radius", r"must be in \[0.0001, 10\] \[m\]"),
+        (lambda: Sphere(1.0, 0.0), "radius", r"must be in \[1 mm, 2 m\]"),
         (lambda: Box(1.0, (0.1, 0.1)), "size", r"list of 3"),
         (lambda: Box(1.0, (0.1, -0.1, 0.1)), "size", r"every edge must be in"),
         (lambda: Box(1.0, (0.1, math.nan, 0.1)), r"size\[1\]", r"finite"),

@@ -225,6 +225,9 @@ def name(value: Any, field: str, *, error: ErrorClass = SpecError) -> str:
 LENGTH_RANGE = (1e-3, 2.0)
 #: Physical range of a hand's link masses (phalanges, palm) [kg]: 1 mg to 100 kg.
 MASS_RANGE = (1e-6, 100.0)
+#: Physical range of a hand's radii (fingertip spheres, phalanx cylinders) [m]:
+#: 0.1 mm to 10 cm (a fingertip contact's ``tip_radius`` has the same ceiling).
+RADIUS_RANGE = (1e-4, 0.1)
 #: Largest number of fingers of a hand: 100 (300 joints). Larger hands are
 #: refused up front rather than exhausting memory while being built.
 MAX_FINGERS = 100
@@ -237,6 +240,17 @@ def physical_length(value: Any, field: str) -> float:
     if not low <= x <= high:
         raise SpecError(
             field, value, "must be in [1 mm, 2 m], the physical range of a hand's lengths [m]"
+        )
+    return x
+
+
+def physical_radius(value: Any, field: str) -> float:
+    """Return ``value`` as a radius > 0 inside :data:`RADIUS_RANGE` [m]."""
+    x = positive(value, field, "m")
+    low, high = RADIUS_RANGE
+    if not low <= x <= high:
+        raise SpecError(
+            field, value, "must be in [0.1 mm, 10 cm], the physical range of a hand's radii [m]"
         )
     return x
 

@@ -24,6 +24,7 @@ import pinocchio as pin
 
 from multifinger import validation as v
 from multifinger.exceptions import (
+    ArgumentError,
     FrameNotFoundError,
     ModelError,
     ShapeError,
@@ -292,16 +293,40 @@ class HandModel:
                 0: point tips; a URDF does not say which geometry touches).
 
         Raises:
-            ModelError: If the file cannot be read or parsed by Pinocchio.
+            ArgumentError: An argument of the wrong kind (an orientation that
+                is not an :class:`Orientation`, ``implausible_inertia`` not
+                ``"warn"``/``"error"``, ...), naming it.
+            ModelError: If the file cannot be read or parsed by Pinocchio, has
+                a mimic joint (not supported) or a joint limit lower > upper
+                (:func:`~multifinger.model.urdf_check.check_urdf_joints`).
             URDFInertialError: If a link's mass or inertia is not finite, a mass
                 is <= 0, or (with ``implausible_inertia="error"``) an inertia
                 is implausible.
         """
-        from multifinger.model.urdf_check import check_urdf_inertials
+        from multifinger.model.urdf_check import check_urdf_inertials, check_urdf_joints
 
+        if not isinstance(path, (str, Path)):
+            raise ArgumentError("path", path, "a URDF file path (str or pathlib.Path)")
+        if not isinstance(tip_frames, (list, tuple)) or not all(
+            isinstance(t, str) for t in tip_frames
+        ):
+            raise ArgumentError(
+                "tip_frames", tip_frames, "a list of fingertip frame names, one per finger"
+            )
+        if orientation is not None and not isinstance(orientation, Orientation):
+            raise ArgumentError(
+                "orientation",
+                orientation,
+                "an Orientation(roll, pitch, yaw) [rad] or None (upright); names are not accepted",
+            )
+        if isinstance(gravity, bool) or not isinstance(gravity, (int, float)):
+            raise ArgumentError("gravity", gravity, "a number >= 0 [m/s^2]")
+        if implausible_inertia not in ("warn", "error"):
+            raise ArgumentError("implausible_inertia", implausible_inertia, "'warn' or 'error'")
         p = Path(path)
         if not p.is_file():
             raise ModelError(f"{p}: no such URDF file")
+        check_urdf_joints(p)
         for line in check_urdf_inertials(p, implausible_inertia=implausible_inertia):
             _LOG.warning("%s", line)
         return cls._from_checked_urdf(

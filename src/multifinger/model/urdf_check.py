@@ -138,3 +138,63 @@ def check_urdf_inertials(
             raise URDFInertialError(source, name, "inertia", moments, f"{rule}; fix the URDF")
         warnings.append(f"{source}: link {name!r}: inertia {moments}: {rule} (loaded anyway)")
     return warnings
+
+
+#: Joint types whose ``<limit>`` carries a position range.
+_LIMITED_JOINTS = ("revolute", "prismatic")
+
+
+def check_urdf_joints(path: str | Path) -> None:
+    """Refuse URDF joints that Pinocchio would load into a wrong model.
+
+    * ``<mimic>``: Pinocchio's parser (as called here) makes a mimic joint an
+      independent actuated joint, so the hand would have one motor too many
+      and the coupling would be lost. Mimic joints are not supported: the
+      file is refused with the joint's name (remove the ``<mimic>`` element
+      to actuate it independently, or merge the coupled joints).
+    * ``<limit lower upper>`` of a revolute or prismatic joint: both finite
+      numbers with ``lower <= upper`` (a reversed range makes every angle
+      "outside the limits").
+
+    Args:
+        path: The URDF file.
+
+    Raises:
+        ModelError: If the file is not well-formed, or for the first joint
+            that breaks a rule (naming the joint, the attribute and the value).
+    """
+    source = str(path)
+    try:
+        root = etree.parse(source, etree.XMLParser(resolve_entities=False)).getroot()
+    except (etree.XMLSyntaxError, OSError) as e:
+        raise ModelError(f"{source}: not a well-formed URDF (XML) file: {e}") from None
+    for joint in root.iter("joint"):
+        name = joint.get("name", "?")
+        mimic = joint.find("mimic")
+        if mimic is not None:
+            raise ModelError(
+                f"{source}: joint {name!r} mimics joint {mimic.get('joint', '?')!r}: mimic "
+                "joints are not supported (Pinocchio would load it as an independent "
+                "actuated joint); remove its <mimic> element to actuate it on its own"
+            )
+        limit = joint.find("limit")
+        if joint.get("type") not in _LIMITED_JOINTS or limit is None:
+            continue
+        bounds = {}
+        for key in ("lower", "upper"):
+            raw = limit.get(key)
+            if raw is None:
+                continue  # URDF default 0
+            value = _number(raw)
+            if value is None or not math.isfinite(value):
+                raise ModelError(
+                    f"{source}: joint {name!r}: limit {key} = {raw!r} is invalid: must be a "
+                    "finite number [rad or m]"
+                )
+            bounds[key] = value
+        lower, upper = bounds.get("lower", 0.0), bounds.get("upper", 0.0)
+        if lower > upper:
+            raise ModelError(
+                f"{source}: joint {name!r}: limit lower = {lower:g} > upper = {upper:g} is "
+                "invalid: must be lower <= upper [rad or m]; swap them"
+            )

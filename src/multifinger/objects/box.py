@@ -36,7 +36,12 @@ class Box(RigidObject):
         size = v.vector(self.size, "size", 3, "m")
         low, high = LENGTH_RANGE
         if not all(low <= s <= high for s in size):
-            raise SpecError("size", self.size, f"every edge must be in [{low:g}, {high:g}] [m]")
+            raise SpecError(
+                "size",
+                self.size,
+                "every edge must be in [1 mm, 2 m], the physical range of an object's "
+                "dimensions [m]",
+            )
         object.__setattr__(self, "size", size)
         object.__setattr__(self, "_half", np.array(size) / 2.0)
 

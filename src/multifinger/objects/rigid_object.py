@@ -22,16 +22,23 @@ from multifinger.registry import Registry
 
 ObjectKind = Literal["box", "cylinder", "sphere"]
 
-#: Accepted object masses [kg]: from a 10 mg bead to one tonne.
-MASS_RANGE = (1e-5, 1e3)
-#: Accepted object dimensions (radius, edge, length) [m]: 0.1 mm to 10 m.
-LENGTH_RANGE = (1e-4, 10.0)
+#: Accepted object masses [kg]: 1 mg to 100 kg (the hand's own range,
+#: :data:`multifinger.validation.MASS_RANGE`).
+MASS_RANGE = v.MASS_RANGE
+#: Accepted object dimensions (radius, edge, length) [m]: 1 mm to 2 m
+#: (:data:`multifinger.validation.LENGTH_RANGE`).
+LENGTH_RANGE = v.LENGTH_RANGE
+_MASS_VALID = "must be in [1 mg, 100 kg], the physical range of an object's mass [kg]"
+_LENGTH_VALID = "must be in [1 mm, 2 m], the physical range of an object's dimensions [m]"
 _REL_TOL = 1e-9  # relative tolerance of the inertia checks (symmetry, triangle inequality)
 
 
 def _length(value: Any, name: str) -> float:
     """A dimension [m] within :data:`LENGTH_RANGE`."""
-    return v.in_range(value, name, LENGTH_RANGE[0], LENGTH_RANGE[1], "m")
+    x = v.number(value, name, "m")
+    if not LENGTH_RANGE[0] <= x <= LENGTH_RANGE[1]:
+        raise SpecError(name, value, _LENGTH_VALID)
+    return x
 
 
 def _inertia_matrix(value: Any) -> np.ndarray:
@@ -95,9 +102,10 @@ class RigidObject(ABC):
     kind: ClassVar[ObjectKind]
 
     def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "mass", v.in_range(self.mass, "mass", MASS_RANGE[0], MASS_RANGE[1], "kg")
-        )
+        mass = v.number(self.mass, "mass", "kg")
+        if not MASS_RANGE[0] <= mass <= MASS_RANGE[1]:
+            raise SpecError("mass", self.mass, _MASS_VALID)
+        object.__setattr__(self, "mass", mass)
         self._validate_shape()
         inertia = self._solid_inertia() if self.inertia is None else _inertia_matrix(self.inertia)
         if self.inertia is not None:

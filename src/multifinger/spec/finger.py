@@ -31,7 +31,8 @@ class FingerSpec:
             URDF roll-pitch-yaw [rad].
         phalanges: Proximal, intermediate and distal phalanx.
         tip_radius: Radius of the fingertip sphere, centred on the contact
-            point at the distal end [m].
+            point at the distal end [m], in [0.1 mm, 10 cm]
+            (:data:`~multifinger.validation.RADIUS_RANGE`).
     """
 
     base_position: tuple[float, float, float]
@@ -55,7 +56,7 @@ class FingerSpec:
             if not isinstance(p, Phalanx):
                 raise SpecError(f"phalanges[{i}]", p, "must be a Phalanx")
         object.__setattr__(self, "phalanges", tuple(phalanges))
-        object.__setattr__(self, "tip_radius", v.positive(self.tip_radius, "tip_radius", "m"))
+        object.__setattr__(self, "tip_radius", v.physical_radius(self.tip_radius, "tip_radius"))
 
     @property
     def lengths(self) -> np.ndarray:

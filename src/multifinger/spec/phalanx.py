@@ -132,7 +132,8 @@ class Phalanx:
         com: Distance of the centre of mass from the proximal joint, along the
             phalanx [m]; in [0, length].
         inertia: Inertia tensor about the centre of mass, in the phalanx frame.
-        radius: Radius of the cylinder drawn and used for collision [m].
+        radius: Radius of the cylinder drawn and used for collision [m], in
+            [0.1 mm, 10 cm] (:data:`~multifinger.validation.RADIUS_RANGE`).
         joint: Limits of the joint at the proximal end.
     """
 
@@ -148,7 +149,7 @@ class Phalanx:
         object.__setattr__(self, "length", length)
         object.__setattr__(self, "mass", v.physical_mass(self.mass, "mass"))
         object.__setattr__(self, "com", v.in_range(self.com, "com", 0.0, length, "m"))
-        object.__setattr__(self, "radius", v.positive(self.radius, "radius", "m"))
+        object.__setattr__(self, "radius", v.physical_radius(self.radius, "radius"))
         if not isinstance(self.inertia, Inertia):
             raise SpecError("inertia", self.inertia, "must be an Inertia")
         if not isinstance(self.joint, JointLimits):
