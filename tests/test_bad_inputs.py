@@ -635,3 +635,103 @@ radius = 0.01
 """
     with pytest.raises(SpecError, match=r"contact.center .* entirely inside the palm"):
         loads_scenario(text)
+
+
+# ---------------------------------------------------------------- issue 16: no silent nonsense
+JOINT_LIMIT = 'lower="-1.5707963267948966" upper="1.5707963267948966"/>\n  </joint>'
+
+
+def test_urdf_joint_with_lower_above_upper_is_refused(tmp_path) -> None:
+    path = paper_urdf(tmp_path, JOINT_LIMIT, 'lower="0.5" upper="-0.5"/>\n  </joint>')
+    with pytest.raises(ModelError, match=r"joint 'f1_mcp': limit lower = 0.5 > upper = -0.5"):
+        HandModel.from_urdf(path, ["f1_tip", "f2_tip"])
+
+
+def test_urdf_joint_limit_that_is_not_a_number_is_refused(tmp_path) -> None:
+    path = paper_urdf(tmp_path, JOINT_LIMIT, 'lower="low" upper="1.0"/>\n  </joint>')
+    with pytest.raises(ModelError, match=r"joint 'f1_mcp': limit lower = 'low' is invalid"):
+        HandModel.from_urdf(path, ["f1_tip", "f2_tip"])
+
+
+def test_urdf_mimic_joint_is_refused_saying_it_is_not_supported(tmp_path) -> None:
+    # the f1 PIP joint mimics the MCP: Pinocchio would make it an independent motor
+    old = '<child link="f1_intermediate"/>'
+    path = paper_urdf(tmp_path, old, old + '\n    <mimic joint="f1_mcp" multiplier="1.0"/>')
+    with pytest.raises(
+        ModelError, match=r"joint 'f1_pip' mimics joint 'f1_mcp': mimic joints are not supported"
+    ):
+        HandModel.from_urdf(path, ["f1_tip", "f2_tip"])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"orientation": "upright"}, r"argument orientation = 'upright' is invalid: an Orient"),
+        ({"implausible_inertia": True}, r"argument implausible_inertia = True .*'warn' or 'err"),
+        ({"gravity": "9.81"}, r"argument gravity = '9.81' is invalid: a number"),
+    ],
+)
+def test_from_urdf_arguments_of_the_wrong_kind_name_the_argument(tmp_path, kwargs, match) -> None:
+    path = paper_urdf(tmp_path, PROXIMAL_MASS, PROXIMAL_MASS)
+    with pytest.raises(ArgumentError, match=match):
+        HandModel.from_urdf(path, ["f1_tip", "f2_tip"], **kwargs)
+    with pytest.raises(ArgumentError, match=r"argument tip_frames = 'f1_tip' is invalid"):
+        HandModel.from_urdf(path, "f1_tip")
+
+
+@pytest.mark.parametrize(
+    ("where", "value", "match"),
+    [
+        ("tip_radius", 0.5, r"fingers\[0\]\.tip_radius = 0.5 is invalid: must be in \[0.1 mm, 10"),
+        ("tip_radius", 1e-6, r"fingers\[0\]\.tip_radius = 1e-06 is invalid: must be in \[0.1 mm"),
+        ("radius", 0.3, r"fingers\[0\]\.phalanges\[0\]\.radius = 0.3 is invalid: must be in"),
+    ],
+)
+def test_fingertip_and_phalanx_radii_outside_the_physical_range(where, value, match) -> None:
+    from multifinger.spec.toml_io import spec_from_dict, spec_to_dict
+
+    data = spec_to_dict(preset("paper"))
+    if where == "tip_radius":
+        data["fingers"][0]["tip_radius"] = value
+    else:
+        data["fingers"][0]["phalanges"][0]["radius"] = value
+    with pytest.raises(SpecError, match=match):
+        spec_from_dict(data)
+
+
+def test_min_contacts_above_the_number_of_fingers_is_refused() -> None:
+    from multifinger.scenarios import scenario
+
+    with pytest.raises(SpecError, match=r"grasp.min_contacts = 4 is invalid: must be <= 3, the f"):
+        scenario("tripod-hold", {"duration": 0.1, "grasp.min_contacts": 4})
+
+
+def test_object_ranges_are_the_stated_1_mg_to_100_kg_and_1_mm_to_2_m() -> None:
+    from multifinger.objects import LENGTH_RANGE, MASS_RANGE, Box, Sphere
+
+    assert MASS_RANGE == (1e-6, 100.0) and LENGTH_RANGE == (1e-3, 2.0)
+    Sphere(1e-6, 1e-3), Sphere(100.0, 2.0)  # the ends are accepted
+    with pytest.raises(SpecError, match=r"^mass = 200.0 is invalid: must be in \[1 mg, 100 kg\]"):
+        Sphere(200.0, 0.1)
+    with pytest.raises(SpecError, match=r"^mass = 5e-07 is invalid: must be in \[1 mg, 100 kg\]"):
+        Sphere(5e-7, 0.1)
+    with pytest.raises(SpecError, match=r"^radius = 0.0005 is invalid: must be in \[1 mm, 2 m\]"):
+        Sphere(0.1, 5e-4)
+    with pytest.raises(SpecError, match=r"^size = .* every edge must be in \[1 mm, 2 m\]"):
+        Box(0.1, (0.1, 3.0, 0.1))
+
+
+def test_a_scenario_object_outside_the_range_names_the_field() -> None:
+    from multifinger.scenarios import scenario
+
+    with pytest.raises(SpecError, match=r"object.mass = 150.0 is invalid: must be in \[1 mg, 100"):
+        scenario("tripod-hold", {"object.mass": 150.0})
+
+
+def test_package_ships_py_typed() -> None:
+    import tomllib
+    from importlib import resources
+
+    assert (resources.files("multifinger") / "py.typed").is_file()
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    assert "py.typed" in project["tool"]["setuptools"]["package-data"]["multifinger"]

@@ -209,3 +209,50 @@ def test_paper_bad_duration_scale(tmp_path, capsys, scale):
     )
     assert "--duration-scale" in msg
     assert not out_dir.exists()
+
+
+@pytest.mark.parametrize("name", ["paper-test1-step", "tripod-hold"])
+def test_summary_json_is_exactly_scenario_summary(tmp_path, capsys, name):
+    from multifinger.scenarios import scenario
+
+    code, _out, err = run(capsys, ["simulate", name, "--out", str(tmp_path), "--duration", "0.1"])
+    assert code == 0, err
+    written = json.loads((tmp_path / "summary.json").read_text())
+    sc = scenario(name, {"duration": 0.1})
+    again = json.loads(json.dumps(sc.summary(sc.run())))
+    for doc in (written, again):  # the allocator's solve times are wall-clock measurements
+        for key in ("solve_us_p50", "solve_us_p99"):
+            doc.get("allocation", {}).pop(key, None)
+    assert written == again  # the same run in the same process: every other value is exact
+    assert {"scenario", "samples", "final_tip_error_mm", "torque", "substeps"} <= set(written)
+    if name == "tripod-hold":
+        assert written["object"]["verdict"] == "held" and written["substeps_auto"] is True
+
+
+def test_simulate_without_a_grasp_prints_no_drop_verdict(tmp_path, capsys):
+    text = """\
+name = "free-box"
+hand = "paper"
+duration = 0.1
+[reference]
+type = "step"
+final = 0.0
+[object]
+shape = "box"
+size = [0.04, 0.04, 0.04]
+mass = 0.1
+position = [0.0, 0.02, -0.3]
+[contact]
+model = "coulomb"
+[ground]
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 1.0, 0.0]
+"""
+    path = tmp_path / "free.toml"
+    path.write_text(text)
+    code, out, err = run(capsys, ["simulate", str(path), "--out", str(tmp_path / "out")])
+    assert code == 0, err
+    # it settles by its weight on 4 ground corners: m g / (4 k) = 0.04905 mm
+    assert "object not grasped (moved 0.0491 mm)" in out and "DROPPED" not in out
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["object"]["dropped"] is None and summary["substeps"] == 2

@@ -168,9 +168,8 @@ def test_refused_variants_are_recorded_not_raised(tripod) -> None:
             assert e["status"] == "error" and not e["success"]
             assert e["error"].startswith(f"object.mass = {mass!r} is invalid")
             assert e["dropped"] is None and e["max_position_error_mm"] is None
-        elif mass < 0.03:  # the scenario's load-time check: too light for 1000 N/m at 1 kHz
-            assert e["status"] == "error"
-            assert e["error"].startswith("contact.stiffness = 1000 N/m is too stiff"), e
+        elif mass < 0.03:  # too light for 1000 N/m at 1 kHz: the substeps are chosen, it runs
+            assert e["status"] == "ok" and isinstance(e["dropped"], bool), e
         elif mass > 0.05:  # heavy enough for the contact stiffness: runs
             assert e["status"] == "ok" and isinstance(e["dropped"], bool), e
     masses = sorted(round(e["params"]["object.mass"], 3) for e in result.entries)

@@ -29,6 +29,7 @@ from multifinger.scenarios import (
     loads_scenario,
     named_scenarios,
     scenario,
+    set_path,
 )
 from multifinger.simulation import mismatched_model
 from multifinger.spec import preset
@@ -591,4 +592,166 @@ position = [{target[0]!r}, {target[1]!r}, {target[2]!r}]
     # the finger without a target holds its start
     np.testing.assert_allclose(
         r.tip_positions[:, 0], np.tile(TIP1_START, (r.n_samples, 1)), atol=1e-9
+    )
+
+
+# ---------------------------------------------------------------- issue 16: Python API
+def test_dotted_overrides_set_nested_fields_and_run_their_checks() -> None:
+    sc = scenario("tripod-hold", {"object.mass": 0.06, "grasp.kp": 300.0, "duration": 0.1})
+    assert sc.object.mass == 0.06 and sc.grasp.kp == 300.0 and sc.duration == 0.1
+    base = scenario("tripod-hold", {"duration": 0.1})
+    assert sc == set_path(set_path(base, "object.mass", 0.06), "grasp.kp", 300.0)
+    pushed = scenario("tripod-hold", {"duration": 0.1, "disturbance[0].force": [0.0, 0.1, 0.0]})
+    assert pushed.disturbance[0].force == (0.0, 0.1, 0.0)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        (
+            {"object.masss": 0.1},
+            r"^overrides: object.masss = 0.1 is invalid: object \(ObjectSpec\)"
+            r" has no field 'masss' \(fields: shape, mass",
+        ),
+        ({"objct.mass": 0.1}, r"^overrides: objct.mass = 0.1 .* has no field 'objct'"),
+        ({"object.mass": -1.0}, r"^overrides: object.mass = -1.0 is invalid: must be in \[1 mg"),
+        ({"noise.snr_db": 30.0}, r"^overrides: noise.snr_db = 30.0 .*\(no \[noise\] section\)"),
+        ({"q0": "zeros"}, r"^overrides: q0 = 'zeros' is invalid: must be a list of joint angles"),
+        ({"q0": [0.0, "a"]}, r"^overrides: q0\[1\] = 'a' is invalid: must be a number \[rad\]"),
+        ({"substeps": 0}, r"^overrides: substeps = 0 is invalid: must be an integer >= 1, or left"),
+        ({"substeps": 1.5}, r"^overrides: substeps = 1.5 is invalid: must be an integer >= 1"),
+        ({"grasp.allocation": "lp"}, r"^overrides: grasp.allocation = 'lp' is invalid: must be o"),
+    ],
+)
+def test_bad_overrides_name_the_field(overrides, match) -> None:
+    with pytest.raises(SpecError, match=match):
+        scenario("tripod-hold", {"duration": 0.1, **overrides})
+
+
+def test_q0_that_is_not_a_list_names_the_field_in_python_too() -> None:
+    sc = scenario("paper-test2", {"duration": 0.1})
+    with pytest.raises(SpecError, match=r"^q0 = 'zeros' is invalid: must be a list of joint"):
+        dataclasses.replace(sc, q0="zeros")
+
+
+def test_a_whole_section_override_is_built_like_the_file_section() -> None:
+    ground = {"point": [0.0, -0.2, 0.0], "normal": [0.0, 1.0, 0.0]}
+    sc = scenario("tripod-hold", {"duration": 0.1, "ground": ground})
+    assert sc.ground.stiffness == 5000.0 and sc.ground.friction == 0.5  # the file's defaults
+    with pytest.raises(SpecError, match=r"^overrides: ground.normall = .* unknown|normall"):
+        scenario("tripod-hold", {"duration": 0.1, "ground": {**ground, "normall": [0, 1, 0]}})
+
+
+# ---------------------------------------------------------------- issue 16: defaults that work
+def resting(shape: str, mass: float, drop: float = 0.0, duration: float = 0.3, extra: str = ""):
+    """A free box or sphere (4 cm) ``drop`` [m] above the default ground, no grasp."""
+    dims = "size = [0.04, 0.04, 0.04]" if shape == "box" else "radius = 0.02"
+    return loads_scenario(f"""
+name = "rest"
+hand = "paper"
+duration = {duration}
+{extra}
+[reference]
+type = "step"
+final = 0.0
+[object]
+shape = "{shape}"
+{dims}
+mass = {mass}
+position = [0.0, {0.02 + drop}, -0.3]  # far from the fingers
+[contact]
+model = "coulomb"
+[ground]
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 1.0, 0.0]
+""")
+
+
+@pytest.mark.parametrize("shape", ["box", "sphere"])
+@pytest.mark.parametrize("mass", [0.02, 0.1])
+def test_default_stiffness_runs_light_objects_at_the_default_dt(shape: str, mass: float) -> None:
+    from multifinger.exceptions import ContactStiffnessError
+
+    sc = resting(shape, mass, drop=0.002)
+    assert sc.substeps is None and sc.dt == 1e-3 and sc.ground.stiffness == 5000.0
+    too_stiff = r"(contact|ground)\.stiffness = (1000|5000) N/m is too stiff for the time step"
+    with pytest.raises(ContactStiffnessError, match=too_stiff):
+        dataclasses.replace(sc, substeps=1).run()  # one plant step per period is unstable
+    result = sc.run()
+    s = sc.summary(result)
+    assert s["substeps_auto"] is True and 2 <= s["substeps"] <= 64
+    o, g = result.objects, 9.81
+    # no energy gain: kinetic + gravitational energy never above its start (the ground's
+    # springs store the rest; they give back at most what the fall put in)
+    inertia = np.linalg.eigvalsh(sc.object.body().inertia_body).max()
+    energy = (
+        0.5 * mass * (o.velocity**2).sum(axis=1)
+        + 0.5 * inertia * (o.angular_velocity**2).sum(axis=1)
+        + mass * g * (o.position[:, 1] - o.position[0, 1])
+    )
+    assert energy.max() <= 1e-9 * mass * g * 0.002
+    assert o.position[:, 1].max() <= o.position[0, 1]  # it never bounces above its release
+    # at rest, sunk by its weight over the touching ground points (4 corners, or 1) [m]
+    points = 4 if shape == "box" else 1
+    assert o.position[-1, 1] == pytest.approx(0.02 - mass * g / (points * 5000.0), abs=1e-9)
+    assert np.abs(o.velocity[-1]).max() < 1e-6
+    assert s["object"]["dropped"] is None and s["object"]["verdict"] == "not grasped"
+
+
+def test_explicit_substeps_are_kept_and_reported() -> None:
+    sc = resting("sphere", 0.1, duration=0.05, extra="substeps = 3")
+    s = sc.summary(sc.run())
+    assert s["substeps"] == 3 and s["substeps_auto"] is False
+    free = scenario("paper-test2", {"duration": 0.05})  # no free object: one plant step
+    assert free.summary(free.run())["substeps"] == 1
+
+
+def test_too_stiff_for_the_automatic_substeps_names_the_stiffness() -> None:
+    # 1 g box (apparent mass m / 5.5 at its corners) on 1e6 N/m: omega dt / 0.3 = 247.2
+    stiff = set_path(resting("box", 0.001), "ground.stiffness", 1e6)
+    with pytest.raises(
+        MultifingerError, match=r"ground.stiffness = 1e\+06 N/m is too stiff.*substeps >= 248"
+    ):
+        stiff.run()
+
+
+# ---------------------------------------------------------------- issue 16: verdicts
+def test_an_object_on_a_slope_without_a_grasp_has_no_drop_verdict() -> None:
+    # a box resting on a 20 degree slope (friction 0.5 > tan 20 deg): nothing holds it
+    # but nothing lets it fall either; it used to be reported "object DROPPED"
+    angle = math.radians(20.0)
+    sc = resting("box", 0.1, duration=0.3)
+    tilted = (0.0, math.cos(angle), math.sin(angle))
+    rot = (math.sin(angle / 2), 0.0, 0.0, math.cos(angle / 2))  # about x, face on the slope
+    sc = set_path(set_path(sc, "ground.normal", tilted), "object.quaternion", rot)
+    sc = set_path(sc, "object.position", tuple(0.0201 * np.array(tilted) + [0, 0, -0.3]))
+    sc = set_path(sc, "ground.point", (0.0, 0.0, -0.3))
+    s = sc.summary(sc.run())["object"]
+    assert s["dropped"] is None and s["drop_time_s"] is None and s["verdict"] == "not grasped"
+    assert s["displacement_mm"] < 1.0  # it stays on the slope
+
+
+def test_an_absurd_push_reports_thrown_not_dropped() -> None:
+    from multifinger.objects.disturbance import Disturbance
+
+    push = Disturbance(0.1, 0.05, (20.0, 0.0, 0.0))  # 20 N on 50 g for 50 ms: 20 m/s sideways
+    sc = scenario("tripod-hold", {"duration": 0.6, "disturbance": (push,)})
+    s = sc.summary(sc.run())["object"]
+    assert s["dropped"] is True and s["verdict"] == "thrown"
+    assert s["max_position_error_mm"] > 1000.0
+    slippery = scenario("tripod-hold", {"duration": 0.6, "contact.friction": 0.05})
+    s = slippery.summary(slippery.run())["object"]  # it slides out and falls: dropped
+    assert s["dropped"] is True and s["verdict"] == "dropped"
+
+
+def test_pushes_outside_the_run_are_warned_naming_the_field(caplog) -> None:
+    import logging
+
+    with caplog.at_level(logging.WARNING, logger="multifinger.scenarios"):
+        scenario("tripod-hold", {"duration": 0.87})
+        scenario("tripod-hold", {"duration": 1.13})
+    messages = " ".join(r.getMessage() for r in caplog.records)
+    assert "disturbance[0].start = 1 s is at or after the run's end (duration = 0.87 s)" in messages
+    assert (
+        "disturbance[0] (1 s to 1.2 s) is cut off at the run's end (duration = 1.13 s)" in messages
     )

@@ -30,8 +30,6 @@ from multifinger.spec import PRESETS, HandSpec, load_spec, preset
 
 if TYPE_CHECKING:
     from multifinger.model import HandModel
-    from multifinger.scenarios import Scenario
-    from multifinger.simulation import SimulationResult
 
 log = logging.getLogger(__name__)
 
@@ -161,27 +159,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         check_output_file(name, "--out", create_dirs=True)
     result = sc.run()
     npz = names[0]
-    tips = result.tip_positions[-1] * 1e3
-    summary = {
-        "scenario": sc.name,
-        "hand": sc.hand,
-        "duration_s": sc.duration,
-        "samples": result.n_samples,
-        "max_abs_joint_error_rad": float(np.abs(result.joint_error).max()),
-        "final_abs_joint_error_rad": float(np.abs(result.joint_error[-1]).max()),
-        "final_tip_mm": dict(zip(result.tip_frames, tips.tolist())),
-        "final_tip_error_mm": dict(
-            zip(
-                result.tip_frames,
-                (
-                    np.linalg.norm(result.tip_positions[-1] - result.tip_ref[-1], axis=1) * 1e3
-                ).tolist(),
-            )
-        ),
-        "max_contact_force_N": float(np.linalg.norm(result.contact_force, axis=2).max()),
-        **step_summary(sc, result),
-        **sc.summary(result),
-    }
+    summary = sc.summary(result)
     with OutputGroup(
         "--out", create_dirs=True
     ) as group:  # the three files appear together, or none
@@ -197,38 +175,16 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     held = ""
     if "object" in summary:
         o = summary["object"]
-        verdict = "DROPPED" if o["dropped"] else "held"
-        held = f", object {verdict} (max error {o['max_position_error_mm']:.3g} mm)"
+        if o["dropped"] is None:  # no [grasp]: nothing tried to hold it
+            held = f", object not grasped (moved {o['displacement_mm']:.3g} mm)"
+        else:
+            verdict = o["verdict"].upper() if o["dropped"] else "held"
+            held = f", object {verdict} (max error {o['max_position_error_mm']:.3g} mm)"
     print(
         f"{sc.name}: {result.n_samples} samples, max |e| = "
         f"{summary['max_abs_joint_error_rad']:.3g} rad{held}; wrote {npz} (+ .csv, summary.json)"
     )
     return 0
-
-
-def step_summary(sc: Scenario, result: SimulationResult) -> dict[str, object]:
-    """The ``step_response`` entry of ``summary.json`` for a joint-step scenario.
-
-    The metrics of :mod:`multifinger.metrics.step_response` (one batch over
-    the joints that step, measured from the step's time; never reached is
-    null, see :func:`multifinger.metrics.json_safe`), or nothing for other
-    references.
-    """
-    from multifinger.metrics import step_metrics
-
-    reference = sc.reference
-    if getattr(reference, "type", None) != "step":
-        return {}
-    after = result.t >= float(getattr(reference, "time", 0.0))
-    start, goal = result.q[0], result.q_ref[-1]
-    moving = np.abs(goal - start) > 1e-12
-    if after.sum() < 2 or not moving.any():
-        return {}
-    metrics = step_metrics(
-        result.t[after], result.q[after][:, moving].T, start[moving], goal[moving]
-    )
-    joints = [name for name, m in zip(result.joint_names, moving) if m]
-    return {"step_response": {"joints": joints, **metrics.summary(unit="rad")}}
 
 
 #: Subcommand name -> (handler, one-line help).

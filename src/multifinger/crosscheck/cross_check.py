@@ -50,7 +50,7 @@ def our_grasp_run(
             controller,
             reference,
             dt=scenario.dt,
-            substeps=scenario.substeps,
+            substeps=sim.substeps,
             world=sim.world,
         )
     target = getattr(controller, "target", None)

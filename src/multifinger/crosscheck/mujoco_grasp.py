@@ -351,7 +351,7 @@ class MujocoGrasp:
         self.q0 = q0
         self.dt = scenario.dt
         self.contact = contact or MujocoContact()
-        self.substeps = self.contact.substeps or scenario.substeps
+        self.substeps = self.contact.substeps or sim.substeps
         self.model = build_mujoco_model(
             plant, self.world, dt=self.dt, substeps=self.substeps, contact=self.contact, urdf=urdf
         )

@@ -11,6 +11,17 @@ a free object, :math:`p_d(t), R_d` the object's target:
 * ``object.drop_time_s``: when it dropped: the first sample beyond
   ``drop_distance``, else the last sample at which a fingertip touched it
   (:math:`t_0` if none ever did); None if it was held (:func:`drop_time`).
+* ``object.verdict``: ``"held"``, ``"dropped"``, ``"thrown"`` or
+  ``"not grasped"``. ``"thrown"`` is a drop in which the object went farther
+  than ``throw_distance`` (default 1 m, :data:`THROW_DISTANCE`) from its
+  target in a direction gravity does not explain: the displacement less its
+  downward (along-gravity) part is longer than 1 m (a push flung it away; a
+  released object only falls). A run without a grasp (no ``[grasp]``:
+  nothing tried to hold the object, e.g. a box resting on a slope) has no
+  drop verdict: ``dropped`` and ``drop_time_s`` are None, the verdict is
+  ``"not grasped"``, and ``displacement_mm`` says how far it moved.
+* ``object.displacement_mm``: distance of the final centre of mass from the
+  initial one.
 * ``contacts.max_slip_mm``: for each fingertip, the length of its path over
   the object's surface while touching, :math:`\sum_k \lVert v_{t,k}\rVert\,dt`
   (relative tangential velocity); the largest over the fingertips.
@@ -39,6 +50,30 @@ from multifinger.grasp import friction_margin
 from multifinger.objects.body_state import quaternion_to_rotation
 from multifinger.simulation.result import SimulationResult
 from multifinger.simulation.stop_condition import DROP_DISTANCE, target_distance
+
+#: Distance from the target [m] beyond which a dropped object, moved by more
+#: than gravity explains, is reported ``"thrown"`` (see the module docstring).
+THROW_DISTANCE = 1.0
+
+
+def thrown(
+    displacement: np.ndarray, gravity: np.ndarray | None, throw_distance: float = THROW_DISTANCE
+) -> bool:
+    """Whether an object moved by ``displacement`` (K, 3) [m] was thrown, not let fall.
+
+    The downward part of each displacement (along ``gravity`` (3,) [m/s^2])
+    is what a fall explains; the rest (sideways, or upward) longer than
+    ``throw_distance`` [m] at some sample is a throw. Without gravity (None
+    or zero) any displacement beyond ``throw_distance`` is.
+    """
+    d = np.asarray(displacement, dtype=float).reshape(-1, 3)
+    g = np.zeros(3) if gravity is None else np.asarray(gravity, dtype=float)
+    norm = float(np.linalg.norm(g))
+    if norm > 0.0:
+        down = g / norm
+        fall = np.maximum(d @ down, 0.0)
+        d = d - fall[:, None] * down
+    return bool((np.linalg.norm(d, axis=1) > throw_distance).any())
 
 
 def drop_time(
@@ -73,6 +108,9 @@ def object_summary(
     friction: float,
     *,
     drop_distance: float = DROP_DISTANCE,
+    grasped: bool = True,
+    gravity: np.ndarray | None = None,
+    throw_distance: float = THROW_DISTANCE,
 ) -> dict[str, Any]:
     """The ``object`` and ``contacts`` entries of a run's summary.
 
@@ -81,6 +119,11 @@ def object_summary(
         target: The object's target motion.
         friction: The plant's true fingertip friction coefficient μ.
         drop_distance: See the module docstring [m].
+        grasped: A grasp controller tried to hold the object (a scenario's
+            ``[grasp]``); False: no drop verdict (``dropped`` is None).
+        gravity: Gravity in the hand base frame (3,) [m/s^2], for the
+            ``"thrown"`` verdict; None: no gravity.
+        throw_distance: See the module docstring [m].
 
     Returns:
         ``{"object": {...}, "contacts": {...}}`` with the keys defined above.
@@ -106,11 +149,20 @@ def object_summary(
             -o.contact_normals[touching], result.contact_force[touching], friction, normalized=True
         )
         margin = float(np.min(margins))
-    t_drop = drop_time(result.t, distance, touching, drop_distance)
+    t_drop = drop_time(result.t, distance, touching, drop_distance) if grasped else None
+    if not grasped:
+        verdict = "not grasped"
+    elif t_drop is None:
+        verdict = "held"
+    else:
+        away = o.position - target.sample(result.t)[0]
+        verdict = "thrown" if thrown(away, gravity, throw_distance) else "dropped"
     return {
         "object": {
-            "dropped": t_drop is not None,
+            "dropped": (t_drop is not None) if grasped else None,
+            "verdict": verdict,
             "drop_time_s": t_drop,
+            "displacement_mm": float(np.linalg.norm(o.position[-1] - o.position[0]) * 1e3),
             "max_position_error_mm": float(distance.max() * 1e3),
             "final_position_error_mm": float(distance[-1] * 1e3),
             "max_orientation_error_deg": float(np.degrees(np.arccos(cos)).max()),
@@ -126,4 +178,4 @@ def object_summary(
     }
 
 
-__all__ = ["DROP_DISTANCE", "drop_time", "object_summary"]
+__all__ = ["DROP_DISTANCE", "THROW_DISTANCE", "drop_time", "object_summary", "thrown"]

@@ -299,7 +299,21 @@ class ObjectScene:
         )
 
     # ------------------------------------------------------------ stepping
-    def _check_stiffness(self, dt: float) -> None:
+    def check_step(self, dt: float, substeps: int = 1) -> None:
+        """Refuse a ground contact the explicit step ``dt / substeps`` cannot resolve.
+
+        The checks the first :meth:`step` at a new step runs (see there);
+        nothing without a ground. Given the control period ``dt`` [s] and
+        ``substeps`` steps per period, an error counts the substeps needed.
+
+        Raises:
+            ContactStiffnessError: The ground contact is too stiff for the step.
+            SpecError: The ground contact damping is too high for the step.
+        """
+        if self.ground is not None:
+            self._check_stiffness(dt, substeps)
+
+    def _check_stiffness(self, dt: float, substeps: int = 1) -> None:
         r"""The explicit-contact limits at ``dt`` for the lightest apparent mass.
 
         Stiffness: :func:`~multifinger.contact.check_contact_stiffness` with
@@ -316,7 +330,8 @@ class ObjectScene:
         k, name = law.normal_stiffness(load), "stiffness"
         if law.tangential_stiffness > k:  # type: ignore[operator]
             k, name = float(law.tangential_stiffness), "tangential_stiffness"  # type: ignore[arg-type]
-        check_contact_stiffness(k, mass, dt, 1, f"{self._law_field}.{name}")
+        check_contact_stiffness(k, mass, dt, substeps, f"{self._law_field}.{name}")
+        dt = dt / substeps  # the plant step, for the damping limit
         normal_damping = law.damping if law.law == "linear" else 0.0
         damping = max(normal_damping, float(law.tangential_damping))  # type: ignore[arg-type]
         if damping * dt > mass:

@@ -1,5 +1,6 @@
 """Scenarios: named, file-described closed-loop simulations (the paper's Tests 1-3 and more)."""
 
+from multifinger.scenarios.field_paths import get_path, set_path
 from multifinger.scenarios.references import (
     PointToPointReference,
     SineReference,
@@ -39,9 +40,11 @@ __all__ = [
     "TipReference",
     "TipTarget",
     "TuningSpec",
+    "get_path",
     "load_scenario",
     "loads_scenario",
     "named_scenarios",
     "scenario",
     "scenario_from_dict",
+    "set_path",
 ]

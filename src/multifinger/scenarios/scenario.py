@@ -45,6 +45,19 @@ from multifinger.simulation.stop_condition import ObjectDropped
 
 log = logging.getLogger(__name__)
 
+#: Most plant substeps per control period chosen automatically (``substeps``
+#: left out): a contact that needs more is refused, naming its stiffness.
+MAX_AUTO_SUBSTEPS = 64
+
+_WARNED: set[str] = set()
+
+
+def _warn_once(message: str) -> None:
+    """``log.warning(message)``, the first time this process sees ``message``."""
+    if message not in _WARNED:
+        _WARNED.add(message)
+        log.warning("%s", message)
+
 
 @contextmanager
 def _field_prefix(prefix: str) -> Iterator[None]:
@@ -185,7 +198,12 @@ class Scenario:
         duration: Simulated time [s].
         reference: What the joints (or fingertips) should follow.
         dt: Control period [s].
-        substeps: Plant integration steps per control period.
+        substeps: Plant integration steps per control period; None (the
+            default, leave it out of the file): the smallest number that makes
+            the explicit object contacts (fingertips and ground) stable at
+            ``dt`` (:meth:`resolved_substeps`; 1 without a free object), at
+            most :data:`MAX_AUTO_SUBSTEPS`; ``summary()`` reports it
+            (``substeps``, ``substeps_auto``).
         q0: Initial joint angles [rad] (default all zero).
         orientation: Hand orientation with respect to the earth.
         gravity: Gravity magnitude [m/s^2].
@@ -215,7 +233,7 @@ class Scenario:
     duration: float
     reference: ReferenceSpec
     dt: float = 1e-3
-    substeps: int = 1
+    substeps: int | None = None
     q0: tuple[float, ...] | None = None
     orientation: Orientation = field(default_factory=Orientation)
     gravity: float = STANDARD_GRAVITY
@@ -247,12 +265,34 @@ class Scenario:
                 self.duration,
                 f"must be >= dt = {self.dt:g} s: a run needs at least two samples",
             )
+        if self.substeps is not None and (
+            isinstance(self.substeps, bool)
+            or not isinstance(self.substeps, int)
+            or self.substeps < 1
+        ):
+            raise SpecError(
+                "substeps",
+                self.substeps,
+                "must be an integer >= 1, or left out to choose it from the contact stiffness",
+            )
         if not isinstance(self.allow_out_of_limits, bool):
             raise SpecError(
                 "allow_out_of_limits", self.allow_out_of_limits, "must be true or false"
             )
         if not isinstance(self.hand, str) or not self.hand:
             raise SpecError("hand", self.hand, "must be a preset name or a hand TOML path")
+        if self.q0 is not None:
+            if isinstance(self.q0, (str, bytes)) or not isinstance(
+                self.q0, (list, tuple, np.ndarray)
+            ):
+                raise SpecError(
+                    "q0", self.q0, "must be a list of joint angles [rad], one per joint"
+                )
+            object.__setattr__(
+                self,
+                "q0",
+                tuple(v.number(x, f"q0[{i}]", "rad") for i, x in enumerate(self.q0)),
+            )
         free = getattr(self.contact, "free_object", False)
         if self.object is not None and not free:
             raise SpecError(
@@ -287,6 +327,7 @@ class Scenario:
         if q0.shape != (plant.nq,):
             raise SpecError("q0", q0.tolist(), f"must have {plant.nq} joint angles [rad]")
         world = self._world(plant, q0) if self.object is not None else None
+        self._warn_pushes_outside_the_run()
         with _field_prefix("contact"):
             contact = (
                 self.contact.build(plant) if self.contact is not None and world is None else None
@@ -319,11 +360,12 @@ class Scenario:
             controller = self._grasp_controller(controller, plant)
         with _field_prefix("reference"):
             reference = self.reference.build(model, q0)
+        substeps = self.resolved_substeps(world)
         limits = None
         if self.limits.enabled:
             with _field_prefix("limits"):
                 limits = PlantLimits.from_model(
-                    plant, self.dt / self.substeps, effort=self.limits.effort, q=q0
+                    plant, self.dt / substeps, effort=self.limits.effort, q=q0
                 )
         if limits is not None and not self.allow_out_of_limits:
             limits.check_inside(q0, plant.joint_names, "q0")
@@ -335,12 +377,68 @@ class Scenario:
             reference,
             contact,
             dt=self.dt,
-            substeps=self.substeps,
+            substeps=substeps,
             world=world,
             limits=limits,
             sensors=self.sensors,
         )
         return sim, q0
+
+    def resolved_substeps(self, world: ObjectWorld | None) -> int:
+        """The plant substeps per control period: ``substeps``, or chosen.
+
+        With ``substeps`` left out (None), the smallest number in
+        ``[1, MAX_AUTO_SUBSTEPS]`` at which the free object's explicit
+        contacts are stable at ``dt`` (:meth:`ObjectWorld.stable_substeps`:
+        omega h <= 0.3 with omega = sqrt(k / m_app) for the fingertip and the
+        ground stiffness, and d h <= m_app for the ground damping, h =
+        dt / substeps); 1 without a free object (the hand takes its contacts
+        implicitly).
+
+        Args:
+            world: The scenario's free object (:meth:`build`), or None.
+
+        Raises:
+            ContactStiffnessError: No number up to ``MAX_AUTO_SUBSTEPS`` is
+                enough (naming ``contact.stiffness`` or ``ground.stiffness``).
+        """
+        if self.substeps is not None:
+            return self.substeps
+        if world is None:
+            return 1
+        n = world.stable_substeps(self.dt, MAX_AUTO_SUBSTEPS)
+        if n > 1:
+            log.info(
+                "%s: %d plant substeps per %g s control period (chosen)", self.name, n, self.dt
+            )
+        return n
+
+    def _warn_pushes_outside_the_run(self) -> None:
+        """Log a warning for each push that starts after the run or is cut by its end.
+
+        Not an error: a shortened run (``--duration``, a tuning evaluation)
+        legitimately ends before the file's pushes. Each warning is logged
+        once per process (a campaign builds the same scenario many times).
+        """
+        end = self.duration
+        for i, d in enumerate(self.disturbance):
+            if d.start >= end:
+                _warn_once(
+                    f"{self.name}: disturbance[{i}].start = {d.start:g} s is at or after the "
+                    f"run's end (duration = {end:g} s): the push never acts"
+                )
+            elif d.start + d.duration > end + 1e-12:
+                _warn_once(
+                    f"{self.name}: disturbance[{i}] ({d.start:g} s to "
+                    f"{d.start + d.duration:g} s) is cut off at the run's end "
+                    f"(duration = {end:g} s)"
+                )
+        rp = self.random_pushes
+        if rp is not None and rp.end > end + 1e-12:
+            _warn_once(
+                f"{self.name}: random_pushes.end = {rp.end:g} s is after the run's end "
+                f"(duration = {end:g} s): pushes drawn after {end:g} s never act"
+            )
 
     def _world(self, plant: HandModel, q0: np.ndarray) -> ObjectWorld:
         """The free object, its ground and the fingertip contact law."""
@@ -371,6 +469,13 @@ class Scenario:
         assert self.grasp is not None and self.object is not None
         g = self.grasp
         with _field_prefix("grasp"):
+            if g.min_contacts > plant.n_fingers:
+                raise SpecError(
+                    "min_contacts",
+                    g.min_contacts,
+                    f"must be <= {plant.n_fingers}, the fingers of hand {self.hand!r}: the "
+                    "allocator would never engage",
+                )
             allocator = make_allocator(g.allocation, plant.n_fingers, **g.allocator_options())
             body = self.object.body()
             target = self.object_target()
@@ -439,6 +544,8 @@ class Scenario:
             sim.noise = self.noise.resolve(power)
         result = sim.run(self.duration, q0, progress=progress, stop_when=stop)
         result.metadata.update(scenario=self.name, hand=self.hand, **sim.controller.describe())
+        result.metadata["substeps_auto"] = self.substeps is None
+        result.metadata["gravity_vector"] = plant.gravity_vector.tolist()
         if sim.noise is not None:
             result.metadata["noise"] = dataclasses.asdict(sim.noise)
         if sim.limits is not None:
@@ -484,27 +591,86 @@ class Scenario:
         )
 
     def summary(self, result: SimulationResult) -> dict[str, Any]:
-        """The torque and grasp entries of a run's ``summary.json``.
+        """A run's ``summary.json`` (``multifinger simulate`` writes exactly this dict).
 
-        ``torque`` (see :func:`multifinger.metrics.torque_summary`); with an
-        object, ``object`` and ``contacts`` (see
-        :mod:`multifinger.metrics.object_hold`) and ``allocation`` (solver,
-        failures, solve-time percentiles); for a run that ended early
-        (``run(stop_on_drop=True)``), ``stopped_early`` (reason, times; see
-        :attr:`SimulationResult.stopped_early`): every entry then covers the
-        samples simulated up to the stop.
+        * ``scenario``, ``hand``, ``duration_s``, ``samples``;
+        * ``dt_s``, ``substeps`` (plant steps per control period) and
+          ``substeps_auto`` (True when chosen from the contact stiffness, see
+          :meth:`resolved_substeps`);
+        * ``max_abs_joint_error_rad``, ``final_abs_joint_error_rad``,
+          ``final_tip_mm`` and ``final_tip_error_mm`` (per fingertip frame),
+          ``max_contact_force_N``;
+        * ``step_response`` for a joint-step reference (the metrics of
+          :mod:`multifinger.metrics.step_response` over the joints that step,
+          measured from the step's time; never reached is null);
+        * ``torque`` (see :func:`multifinger.metrics.torque_summary`);
+        * for a run that ended early (``run(stop_on_drop=True)``),
+          ``stopped_early`` (reason, times; see
+          :attr:`SimulationResult.stopped_early`): every entry then covers the
+          samples simulated up to the stop;
+        * with an object, ``object`` and ``contacts`` (see
+          :mod:`multifinger.metrics.object_hold`: without a ``[grasp]``,
+          ``object.dropped`` is None, there is no drop verdict) and
+          ``allocation`` (solver, failures, solve-time percentiles).
         """
+        tips = result.tip_positions[-1] * 1e3
+        tip_error = np.linalg.norm(result.tip_positions[-1] - result.tip_ref[-1], axis=1) * 1e3
+        substeps = result.metadata.get("substeps", self.substeps)
+        out: dict[str, Any] = {
+            "scenario": self.name,
+            "hand": self.hand,
+            "duration_s": self.duration,
+            "samples": result.n_samples,
+            "dt_s": self.dt,
+            "substeps": int(substeps) if substeps is not None else None,
+            "substeps_auto": bool(result.metadata.get("substeps_auto", self.substeps is None)),
+            "max_abs_joint_error_rad": float(np.abs(result.joint_error).max()),
+            "final_abs_joint_error_rad": float(np.abs(result.joint_error[-1]).max()),
+            "final_tip_mm": dict(zip(result.tip_frames, tips.tolist())),
+            "final_tip_error_mm": dict(zip(result.tip_frames, tip_error.tolist())),
+            "max_contact_force_N": float(np.linalg.norm(result.contact_force, axis=2).max()),
+            **self._step_summary(result),
+        }
         effort = result.metadata.get("limits", {}).get("effort")
-        out: dict[str, Any] = {"torque": torque_summary(result, effort)}
+        out["torque"] = torque_summary(result, effort)
         if result.stopped_early is not None:
             out["stopped_early"] = dict(result.stopped_early)
         if self.object is None or result.objects is None:
             return out
         friction = float(getattr(self.contact, "friction", 0.0))
-        out.update(object_summary(result, self.object_target(), friction))
+        gravity = result.metadata.get("gravity_vector")
+        if gravity is None:
+            gravity = self.orientation.gravity_in_hand(self.gravity)
+        out.update(
+            object_summary(
+                result,
+                self.object_target(),
+                friction,
+                grasped=self.grasp is not None,
+                gravity=np.asarray(gravity, dtype=float),
+            )
+        )
         if "allocation" in result.metadata:
             out["allocation"] = result.metadata["allocation"]
         return out
+
+    def _step_summary(self, result: SimulationResult) -> dict[str, Any]:
+        """The ``step_response`` entry for a joint-step reference, else nothing."""
+        from multifinger.metrics import step_metrics
+
+        reference = self.reference
+        if getattr(reference, "type", None) != "step":
+            return {}
+        after = result.t >= float(getattr(reference, "time", 0.0))
+        start, goal = result.q[0], result.q_ref[-1]
+        moving = np.abs(goal - start) > 1e-12
+        if after.sum() < 2 or not moving.any():
+            return {}
+        metrics = step_metrics(
+            result.t[after], result.q[after][:, moving].T, start[moving], goal[moving]
+        )
+        joints = [name for name, m in zip(result.joint_names, moving) if m]
+        return {"step_response": {"joints": joints, **metrics.summary(unit="rad")}}
 
     @staticmethod
     def _noisy_tips(result: SimulationResult) -> np.ndarray:

@@ -26,7 +26,6 @@ A scenario file (all keys in SI units; see ``docs/scenarios.md``)::
 
 from __future__ import annotations
 
-import dataclasses
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -34,7 +33,7 @@ from typing import Any
 from multifinger import validation as v
 from multifinger.contact import CONTACT_LAWS
 from multifinger.control import ImpedanceGains
-from multifinger.exceptions import SpecError
+from multifinger.exceptions import FieldPathError, SpecError
 from multifinger.model import Orientation
 from multifinger.objects.disturbance import Disturbance, RandomPushes
 from multifinger.registry import Registry
@@ -120,6 +119,42 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str | Path = ".") -> Scen
     return construct(Scenario, {**kwargs, "base_dir": str(base_dir)}, "")
 
 
+def apply_overrides(sc: Scenario, overrides: dict[str, Any]) -> Scenario:
+    """``sc`` with each ``path: value`` of ``overrides`` set, in order.
+
+    A key is a field name (``duration``) or a dotted path (``object.mass``,
+    ``disturbance[0].force``), set with :func:`~multifinger.scenarios.set_path`
+    (each section's own checks run). A table or array of tables given for a
+    whole section (``{"ground": {"point": [...], "normal": [...]}}``) is
+    built as the scenario file's section would be, so its checks and
+    defaults are those of the file.
+
+    Raises:
+        SpecError: Naming the override's field (``overrides: object.mass =
+            ...``), an unknown path (listing the fields), or a refused value.
+    """
+    from multifinger.scenarios.field_paths import set_path
+
+    if not isinstance(overrides, dict):
+        raise SpecError("overrides", overrides, "must be a dict of field paths to values")
+    for key, value in overrides.items():
+        try:
+            if not isinstance(key, str):
+                raise SpecError(str(key), value, "an override's key must be a field path string")
+            builder = _NESTED.get(key)
+            if builder is not None and isinstance(value, (dict, list)):
+                value = builder(value, key)
+            sc = set_path(sc, key, value)
+        except FieldPathError as e:
+            names = f" (fields: {', '.join(e.valid_fields)})" if e.valid_fields else ""
+            raise SpecError(key, value, f"{e.reason}{names}", source="overrides") from None
+        except SpecError as e:
+            if e.source is not None:
+                raise
+            raise e.located("overrides", None) from None
+    return sc
+
+
 def _checked_scenario(
     data: dict[str, Any], base_dir: str | Path, overrides: dict[str, Any] | None = None
 ) -> Scenario:
@@ -130,7 +165,7 @@ def _checked_scenario(
     """
     sc = scenario_from_dict(data, base_dir)
     if overrides:
-        sc = dataclasses.replace(sc, **overrides)
+        sc = apply_overrides(sc, overrides)
     sc.build()
     if sc.tuning is not None:  # its names mean something only against this scenario
         from multifinger.tuning.objective import check_tuning_section
@@ -161,8 +196,10 @@ def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> 
 
     Args:
         path: The file.
-        overrides: Scenario fields replaced before the load-time check (e.g.
-            ``{"allow_out_of_limits": True}``, ``{"duration": 0.5}``).
+        overrides: Scenario fields replaced before the load-time check, by
+            name or dotted path (e.g. ``{"allow_out_of_limits": True}``,
+            ``{"duration": 0.5}``, ``{"object.mass": 0.1}``; see
+            :func:`apply_overrides`).
     """
     p = Path(path)
     return loads_scenario(read_document(p), str(p), p.parent, overrides)
@@ -181,7 +218,9 @@ def scenario(name_or_path: str | Path, overrides: dict[str, Any] | None = None) 
 
     Args:
         name_or_path: A built-in name (:func:`named_scenarios`) or a TOML path.
-        overrides: Scenario fields replaced before the load-time check.
+        overrides: Scenario fields replaced before the load-time check, by
+            name or dotted path (``{"object.mass": 0.1}``; see
+            :func:`apply_overrides`).
 
     Raises:
         SpecError: If ``name_or_path`` is neither (listing the built-in names).

@@ -36,7 +36,7 @@ import numpy as np
 
 from multifinger.contact.coulomb_contact import CoulombContact
 from multifinger.contact.stiffness_limit import check_contact_stiffness
-from multifinger.exceptions import SpecError
+from multifinger.exceptions import ContactStiffnessError, SpecError
 from multifinger.objects import BodyState, ObjectScene
 from multifinger.objects.disturbance import Disturbance, disturbance_wrench
 
@@ -231,6 +231,46 @@ class ObjectWorld:
         field = "contact.stiffness" if k == self.law.stiffness else "contact.tangential_stiffness"
         if self.law.law == "linear":
             check_contact_stiffness(k, mass, dt, substeps, field)
+
+    def check_step(self, dt: float, substeps: int) -> None:
+        """Every explicit-contact check at the plant step ``dt / substeps``.
+
+        The fingertip law (:meth:`check_stiffness`) and, with a ground, the
+        object–ground law's stiffness and damping
+        (:meth:`~multifinger.objects.ObjectScene.check_step`).
+
+        Args:
+            dt: Control period [s].
+            substeps: Plant substeps per period.
+
+        Raises:
+            ContactStiffnessError: A contact is too stiff for the step.
+            SpecError: The ground damping is too high for the step.
+        """
+        self.check_stiffness(dt, substeps)
+        if self.scene.ground is not None:
+            self.scene.check_step(dt, substeps)
+
+    def stable_substeps(self, dt: float, max_substeps: int) -> int:
+        """The smallest substeps in ``[1, max_substeps]`` that pass :meth:`check_step`.
+
+        Args:
+            dt: Control period [s].
+            max_substeps: Largest number tried, >= 1.
+
+        Raises:
+            ContactStiffnessError: Even ``max_substeps`` is too few (the error
+                of that check: the largest stable stiffness, the substeps needed).
+            SpecError: The ground damping is too high even at ``max_substeps``.
+        """
+        for n in range(1, max_substeps):
+            try:
+                self.check_step(dt, n)
+            except (ContactStiffnessError, SpecError):
+                continue
+            return n
+        self.check_step(dt, max_substeps)
+        return max_substeps
 
     # ------------------------------------------------------------------ kernels
     def contact_kernel(

@@ -1,7 +1,7 @@
 """Robustness sets: a few faulted variants of a scenario the fitness is averaged over.
 
 A :class:`Fault` is a named list of dotted-field overrides, applied with the
-robustness campaigns' :func:`~multifinger.robustness.paths.set_path` (each
+robustness campaigns' :func:`~multifinger.scenarios.set_path` (each
 section's own checks run; a section the scenario lacks, such as
 ``[sensors]``, is added with its defaults first). With a robustness set, an
 individual's fitness is the **mean** of its fitness on every variant
@@ -43,8 +43,8 @@ from typing import Any
 
 from multifinger.exceptions import FieldPathError, SpecError
 from multifinger.registry import Registry
-from multifinger.robustness.paths import parse_path, set_path
 from multifinger.scenarios import Scenario
+from multifinger.scenarios.field_paths import parse_path, set_path
 
 log = logging.getLogger(__name__)
 

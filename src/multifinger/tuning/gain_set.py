@@ -2,7 +2,7 @@
 
 A gain set names **dotted scenario fields** (``grasp.kp``,
 ``grasp.max_normal_force``, ``impedance.kv``, any real-valued field a
-robustness campaign could vary, see :mod:`multifinger.robustness.paths`)
+robustness campaign could vary, see :mod:`multifinger.scenarios.field_paths`)
 with a ``(low, high)`` box each. The impedance gains may be written by
 their short names ``kf1, kf2, kp, kv`` (so ``kp`` is always
 ``impedance.kp``, as in every earlier version of ``multifinger tune``); any
@@ -27,8 +27,8 @@ import numpy as np
 
 from multifinger.control import IMPEDANCE_GAIN_NAMES
 from multifinger.exceptions import FieldPathError, SpecError
-from multifinger.robustness.paths import get_path, numeric_field, resolve_key, set_path
 from multifinger.scenarios import Scenario
+from multifinger.scenarios.field_paths import get_path, numeric_field, resolve_key, set_path
 from multifinger.tuning.space import DEFAULT_BOUNDS, GainSpace, _bound
 
 #: Prefix of the impedance gains' dotted paths.
