@@ -116,12 +116,10 @@ def run(out: Path, duration: float) -> dict:
     result = sc.run()
     sim_wall = time.perf_counter() - t0
     summary = {
-        "scenario": sc.name,
+        **sc.summary(result),  # summary.json's keys (scenario, duration_s, torque, object, ...)
         "hand": "allegro_right_hand (example-robot-data)",
         "tip_frames": list(result.tip_frames),
         "orientation_rpy_rad": [sc.orientation.roll, sc.orientation.pitch, sc.orientation.yaw],
-        "duration_s": duration,
-        **sc.summary(result),
         "simulation_wall_s": sim_wall,
     }
     out.mkdir(parents=True, exist_ok=True)
