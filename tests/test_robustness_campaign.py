@@ -153,6 +153,8 @@ def test_variations_are_checked_up_front(tripod) -> None:
         prepare(tripod, 3, compare="allocation=qp,lp")
     with pytest.raises(SpecError, match=r"has no \[object\]"):
         prepare(scenario("paper-test2"), 3)
+    with pytest.raises(SpecError, match=r"SCENARIO = 'tripod-hold' .* has no \[grasp\]: a rob"):
+        prepare(set_path(tripod, "grasp", None), 3)
     assert Variation.parse("object.mass=0.02:0.2") == Variation("object.mass", 0.02, 0.2)
 
 

@@ -239,6 +239,12 @@ def prepare(
             scenario.name,
             "has no [object]: a robustness campaign scores how often a grasp holds its object",
         )
+    if scenario.grasp is None:  # no drop verdict without a grasp (object.dropped is None)
+        raise SpecError(
+            "SCENARIO",
+            scenario.name,
+            "has no [grasp]: a robustness campaign scores how often a grasp holds its object",
+        )
     variations: list[Variation] = []
     for item in vary:
         var = Variation.parse(item) if isinstance(item, str) else item
