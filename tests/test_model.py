@@ -340,9 +340,11 @@ def test_tip_radii_default_to_the_spec_or_zero(tmp_path) -> None:
     assert np.array_equal(given.tip_radii, [0.004, 0.006])
 
 
-@pytest.mark.parametrize("radii", [[0.01], [0.01, -0.001], [0.01, math.nan]])
+@pytest.mark.parametrize(
+    "radii", [[0.01], [0.01, -0.001], [0.01, math.nan], [0.01, 0.5], ["big", 0.01]]
+)
 def test_bad_tip_radii_are_refused(paper_model: HandModel, radii) -> None:
     with pytest.raises(
-        ModelError, match=r"tip_radii = .* must be 2 finite radii >= 0 \[m\].*f1_tip"
+        ModelError, match=r"tip_radii = .* must be 2 finite radii in \[0, 0.1\] \[m\].*f1_tip"
     ):
         HandModel(paper_model.model, paper_model.tip_frames, tip_radii=radii)

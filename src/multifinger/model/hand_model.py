@@ -359,12 +359,21 @@ class HandModel:
             if self.spec is not None:
                 return np.array([f.tip_radius for f in self.spec.fingers], dtype=float)
             return np.zeros(len(self.tip_frames))
-        r = np.array(tip_radii, dtype=float).reshape(-1)
-        if r.shape != (len(self.tip_frames),) or not np.all(np.isfinite(r)) or np.any(r < 0.0):
+        try:
+            r = np.array(tip_radii, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            r = np.array([np.nan])
+        high = v.RADIUS_RANGE[1]
+        if (
+            r.shape != (len(self.tip_frames),)
+            or not np.all(np.isfinite(r))
+            or np.any(r < 0.0)
+            or np.any(r > high)
+        ):
             raise ModelError(
                 f"tip_radii = {np.asarray(tip_radii).tolist()} is invalid: must be "
-                f"{len(self.tip_frames)} finite radii >= 0 [m], one per fingertip frame "
-                f"({', '.join(self.tip_frames)})"
+                f"{len(self.tip_frames)} finite radii in [0, {high:g}] [m] (0: a point tip), "
+                f"one per fingertip frame ({', '.join(self.tip_frames)})"
             )
         return r
 
