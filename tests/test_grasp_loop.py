@@ -70,7 +70,10 @@ def test_the_object_falls_when_the_fingers_let_go() -> None:
     )
     result = sc.run()
     summary = sc.summary(result)
-    assert summary["object"]["dropped"]
+    # without a [grasp] nothing claims to hold it: no drop verdict, only how far it moved
+    assert summary["object"]["dropped"] is None
+    assert summary["object"]["verdict"] == "not grasped"
+    assert summary["object"]["displacement_mm"] > 30.0
     # it falls freely once released: y(t) - y(t1) = -g (t - t1)^2 / 2 + v1 (t - t1)
     o, t = result.objects, result.t
     free = np.flatnonzero((o.contact_depth <= 0).all(axis=1) & (t > 0.3))
@@ -147,7 +150,9 @@ def test_too_stiff_a_contact_names_the_substeps_it_needs() -> None:
     with pytest.raises(
         ContactStiffnessError, match=r"contact.stiffness = 5000 N/m .* 1286 N/m.* substeps >= 2"
     ):
-        sc.build()
+        dataclasses.replace(sc, substeps=1).build()
+    # left out, the substeps are chosen: the 2 the error asks for
+    assert sc.substeps is None and sc.build()[0].substeps == 2
 
 
 def test_the_implicit_hand_step_carries_contacts_too_stiff_for_an_explicit_one() -> None:
