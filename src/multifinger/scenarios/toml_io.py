@@ -37,6 +37,7 @@ from multifinger.exceptions import FieldPathError, SpecError
 from multifinger.model import Orientation
 from multifinger.objects.disturbance import Disturbance, RandomPushes
 from multifinger.registry import Registry
+from multifinger.scenarios.field_paths import set_path
 from multifinger.scenarios.grasp_sections import GraspSpec, GroundSpec, ObjectSpec
 from multifinger.scenarios.references import REFERENCE_TYPES
 from multifinger.scenarios.scenario import (
@@ -133,8 +134,6 @@ def apply_overrides(sc: Scenario, overrides: dict[str, Any]) -> Scenario:
         SpecError: Naming the override's field (``overrides: object.mass =
             ...``), an unknown path (listing the fields), or a refused value.
     """
-    from multifinger.scenarios.field_paths import set_path
-
     if not isinstance(overrides, dict):
         raise SpecError("overrides", overrides, "must be a dict of field paths to values")
     for key, value in overrides.items():
