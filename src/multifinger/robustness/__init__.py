@@ -7,6 +7,7 @@ from multifinger.robustness.campaign import (
     run_campaign,
     run_trial,
 )
+from multifinger.robustness.paths import get_path, resolve_key, set_path
 from multifinger.robustness.report import (
     campaign_document,
     comparison_rows,
@@ -16,7 +17,6 @@ from multifinger.robustness.report import (
     write_outputs,
 )
 from multifinger.robustness.sampling import Comparison, Variation
-from multifinger.scenarios.field_paths import get_path, resolve_key, set_path
 
 __all__ = [
     "Campaign",

@@ -35,6 +35,14 @@ from multifinger.exceptions import (
     SpecError,
 )
 from multifinger.io_utils import atomic_write_text, check_output_dir
+from multifinger.robustness.paths import (
+    coerce,
+    get_path,
+    numeric_field,
+    resolve_key,
+    seed_paths,
+    set_path,
+)
 from multifinger.robustness.sampling import (
     Comparison,
     Variation,
@@ -44,14 +52,6 @@ from multifinger.robustness.sampling import (
     trial_values,
 )
 from multifinger.scenarios import Scenario
-from multifinger.scenarios.field_paths import (
-    coerce,
-    get_path,
-    numeric_field,
-    resolve_key,
-    seed_paths,
-    set_path,
-)
 
 log = logging.getLogger(__name__)
 
@@ -209,7 +209,7 @@ def prepare(
         scenario: The base scenario; it must have an ``[object]`` to hold.
         trials: Trials (uniform draws), or points per key with ``grid``; >= 1.
         vary: Variations, or their ``KEY=LOW:HIGH`` text; keys may be aliases
-            (:func:`~multifinger.scenarios.field_paths.resolve_key`).
+            (:func:`~multifinger.robustness.paths.resolve_key`).
         grid: A full grid of ``trials`` points per key.
         seed: Campaign seed, >= 0.
         compare: The settings every trial runs under (or ``KEY=A,B`` text),

@@ -6,7 +6,9 @@ module keeps the old import path of the robustness campaigns.
 """
 
 from multifinger.scenarios.field_paths import (
+    axis_label,
     coerce,
+    field_unit,
     get_path,
     is_number,
     leaf_paths,
@@ -19,7 +21,9 @@ from multifinger.scenarios.field_paths import (
 )
 
 __all__ = [
+    "axis_label",
     "coerce",
+    "field_unit",
     "get_path",
     "is_number",
     "leaf_paths",

@@ -16,6 +16,7 @@ refused, listing the candidates.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 import re
 from collections.abc import Iterator
@@ -246,6 +247,72 @@ def coerce(root: Any, path: str, text: str) -> Any:
     return t
 
 
+#: A unit in a docstring's field entry: ``[N/m]``, ``[kg m^2]`` (not a shape such as ``(3,)``).
+_UNIT = re.compile(r"\[([^\[\]]{1,24})\]")
+#: Words of a field entry that make the quantity dimensionless.
+_DIMENSIONLESS = re.compile(
+    r"coefficient|ratio|factor|fraction|exponent|relative|\bμ\b|\bmu\b|ζ|number of|count",
+    re.IGNORECASE,
+)
+
+
+def _field_doc(cls: type, name: str) -> str:
+    """The text of field ``name`` in the ``Args:``/``Attributes:`` of ``cls``'s docstring."""
+    for klass in cls.__mro__:
+        doc = inspect.getdoc(klass) or ""
+        lines = doc.splitlines()
+        for i, line in enumerate(lines):
+            m = re.match(rf"^(\s*){re.escape(name)}(?: \([^)]*\))?: ?(.*)$", line)
+            if m is None:
+                continue
+            indent = len(m.group(1))
+            text = [m.group(2)]
+            for more in lines[i + 1 :]:
+                if more.strip() and len(more) - len(more.lstrip()) > indent:
+                    text.append(more.strip())
+                else:
+                    break
+            return " ".join(text)
+    return ""
+
+
+def field_unit(root: Any, path: str) -> str | None:
+    """The unit of the field at ``path``, as its section's docstring gives it.
+
+    ``"N/m"`` for ``contact.stiffness`` (``stiffness: Normal stiffness k
+    [N/m]``; brackets inside code spans do not count), ``"-"`` for a
+    dimensionless one (an integer field, or a name or entry that says
+    coefficient, ratio, factor, fraction, exponent, relative, μ or ζ), None
+    when the docstring says neither.
+
+    Raises:
+        FieldPathError: If the path names no field.
+    """
+    get_path(root, path)  # exists
+    parent_path, _, leaf = path.rpartition(".")
+    parent = get_path(root, parent_path) if parent_path else root
+    name = leaf.split("[", 1)[0]
+    text = re.sub(r"``[^`]*``|`[^`]*`", "", _field_doc(type(parent), name))  # not code
+    m = _UNIT.search(text)
+    if m is not None:
+        return m.group(1).strip()
+    value = get_path(root, path)
+    integer = isinstance(value, int) and not isinstance(value, bool)
+    if integer or _DIMENSIONLESS.search(f"{name} {text}"):
+        return "-"
+    return None
+
+
+def axis_label(root: Any, path: str) -> str:
+    """``contact.stiffness [N/m]``: a varied key and its unit, for a plot axis.
+
+    A field without a documented unit is labelled ``[unit not documented]``
+    rather than guessed.
+    """
+    unit = field_unit(root, path)
+    return f"{path} [{unit if unit is not None else 'unit not documented'}]"
+
+
 def seed_paths(root: Any) -> list[str]:
     """Paths of the integer fields named ``seed`` (or ``*_seed``) anywhere in ``root``."""
     return [
@@ -258,7 +325,9 @@ def seed_paths(root: Any) -> list[str]:
 
 
 __all__ = [
+    "axis_label",
     "coerce",
+    "field_unit",
     "get_path",
     "is_number",
     "leaf_paths",
