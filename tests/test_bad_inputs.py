@@ -638,17 +638,25 @@ radius = 0.01
 
 
 # ---------------------------------------------------------------- issue 16: no silent nonsense
-JOINT_LIMIT = 'lower="-1.5707963267948966" upper="1.5707963267948966"/>\n  </joint>'
+def paper_urdf_first_limit(tmp_path: Path, lower: str, upper: str) -> Path:
+    """The paper hand's URDF with the first joint's (f1_mcp) limit set to ``lower``, ``upper``."""
+    text = urdf_string(preset("paper"))
+    limit = f'lower="{lower}" upper="{upper}"'
+    text, n = re.subn(r'lower="[^"]*" upper="[^"]*"', limit, text, count=1)
+    assert n == 1
+    path = tmp_path / "hand.urdf"
+    path.write_text(text, encoding="utf-8")
+    return path
 
 
 def test_urdf_joint_with_lower_above_upper_is_refused(tmp_path) -> None:
-    path = paper_urdf(tmp_path, JOINT_LIMIT, 'lower="0.5" upper="-0.5"/>\n  </joint>')
+    path = paper_urdf_first_limit(tmp_path, "0.5", "-0.5")
     with pytest.raises(ModelError, match=r"joint 'f1_mcp': limit lower = 0.5 > upper = -0.5"):
         HandModel.from_urdf(path, ["f1_tip", "f2_tip"])
 
 
 def test_urdf_joint_limit_that_is_not_a_number_is_refused(tmp_path) -> None:
-    path = paper_urdf(tmp_path, JOINT_LIMIT, 'lower="low" upper="1.0"/>\n  </joint>')
+    path = paper_urdf_first_limit(tmp_path, "low", "1.0")
     with pytest.raises(ModelError, match=r"joint 'f1_mcp': limit lower = 'low' is invalid"):
         HandModel.from_urdf(path, ["f1_tip", "f2_tip"])
 
