@@ -153,6 +153,8 @@ def test_variations_are_checked_up_front(tripod) -> None:
         prepare(tripod, 3, compare="allocation=qp,lp")
     with pytest.raises(SpecError, match=r"has no \[object\]"):
         prepare(scenario("paper-test2"), 3)
+    with pytest.raises(SpecError, match=r"SCENARIO = 'tripod-hold' .* has no \[grasp\]: a rob"):
+        prepare(set_path(tripod, "grasp", None), 3)
     assert Variation.parse("object.mass=0.02:0.2") == Variation("object.mass", 0.02, 0.2)
 
 
@@ -168,9 +170,8 @@ def test_refused_variants_are_recorded_not_raised(tripod) -> None:
             assert e["status"] == "error" and not e["success"]
             assert e["error"].startswith(f"object.mass = {mass!r} is invalid")
             assert e["dropped"] is None and e["max_position_error_mm"] is None
-        elif mass < 0.03:  # the scenario's load-time check: too light for 1000 N/m at 1 kHz
-            assert e["status"] == "error"
-            assert e["error"].startswith("contact.stiffness = 1000 N/m is too stiff"), e
+        elif mass < 0.03:  # too light for 1000 N/m at 1 kHz: the substeps are chosen, it runs
+            assert e["status"] == "ok" and isinstance(e["dropped"], bool), e
         elif mass > 0.05:  # heavy enough for the contact stiffness: runs
             assert e["status"] == "ok" and isinstance(e["dropped"], bool), e
     masses = sorted(round(e["params"]["object.mass"], 3) for e in result.entries)
