@@ -193,6 +193,20 @@ class Controller(ABC):
         left (a warm-started solver, counters, a released grasp) changes the
         next one.
         """
+        return
+
+    def state(self, step_in_block: int) -> dict[str, object]:
+        """The controller's memory after ``step_in_block`` steps of the plan bound last.
+
+        Part of :class:`~multifinger.simulation.SimState` (``parts``): a run
+        restored from it continues exactly as the run it was taken from. The
+        default has no memory.
+        """
+        return {}
+
+    def restore(self, state: dict[str, object]) -> None:
+        """Continue from a :meth:`state` (the default has nothing to restore)."""
+        return
 
     def tracked(self, plan: ControlPlan) -> ControlPlan:
         """The reference this controller actually tracks over a bound ``plan`` (logged as q_ref).

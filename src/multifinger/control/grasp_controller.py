@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -79,6 +80,10 @@ class ObjectGains:
             object.__setattr__(self, name, v.non_negative(getattr(self, name), name))
 
 
+#: Solve times a run keeps for its percentiles (100 s at 1 kHz): memory stays bounded.
+SOLVE_TIMES_KEPT = 100_000
+
+
 @dataclass
 class AllocationStats:
     """What the allocator did over a run.
@@ -89,7 +94,8 @@ class AllocationStats:
         released: Whether the grasp let go of an object that left its target.
         dropped_torque: Steps whose desired torque about the line of two
             contacts was dropped (it cannot be produced).
-        solve_ns: Duration of each attempted allocation [ns].
+        solve_ns: Duration of each attempted allocation [ns], the last
+            :data:`SOLVE_TIMES_KEPT` of a run.
         first_error: Message of the first failure, with the diagnosis of the
             constraint that binds, if any.
         last_error: Message of the last failure, if any (after the first one
@@ -100,7 +106,7 @@ class AllocationStats:
     failures: int = 0
     released: bool = False
     dropped_torque: int = 0
-    solve_ns: list[int] = field(default_factory=list)
+    solve_ns: deque[int] = field(default_factory=lambda: deque(maxlen=SOLVE_TIMES_KEPT))
     first_error: str = ""
     last_error: str = ""
 
@@ -110,6 +116,23 @@ class AllocationStats:
         self.released = False
         self.solve_ns.clear()
         self.first_error = self.last_error = ""
+
+    def state(self) -> dict[str, object]:
+        """The counts that steer the controller (not the solve times, which are not physics)."""
+        return {
+            "solves": self.solves,
+            "failures": self.failures,
+            "released": self.released,
+            "dropped_torque": self.dropped_torque,
+            "first_error": self.first_error,
+            "last_error": self.last_error,
+        }
+
+    def restore(self, state: dict[str, object]) -> None:
+        """Counts of a :meth:`state`, in place; the solve times start again."""
+        self.clear()
+        for name, value in state.items():
+            setattr(self, name, value)
 
     def percentile_us(self, q: float) -> float:
         """The ``q``-th percentile of the solve time [µs] (NaN without solves)."""
@@ -174,11 +197,48 @@ class GraspController(Controller):
         self.forces = np.zeros((self.model.n_fingers, 3))  # the last allocated forces [N]
 
     def reset(self) -> None:
-        """Forget the last run: no forces, zero counts, a cold allocator."""
+        """Forget the last run: no forces, zero counts, a cold allocator, no IK guess."""
         self.hand.reset()
         self.stats.clear()
         self.forces[:] = 0.0
         self.allocator.reset()
+        self._ik_before = None
+        self._moving = None
+
+    def state(self, step_in_block: int) -> dict[str, object]:
+        """The controller's memory after ``step_in_block`` steps of the plan bound last.
+
+        The last allocated forces, the counts (a released grasp, the failures
+        that decide whether the next one is diagnosed), the allocator's warm
+        start and where the moving grasp's IK continues from.
+        """
+        return {
+            "hand": self.hand.state(step_in_block),
+            "forces": self.forces.copy(),
+            "stats": self.stats.state(),
+            "allocator": self.allocator.state(),
+            "ik": self._ik_memory(step_in_block),
+        }
+
+    def restore(self, state: dict[str, object]) -> None:
+        """Continue from a :meth:`state`."""
+        self.hand.restore(state["hand"])  # type: ignore[arg-type]
+        self.forces[:] = state["forces"]
+        self.stats.restore(state["stats"])  # type: ignore[arg-type]
+        self.allocator.restore(state["allocator"])  # type: ignore[arg-type]
+        ik = state["ik"]
+        self._ik_before = None if ik is None else (ik[0], ik[1])  # type: ignore[index]
+        self._moving = None
+
+    def _ik_memory(self, used: int) -> tuple[np.ndarray | None, np.ndarray] | None:
+        """(IK solution to start from or None, the reference row) before the next step."""
+        bound, moving = getattr(self, "_tracked", None), getattr(self, "_moving", None)
+        if bound is None or used == 0 or moving is None:
+            return getattr(self, "_ik_before", None)
+        plan, tracked = bound
+        k = used - 1
+        guess = tracked.q_d[k].copy() if moving[k] else None
+        return guess, plan.q_d[k].copy()
 
     def bind(self, plan: ControlPlan, io: ControlIO) -> ControlKernel:
         """The hand controller's kernel plus :math:`J^T f` of the allocated forces."""
@@ -280,21 +340,29 @@ class GraspController(Controller):
         """
         shift = p_d - self.target.position
         moving = np.abs(shift).max(axis=1) > 0.0
+        # where the IK of this block's first step starts (the simulator restores the
+        # memory of the step the block starts at before binding it: see state())
+        before = getattr(self, "_ik_before", None)
+        self._moving = moving
         if not moving.any():
             return plan
         model = self.model
         q_d, qd_d, qdd_d = plan.q_d.copy(), plan.v_d.copy(), plan.a_d.copy()
         x_d, xd_d = plan.x_d + shift[:, None], plan.xdot_d + v_d[:, None]
-        guess = None
         for k in np.flatnonzero(moving):
-            start = q_d[k] if guess is None else guess + (plan.q_d[k] - plan.q_d[k - 1])
+            # from the previous step's solution moved by the reference's change, if it
+            # moved too (across blocks as well: a run in chunks is the whole run)
+            if k > 0:
+                guess, previous = (q_d[k - 1] if moving[k - 1] else None), plan.q_d[k - 1]
+            else:
+                guess, previous = before if before is not None else (None, None)
+            start = q_d[k] if guess is None else guess + (plan.q_d[k] - previous)
             q = solve_fingertips(model, start, x_d[k], tolerance=1e-10, iterations=20, strict=False)
             jac = model.fingertip_jacobians(q).reshape(3 * model.n_fingers, model.nv)
             pinv = np.linalg.pinv(jac, rcond=1e-8)
             q_d[k] = q
             qd_d[k] += pinv @ np.tile(v_d[k], model.n_fingers)
             qdd_d[k] += pinv @ np.tile(a_d[k], model.n_fingers)
-            guess = q
         return ControlPlan(plan.t, q_d, qd_d, qdd_d, x_d, xd_d)
 
     def describe(self) -> dict[str, object]:

@@ -53,11 +53,30 @@ class Backend(ABC):
     def solve(self, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> NDArray | None:
         """Solve for the contacts ``idx``: x (3 na,), or None if no answer."""
 
+    def warm_start(self) -> list:
+        """What the next solve starts from, as data (default: nothing, a cold start)."""
+        return []
+
+    def restore_warm_start(self, data: list) -> None:
+        """Start the next solves from :meth:`warm_start`'s data (default: nothing to do)."""
+        return
+
 
 class DAQPBackend(Backend):
-    """DAQP (dual active set, exact) called directly: one persistent workspace per active set."""
+    """DAQP (dual active set, exact) called directly: one persistent workspace per active set.
+
+    Each solve starts from the working set the last solve of the same problem
+    shape ended with, passed explicitly as DAQP's constraint flags (active,
+    and at the lower bound, from the sign of the multipliers). The flags are
+    data (:meth:`warm_start`), so a run restored from a saved state solves
+    from the same start as the run it continues: the same numbers, bit for
+    bit, as DAQP's own implicit warm start (measured).
+    """
 
     name = "daqp"
+
+    #: DAQP's constraint flags (daqp's types.h): in the working set, at the lower bound.
+    ACTIVE, LOWER = 1, 2
 
     def __init__(self, friction: NDArray, facets: int, lo: float, hi: float) -> None:
         super().__init__(friction, facets, lo, hi)
@@ -65,6 +84,18 @@ class DAQPBackend(Backend):
 
         self._daqp = daqp
         self._models: dict[tuple[tuple[int, ...], int], tuple] = {}
+        self._flags: dict[tuple[tuple[int, ...], int], NDArray] = {}
+
+    def warm_start(self) -> list:
+        """The working set of every problem shape: ``[[contacts], rows, [flags]]`` each."""
+        return [[list(idx), m, flags.tolist()] for (idx, m), flags in self._flags.items()]
+
+    def restore_warm_start(self, data: list) -> None:
+        """Start each shape's next solve from the flags of :meth:`warm_start`."""
+        self._flags = {
+            (tuple(int(i) for i in idx), int(m)): np.asarray(flags, dtype=np.intc)
+            for idx, m, flags in data
+        }
 
     def _model(self, idx: tuple[int, ...], m: int) -> tuple:
         key = (idx, m)
@@ -87,19 +118,27 @@ class DAQPBackend(Backend):
 
     def solve(self, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> NDArray | None:
         m, nv = e.shape
+        key = (idx, m)
         model, a, upper, lower, sense, ready = self._model(idx, m)
         a[:m] = e
         upper[nv : nv + m] = w
         lower[nv : nv + m] = w
+        start = self._flags.get(key, sense)
         if ready:
-            model.update(A=a, bupper=upper, blower=lower)
+            model.update(A=a, bupper=upper, blower=lower, sense=start)
         else:
-            model.setup(np.eye(nv), np.zeros(nv), a, upper, lower, sense)
-            self._models[(idx, m)] = (model, a, upper, lower, sense, True)
-        x, _, flag, _ = model.solve()
+            model.setup(np.eye(nv), np.zeros(nv), a, upper, lower, start)
+            self._models[key] = (model, a, upper, lower, sense, True)
+        x, _, flag, info = model.solve()
         if flag != 1:
             self.last_status = f"daqp exitflag {flag}"
             return None
+        lam = info["lam"]
+        self._flags[key] = (
+            sense
+            | (lam != 0.0).astype(np.intc) * self.ACTIVE
+            | (lam < 0.0).astype(np.intc) * self.LOWER
+        )
         return x
 
 

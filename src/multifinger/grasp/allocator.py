@@ -99,6 +99,15 @@ class ForceAllocator(ABC):
 
     def reset(self) -> None:
         """Forget what earlier solves left (a warm start); the default keeps nothing."""
+        return
+
+    def state(self) -> dict[str, object]:
+        """What the next solve starts from (a warm start), as data; the default has none."""
+        return {}
+
+    def restore(self, state: dict[str, object]) -> None:
+        """Start the next solve from a :meth:`state` (the default has nothing to restore)."""
+        return
 
     @property
     @abstractmethod

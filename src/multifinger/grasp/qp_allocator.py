@@ -121,6 +121,16 @@ class QPAllocator(ForceAllocator):
             self._backend.name, self._friction, self._facets, self._min, self._max
         )
 
+    def state(self) -> dict[str, object]:
+        """The backend's warm start as data (DAQP's working sets; {} for the others)."""
+        return {"backend": self._backend.name, "warm_start": self._backend.warm_start()}
+
+    def restore(self, state: dict[str, object]) -> None:
+        """Warm-start from a :meth:`state`; a backend whose warm start is not data starts cold."""
+        self.reset()
+        if state and state.get("backend") == self._backend.name:
+            self._backend.restore_warm_start(state["warm_start"])  # type: ignore[arg-type]
+
     def __getstate__(self) -> dict[str, object]:
         """Pickle the problem, not the solver handle (it is set up again on load)."""
         state = dict(self.__dict__)

@@ -15,9 +15,12 @@ The plant's true fingertip forces :math:`F_k` reach the controller through a
    period :math:`k - d` (the first reading before that).
 
 Joint encoders add white noise of standard deviations :math:`\sigma_q`,
-:math:`\sigma_{\dot q}` to the measured joint positions and velocities. All
-draws come from one generator seeded by ``seed``, drawn block by block in
-step order, so a run is reproducible and chunked runs equal whole ones.
+:math:`\sigma_{\dot q}` to the measured joint positions and velocities. The
+draws come from generators seeded by ``seed`` (one per quantity, see
+:mod:`~multifinger.simulation.random_stream`), drawn block by block in step
+order; their positions, the held and delayed readings are the pipeline's
+:meth:`~ForceSensorPipeline.state`, so a run is reproducible and a run in
+chunks, pickled or restored from a saved state equals the whole run.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import numpy as np
 
 from multifinger import validation as v
 from multifinger.exceptions import SpecError
+from multifinger.simulation.random_stream import RandomStream
 
 
 @dataclass(frozen=True)
@@ -99,27 +103,66 @@ class ForceSensorPipeline:
     """
 
     def __init__(self, faults: SensorFaults | None, n_fingers: int, n_joints: int) -> None:
-        self.faults = faults or SensorFaults()
-        self.rng = np.random.default_rng(self.faults.seed)
+        self.faults = f = faults or SensorFaults()
         self.n_fingers, self.n_joints = n_fingers, n_joints
-        d = self.faults.force_delay
+        # One generator per quantity (see multifinger.simulation.random_stream): the
+        # dropouts draw from the seed itself, each encoder from a child of it.
+        encoder_q, encoder_v = np.random.SeedSequence(f.seed).spawn(2)
+        self.streams = {
+            "dropout": RandomStream(
+                f.seed, lambda rng, m: rng.random((m, n_fingers)) < f.force_dropout
+            ),
+            "encoder_q": RandomStream(
+                encoder_q, lambda rng, m: rng.normal(0.0, f.encoder_position_std, (m, n_joints))
+            ),
+            "encoder_v": RandomStream(
+                encoder_v, lambda rng, m: rng.normal(0.0, f.encoder_velocity_std, (m, n_joints))
+            ),
+        }
+        d = f.force_delay
         self.history = np.zeros((d + 1, n_fingers, 3))  # ring of the last d + 1 readings
         self.count = 0  # readings delivered so far
         self.held = np.zeros((n_fingers, 3))  # the last reading that was not dropped
-        self.bias = np.asarray(self.faults.force_bias)
+        self.bias = np.asarray(f.force_bias)
         self.dropped: np.ndarray | None = None
         self.encoder_q: np.ndarray | None = None
         self.encoder_v: np.ndarray | None = None
 
     def plan(self, m: int) -> None:
         """Draw the random parts of the next ``m`` periods (dropouts, encoder noise)."""
-        f, rng = self.faults, self.rng
-        self.dropped = (
-            rng.random((m, self.n_fingers)) < f.force_dropout if f.force_dropout else None
-        )
+        f, streams = self.faults, self.streams
+        self.dropped = streams["dropout"].plan(m) if f.force_dropout else None
         if f.encoder_noise:
-            self.encoder_q = rng.normal(0.0, f.encoder_position_std, (m, self.n_joints))
-            self.encoder_v = rng.normal(0.0, f.encoder_velocity_std, (m, self.n_joints))
+            self.encoder_q = streams["encoder_q"].plan(m)
+            self.encoder_v = streams["encoder_v"].plan(m)
+
+    def state(self, used: int) -> dict[str, object]:
+        """Everything the pipeline remembers, after ``used`` periods of the planned block.
+
+        The readings held for the delay and the dropouts, the count of readings
+        delivered and each random stream's position (copies).
+        """
+        f = self.faults
+        active = {
+            "dropout": bool(f.force_dropout),
+            "encoder_q": f.encoder_noise,
+            "encoder_v": f.encoder_noise,
+        }
+        return {
+            "count": self.count,
+            "history": self.history.copy(),
+            "held": self.held.copy(),
+            "streams": {k: s.state(used if active[k] else 0) for k, s in self.streams.items()},
+        }
+
+    def restore(self, state: dict[str, object]) -> None:
+        """Continue from a :meth:`state` (the next :meth:`plan` draws from its position)."""
+        self.count = int(state["count"])  # type: ignore[call-overload]
+        self.history[:] = state["history"]
+        self.held[:] = state["held"]
+        for name, stream in self.streams.items():
+            stream.restore(state["streams"][name])  # type: ignore[index]
+        self.dropped = self.encoder_q = self.encoder_v = None
 
     def measure(self, i: int, force: np.ndarray, noise: np.ndarray | None, out: np.ndarray) -> None:
         """The reading delivered at period ``i`` of the planned block into ``out`` (N, 3).
