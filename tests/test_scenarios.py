@@ -755,3 +755,20 @@ def test_pushes_outside_the_run_are_warned_naming_the_field(caplog) -> None:
     assert (
         "disturbance[0] (1 s to 1.2 s) is cut off at the run's end (duration = 1.13 s)" in messages
     )
+
+
+def test_a_nested_array_of_tables_override_is_built_like_the_file() -> None:
+    """grasp.waypoints given as a list of tables becomes waypoints (was a raw AttributeError)."""
+    sc = scenario(
+        "tripod-hold",
+        {"grasp.waypoints": [{"time": 2.5, "position": [0.0, 0.18, -0.035], "duration": 0.5}]},
+    )
+    (w,) = sc.grasp.waypoints
+    assert (w.time, w.position, w.duration) == (2.5, (0.0, 0.18, -0.035), 0.5)
+    with pytest.raises(SpecError, match=r"waypoints\[0\]\.time"):
+        scenario("tripod-hold", {"grasp.waypoints": [{"time": "soon", "position": [0, 0, 0]}]})
+
+
+def test_a_table_where_a_value_belongs_names_the_override() -> None:
+    with pytest.raises(SpecError, match=r"overrides: object\.position = .*a table is not a value"):
+        scenario("tripod-hold", {"object.position": {"x": 1.0}})

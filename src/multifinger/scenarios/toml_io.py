@@ -104,6 +104,16 @@ _NESTED = {
     "tuning": dataclass_builder(TuningSpec, TuningSpec.toml_fields()),
 }
 _WHAT = "a TOML scenario"
+#: Builders of the tables and arrays of tables nested in a section (``grasp.waypoints``).
+_SECTION_FIELDS = {"grasp": GraspSpec.toml_fields(), "tuning": TuningSpec.toml_fields()}
+
+
+def _override_builder(key: str) -> Any:
+    """How a table or array of tables given for ``key`` is built (None: no such table)."""
+    if key in _NESTED:
+        return _NESTED[key]
+    section, _, name = key.partition(".")
+    return _SECTION_FIELDS.get(section, {}).get(name)
 
 
 def scenario_from_dict(data: dict[str, Any], base_dir: str | Path = ".") -> Scenario:
@@ -140,9 +150,18 @@ def apply_overrides(sc: Scenario, overrides: dict[str, Any]) -> Scenario:
         try:
             if not isinstance(key, str):
                 raise SpecError(str(key), value, "an override's key must be a field path string")
-            builder = _NESTED.get(key)
+            builder = _override_builder(key)
             if builder is not None and isinstance(value, (dict, list)):
                 value = builder(value, key)
+            elif isinstance(value, dict) or (
+                isinstance(value, list) and any(isinstance(x, dict) for x in value)
+            ):
+                raise SpecError(
+                    key,
+                    value,
+                    "a table is not a value here: set its fields by dotted path "
+                    f"({key}.NAME = ...), or give a whole section",
+                )
             sc = set_path(sc, key, value)
         except FieldPathError as e:
             names = f" (fields: {', '.join(e.valid_fields)})" if e.valid_fields else ""
