@@ -102,10 +102,10 @@ def test_killed_tuning_leaves_no_worker_and_resumes_to_the_same_result(
     proc.send_signal(sig)
     _stdout, stderr = proc.communicate(timeout=60)
     if sig == signal.SIGTERM:
-        assert proc.returncode == 2
-        assert stderr.strip().splitlines()[-1] == (
-            "multifinger tune: error: interrupted; resume with --resume"
-        )
+        assert proc.returncode == 130
+        assert stderr.strip().splitlines() == [
+            "multifinger tune: interrupted; resume with --resume"
+        ]
     else:
         assert proc.returncode == -signal.SIGKILL
     assert _all_gone(workers), [p.pid for p in workers if p.is_running()]

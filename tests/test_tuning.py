@@ -626,9 +626,13 @@ def test_cli_errors_are_multifinger_errors(tmp_path: Path, monkeypatch) -> None:
         raise KeyboardInterrupt
 
     monkeypatch.setattr(evaluate_module, "evaluate_population", stop)
-    with pytest.raises(TuningInterrupted, match=r"^interrupted; resume with --resume$"):
+    # Interrupted in the first generation: nothing to resume, so nothing is left.
+    with pytest.raises(
+        TuningInterrupted,
+        match=r"^interrupted before the first generation completed; nothing was written$",
+    ):
         run_cli(parser.parse_args([*base, "--out", str(tmp_path / "cut")]))
-    assert (tmp_path / "cut" / "checkpoint" / CHECKPOINT_NAME).exists()
+    assert not (tmp_path / "cut").exists()
     with pytest.raises(SystemExit) as exit_info:  # argparse: usage error, exit 2
         parser.parse_args([*base, "--workers", "0"])
     assert exit_info.value.code == 2
@@ -637,7 +641,7 @@ def test_cli_errors_are_multifinger_errors(tmp_path: Path, monkeypatch) -> None:
 def test_cli_interrupted_after_the_last_generation_resumes_to_the_same_result(
     tmp_path: Path, monkeypatch
 ) -> None:
-    """A SIGTERM while the outputs are written (the GA done) is "interrupted", exit 2."""
+    """A SIGTERM while the outputs are written (the GA done) is "interrupted", exit 130."""
     from multifinger.tuning.ga import TuningResult
 
     parser = _parser()

@@ -1,8 +1,14 @@
 """The multifinger command line: hand models, simulations, the paper's experiments.
 
 Subcommands are dispatched from :data:`COMMANDS`; :func:`main` returns the exit
-code (0 success, 2 bad input) so it can be tested without a subprocess. Any
-:class:`~multifinger.exceptions.MultifingerError` becomes one line on stderr.
+code (0 success, 2 bad input, 130 interrupted) so it can be tested without a
+subprocess. Any :class:`~multifinger.exceptions.MultifingerError` becomes one
+line on stderr.
+
+This module imports only the standard library and light modules of ours at
+its top: :func:`main` takes Ctrl-C and SIGTERM first, then imports the rest
+(Pinocchio, pymoo, numba take a second or more), so an interruption at any
+moment is one line and exit code 130.
 """
 
 from __future__ import annotations
@@ -14,24 +20,25 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
-import numpy as np
-
 from multifinger.cli_types import positive_float
-from multifinger.exceptions import MultifingerError, SpecError
-from multifinger.io_utils import (
-    OutputGroup,
-    atomic_write_text,
-    check_output_dir,
-    check_output_file,
-    staged_dir,
+from multifinger.exceptions import (
+    INTERRUPT_EXIT_CODE,
+    MultifingerError,
+    RunInterrupted,
+    SpecError,
 )
-from multifinger.lifecycle import sigterm_as_interrupt
-from multifinger.spec import PRESETS, HandSpec, load_spec, preset
+from multifinger.lifecycle import (
+    check_interrupted,
+    exit_at_once,
+    interrupted,
+    sigterm_as_interrupt,
+)
 
 if TYPE_CHECKING:
     from multifinger.model import HandModel
     from multifinger.scenarios import Scenario
     from multifinger.simulation import SimulationResult
+    from multifinger.spec import HandSpec
 
 log = logging.getLogger(__name__)
 
@@ -54,6 +61,8 @@ def resolve_spec(name_or_path: str) -> HandSpec:
             or ``.toml`` file name.
         SpecFileError: If the file cannot be read or parsed.
     """
+    from multifinger.spec import PRESETS, load_spec, preset
+
     if name_or_path in PRESETS:
         return preset(name_or_path)
     p = Path(name_or_path)
@@ -67,6 +76,7 @@ def resolve_spec(name_or_path: str) -> HandSpec:
 
 
 def _cmd_urdf(args: argparse.Namespace) -> int:
+    from multifinger.io_utils import atomic_write_text, check_output_file
     from multifinger.urdf import urdf_string
 
     to_file = args.output is not None and args.output != "-"
@@ -95,6 +105,8 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 def model_summary(hand: HandModel) -> str:
     """A human-readable summary of a hand model at q = 0."""
+    import numpy as np
+
     q = hand.neutral()
     lines = [
         f"hand: {hand.model.name}   fingers: {hand.n_fingers}   joints: {hand.nq}",
@@ -111,6 +123,7 @@ def model_summary(hand: HandModel) -> str:
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
+    from multifinger.io_utils import check_output_dir, staged_dir
     from multifinger.paper import reproduce, results_table
 
     check_output_dir(args.out, "--out")
@@ -146,6 +159,9 @@ def _cmd_paper(args: argparse.Namespace) -> int:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import json
 
+    import numpy as np
+
+    from multifinger.io_utils import OutputGroup, check_output_dir, check_output_file
     from multifinger.scenarios import scenario
 
     out = check_output_dir(args.out, "--out")
@@ -214,6 +230,8 @@ def step_summary(sc: Scenario, result: SimulationResult) -> dict[str, object]:
     null, see :func:`multifinger.metrics.json_safe`), or nothing for other
     references.
     """
+    import numpy as np
+
     from multifinger.metrics import step_metrics
 
     reference = sc.reference
@@ -242,6 +260,8 @@ COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
 
 def get_argument_parser() -> argparse.ArgumentParser:
     """The command-line parser (one subparser per entry of :data:`COMMANDS`)."""
+    from multifinger.spec import PRESETS
+
     parser = _Parser(prog="multifinger", description=__doc__.splitlines()[0])
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -318,27 +338,36 @@ def _add_plugged(
 REPORT_URL = "https://github.com/multifinger/multifinger/issues"
 
 
+def _interrupted_line(command: str, detail: str = "interrupted") -> int:
+    """Print the one line of an interruption; return its exit code (130)."""
+    prefix = f"multifinger {command}" if command else "multifinger"
+    print(f"{prefix}: {detail}", file=sys.stderr, flush=True)
+    return INTERRUPT_EXIT_CODE
+
+
 def run_command(command: str, handler: Callable[[], int]) -> int:
     """Run a subcommand's handler; turn every exception into one line and an exit code.
 
-    SIGTERM is handled like Ctrl-C. Exit codes: the handler's (0 on success);
-    2 for an error of the input or environment (:class:`MultifingerError`, a
-    file-system error, MemoryError); 130 for an interruption; 1 for an
-    unforeseen error (a bug: the line asks to report it, ``-v`` shows the
-    traceback).
+    Ctrl-C and SIGTERM interrupt alike. Exit codes: the handler's (0 on
+    success); 2 for an error of the input or environment
+    (:class:`MultifingerError`, a file-system error, MemoryError); 130
+    (:data:`~multifinger.exceptions.INTERRUPT_EXIT_CODE`) for an
+    interruption, with or without a resume hint
+    (:class:`~multifinger.exceptions.RunInterrupted`); 1 for an unforeseen
+    error (a bug: the line asks to report it, ``-v`` shows the traceback).
 
     The handler and the line reporting its outcome run in one
     :func:`~multifinger.lifecycle.sigterm_as_interrupt` block: a second
-    SIGTERM while the first one is being handled is ignored, and an
+    signal while the first one is being handled is ignored, and an
     interruption arriving while a line is printed is still one line (130),
     never a ``KeyboardInterrupt`` escaping to the interpreter.
     """
     try:
         with sigterm_as_interrupt():
+            check_interrupted()  # arrived before (while importing), maybe swallowed there
             return _outcome(command, handler)
     except KeyboardInterrupt:  # arrived while the outcome was being reported
-        print(f"multifinger {command}: interrupted", file=sys.stderr)
-        return 130
+        return _interrupted_line(command)
 
 
 def _outcome(command: str, handler: Callable[[], int]) -> int:
@@ -346,6 +375,8 @@ def _outcome(command: str, handler: Callable[[], int]) -> int:
     prefix = f"multifinger {command}: error:"
     try:
         return handler()
+    except RunInterrupted as e:
+        return _interrupted_line(command, " ".join(str(e).split()))
     except MultifingerError as e:
         message = " ".join(str(e).split())
         print(f"{prefix} {message}", file=sys.stderr)
@@ -358,9 +389,11 @@ def _outcome(command: str, handler: Callable[[], int]) -> int:
         print(f"{prefix} out of memory: try a smaller hand, run or population", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"multifinger {command}: interrupted", file=sys.stderr)
-        return 130
+        return _interrupted_line(command)
     except Exception as e:
+        if interrupted():  # the consequence of an interruption a library swallowed
+            log.info("error after an interruption", exc_info=True)
+            return _interrupted_line(command)
         log.info("unforeseen error", exc_info=True)
         text = " ".join(str(e).split())[:300]
         print(
@@ -371,19 +404,51 @@ def _outcome(command: str, handler: Callable[[], int]) -> int:
         return 1
 
 
+def _command_name(argv: Sequence[str]) -> str:
+    """The subcommand named in ``argv`` (for the line of an interruption while parsing)."""
+    known = {*COMMANDS, *(command for _, command, _ in PLUGGED_COMMANDS)}
+    return next((a for a in argv if a in known), "").strip()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; return the exit code."""
-    args = get_argument_parser().parse_args(argv)
-    logging.basicConfig(
-        level=logging.INFO if args.verbose else logging.WARNING,
-        format="%(levelname)s %(name)s: %(message)s",
-    )
-    if args.command in COMMANDS:
-        return run_command(args.command, lambda: COMMANDS[args.command][0](args))
-    if getattr(args, "handler", None) is None:
-        print(f"multifinger {args.command}: error: {args.missing}", file=sys.stderr)
-        return 2
-    return run_command(args.command, lambda: args.handler(args))
+    """Run the command line; return the exit code.
+
+    Ctrl-C or SIGTERM at any moment, from the first line of this function
+    (before the imports of Pinocchio, pymoo and numba, the parser, the run,
+    the pool start), prints one line ``multifinger COMMAND: interrupted``
+    and returns 130 with no output written; a second one prints nothing
+    more. Called as the program (``argv`` None), the signals are ignored
+    from the last line on, until the process exits.
+    """
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    name = _command_name(args_list)
+    program = argv is None  # this process is the command line, not a caller's test
+    if program:  # until the command runs there is nothing to undo: end at once
+        exit_at_once(f"multifinger {name}: interrupted" if name else "multifinger: interrupted")
+    try:
+        with sigterm_as_interrupt(restore=not program):
+            try:
+                args = get_argument_parser().parse_args(args_list)
+                logging.basicConfig(
+                    level=logging.INFO if args.verbose else logging.WARNING,
+                    format="%(levelname)s %(name)s: %(message)s",
+                )
+                exit_at_once(None)  # from here on, an interruption is cleaned up
+                check_interrupted()  # a library may have swallowed it while importing
+            except KeyboardInterrupt:
+                return _interrupted_line(name)
+            except Exception:
+                if interrupted():  # the consequence of an interruption a library swallowed
+                    return _interrupted_line(name)
+                raise
+            if args.command in COMMANDS:
+                return run_command(args.command, lambda: COMMANDS[args.command][0](args))
+            if getattr(args, "handler", None) is None:
+                print(f"multifinger {args.command}: error: {args.missing}", file=sys.stderr)
+                return 2
+            return run_command(args.command, lambda: args.handler(args))
+    except KeyboardInterrupt:  # between the blocks' lines: still one line
+        return _interrupted_line(name)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -323,3 +323,19 @@ class CampaignError(MultifingerError):
 
 
 __all__ += ["CampaignError", "FieldPathError"]
+
+
+#: The exit code of an interrupted command (Ctrl-C or SIGTERM), everywhere: 128 + SIGINT,
+#: what a shell reports for a program stopped by Ctrl-C.
+INTERRUPT_EXIT_CODE = 130
+
+
+class RunInterrupted(MultifingerError):
+    """A run was stopped by Ctrl-C or SIGTERM; the message says what was kept.
+
+    The command line prints ``multifinger COMMAND: MESSAGE`` and exits with
+    :data:`INTERRUPT_EXIT_CODE` (130), as for any other interruption.
+    """
+
+
+__all__ += ["INTERRUPT_EXIT_CODE", "RunInterrupted"]

@@ -25,7 +25,7 @@ from pathlib import Path
 from types import TracebackType
 
 from multifinger.exceptions import OutputPathError
-from multifinger.lifecycle import interrupts_deferred
+from multifinger.lifecycle import check_interrupted, interrupts_deferred
 
 
 def _first_existing(path: Path) -> Path:
@@ -177,6 +177,7 @@ class OutputGroup:
     ) -> None:
         if kind is None:
             try:
+                check_interrupted()  # a Ctrl-C a library swallowed: commit nothing
                 for _, target in self._pending:  # all checked before the first rename
                     if target.is_dir():
                         raise OutputPathError(self.option, str(target), "is a folder, not a file")
@@ -188,6 +189,9 @@ class OutputGroup:
                 if isinstance(e, OutputPathError):
                     raise
                 raise OutputPathError(self.option, str(target), _reason(e)) from None
+            except BaseException:
+                self._discard()
+                raise
             return
         self._discard()
         if isinstance(exc, OSError) and not isinstance(exc, OutputPathError):
@@ -260,6 +264,7 @@ def staged_dir(target: str | Path, option: str = "--out") -> Iterator[Path]:
         raise OutputPathError(option, str(t), _reason(e)) from None
     try:
         yield stage
+        check_interrupted()  # a Ctrl-C a library swallowed: commit nothing
         created += _made_dirs(t)
         for src in sorted(stage.rglob("*")):
             if src.is_dir():

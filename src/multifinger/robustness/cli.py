@@ -10,7 +10,7 @@ Usage::
 
 Writes ``DIR/campaign.json``, ``DIR/campaign.csv`` and the success figures
 (see ``docs/robustness.md``). Every input is checked, and every output path,
-before the first trial runs; errors are one line (exit code 2).
+before the first trial runs; errors are one line (exit code 2; an interruption: 130).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from multifinger.cli_types import count, positive_float
-from multifinger.exceptions import CampaignError
+from multifinger.exceptions import CampaignError, RunInterrupted
 from multifinger.io_utils import check_output_dir, check_output_file
 from multifinger.lifecycle import sigterm_as_interrupt
 
@@ -152,7 +152,7 @@ def run_cli(args: argparse.Namespace) -> int:
             if args.checkpoint
             else " (pass --checkpoint DIR to be able to resume)"
         )
-        raise CampaignError(f"interrupted{hint}") from None
+        raise RunInterrupted(f"interrupted{hint}") from None
     paths = write_outputs(result, out)
     s = summarize(result.entries)
     lo, hi = s["success_ci95"]

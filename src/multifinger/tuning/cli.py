@@ -14,7 +14,7 @@ section, else the defaults (the four impedance gains, eq. 75, no faults).
 Writes ``DIR/tuning.json`` and ``DIR/convergence.png``; the checkpoint goes
 to ``--checkpoint`` (default ``DIR/checkpoint``). Errors are
 :class:`~multifinger.exceptions.MultifingerError` subclasses, which the main
-command line prints as one line (exit code 2).
+command line prints as one line (exit code 2; an interruption: 130).
 """
 
 from __future__ import annotations
@@ -30,7 +30,13 @@ from multifinger.io_utils import check_output_dir, check_output_file
 from multifinger.lifecycle import sigterm_as_interrupt
 from multifinger.tuning.faults import ROBUSTNESS_SETS
 from multifinger.tuning.fitness import FITNESS_FUNCTIONS
-from multifinger.tuning.ga import PAPER_GENERATIONS, PAPER_POPULATION, TuningInterrupted, tune
+from multifinger.tuning.ga import (
+    CHECKPOINT_NAME,
+    PAPER_GENERATIONS,
+    PAPER_POPULATION,
+    TuningInterrupted,
+    tune,
+)
 
 HELP = "tune a scenario's gains with a genetic algorithm (the paper's Section 3.3)"
 
@@ -177,8 +183,9 @@ def run_cli(args: argparse.Namespace) -> int:
         names = [n.strip() for n in args.gains.split(",") if n.strip()]
     # Everything up to the last line is in the block: an interruption before
     # the outputs are complete (also after the last generation, while they are
-    # written: both files or neither) is the same one line and exit code 2;
-    # the checkpoint holds every finished generation, so --resume completes it.
+    # written: both files or neither) is the same one line and exit code 130;
+    # the checkpoint holds every finished generation, so --resume completes it
+    # (none finished: no checkpoint is left, and the line says so).
     try:
         with sigterm_as_interrupt():  # kill PID behaves like Ctrl-C
             result = tune(
@@ -209,7 +216,11 @@ def run_cli(args: argparse.Namespace) -> int:
                 f"{result.wall_s:.1f} s; wrote {json_path} and {png_path.name}"
             )
     except KeyboardInterrupt:
-        raise TuningInterrupted("interrupted; resume with --resume") from None
+        if (checkpoint / CHECKPOINT_NAME).exists():
+            raise TuningInterrupted("interrupted; resume with --resume") from None
+        raise TuningInterrupted(
+            "interrupted before the first generation completed; nothing was written"
+        ) from None
     return 0
 
 

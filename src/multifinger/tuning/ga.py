@@ -40,7 +40,7 @@ from multifinger.control import (
     PAPER_IMPEDANCE_GAINS,
     ImpedanceGains,
 )
-from multifinger.exceptions import MultifingerError, SpecError
+from multifinger.exceptions import MultifingerError, RunInterrupted, SpecError
 from multifinger.io_utils import (
     OutputGroup,
     atomic_path,
@@ -80,8 +80,8 @@ class TuningError(MultifingerError):
     """A tuning checkpoint cannot be read or does not match the run asked for."""
 
 
-class TuningInterrupted(MultifingerError):
-    """The run was interrupted; its last completed generation is checkpointed."""
+class TuningInterrupted(RunInterrupted):
+    """The run was interrupted; its last completed generation is checkpointed (if any)."""
 
 
 class GainProblem(Problem):
@@ -274,6 +274,24 @@ def resolve_scenario(sc: Scenario | str | Path, duration: float | None = None) -
 
 def _write_atomic(path: Path, blob: bytes) -> None:
     atomic_write_bytes(path, blob, "--checkpoint")
+
+
+def _missing_dirs(folder: Path) -> list[Path]:
+    """The folders ``folder.mkdir(parents=True)`` would create, outermost first."""
+    missing = []
+    while not folder.exists() and folder != folder.parent:
+        missing.append(folder)
+        folder = folder.parent
+    return missing[::-1]
+
+
+def _discard_checkpoint(ckpt: Path, made: list[Path]) -> None:
+    """Remove the checkpoint of 0 generations and the (empty) folders made for it."""
+    with contextlib.suppress(OSError):
+        ckpt.unlink()
+    for d in reversed(made):
+        with contextlib.suppress(OSError):
+            d.rmdir()
 
 
 class _CheckpointWriter:
@@ -578,7 +596,9 @@ def tune(
             counts, duration, unknown scenario, a fitness that cannot score
             the scenario, or a checkpoint written for other settings.
         TuningError: A missing (with ``resume``) or unreadable checkpoint.
-        KeyboardInterrupt: Re-raised after the checkpoint is saved.
+        KeyboardInterrupt: Re-raised after the checkpoint is saved (an
+            interruption before the first generation completed leaves no
+            checkpoint, and removes the folders made for it).
     """
     from pymoo.algorithms.soo.nonconvex.ga import GA
     from pymoo.termination.max_gen import MaximumGenerationTermination
@@ -612,6 +632,8 @@ def tune(
         raise SpecError("checkpoint", None, "--resume needs the checkpoint folder")
 
     own_runner = runner is None
+    made: list[Path] = []  # folders made for the checkpoint
+    done = 0
     run = runner if runner is not None else make_runner(workers, scheduler)
     try:
         if objective.gains.impedance_only:  # forked workers inherit the prepared evaluation
@@ -620,6 +642,7 @@ def tune(
             warm_up(sc, objective.fitness)
         run.attach()  # an unreachable cluster fails here, before any file is made
         if ckpt is not None and not resume:
+            made = _missing_dirs(ckpt.parent)
             ckpt.parent.mkdir(parents=True, exist_ok=True)
         if resume:
             assert ckpt is not None
@@ -710,7 +733,7 @@ def tune(
         except KeyboardInterrupt:
             with contextlib.suppress(Exception):
                 writer.close()  # a failed write is replaced by the one below
-            if ckpt is not None and blob:
+            if ckpt is not None and blob and (done or resume):
                 _write_atomic(ckpt, blob)  # the last completed generation
             raise
         finally:
@@ -739,6 +762,10 @@ def tune(
             **objective.describe(),  # fitness, robustness
             best_terms=run_terms(sc, best_x, objective),
         )
+    except KeyboardInterrupt:
+        if ckpt is not None and not resume and not done:  # nothing to resume: leave nothing
+            _discard_checkpoint(ckpt, made)
+        raise
     finally:
         if own_runner:
             run.close()

@@ -32,7 +32,7 @@ import numpy as np
 from multifinger.cli_types import non_negative_float, positive_float
 from multifinger.exceptions import MultifingerError
 from multifinger.io_utils import atomic_write_text, check_output_file
-from multifinger.lifecycle import interrupts_deferred
+from multifinger.lifecycle import interrupt_handled, interrupts_deferred
 
 log = logging.getLogger(__name__)
 
@@ -404,7 +404,8 @@ def _run_live(args: argparse.Namespace, inputs: dict[str, Any], force_scale: Any
             if result is not None:
                 stream_result(viewer, result, speed=args.speed, fps=args.fps, max_seconds=left())
             time.sleep(min(1.0, left() if left() is not None else 1.0))
-    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (a second SIGTERM is ignored from here on)
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (a second one is ignored from here on)
+        interrupt_handled()  # the normal end of a live view: the --html page is still written
         print("stopped", file=sys.stderr)
     finally:
         try:

@@ -1,0 +1,245 @@
+"""Ctrl-C or SIGTERM at any moment: one line, exit code 130, nothing written (issue 16, part 4).
+
+Real processes: ``simulate``, ``tune`` and ``robustness`` get SIGINT 0.2, 0.5
+and 1.0 s after they start (while Python imports Pinocchio, pymoo and numba,
+builds the parser, warms up, starts the pool), sent to their whole process
+group as a terminal's Ctrl-C is (pool workers included), and a second
+SIGINT shortly after. In-process: the handler's rules (the first signal
+raises, later ones are ignored; an interruption a library swallowed still
+stops the commit of outputs).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from multifinger.exceptions import INTERRUPT_EXIT_CODE
+
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+
+#: Each command, as short as it can be, so that an uninterrupted run would
+#: still write its outputs a moment later.
+COMMANDS = {
+    "simulate": ["simulate", "paper-test2", "--duration", "0.05"],
+    "tune": [
+        "tune",
+        "--generations",
+        "1",
+        "--population",
+        "2",
+        "--duration",
+        "0.05",
+        "--workers",
+        "2",
+        "--quiet",
+    ],
+    "robustness": [
+        "robustness",
+        "tripod-hold",
+        "--trials",
+        "2",
+        "--duration",
+        "0.05",
+        "--workers",
+        "2",
+        "--quiet",
+    ],
+}
+
+
+def _interrupt(args: list[str], cwd: Path, at: float, second: float | None = 0.2):
+    """Start ``python -m multifinger ARGS``; SIGINT its group at ``at`` s (and ``second`` later)."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "multifinger", *args],
+        cwd=cwd,
+        env={**os.environ, "PYTHONPATH": SRC},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # its own group: the signal goes to it and its workers only
+    )
+    time.sleep(at)
+    os.killpg(proc.pid, signal.SIGINT)
+    if second is not None:
+        time.sleep(second)
+        try:
+            os.killpg(proc.pid, signal.SIGINT)
+        except ProcessLookupError:  # already gone
+            pass
+    stdout, stderr = proc.communicate(timeout=60)
+    return proc.returncode, stdout, stderr
+
+
+@pytest.mark.parametrize("at", [0.2, 0.5, 1.0])
+@pytest.mark.parametrize("command", list(COMMANDS))
+def test_ctrl_c_early_in_a_command_is_one_line_exit_130_and_writes_nothing(
+    tmp_path, command, at
+) -> None:
+    out = tmp_path / "out"
+    code, stdout, stderr = _interrupt([*COMMANDS[command], "--out", str(out)], tmp_path, at)
+    assert code == INTERRUPT_EXIT_CODE == 130, stderr
+    assert stderr.splitlines() == [f"multifinger {command}: interrupted"] or (
+        command == "tune"  # after its first generation: the checkpoint is kept
+        and stderr.splitlines() == ["multifinger tune: interrupted; resume with --resume"]
+    ), stderr
+    assert stdout == ""
+    if stderr.splitlines() == [f"multifinger {command}: interrupted"]:
+        assert sorted(p.name for p in tmp_path.rglob("*")) == [], "files were written"
+
+
+def test_sigterm_is_an_interruption_too(tmp_path) -> None:
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "multifinger", *COMMANDS["simulate"], "--out", str(out)],
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": SRC},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert (proc.returncode, stdout, stderr) == (130, "", "multifinger simulate: interrupted\n")
+    assert not out.exists()
+
+
+def _signal_self(sig: int = signal.SIGINT) -> None:
+    os.kill(os.getpid(), sig)
+    for _ in range(100):  # the Python-level handler runs between bytecodes
+        time.sleep(0.001)
+
+
+def test_ctrl_c_raises_once_in_the_block_and_the_handler_is_restored() -> None:
+    from multifinger.lifecycle import interrupted, sigterm_as_interrupt
+
+    before = signal.getsignal(signal.SIGINT)
+    cleaned = []
+    with pytest.raises(KeyboardInterrupt):
+        with sigterm_as_interrupt():
+            try:
+                _signal_self(signal.SIGINT)
+                pytest.fail("SIGINT did not interrupt")
+            finally:
+                _signal_self(signal.SIGINT)  # a second Ctrl-C while cleaning up: ignored
+                _signal_self(signal.SIGTERM)  # and a SIGTERM
+                assert interrupted()
+                cleaned.append(True)
+    assert cleaned == [True]
+    assert not interrupted()
+    assert signal.getsignal(signal.SIGINT) == before
+
+
+def test_an_interruption_a_library_swallowed_still_commits_nothing(tmp_path) -> None:
+    from multifinger.io_utils import OutputGroup, staged_dir
+    from multifinger.lifecycle import check_interrupted, interrupted, sigterm_as_interrupt
+
+    target = tmp_path / "out" / "a.txt"
+    with pytest.raises(KeyboardInterrupt):
+        with sigterm_as_interrupt():
+            try:  # what trimesh does around its optional imports
+                _signal_self()
+            except BaseException:
+                pass
+            assert interrupted()
+            with OutputGroup("--out", create_dirs=True) as group:
+                group.write_text(target, "written after the Ctrl-C")
+    assert not (tmp_path / "out").exists()  # no file, no temporary, no folder of ours
+    with pytest.raises(KeyboardInterrupt):
+        with sigterm_as_interrupt():
+            try:
+                _signal_self()
+            except KeyboardInterrupt:
+                pass
+            with staged_dir(tmp_path / "paper") as stage:
+                (stage / "results.json").write_text("{}")
+    assert list(tmp_path.iterdir()) == []
+    check_interrupted()  # outside the block: nothing pending, no raise
+
+
+def test_run_command_turns_a_swallowed_interruption_into_130(capsys) -> None:
+    from multifinger.cli import run_command
+    from multifinger.lifecycle import sigterm_as_interrupt
+
+    def handler() -> int:
+        try:
+            _signal_self()
+        except KeyboardInterrupt:
+            pass
+        raise TypeError("unsupported operand type(s) for |: 'ExceptionWrapper'")
+
+    with sigterm_as_interrupt():
+        code = run_command("simulate", handler)
+    assert code == 130
+    assert capsys.readouterr().err == "multifinger simulate: interrupted\n"
+
+
+def test_a_tuning_interrupted_before_its_first_generation_leaves_no_checkpoint(
+    tmp_path, monkeypatch
+) -> None:
+    from multifinger.tuning import evaluate as evaluate_module
+    from multifinger.tuning import tune
+
+    def stop(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(evaluate_module, "evaluate_population", stop)
+    folder = tmp_path / "deep" / "checkpoint"
+    with pytest.raises(KeyboardInterrupt):
+        tune(
+            "paper-test2",
+            generations=2,
+            population=2,
+            duration=0.05,
+            workers=1,
+            checkpoint=folder,
+            progress=False,
+        )
+    assert list(tmp_path.iterdir()) == []  # the folders made for it are gone too
+
+
+def test_ctrl_c_once_the_pool_runs_is_one_line_and_no_worker_traceback(tmp_path) -> None:
+    """The terminal's Ctrl-C reaches the workers too: they print nothing, the parent one line."""
+    psutil = pytest.importorskip("psutil")
+    out = tmp_path / "out"
+    args = [*COMMANDS["tune"], "--out", str(out)]
+    args[args.index("--generations") + 1] = "200"  # still running when the signal comes
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "multifinger", *args],
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": SRC},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    end = time.monotonic() + 60
+    while time.monotonic() < end and len(psutil.Process(proc.pid).children()) < 2:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    time.sleep(0.1)
+    try:  # a second Ctrl-C during the cleanup: nothing more
+        os.killpg(proc.pid, signal.SIGINT)
+    except ProcessLookupError:  # already gone
+        pass
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert stdout == ""
+    assert stderr.splitlines() in (
+        ["multifinger tune: interrupted; resume with --resume"],
+        [
+            "multifinger tune: interrupted before the first generation completed; "
+            "nothing was written"
+        ],
+    ), stderr
+    if "nothing was written" in stderr:
+        assert not out.exists()
+    else:  # a generation completed: its checkpoint, no output
+        assert sorted(p.name for p in out.rglob("*")) == ["checkpoint", "tuning.ckpt"]
