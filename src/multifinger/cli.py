@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
-from multifinger.cli_types import positive_float
+from multifinger.cli_types import count, positive_float
 from multifinger.exceptions import (
     INTERRUPT_EXIT_CODE,
     MultifingerError,
@@ -170,6 +170,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         overrides["duration"] = args.duration
     if args.allow_out_of_limits:
         overrides["allow_out_of_limits"] = True
+    if args.log_every is not None:
+        overrides["log_every"] = args.log_every
     sc = scenario(args.scenario, overrides)
     names = [out / f"{sc.name}.{ext}" for ext in ("npz", "csv")] + [out / "summary.json"]
     figures = [out / "object_error.png", out / "contact_forces.png"] if sc.object else []
@@ -277,6 +279,13 @@ def get_argument_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/simulate", metavar="DIR", help="output folder")
     p.add_argument(
         "--duration", type=positive_float, metavar="S", help="override the simulated time [s]"
+    )
+    p.add_argument(
+        "--log-every",
+        type=count(1),
+        metavar="K",
+        help="keep every K-th step in the outputs (default the scenario's log_every, 1): "
+        "for runs whose full log would not fit in memory",
     )
     p.add_argument(
         "--allow-out-of-limits",

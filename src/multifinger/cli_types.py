@@ -34,8 +34,8 @@ def non_negative_float(text: str) -> float:
     return value
 
 
-def count(low: int) -> Callable[[str], int]:
-    """An integer >= ``low``."""
+def count(low: int, high: int | None = None, why: str = "") -> Callable[[str], int]:
+    """An integer >= ``low`` (and <= ``high``; ``why`` says why the bound)."""
 
     def parse(text: str) -> int:
         try:
@@ -44,6 +44,22 @@ def count(low: int) -> Callable[[str], int]:
             raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
         if value < low:
             raise argparse.ArgumentTypeError(f"{text!r} must be >= {low}")
+        if high is not None and value > high:
+            reason = f" ({why})" if why else ""
+            raise argparse.ArgumentTypeError(f"{text!r} must be in [{low}, {high}]{reason}")
+        return value
+
+    return parse
+
+
+def bounded_float(high: float, why: str = "") -> Callable[[str], float]:
+    """A finite number in (0, ``high``] (``why`` says why the bound)."""
+
+    def parse(text: str) -> float:
+        value = positive_float(text)
+        if value > high:
+            reason = f" ({why})" if why else ""
+            raise argparse.ArgumentTypeError(f"{text!r} must be in (0, {high:g}]{reason}")
         return value
 
     return parse

@@ -339,3 +339,20 @@ class RunInterrupted(MultifingerError):
 
 
 __all__ += ["INTERRUPT_EXIT_CODE", "RunInterrupted"]
+
+
+class MemoryLimitError(MultifingerError, MemoryError):
+    """A run's logs would not fit in the memory available; refused before it starts.
+
+    Attributes:
+        need: Bytes the logs would take.
+        available: Bytes they may take (a share of the memory available).
+    """
+
+    def __init__(self, need: int, available: int, message: str) -> None:
+        self.need = need
+        self.available = available
+        super().__init__(message)
+
+
+__all__ += ["MemoryLimitError"]

@@ -111,18 +111,23 @@ def integer(
     field: str,
     minimum: int | None = None,
     *,
+    maximum: int | None = None,
     valid: str | None = None,
     error: ErrorClass = SpecError,
 ) -> int:
-    """Return ``value`` as an int (not a bool, not a float) that is >= ``minimum``."""
+    """Return ``value`` as an int (not a bool, not a float) in [``minimum``, ``maximum``]."""
     if isinstance(value, np.integer):
         value = int(value)
     if (
         isinstance(value, bool)
         or not isinstance(value, int)
         or (minimum is not None and value < minimum)
+        or (maximum is not None and value > maximum)
     ):
-        bound = "" if minimum is None else f" >= {minimum}"
+        if maximum is not None:
+            bound = f" in [{minimum}, {maximum}]" if minimum is not None else f" <= {maximum}"
+        else:
+            bound = "" if minimum is None else f" >= {minimum}"
         raise error(field, value, valid or f"must be an integer{bound}")
     return value
 

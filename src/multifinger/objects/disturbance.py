@@ -9,6 +9,7 @@ import numpy as np
 
 from multifinger import validation as v
 from multifinger.exceptions import SpecError
+from multifinger.resource_limits import MAX_RANDOM_PUSHES
 
 
 @dataclass(frozen=True)
@@ -55,7 +56,8 @@ class RandomPushes:
     (``"horizontal"``). None is known to the controller.
 
     Args:
-        count: Number of pushes, >= 1.
+        count: Number of pushes, in [1, 100]
+            (:data:`~multifinger.resource_limits.MAX_RANDOM_PUSHES`).
         magnitude_low: Smallest force magnitude [N], >= 0.
         magnitude_high: Largest force magnitude [N], >= ``magnitude_low``.
         duration: Length of each push [s], > 0.
@@ -75,8 +77,14 @@ class RandomPushes:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if isinstance(self.count, bool) or not isinstance(self.count, int) or self.count < 1:
-            raise SpecError("count", self.count, "must be an integer >= 1")
+        v.integer(
+            self.count,
+            "count",
+            1,
+            maximum=MAX_RANDOM_PUSHES,
+            valid=f"must be an integer in [1, {MAX_RANDOM_PUSHES}] (every push is summed at "
+            "every step)",
+        )
         lo = v.non_negative(self.magnitude_low, "magnitude_low", "N")
         hi = v.non_negative(self.magnitude_high, "magnitude_high", "N")
         if hi < lo:

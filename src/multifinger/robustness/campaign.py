@@ -35,6 +35,7 @@ from multifinger.exceptions import (
     SpecError,
 )
 from multifinger.io_utils import atomic_write_text, check_output_dir
+from multifinger.resource_limits import MAX_TRIALS, WARN_TRIALS
 from multifinger.robustness.paths import (
     coerce,
     get_path,
@@ -274,6 +275,21 @@ def prepare(
             for value in c.values:
                 found += seed_paths(set_path(scenario, c.key, value))
         seeds = tuple(p for p in dict.fromkeys(found) if p not in fixed)
+    total = n_trials(trials, variations, grid)
+    settings = math.prod(len(c.values) for c in comparisons)
+    runs = total * settings
+    how = [f"{trials}^{len(variations)} grid points" if grid and variations else "trials"]
+    if settings > 1:
+        how.append(f"x {settings} compared settings")
+    if runs > MAX_TRIALS:
+        raise SpecError(
+            "--trials",
+            trials,
+            f"gives {runs} runs ({' '.join(how)}), more than {MAX_TRIALS} (each is a "
+            "simulation and a row of campaign.json): use fewer trials, keys or settings",
+        )
+    if runs > WARN_TRIALS:
+        log.warning("%s: the campaign runs %d simulations (%s)", scenario.name, runs, " ".join(how))
     return Campaign(
         scenario, trials, tuple(variations), grid, seed, tuple(comparisons), seeds, early_stop
     )

@@ -25,6 +25,7 @@ from multifinger.cli_types import count, positive_float
 from multifinger.exceptions import CampaignError, RunInterrupted
 from multifinger.io_utils import check_output_dir, check_output_file
 from multifinger.lifecycle import sigterm_as_interrupt
+from multifinger.resource_limits import MAX_TRIALS
 
 HELP = "run a robustness campaign: many varied runs of a grasp scenario, success rates"
 
@@ -38,7 +39,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument(
         "--trials",
-        type=count(1),
+        type=count(1, MAX_TRIALS, "each trial is a simulation"),
         required=True,
         metavar="N",
         help="trials (uniform draws), or points per key with --grid",

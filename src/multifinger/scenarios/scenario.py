@@ -31,6 +31,7 @@ from multifinger.model import HandModel, Orientation, resolve_hand
 from multifinger.model.orientation import STANDARD_GRAVITY
 from multifinger.objects import ObjectScene
 from multifinger.objects.disturbance import Disturbance, RandomPushes
+from multifinger.resource_limits import MAX_SUBSTEPS
 from multifinger.scenarios.grasp_sections import GraspSpec, GroundSpec, ObjectSpec, rotation_of
 from multifinger.scenarios.plausibility import check_fixed_sphere, check_object_start
 from multifinger.scenarios.references import ReferenceSpec
@@ -185,7 +186,11 @@ class Scenario:
         duration: Simulated time [s].
         reference: What the joints (or fingertips) should follow.
         dt: Control period [s].
-        substeps: Plant integration steps per control period.
+        substeps: Plant integration steps per control period, in [1, 1000]
+            (:data:`~multifinger.resource_limits.MAX_SUBSTEPS`).
+        log_every: Keep every k-th sample of the run in its result (1: all);
+            for runs whose full log would not fit in memory. Metrics are then
+            computed from the samples kept (``docs/simulation.md``, "Limits").
         q0: Initial joint angles [rad] (default all zero).
         orientation: Hand orientation with respect to the earth.
         gravity: Gravity magnitude [m/s^2].
@@ -216,6 +221,7 @@ class Scenario:
     reference: ReferenceSpec
     dt: float = 1e-3
     substeps: int = 1
+    log_every: int = 1
     q0: tuple[float, ...] | None = None
     orientation: Orientation = field(default_factory=Orientation)
     gravity: float = STANDARD_GRAVITY
@@ -241,6 +247,14 @@ class Scenario:
             raise SpecError("name", self.name, "must be a non-empty string")
         object.__setattr__(self, "duration", v.in_range(self.duration, "duration", 0, 1e4, "s"))
         object.__setattr__(self, "dt", v.in_range(self.dt, "dt", 1e-6, 0.1, "s"))
+        v.integer(
+            self.substeps,
+            "substeps",
+            1,
+            maximum=MAX_SUBSTEPS,
+            valid=f"must be an integer in [1, {MAX_SUBSTEPS}] (plant steps per control period)",
+        )
+        v.integer(self.log_every, "log_every", 1)
         if self.duration < self.dt:
             raise SpecError(
                 "duration",
@@ -425,7 +439,7 @@ class Scenario:
         sim, q0 = self.build(plant)
         power = 1.0
         if self.noise is not None and self.noise.signal_power == "measured":
-            clean = sim.run(self.duration, q0, progress=progress)
+            clean = sim.run(self.duration, q0, progress=progress, log_every=self.log_every)
             power = ForceNoise.signal_power_of(clean.contact_force[:, self._noisy_tips(clean)])
             if not power > 0.0:
                 raise SpecError(
@@ -437,7 +451,9 @@ class Scenario:
             log.info("%s: measured contact-force power %.4g N^2", self.name, power)
         if self.noise is not None:
             sim.noise = self.noise.resolve(power)
-        result = sim.run(self.duration, q0, progress=progress, stop_when=stop)
+        result = sim.run(
+            self.duration, q0, progress=progress, stop_when=stop, log_every=self.log_every
+        )
         result.metadata.update(scenario=self.name, hand=self.hand, **sim.controller.describe())
         if sim.noise is not None:
             result.metadata["noise"] = dataclasses.asdict(sim.noise)

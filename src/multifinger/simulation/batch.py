@@ -27,6 +27,7 @@ from multifinger.exceptions import ModelError, NotBatchableError, SpecError
 from multifinger.jit import jit, jit_inline
 from multifinger.model.hand_model import HandModel
 from multifinger.model.planar_kernels import add_jt, planar_tips, torque_bound
+from multifinger.resource_limits import check_log_memory
 from multifinger.simulation.noise import ForceNoise
 from multifinger.simulation.plant_limits import PlantLimits
 from multifinger.simulation.simulator import (
@@ -496,6 +497,16 @@ class BatchSimulator:
                 duration,
                 f"must be <= {MAX_STEPS / batch * dt:g} s for {batch} runs at dt = {dt:g} s",
             )
+        # Before anything is allocated: the logs (q and the fingertips per run and
+        # step) and the plan (q, v, a and the fingertips' references per step).
+        check_log_memory(
+            8 * steps * (batch * (n + 9 * nf) + 3 * n + 6 * nf),
+            steps * batch,
+            steps,
+            what=f"the {batch} runs",
+            advice="shorten the runs (--duration) or evaluate fewer at once (a smaller "
+            "population, more workers)",
+        )
         t = np.arange(steps) * dt
         q_d, v_d, a_d = self.reference.sample(t)
         x_d, xdot_d = fingertip_reference(plant, self.reference, t)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Callable
 
@@ -20,10 +21,11 @@ from multifinger.exceptions import (
     SpecError,
 )
 from multifinger.model.hand_model import HandModel
+from multifinger.resource_limits import MAX_SUBSTEPS, check_log_memory, log_bytes
 from multifinger.simulation.noise import ForceNoise
 from multifinger.simulation.object_world import ObjectWorld
 from multifinger.simulation.plant_limits import PlantLimits
-from multifinger.simulation.result import ObjectSeries, SimulationResult
+from multifinger.simulation.result import ARRAY_FIELDS, ObjectSeries, SimulationResult
 from multifinger.simulation.sensors import ForceSensorPipeline, SensorFaults
 from multifinger.simulation.state import SimState
 from multifinger.simulation.stop_condition import StopCondition
@@ -120,9 +122,13 @@ class Simulator:
         self.reference = reference
         self.contact = contact
         self.dt = v.in_range(dt, "dt", 1e-6, 0.1, "s")
-        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
-            raise SpecError("substeps", substeps, "must be an integer >= 1")
-        self.substeps = substeps
+        self.substeps = v.integer(
+            substeps,
+            "substeps",
+            1,
+            maximum=MAX_SUBSTEPS,
+            valid=f"must be an integer in [1, {MAX_SUBSTEPS}] (plant steps per control period)",
+        )
         self.noise = noise
         self.velocity_limit = v.positive(velocity_limit, "velocity_limit", "rad/s")
         if reference.n_joints != plant.nq:
@@ -200,6 +206,7 @@ class Simulator:
         *,
         progress: Callable[[int, int], None] | None = None,
         stop_when: StopCondition | None = None,
+        log_every: int = 1,
     ) -> SimulationResult:
         """Advance ``n`` steps from the current state and return them as a result.
 
@@ -208,24 +215,94 @@ class Simulator:
         samples, and consecutive records join without repeating a sample.
 
         Args:
-            n: Number of steps (= samples), >= 1.
+            n: Number of steps, >= 1 (= samples with ``log_every`` 1).
             progress: Called as ``progress(step, n)`` about every 1000 steps.
             stop_when: End the record early once this condition is met (see
                 :mod:`multifinger.simulation.stop_condition`): it then holds
                 the K < ``n`` samples simulated, the loop has advanced K steps,
                 and ``metadata["stopped_early"]`` says why and when.
+            log_every: Keep every k-th sample only (steps 0, k, 2k, ... of
+                the record): ``ceil(n / k)`` samples, for runs whose full log
+                would not fit in memory. The simulation itself is the same
+                (same steps, same state); metrics read from the result see
+                only the samples kept (``metadata["log_every"]``).
+
+        Raises:
+            MemoryLimitError: If the samples kept would not fit in the memory
+                available (checked before anything runs).
         """
         loop = self._loop()
         n = _count(n, "n")
+        every = self._log_every(log_every, n)
         self._check_stop(stop_when)
-        if n > MAX_STEPS:
+        if -(-n // every) > MAX_STEPS:
             raise SpecError(
                 "duration",
                 n * self.dt,
-                f"must be <= {MAX_STEPS * self.dt:g} s at dt = {self.dt:g} s ({MAX_STEPS:.0e} "
-                "samples at most; each holds the whole state)",
+                f"must be <= {MAX_STEPS * every * self.dt:g} s at dt = {self.dt:g} s and "
+                f"log_every = {every} ({MAX_STEPS:.0e} samples at most; each holds the whole "
+                "state)",
             )
-        return loop.record(n, progress, stop_when)
+        self.check_memory(n, every)
+        if every == 1:
+            return loop.record(n, progress, stop_when)
+        return self._strided_record(loop, n, every, progress, stop_when)
+
+    def log_bytes(self, steps: int, log_every: int = 1) -> int:
+        """Bytes the logs of a record of ``steps`` steps take (every ``log_every``-th kept)."""
+        width = len(self.world.row) if self.world is not None else 0
+        samples = -(-int(steps) // int(log_every))
+        return log_bytes(samples, self.plant.nq, self.plant.n_fingers, world_width=width)
+
+    def check_memory(self, steps: int, log_every: int = 1) -> None:
+        """Refuse a record whose logs would not fit in memory (before anything runs).
+
+        Raises:
+            MemoryLimitError: With the GB needed and available, and the advice.
+        """
+        samples = -(-int(steps) // int(log_every))
+        check_log_memory(self.log_bytes(steps, log_every), samples, steps)
+
+    @staticmethod
+    def _log_every(log_every: object, steps: int) -> int:
+        every = v.integer(log_every, "log_every", 1)
+        if every > 1 and every >= steps:
+            raise SpecError(
+                "log_every",
+                every,
+                f"must be < the {steps} steps of the run, to keep at least two samples",
+            )
+        return every
+
+    def _strided_record(
+        self,
+        loop: _ClosedLoop,
+        n: int,
+        every: int,
+        progress: Callable[[int, int], None] | None,
+        stop_when: StopCondition | None,
+    ) -> SimulationResult:
+        """:meth:`record` keeping every ``every``-th sample, simulated in bounded chunks."""
+        chunk = every * max(1, _STRIDE_CHUNK // every)  # whole strides: the pattern continues
+        pieces: list[SimulationResult] = []
+        k0, done, simulated = loop.k, 0, 0
+        while done < n:
+            m = min(chunk, n - done)
+            shown = None
+            if progress is not None:
+                shown = lambda j, _m, base=done: progress(base + j, n)  # noqa: E731
+            piece = loop.record(m, shown, stop_when)
+            simulated += piece.n_samples
+            pieces.append(_every_kth(piece, every))
+            done += m
+            if piece.stopped_early is not None:
+                break
+        result = _joined(pieces, every)
+        result.metadata["duration"] = (simulated - 1) * self.dt
+        stopped = result.metadata.get("stopped_early")
+        if stopped is not None:
+            stopped["requested_duration"] = (k0 + n - 1) * self.dt
+        return result
 
     def _check_stop(self, stop_when: object) -> None:
         if stop_when is None:
@@ -251,6 +328,7 @@ class Simulator:
         *,
         progress: Callable[[int, int], None] | None = None,
         stop_when: StopCondition | None = None,
+        log_every: int = 1,
     ) -> SimulationResult:
         """Simulate from ``(q0, v0)`` for ``duration`` seconds: :meth:`reset` then :meth:`record`.
 
@@ -266,6 +344,7 @@ class Simulator:
                 time the condition was first met, the last sample's time and
                 the requested duration, and ``metadata["duration"]`` the
                 simulated one.
+            log_every: Keep every k-th sample only (see :meth:`record`).
 
         Returns:
             The recorded time series.
@@ -273,19 +352,24 @@ class Simulator:
         Raises:
             SimulationDivergedError: If the state becomes non-finite or faster
                 than ``velocity_limit``; names the first bad step.
+            MemoryLimitError: If the logs would not fit in the memory
+                available (checked before the run starts).
         """
         duration = v.in_range(duration, "duration", 0.0, 1e5, "s")
         steps = round(duration / self.dt) + 1
-        if steps > MAX_STEPS:
+        every = self._log_every(log_every, steps)
+        if -(-steps // every) > MAX_STEPS:
             raise SpecError(
                 "duration",
                 duration,
-                f"must be <= {MAX_STEPS * self.dt:g} s at dt = {self.dt:g} s ({MAX_STEPS:.0e} "
-                "samples at most; each holds the whole state)",
+                f"must be <= {MAX_STEPS * every * self.dt:g} s at dt = {self.dt:g} s and "
+                f"log_every = {every} ({MAX_STEPS:.0e} samples at most; each holds the whole "
+                "state)",
             )
         self._check_stop(stop_when)
+        self.check_memory(steps, every)
         self.reset(q0, v0)
-        result = self.record(steps, progress=progress, stop_when=stop_when)
+        result = self.record(steps, progress=progress, stop_when=stop_when, log_every=log_every)
         stopped = result.metadata.get("stopped_early")
         if stopped is None:
             result.metadata["duration"] = duration
@@ -311,6 +395,48 @@ class Simulator:
         if loop is None:
             raise SimulationStateError("the simulator has no state yet: call reset() first")
         return loop
+
+
+#: Steps simulated (fully logged) at once by a strided record: bounded memory.
+_STRIDE_CHUNK = 1 << 16
+
+
+def _every_kth(result: SimulationResult, every: int) -> SimulationResult:
+    """The samples 0, k, 2k, ... of ``result`` (copies: the full chunk can be freed)."""
+    kept = slice(None, None, every)
+    arrays = {name: np.ascontiguousarray(getattr(result, name)[kept]) for name in ARRAY_FIELDS}
+    objects = None
+    if result.objects is not None:
+        objects = ObjectSeries(
+            **{
+                f.name: np.ascontiguousarray(getattr(result.objects, f.name)[kept])
+                for f in dataclasses.fields(ObjectSeries)
+            }
+        )
+    command = result.tau_command
+    return dataclasses.replace(
+        result,
+        **arrays,
+        objects=objects,
+        tau_command=None if command is None else np.ascontiguousarray(command[kept]),
+    )
+
+
+def _joined(pieces: list[SimulationResult], every: int) -> SimulationResult:
+    """Consecutive strided pieces of one record as one result."""
+    last = pieces[-1]
+    arrays = {name: np.concatenate([getattr(p, name) for p in pieces]) for name in ARRAY_FIELDS}
+    objects = None
+    if last.objects is not None:
+        objects = ObjectSeries.concatenate([p.objects for p in pieces if p.objects is not None])
+    command = None
+    if last.tau_command is not None:
+        command = np.concatenate([p.tau_command for p in pieces])  # type: ignore[misc]
+    metadata = dict(last.metadata)
+    metadata["log_every"] = every
+    return dataclasses.replace(
+        last, **arrays, objects=objects, tau_command=command, metadata=metadata
+    )
 
 
 def contact_stiffness(contact: ContactModel | None, world: ObjectWorld | None) -> float:

@@ -28,6 +28,7 @@ from multifinger.cli_types import count, positive_float
 from multifinger.exceptions import SpecError
 from multifinger.io_utils import check_output_dir, check_output_file
 from multifinger.lifecycle import sigterm_as_interrupt
+from multifinger.resource_limits import MAX_POPULATION
 from multifinger.tuning.faults import ROBUSTNESS_SETS
 from multifinger.tuning.fitness import FITNESS_FUNCTIONS
 from multifinger.tuning.ga import (
@@ -60,10 +61,10 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument(
         "--population",
-        type=count(2),
+        type=count(2, MAX_POPULATION, "each individual is simulated every generation"),
         default=PAPER_POPULATION,
         metavar="P",
-        help=f"population size (default {PAPER_POPULATION})",
+        help=f"population size, <= {MAX_POPULATION} (default {PAPER_POPULATION})",
     )
     p.add_argument("--seed", type=count(0), default=0, metavar="S", help="random seed (default 0)")
     p.add_argument(

@@ -48,6 +48,7 @@ from multifinger.io_utils import (
     atomic_write_text,
     check_output_dir,
 )
+from multifinger.resource_limits import MAX_POPULATION
 from multifinger.scenarios import Scenario
 from multifinger.scenarios import scenario as load_named_scenario
 from multifinger.tuning.faults import RobustnessSet, robustness_set
@@ -611,7 +612,14 @@ def tune(
     sc = resolve_scenario(sc, duration)
     objective = resolve_objective(sc, gains, bounds, fitness, weights, robustness)
     generations = _count(generations, "generations", 1)
-    population = _count(population, "population", 2)
+    population = v.integer(
+        population,
+        "population",
+        2,
+        maximum=MAX_POPULATION,
+        valid=f"must be an integer in [2, {MAX_POPULATION}] (each individual is simulated "
+        "every generation)",
+    )
     seed = _count(seed, "seed", 0)
     config = _config(sc, objective, population, seed)
 

@@ -29,10 +29,11 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from multifinger.cli_types import non_negative_float, positive_float
+from multifinger.cli_types import bounded_float, non_negative_float, positive_float
 from multifinger.exceptions import MultifingerError
 from multifinger.io_utils import atomic_write_text, check_output_file
 from multifinger.lifecycle import interrupt_handled, interrupts_deferred
+from multifinger.resource_limits import MAX_FPS
 
 log = logging.getLogger(__name__)
 
@@ -146,7 +147,11 @@ def add_parser(subparsers: Any) -> None:
         "--at", type=non_negative_float, metavar="T", help="still frame at T s (no autoplay)"
     )
     p.add_argument(
-        "--fps", type=positive_float, default=30.0, metavar="N", help="frames per second (30)"
+        "--fps",
+        type=bounded_float(MAX_FPS, "frames per second; screens show at most 240"),
+        default=30.0,
+        metavar="N",
+        help=f"frames per second, <= {MAX_FPS:g} (30)",
     )
     p.add_argument(
         "--speed",
