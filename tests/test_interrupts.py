@@ -243,3 +243,23 @@ def test_ctrl_c_once_the_pool_runs_is_one_line_and_no_worker_traceback(tmp_path)
         assert not out.exists()
     else:  # a generation completed: its checkpoint, no output
         assert sorted(p.name for p in out.rglob("*")) == ["checkpoint", "tuning.ckpt"]
+
+
+def test_a_campaign_interrupted_before_its_first_runs_leaves_no_checkpoint(
+    tmp_path, monkeypatch, capsys
+) -> None:
+    from multifinger.cli import main
+    from multifinger.robustness import campaign as campaign_module
+
+    def stop(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(campaign_module, "run_chunk", stop)
+    ckpt = tmp_path / "deep" / "ckpt"
+    argv = ["robustness", "tripod-hold", "--trials", "2", "--duration", "0.05", "--workers", "1"]
+    argv += ["--quiet", "--checkpoint", str(ckpt), "--out", str(tmp_path / "out")]
+    assert main(argv) == 130
+    assert capsys.readouterr().err == (
+        "multifinger robustness: interrupted before the first runs completed; nothing was written\n"
+    )
+    assert list(tmp_path.iterdir()) == []

@@ -570,7 +570,12 @@ def run_campaign(
         runner = make_runner(workers, scheduler)
     size = chunk_size or default_chunk(len(todo), workers)
     chunks = [todo[i : i + size] for i in range(0, len(todo), size)]
+    made: list[Path] = []  # folders made for a new checkpoint
     if path is not None and not path.exists():  # the folder is claimed now
+        folder_up = path.parent
+        while not folder_up.exists() and folder_up != folder_up.parent:
+            made.insert(0, folder_up)
+            folder_up = folder_up.parent
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as e:
@@ -595,6 +600,14 @@ def run_campaign(
             bar.set_postfix(failed=failures, refresh=False)
             if on_chunk is not None:
                 on_chunk(len(done), campaign.n_cases)
+    except KeyboardInterrupt:
+        if path is not None and not resume and not done:  # nothing to resume: leave nothing
+            with contextlib.suppress(OSError):
+                path.unlink()
+            for d in reversed(made):
+                with contextlib.suppress(OSError):
+                    d.rmdir()
+        raise
     finally:
         bar.close()
         if own:

@@ -106,7 +106,7 @@ def add_parser(subparsers: Any) -> None:
 
 def run_cli(args: argparse.Namespace) -> int:
     """Run ``multifinger robustness``; return the exit code (errors raise MultifingerError)."""
-    from multifinger.robustness.campaign import prepare, run_campaign
+    from multifinger.robustness.campaign import CHECKPOINT_NAME, prepare, run_campaign
     from multifinger.robustness.report import (
         comparison_rows,
         format_table,
@@ -148,11 +148,12 @@ def run_cli(args: argparse.Namespace) -> int:
                 progress=not args.quiet,
             )
     except KeyboardInterrupt:
-        hint = (
-            f"; resume with --checkpoint {args.checkpoint} --resume"
-            if args.checkpoint
-            else " (pass --checkpoint DIR to be able to resume)"
-        )
+        if not args.checkpoint:
+            hint = " (pass --checkpoint DIR to be able to resume)"
+        elif (Path(args.checkpoint) / CHECKPOINT_NAME).exists():
+            hint = f"; resume with --checkpoint {args.checkpoint} --resume"
+        else:
+            hint = " before the first runs completed; nothing was written"
         raise RunInterrupted(f"interrupted{hint}") from None
     paths = write_outputs(result, out)
     s = summarize(result.entries)
