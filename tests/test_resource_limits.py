@@ -247,3 +247,25 @@ def test_simulate_log_every_writes_the_strided_run(tmp_path, capsys) -> None:
     summary = json.loads((out / "summary.json").read_text())
     assert summary["samples"] == 31
     capsys.readouterr()
+
+
+def test_a_strided_run_that_stops_early_is_a_prefix_of_the_full_one(monkeypatch) -> None:
+    import dataclasses
+
+    from multifinger.robustness.paths import set_path
+    from multifinger.simulation import simulator as simulator_module
+
+    slippery = set_path(scenario("tripod-hold"), "contact.friction", 0.05)  # drops at once
+    full = slippery.run(stop_on_drop=True)
+    monkeypatch.setattr(simulator_module, "_STRIDE_CHUNK", 100)
+    strided = dataclasses.replace(slippery, log_every=5).run(stop_on_drop=True)
+    stop, stop_full = strided.stopped_early, full.stopped_early
+    assert stop is not None and stop_full is not None
+    assert stop["detected_time"] == stop_full["detected_time"]
+    assert stop["requested_duration"] == stop_full["requested_duration"] == slippery.duration
+    assert stop["time"] <= stop_full["time"]  # it ends with its chunk's check block
+    k = strided.n_samples
+    assert 0 < k < full.n_samples
+    for field in ARRAY_FIELDS:
+        np.testing.assert_array_equal(getattr(strided, field), getattr(full, field)[::5][:k])
+    np.testing.assert_array_equal(strided.objects.position, full.objects.position[::5][:k])
