@@ -21,7 +21,14 @@ from typing import TYPE_CHECKING, Any
 
 
 def _started_as_the_command_line() -> bool:
-    """Whether this process is ``multifinger ...`` or ``python -m multifinger ...``."""
+    """Whether this process is ``multifinger ...`` or ``python -m multifinger ...``.
+
+    Not a worker it started: a spawned child has its parent's ``sys.argv``.
+    """
+    import multiprocessing
+
+    if multiprocessing.parent_process() is not None:
+        return False
     if sys.argv and os.path.basename(sys.argv[0]) in ("multifinger", "multifinger.exe"):
         return True
     orig = getattr(sys, "orig_argv", [])
