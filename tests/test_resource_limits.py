@@ -216,7 +216,7 @@ def test_a_batch_whose_logs_do_not_fit_is_refused(monkeypatch) -> None:
     monkeypatch.setattr(resource_limits, "available_memory", lambda: 10_000_000)
     sim, q0 = scenario("paper-test2").build()
     batch = BatchSimulator(sim.plant, sim.controller, sim.reference, sim.contact)
-    with pytest.raises(MemoryLimitError, match=r"the 30 runs's logs need .* GB .*population"):
+    with pytest.raises(MemoryLimitError, match=r"the logs of the 30 runs need .* GB .*population"):
         batch.run(np.ones((30, 4)), 20.0, q0)
 
 
@@ -269,3 +269,13 @@ def test_a_strided_run_that_stops_early_is_a_prefix_of_the_full_one(monkeypatch)
     for field in ARRAY_FIELDS:
         np.testing.assert_array_equal(getattr(strided, field), getattr(full, field)[::5][:k])
     np.testing.assert_array_equal(strided.objects.position, full.objects.position[::5][:k])
+
+
+def test_a_campaign_whose_runs_do_not_fit_is_refused_before_it_starts(
+    tmp_path, capsys, monkeypatch
+) -> None:
+    monkeypatch.setattr(resource_limits, "available_memory", lambda: 5_000_000)  # 5 MB
+    out = tmp_path / "out"
+    argv = ["robustness", "tripod-hold", "--trials", "4", "--workers", "2", "--out", str(out)]
+    one_line(capsys, argv, "the logs of 2 runs at once need", "GB available", "--workers")
+    assert not out.exists()

@@ -132,7 +132,7 @@ def check_log_memory(
     raise MemoryLimitError(
         need,
         int(allowed),
-        f"{what}'s logs need {need / _GB:.3g} GB of memory ({samples} samples), more than "
+        f"the logs of {what} need {need / _GB:.3g} GB of memory ({samples} samples), more than "
         f"the {allowed / _GB:.3g} GB available ({MEMORY_FRACTION:.0%} of {free / _GB:.3g} GB "
         f"free): {advice}",
     )

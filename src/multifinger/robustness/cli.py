@@ -136,6 +136,7 @@ def run_cli(args: argparse.Namespace) -> int:
     )
     for name in output_names(campaign):
         check_output_file(out / name, "--out", create_dirs=True)
+    _check_memory(campaign.scenario, min(args.workers, campaign.n_cases))
     try:
         with sigterm_as_interrupt():  # kill PID behaves like Ctrl-C
             result = run_campaign(
@@ -167,6 +168,32 @@ def run_cli(args: argparse.Namespace) -> int:
         f"wrote {paths[0]} (+ {len(paths) - 1} files)"
     )
     return 0
+
+
+def _check_memory(base: Any, at_once: int) -> None:
+    """Refuse a campaign whose runs' logs, ``at_once`` at a time, would not fit in memory.
+
+    Each trial is one :meth:`~multifinger.scenarios.Scenario.run` of the
+    base scenario's duration (a varied field does not change its size); a
+    refused trial would otherwise be counted as refused, one after the
+    other, after the campaign started.
+
+    Raises:
+        MemoryLimitError: With the GB needed and available.
+    """
+    from multifinger.resource_limits import check_log_memory
+
+    sim, _ = base.build()
+    steps = round(base.duration / sim.dt) + 1
+    every = base.log_every
+    check_log_memory(
+        sim.log_bytes(steps, every) * at_once,
+        -(-steps // every) * at_once,
+        steps,
+        what=f"{at_once} runs at once" if at_once > 1 else "each run",
+        advice="shorten the runs (--duration), run fewer at once (--workers), or keep every "
+        "k-th step (log_every = K in the scenario)",
+    )
 
 
 __all__ = ["add_parser", "run_cli"]
