@@ -263,3 +263,36 @@ def test_a_campaign_interrupted_before_its_first_runs_leaves_no_checkpoint(
         "multifinger robustness: interrupted before the first runs completed; nothing was written\n"
     )
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_real_ctrl_c_still_saves_the_last_completed_generation(tmp_path, monkeypatch) -> None:
+    """The commit check refuses outputs after a swallowed Ctrl-C, not the cleanup's checkpoint."""
+    import dill
+
+    from multifinger.lifecycle import sigterm_as_interrupt
+    from multifinger.tuning import CHECKPOINT_NAME, tune
+    from multifinger.tuning import evaluate as evaluate_module
+
+    real = evaluate_module.evaluate_population
+    calls = {"n": 0}
+
+    def ctrl_c_in_generation_3(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            _signal_self()  # the handler raises KeyboardInterrupt here
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(evaluate_module, "evaluate_population", ctrl_c_in_generation_3)
+    with pytest.raises(KeyboardInterrupt), sigterm_as_interrupt():
+        tune(
+            "paper-test2",
+            generations=4,
+            population=2,
+            duration=0.05,
+            workers=1,
+            checkpoint=tmp_path / "cut",
+            progress=False,
+        )
+    with open(tmp_path / "cut" / CHECKPOINT_NAME, "rb") as f:
+        assert dill.load(f)["done"] == 2
+    assert sorted(p.name for p in (tmp_path / "cut").iterdir()) == [CHECKPOINT_NAME]

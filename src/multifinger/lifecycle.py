@@ -221,12 +221,20 @@ def interrupted() -> bool:
 
 
 def check_interrupted() -> None:
-    """Raise ``KeyboardInterrupt`` if :func:`interrupted`; call before committing work.
+    """Raise ``KeyboardInterrupt`` if :func:`interrupted` and unhandled: call before a commit.
+
+    Writes made while the interruption is being handled (in an ``except`` or
+    ``finally`` clause, an ``__exit__``, where ``sys.exc_info()`` holds the
+    ``KeyboardInterrupt``: the checkpoint of the last generation) and writes
+    from other threads (the background checkpoint writer) pass; in the
+    normal flow after a swallowed interruption, nothing is committed.
 
     Raises:
-        KeyboardInterrupt: If a signal arrived in the block (it may have been
-            swallowed where it was first raised).
+        KeyboardInterrupt: If a signal arrived in the block and its
+            ``KeyboardInterrupt`` is not being handled (it was swallowed).
     """
+    if not _main_thread() or isinstance(sys.exc_info()[1], KeyboardInterrupt):
+        return
     if interrupted():
         signum = _state.signum if _state.signum is not None else _state.pending
         _state.interrupted, _state.signum, _state.pending = True, signum, None
