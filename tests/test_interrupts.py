@@ -1,7 +1,9 @@
 """Ctrl-C or SIGTERM at any moment: one line, exit code 130, nothing written (issue 16, part 4).
 
 Real processes: ``simulate``, ``tune`` and ``robustness`` get SIGINT 0.2, 0.5
-and 1.0 s after they start (while Python imports Pinocchio, pymoo and numba,
+and 1.0 s after they start, but not before the interpreter's own start-up
+handed over to multifinger (on a loaded machine that alone can exceed 0.2 s)
+(while Python imports Pinocchio, pymoo and numba,
 builds the parser, warms up, starts the pool), sent to their whole process
 group as a terminal's Ctrl-C is (pool workers included), and a second
 SIGINT shortly after. In-process: the handler's rules (the first signal
@@ -54,8 +56,28 @@ COMMANDS = {
 }
 
 
+def _ours(pid: int) -> bool:
+    """Whether process ``pid`` catches SIGTERM: multifinger's handler is in place.
+
+    Before that the interpreter itself starts (``site`` and its ``.pth``
+    imports), which no program's code can guard; on a loaded machine that
+    alone can take longer than 0.2 s.
+    """
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return True  # no /proc (or gone): do not wait
+    caught = next(line for line in status.splitlines() if line.startswith("SigCgt:"))
+    return bool(int(caught.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+
+
 def _interrupt(args: list[str], cwd: Path, at: float, second: float | None = 0.2):
-    """Start ``python -m multifinger ARGS``; SIGINT its group at ``at`` s (and ``second`` later)."""
+    """Start ``python -m multifinger ARGS``; SIGINT its group at ``at`` s (and ``second`` later).
+
+    ``at`` counts from the start, but never before multifinger's first line
+    ran (:func:`_ours`).
+    """
+    start = time.monotonic()
     proc = subprocess.Popen(
         [sys.executable, "-m", "multifinger", *args],
         cwd=cwd,
@@ -65,7 +87,9 @@ def _interrupt(args: list[str], cwd: Path, at: float, second: float | None = 0.2
         text=True,
         start_new_session=True,  # its own group: the signal goes to it and its workers only
     )
-    time.sleep(at)
+    while not _ours(proc.pid) and time.monotonic() - start < 30:
+        time.sleep(0.005)
+    time.sleep(max(0.0, at - (time.monotonic() - start)))
     os.killpg(proc.pid, signal.SIGINT)
     if second is not None:
         time.sleep(second)
@@ -96,6 +120,7 @@ def test_ctrl_c_early_in_a_command_is_one_line_exit_130_and_writes_nothing(
 
 def test_sigterm_is_an_interruption_too(tmp_path) -> None:
     out = tmp_path / "out"
+    start = time.monotonic()
     proc = subprocess.Popen(
         [sys.executable, "-m", "multifinger", *COMMANDS["simulate"], "--out", str(out)],
         cwd=tmp_path,
@@ -104,7 +129,9 @@ def test_sigterm_is_an_interruption_too(tmp_path) -> None:
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(0.5)
+    while not _ours(proc.pid) and time.monotonic() - start < 30:
+        time.sleep(0.005)
+    time.sleep(max(0.0, 0.5 - (time.monotonic() - start)))
     proc.send_signal(signal.SIGTERM)
     stdout, stderr = proc.communicate(timeout=60)
     assert (proc.returncode, stdout, stderr) == (130, "", "multifinger simulate: interrupted\n")
