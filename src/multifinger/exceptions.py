@@ -358,3 +358,36 @@ class CampaignError(MultifingerError):
 
 
 __all__ += ["CampaignError", "FieldPathError"]
+
+
+#: The exit code of an interrupted command (Ctrl-C or SIGTERM), everywhere: 128 + SIGINT,
+#: what a shell reports for a program stopped by Ctrl-C.
+INTERRUPT_EXIT_CODE = 130
+
+
+class RunInterrupted(MultifingerError):
+    """A run was stopped by Ctrl-C or SIGTERM; the message says what was kept.
+
+    The command line prints ``multifinger COMMAND: MESSAGE`` and exits with
+    :data:`INTERRUPT_EXIT_CODE` (130), as for any other interruption.
+    """
+
+
+__all__ += ["INTERRUPT_EXIT_CODE", "RunInterrupted"]
+
+
+class MemoryLimitError(MultifingerError, MemoryError):
+    """A run's logs would not fit in the memory available; refused before it starts.
+
+    Attributes:
+        need: Bytes the logs would take.
+        available: Bytes they may take (a share of the memory available).
+    """
+
+    def __init__(self, need: int, available: int, message: str) -> None:
+        self.need = need
+        self.available = available
+        super().__init__(message)
+
+
+__all__ += ["MemoryLimitError"]

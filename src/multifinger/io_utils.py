@@ -38,7 +38,7 @@ from types import TracebackType
 from typing import Any, TypeVar
 
 from multifinger.exceptions import OutputLockedError, OutputPathError, SpecError
-from multifinger.lifecycle import interrupts_deferred
+from multifinger.lifecycle import check_interrupted, interrupts_deferred
 
 try:  # POSIX; elsewhere folders are not locked
     import fcntl
@@ -257,6 +257,7 @@ class OutputGroup:
     ) -> None:
         if kind is None:
             try:
+                check_interrupted()  # a Ctrl-C a library swallowed: commit nothing
                 for _, target in self._pending:  # all checked before the first rename
                     if target.is_dir():
                         raise OutputPathError(self.option, str(target), "is a folder, not a file")
@@ -268,6 +269,9 @@ class OutputGroup:
                 if isinstance(e, OutputPathError):
                     raise
                 raise OutputPathError(self.option, str(target), _reason(e)) from None
+            except BaseException:
+                self._discard()
+                raise
             return
         self._discard()
         if isinstance(exc, OSError) and not isinstance(exc, OutputPathError):
@@ -339,6 +343,7 @@ def staged_dir(target: str | Path, option: str = "--out") -> Iterator[Path]:
         raise OutputPathError(option, str(t), _reason(e)) from None
     try:
         yield stage
+        check_interrupted()  # a Ctrl-C a library swallowed: commit nothing
         for src in sorted(stage.rglob("*")):
             if src.is_dir():
                 continue

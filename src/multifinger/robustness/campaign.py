@@ -36,6 +36,7 @@ from multifinger.exceptions import (
     SpecError,
 )
 from multifinger.io_utils import atomic_write_text, check_output_dir, locks_keyword
+from multifinger.resource_limits import MAX_TRIALS, WARN_TRIALS
 from multifinger.robustness.paths import (
     coerce,
     get_path,
@@ -281,6 +282,21 @@ def prepare(
             for value in c.values:
                 found += seed_paths(set_path(scenario, c.key, value))
         seeds = tuple(p for p in dict.fromkeys(found) if p not in fixed)
+    total = n_trials(trials, variations, grid)
+    settings = math.prod(len(c.values) for c in comparisons)
+    runs = total * settings
+    how = [f"{trials}^{len(variations)} grid points" if grid and variations else "trials"]
+    if settings > 1:
+        how.append(f"x {settings} compared settings")
+    if runs > MAX_TRIALS:
+        raise SpecError(
+            "--trials",
+            trials,
+            f"gives {runs} runs ({' '.join(how)}), more than {MAX_TRIALS} (each is a "
+            "simulation and a row of campaign.json): use fewer trials, keys or settings",
+        )
+    if runs > WARN_TRIALS:
+        log.warning("%s: the campaign runs %d simulations (%s)", scenario.name, runs, " ".join(how))
     return Campaign(
         scenario, trials, tuple(variations), grid, seed, tuple(comparisons), seeds, early_stop
     )
@@ -629,7 +645,12 @@ def run_campaign(
         runner = make_runner(workers, scheduler)
     size = chunk_size or default_chunk(len(todo), workers)
     chunks = [todo[i : i + size] for i in range(0, len(todo), size)]
+    made: list[Path] = []  # folders made for a new checkpoint
     if path is not None and not path.exists():  # the folder is claimed now
+        folder_up = path.parent
+        while not folder_up.exists() and folder_up != folder_up.parent:
+            made.insert(0, folder_up)
+            folder_up = folder_up.parent
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as e:
@@ -654,6 +675,14 @@ def run_campaign(
             bar.set_postfix(failed=failures, refresh=False)
             if on_chunk is not None:
                 on_chunk(len(done), campaign.n_cases)
+    except KeyboardInterrupt:
+        if path is not None and not resume and not done:  # nothing to resume: leave nothing
+            with contextlib.suppress(OSError):
+                path.unlink()
+            for d in reversed(made):
+                with contextlib.suppress(OSError):
+                    d.rmdir()
+        raise
     finally:
         bar.close()
         if own:

@@ -10,7 +10,7 @@ Usage::
 
 Writes ``DIR/campaign.json``, ``DIR/campaign.csv`` and the success figures
 (see ``docs/robustness.md``). Every input is checked, and every output path,
-before the first trial runs; errors are one line (exit code 2).
+before the first trial runs; errors are one line (exit code 2; an interruption: 130).
 """
 
 from __future__ import annotations
@@ -22,9 +22,10 @@ from pathlib import Path
 from typing import Any
 
 from multifinger.cli_types import count, positive_float
-from multifinger.exceptions import CampaignError
+from multifinger.exceptions import CampaignError, RunInterrupted
 from multifinger.io_utils import check_output_dir, check_output_file, locks_folders
 from multifinger.lifecycle import sigterm_as_interrupt
+from multifinger.resource_limits import MAX_TRIALS
 
 HELP = "run a robustness campaign: many varied runs of a grasp scenario, success rates"
 
@@ -38,7 +39,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument(
         "--trials",
-        type=count(1),
+        type=count(1, MAX_TRIALS, "each trial is a simulation"),
         required=True,
         metavar="N",
         help="trials (uniform draws), or points per key with --grid",
@@ -106,7 +107,7 @@ def add_parser(subparsers: Any) -> None:
 @locks_folders("--out", "--checkpoint")
 def run_cli(args: argparse.Namespace) -> int:
     """Run ``multifinger robustness``; return the exit code (errors raise MultifingerError)."""
-    from multifinger.robustness.campaign import prepare, run_campaign
+    from multifinger.robustness.campaign import CHECKPOINT_NAME, prepare, run_campaign
     from multifinger.robustness.report import (
         comparison_rows,
         format_table,
@@ -136,6 +137,7 @@ def run_cli(args: argparse.Namespace) -> int:
     )
     for name in output_names(campaign):
         check_output_file(out / name, "--out", create_dirs=True)
+    _check_memory(campaign.scenario, min(args.workers, campaign.n_cases))
     try:
         with sigterm_as_interrupt():  # kill PID behaves like Ctrl-C
             result = run_campaign(
@@ -148,12 +150,13 @@ def run_cli(args: argparse.Namespace) -> int:
                 progress=not args.quiet,
             )
     except KeyboardInterrupt:
-        hint = (
-            f"; resume with --checkpoint {args.checkpoint} --resume"
-            if args.checkpoint
-            else " (pass --checkpoint DIR to be able to resume)"
-        )
-        raise CampaignError(f"interrupted{hint}") from None
+        if not args.checkpoint:
+            hint = " (pass --checkpoint DIR to be able to resume)"
+        elif (Path(args.checkpoint) / CHECKPOINT_NAME).exists():
+            hint = f"; resume with --checkpoint {args.checkpoint} --resume"
+        else:
+            hint = " before the first runs completed; nothing was written"
+        raise RunInterrupted(f"interrupted{hint}") from None
     paths = write_outputs(result, out)
     s = summarize(result.entries)
     lo, hi = s["success_ci95"]
@@ -166,6 +169,32 @@ def run_cli(args: argparse.Namespace) -> int:
         f"wrote {paths[0]} (+ {len(paths) - 1} files)"
     )
     return 0
+
+
+def _check_memory(base: Any, at_once: int) -> None:
+    """Refuse a campaign whose runs' logs, ``at_once`` at a time, would not fit in memory.
+
+    Each trial is one :meth:`~multifinger.scenarios.Scenario.run` of the
+    base scenario's duration (a varied field does not change its size); a
+    refused trial would otherwise be counted as refused, one after the
+    other, after the campaign started.
+
+    Raises:
+        MemoryLimitError: With the GB needed and available.
+    """
+    from multifinger.resource_limits import check_log_memory
+
+    sim, _ = base.build()
+    steps = round(base.duration / sim.dt) + 1
+    every = base.log_every
+    check_log_memory(
+        sim.log_bytes(steps, every) * at_once,
+        -(-steps // every) * at_once,
+        steps,
+        what=f"{at_once} runs at once" if at_once > 1 else "each run",
+        advice="shorten the runs (--duration), run fewer at once (--workers), or keep every "
+        "k-th step (log_every = K in the scenario)",
+    )
 
 
 __all__ = ["add_parser", "run_cli"]

@@ -32,6 +32,7 @@ from multifinger.model import HandModel, Orientation, resolve_hand
 from multifinger.model.orientation import STANDARD_GRAVITY
 from multifinger.objects import ObjectScene
 from multifinger.objects.disturbance import Disturbance, RandomPushes
+from multifinger.resource_limits import MAX_SUBSTEPS
 from multifinger.scenarios.grasp_sections import GraspSpec, GroundSpec, ObjectSpec, rotation_of
 from multifinger.scenarios.plausibility import check_fixed_sphere, check_object_start
 from multifinger.scenarios.references import ReferenceSpec
@@ -48,7 +49,7 @@ log = logging.getLogger(__name__)
 
 #: Most plant substeps per control period chosen automatically (``substeps``
 #: left out): a contact that needs more is refused, naming its stiffness.
-MAX_AUTO_SUBSTEPS = 64
+MAX_AUTO_SUBSTEPS = min(64, MAX_SUBSTEPS)
 
 _WARNED: set[str] = set()
 
@@ -205,7 +206,11 @@ class Scenario:
             the explicit object contacts (fingertips and ground) stable at
             ``dt`` (:meth:`resolved_substeps`; 1 without a free object), at
             most :data:`MAX_AUTO_SUBSTEPS`; ``summary()`` reports it
-            (``substeps``, ``substeps_auto``).
+            (``substeps``, ``substeps_auto``). An explicit value is in
+            [1, 1000] (:data:`~multifinger.resource_limits.MAX_SUBSTEPS`).
+        log_every: Keep every k-th sample of the run in its result (1: all);
+            for runs whose full log would not fit in memory. Metrics are then
+            computed from the samples kept (``docs/simulation.md``, "Limits").
         q0: Initial joint angles [rad] (default all zero).
         orientation: Hand orientation with respect to the earth.
         gravity: Gravity magnitude [m/s^2].
@@ -236,6 +241,7 @@ class Scenario:
     reference: ReferenceSpec
     dt: float = 1e-3
     substeps: int | None = None
+    log_every: int = 1
     q0: tuple[float, ...] | None = None
     orientation: Orientation = field(default_factory=Orientation)
     gravity: float = STANDARD_GRAVITY
@@ -260,21 +266,21 @@ class Scenario:
         check_file_name(self.name, "name")  # it names the output files (docs/files.md)
         object.__setattr__(self, "duration", v.in_range(self.duration, "duration", 0, 1e4, "s"))
         object.__setattr__(self, "dt", v.in_range(self.dt, "dt", 1e-6, 0.1, "s"))
+        if self.substeps is not None:
+            v.integer(
+                self.substeps,
+                "substeps",
+                1,
+                maximum=MAX_SUBSTEPS,
+                valid=f"must be an integer in [1, {MAX_SUBSTEPS}] (plant steps per control "
+                "period), or left out to choose it from the contact stiffness",
+            )
+        v.integer(self.log_every, "log_every", 1)
         if self.duration < self.dt:
             raise SpecError(
                 "duration",
                 self.duration,
                 f"must be >= dt = {self.dt:g} s: a run needs at least two samples",
-            )
-        if self.substeps is not None and (
-            isinstance(self.substeps, bool)
-            or not isinstance(self.substeps, int)
-            or self.substeps < 1
-        ):
-            raise SpecError(
-                "substeps",
-                self.substeps,
-                "must be an integer >= 1, or left out to choose it from the contact stiffness",
             )
         if not isinstance(self.allow_out_of_limits, bool):
             raise SpecError(
@@ -531,7 +537,7 @@ class Scenario:
         sim, q0 = self.build(plant)
         power = 1.0
         if self.noise is not None and self.noise.signal_power == "measured":
-            clean = sim.run(self.duration, q0, progress=progress)
+            clean = sim.run(self.duration, q0, progress=progress, log_every=self.log_every)
             power = ForceNoise.signal_power_of(clean.contact_force[:, self._noisy_tips(clean)])
             if not power > 0.0:
                 raise SpecError(
@@ -543,7 +549,9 @@ class Scenario:
             log.info("%s: measured contact-force power %.4g N^2", self.name, power)
         if self.noise is not None:
             sim.noise = self.noise.resolve(power)
-        result = sim.run(self.duration, q0, progress=progress, stop_when=stop)
+        result = sim.run(
+            self.duration, q0, progress=progress, stop_when=stop, log_every=self.log_every
+        )
         result.metadata.update(scenario=self.name, hand=self.hand, **sim.controller.describe())
         result.metadata["substeps_auto"] = self.substeps is None
         result.metadata["gravity_vector"] = plant.gravity_vector.tolist()

@@ -14,7 +14,7 @@ section, else the defaults (the four impedance gains, eq. 75, no faults).
 Writes ``DIR/tuning.json`` and ``DIR/convergence.png``; the checkpoint goes
 to ``--checkpoint`` (default ``DIR/checkpoint``). Errors are
 :class:`~multifinger.exceptions.MultifingerError` subclasses, which the main
-command line prints as one line (exit code 2).
+command line prints as one line (exit code 2; an interruption: 130).
 """
 
 from __future__ import annotations
@@ -28,9 +28,16 @@ from multifinger.cli_types import count, positive_float
 from multifinger.exceptions import SpecError
 from multifinger.io_utils import check_output_dir, check_output_file, locks_folders
 from multifinger.lifecycle import sigterm_as_interrupt
+from multifinger.resource_limits import MAX_POPULATION
 from multifinger.tuning.faults import ROBUSTNESS_SETS
 from multifinger.tuning.fitness import FITNESS_FUNCTIONS
-from multifinger.tuning.ga import PAPER_GENERATIONS, PAPER_POPULATION, TuningInterrupted, tune
+from multifinger.tuning.ga import (
+    CHECKPOINT_NAME,
+    PAPER_GENERATIONS,
+    PAPER_POPULATION,
+    TuningInterrupted,
+    tune,
+)
 
 HELP = "tune a scenario's gains with a genetic algorithm (the paper's Section 3.3)"
 
@@ -54,10 +61,10 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument(
         "--population",
-        type=count(2),
+        type=count(2, MAX_POPULATION, "each individual is simulated every generation"),
         default=PAPER_POPULATION,
         metavar="P",
-        help=f"population size (default {PAPER_POPULATION})",
+        help=f"population size, <= {MAX_POPULATION} (default {PAPER_POPULATION})",
     )
     p.add_argument("--seed", type=count(0), default=0, metavar="S", help="random seed (default 0)")
     p.add_argument(
@@ -178,8 +185,9 @@ def run_cli(args: argparse.Namespace) -> int:
         names = [n.strip() for n in args.gains.split(",") if n.strip()]
     # Everything up to the last line is in the block: an interruption before
     # the outputs are complete (also after the last generation, while they are
-    # written: both files or neither) is the same one line and exit code 2;
-    # the checkpoint holds every finished generation, so --resume completes it.
+    # written: both files or neither) is the same one line and exit code 130;
+    # the checkpoint holds every finished generation, so --resume completes it
+    # (none finished: no checkpoint is left, and the line says so).
     try:
         with sigterm_as_interrupt():  # kill PID behaves like Ctrl-C
             result = tune(
@@ -210,7 +218,11 @@ def run_cli(args: argparse.Namespace) -> int:
                 f"{result.wall_s:.1f} s; wrote {json_path} and {png_path.name}"
             )
     except KeyboardInterrupt:
-        raise TuningInterrupted("interrupted; resume with --resume") from None
+        if (checkpoint / CHECKPOINT_NAME).exists():
+            raise TuningInterrupted("interrupted; resume with --resume") from None
+        raise TuningInterrupted(
+            "interrupted before the first generation completed; nothing was written"
+        ) from None
     return 0
 
 

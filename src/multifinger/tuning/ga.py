@@ -46,7 +46,7 @@ from multifinger.control import (
     PAPER_IMPEDANCE_GAINS,
     ImpedanceGains,
 )
-from multifinger.exceptions import DamagedFileError, MultifingerError, SpecError
+from multifinger.exceptions import DamagedFileError, MultifingerError, RunInterrupted, SpecError
 from multifinger.io_utils import (
     OutputGroup,
     atomic_path,
@@ -55,6 +55,7 @@ from multifinger.io_utils import (
     check_output_dir,
     locks_keyword,
 )
+from multifinger.resource_limits import MAX_POPULATION
 from multifinger.scenarios import Scenario
 from multifinger.scenarios import scenario as load_named_scenario
 from multifinger.tuning.faults import RobustnessSet, robustness_set
@@ -88,8 +89,8 @@ class TuningError(MultifingerError):
     """A tuning checkpoint cannot be read or does not match the run asked for."""
 
 
-class TuningInterrupted(MultifingerError):
-    """The run was interrupted; its last completed generation is checkpointed."""
+class TuningInterrupted(RunInterrupted):
+    """The run was interrupted; its last completed generation is checkpointed (if any)."""
 
 
 class GainProblem(Problem):
@@ -289,6 +290,24 @@ def resolve_scenario(sc: Scenario | str | Path, duration: float | None = None) -
 
 def _write_atomic(path: Path, state: tuple[dict[str, Any], dict[str, np.ndarray]]) -> None:
     atomic_write_bytes(path, _encode_checkpoint(*state), "--checkpoint")
+
+
+def _missing_dirs(folder: Path) -> list[Path]:
+    """The folders ``folder.mkdir(parents=True)`` would create, outermost first."""
+    missing = []
+    while not folder.exists() and folder != folder.parent:
+        missing.append(folder)
+        folder = folder.parent
+    return missing[::-1]
+
+
+def _discard_checkpoint(ckpt: Path, made: list[Path]) -> None:
+    """Remove the checkpoint of 0 generations and the (empty) folders made for it."""
+    with contextlib.suppress(OSError):
+        ckpt.unlink()
+    for d in reversed(made):
+        with contextlib.suppress(OSError):
+            d.rmdir()
 
 
 class _CheckpointWriter:
@@ -930,7 +949,9 @@ def tune(
         TuningError: A missing (with ``resume``) or unreadable checkpoint.
         DamagedFileError: A checkpoint whose content is not what was written.
         OutputLockedError: If another run holds the checkpoint folder.
-        KeyboardInterrupt: Re-raised after the checkpoint is saved.
+        KeyboardInterrupt: Re-raised after the checkpoint is saved (an
+            interruption before the first generation completed leaves no
+            checkpoint, and removes the folders made for it).
     """
     from pymoo.algorithms.soo.nonconvex.ga import GA
     from pymoo.termination.max_gen import MaximumGenerationTermination
@@ -943,7 +964,14 @@ def tune(
     sc = resolve_scenario(sc, duration)
     objective = resolve_objective(sc, gains, bounds, fitness, weights, robustness)
     generations = _count(generations, "generations", 1)
-    population = _count(population, "population", 2)
+    population = v.integer(
+        population,
+        "population",
+        2,
+        maximum=MAX_POPULATION,
+        valid=f"must be an integer in [2, {MAX_POPULATION}] (each individual is simulated "
+        "every generation)",
+    )
     seed = _count(seed, "seed", 0)
     config = _config(sc, objective, population, seed)
 
@@ -964,6 +992,8 @@ def tune(
         raise SpecError("checkpoint", None, "--resume needs the checkpoint folder")
 
     own_runner = runner is None
+    made: list[Path] = []  # folders made for the checkpoint
+    done = 0
     run = runner if runner is not None else make_runner(workers, scheduler)
     try:
         if objective.gains.impedance_only:  # forked workers inherit the prepared evaluation
@@ -972,6 +1002,7 @@ def tune(
             warm_up(sc, objective.fitness)
         run.attach()  # an unreachable cluster fails here, before any file is made
         if ckpt is not None and not resume:
+            made = _missing_dirs(ckpt.parent)
             ckpt.parent.mkdir(parents=True, exist_ok=True)
         problem = GainProblem(sc, objective, run)
         algorithm = GA(pop_size=population, n_offsprings=population, eliminate_duplicates=True)
@@ -1046,7 +1077,7 @@ def tune(
         except KeyboardInterrupt:
             with contextlib.suppress(Exception):
                 writer.close()  # a failed write is replaced by the one below
-            if ckpt is not None and state is not None:
+            if ckpt is not None and state is not None and (done or resume):
                 _write_atomic(ckpt, state)  # the last completed generation
             raise
         finally:
@@ -1075,6 +1106,10 @@ def tune(
             **objective.describe(),  # fitness, robustness
             best_terms=run_terms(sc, best_x, objective),
         )
+    except KeyboardInterrupt:
+        if ckpt is not None and not resume and not done:  # nothing to resume: leave nothing
+            _discard_checkpoint(ckpt, made)
+        raise
     finally:
         if own_runner:
             run.close()

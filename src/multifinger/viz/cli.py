@@ -29,10 +29,11 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from multifinger.cli_types import non_negative_float, positive_float
+from multifinger.cli_types import bounded_float, non_negative_float, positive_float
 from multifinger.exceptions import MultifingerError
 from multifinger.io_utils import atomic_write_text, check_output_file
-from multifinger.lifecycle import interrupts_deferred
+from multifinger.lifecycle import interrupt_handled, interrupts_deferred
+from multifinger.resource_limits import MAX_FPS
 
 log = logging.getLogger(__name__)
 
@@ -71,7 +72,9 @@ def _require_meshcat() -> None:
     import importlib.util
 
     if importlib.util.find_spec("meshcat") is None:
-        raise ImportError("multifinger view needs meshcat: pip install meshcat (a dependency of multifinger)")
+        raise ImportError(
+            "multifinger view needs meshcat: pip install meshcat (a dependency of multifinger)"
+        )
 
 
 def add_parser(subparsers: Any) -> None:
@@ -146,7 +149,11 @@ def add_parser(subparsers: Any) -> None:
         "--at", type=non_negative_float, metavar="T", help="still frame at T s (no autoplay)"
     )
     p.add_argument(
-        "--fps", type=positive_float, default=30.0, metavar="N", help="frames per second (30)"
+        "--fps",
+        type=bounded_float(MAX_FPS, "frames per second; screens show at most 240"),
+        default=30.0,
+        metavar="N",
+        help=f"frames per second, <= {MAX_FPS:g} (30)",
     )
     p.add_argument(
         "--speed",
@@ -421,7 +428,8 @@ def _run_live(args: argparse.Namespace, inputs: dict[str, Any], force_scale: Any
             if result is not None:
                 stream_result(viewer, result, speed=args.speed, fps=args.fps, max_seconds=left())
             time.sleep(min(1.0, left() if left() is not None else 1.0))
-    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (a second SIGTERM is ignored from here on)
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (a second one is ignored from here on)
+        interrupt_handled()  # the normal end of a live view: the --html page is still written
         print("stopped", file=sys.stderr)
     finally:
         try:
