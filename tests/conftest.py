@@ -118,3 +118,35 @@ def skip_without_chromium() -> bool:
     if os.environ.get("CI", "").lower() in ("1", "true", "yes"):
         raise RuntimeError("CI=true but no Chromium: .ci/run must run scripts/install_chromium.sh")
     return True
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line(
+        "markers",
+        "own_process: signals itself (SIGINT/SIGTERM); under pytest-xdist it runs in a pytest "
+        "process of its own, since a signal to a worker would end the worker",
+    )
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_pyfunc_call(pyfuncitem: pytest.Function) -> bool | None:
+    """Run an ``own_process`` test in a fresh ``pytest -n0`` when inside an xdist worker."""
+    if pyfuncitem.get_closest_marker("own_process") is None:
+        return None
+    if "PYTEST_XDIST_WORKER" not in os.environ:
+        return None  # the body runs here, as usual
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")}
+    done = subprocess.run(
+        [sys.executable, "-m", "pytest", "-n0", "-q", "-p", "no:cacheprovider", pyfuncitem.nodeid],
+        cwd=pyfuncitem.config.rootpath,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    if done.returncode != 0:
+        pytest.fail(f"in its own process:\n{done.stdout[-6000:]}\n{done.stderr[-2000:]}")
+    return True

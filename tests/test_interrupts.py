@@ -118,6 +118,7 @@ def test_ctrl_c_early_in_a_command_is_one_line_exit_130_and_writes_nothing(
         assert sorted(p.name for p in tmp_path.rglob("*")) == [], "files were written"
 
 
+@pytest.mark.own_process
 def test_sigterm_is_an_interruption_too(tmp_path) -> None:
     out = tmp_path / "out"
     start = time.monotonic()
@@ -144,6 +145,7 @@ def _signal_self(sig: int = signal.SIGINT) -> None:
         time.sleep(0.001)
 
 
+@pytest.mark.own_process
 def test_ctrl_c_raises_once_in_the_block_and_the_handler_is_restored() -> None:
     from multifinger.lifecycle import interrupted, sigterm_as_interrupt
 
@@ -164,6 +166,7 @@ def test_ctrl_c_raises_once_in_the_block_and_the_handler_is_restored() -> None:
     assert signal.getsignal(signal.SIGINT) == before
 
 
+@pytest.mark.own_process
 def test_an_interruption_a_library_swallowed_still_commits_nothing(tmp_path) -> None:
     from multifinger.io_utils import OutputGroup, staged_dir
     from multifinger.lifecycle import check_interrupted, interrupted, sigterm_as_interrupt
@@ -191,6 +194,7 @@ def test_an_interruption_a_library_swallowed_still_commits_nothing(tmp_path) -> 
     check_interrupted()  # outside the block: nothing pending, no raise
 
 
+@pytest.mark.own_process
 def test_run_command_turns_a_swallowed_interruption_into_130(capsys) -> None:
     from multifinger.cli import run_command
     from multifinger.lifecycle import sigterm_as_interrupt
@@ -292,13 +296,13 @@ def test_a_campaign_interrupted_before_its_first_runs_leaves_no_checkpoint(
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.own_process
 def test_a_real_ctrl_c_still_saves_the_last_completed_generation(tmp_path, monkeypatch) -> None:
     """The commit check refuses outputs after a swallowed Ctrl-C, not the cleanup's checkpoint."""
-    import dill
-
     from multifinger.lifecycle import sigterm_as_interrupt
     from multifinger.tuning import CHECKPOINT_NAME, tune
     from multifinger.tuning import evaluate as evaluate_module
+    from multifinger.tuning.ga import read_checkpoint
 
     real = evaluate_module.evaluate_population
     calls = {"n": 0}
@@ -320,6 +324,5 @@ def test_a_real_ctrl_c_still_saves_the_last_completed_generation(tmp_path, monke
             checkpoint=tmp_path / "cut",
             progress=False,
         )
-    with open(tmp_path / "cut" / CHECKPOINT_NAME, "rb") as f:
-        assert dill.load(f)["done"] == 2
+    assert read_checkpoint(tmp_path / "cut" / CHECKPOINT_NAME)["done"] == 2
     assert sorted(p.name for p in (tmp_path / "cut").iterdir()) == [CHECKPOINT_NAME]

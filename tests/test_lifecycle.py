@@ -144,6 +144,7 @@ def _sigterm_self() -> None:
         time.sleep(0.001)
 
 
+@pytest.mark.own_process
 def test_only_the_first_sigterm_interrupts_and_the_handler_is_restored() -> None:
     from multifinger.lifecycle import sigterm_as_interrupt
 
@@ -166,6 +167,7 @@ def test_only_the_first_sigterm_interrupts_and_the_handler_is_restored() -> None
     assert signal.getsignal(signal.SIGTERM) == before
 
 
+@pytest.mark.own_process
 def test_a_sigterm_in_a_deferred_block_interrupts_at_its_end() -> None:
     from multifinger.lifecycle import interrupts_deferred, sigterm_as_interrupt
 
@@ -182,6 +184,7 @@ def test_a_sigterm_in_a_deferred_block_interrupts_at_its_end() -> None:
     assert steps[-1] == "plain"
 
 
+@pytest.mark.own_process
 def test_a_second_sigterm_while_the_interruption_is_reported_is_ignored(
     capsys, monkeypatch
 ) -> None:
