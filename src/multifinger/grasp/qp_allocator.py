@@ -127,6 +127,8 @@ class QPAllocator(ForceAllocator):
 
     def restore(self, state: dict[str, object]) -> None:
         """Warm-start from a :meth:`state`; a backend whose warm start is not data starts cold."""
+        if state == self.state():
+            return  # already there (the simulator restores its parts at every block)
         self.reset()
         if state and state.get("backend") == self._backend.name:
             self._backend.restore_warm_start(state["warm_start"])  # type: ignore[arg-type]

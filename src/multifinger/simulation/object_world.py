@@ -204,6 +204,31 @@ class ObjectWorld:
         """Contact memory (N + P, 3): fingertip friction springs, then the ground points'."""
         return np.concatenate([self.slip, np.array(self.scene.slip_state)])
 
+    def exact_state(self) -> dict[str, object]:
+        """What :meth:`state_row` rounds: the rotation matrix, angular momentum and clock.
+
+        The state row holds a quaternion, from which the rotation and the
+        angular momentum are rebuilt to rounding; these are the integrator's
+        own numbers, so a run restored with them continues bit for bit
+        (``SimState.parts["object"]``).
+        """
+        scene = self.scene
+        return {
+            "rotation": np.array(scene.rotations[0]),
+            "angular_momentum": np.array(scene.angular_momenta[0]),
+            "clock": float(self.clock[0]),
+            "scene_time": float(scene.time),
+        }
+
+    def restore_exact(self, state: dict[str, object]) -> None:
+        """After :meth:`reset` to the same state row: the integrator's exact numbers."""
+        scene = self.scene
+        scene._r[0] = np.asarray(state["rotation"], dtype=float).reshape(3, 3)
+        scene._l[0] = np.asarray(state["angular_momentum"], dtype=float).reshape(3)
+        self.clock[0] = float(state["clock"])  # type: ignore[arg-type]
+        scene.time = float(state["scene_time"])  # type: ignore[arg-type]
+        self._refresh_object()
+
     def _refresh_object(self) -> None:
         p, r, v, w = self._scene_state
         io = self.io

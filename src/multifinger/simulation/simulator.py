@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -25,6 +26,7 @@ from multifinger.resource_limits import MAX_SUBSTEPS, check_log_memory, log_byte
 from multifinger.simulation.noise import ForceNoise
 from multifinger.simulation.object_world import ObjectWorld
 from multifinger.simulation.plant_limits import PlantLimits
+from multifinger.simulation.random_stream import RandomStream
 from multifinger.simulation.result import ARRAY_FIELDS, ObjectSeries, SimulationResult
 from multifinger.simulation.sensors import ForceSensorPipeline, SensorFaults
 from multifinger.simulation.state import SimState
@@ -511,6 +513,19 @@ def _solve_spd(lhs: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     return np.linalg.solve(np.triu(lhs) + np.triu(lhs, 1).T, rhs)
 
 
+class _WorldPart:
+    """The free object's exact integrator state as a part of ``SimState.parts``."""
+
+    def __init__(self, world: ObjectWorld) -> None:
+        self.world = world
+
+    def state(self, used: int) -> dict[str, object]:
+        return self.world.exact_state()
+
+    def restore(self, state: dict[str, object]) -> None:
+        self.world.restore_exact(state)
+
+
 def _count(n: object, name: str) -> int:
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ArgumentError(name, n, "must be an integer >= 1 (steps)")
@@ -546,6 +561,7 @@ class _ClosedLoop:
                 raise SpecError(name, arr.tolist(), "must be finite")
         self.k = k0
         ctrl.reset()  # nothing an earlier run left (a warm-started solver, counts) carries over
+        parts = q0.parts if isinstance(q0, SimState) else {}
         width = 2 * n + 9 * nf
         self.row = row = np.zeros(width)
         row[:n], row[n : 2 * n] = q, vel
@@ -583,7 +599,12 @@ class _ClosedLoop:
             self.io = ControlIO.allocate(ctrl.model, grasp)
             own = ctrl.model is not plant
             self.ctrl_kinematics = ctrl.model.kinematics_kernel(self.io.tips) if own else None
-        self.noise_rng = sim.noise.generator() if sim.noise is not None else None
+        noise = sim.noise
+        self.noise_stream = (
+            RandomStream(noise.seed, lambda rng, m: noise.draw(rng, m, nf))
+            if noise is not None
+            else None
+        )
         # Semi-implicit Euler on the stacked state: x' = A x + B a, i.e.
         # v' = v + h a, q' = q + h v' = q + h v + h^2 a.
         eye = np.eye(n)
@@ -593,11 +614,41 @@ class _ClosedLoop:
         self.stopped: tuple[int, int] | None = None  # the last advance's early stop
         self.kernel: Callable[[int, np.ndarray], np.ndarray] | None = None
         self.noise_block: np.ndarray | None = None
+        if parts:
+            self._restore_parts(parts)
+
+    def _stateful(self) -> dict[str, Any]:
+        """The stateful parts besides the joints, by their name in ``SimState.parts``."""
+        found: dict[str, Any] = {"controller": self.sim.controller}
+        if self.sim.world is not None:
+            found["object"] = _WorldPart(self.sim.world)
+        if self.sensor is not None:
+            found["sensors"] = self.sensor
+        if self.noise_stream is not None:
+            found["noise"] = self.noise_stream
+        return found
+
+    def _parts(self) -> dict[str, Any]:
+        """Each part's memory as of the current step (``used`` steps into the planned block)."""
+        used = min(max(self.k - self.block_start, 0), self.block_len)
+        return {name: part.state(used) for name, part in self._stateful().items()}
+
+    def _restore_parts(self, parts: dict[str, Any]) -> None:
+        for name, part in self._stateful().items():
+            if name not in parts:  # a state without it (made by hand): this part starts fresh
+                continue
+            try:
+                part.restore(parts[name])
+            except (KeyError, IndexError, TypeError, ValueError) as e:
+                raise SimulationStateError(
+                    f"state.parts[{name!r}] does not fit this simulator ({type(e).__name__}: "
+                    f"{e}): restore a state of a simulator built the same way"
+                ) from None
 
     def state(self) -> SimState:
-        world = self.sim.world
+        world, parts = self.sim.world, self._parts()
         if world is None:
-            return SimState(self.k, self.k * self.sim.dt, self.q.copy(), self.v.copy())
+            return SimState(self.k, self.k * self.sim.dt, self.q.copy(), self.v.copy(), parts=parts)
         return SimState(
             self.k,
             self.k * self.sim.dt,
@@ -605,10 +656,22 @@ class _ClosedLoop:
             self.v.copy(),
             world.state_row(),
             world.memory(),
+            parts,
         )
 
     def _plan(self, k0: int, m: int) -> None:
-        """Bind the controller to the reference of steps ``k0 .. k0 + m - 1``."""
+        """Bind the controller to the reference of steps ``k0 .. k0 + m - 1``.
+
+        A block planned before the last one was used up (a record after steps
+        planned ahead) first puts every part back at step ``k0``: the random
+        streams draw on from there and the controller continues from its
+        memory of that step, so the run is the same however it is cut.
+        """
+        if self.block_len and k0 - self.block_start < self.block_len:
+            self._restore_parts(self._parts())
+        elif self.block_len:  # used up: only the controller's memory moves to the block's end
+            ctrl_part = self.sim.controller
+            ctrl_part.restore(ctrl_part.state(self.block_len))
         sim, ctrl = self.sim, self.sim.controller
         t = (k0 + np.arange(m)) * sim.dt
         q_d, v_d, a_d = sim.reference.sample(t)
@@ -616,8 +679,8 @@ class _ClosedLoop:
         plan = ControlPlan(t, q_d, v_d, a_d, x_d, xdot_d)
         self.kernel = ctrl.bind(plan, self.io)
         self.plan = plan
-        if self.noise_rng is not None:
-            self.noise_block = self.sim.noise.draw(self.noise_rng, m, self.nf)  # type: ignore[union-attr]
+        if self.noise_stream is not None:
+            self.noise_block = self.noise_stream.plan(m)
         if self.sensor is not None:
             self.sensor.plan(m)
         self.block_start, self.block_len = k0, m

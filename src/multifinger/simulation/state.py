@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -28,6 +29,13 @@ class SimState:
         contact_memory: Per-contact memory of the contact laws (for example
             the elongation of the friction springs), shaped as the scene's
             contact laws keep it; empty without objects.
+        parts: The memory of every other stateful part of the closed loop,
+            by part: ``"controller"`` (e.g. the grasp controller's last
+            forces, counts and the allocator's warm start), ``"sensors"``
+            (held and delayed readings, the random streams' positions),
+            ``"noise"`` (the force noise's stream). Plain data (numbers,
+            strings, lists, arrays). Restoring a state restores all of it, so
+            a run continues exactly as the run it was taken from.
     """
 
     step: int
@@ -36,3 +44,4 @@ class SimState:
     v: np.ndarray
     objects: np.ndarray = field(default_factory=lambda: np.zeros((0, 13)))
     contact_memory: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    parts: dict[str, Any] = field(default_factory=dict)
