@@ -219,9 +219,10 @@ def test_a_damaged_tuning_checkpoint_is_refused(
         tune("paper-test2", generations=3, duration=0.02, checkpoint=tmp_path, resume=True, **KW)
 
 
-def test_a_run_interrupted_in_its_first_generation_resumes_to_the_same_result(
+def test_a_run_interrupted_in_its_first_generation_leaves_nothing_to_resume(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    """Nothing completed, nothing written: --resume says so, and a new run is the whole run."""
     from multifinger.tuning import evaluate as evaluate_module
 
     kw = dict(KW, generations=2, duration=0.02)
@@ -235,8 +236,10 @@ def test_a_run_interrupted_in_its_first_generation_resumes_to_the_same_result(
     with pytest.raises(KeyboardInterrupt):
         tune("paper-test2", checkpoint=tmp_path, **kw)
     monkeypatch.setattr(evaluate_module, "evaluate_population", real)
-    assert read_checkpoint(tmp_path / CHECKPOINT_NAME)["done"] == 0
-    again = tune("paper-test2", checkpoint=tmp_path, resume=True, **kw)
+    assert not (tmp_path / CHECKPOINT_NAME).exists()
+    with pytest.raises(TuningError, match="no checkpoint to resume"):
+        tune("paper-test2", checkpoint=tmp_path, resume=True, **kw)
+    again = tune("paper-test2", checkpoint=tmp_path, **kw)
     keys = ("best_gains", "best_fitness", "history", "individuals", "evaluations")
     assert {k: getattr(again, k) for k in keys} == {k: getattr(whole, k) for k in keys}
 
