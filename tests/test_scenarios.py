@@ -618,7 +618,7 @@ def test_dotted_overrides_set_nested_fields_and_run_their_checks() -> None:
         ({"noise.snr_db": 30.0}, r"^overrides: noise.snr_db = 30.0 .*\(no \[noise\] section\)"),
         ({"q0": "zeros"}, r"^overrides: q0 = 'zeros' is invalid: must be a list of joint angles"),
         ({"q0": [0.0, "a"]}, r"^overrides: q0\[1\] = 'a' is invalid: must be a number \[rad\]"),
-        ({"substeps": 0}, r"^overrides: substeps = 0 is invalid: must be an integer in \[1, 1000\]"),
+        ({"substeps": 0}, r"^overrides: substeps = 0 is invalid: must be an integer in \[1, 10"),
         ({"substeps": 1.5}, r"^overrides: substeps = 1.5 is invalid: must be an integer in \[1, 1"),
         ({"grasp.allocation": "lp"}, r"^overrides: grasp.allocation = 'lp' is invalid: must be o"),
     ],

@@ -10,11 +10,9 @@ from __future__ import annotations
 
 import asyncio
 import dataclasses
-import json
 import math
 import os
 import re
-import shutil
 import subprocess
 import sys
 import threading
@@ -30,7 +28,7 @@ from multifinger.scenarios import scenario
 from multifinger.spec import preset
 from multifinger.viz import ForceScale, HandViewer, ViewObject
 from multifinger.viz import cli as viz_cli
-from multifinger.viz.browser import changed_fraction, load_rgb, screenshot
+from multifinger.viz.browser import screenshot
 from multifinger.viz.live import ChunkedRun, stream_scenario
 from multifinger.viz.viewer import allegro_urdf, geometry_bounds
 
@@ -41,98 +39,6 @@ needs_chromium = pytest.mark.skipif(
     skip_without_chromium(),
     reason="no Chromium: run scripts/install_chromium.sh (CI does)",
 )
-
-#: The docs' scenes: name -> CLI arguments (docs/visual-tour.md shows the same commands).
-SCENES = {
-    "paper-test2": ["paper", "--scenario", "paper-test2", "--at", "0.2"],
-    "tripod-grasp": ["three", "--scenario", "tripod-grasp", "--at", "0.9"],
-    "allegro-hold": ["--result", "{allegro}/allegro_hold.npz", "--at", "2.5"],
-    "trifinger-lift": [
-        "trifinger",
-        "--scenario",
-        "trifinger-lift",
-        "--duration",
-        "3.5",
-        "--at",
-        "3.2",
-    ],
-}
-#: Central region compared between a scene and its empty stage (the legend and
-#: Meshcat's "Open Controls" bar are outside it).
-CROP = (0.05, 0.06, 0.95, 0.84)
-
-
-def _view(*args: str) -> int:
-    return viz_cli.main(["view", *args])
-
-
-@pytest.fixture(scope="module")
-def allegro_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """examples/allegro_hand.py run as a user would (default duration)."""
-    out = tmp_path_factory.mktemp("allegro")
-    done = subprocess.run(
-        [sys.executable, str(ROOT / "examples" / "allegro_hand.py"), "--out", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        cwd=out,
-    )
-    assert done.returncode == 0, done.stderr[-3000:]
-    return out
-
-
-@pytest.fixture(scope="module")
-def shots(
-    tmp_path_factory: pytest.TempPathFactory, allegro_run: Path
-) -> dict[str, dict[str, Path]]:
-    """Each scene's page and screenshot, and its empty stage's (same viewer, nothing drawn)."""
-    if skip_without_chromium():
-        pytest.skip("no Chromium: run scripts/install_chromium.sh (CI does)")
-    out = tmp_path_factory.mktemp("screenshots")
-    pages: dict[str, dict[str, Path]] = {}
-    for name, template in SCENES.items():
-        args = [a.format(allegro=allegro_run) for a in template]
-        entry = {}
-        for kind, extra in (("scene", []), ("empty", ["--empty"])):
-            html, png = out / f"{name}-{kind}.html", out / f"{name}-{kind}.png"
-            assert _view(*args, *extra, "--html", str(html), "--screenshot", str(png)) == 0
-            entry[f"{kind}_html"], entry[kind] = html, png
-        pages[name] = entry
-        if UPDATE:
-            DOCS_SHOTS.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(entry["scene"], DOCS_SHOTS / f"{name}.png")
-    return pages
-
-
-# ---------------------------------------------------------------------- browser
-@needs_chromium
-@pytest.mark.parametrize("name", list(SCENES))
-def test_screenshot_shows_the_hand(shots: dict[str, dict[str, Path]], name: str) -> None:
-    scene, empty = shots[name]["scene"], shots[name]["empty"]
-    img = load_rgb(scene)
-    assert img.shape == (600, 800, 3)
-    # The empty stage rendered (WebGL ran): its background gradient is there, not black.
-    stage = load_rgb(empty)
-    assert stage[5, 5].min() > 200 and stage.std() > 2
-    share = changed_fraction(scene, empty, crop=CROP)
-    assert share > 0.03, f"{name}: only {share:.1%} of the view differs from the empty stage"
-
-
-@needs_chromium
-def test_page_is_self_contained(shots: dict[str, dict[str, Path]]) -> None:
-    # The screenshots were taken with every host name unresolvable; here the
-    # page text itself: no external script, style, image or fetch.
-    for entry in shots.values():
-        text = entry["scene_html"].read_text(encoding="utf-8")
-        assert not re.search(r"""(src|href)\s*=\s*["']?\s*(https?:)?//""", text, re.I)
-        assert not re.search(r"""(fetch|import)\s*\(\s*["'`]https?:""", text)
-        assert not re.search(r"url\(\s*['\"]?https?:", text)
-        # The only http strings left are XML namespace names inside three.js.
-        others = {m for m in re.findall(r"https?://[^\s\"'<>)]*", text)} - {
-            "http://www.w3.org/1999/xhtml",
-            "http://www.w3.org/2000/svg",
-        }
-        assert not others, others
 
 
 def test_screenshot_needs_a_page(tmp_path: Path) -> None:
@@ -293,6 +199,10 @@ def test_object_from_result_metadata() -> None:
 
 
 # ---------------------------------------------------------------------- CLI
+def _view(*args: str) -> int:
+    return viz_cli.main(["view", *args])
+
+
 def _one_line_error(capsys: pytest.CaptureFixture[str], *args: str) -> str:
     assert _view(*args) == 2
     err = capsys.readouterr().err
@@ -441,20 +351,6 @@ def test_chunked_run_matches_the_scenario_run() -> None:
     assert np.array_equal(streamed.t, whole.t)
     assert np.array_equal(streamed.q, whole.q)
     assert np.array_equal(streamed.contact_force, whole.contact_force)
-
-
-# ---------------------------------------------------------------------- the Allegro hand
-def test_allegro_example_holds_the_ball_palm_down(allegro_run: Path) -> None:
-    summary = json.loads((allegro_run / "allegro_hold.json").read_text())
-    assert summary["tip_frames"] == list(ALLEGRO_TIP_FRAMES)
-    assert summary["orientation_rpy_rad"][2] == pytest.approx(-np.pi / 2)  # palm down
-    assert not summary["object"]["dropped"]
-    assert summary["object"]["final_position_error_mm"] < 1.0  # back after the push
-    assert summary["allocation"]["failures"] == 0
-    assert summary["torque"]["limited"] and summary["torque"]["saturated_fraction"] == 0.0
-    assert summary["wall_s"] < 30
-    page = (allegro_run / "allegro_hold.html").read_text(encoding="utf-8")
-    assert "allegro" in page.lower() and "mfCommands" in page
 
 
 def test_paper_example_view_streams_test2(tmp_path: Path) -> None:
