@@ -128,25 +128,73 @@ def pytest_configure(config: pytest.Config) -> None:
     )
 
 
+_OWN_PROCESS_RESULTS: dict[str, str | None] = {}
+
+
+def _case_key(nodeid: str) -> str:
+    """``tests/test_x.py::test_y[a]`` as JUnit XML names it: ``tests.test_x::test_y[a]``."""
+    path, _, name = nodeid.partition("::")
+    return f"{path.removesuffix('.py').replace('/', '.')}::{name}"
+
+
+def _run_own_process_tests(session: pytest.Session) -> None:
+    """Run every ``own_process`` test this worker holds in one ``pytest -n0``; keep each outcome."""
+    import subprocess
+    import sys
+    import tempfile
+    import xml.etree.ElementTree as ET
+
+    ids = [i.nodeid for i in session.items if i.get_closest_marker("own_process") is not None]
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")}
+    with tempfile.TemporaryDirectory() as tmp:
+        report = os.path.join(tmp, "report.xml")
+        done = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "pytest",
+                "-n0",
+                "-q",
+                "-p",
+                "no:cacheprovider",
+                f"--junitxml={report}",
+                *ids,
+            ],
+            cwd=session.config.rootpath,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=900,
+        )
+        cases = ET.parse(report).getroot().iter("testcase") if os.path.exists(report) else []
+        for case in cases:
+            name = f"{case.get('classname', '')}::{case.get('name', '')}"
+            failure = case.find("failure")
+            if failure is None:
+                failure = case.find("error")
+            message = None if failure is None else (failure.text or failure.get("message", ""))
+            _OWN_PROCESS_RESULTS[name] = message
+    for nodeid in ids:
+        _OWN_PROCESS_RESULTS.setdefault(
+            _case_key(nodeid), f"not run:\n{done.stdout[-4000:]}\n{done.stderr[-2000:]}"
+        )
+
+
 @pytest.hookimpl(tryfirst=True)
 def pytest_pyfunc_call(pyfuncitem: pytest.Function) -> bool | None:
-    """Run an ``own_process`` test in a fresh ``pytest -n0`` when inside an xdist worker."""
+    """Run the ``own_process`` tests in a fresh ``pytest -n0`` when inside an xdist worker.
+
+    All of a worker's ``own_process`` tests run in one such process (each one
+    alone would pay the imports again); each test then reports its own outcome.
+    """
     if pyfuncitem.get_closest_marker("own_process") is None:
         return None
     if "PYTEST_XDIST_WORKER" not in os.environ:
         return None  # the body runs here, as usual
-    import subprocess
-    import sys
-
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")}
-    done = subprocess.run(
-        [sys.executable, "-m", "pytest", "-n0", "-q", "-p", "no:cacheprovider", pyfuncitem.nodeid],
-        cwd=pyfuncitem.config.rootpath,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    if done.returncode != 0:
-        pytest.fail(f"in its own process:\n{done.stdout[-6000:]}\n{done.stderr[-2000:]}")
+    key = _case_key(pyfuncitem.nodeid)
+    if key not in _OWN_PROCESS_RESULTS:
+        _run_own_process_tests(pyfuncitem.session)
+    failure = _OWN_PROCESS_RESULTS[key]
+    if failure is not None:
+        pytest.fail(f"in its own process:\n{failure[-6000:]}", pytrace=False)
     return True
