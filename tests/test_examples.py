@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 #: Extra arguments that keep an example short and inside the test's tmp dir.
 ARGS: dict[str, list[str]] = {

@@ -24,6 +24,8 @@ import pytest
 
 from multifinger.exceptions import INTERRUPT_EXIT_CODE
 
+pytestmark = pytest.mark.slow
+
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 
 #: Each command, as short as it can be, so that an uninterrupted run would

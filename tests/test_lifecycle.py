@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow
+
 psutil = pytest.importorskip("psutil")
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")

@@ -25,6 +25,8 @@ from multifinger.model import ALLEGRO_TIP_FRAMES
 from multifinger.viz import cli as viz_cli
 from multifinger.viz.browser import changed_fraction, load_rgb
 
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 DOCS_SHOTS = ROOT / "docs" / "screenshots"
 UPDATE = os.environ.get("MULTIFINGER_UPDATE_SCREENSHOTS") == "1"
