@@ -29,6 +29,7 @@ from multifinger.simulation.plant_limits import PlantLimits
 from multifinger.simulation.random_stream import RandomStream
 from multifinger.simulation.result import ARRAY_FIELDS, ObjectSeries, SimulationResult
 from multifinger.simulation.sensors import ForceSensorPipeline, SensorFaults
+from multifinger.simulation.stages.limits import LimitStage
 from multifinger.simulation.state import SimState
 from multifinger.simulation.stop_condition import StopCondition
 from multifinger.trajectory import JointTrajectory, fingertip_reference
@@ -743,8 +744,7 @@ class _ClosedLoop:
         has_limits = limits is not None
         applied_log = np.empty((m, n)) if has_limits else None
         if has_limits:
-            effort, neg_effort = limits.effort, -limits.effort  # type: ignore[union-attr]
-            stop = self._limit_spring(limits)  # type: ignore[arg-type]
+            limit_stage = LimitStage(limits, q, vel)  # type: ignore[arg-type]
         # what the controller measured; with a free object the log's force is the
         # one applied over each step, so the measured one is kept apart
         meas_log = None if shared and not has_world else np.empty((m, self.nf, 3))
@@ -790,10 +790,7 @@ class _ClosedLoop:
                     meas_log[j] = force3  # type: ignore[index]
                 tau = kernel(i, tau_log[j])
                 if has_limits:  # the motors give what they can; the joints stop at their ends
-                    tau = np.minimum(
-                        np.maximum(tau, neg_effort, out=applied_log[j]), effort, out=applied_log[j]
-                    )  # type: ignore[index]
-                    tau = stop(tau)
+                    tau = limit_stage(tau, applied_log[j])  # type: ignore[index]
                 if has_world:
                     for s in range(substeps):
                         if s > 0:
@@ -840,27 +837,6 @@ class _ClosedLoop:
             None if world_log is None else world_log[:done],
             None if applied_log is None else applied_log[:done],
         )
-
-    def _limit_spring(self, limits: PlantLimits) -> Callable[[np.ndarray], np.ndarray]:
-        """``f(tau) -> tau + tau_lim``: the joint-limit springs at the current state.
-
-        Evaluated once per control period with the motor torque (held over the
-        substeps, as the torque is).
-        """
-        q, vel = self.q, self.v
-        lower, upper, k, d = limits.lower, limits.upper, limits.stiffness, limits.damping
-        maximum, minimum = np.maximum, np.minimum
-        over, under = np.empty_like(q), np.empty_like(q)
-
-        def spring(tau: np.ndarray) -> np.ndarray:
-            maximum(q - upper, 0.0, out=over)
-            minimum(q - lower, 0.0, out=under)
-            np.add(over, under, out=over)  # penetration beyond either limit, signed
-            if not over.any():
-                return tau
-            return tau - k * over - d * vel * (over != 0.0)
-
-        return spring
 
     def _implicit_hand_step(self, world: ObjectWorld, h: float) -> Callable[[np.ndarray], None]:
         r"""``f(tau)``: one linearly implicit Euler step of the hand against its contacts.
