@@ -176,15 +176,24 @@ def test_twenty_percent_heavier_sags_alike_at_the_tolerance(tripod):
 
 
 # ---------------------------------------------------------------- where they differ
-def test_rolling_sphere_tips_drop_what_point_tips_hold(tripod):
-    """MuJoCo's rigid tip spheres roll: the distal joints fold and the sphere slips away."""
+def test_rolling_sphere_tips_fold_the_distal_joints_onto_their_stops(tripod):
+    """MuJoCo's rigid tip spheres roll: the distal joints fold until their stops hold them.
+
+    Both plants have the scenario's joint stops (LimitStage); without them (before)
+    the joints folded past their limits and the sphere slipped 8.4 mm in 1 s.
+    """
     ours = our_grasp_run(tripod, duration=0.5)
     grasp = MujocoGrasp(tripod, contact=MujocoContact(tips="sphere"))
     theirs = grasp.run(0.5)
     assert ours.outcome().verdict is Verdict.HOLD
-    assert theirs.outcome().verdict in (Verdict.SLIP, Verdict.DROP)  # rolling loses the hold
     dip = [s.stop - 1 for s in grasp.plant.finger_slices]
     early = theirs.t <= 0.1
     fold = np.abs(theirs.q[early][:, dip] - theirs.q[0, dip]).max()
     assert fold > 0.3, fold  # ours stays within 0.02 rad
     assert np.abs(ours.q[:, dip] - ours.q[0, dip]).max() < 0.05
+    upper = grasp.limits.upper[dip]
+    assert np.all(theirs.q[:, dip].max(axis=0) < upper + 0.02)  # the stop holds the fold
+    assert np.all(theirs.q[-1, dip] > upper - 0.02)  # and the joint rests on it
+    # rolling still costs accuracy: ten times our error, at the 5 mm slip edge
+    assert theirs.outcome().max_error > 10 * ours.outcome().max_error
+    assert theirs.outcome().max_error > 0.004

@@ -45,13 +45,15 @@ def our_grasp_run(
     sim, q0 = scenario.build(plant)
     controller, reference = believed_controller(scenario, belief, plant, sim)
     if belief is not None:
-        sim = Simulator(
+        sim = Simulator(  # the same plant stages as the scenario's: limits, sensors
             plant,
             controller,
             reference,
             dt=scenario.dt,
             substeps=sim.substeps,
             world=sim.world,
+            limits=sim.limits,
+            sensors=sim.sensors,
         )
     target = getattr(controller, "target", None)
     if not isinstance(target, ObjectTrajectory):  # a plain hand controller: hold the start

@@ -10,10 +10,12 @@ loop around MuJoCo instead of our simulator:
   by ``mujoco.MjSpec``; the hand base frame is MuJoCo's world frame and
   gravity is the hand's ``gravity_vector``. The URDF's own collision geoms
   are switched off (our plant has no link collisions) and its joint limits
-  dropped: MuJoCo's hard limits are not our plant's joint-stop springs and
-  torque saturation (:class:`~multifinger.simulation.PlantLimits`), which this
-  cross-check does not apply yet (the built-in grasps start inside the limits:
-  the scenario checks refuse a ``q0`` or reference outside them). A
+  dropped: MuJoCo's hard limits are replaced by our plant's own stages, the
+  torque saturation and joint-stop springs of the scenario's
+  :class:`~multifinger.simulation.PlantLimits`
+  (:class:`~multifinger.simulation.stages.LimitStage`, once per control
+  period as in our simulator), and the scenario's sensor faults and encoder
+  noise reach the controller as in our simulator. A
   sphere of the hand's fingertip radius is added on the body of each
   fingertip frame's parent joint, at the frame's placement (the sphere's
   centre is the fingertip point :math:`X_i`), and the object (sphere, box or
@@ -59,7 +61,9 @@ from multifinger.model.hand_model import HandModel
 from multifinger.objects import Box, Cylinder, RigidObject, Sphere
 from multifinger.objects.disturbance import disturbance_wrench
 from multifinger.simulation.object_world import GraspIO, ObjectWorld
+from multifinger.simulation.sensors import ForceSensorPipeline
 from multifinger.simulation.simulator import Simulator
+from multifinger.simulation.stages import LimitStage
 from multifinger.trajectory import JointTrajectory, fingertip_reference
 
 if TYPE_CHECKING:
@@ -214,7 +218,7 @@ def build_mujoco_model(
     opt.impratio = contact.impratio
     for geom in spec.geoms:  # the URDF's collision shapes: not in our plant
         geom.contype, geom.conaffinity = 0, 0
-    for joint in spec.joints:  # not our plant's limit springs (see the module docstring)
+    for joint in spec.joints:  # our LimitStage stops them (see the module docstring)
         joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
     mu = world.law.friction
     common = {
@@ -353,6 +357,10 @@ class MujocoGrasp:
         self.world: ObjectWorld = sim.world  # type: ignore[assignment]
         self.controller, self.reference = believed_controller(scenario, belief, plant, sim)
         self.q0 = q0
+        # The stages our simulator puts between controller and plant, on MuJoCo's too:
+        # the motors' saturation and the joint-stop springs, the sensors' faults.
+        self.limits = sim.limits
+        self.sensors = sim.sensors if sim.sensors is not None and sim.sensors.active else None
         self.dt = scenario.dt
         self.contact = contact or MujocoContact()
         self.substeps = self.contact.substeps or sim.substeps
@@ -515,20 +523,38 @@ class MujocoGrasp:
         radius = world.tip_radius
         tip_forces = self._tip_forces()
         mj_depth = np.zeros(nf)
-        tip_forces(force, mj_depth)
+        true_force = np.zeros((nf, 3))  # MuJoCo's; the controller reads them through the sensors
+        tip_forces(true_force, mj_depth)
         diverged_at = None
+        true_q, true_v = np.zeros(n), np.zeros(n)  # the hand's state; q, vel: the measured one
+        limit_stage = LimitStage(self.limits, true_q, true_v) if self.limits is not None else None
+        command = np.zeros(n)
+        sensor = ForceSensorPipeline(self.sensors, nf, n) if self.sensors is not None else None
+        if sensor is not None:
+            sensor.plan(steps)
+        encoder = sensor is not None and sensor.faults.encoder_noise
+        if encoder and plant_kinematics is None:
+            raise SpecError(
+                "sensors",
+                "encoder noise",
+                "needs a controller with its own copy of the model (scenarios build one)",
+            )
 
         for k in range(steps):
             if contiguous:
-                q[:] = hand_q
-                vel[:] = hand_v
+                true_q[:] = hand_q
+                true_v[:] = hand_v
             else:
-                q[:] = qpos[qi]
-                vel[:] = qvel[di]
-            q_log[k] = q
-            ctrl_kinematics(q, vel)
+                true_q[:] = qpos[qi]
+                true_v[:] = qvel[di]
+            q_log[k] = true_q
             if plant_kinematics is not None:
-                plant_kinematics(q, vel)
+                plant_kinematics(true_q, true_v)
+            q[:], vel[:] = true_q, true_v  # what the controller measures
+            if encoder:  # noisy encoders: its kinematics and its law run on other angles
+                q += sensor.encoder_q[k]  # type: ignore[union-attr,index]
+                vel += sensor.encoder_v[k]  # type: ignore[union-attr,index]
+            ctrl_kinematics(q, vel)
             quat2mat(rot9, obj_quat)
             g_pos[:] = obj_p
             g_rot.flat[:] = rot9
@@ -540,8 +566,16 @@ class MujocoGrasp:
             quat_log[k, :3], quat_log[k, 3] = obj_quat[1:], obj_quat[0]
             vel_log[k] = g_vel
             depth_log[k], normal_log[k] = depth, normals
-            force_log[k], mj_depth_log[k] = force, mj_depth
-            tau = kernel(k, tau_log[k])
+            force_log[k], mj_depth_log[k] = true_force, mj_depth
+            if sensor is not None:
+                sensor.measure(k, true_force, None, force)
+            else:
+                force[:] = true_force
+            tau = kernel(k, command)
+            if limit_stage is not None:  # the motors give what they can; the joints stop
+                tau = limit_stage(tau, tau_log[k])
+            else:
+                tau_log[k] = tau
             if contiguous:
                 hand_f[:] = tau
             else:
@@ -556,7 +590,7 @@ class MujocoGrasp:
             if d.time < (k + 0.5) * dt:  # MuJoCo reset the state: unstable acceleration
                 diverged_at, steps = (k + 1) * dt, k + 1
                 break
-            tip_forces(force, mj_depth)
+            tip_forces(true_force, mj_depth)
 
         logs = (pos_log, quat_log, vel_log, depth_log, normal_log, force_log, mj_depth_log)
         pos_log, quat_log, vel_log, depth_log, normal_log, force_log, mj_depth_log = (
