@@ -49,6 +49,8 @@ import pinocchio as pin
 from multifinger.scenarios import scenario
 
 GOAL = 1.5  # ours+alloc / mujoco
+#: Issue 17's goals: ours+alloc / the time inside mj_step on the same grasp.
+PHYSICS_GOALS = {"tripod-hold": 3.0, "pinch-hold": 4.0, "five-finger-hold": 4.0}
 
 
 def ours_loop(sc, steps: int):
@@ -69,12 +71,48 @@ def mujoco_loop(sc, steps: int):
     return lambda: grasp.run(duration)
 
 
+def mujoco_physics(sc, steps: int, repeats: int) -> float | None:
+    """Time inside ``mj_step`` per control step [µs] while the cross-check runs (best of R).
+
+    :class:`~multifinger.crosscheck.MujocoGrasp` looks ``mujoco.mj_step`` up
+    when a run starts, so the run is timed with it replaced by a wrapper
+    that sums ``perf_counter_ns`` around each call: MuJoCo's physics alone
+    (4 steps of 0.25 ms per control step with the hand, the object and the
+    contacts), without the Python controller both engines share.
+    """
+    try:
+        from multifinger.crosscheck import MujocoGrasp
+
+        grasp = MujocoGrasp(sc)
+    except Exception:  # MuJoCo missing or refusing the scene
+        return None
+    mujoco = grasp.mujoco
+    inner, clock = mujoco.mj_step, time.perf_counter_ns
+    spent = [0]
+
+    def timed(*args):
+        t0 = clock()
+        inner(*args)
+        spent[0] += clock() - t0
+
+    best = float("inf")
+    mujoco.mj_step = timed
+    try:
+        for _ in range(repeats):
+            spent[0] = 0
+            grasp.run((steps - 1) * sc.dt)
+            best = min(best, spent[0] / 1e3 / steps)
+    finally:
+        mujoco.mj_step = inner
+    return best
+
+
 def bare_loop(sc, steps: int):
     sim, q0 = sc.build()
     hand = sim.plant
     m, d = hand.model, hand.data
     q, v, tau = q0.copy(), q0 * 0.0 + 0.1, q0 * 0.0
-    fids, substeps = hand.tip_frame_ids, sc.substeps
+    fids, substeps = hand.tip_frame_ids, sim.substeps
     rf = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
     def loop() -> None:
@@ -213,21 +251,21 @@ def breakdown(sc) -> list[dict[str, object]]:
     sim.reset(q0)
     sim.record(500)
     world, ctrl, plant = sim.world, sim.controller, sim.plant
-    io, sub, h = world.io, sc.substeps, sc.dt / sc.substeps
+    io, sub, h = world.io, sim.substeps, sc.dt / sim.substeps
     tips = np.zeros((3, plant.n_fingers, 3))
     kin = plant.kinematics_kernel(tips)
     q, v = sim.state.q, sim.state.v
     kin(q, v)
     force = np.zeros((plant.n_fingers, 3))
     contact = world.contact_kernel(tips[0], tips[1], force, h)
-    advance = world.advance_kernel(h)
+    advance = world.advance_kernel(h, force)
     contact()
     slip = world.slip.copy()
     rel = tips[1] - io.velocity
     obj, law, radius = world.object, world.law, world.tip_radius
     alloc = ctrl.allocator
     active = io.depth > 0.0
-    wrench = np.array([0.0, 0.49, 0.0, 0.0, 0.0, 0.0])
+    wrench = np.concatenate([-world.object.mass * world.scene.gravity, np.zeros(3)])  # hold it
     omega, spin = np.array([0.01, 0.02, 0.03]), np.array([1e-7, 2e-7, 3e-7])
     m, d = plant.model, plant.data
     tau = np.zeros(plant.nq)
@@ -318,8 +356,9 @@ def main(argv: list[str] | None = None) -> int:
                 "fingers": sc.build()[0].plant.n_fingers,
                 "steps": steps,
                 "repeats": repeats,
-                "substeps": sc.substeps,
+                "substeps": sc.build()[0].substeps,
                 **times,
+                "mujoco_physics_us": mujoco_physics(sc, steps, repeats),
             }
         )
     print(
@@ -327,8 +366,9 @@ def main(argv: list[str] | None = None) -> int:
         f"{platform.processor() or platform.machine()}"
     )
     head = (
-        f"{'scenario':<17} {'ours+alloc':>10} {'ours plain':>10} {'mujoco':>8} {'bare pin':>8}"
-        f"   {'alloc/mujoco':>12} {'alloc/bare':>10} {'plain/bare':>10}"
+        f"{'scenario':<17} {'ours+alloc':>10} {'ours plain':>10} {'mujoco':>8} {'mj_step':>8}"
+        f" {'bare pin':>8}   {'alloc/mujoco':>12} {'alloc/mj_step':>13} {'alloc/bare':>10}"
+        f" {'plain/bare':>10}"
     )
     print(head)
     print("-" * len(head))
@@ -337,11 +377,13 @@ def main(argv: list[str] | None = None) -> int:
         return f"{a / b:.2f}x" if b else "n/a"
 
     for row in rows:
-        mj = row["mujoco_us"]
+        mj, phys = row["mujoco_us"], row["mujoco_physics_us"]
         print(
             f"{row['scenario']:<17} {row['ours_alloc_us']:>10.1f} {row['ours_plain_us']:>10.1f} "
-            f"{(f'{mj:.1f}' if mj else 'n/a'):>8} {row['bare_pinocchio_us']:>8.1f}   "
+            f"{(f'{mj:.1f}' if mj else 'n/a'):>8} {(f'{phys:.1f}' if phys else 'n/a'):>8} "
+            f"{row['bare_pinocchio_us']:>8.1f}   "
             f"{ratio(row['ours_alloc_us'], mj):>12} "
+            f"{ratio(row['ours_alloc_us'], phys):>13} "
             f"{ratio(row['ours_alloc_us'], row['bare_pinocchio_us']):>10} "
             f"{ratio(row['ours_plain_us'], row['bare_pinocchio_us']):>10}"
         )
@@ -350,6 +392,12 @@ def main(argv: list[str] | None = None) -> int:
         mj = tripod["mujoco_us"]
         verdict = "met" if mj and tripod["ours_alloc_us"] / mj <= GOAL else "not met"
         print(f"goal: tripod-hold ours+alloc <= {GOAL}x the MuJoCo loop: {verdict}")
+    for row in rows:  # issue 17: against MuJoCo's physics alone
+        limit = PHYSICS_GOALS.get(row["scenario"])
+        phys = row["mujoco_physics_us"]
+        if limit is not None and phys:
+            met = "met" if row["ours_alloc_us"] / phys <= limit else "not met"
+            print(f"goal: {row['scenario']} ours+alloc <= {limit:g}x mj_step alone: {met}")
     sc = scenario("tripod-hold")
     out: dict[str, object] = {"rows": rows}
     if args.profile:

@@ -14,8 +14,10 @@ world torque :math:`\tau` (about the COM), both held over the step:
 The angular momentum :math:`L` is the stored state (the angular velocity is
 recovered as :math:`\omega = R I^{-1} R^T L`), so with no torque :math:`L`
 stays constant to rounding whatever the tumbling; the orientation moves on the
-rotation group through the exponential map (``pin.exp3``), so :math:`R` stays
-orthonormal, with the angular velocity of the midpoint rotation (second order:
+rotation group through the exponential map, so :math:`R` stays
+orthonormal (Rodrigues' formula, :func:`~multifinger.objects.kernels.exp3`,
+equal to ``pin.exp3`` to rounding), with the angular velocity of the midpoint
+rotation (second order:
 the kinetic energy of a tumbling box drifts 5e-7 in 10 s at 1 ms, against 3 %
 with the start-of-step angular velocity). The position update uses the new
 velocity (semi-implicit Euler, symplectic for contact springs). See
@@ -25,13 +27,11 @@ docs/objects.md for the measured drifts.
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
 from multifinger.exceptions import ShapeError
 from multifinger.objects.body_state import BodyState, rotation_to_quaternion
+from multifinger.objects.kernels import integrate_arrays
 from multifinger.objects.rigid_object import RigidObject
-
-_exp3 = pin.exp3
 
 
 def integrate_free_bodies(
@@ -46,7 +46,7 @@ def integrate_free_bodies(
     torque: np.ndarray,
     dt: float,
 ) -> None:
-    r"""Advance n free bodies by one step, in place (the module's scheme).
+    r"""Advance n free bodies by one step, in place (the module's scheme, compiled).
 
     Args:
         positions: COM positions, (n, 3) [m]; updated.
@@ -63,20 +63,18 @@ def integrate_free_bodies(
         torque: World torque about the COM, (n, 3) [N m].
         dt: Step [s].
     """
-    velocities += force * (inverse_mass * dt)
-    angular_momenta += torque * dt
-    half = 0.5 * dt
-    for i in range(len(rotations)):
-        rotation = rotations[i]
-        momentum = angular_momenta[i]
-        inverse = inverse_inertia_body[i]
-        # midpoint rotation, predicted with the angular velocity at the start of the step
-        mid = _exp3(angular_velocities[i] * half).dot(rotation)
-        omega_mid = mid.dot(inverse.dot(mid.T.dot(momentum)))
-        rotation = _exp3(omega_mid * dt).dot(rotation)
-        rotations[i] = rotation
-        angular_velocities[i] = rotation.dot(inverse.dot(rotation.T.dot(momentum)))
-    positions += velocities * dt
+    integrate_arrays(
+        positions,
+        rotations,
+        velocities,
+        angular_momenta,
+        angular_velocities,
+        inverse_mass,
+        inverse_inertia_body,
+        force,
+        torque,
+        dt,
+    )
 
 
 class FreeBody:

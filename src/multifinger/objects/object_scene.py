@@ -14,12 +14,12 @@ A step computes the ground contacts with the scene's
 :class:`~multifinger.contact.CoulombContact` law at every object's ground
 points, adds gravity and the external force (at the COM) and torque (about the
 COM) held over the step, and integrates every body with
-:func:`~multifinger.objects.free_body.integrate_free_bodies`.
+:func:`~multifinger.objects.free_body.integrate_free_bodies`'s scheme, all
+in one compiled call (:func:`~multifinger.objects.kernels.scene_step`).
 """
 
 from __future__ import annotations
 
-import itertools
 import logging
 from collections.abc import Sequence
 
@@ -29,8 +29,8 @@ from multifinger import validation as v
 from multifinger.contact.coulomb_contact import CoulombContact
 from multifinger.contact.stiffness_limit import check_contact_stiffness
 from multifinger.exceptions import ShapeError, SpecError
+from multifinger.objects import kernels
 from multifinger.objects.body_state import BodyState, rotation_to_quaternion
-from multifinger.objects.free_body import integrate_free_bodies
 from multifinger.objects.ground import Ground
 from multifinger.objects.ground_contacts import GroundContacts
 from multifinger.objects.rigid_object import RigidObject
@@ -41,15 +41,6 @@ logger = logging.getLogger(__name__)
 _EPS = np.zeros((3, 3, 3))
 for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
     _EPS[_i, _j, _k], _EPS[_i, _k, _j] = 1.0, -1.0
-# With the augmented lever [l, 1] (P, 4): M = [l, 1]^T f is (4, 3), and
-# _WRENCH . vec(M) = [sum_p f_p, sum_p l_p x f_p]
-_WRENCH = np.zeros((6, 12))
-_WRENCH[:3, 9:] = np.eye(3)
-_WRENCH[3:, :9] = _EPS.reshape(3, 9)
-# _POINT_VELOCITY . [v, w] reshaped (4, 3) = [(EPS . w); v], so [l, 1] @ it = v + w x l
-_POINT_VELOCITY = np.zeros((12, 6))
-_POINT_VELOCITY[:9, 3:] = _EPS.reshape(9, 3)
-_POINT_VELOCITY[9:, :3] = np.eye(3)
 
 
 class ObjectScene:
@@ -111,12 +102,17 @@ class ObjectScene:
         self._inverse_mass = (1.0 / masses)[:, None]
         self._inverse_inertia = np.array([o.inverse_inertia_body for o in self.objects])
         self._weight = masses[:, None] * self.gravity
-        self._p = np.zeros((n, 3))
-        self._r = np.tile(np.eye(3), (n, 1, 1))
-        self._twist = np.zeros((n, 6))  # [v | w]: one product gives every point velocity
-        self._v, self._w = self._twist[:, :3], self._twist[:, 3:]
-        self._l = np.zeros((n, 3))
-        self._wrench = np.zeros((n, 6))  # [force | torque]: one product gives both
+        # One packed state row per object (objects.kernels): position, rotation,
+        # velocity, angular velocity, angular momentum; the names are views of it.
+        self._state = np.zeros((n, kernels.STATE_WIDTH))
+        self._p = self._state[:, 0:3]
+        self._r = self._state[:, 3:12].view()
+        self._r.shape = (n, 3, 3)  # a view, never a copy (raises otherwise)
+        self._r[:] = np.eye(3)
+        self._twist = self._state[:, 12:18]  # [v | w]
+        self._v, self._w = self._state[:, 12:15], self._state[:, 15:18]
+        self._l = self._state[:, 18:21]
+        self._wrench = np.zeros((n, 6))  # [force | torque]
         self._force, self._torque = self._wrench[:, :3], self._wrench[:, 3:]
         self.time = 0.0
         self._checked_dt: float | None = None
@@ -124,27 +120,29 @@ class ObjectScene:
         self.n_ground_points = int(sum(counts))
         self.ground_owner = np.repeat(np.arange(n), counts)
         self.ground_owner.setflags(write=False)
-        bounds = np.concatenate([[0], np.cumsum(counts)])
-        self._slices = [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
         P = self.n_ground_points
         self._slip = np.zeros((P, 3))
-        self._lever = np.zeros((P, 4))  # [lever, 1]: one product gives the torque and the force
-        self._lever[:, 3] = 1.0
-        self._point_velocity = np.zeros((P, 3))
         self.last_contacts: GroundContacts | None = None
+        # the compiled step's constants (objects.kernels.scene_step)
+        self._body = np.zeros((n, kernels.BODY_WIDTH))
+        self._body[:, 0] = self._inverse_mass[:, 0]
+        self._body[:, 1:10] = self._inverse_inertia.reshape(n, 9)
+        self._body[:, 10:13] = self._weight
+        self._plane = np.zeros(4)
+        self._law_parameters = np.zeros(7) if law is None else kernels.law_parameters(law)
+        self._owner = np.array(self.ground_owner, dtype=np.int64)
+        self._contacts = np.zeros((P, kernels.GROUND_WIDTH))
         if ground is not None:
             normal = np.array(ground.normal)
-            self._plane_normal = normal
-            self._plane_height = float(normal @ np.array(ground.point))
+            self._plane[:3], self._plane[3] = normal, float(normal @ np.array(ground.point))
             self._normals = np.tile(normal, (P, 1))
             self._normals.setflags(write=False)
-            self._body_points = [o._ground_points for o in self.objects]  # type: ignore[attr-defined]
-            self._offsets = [
-                o._plane_offset * normal if o._plane_offset else None for o in self.objects
-            ]
-            self._lever_views = [self._lever[s, :3] for s in self._slices]
-            self._augmented_views = [self._lever[s] for s in self._slices]
-            self._velocity_views = [self._point_velocity[s] for s in self._slices]
+            self._body[:, 13] = [o._plane_offset for o in self.objects]
+            self._ground_points = np.concatenate(
+                [o._ground_points for o in self.objects]  # type: ignore[attr-defined]
+            )
+        else:
+            self._ground_points = np.zeros((0, 3))
         self._tolerances = [self._start_tolerance(o) for o in self.objects]
         self.reset([BodyState() for _ in self.objects], _check_ground=False)
 
@@ -374,59 +372,85 @@ class ObjectScene:
         total_force, total_torque = self._force, self._torque
         n = self.n_objects
         if force is None:
-            total_force[:] = self._weight
+            total_force[:] = 0.0
         else:
             if np.shape(force) != (n, 3):
                 raise ShapeError("force", np.shape(force), (n, 3))
-            np.add(self._weight, force, out=total_force)
+            total_force[:] = force
         if torque is None:
             total_torque[:] = 0.0
         else:
             if np.shape(torque) != (n, 3):
                 raise ShapeError("torque", np.shape(torque), (n, 3))
             total_torque[:] = torque
-        contacts = None
-        if self.ground is not None:
-            if dt != self._checked_dt:
-                self._check_stiffness(dt)
-            contacts = self._ground_contacts(dt)
-        integrate_free_bodies(
-            self._p,
-            self._r,
-            self._v,
-            self._l,
-            self._w,
-            self._inverse_mass,
-            self._inverse_inertia,
-            total_force,
-            total_torque,
-            dt,
-        )
+        if self.ground is not None and dt != self._checked_dt:
+            self._check_stiffness(dt)
+        if self.compiled_law:
+            kernels.scene_step(*self.step_buffers(), dt)  # gravity and the ground added there
+        else:
+            self._step_with_python_law(dt)
         self.time += dt
-        return contacts
-
-    def _ground_contacts(self, dt: float) -> GroundContacts:
-        """Ground forces at the current state, added into the wrench buffer."""
-        p, r, twist, wrench = self._p, self._r, self._twist, self._wrench
-        levers, augmented, offsets = self._lever_views, self._augmented_views, self._offsets
-        velocities = self._velocity_views
-        points = np.empty((self.n_ground_points, 3))
-        for i, body_points in enumerate(self._body_points):
-            lever = levers[i]
-            lever[...] = body_points.dot(r[i].T)
-            if offsets[i] is not None:
-                lever -= offsets[i]
-            np.dot(augmented[i], _POINT_VELOCITY.dot(twist[i]).reshape(4, 3), out=velocities[i])
-            np.add(lever, p[i], out=points[self._slices[i]])
-        depth = self._plane_height - points.dot(self._plane_normal)
-        forces, sliding = self.law.forces(  # type: ignore[union-attr]
-            depth, self._normals, self._point_velocity, self._slip, dt
+        if self.ground is None:
+            return None
+        c = self._contacts
+        contacts = GroundContacts(
+            self.ground_owner,
+            c[:, 0].copy(),
+            c[:, 1:4].copy(),
+            self._normals,
+            c[:, 4:7].copy(),
+            c[:, 7] > 0.5,
         )
-        for i, s in enumerate(self._slices):
-            wrench[i] += _WRENCH.dot(augmented[i].T.dot(forces[s]).ravel())
-        contacts = GroundContacts(self.ground_owner, depth, points, self._normals, forces, sliding)
         self.last_contacts = contacts
         return contacts
+
+    def _step_with_python_law(self, dt: float) -> None:
+        """:meth:`step` with a law whose ``forces`` is its own (a subclass): called from Python."""
+        state, wrench, owner, c = self._state, self._wrench, self._owner, self._contacts
+        wrench[:, :3] += self._weight
+        if self.ground is not None:
+            normal = self._plane[:3]
+            lever = np.einsum("pij,pj->pi", self._r[owner], self._ground_points)
+            lever -= self._body[owner, 13][:, None] * normal
+            velocity = self._v[owner] + np.cross(self._w[owner], lever)
+            c[:, 1:4] = lever + self._p[owner]
+            c[:, 0] = self._plane[3] - c[:, 1:4] @ normal
+            forces, sliding = self.law.forces(  # type: ignore[union-attr]
+                c[:, 0], self._normals, velocity, self._slip, dt
+            )
+            c[:, 4:7], c[:, 7] = forces, sliding
+            np.add.at(wrench[:, :3], owner, forces)
+            np.add.at(wrench[:, 3:], owner, np.cross(lever, forces))
+        kernels.integrate_bodies(state, self._body, wrench, dt)
+
+    @property
+    def compiled_law(self) -> bool:
+        """Whether the ground law runs compiled (``CoulombContact.forces`` not overridden).
+
+        A subclass that overrides :meth:`CoulombContact.forces` (e.g. another
+        friction model, for comparison) is called from Python instead.
+        """
+        return self.law is None or type(self.law).forces is CoulombContact.forces
+
+    def step_buffers(self) -> tuple[np.ndarray, ...]:
+        """The arguments of :func:`~multifinger.objects.kernels.scene_step` but ``h``.
+
+        ``(state, body, wrench, ground_points, owner, plane, law, slip,
+        contacts)``: the live buffers, for a caller that steps the scene with
+        the compiled kernel directly (the closed loop's object world). The
+        wrench is the external one (gravity excluded) on entry.
+        """
+        return (
+            self._state,
+            self._body,
+            self._wrench,
+            self._ground_points,
+            self._owner,
+            self._plane,
+            self._law_parameters,
+            self._slip,
+            self._contacts,
+        )
 
 
 __all__ = ["ObjectScene"]

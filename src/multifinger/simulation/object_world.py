@@ -37,7 +37,7 @@ import numpy as np
 from multifinger.contact.coulomb_contact import CoulombContact
 from multifinger.contact.stiffness_limit import check_contact_stiffness
 from multifinger.exceptions import ContactStiffnessError, SpecError
-from multifinger.objects import BodyState, ObjectScene
+from multifinger.objects import BodyState, ObjectScene, kernels
 from multifinger.objects.disturbance import Disturbance, disturbance_wrench
 
 #: Floats per object in the world row: position (3), rotation (9, row-major),
@@ -46,14 +46,6 @@ OBJECT_WIDTH = 18
 #: Floats per fingertip contact in the world row: point (3), outward normal
 #: (3), penetration (1), sliding flag (1), relative tangential velocity (3).
 CONTACT_WIDTH = 11
-
-
-# (EPS @ w)[i, j] = eps_ijk w_k, so rows @ (EPS @ w) = cross(w, rows) row-wise, and
-# EPS9 @ vec(L^T F) = sum_p cross(l_p, f_p).
-_EPS = np.zeros((3, 3, 3))
-for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-    _EPS[_i, _j, _k], _EPS[_i, _k, _j] = 1.0, -1.0
-_EPS9 = _EPS.reshape(3, 9)
 
 
 @dataclass(frozen=True)
@@ -285,33 +277,59 @@ class ObjectWorld:
         only for a sliding one, 0 apart), for the simulator's implicit hand
         step. The slip springs integrate over ``h`` [s] (one plant step).
         """
-        obj, law, radius = self.object, self.law, self.tip_radius
-        io = self.io
+        if type(self.law).forces is not CoulombContact.forces:
+            return self._python_law_kernel(tip_positions, tip_velocities, force, h)
+        shape, law = kernels.shape_parameters(self.object), kernels.law_parameters(self.law)
+        row, radius, slip = self.row, self.tip_radius, self.slip
+        stiffness, damping, contacts = self.tip_stiffness, self.tip_damping, kernels.tip_contacts
+
+        def kernel() -> None:
+            contacts(
+                shape,
+                law,
+                row,
+                tip_positions,
+                tip_velocities,
+                radius,
+                slip,
+                h,
+                force,
+                stiffness,
+                damping,
+            )
+
+        return kernel
+
+    def _python_law_kernel(
+        self, tip_positions: np.ndarray, tip_velocities: np.ndarray, force: np.ndarray, h: float
+    ) -> Callable[[], None]:
+        """:meth:`contact_kernel` for a law whose ``forces`` is its own (called from Python).
+
+        The geometry is the compiled :func:`~multifinger.objects.kernels.sphere_contacts`;
+        the derivatives are those of the :class:`CoulombContact` parameters.
+        """
+        law, radius, io = self.law, self.tip_radius, self.io
+        shape = kernels.shape_parameters(self.object)
         p, rot, vel, omega = io.position, io.rotation, io.velocity, io.angular_velocity
         points, normals, depth, sliding = self.points, self.normals, self.depth, self.sliding
         slip_velocity, slip = self.slip_velocity, self.slip
         stiffness, damping = self.tip_stiffness, self.tip_damping
-        negative, eps, eye = np.negative, _EPS, np.eye(3)
         k, kt = law.stiffness, float(law.tangential_stiffness)  # type: ignore[arg-type]
         d_n, d_t = law.damping, float(law.tangential_damping)  # type: ignore[arg-type]
-        hunt = law.law == "hunt_crossley"
-        p_exp = law.exponent
+        hunt, p_exp, eye = law.law == "hunt_crossley", law.exponent, np.eye(3)
 
         def kernel() -> None:
-            dd, c, n = obj.sphere_contact(p, rot, tip_positions, radius)
-            depth[:], points[:], normals[:] = dd, c, n
-            lever = c - p
-            rel = tip_velocities - vel - lever @ (eps @ omega)  # - omega x lever, row-wise
-            slip_velocity[:] = rel - (rel * n).sum(axis=1)[:, None] * n
-            on_tip, slides = law.forces(dd, n, rel, slip, h)
-            negative(on_tip, out=force)
+            kernels.sphere_contacts(shape, p, rot, tip_positions, radius, depth, points, normals)
+            rel = tip_velocities - vel - np.cross(omega, points - p)
+            slip_velocity[:] = rel - (rel * normals).sum(axis=1)[:, None] * normals
+            on_tip, slides = law.forces(depth, normals, rel, slip, h)
+            np.negative(on_tip, out=force)
             sliding[:] = slides
-            # d(force on the object)/d(tip position, velocity), for the implicit hand step
-            touching = dd > 0.0
-            nn = n[:, :, None] * n[:, None, :]
+            touching = depth > 0.0
+            nn = normals[:, :, None] * normals[:, None, :]
+            depth_p = np.where(touching, depth, 0.0)
             if hunt:
-                depth_p = np.where(touching, dd, 0.0)
-                kn = p_exp * k * depth_p ** (p_exp - 1.0)
+                kn = np.where(touching, p_exp * k * depth_p ** (p_exp - 1.0), 0.0)
                 dn = d_n * depth_p**p_exp
             else:
                 kn, dn = k * touching, d_n * touching
@@ -334,31 +352,47 @@ class ObjectWorld:
         A disturbance acting at the world's clock (the start of the step) is
         added to the wrench.
         """
-        scene, force, torque, refresh = (
-            self.scene,
-            self.object_force,
-            self.object_torque,
-            self._refresh_object,
-        )
-        points, position, eps9 = self.points, self.io.position, _EPS9
-        pushes, clock = self.disturbances, self.clock
-        total_force, total_torque = np.zeros((1, 3)), np.zeros((1, 3))
-
+        scene, row, clock, pushes = self.scene, self.row, self.clock, self.disturbances
+        buffers = scene.step_buffers()
+        advance = kernels.world_advance
+        has_ground = scene.ground is not None
+        push = np.zeros(6)
         windows = [(d.start, d.start + d.duration) for d in pushes]
+
+        if not scene.compiled_law:  # the ground law is called from Python: ObjectScene.step
+            return self._python_law_advance(h, tip_force, push)
+
+        def kernel() -> None:
+            if has_ground and scene._checked_dt != h:  # the check ObjectScene.step makes
+                scene._check_stiffness(h)
+            now = clock[0]
+            if windows and any(a - 1e-12 <= now < b - 1e-12 for a, b in windows):
+                push_force, push_torque = disturbance_wrench(pushes, clock)
+                push[:3], push[3:] = push_force[0], push_torque[0]
+                advance(tip_force, row, push, *buffers, h)
+                push[:] = 0.0
+            else:
+                advance(tip_force, row, push, *buffers, h)
+            clock[0] += h
+            scene.time += h
+
+        return kernel
+
+    def _python_law_advance(
+        self, h: float, tip_force: np.ndarray, push: np.ndarray
+    ) -> Callable[[], None]:
+        """:meth:`advance_kernel` through :meth:`ObjectScene.step` (a ground law of its own)."""
+        scene, row, clock, pushes = self.scene, self.row, self.clock, self.disturbances
+        points, position = self.points, self.io.position
+        force, torque = self.object_force, self.object_torque
 
         def kernel() -> None:
             force[0] = tip_force.sum(axis=0)
-            torque[0] = eps9 @ ((points - position).T @ tip_force).reshape(9)  # sum lever x F
-            now = clock[0]
-            if any(a - 1e-12 <= now < b - 1e-12 for a, b in windows):
-                push_force, push_torque = disturbance_wrench(pushes, clock)
-                np.add(force, push_force, out=total_force)
-                np.add(torque, push_torque, out=total_torque)
-                scene.step(h, total_force, total_torque)
-            else:
-                scene.step(h, force, torque)
+            torque[0] = np.cross(points - position, tip_force).sum(axis=0)
+            push_force, push_torque = disturbance_wrench(pushes, clock)
+            scene.step(h, force + push_force, torque + push_torque)
             clock[0] += h
-            refresh()
+            row[:18] = scene.step_buffers()[0][0, :18]
 
         return kernel
 
