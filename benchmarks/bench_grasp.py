@@ -282,6 +282,12 @@ def breakdown(sc) -> list[dict[str, object]]:
     t0 = time.perf_counter()
     ctrl.follow(plan, p_d, pv_d, pa_d)
     follow_us = (time.perf_counter() - t0) * 1e6
+    # timed first: the advance timed below moves the object away from the fingertips
+    alloc_us = per_call_us(
+        lambda: alloc.solve(
+            io.contact_points, -io.contact_normals, wrench, center=io.position, active=active
+        )
+    )
     parts = [
         ("world contact kernel", per_call_us(contact), sub),
         (
@@ -297,19 +303,7 @@ def breakdown(sc) -> list[dict[str, object]]:
         ("world advance kernel (scene step + refresh)", per_call_us(advance), sub),
         ("hand kinematics (kinematics_kernel)", per_call_us(lambda: kin(q, v)), sub),
         ("aba", per_call_us(lambda: pin.aba(m, d, q, v, tau)), sub),
-        (
-            "allocation (QPAllocator.solve)",
-            per_call_us(
-                lambda: alloc.solve(
-                    io.contact_points,
-                    -io.contact_normals,
-                    wrench,
-                    center=io.position,
-                    active=active,
-                )
-            ),
-            1,
-        ),
+        ("allocation (QPAllocator.solve)", alloc_us, 1),
         ("np.cross(omega, spin) in the object PD", per_call_us(lambda: np.cross(omega, spin)), 1),
         ("rnea (hand controller)", per_call_us(lambda: pin.rnea(m, d, q, v, tau)), 1),
         ("IK in bind (follow), per moving step", follow_us / moving, moving / len(t)),

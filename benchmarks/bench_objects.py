@@ -11,7 +11,12 @@ Times (µs per call, best of several repeats):
 * ``ObjectScene.step``: one box resting on the ground (8 corners, gravity,
   stick-slip friction), the 1 kHz loop's physics; target < 20 µs;
 * ``ObjectScene.step`` with a sliding box, and with three objects;
-* ``RigidObject.sphere_contact`` of 3 fingertips against a box.
+* ``RigidObject.sphere_contact`` of 3 fingertips against a box;
+* issue 17's box case: a 100 g, 5 cm box resting on a 20° incline (μ = 0.5,
+  eight corner contacts, 1000 N/m and 5 N s/m per corner), one
+  ``ObjectScene.step`` per 1 ms, beside ``mj_step`` on the same box and plane
+  (elliptic cone, impratio 10, dt = 1 ms) when MuJoCo is installed. Goal:
+  ours <= 3x MuJoCo's step.
 
 Machines are shared and noisy: every case is timed once per round, over
 ``--repeats`` rounds, and the best round kept; only the ratios measured in one
@@ -94,9 +99,44 @@ def cases(calls: int):
     )
     yield "ObjectScene.step, box + sphere + cylinder", lambda: three.step(DT)
 
+    yield from incline_box()
+
     tips = np.array([[0.04, 0.0, 0.01], [-0.03, 0.02, 0.0], [0.0, -0.04, 0.04]])
     position, eye = np.zeros(3), np.eye(3)
     yield "Box.sphere_contact, 3 tips", lambda: CUBE.sphere_contact(position, eye, tips, 0.01)
+
+
+INCLINE = math.radians(20.0)
+BOX100 = Box(0.1, (0.05, 0.05, 0.05))
+
+
+def incline_box():
+    """The 100 g box resting on a 20° incline: our scene's step and MuJoCo's, settled 0.5 s."""
+    normal = (0.0, -math.sin(INCLINE), math.cos(INCLINE))
+    slope = Ground((0.0, 0.0, 0.0), normal, 0.5, 1000.0, 5.0)
+    scene = ObjectScene([BOX100], slope, (0.0, 0.0, -9.81))
+    rotation = pin.exp3(np.array([INCLINE, 0.0, 0.0]))
+    scene.reset([BodyState.from_pose(rotation @ np.array([0.0, 0.0, 0.0249]), rotation)])
+    for _ in range(500):
+        scene.step(DT)
+    yield "ObjectScene.step, 100 g box on a 20° incline", lambda: scene.step(DT)
+    try:
+        import mujoco
+    except ImportError:
+        return
+    half = 0.025
+    xml = f"""<mujoco><option timestep="{DT}" cone="elliptic" impratio="10"/>
+      <worldbody><geom type="plane" size="1 1 0.1" euler="{math.degrees(INCLINE)} 0 0"
+        friction="0.5 0.005 0.0001"/>
+      <body pos="0 {-math.sin(INCLINE) * half:.6f} {math.cos(INCLINE) * half:.6f}"
+        euler="{math.degrees(INCLINE)} 0 0"><freejoint/>
+        <geom type="box" size="{half} {half} {half}" mass="0.1" friction="0.5 0.005 0.0001"/>
+      </body></worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    for _ in range(500):
+        mujoco.mj_step(model, data)
+    yield "mj_step, the same box on the same incline", lambda: mujoco.mj_step(model, data)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -118,6 +158,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'case':45s} {'µs/call':>9s} {'× aba':>7s} {'× op':>7s}")
     for row in rows:
         print(f"{row['case']:45s} {row['us']:9.2f} {row['x_aba']:7.1f} {row['x_numpy_op']:7.1f}")
+    names = [row["case"] for row in rows]
+    if "mj_step, the same box on the same incline" in names:
+        ours = rows[names.index("ObjectScene.step, 100 g box on a 20° incline")]["us"]
+        theirs = rows[names.index("mj_step, the same box on the same incline")]["us"]
+        verdict = "met" if ours / theirs <= 3.0 else "not met"
+        print(f"box on the incline: ours / mj_step = {ours / theirs:.2f}x (goal <= 3x: {verdict})")
     if args.json is not None:
         info = {"python": platform.python_version(), "pinocchio": pin.__version__}
         args.json.write_text(json.dumps({"machine": info, "rows": rows}, indent=2))

@@ -398,3 +398,25 @@ def test_a_ground_law_of_its_own_is_called_and_agrees():
     for x, y in zip(a, b):
         np.testing.assert_allclose(x, y, rtol=0, atol=1e-9)
     np.testing.assert_allclose(scenes[0].positions, scenes[1].positions, atol=1e-12)
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=seeds)
+def test_rotations_to_quaternions_match_body_state(seed):
+    """Every branch (trace > 0, each largest diagonal entry), half turns included."""
+    from multifinger.objects.body_state import rotation_to_quaternion
+
+    rng = np.random.default_rng(seed)
+    axes = rng.normal(size=(60, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    angles = np.concatenate([rng.uniform(0, np.pi, 50), np.full(10, np.pi)])
+    rotations = np.array([pin.exp3(a * x) for a, x in zip(angles, axes)])
+    rotations = np.concatenate([rotations, np.eye(3)[None], np.diag([1.0, -1, -1])[None]])
+    got = np.empty((len(rotations), 4))
+    kernels.rotations_to_quaternions(rotations, got)
+    want = np.array([rotation_to_quaternion(r) for r in rotations])
+    # at w = 0 (a half turn) q and -q are the same rotation; rounding picks one
+    flip = (np.abs(want[:, 3]) < 1e-12) & (np.sum(got * want, axis=1) < 0)
+    got[flip] *= -1.0
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    assert np.all(got[:, 3] >= 0.0)

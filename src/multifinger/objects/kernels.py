@@ -546,6 +546,48 @@ def world_advance(
         row[a] = state[0, a]
 
 
+@jit
+def rotations_to_quaternions(rotations, out):  # pragma: no cover - compiled
+    """:func:`~multifinger.objects.body_state.rotation_to_quaternion` of K rotations.
+
+    Eigen's conversion (the one ``pin.Quaternion(R)`` makes: from the trace,
+    or from the largest diagonal entry), normalised, ``w >= 0``.
+
+    Args:
+        rotations: (K, 3, 3).
+        out: Output unit quaternions (K, 4), ``(x, y, z, w)``.
+    """
+    q = np.empty(4)
+    for n in range(rotations.shape[0]):
+        m = rotations[n]
+        trace = m[0, 0] + m[1, 1] + m[2, 2]
+        if trace > 0.0:
+            t = math.sqrt(trace + 1.0)
+            q[3] = 0.5 * t
+            t = 0.5 / t
+            q[0] = (m[2, 1] - m[1, 2]) * t
+            q[1] = (m[0, 2] - m[2, 0]) * t
+            q[2] = (m[1, 0] - m[0, 1]) * t
+        else:
+            i = 0
+            if m[1, 1] > m[0, 0]:
+                i = 1
+            if m[2, 2] > m[i, i]:
+                i = 2
+            j = (i + 1) % 3
+            k = (j + 1) % 3
+            t = math.sqrt(m[i, i] - m[j, j] - m[k, k] + 1.0)
+            q[i] = 0.5 * t
+            t = 0.5 / t
+            q[3] = (m[k, j] - m[j, k]) * t
+            q[j] = (m[j, i] + m[i, j]) * t
+            q[k] = (m[k, i] + m[i, k]) * t
+        norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        sign = -1.0 if q[3] < 0.0 else 1.0
+        for a in range(4):
+            out[n, a] = sign * q[a] / norm
+
+
 __all__ = [
     "BODY_WIDTH",
     "BOX",
@@ -561,6 +603,7 @@ __all__ = [
     "integrate_bodies",
     "integrate_body",
     "law_parameters",
+    "rotations_to_quaternions",
     "scene_step",
     "shape_parameters",
     "sphere_contacts",

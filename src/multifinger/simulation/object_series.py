@@ -6,7 +6,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from multifinger.objects.body_state import rotation_to_quaternion
+from multifinger.objects.kernels import rotations_to_quaternions
 from multifinger.simulation.object_world import OBJECT_WIDTH
 
 
@@ -51,11 +51,12 @@ class ObjectSeries:
     def from_world_log(cls, log: np.ndarray, n_fingers: int) -> ObjectSeries:
         """Unpack rows of :attr:`ObjectWorld.row` (K, width)."""
         k, nf = len(log), n_fingers
-        rotation = log[:, 3:12].reshape(k, 3, 3)
+        quaternion = np.empty((k, 4))
+        rotations_to_quaternions(np.ascontiguousarray(log[:, 3:12]).reshape(k, 3, 3), quaternion)
         block = log[:, OBJECT_WIDTH:]
         return cls(
             position=log[:, 0:3].copy(),
-            quaternion=np.array([rotation_to_quaternion(r) for r in rotation]).reshape(k, 4),
+            quaternion=quaternion,
             velocity=log[:, 12:15].copy(),
             angular_velocity=log[:, 15:18].copy(),
             contact_points=block[:, : 3 * nf].reshape(k, nf, 3).copy(),
