@@ -2,9 +2,10 @@
 
 For the built-in grasp scenarios ``pinch-hold`` (2 fingers, a box),
 ``tripod-hold`` (3 fingers, a 50 g sphere held against gravity, a 0.3 N push
-at 1 s, a 2 cm lift from 2 to 3 s; dt = 1 ms, one implicit plant step per
-period) and ``five-finger-hold`` (5 fingers, a box) we time, in µs per 1 ms
-control step and in the same run:
+at 1 s, a 2 cm lift from 2 to 3 s) and ``five-finger-hold`` (5 fingers, a
+box), at dt = 1 ms with the plant substeps each scenario chooses (1 for
+tripod-hold, 2 for the others), we time, in µs per 1 ms control step and in
+the same run:
 
 * ``ours+alloc``: our :class:`~multifinger.simulation.Simulator` with the
   scenario's :class:`~multifinger.control.GraspController` (object PD, QP
@@ -25,8 +26,13 @@ so only the ratios measured in the same run mean anything. Goal: the 3-finger
 grasp step (``tripod-hold``) with allocation <= 1.5x the MuJoCo loop.
 
 ``--profile`` also runs our grasp step once under cProfile and prints where
-the time goes (allocation, contact law, sphere_contact, scene step,
-kinematics, aba, IK in bind, ...).
+the time goes (allocation, the world's compiled kernels, kinematics, aba, IK
+in bind, ...).
+
+``mj_step`` is MuJoCo's physics alone: the time inside ``mujoco.mj_step``
+while the ``mujoco`` loop runs (issue 17's reference: our grasp step with
+allocation <= 3x it for tripod-hold, <= 4x for pinch-hold and
+five-finger-hold).
 
 Run:
     python benchmarks/bench_grasp.py [--quick] [--steps N] [--repeats R] [--profile]
@@ -150,10 +156,9 @@ def interleaved(loops: dict[str, object], repeats: int, steps: int) -> dict[str,
 #: time of each. They nest as indented.
 CATEGORIES = (
     ("world contact kernel (per substep)", "simulation/object_world.py", "kernel@contact"),
-    ("  sphere_contact", "objects/rigid_object.py", "sphere_contact"),
-    ("  contact law (CoulombContact.forces)", "contact/coulomb_contact.py", "forces"),
+    ("  compiled tip_contacts", "objects/kernels.py", "tip_contacts"),
     ("world advance kernel (per substep)", "simulation/object_world.py", "kernel@advance"),
-    ("  scene step (ObjectScene.step)", "objects/object_scene.py", "step"),
+    ("  compiled world_advance", "objects/kernels.py", "world_advance"),
     ("grasp controller kernel (per step)", "control/grasp_controller.py", "kernel"),
     ("  allocation (QPAllocator.solve)", "grasp/qp_allocator.py", "solve"),
     ("    of which the daqp solve", "grasp/_qp_backends.py", "solve"),
@@ -291,16 +296,16 @@ def breakdown(sc) -> list[dict[str, object]]:
     parts = [
         ("world contact kernel", per_call_us(contact), sub),
         (
-            "  sphere_contact",
+            "  numpy sphere_contact (not in the step)",
             per_call_us(lambda: obj.sphere_contact(io.position, io.rotation, tips[0], radius)),
             sub,
         ),
         (
-            "  contact law (CoulombContact.forces)",
+            "  numpy law .forces (not in the step)",
             per_call_us(lambda: law.forces(io.depth, io.contact_normals, rel, slip, h)),
             sub,
         ),
-        ("world advance kernel (scene step + refresh)", per_call_us(advance), sub),
+        ("world advance kernel (compiled scene step)", per_call_us(advance), sub),
         ("hand kinematics (kinematics_kernel)", per_call_us(lambda: kin(q, v)), sub),
         ("aba", per_call_us(lambda: pin.aba(m, d, q, v, tau)), sub),
         ("allocation (QPAllocator.solve)", alloc_us, 1),
