@@ -420,3 +420,20 @@ def test_rotations_to_quaternions_match_body_state(seed):
     got[flip] *= -1.0
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
     assert np.all(got[:, 3] >= 0.0)
+
+
+def test_the_scene_names_are_views_of_its_packed_state():
+    """positions, rotations, ... are the kernel's state rows: writing one shows in the other."""
+    scene = ObjectScene(list(SHAPES.values()), None, (0, 0, -9.81))
+    rotation = pin.exp3(np.array([0.3, -0.2, 0.1]))
+    scene.reset([BodyState.from_pose((0.1, 0.2, 0.3), rotation, (1, 2, 3), (4, 5, 6))] * 3)
+    state = scene.step_buffers()[0]
+    np.testing.assert_allclose(state[:, 3:12].reshape(3, 3, 3), scene.rotations, atol=1e-15)
+    scene.step(1e-3)
+    np.testing.assert_array_equal(state[:, 0:3], scene.positions)
+    np.testing.assert_array_equal(state[:, 3:12].reshape(3, 3, 3), scene.rotations)
+    np.testing.assert_array_equal(
+        state[:, 12:18], np.hstack([scene.velocities, scene.angular_velocities])
+    )
+    np.testing.assert_array_equal(state[:, 18:21], scene.angular_momenta)
+    assert all(np.shares_memory(state, a) for a in (scene.positions, scene.rotations))

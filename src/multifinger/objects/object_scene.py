@@ -106,8 +106,7 @@ class ObjectScene:
         # velocity, angular velocity, angular momentum; the names are views of it.
         self._state = np.zeros((n, kernels.STATE_WIDTH))
         self._p = self._state[:, 0:3]
-        self._r = self._state[:, 3:12].view()
-        self._r.shape = (n, 3, 3)  # a view, never a copy (raises otherwise)
+        self._r = self._state[:, 3:12].reshape(n, 3, 3)  # a view: rows are 21 floats apart
         self._r[:] = np.eye(3)
         self._twist = self._state[:, 12:18]  # [v | w]
         self._v, self._w = self._state[:, 12:15], self._state[:, 15:18]
