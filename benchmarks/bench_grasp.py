@@ -2,9 +2,10 @@
 
 For the built-in grasp scenarios ``pinch-hold`` (2 fingers, a box),
 ``tripod-hold`` (3 fingers, a 50 g sphere held against gravity, a 0.3 N push
-at 1 s, a 2 cm lift from 2 to 3 s; dt = 1 ms, one implicit plant step per
-period) and ``five-finger-hold`` (5 fingers, a box) we time, in µs per 1 ms
-control step and in the same run:
+at 1 s, a 2 cm lift from 2 to 3 s) and ``five-finger-hold`` (5 fingers, a
+box), at dt = 1 ms with the plant substeps each scenario chooses (1 for
+tripod-hold, 2 for the others), we time, in µs per 1 ms control step and in
+the same run:
 
 * ``ours+alloc``: our :class:`~multifinger.simulation.Simulator` with the
   scenario's :class:`~multifinger.control.GraspController` (object PD, QP
@@ -25,8 +26,13 @@ so only the ratios measured in the same run mean anything. Goal: the 3-finger
 grasp step (``tripod-hold``) with allocation <= 1.5x the MuJoCo loop.
 
 ``--profile`` also runs our grasp step once under cProfile and prints where
-the time goes (allocation, contact law, sphere_contact, scene step,
-kinematics, aba, IK in bind, ...).
+the time goes (allocation, the world's compiled kernels, kinematics, aba, IK
+in bind, ...).
+
+``mj_step`` is MuJoCo's physics alone: the time inside ``mujoco.mj_step``
+while the ``mujoco`` loop runs (issue 17's reference: our grasp step with
+allocation <= 3x it for tripod-hold, <= 4x for pinch-hold and
+five-finger-hold).
 
 Run:
     python benchmarks/bench_grasp.py [--quick] [--steps N] [--repeats R] [--profile]
@@ -49,6 +55,8 @@ import pinocchio as pin
 from multifinger.scenarios import scenario
 
 GOAL = 1.5  # ours+alloc / mujoco
+#: Issue 17's goals: ours+alloc / the time inside mj_step on the same grasp.
+PHYSICS_GOALS = {"tripod-hold": 3.0, "pinch-hold": 4.0, "five-finger-hold": 4.0}
 
 
 def ours_loop(sc, steps: int):
@@ -69,12 +77,48 @@ def mujoco_loop(sc, steps: int):
     return lambda: grasp.run(duration)
 
 
+def mujoco_physics(sc, steps: int, repeats: int) -> float | None:
+    """Time inside ``mj_step`` per control step [µs] while the cross-check runs (best of R).
+
+    :class:`~multifinger.crosscheck.MujocoGrasp` looks ``mujoco.mj_step`` up
+    when a run starts, so the run is timed with it replaced by a wrapper
+    that sums ``perf_counter_ns`` around each call: MuJoCo's physics alone
+    (4 steps of 0.25 ms per control step with the hand, the object and the
+    contacts), without the Python controller both engines share.
+    """
+    try:
+        from multifinger.crosscheck import MujocoGrasp
+
+        grasp = MujocoGrasp(sc)
+    except Exception:  # MuJoCo missing or refusing the scene
+        return None
+    mujoco = grasp.mujoco
+    inner, clock = mujoco.mj_step, time.perf_counter_ns
+    spent = [0]
+
+    def timed(*args):
+        t0 = clock()
+        inner(*args)
+        spent[0] += clock() - t0
+
+    best = float("inf")
+    mujoco.mj_step = timed
+    try:
+        for _ in range(repeats):
+            spent[0] = 0
+            grasp.run((steps - 1) * sc.dt)
+            best = min(best, spent[0] / 1e3 / steps)
+    finally:
+        mujoco.mj_step = inner
+    return best
+
+
 def bare_loop(sc, steps: int):
     sim, q0 = sc.build()
     hand = sim.plant
     m, d = hand.model, hand.data
     q, v, tau = q0.copy(), q0 * 0.0 + 0.1, q0 * 0.0
-    fids, substeps = hand.tip_frame_ids, sc.substeps
+    fids, substeps = hand.tip_frame_ids, sim.substeps
     rf = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
     def loop() -> None:
@@ -112,10 +156,9 @@ def interleaved(loops: dict[str, object], repeats: int, steps: int) -> dict[str,
 #: time of each. They nest as indented.
 CATEGORIES = (
     ("world contact kernel (per substep)", "simulation/object_world.py", "kernel@contact"),
-    ("  sphere_contact", "objects/rigid_object.py", "sphere_contact"),
-    ("  contact law (CoulombContact.forces)", "contact/coulomb_contact.py", "forces"),
+    ("  compiled tip_contacts", "objects/kernels.py", "tip_contacts"),
     ("world advance kernel (per substep)", "simulation/object_world.py", "kernel@advance"),
-    ("  scene step (ObjectScene.step)", "objects/object_scene.py", "step"),
+    ("  compiled world_advance", "objects/kernels.py", "world_advance"),
     ("grasp controller kernel (per step)", "control/grasp_controller.py", "kernel"),
     ("  allocation (QPAllocator.solve)", "grasp/qp_allocator.py", "solve"),
     ("    of which the daqp solve", "grasp/_qp_backends.py", "solve"),
@@ -213,21 +256,21 @@ def breakdown(sc) -> list[dict[str, object]]:
     sim.reset(q0)
     sim.record(500)
     world, ctrl, plant = sim.world, sim.controller, sim.plant
-    io, sub, h = world.io, sc.substeps, sc.dt / sc.substeps
+    io, sub, h = world.io, sim.substeps, sc.dt / sim.substeps
     tips = np.zeros((3, plant.n_fingers, 3))
     kin = plant.kinematics_kernel(tips)
     q, v = sim.state.q, sim.state.v
     kin(q, v)
     force = np.zeros((plant.n_fingers, 3))
     contact = world.contact_kernel(tips[0], tips[1], force, h)
-    advance = world.advance_kernel(h)
+    advance = world.advance_kernel(h, force)
     contact()
     slip = world.slip.copy()
     rel = tips[1] - io.velocity
     obj, law, radius = world.object, world.law, world.tip_radius
     alloc = ctrl.allocator
     active = io.depth > 0.0
-    wrench = np.array([0.0, 0.49, 0.0, 0.0, 0.0, 0.0])
+    wrench = np.concatenate([-world.object.mass * world.scene.gravity, np.zeros(3)])  # hold it
     omega, spin = np.array([0.01, 0.02, 0.03]), np.array([1e-7, 2e-7, 3e-7])
     m, d = plant.model, plant.data
     tau = np.zeros(plant.nq)
@@ -244,34 +287,28 @@ def breakdown(sc) -> list[dict[str, object]]:
     t0 = time.perf_counter()
     ctrl.follow(plan, p_d, pv_d, pa_d)
     follow_us = (time.perf_counter() - t0) * 1e6
+    # timed first: the advance timed below moves the object away from the fingertips
+    alloc_us = per_call_us(
+        lambda: alloc.solve(
+            io.contact_points, -io.contact_normals, wrench, center=io.position, active=active
+        )
+    )
     parts = [
         ("world contact kernel", per_call_us(contact), sub),
         (
-            "  sphere_contact",
+            "  numpy sphere_contact (not in the step)",
             per_call_us(lambda: obj.sphere_contact(io.position, io.rotation, tips[0], radius)),
             sub,
         ),
         (
-            "  contact law (CoulombContact.forces)",
+            "  numpy law .forces (not in the step)",
             per_call_us(lambda: law.forces(io.depth, io.contact_normals, rel, slip, h)),
             sub,
         ),
-        ("world advance kernel (scene step + refresh)", per_call_us(advance), sub),
+        ("world advance kernel (compiled scene step)", per_call_us(advance), sub),
         ("hand kinematics (kinematics_kernel)", per_call_us(lambda: kin(q, v)), sub),
         ("aba", per_call_us(lambda: pin.aba(m, d, q, v, tau)), sub),
-        (
-            "allocation (QPAllocator.solve)",
-            per_call_us(
-                lambda: alloc.solve(
-                    io.contact_points,
-                    -io.contact_normals,
-                    wrench,
-                    center=io.position,
-                    active=active,
-                )
-            ),
-            1,
-        ),
+        ("allocation (QPAllocator.solve)", alloc_us, 1),
         ("np.cross(omega, spin) in the object PD", per_call_us(lambda: np.cross(omega, spin)), 1),
         ("rnea (hand controller)", per_call_us(lambda: pin.rnea(m, d, q, v, tau)), 1),
         ("IK in bind (follow), per moving step", follow_us / moving, moving / len(t)),
@@ -318,8 +355,9 @@ def main(argv: list[str] | None = None) -> int:
                 "fingers": sc.build()[0].plant.n_fingers,
                 "steps": steps,
                 "repeats": repeats,
-                "substeps": sc.substeps,
+                "substeps": sc.build()[0].substeps,
                 **times,
+                "mujoco_physics_us": mujoco_physics(sc, steps, repeats),
             }
         )
     print(
@@ -327,8 +365,9 @@ def main(argv: list[str] | None = None) -> int:
         f"{platform.processor() or platform.machine()}"
     )
     head = (
-        f"{'scenario':<17} {'ours+alloc':>10} {'ours plain':>10} {'mujoco':>8} {'bare pin':>8}"
-        f"   {'alloc/mujoco':>12} {'alloc/bare':>10} {'plain/bare':>10}"
+        f"{'scenario':<17} {'ours+alloc':>10} {'ours plain':>10} {'mujoco':>8} {'mj_step':>8}"
+        f" {'bare pin':>8}   {'alloc/mujoco':>12} {'alloc/mj_step':>13} {'alloc/bare':>10}"
+        f" {'plain/bare':>10}"
     )
     print(head)
     print("-" * len(head))
@@ -337,11 +376,13 @@ def main(argv: list[str] | None = None) -> int:
         return f"{a / b:.2f}x" if b else "n/a"
 
     for row in rows:
-        mj = row["mujoco_us"]
+        mj, phys = row["mujoco_us"], row["mujoco_physics_us"]
         print(
             f"{row['scenario']:<17} {row['ours_alloc_us']:>10.1f} {row['ours_plain_us']:>10.1f} "
-            f"{(f'{mj:.1f}' if mj else 'n/a'):>8} {row['bare_pinocchio_us']:>8.1f}   "
+            f"{(f'{mj:.1f}' if mj else 'n/a'):>8} {(f'{phys:.1f}' if phys else 'n/a'):>8} "
+            f"{row['bare_pinocchio_us']:>8.1f}   "
             f"{ratio(row['ours_alloc_us'], mj):>12} "
+            f"{ratio(row['ours_alloc_us'], phys):>13} "
             f"{ratio(row['ours_alloc_us'], row['bare_pinocchio_us']):>10} "
             f"{ratio(row['ours_plain_us'], row['bare_pinocchio_us']):>10}"
         )
@@ -350,6 +391,12 @@ def main(argv: list[str] | None = None) -> int:
         mj = tripod["mujoco_us"]
         verdict = "met" if mj and tripod["ours_alloc_us"] / mj <= GOAL else "not met"
         print(f"goal: tripod-hold ours+alloc <= {GOAL}x the MuJoCo loop: {verdict}")
+    for row in rows:  # issue 17: against MuJoCo's physics alone
+        limit = PHYSICS_GOALS.get(row["scenario"])
+        phys = row["mujoco_physics_us"]
+        if limit is not None and phys:
+            met = "met" if row["ours_alloc_us"] / phys <= limit else "not met"
+            print(f"goal: {row['scenario']} ours+alloc <= {limit:g}x mj_step alone: {met}")
     sc = scenario("tripod-hold")
     out: dict[str, object] = {"rows": rows}
     if args.profile:
