@@ -57,7 +57,7 @@ def rows() -> list[str]:
             duration=duration,
             contact=MujocoContact(**contact) if contact else None,
         )
-        ours, theirs = check.ours.outcome(), check.theirs.outcome()
+        ours, theirs = check.outcomes
         lines.append(f"| {label} | {duration:g} s | {cell(ours)} | {cell(theirs)} |")
         print(lines[-1], flush=True)
     return lines
