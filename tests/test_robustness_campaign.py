@@ -283,15 +283,11 @@ def dask_cluster():
         with distributed.Client(address, timeout=30) as client:
             client.wait_for_workers(1, timeout=60)
         yield address
-    finally:
+    finally:  # a test cluster: killed, not shut down gracefully (that took 20 s)
         for p in reversed(procs):
-            p.terminate()
+            p.kill()
         for p in reversed(procs):
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+            p.wait(timeout=20)
 
 
 def test_a_dask_cluster_gives_the_serial_campaign(tripod, dask_cluster) -> None:

@@ -407,11 +407,24 @@ CLI = ["tune", "--generations", "1", "--population", "2", "--duration", "0.2", "
         (["--robustness-set", "nope"], "robustness_set = 'nope' is invalid"),
     ],
 )
-def test_cli_bad_input_is_one_line_exit_2(tmp_path: Path, extra: list[str], match: str) -> None:
+def test_cli_bad_input_is_one_line_exit_2(
+    tmp_path: Path, capsys, extra: list[str], match: str
+) -> None:
+    args = [*CLI, "--scenario", "tripod-hold", "--out", str(tmp_path / "o"), *extra]
+    assert main(args) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.strip().splitlines()) == 1, err
+    assert err.startswith("multifinger tune: error: ") and match in err
+    assert not (tmp_path / "o").exists()  # nothing written
+
+
+def test_cli_bad_input_in_a_real_process_is_one_line(tmp_path: Path) -> None:
+    """The same in a real interpreter: exit 2, one line, no traceback (conftest.cli_error_line)."""
     line = cli_error_line(
-        [*CLI, "--scenario", "tripod-hold", "--out", str(tmp_path / "o"), *extra], tmp_path
+        [*CLI, "--scenario", "tripod-hold", "--out", str(tmp_path / "o"), "--fitness", "nope"],
+        tmp_path,
     )
-    assert line.startswith("multifinger tune: error: ") and match in line
+    assert line.startswith("multifinger tune: error: fitness = 'nope' is invalid")
 
 
 def test_cli_tunes_a_grasp_over_a_robustness_set(tmp_path: Path, capsys) -> None:
