@@ -120,6 +120,13 @@ def skip_without_chromium() -> bool:
     return True
 
 
+#: Marks a test that renders in headless Chromium (see :func:`skip_without_chromium`).
+needs_chromium = pytest.mark.skipif(
+    skip_without_chromium(),
+    reason="no Chromium: run scripts/install_chromium.sh (CI does)",
+)
+
+
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
         "markers",

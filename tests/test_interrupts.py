@@ -73,6 +73,20 @@ def _ours(pid: int) -> bool:
     return bool(int(caught.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
 
 
+def _start(args: list[str], cwd: Path) -> subprocess.Popen:
+    """``python -m multifinger ARGS`` in a process group of its own (signals reach it and its
+    workers only)."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "multifinger", *args],
+        cwd=cwd,
+        env={**os.environ, "PYTHONPATH": SRC},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+
+
 def _interrupt(args: list[str], cwd: Path, at: float, second: float | None = 0.2):
     """Start ``python -m multifinger ARGS``; SIGINT its group at ``at`` s (and ``second`` later).
 
@@ -80,15 +94,7 @@ def _interrupt(args: list[str], cwd: Path, at: float, second: float | None = 0.2
     ran (:func:`_ours`).
     """
     start = time.monotonic()
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "multifinger", *args],
-        cwd=cwd,
-        env={**os.environ, "PYTHONPATH": SRC},
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,  # its own group: the signal goes to it and its workers only
-    )
+    proc = _start(args, cwd)
     while not _ours(proc.pid) and time.monotonic() - start < 30:
         time.sleep(0.005)
     time.sleep(max(0.0, at - (time.monotonic() - start)))
@@ -244,15 +250,7 @@ def test_ctrl_c_once_the_pool_runs_is_one_line_and_no_worker_traceback(tmp_path)
     out = tmp_path / "out"
     args = [*COMMANDS["tune"], "--out", str(out)]
     args[args.index("--generations") + 1] = "200"  # still running when the signal comes
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "multifinger", *args],
-        cwd=tmp_path,
-        env={**os.environ, "PYTHONPATH": SRC},
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
+    proc = _start(args, tmp_path)
     end = time.monotonic() + 60
     while time.monotonic() < end and len(psutil.Process(proc.pid).children()) < 2:
         time.sleep(0.05)

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import skip_without_chromium
+from conftest import needs_chromium
 from multifinger.model import ALLEGRO_TIP_FRAMES, HandModel
 from multifinger.scenarios import scenario
 from multifinger.spec import preset
@@ -35,10 +35,6 @@ from multifinger.viz.viewer import allegro_urdf, geometry_bounds
 ROOT = Path(__file__).resolve().parents[1]
 DOCS_SHOTS = ROOT / "docs" / "screenshots"
 UPDATE = os.environ.get("MULTIFINGER_UPDATE_SCREENSHOTS") == "1"
-needs_chromium = pytest.mark.skipif(
-    skip_without_chromium(),
-    reason="no Chromium: run scripts/install_chromium.sh (CI does)",
-)
 
 
 def test_screenshot_needs_a_page(tmp_path: Path) -> None:

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import skip_without_chromium
+from conftest import needs_chromium, skip_without_chromium
 from multifinger.model import ALLEGRO_TIP_FRAMES
 from multifinger.viz import cli as viz_cli
 from multifinger.viz.browser import changed_fraction, load_rgb
@@ -30,10 +30,6 @@ pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[1]
 DOCS_SHOTS = ROOT / "docs" / "screenshots"
 UPDATE = os.environ.get("MULTIFINGER_UPDATE_SCREENSHOTS") == "1"
-needs_chromium = pytest.mark.skipif(
-    skip_without_chromium(),
-    reason="no Chromium: run scripts/install_chromium.sh (CI does)",
-)
 
 #: The docs' scenes: name -> CLI arguments (docs/visual-tour.md shows the same commands).
 SCENES = {
