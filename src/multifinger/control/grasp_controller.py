@@ -249,7 +249,12 @@ class GraspController(Controller):
             )
         g, m = self.gains, self.mass
         p_d, v_d, a_d = self.target.sample(plan.t)
-        self._tracked = (plan, self.follow(plan, p_d, v_d, a_d))
+        turning = self.target.rotates
+        if turning:  # a pose goal: the desired orientation and its rates at every step
+            rot_d, omega_d, alpha_d = self.target.sample_orientation(plan.t)
+            self._tracked = (plan, self.follow(plan, p_d, v_d, a_d, (rot_d, omega_d, alpha_d)))
+        else:
+            self._tracked = (plan, self.follow(plan, p_d, v_d, a_d))
         inner = self.hand.bind(self._tracked[1], io)
         known_force, known_torque = disturbance_wrench(self.disturbances, plan.t, known_only=True)
         feed_force = m * (a_d + g.kp * p_d + g.kv * v_d) - m * self.gravity - known_force
@@ -287,7 +292,12 @@ class GraspController(Controller):
             wrench[:3] = feed_force[i] - kp_m * pos - kv_m * vel
             inertia_w = rot @ inertia @ rot.T
             spin = inertia_w @ omega
-            wrench[3:] = inertia_w @ (kr * log3(r_d @ rot.T) - kw * omega) + cross(omega, spin)
+            if turning:  # track R_d(t), omega_d(t) with the feed-forward I alpha_d
+                wrench[3:] = inertia_w @ (
+                    alpha_d[i] + kr * log3(rot_d[i] @ rot.T) + kw * (omega_d[i] - omega)
+                ) + cross(omega, spin)
+            else:  # hold the start orientation (as before pose goals: bit-identical)
+                wrench[3:] = inertia_w @ (kr * log3(r_d @ rot.T) - kw * omega) + cross(omega, spin)
             wrench[3:] -= known_torque[i]
             if n_active == 2:  # two point contacts: no moment about the line through them
                 a, b = points[active]
@@ -324,7 +334,12 @@ class GraspController(Controller):
         return plan
 
     def follow(
-        self, plan: ControlPlan, p_d: np.ndarray, v_d: np.ndarray, a_d: np.ndarray
+        self,
+        plan: ControlPlan,
+        p_d: np.ndarray,
+        v_d: np.ndarray,
+        a_d: np.ndarray,
+        turn: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> ControlPlan:
         r"""The hand's plan moved with the object's target.
 
@@ -337,7 +352,19 @@ class GraspController(Controller):
         :math:`\ddot q_d + J^+ \ddot p_d` (the :math:`\dot J` terms neglected).
         Without this the joint loop would pull the fingers back to where the
         grasp started.
+
+        With a turning target (``turn`` = :math:`R_d, \omega_d, \dot\omega_d`
+        per step) the fingertips move rigidly with the object's desired pose:
+        :math:`x = p_d + \Delta R\,(FK(q_d) - p_d(0))`,
+        :math:`\Delta R = R_d R_d(0)^T`, with the velocity
+        :math:`\dot p_d + \omega_d \times r` and the acceleration
+        :math:`\ddot p_d + \dot\omega_d \times r + \omega_d \times
+        (\omega_d \times r)` of each fingertip's lever :math:`r` mapped
+        through :math:`J^+` the same way (the hand plan's own fingertip
+        velocity is not rotated: it is zero while a grasp holds).
         """
+        if turn is not None:
+            return self._follow_pose(plan, p_d, v_d, a_d, turn)
         shift = p_d - self.target.position
         moving = np.abs(shift).max(axis=1) > 0.0
         # where the IK of this block's first step starts (the simulator restores the
@@ -363,6 +390,58 @@ class GraspController(Controller):
             q_d[k] = q
             qd_d[k] += pinv @ np.tile(v_d[k], model.n_fingers)
             qdd_d[k] += pinv @ np.tile(a_d[k], model.n_fingers)
+        return ControlPlan(plan.t, q_d, qd_d, qdd_d, x_d, xd_d)
+
+    def _follow_pose(
+        self,
+        plan: ControlPlan,
+        p_d: np.ndarray,
+        v_d: np.ndarray,
+        a_d: np.ndarray,
+        turn: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ) -> ControlPlan:
+        """:meth:`follow` for a target that turns as well as moves."""
+        rot_d, omega_d, alpha_d = turn
+        start_p, start_r = self.target.position, self.target.rotation
+        relative = rot_d @ start_r.T  # (K, 3, 3): how far the target has turned
+        shift = p_d - start_p
+        angle = np.abs(relative - np.eye(3)).max(axis=(1, 2))
+        moving = (np.abs(shift).max(axis=1) > 0.0) | (angle > 0.0)
+        before = getattr(self, "_ik_before", None)
+        self._moving = moving
+        if not moving.any():
+            return plan
+        model = self.model
+        q_d, qd_d, qdd_d = plan.q_d.copy(), plan.v_d.copy(), plan.a_d.copy()
+        # each fingertip's lever from the object's desired centre (K, N, 3), and its motion
+        lever = np.einsum("kij,knj->kni", relative, plan.x_d - start_p)
+        w, al = omega_d[:, None, :], alpha_d[:, None, :]
+        tip_v = v_d[:, None, :] + np.cross(w, lever)
+        tip_a = a_d[:, None, :] + np.cross(al, lever) + np.cross(w, np.cross(w, lever))
+        x_d = np.where(moving[:, None, None], p_d[:, None, :] + lever, plan.x_d)
+        xd_d = np.where(
+            moving[:, None, None],
+            np.einsum("kij,knj->kni", relative, plan.xdot_d) + tip_v,
+            plan.xdot_d,
+        )
+        for k in np.flatnonzero(moving):
+            if k > 0:
+                guess, previous = (q_d[k - 1] if moving[k - 1] else None), plan.q_d[k - 1]
+            else:
+                guess, previous = before if before is not None else (None, None)
+            start = q_d[k] if guess is None else guess + (plan.q_d[k] - previous)
+            # from the previous step's solution 6 Gauss-Newton steps reach what 20 do to
+            # ~1e-12 rad (measured on tripod-hold, where the targets are 0.3 mm out of
+            # reach and every call runs to its limit) at a third of the cost
+            steps = 20 if guess is None else 6
+            q = solve_fingertips(
+                model, start, x_d[k], tolerance=1e-10, iterations=steps, strict=False
+            )
+            jac = model.fingertip_jacobians(q).reshape(3 * model.n_fingers, model.nv)
+            pinv = np.linalg.pinv(jac, rcond=1e-8)
+            q_d[k] = q
+            qd_d[k] += pinv @ tip_v[k].reshape(-1)
+            qdd_d[k] += pinv @ tip_a[k].reshape(-1)
         return ControlPlan(plan.t, q_d, qd_d, qdd_d, x_d, xd_d)
 
     def describe(self) -> dict[str, object]:

@@ -1,10 +1,11 @@
 r"""Metrics of a held object: pose error, drop, slip, friction margin, allocation.
 
 Definitions (also in ``docs/grasping.md``), over the K samples of a run with
-a free object, :math:`p_d(t), R_d` the object's target:
+a free object, :math:`p_d(t), R_d(t)` the object's target:
 
 * ``object.max_position_error_mm``: :math:`\max_k \lVert p_k - p_d(t_k)\rVert`.
 * ``object.max_orientation_error_deg``: :math:`\max_k \angle(R_d R_k^T)`.
+* ``object.final_orientation_error_deg``: :math:`\angle(R_d R_K^T)` at the last sample.
 * ``object.dropped``: the object was at some sample farther than
   ``drop_distance`` (default 3 cm) from its target, or no fingertip touches
   it at the end.
@@ -136,7 +137,8 @@ def object_summary(
         raise ValueError("the run has no free object")
     distance = target_distance(target, result.t, o.position)  # as ObjectDropped decides
     rotations = np.array([quaternion_to_rotation(q) for q in o.quaternion])
-    relative = target.rotation @ np.transpose(rotations, (0, 2, 1))
+    wanted = target.rotations(result.t) if target.rotates else target.rotation  # a pose goal
+    relative = wanted @ np.transpose(rotations, (0, 2, 1))
     cos = np.clip((np.trace(relative, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
     touching = o.contact_depth > 0.0
     dt = float(result.t[1] - result.t[0]) if result.n_samples > 1 else 0.0
@@ -166,6 +168,7 @@ def object_summary(
             "max_position_error_mm": float(distance.max() * 1e3),
             "final_position_error_mm": float(distance[-1] * 1e3),
             "max_orientation_error_deg": float(np.degrees(np.arccos(cos)).max()),
+            "final_orientation_error_deg": float(np.degrees(np.arccos(cos[-1]))),
             "final_position_m": o.position[-1].tolist(),
         },
         "contacts": {

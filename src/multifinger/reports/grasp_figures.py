@@ -107,7 +107,8 @@ def _errors(result: SimulationResult, target: ObjectTrajectory) -> tuple[np.ndar
     p_d = target.sample(result.t)[0]
     position = np.linalg.norm(o.position - p_d, axis=1) * 1e3
     rot = np.array([quaternion_to_rotation(q) for q in o.quaternion])
-    rel = target.rotation @ np.transpose(rot, (0, 2, 1))
+    wanted = target.rotations(result.t) if target.rotates else target.rotation  # a pose goal
+    rel = wanted @ np.transpose(rot, (0, 2, 1))
     cos = np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1, 1)
     return position, np.degrees(np.arccos(cos))
 

@@ -155,7 +155,9 @@ class GraspSpec:
             (default: the true one).
         object_inertia: Its belief of the inertia (3 x 3, body axes) [kg m^2]
             (default: the true one).
-        waypoints: Later target positions of the object (after holding its start).
+        waypoints: Later target poses of the object (after holding its start): a
+            position, and optionally an ``orientation`` (quaternion x, y, z, w)
+            or ``rpy`` [rad] (see :class:`~multifinger.control.ObjectWaypoint`).
     """
 
     allocation: Literal["qp", "pinv"] = "qp"
