@@ -58,6 +58,20 @@ class SpecError(MultifingerError, ValueError):
         return SpecError(self.field, self.value, self.valid, source=source, line=line)
 
 
+class InvalidGoalError(SpecError):
+    """A goal pose the task refuses: outside the arena, too low or high, a corner below the floor.
+
+    Attributes:
+        position: The goal's position (3,) [m].
+        quaternion: Its orientation (x, y, z, w).
+    """
+
+    def __init__(self, field: str, value: Any, valid: str, position: Any, quaternion: Any) -> None:
+        super().__init__(field, value, valid)
+        self.position = position
+        self.quaternion = quaternion
+
+
 class SpecFileError(MultifingerError):
     """A specification file cannot be read or parsed (missing, empty, bad TOML).
 
@@ -391,3 +405,4 @@ class MemoryLimitError(MultifingerError, MemoryError):
 
 
 __all__ += ["MemoryLimitError"]
+__all__ += ["InvalidGoalError"]
