@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from multifinger.control.grasp_controller import rolling_levers
 from multifinger.control.object_trajectory import ObjectTrajectory, ObjectWaypoint
 from multifinger.exceptions import SpecError
 from multifinger.scenarios import scenario
@@ -181,25 +182,88 @@ def test_a_scenario_file_error_names_the_waypoint_field() -> None:
 
 
 def test_a_held_sphere_turns_with_an_orientation_waypoint() -> None:
-    """tripod-hold turns its sphere 15 deg about the hand's z axis in 0.4 s and tracks it."""
+    """tripod-hold turns its sphere 15 deg about the hand's z axis in 0.35 s and tracks it.
+
+    The ``three`` hand's light fingers are soft under the joint PD (a few N/m at
+    the tips), so the object's orientation is set by the allocated forces: the
+    default kr = 100 leaves 0.84 deg, kr = 1000 (kw = 60, about critical) 0.14 deg.
+    """
     goal = Rotation.from_rotvec([0.0, 0.0, math.radians(15.0)])
     waypoint = {
-        "time": 0.5,
+        "time": 0.45,
         "position": [0.0, 0.17, -0.035],
-        "duration": 0.4,
+        "duration": 0.35,
         "orientation": goal.as_quat().tolist(),
     }
     sc = scenario(
-        "tripod-hold", {"duration": 0.7, "disturbance": [], "grasp.waypoints": [waypoint]}
+        "tripod-hold",
+        {
+            "duration": 0.55,
+            "disturbance": [],
+            "grasp.waypoints": [waypoint],
+            "grasp.kr": 1000.0,
+            "grasp.kw": 60.0,
+        },
     )
     result = sc.run()
     summary = sc.summary(result)
     final = Rotation.from_quat(result.objects.quaternion[-1])
     # it turned (from the identity) and ended on the goal
     assert final.magnitude() == pytest.approx(math.radians(15.0), abs=math.radians(0.2))
-    assert (goal * final.inv()).magnitude() < math.radians(0.1)
-    assert summary["object"]["final_orientation_error_deg"] < 0.1
-    assert summary["object"]["max_orientation_error_deg"] < 1.0  # along the way, vs R_d(t)
+    assert (goal * final.inv()).magnitude() < math.radians(0.3)
+    assert summary["object"]["final_orientation_error_deg"] < 0.3
+    assert summary["object"]["max_orientation_error_deg"] < 0.5  # along the way, vs R_d(t)
     assert summary["object"]["max_position_error_mm"] < 1.0
     assert summary["object"]["verdict"] == "held"
     assert result.metadata["allocation"]["failures"] == 0
+
+
+def test_turned_is_the_integral_of_the_angular_velocity_in_the_start_axes() -> None:
+    traj = turning()
+    t = np.linspace(0.0, 5.0, 20001)
+    rot, omega, _ = traj.sample_orientation(t)
+    relative = rot @ traj.rotation.T
+    body_rate = np.einsum("kji,kj->ki", relative, omega)  # Delta R^T omega
+    # trapezoidal integral against the closed form
+    integral = np.concatenate(
+        [np.zeros((1, 3)), np.cumsum((body_rate[1:] + body_rate[:-1]) / 2 * np.diff(t)[:, None], 0)]
+    )
+    np.testing.assert_allclose(traj.turned(t), integral, atol=1e-6)
+
+
+def test_rolling_levers_are_consistent_with_their_rates_and_roll_without_slipping() -> None:
+    traj = turning()
+    t = np.linspace(1.0, 4.6, 721)
+    h = 1e-5
+    rng = np.random.default_rng(0)
+    offsets = rng.normal(size=(1, 3, 3)) * 0.03
+    normals = rng.normal(size=(1, 3, 3))
+    normals /= np.linalg.norm(normals, axis=2, keepdims=True)
+    radii = np.array([0.0, 0.005, 0.0095])
+
+    def levers(times: np.ndarray):
+        rot, omega, alpha = traj.sample_orientation(times)
+        relative = rot @ traj.rotation.T
+        k = len(times)
+        return rolling_levers(
+            relative,
+            traj.turned(times),
+            omega,
+            alpha,
+            np.broadcast_to(offsets, (k, 3, 3)),
+            np.broadcast_to(normals, (k, 3, 3)),
+            radii,
+        ), (relative, omega)
+
+    (lever, rate, curve), (relative, omega) = levers(t)
+    (ahead, rate_ahead, _), _ = levers(t + h)
+    (behind, rate_behind, _), _ = levers(t - h)
+    assert np.abs(rate).max() > 0.05
+    np.testing.assert_allclose((ahead - behind) / (2 * h), rate, atol=1e-7)
+    np.testing.assert_allclose((rate_ahead - rate_behind) / (2 * h), curve, atol=1e-4)
+    # r = 0: the rigid motion; r > 0: the centre moves with the object's material contact
+    # point c - r n (no slip), the lever staying r off the rotated contact normal
+    np.testing.assert_allclose(lever[:, 0], np.einsum("kij,j->ki", relative, offsets[0, 0]))
+    n = np.einsum("kij,nj->kni", relative, normals[0])
+    contact = lever - radii[None, :, None] * n
+    np.testing.assert_allclose(rate, np.cross(omega[:, None, :], contact), atol=1e-12)

@@ -46,6 +46,7 @@ from multifinger.control.controller import ControlIO, ControlKernel, Controller,
 from multifinger.control.object_trajectory import DROP_DISTANCE, ObjectTrajectory
 from multifinger.exceptions import InfeasibleGraspError, SpecError
 from multifinger.grasp import ForceAllocator
+from multifinger.objects import RigidObject
 from multifinger.objects.disturbance import Disturbance, disturbance_wrench
 from multifinger.trajectory import solve_fingertips
 
@@ -57,6 +58,61 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array(
         [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
     )
+
+
+def rolling_levers(
+    relative: np.ndarray,
+    turned: np.ndarray,
+    omega: np.ndarray,
+    alpha: np.ndarray,
+    offsets: np.ndarray,
+    normals: np.ndarray,
+    radii: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r"""Where fingertip spheres that do not spin sit on an object that turns, without slipping.
+
+    A fingertip sphere of radius :math:`r` whose centre is at :math:`x_0`
+    from the object's centre, touching it with the outward normal
+    :math:`n_0` (both in the start's axes), keeps its contact sticking while
+    the object turns by :math:`\Delta R(t)` only if its centre moves with the
+    object's material contact point, :math:`\dot c = v + \omega 	imes (c -
+    r n - p)`: it rolls over the surface. In the start's axes the lever
+    :math:`z = \Delta R^T (c - p)` obeys :math:`\dot z = -r\,\omega_b 	imes
+    n_0`, so :math:`z = x_0 - r\,T 	imes n_0` with :math:`T = \int \omega_b`
+    (:meth:`~multifinger.control.ObjectTrajectory.turned`), and in world
+    axes, with :math:`n = \Delta R n_0`,
+
+    .. math::
+        L = \Delta R z,\quad
+        \dot L = \omega 	imes L - r\,\omega 	imes n,\quad
+        \ddot L = lpha 	imes (L - r n) + \omega 	imes (\omega 	imes L)
+        - 2 r\,\omega 	imes (\omega 	imes n).
+
+    With :math:`r = 0` this is the rigid motion :math:`L = \Delta R x_0`.
+
+    Args:
+        relative: :math:`\Delta R` per step (K, 3, 3).
+        turned: :math:`T` per step (K, 3) [rad].
+        omega: :math:`\omega` per step, world axes (K, 3) [rad/s].
+        alpha: :math:`\dot\omega` per step (K, 3) [rad/s^2].
+        offsets: :math:`x_0` per step and fingertip (K, N, 3) [m].
+        normals: :math:`n_0` per step and fingertip (K, N, 3), unit.
+        radii: :math:`r` per fingertip (N,) [m].
+
+    Returns:
+        :math:`L, \dot L, \ddot L`, each (K, N, 3).
+    """
+    r = np.asarray(radii, dtype=float)[None, :, None]
+    z = offsets - r * np.cross(turned[:, None, :], normals)
+    lever = np.einsum("kij,knj->kni", relative, z)
+    n = np.einsum("kij,knj->kni", relative, normals)
+    w, al = omega[:, None, :], alpha[:, None, :]
+    w_n = np.cross(w, n)
+    rate = np.cross(w, lever) - r * w_n
+    curve = (
+        np.cross(al, lever - r * n) + np.cross(w, np.cross(w, lever)) - 2.0 * r * np.cross(w, w_n)
+    )
+    return lever, rate, curve
 
 
 @dataclass(frozen=True)
@@ -158,6 +214,11 @@ class GraspController(Controller):
         release_distance: The grasp lets go (allocates no more forces) once the
             object's centre is this far from its target [m] (default the drop
             distance: a dropped object; pushing on would fling the fingers).
+        shape: The object's shape, for the contact normals of a turning
+            target (None: the direction from the fingertip to the object's
+            centre); see :meth:`follow`.
+        tip_radii: The fingertip spheres' radii (N,) [m] that roll over a
+            turning object (None: zero, the fingertips move rigidly with it).
     """
 
     def __init__(
@@ -173,6 +234,8 @@ class GraspController(Controller):
         disturbances: Sequence[Disturbance] = (),
         min_contacts: int = 2,
         release_distance: float = DROP_DISTANCE,
+        shape: RigidObject | None = None,
+        tip_radii: Sequence[float] | np.ndarray | None = None,
     ) -> None:
         self.hand = hand
         self.model = hand.model
@@ -193,6 +256,14 @@ class GraspController(Controller):
             raise SpecError("min_contacts", min_contacts, "must be an integer >= 1")
         self.min_contacts = min_contacts
         self.release_distance = v.positive(release_distance, "release_distance", "m")
+        self.shape = shape
+        if tip_radii is None:
+            self.tip_radii = np.zeros(self.model.n_fingers)
+        else:
+            radii = v.finite_vector(tip_radii, "tip_radii", self.model.n_fingers)
+            if np.any(radii < 0):
+                raise SpecError("tip_radii", tuple(radii), "must be >= 0 [m]")
+            self.tip_radii = np.array(radii, dtype=float)
         self.stats = AllocationStats()
         self.forces = np.zeros((self.model.n_fingers, 3))  # the last allocated forces [N]
 
@@ -252,7 +323,8 @@ class GraspController(Controller):
         turning = self.target.rotates
         if turning:  # a pose goal: the desired orientation and its rates at every step
             rot_d, omega_d, alpha_d = self.target.sample_orientation(plan.t)
-            self._tracked = (plan, self.follow(plan, p_d, v_d, a_d, (rot_d, omega_d, alpha_d)))
+            turn = (rot_d, omega_d, alpha_d, self.target.turned(plan.t))
+            self._tracked = (plan, self.follow(plan, p_d, v_d, a_d, turn))
         else:
             self._tracked = (plan, self.follow(plan, p_d, v_d, a_d))
         inner = self.hand.bind(self._tracked[1], io)
@@ -339,7 +411,7 @@ class GraspController(Controller):
         p_d: np.ndarray,
         v_d: np.ndarray,
         a_d: np.ndarray,
-        turn: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+        turn: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> ControlPlan:
         r"""The hand's plan moved with the object's target.
 
@@ -354,14 +426,18 @@ class GraspController(Controller):
         grasp started.
 
         With a turning target (``turn`` = :math:`R_d, \omega_d, \dot\omega_d`
-        per step) the fingertips move rigidly with the object's desired pose:
-        :math:`x = p_d + \Delta R\,(FK(q_d) - p_d(0))`,
-        :math:`\Delta R = R_d R_d(0)^T`, with the velocity
-        :math:`\dot p_d + \omega_d \times r` and the acceleration
-        :math:`\ddot p_d + \dot\omega_d \times r + \omega_d \times
-        (\omega_d \times r)` of each fingertip's lever :math:`r` mapped
-        through :math:`J^+` the same way (the hand plan's own fingertip
-        velocity is not rotated: it is zero while a grasp holds).
+        and :math:`T` per step, see :meth:`ObjectTrajectory.turned`) each
+        fingertip rides on the object's desired pose: its reference is
+        :math:`p_d + L`, with the lever :math:`L` of :func:`rolling_levers`
+        (the fingertip spheres do not spin, so a sticking contact rolls them
+        over the surface by :math:`r\,T \times n_0`; moving their centres
+        rigidly with the object would drag the contacts by :math:`r\theta`,
+        which turned a TriFinger cube 5.6 deg past a 25 deg goal), and
+        :math:`\dot p_d + \dot L`, :math:`\ddot p_d + \ddot L` mapped through
+        :math:`J^+` the same way (the hand plan's own fingertip velocity is
+        not rotated: it is zero while a grasp holds). The normals
+        :math:`n_0` are the object's at the hand plan's fingertips, the
+        object at its start pose (:attr:`shape`).
         """
         if turn is not None:
             return self._follow_pose(plan, p_d, v_d, a_d, turn)
@@ -398,10 +474,10 @@ class GraspController(Controller):
         p_d: np.ndarray,
         v_d: np.ndarray,
         a_d: np.ndarray,
-        turn: tuple[np.ndarray, np.ndarray, np.ndarray],
+        turn: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     ) -> ControlPlan:
         """:meth:`follow` for a target that turns as well as moves."""
-        rot_d, omega_d, alpha_d = turn
+        rot_d, omega_d, alpha_d, turned = turn
         start_p, start_r = self.target.position, self.target.rotation
         relative = rot_d @ start_r.T  # (K, 3, 3): how far the target has turned
         shift = p_d - start_p
@@ -414,10 +490,19 @@ class GraspController(Controller):
         model = self.model
         q_d, qd_d, qdd_d = plan.q_d.copy(), plan.v_d.copy(), plan.a_d.copy()
         # each fingertip's lever from the object's desired centre (K, N, 3), and its motion
-        lever = np.einsum("kij,knj->kni", relative, plan.x_d - start_p)
-        w, al = omega_d[:, None, :], alpha_d[:, None, :]
-        tip_v = v_d[:, None, :] + np.cross(w, lever)
-        tip_a = a_d[:, None, :] + np.cross(al, lever) + np.cross(w, np.cross(w, lever))
+        offsets = plan.x_d - start_p
+        if self.shape is not None:  # the outward normals at the planned fingertips
+            _, _, normals = self.shape.sphere_contact(
+                start_p, start_r, plan.x_d.reshape(-1, 3), 0.0
+            )
+            normals = normals.reshape(offsets.shape)
+        else:
+            normals = offsets / np.maximum(np.linalg.norm(offsets, axis=2, keepdims=True), 1e-12)
+        lever, rate, curve = rolling_levers(
+            relative, turned, omega_d, alpha_d, offsets, normals, self.tip_radii
+        )
+        tip_v = v_d[:, None, :] + rate
+        tip_a = a_d[:, None, :] + curve
         x_d = np.where(moving[:, None, None], p_d[:, None, :] + lever, plan.x_d)
         xd_d = np.where(
             moving[:, None, None],

@@ -203,6 +203,27 @@ class ObjectTrajectory:
             alpha[moving] = turn * (60 * sm - 180 * sm**2 + 120 * sm**3) / w.duration**2
         return rot, omega, alpha
 
+    def turned(self, t: np.ndarray) -> np.ndarray:
+        r"""How far the target has turned, in the start's axes, (K, 3) [rad].
+
+        That is :math:`\int_0^t \Delta R^T \omega\,dt` with
+        :math:`\Delta R = R_d R_d(0)^T`. Within a move about the world axis
+        :math:`a_i` the integrand has the constant direction
+        :math:`\Delta R_{i-1}^T a_i` (rate :math:`\dot\sigma\theta_i`), so the
+        integral is :math:`\sum_i \sigma_i(t)\,\theta_i\,\Delta R_{i-1}^T a_i`:
+        what a fingertip sphere that does not spin rolls by (see
+        :meth:`~multifinger.control.grasp_controller.GraspController.follow`).
+        """
+        t = np.asarray(t, dtype=float)
+        out = np.zeros((len(t), 3))
+        for w, (start, _, turn) in zip(self.waypoints, self._turns, strict=True):
+            if float(np.abs(turn).max()) == 0.0:
+                continue
+            s = np.clip((t - (w.time - w.duration)) / w.duration, 0.0, 1.0)[:, None]
+            in_start_axes = self.rotation @ start.as_matrix().T @ turn  # Delta R_{i-1}^T turn
+            out += (10 * s**3 - 15 * s**4 + 6 * s**5) * in_start_axes
+        return out
+
     def rotations(self, t: np.ndarray) -> np.ndarray:
         """Desired orientations at times ``t`` (K, 3, 3); the held start without turns."""
         if not self.rotates:

@@ -500,7 +500,14 @@ class Scenario:
                 gains=g.object_gains(),
                 disturbances=self.disturbance,  # the random pushes are unknown
                 min_contacts=g.min_contacts,
+                shape=body,  # for a turning target: where the fingertips roll
+                tip_radii=self._tip_radii(plant),
             )
+
+    def _tip_radii(self, plant: HandModel) -> np.ndarray:
+        """The fingertip spheres' radii [m]: ``contact.tip_radius`` or the hand's own."""
+        radius = getattr(self.contact, "tip_radius", None)
+        return plant.tip_radii.copy() if radius is None else np.full(plant.n_fingers, radius)
 
     def run(
         self,
