@@ -267,3 +267,21 @@ def test_rolling_levers_are_consistent_with_their_rates_and_roll_without_slippin
     n = np.einsum("kij,nj->kni", relative, normals[0])
     contact = lever - radii[None, :, None] * n
     np.testing.assert_allclose(rate, np.cross(omega[:, None, :], contact), atol=1e-12)
+
+
+@pytest.mark.slow  # 4 s of TriFinger simulated, ~4.5 s of CPU
+def test_trifinger_lifts_and_turns_the_cube_to_its_pose_goal() -> None:
+    """trifinger-yaw: 5 cm up and 25 deg about the vertical, within the torque limit."""
+    sc = scenario("trifinger-yaw")
+    result = sc.run()
+    summary = sc.summary(result)
+    final = Rotation.from_quat(result.objects.quaternion[-1])
+    goal = Rotation.from_euler("z", 25.0, degrees=True)
+    assert final.as_euler("xyz", degrees=True)[2] == pytest.approx(25.0, abs=1.0)
+    assert math.degrees((goal * final.inv()).magnitude()) < 1.0
+    assert summary["object"]["final_orientation_error_deg"] < 1.0
+    assert summary["object"]["max_orientation_error_deg"] < 1.5  # against R_d(t) all along
+    assert summary["object"]["final_position_error_mm"] < 2.0  # the RRC success radius is 20
+    assert summary["object"]["verdict"] == "held"
+    assert summary["torque"]["max_abs_Nm"] <= 0.396
+    assert result.metadata["allocation"]["failures"] == 0
