@@ -285,3 +285,34 @@ def test_trifinger_lifts_and_turns_the_cube_to_its_pose_goal() -> None:
     assert summary["object"]["verdict"] == "held"
     assert summary["torque"]["max_abs_Nm"] <= 0.396
     assert result.metadata["allocation"]["failures"] == 0
+
+
+def test_a_turning_grasp_run_in_chunks_equals_the_whole_run() -> None:
+    """The rolled fingertip references and their IK chain continue across blocks, bit for bit."""
+    turn = Rotation.from_rotvec([0.0, 0.0, 0.2]).as_quat().tolist()
+    sc = scenario(
+        "tripod-hold",
+        {
+            "duration": 0.2,
+            "disturbance": [],
+            "grasp.waypoints": [
+                {
+                    "time": 0.3,
+                    "position": [0.0, 0.172, -0.035],
+                    "duration": 0.28,
+                    "orientation": turn,
+                }
+            ],
+        },
+    )
+    sim, q0 = sc.build()
+    whole = sim.run(sc.duration, q0)
+    sim.reset(q0)
+    sizes = [1, 36, 100]
+    parts = [sim.record(k) for k in sizes] + [sim.record(len(whole.t) - sum(sizes))]
+    for name in ("q", "tau", "q_ref", "tip_ref"):
+        joined = np.concatenate([getattr(p, name) for p in parts])
+        assert np.array_equal(joined, getattr(whole, name)), name
+    joined = np.concatenate([p.objects.quaternion for p in parts])
+    assert np.array_equal(joined, whole.objects.quaternion)
+    assert Rotation.from_quat(whole.objects.quaternion[-1]).magnitude() > 0.05  # it turned

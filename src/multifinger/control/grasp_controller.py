@@ -79,7 +79,7 @@ def rolling_levers(
     r n - p)`: it rolls over the surface. In the start's axes the lever
     :math:`z = \Delta R^T (c - p)` obeys :math:`\dot z = -r\,\omega_b 	imes
     n_0`, so :math:`z = x_0 - r\,T 	imes n_0` with :math:`T = \int \omega_b`
-    (:meth:`~multifinger.control.ObjectTrajectory.turned`), and in world
+    (:meth:`~multifinger.control.object_trajectory.ObjectTrajectory.turned`), and in world
     axes, with :math:`n = \Delta R n_0`,
 
     .. math::
