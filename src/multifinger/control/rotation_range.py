@@ -9,11 +9,14 @@ angle the sweep checks, in this order, and stops at the first failure:
 
 1. **reach**: the fingertip centres' IK (from the previous angle's
    solution) reaches its targets within ``reach_tolerance``;
-2. **joint limits**: every joint within ``[lower, upper]``;
-3. **friction**: the allocator finds contact forces that hold the object
+2. **contact**: each fingertip still touches the surface it started on:
+   the object's normal where it rolled to is within :data:`NORMAL_TOLERANCE`
+   of the turned start normal (it has not rolled over an edge);
+3. **joint limits**: every joint within ``[lower, upper]``;
+4. **friction**: the allocator finds contact forces that hold the object
    against gravity, :math:`G f = [-m g; 0]`, inside its friction pyramids
    and normal-force bounds (the QP's own constraints);
-4. **torque**: :math:`|G(q) + J^T f| \le` the effort limit per joint (the
+5. **torque**: :math:`|G(q) + J^T f| \le` the effort limit per joint (the
    static torque: gravity of the fingers plus the contact forces).
 
 The result is the angle reached each way (the last angle that passed) and
@@ -39,8 +42,13 @@ from multifinger.model.hand_model import HandModel
 from multifinger.objects import RigidObject
 from multifinger.trajectory import solve_fingertips
 
+#: Largest angle between the object's normal at a rolled contact and the turned start
+#: normal [rad]: the rolling model holds for a flat surface, approximately for a curved
+#: one (a tip of radius r on a sphere of radius R turns its normal by r/R per radian).
+NORMAL_TOLERANCE = 0.1
+
 #: Why a sweep stopped: the checks of the module docstring, or the sweep's end.
-STOP_REASONS = ("reach", "joint limit", "friction", "torque", "end of sweep")
+STOP_REASONS = ("reach", "contact", "joint limit", "friction", "torque", "end of sweep")
 
 
 @dataclass(frozen=True)
@@ -140,7 +148,7 @@ def rotation_range(
     load = np.concatenate([-mass * model.gravity_vector, np.zeros(3)])
     sweeps = [
         _sweep(
-            model, allocator, q0, p, a, sign, offsets, normals[None], radii, load,
+            model, allocator, shape, q0, p, r0, a, sign, offsets, normals[None], radii, load,
             lower, upper, effort, step, max_angle, reach_tolerance,
         )
         for sign in (-1.0, 1.0)
@@ -151,8 +159,10 @@ def rotation_range(
 def _sweep(
     model: HandModel,
     allocator: ForceAllocator,
+    shape: RigidObject,
     q0: np.ndarray,
     p: np.ndarray,
+    r0: np.ndarray,
     axis: np.ndarray,
     sign: float,
     offsets: np.ndarray,
@@ -181,13 +191,21 @@ def _sweep(
         if miss > reach_tolerance:
             return SweepLimit(reached, "reach", f"the fingertips miss by {miss * 1e3:.3g} mm",
                               margin, peak)  # fmt: skip
+        n = np.einsum("ij,nj->ni", relative[0], normals[0])
+        _, _, surface = shape.sphere_contact(p, relative[0] @ r0, targets, radii)
+        tilt = np.arccos(np.clip(np.einsum("ij,ij->i", surface, n), -1.0, 1.0))
+        off = np.flatnonzero(tilt > NORMAL_TOLERANCE)
+        if off.size:
+            f = int(off[0])
+            detail = (f"fingertip {f}: the surface normal turned {tilt[f]:.3g} rad from the "
+                      "rolled one (an edge, or a curved surface)")  # fmt: skip
+            return SweepLimit(reached, "contact", detail, margin, peak)
         out = np.flatnonzero((q_next < lower - 1e-12) | (q_next > upper + 1e-12))
         if out.size:
             j = int(out[0])
             detail = (f"{model.joint_names[j]} = {q_next[j]:.4g} rad outside "
                       f"[{lower[j]:.4g}, {upper[j]:.4g}]")  # fmt: skip
             return SweepLimit(reached, "joint limit", detail, margin, peak)
-        n = np.einsum("ij,nj->ni", relative[0], normals[0])
         points = targets - radii[:, None] * n
         try:
             forces = allocator.solve(points, -n, load, center=p, diagnose=False)
@@ -207,4 +225,4 @@ def _sweep(
     return SweepLimit(reached, "end of sweep", f"{max_angle:g} rad swept", margin, peak)
 
 
-__all__ = ["STOP_REASONS", "RotationRange", "SweepLimit", "rotation_range"]
+__all__ = ["NORMAL_TOLERANCE", "STOP_REASONS", "RotationRange", "SweepLimit", "rotation_range"]
