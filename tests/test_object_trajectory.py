@@ -184,9 +184,9 @@ def test_a_scenario_file_error_names_the_waypoint_field() -> None:
 def test_a_held_sphere_turns_with_an_orientation_waypoint() -> None:
     """tripod-hold turns its sphere 15 deg about the hand's z axis in 0.35 s and tracks it.
 
-    The ``three`` hand's light fingers are soft under the joint PD (a few N/m at
-    the tips), so the object's orientation is set by the allocated forces: the
-    default kr = 100 leaves 0.84 deg, kr = 1000 (kw = 60, about critical) 0.14 deg.
+    The ``three`` hand's fingertips are soft under the joint PD (0-2 N/m), so the
+    object's orientation is held mostly by the allocated forces: the default
+    kr = 100 leaves 0.84 deg, kr = 1000 (kw = 60, about critical) 0.14 deg.
     """
     goal = Rotation.from_rotvec([0.0, 0.0, math.radians(15.0)])
     waypoint = {
