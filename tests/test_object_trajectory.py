@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from multifinger.cli import main
 from multifinger.control.grasp_controller import rolling_levers
 from multifinger.control.object_trajectory import ObjectTrajectory, ObjectWaypoint
 from multifinger.exceptions import SpecError
 from multifinger.scenarios import scenario
+
+DATA = Path(__file__).resolve().parents[1] / "src" / "multifinger" / "scenarios" / "data"
 
 START = Rotation.from_euler("xyz", [0.3, -0.2, 1.0])
 
@@ -179,6 +183,22 @@ def test_a_scenario_file_error_names_the_waypoint_field() -> None:
     bad = [{"time": 0.5, "position": [0.0, 0.17, -0.035], "orientation": [0, 0, 0.5, 0.5]}]
     with pytest.raises(SpecError, match=r"grasp\.waypoints\[0\]\.orientation = .*norm is 0\.707"):
         scenario("tripod-hold", {"grasp.waypoints": bad})
+
+
+def test_the_cli_refuses_a_waypoint_with_two_orientations_in_one_line(tmp_path, capsys) -> None:
+    text = (DATA / "trifinger-yaw.toml").read_text()
+    bad = text.replace(
+        "rpy = [0.0, 0.0, 0.4363323129985824]", "rpy = [0, 0, 0.4]\norientation = [0, 0, 0, 1]"
+    )
+    assert bad != text
+    path = tmp_path / "two.toml"
+    path.write_text(bad)
+    out = tmp_path / "out"
+    code = main(["simulate", str(path), "--out", str(out)])
+    captured = capsys.readouterr()
+    assert code == 2 and captured.out == "" and not out.exists()
+    (line,) = captured.err.splitlines()
+    assert f"{path}:" in line and "grasp.waypoints[0].rpy" in line and "not both" in line
 
 
 def test_a_held_sphere_turns_with_an_orientation_waypoint() -> None:
