@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -166,3 +167,19 @@ def test_bad_arguments() -> None:
         Pose((0, 0, 0.05), (0, 0, 0, 2))
     with pytest.raises(SpecError, match=r"position\[2\]"):
         Pose((0, 0, float("nan")))
+
+
+def test_goals_round_trip_through_json() -> None:
+    rng = task.make_rng(4)
+    for level in task.LEVELS:
+        goal = task.sample_goal(level, rng)
+        again = Goal.from_dict(json.loads(json.dumps(goal.as_dict())))
+        assert again.level == goal.level
+        np.testing.assert_allclose(again.pose.position, goal.pose.position, rtol=0, atol=0)
+        np.testing.assert_allclose(again.pose.quaternion, goal.pose.quaternion, atol=1e-15)
+    with pytest.raises(SpecError, match=r"^pose = "):
+        Goal.from_dict({"level": 1, "position": [0, 0, 0.0325]})
+    with pytest.raises(SpecError, match=r"^level = 7"):
+        Goal.from_dict({"level": 7, "position": [0, 0, 0.0325], "quaternion": [0, 0, 0, 1]})
+    with pytest.raises(InvalidGoalError):
+        Goal.from_dict({"level": 1, "position": [0.2, 0, 0.0325], "quaternion": [0, 0, 0, 1]})

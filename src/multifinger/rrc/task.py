@@ -163,6 +163,19 @@ class Pose:
         """``{"position": [...], "quaternion": [x, y, z, w]}`` (JSON form)."""
         return {"position": list(self.position), "quaternion": list(self.quaternion)}
 
+    @classmethod
+    def from_dict(cls, data: Any) -> Pose:
+        """The pose of an :meth:`as_dict` (a JSON object with exactly those two keys).
+
+        Raises:
+            SpecError: Not such an object, or an invalid entry (naming it).
+        """
+        if not isinstance(data, dict) or set(data) != {"position", "quaternion"}:
+            raise SpecError(
+                "pose", data, 'must be {"position": [x, y, z], "quaternion": [x, y, z, w]}'
+            )
+        return cls(data["position"], data["quaternion"])
+
 
 def check_goal_pose(pose: Pose) -> Pose:
     """Refuse a goal the task cannot ask for; return it otherwise.
@@ -226,6 +239,25 @@ class Goal:
     def __post_init__(self) -> None:
         object.__setattr__(self, "level", check_level(self.level))
         check_goal_pose(self.pose)
+
+    def as_dict(self) -> dict[str, Any]:
+        """``{"level": n, "position": [...], "quaternion": [...]}`` (JSON form)."""
+        return {"level": self.level, **self.pose.as_dict()}
+
+    @classmethod
+    def from_dict(cls, data: Any) -> Goal:
+        """The goal of an :meth:`as_dict`, checked as any goal.
+
+        Raises:
+            SpecError: A malformed object or level (naming the field).
+            InvalidGoalError: A pose outside the task's goal space.
+        """
+        if not isinstance(data, dict) or "level" not in data:
+            raise SpecError(
+                "goal", data, 'must be {"level": 1-4, "position": [...], "quaternion": [...]}'
+            )
+        rest = {k: val for k, val in data.items() if k != "level"}
+        return cls(check_level(data["level"]), Pose.from_dict(rest))
 
     def cost(self, actual: Pose) -> float:
         """The task's cost of ``actual`` (:func:`cost`)."""

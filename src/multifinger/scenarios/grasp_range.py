@@ -28,7 +28,8 @@ def grasp_rotation_range(
     The grasp is the planned one: the hand reference at ``at`` with its
     fingertips moved with the object's target (as the grasp controller
     moves them), the object at its target pose then; the limits are the
-    plant's (joint travel, effort) and the allocator's (μ, normal forces).
+    plant's (joint travel, effort; none without a limit stage) and the
+    allocator's (μ, normal forces).
 
     Args:
         sc: A scenario with ``[object]`` and ``[grasp]``.
@@ -55,6 +56,10 @@ def grasp_rotation_range(
     tips = model.fingertip_positions(q_plan) + (p_d - target.position)
     q = solve_fingertips(model, q_plan, tips, tolerance=1e-12, iterations=50, strict=False)
     limits = sim.limits
+    n = model.nv
+    lower = limits.lower if limits is not None else np.full(n, -np.inf)
+    upper = limits.upper if limits is not None else np.full(n, np.inf)
+    effort = limits.effort if limits is not None else np.full(n, np.inf)
     return rotation_range(
         model,
         controller.allocator,
@@ -65,9 +70,9 @@ def grasp_rotation_range(
         tip_radii=controller.tip_radii,
         mass=controller.mass,
         axis=axis,
-        lower=limits.lower,
-        upper=limits.upper,
-        effort=limits.effort,
+        lower=lower,
+        upper=upper,
+        effort=effort,
         step=step,
         max_angle=max_angle,
     )
