@@ -75,18 +75,18 @@ def rolling_levers(
     from the object's centre, touching it with the outward normal
     :math:`n_0` (both in the start's axes), keeps its contact sticking while
     the object turns by :math:`\Delta R(t)` only if its centre moves with the
-    object's material contact point, :math:`\dot c = v + \omega 	imes (c -
+    object's material contact point, :math:`\dot c = v + \omega \times (c -
     r n - p)`: it rolls over the surface. In the start's axes the lever
-    :math:`z = \Delta R^T (c - p)` obeys :math:`\dot z = -r\,\omega_b 	imes
-    n_0`, so :math:`z = x_0 - r\,T 	imes n_0` with :math:`T = \int \omega_b`
+    :math:`z = \Delta R^T (c - p)` obeys :math:`\dot z = -r\,\omega_b \times
+    n_0`, so :math:`z = x_0 - r\,T \times n_0` with :math:`T = \int \omega_b`
     (:meth:`~multifinger.control.object_trajectory.ObjectTrajectory.turned`), and in world
     axes, with :math:`n = \Delta R n_0`,
 
     .. math::
         L = \Delta R z,\quad
-        \dot L = \omega 	imes L - r\,\omega 	imes n,\quad
-        \ddot L = lpha 	imes (L - r n) + \omega 	imes (\omega 	imes L)
-        - 2 r\,\omega 	imes (\omega 	imes n).
+        \dot L = \omega \times L - r\,\omega \times n,\quad
+        \ddot L = \alpha \times (L - r n) + \omega \times (\omega \times L)
+        - 2 r\,\omega \times (\omega \times n).
 
     With :math:`r = 0` this is the rigid motion :math:`L = \Delta R x_0`.
 
