@@ -9,8 +9,8 @@ from multifinger.exceptions import ArgumentError, SpecError
 from multifinger.robustness import set_path
 from multifinger.scenarios import scenario
 from multifinger.simulation import ObjectDropped, SimulationResult
+from multifinger.simulation.driver import CHECK_EVERY
 from multifinger.simulation.result import ARRAY_FIELDS
-from multifinger.simulation.simulator import CHECK_EVERY
 from multifinger.simulation.stop_condition import DROP_DISTANCE
 
 SERIES = ARRAY_FIELDS  # every array series of a result

@@ -30,13 +30,8 @@ from multifinger.model.planar_kernels import add_jt, planar_tips, torque_bound
 from multifinger.resource_limits import check_log_memory
 from multifinger.simulation.noise import ForceNoise
 from multifinger.simulation.plant_limits import PlantLimits
-from multifinger.simulation.simulator import (
-    CHECK_EVERY,
-    DEFAULT_DT,
-    DEFAULT_VELOCITY_LIMIT,
-    MAX_STEPS,
-    healthy,
-)
+from multifinger.simulation.driver import CHECK_EVERY, healthy
+from multifinger.simulation.simulator import DEFAULT_DT, DEFAULT_VELOCITY_LIMIT, MAX_STEPS
 from multifinger.trajectory import JointTrajectory, fingertip_reference
 
 _TOL = 1e-12
