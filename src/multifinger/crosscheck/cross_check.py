@@ -6,18 +6,14 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from multifinger.control.object_trajectory import ObjectTrajectory
-from multifinger.crosscheck.grasp_run import GraspRun
+from multifinger.crosscheck.grasp_run import GraspRun, record_grasp_run
 from multifinger.crosscheck.mujoco_grasp import MujocoContact, MujocoGrasp, believed_controller
 from multifinger.crosscheck.verdict import GraspOutcome, VerdictThresholds
-from multifinger.exceptions import SimulationDivergedError, SpecError
+from multifinger.exceptions import SpecError
 from multifinger.simulation.simulator import Simulator
 
 if TYPE_CHECKING:
     from multifinger.scenarios.scenario import Scenario
-
-#: Steps per record while running our simulator (a divergence is located
-#: exactly by redoing the chunk it happened in).
-CHUNK = 500
 
 
 def our_grasp_run(
@@ -59,31 +55,8 @@ def our_grasp_run(
     if not isinstance(target, ObjectTrajectory):  # a plain hand controller: hold the start
         initial = sim.world.initial  # type: ignore[union-attr]
         target = ObjectTrajectory(initial.position, initial.rotation)
-    gravity = plant.gravity_vector
     duration = scenario.duration if duration is None else duration
-    steps = round(duration / scenario.dt) + 1
-    sim.reset(q0)
-    parts: list[GraspRun] = []
-    done, diverged_at = 0, None
-    while done < steps:
-        n = min(CHUNK, steps - done)
-        saved = sim.state
-        try:
-            parts.append(GraspRun.from_result(sim.record(n), target, gravity))
-        except SimulationDivergedError as e:
-            # Redo the chunk up to the last sample whose next state is still good.
-            sim.reset(saved)
-            good = e.step - saved.step - 1
-            if good > 0:
-                parts.append(GraspRun.from_result(sim.record(good), target, gravity))
-            if not parts:  # nothing to judge
-                raise
-            diverged_at = e.time
-            break
-        done += n
-    run = GraspRun.concatenate(parts)
-    run.diverged_at = diverged_at
-    return run
+    return record_grasp_run(sim, q0, duration, target, plant.gravity_vector)
 
 
 @dataclass

@@ -8,8 +8,12 @@ import numpy as np
 
 from multifinger.control.object_trajectory import ObjectTrajectory
 from multifinger.crosscheck.verdict import GraspOutcome, VerdictThresholds, judge
-from multifinger.exceptions import SpecError
+from multifinger.exceptions import SimulationDivergedError, SpecError
 from multifinger.simulation.result import SimulationResult
+from multifinger.simulation.simulator import Simulator
+
+#: Steps recorded at a time by :func:`record_grasp_run` (a divergence redoes one chunk).
+CHUNK = 500
 
 
 @dataclass
@@ -119,7 +123,7 @@ class GraspRun:
         if objects is None:
             raise SpecError("result.objects", None, "the run must have a free object ([object])")
         return cls(
-            engine="multifinger",
+            engine=str(result.metadata.get("engine", "multifinger")),
             t=result.t,
             position=objects.position,
             quaternion=objects.quaternion,
@@ -134,4 +138,60 @@ class GraspRun:
         )
 
 
-__all__ = ["GraspRun"]
+def record_grasp_run(
+    sim: Simulator,
+    q0: np.ndarray,
+    duration: float,
+    target: ObjectTrajectory,
+    gravity: np.ndarray,
+) -> GraspRun:
+    """Run ``sim`` (any plant) from ``q0`` for ``duration`` and keep the grasp's record.
+
+    The run is recorded in chunks of :data:`CHUNK` steps; if the plant
+    diverges (a :class:`~multifinger.exceptions.SimulationDivergedError`: a
+    non-finite or too fast state, or MuJoCo resetting its state), the chunk is
+    redone from its saved start up to the last sample whose next state is
+    still good, and ``diverged_at`` says when.
+
+    Args:
+        sim: The closed loop (our plant, or e.g. MuJoCo's as ``physics``).
+        q0: Initial joint positions [rad] (at rest).
+        duration: Simulated time [s]; ``round(duration / dt) + 1`` samples.
+        target: The object's target (the grasp controller's).
+        gravity: Gravity (3,) [m/s^2].
+
+    Raises:
+        SimulationDivergedError: If it diverges at its first step.
+    """
+    steps = round(duration / sim.dt) + 1
+    sim.reset(q0)
+    parts: list[GraspRun] = []
+    done, diverged_at = 0, None
+
+    def piece(n: int) -> GraspRun:
+        run = GraspRun.from_result(sim.record(n), target, gravity)
+        run.engine_depth = sim.engine_log
+        return run
+
+    while done < steps:
+        n = min(CHUNK, steps - done)
+        saved = sim.state
+        try:
+            parts.append(piece(n))
+        except SimulationDivergedError as e:
+            # Redo the chunk up to the last sample whose next state is still good.
+            sim.reset(saved)
+            good = e.step - saved.step - 1
+            if good > 0:
+                parts.append(piece(good))
+            if not parts:  # nothing to judge
+                raise
+            diverged_at = e.time
+            break
+        done += n
+    run = GraspRun.concatenate(parts)
+    run.diverged_at = diverged_at
+    return run
+
+
+__all__ = ["CHUNK", "GraspRun", "record_grasp_run"]

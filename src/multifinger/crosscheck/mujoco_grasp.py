@@ -52,19 +52,17 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 from multifinger import validation as v
-from multifinger.control.controller import ControlIO, Controller, ControlPlan
+from multifinger.control.controller import Controller
 from multifinger.control.grasp_controller import GraspController
 from multifinger.control.object_trajectory import ObjectTrajectory
-from multifinger.crosscheck.grasp_run import GraspRun
+from multifinger.crosscheck.grasp_run import GraspRun, record_grasp_run
+from multifinger.crosscheck.mujoco_plant import OBJECT_NAME, MujocoPlant
 from multifinger.exceptions import ModelError, SpecError
 from multifinger.model.hand_model import HandModel
 from multifinger.objects import Box, Cylinder, RigidObject, Sphere
-from multifinger.objects.disturbance import disturbance_wrench
-from multifinger.simulation.object_world import GraspIO, ObjectWorld
-from multifinger.simulation.sensors import ForceSensorPipeline
+from multifinger.simulation.object_world import ObjectWorld
 from multifinger.simulation.simulator import Simulator
-from multifinger.simulation.stages import LimitStage
-from multifinger.trajectory import JointTrajectory, fingertip_reference
+from multifinger.trajectory import JointTrajectory
 
 if TYPE_CHECKING:
     from multifinger.scenarios.scenario import Scenario
@@ -72,8 +70,6 @@ from multifinger.urdf.generator import exact_urdf_string
 
 #: Collision bits: fingertip spheres collide with the object only.
 _TIP_BIT, _OBJECT_BIT = 2, 4
-#: Name of the object's body and geom in the MuJoCo model.
-OBJECT_NAME = "multifinger_object"
 #: Radius of MuJoCo's fingertip spheres with ``tips = "point"`` [m].
 POINT_TIP_RADIUS = 1e-5
 
@@ -364,79 +360,58 @@ class MujocoGrasp:
         self.dt = scenario.dt
         self.contact = contact or MujocoContact()
         self.substeps = self.contact.substeps or sim.substeps
-        self.model = build_mujoco_model(
+        model = build_mujoco_model(
             plant, self.world, dt=self.dt, substeps=self.substeps, contact=self.contact, urdf=urdf
         )
-        self.data = mujoco.MjData(self.model)
-        m = self.model
-        joints = [m.joint(name) for name in plant.joint_names]
-        self.qpos_index = np.array([m.jnt_qposadr[j.id] for j in joints])
-        self.dof_index = np.array([m.jnt_dofadr[j.id] for j in joints])
-        free = m.joint(OBJECT_NAME).id
-        self.object_qpos, self.object_dof = int(m.jnt_qposadr[free]), int(m.jnt_dofadr[free])
-        self.object_body = m.body(OBJECT_NAME).id
-        self.object_geom = m.geom(OBJECT_NAME).id
-        self.tip_geoms = [m.geom(f"multifinger_tip_{k}").id for k in range(plant.n_fingers)]
+        #: MuJoCo as the plant of the one closed-loop driver.
+        self.physics = MujocoPlant(mujoco, model, plant, self.world)
         target = getattr(self.controller, "target", None)
         if not isinstance(target, ObjectTrajectory):  # a plain hand controller: hold the start
             initial = self.world.initial
             target = ObjectTrajectory(initial.position, initial.rotation)
         self.target = target
 
-    # ------------------------------------------------------------------ state
+    @property
+    def model(self) -> Any:
+        """The MuJoCo model (``mujoco.MjModel``)."""
+        return self.physics.model
+
+    @property
+    def data(self) -> Any:
+        """The MuJoCo data (``mujoco.MjData``)."""
+        return self.physics.data
+
+    @property
+    def tip_geoms(self) -> list[int]:
+        """MuJoCo's geom ids of the fingertip spheres."""
+        return self.physics.tip_geoms
+
+    @property
+    def object_body(self) -> int:
+        """MuJoCo's body id of the object."""
+        return self.physics.object_body
+
+    @property
+    def object_geom(self) -> int:
+        """MuJoCo's geom id of the object."""
+        return self.physics.object_geom
+
     def reset(self) -> None:
         """Hand at ``q0`` at rest, the object at its initial state; contacts solved once."""
-        mujoco, m, d = self.mujoco, self.model, self.data
-        mujoco.mj_resetData(m, d)
-        d.qpos[self.qpos_index] = self.q0
-        s = self.world.initial
-        x, y, z, w = s.quaternion
-        a, b = self.object_qpos, self.object_dof
-        d.qpos[a : a + 7] = [*s.position, w, x, y, z]
-        d.qvel[b : b + 3] = s.velocity
-        d.qvel[b + 3 : b + 6] = s.rotation.T @ np.asarray(s.angular_velocity)  # body axes
-        mujoco.mj_forward(m, d)
+        self.physics.reset(self.q0, np.zeros(self.plant.nq), self.dt / self.substeps)
 
-    def _tip_forces(self) -> Any:
-        """``f(force, mj_depth)``: each tip's force on the object (N, 3) from the contacts."""
-        d, obj = self.data, self.object_geom
-        tip_of = np.full(self.model.ngeom, -1)
-        tip_of[self.tip_geoms] = np.arange(len(self.tip_geoms))
-        frame = np.zeros((3, 3))
-        local = np.zeros(3)
-
-        def tip_forces(force: np.ndarray, mj_depth: np.ndarray) -> None:
-            force[:] = 0.0
-            mj_depth[:] = 0.0
-            n = d.ncon
-            if n == 0:
-                return
-            contacts, efc = d.contact, d.efc_force
-            geoms, frames, address, dist = (
-                contacts.geom,
-                contacts.frame,
-                contacts.efc_address,
-                contacts.dist,
-            )
-            for c in range(n):
-                g1, g2 = geoms[c]
-                # MuJoCo's contact force acts on geom2, in the contact frame
-                # (rows: normal from geom1 to geom2, two tangents); elliptic
-                # cones store exactly those three components.
-                if g2 == obj:
-                    tip, sign = tip_of[g1], 1.0
-                elif g1 == obj:
-                    tip, sign = tip_of[g2], -1.0
-                else:
-                    continue
-                if tip < 0 or address[c] < 0:
-                    continue
-                frame.flat[:] = frames[c]
-                local[:] = efc[address[c] : address[c] + 3]
-                force[tip] += sign * (local @ frame)
-                mj_depth[tip] = max(mj_depth[tip], -dist[c])
-
-        return tip_forces
+    def simulator(self) -> Simulator:
+        """The closed loop over MuJoCo: our driver, stages and controller, MuJoCo's physics."""
+        return Simulator(
+            self.plant,
+            self.controller,
+            self.reference,
+            dt=self.dt,
+            substeps=self.substeps,
+            limits=self.limits,
+            sensors=self.sensors,
+            physics=self.physics,
+        )
 
     # ------------------------------------------------------------------ run
     def run(self, duration: float | None = None) -> GraspRun:
@@ -450,169 +425,10 @@ class MujocoGrasp:
             acceleration unstable (it then resets its state), the record stops
             at the last good sample and ``diverged_at`` is set.
         """
-        mujoco, m, d = self.mujoco, self.model, self.data
         duration = self.scenario.duration if duration is None else duration
         duration = v.in_range(duration, "duration", 0.0, 1e5, "s")
-        steps = round(duration / self.dt) + 1
-        plant, ctrl, world = self.plant, self.controller, self.world
-        nf, n = plant.n_fingers, plant.nq
-        dt, substeps = self.dt, self.substeps
-        h = dt / substeps
-        self.reset()
-
-        # Controller buffers, its plan and kernel (as Simulator._plan does).
-        points, normals = np.zeros((nf, 3)), np.zeros((nf, 3))
-        depth = np.zeros(nf)
-        grasp = GraspIO(
-            position=np.zeros(3),
-            rotation=np.eye(3),
-            velocity=np.zeros(3),
-            angular_velocity=np.zeros(3),
-            contact_points=points,
-            contact_normals=normals,
-            depth=depth,
-        )
-        io = ControlIO.allocate(ctrl.model, grasp)
-        t = np.arange(steps) * dt
-        q_d, v_d, a_d = self.reference.sample(t)
-        x_d, xdot_d = fingertip_reference(ctrl.model, self.reference, t)
-        kernel = ctrl.bind(ControlPlan(t, q_d, v_d, a_d, x_d, xdot_d), io)
-        ctrl_kinematics = ctrl.model.kinematics_kernel(io.tips)
-        if ctrl.model is plant:
-            plant_kinematics, tip_positions = None, io.tips[0]
-        else:  # the contact geometry is the true hand's
-            plant_tips = np.zeros((2, nf, 3))
-            plant_kinematics, tip_positions = plant.kinematics_kernel(plant_tips), plant_tips[0]
-
-        # Pushes on the object, per physics step.
-        pushes = world.disturbances
-        sub_t = (np.arange(steps)[:, None] * substeps + np.arange(substeps)[None]) * h
-        push_force, push_torque = disturbance_wrench(pushes, sub_t.reshape(-1))
-        push = np.concatenate([push_force, push_torque], axis=1).reshape(steps, substeps, 6)
-        pushed = np.abs(push).max(axis=(1, 2)) > 0.0
-
-        # Logs.
-        pos_log, quat_log = np.zeros((steps, 3)), np.zeros((steps, 4))
-        vel_log = np.zeros((steps, 3))
-        depth_log, normal_log = np.zeros((steps, nf)), np.zeros((steps, nf, 3))
-        force_log, mj_depth_log = np.zeros((steps, nf, 3)), np.zeros((steps, nf))
-        tau_log, q_log = np.zeros((steps, n)), np.zeros((steps, n))
-
-        # Hot-path names and views of MuJoCo's buffers.
-        qpos, qvel, qfrc, xfrc = d.qpos, d.qvel, d.qfrc_applied, d.xfrc_applied[self.object_body]
-        qi, di = self.qpos_index, self.dof_index
-        contiguous = np.array_equal(qi, np.arange(qi[0], qi[0] + n)) and np.array_equal(
-            di, np.arange(di[0], di[0] + n)
-        )
-        if contiguous:
-            hand_q, hand_v = qpos[qi[0] : qi[0] + n], qvel[di[0] : di[0] + n]
-            hand_f = qfrc[di[0] : di[0] + n]
-        oq, ov = self.object_qpos, self.object_dof
-        obj_p, obj_quat = qpos[oq : oq + 3], qpos[oq + 3 : oq + 7]
-        obj_v, obj_w = qvel[ov : ov + 3], qvel[ov + 3 : ov + 6]
-        rot9 = np.zeros(9)
-        quat2mat, step = mujoco.mju_quat2Mat, mujoco.mj_step
-        q, vel, force = io.q, io.v, io.tips[2]
-        g_pos, g_rot, g_vel, g_omega = (
-            grasp.position,
-            grasp.rotation,
-            grasp.velocity,
-            grasp.angular_velocity,
-        )
-        contact_of = world.object.sphere_contact
-        radius = world.tip_radius
-        tip_forces = self._tip_forces()
-        mj_depth = np.zeros(nf)
-        true_force = np.zeros((nf, 3))  # MuJoCo's; the controller reads them through the sensors
-        tip_forces(true_force, mj_depth)
-        diverged_at = None
-        true_q, true_v = np.zeros(n), np.zeros(n)  # the hand's state; q, vel: the measured one
-        limit_stage = LimitStage(self.limits, true_q, true_v) if self.limits is not None else None
-        command = np.zeros(n)
-        sensor = ForceSensorPipeline(self.sensors, nf, n) if self.sensors is not None else None
-        if sensor is not None:
-            sensor.plan(steps)
-        encoder = sensor is not None and sensor.faults.encoder_noise
-        if encoder and plant_kinematics is None:
-            raise SpecError(
-                "sensors",
-                "encoder noise",
-                "needs a controller with its own copy of the model (scenarios build one)",
-            )
-
-        for k in range(steps):
-            if contiguous:
-                true_q[:] = hand_q
-                true_v[:] = hand_v
-            else:
-                true_q[:] = qpos[qi]
-                true_v[:] = qvel[di]
-            q_log[k] = true_q
-            if plant_kinematics is not None:
-                plant_kinematics(true_q, true_v)
-            q[:], vel[:] = true_q, true_v  # what the controller measures
-            if encoder:  # noisy encoders: its kinematics and its law run on other angles
-                q += sensor.encoder_q[k]  # type: ignore[union-attr,index]
-                vel += sensor.encoder_v[k]  # type: ignore[union-attr,index]
-            ctrl_kinematics(q, vel)
-            quat2mat(rot9, obj_quat)
-            g_pos[:] = obj_p
-            g_rot.flat[:] = rot9
-            g_vel[:] = obj_v
-            np.dot(g_rot, obj_w, out=g_omega)  # MuJoCo's free joint: body-axes angular velocity
-            dep, pts, nrm = contact_of(g_pos, g_rot, tip_positions, radius)
-            depth[:], points[:], normals[:] = dep, pts, nrm
-            pos_log[k] = g_pos
-            quat_log[k, :3], quat_log[k, 3] = obj_quat[1:], obj_quat[0]
-            vel_log[k] = g_vel
-            depth_log[k], normal_log[k] = depth, normals
-            force_log[k], mj_depth_log[k] = true_force, mj_depth
-            if sensor is not None:
-                sensor.measure(k, true_force, None, force)
-            else:
-                force[:] = true_force
-            tau = kernel(k, command)
-            if limit_stage is not None:  # the motors give what they can; the joints stop
-                tau = limit_stage(tau, tau_log[k])
-            else:
-                tau_log[k] = tau
-            if contiguous:
-                hand_f[:] = tau
-            else:
-                qfrc[di] = tau
-            if pushed[k]:
-                for s in range(substeps):
-                    xfrc[:] = push[k, s]
-                    step(m, d)
-                xfrc[:] = 0.0
-            else:
-                step(m, d, substeps)
-            if d.time < (k + 0.5) * dt:  # MuJoCo reset the state: unstable acceleration
-                diverged_at, steps = (k + 1) * dt, k + 1
-                break
-            tip_forces(true_force, mj_depth)
-
-        logs = (pos_log, quat_log, vel_log, depth_log, normal_log, force_log, mj_depth_log)
-        pos_log, quat_log, vel_log, depth_log, normal_log, force_log, mj_depth_log = (
-            a[:steps] for a in logs
-        )
-        t, tau_log, q_log = t[:steps], tau_log[:steps], q_log[:steps]
-        return GraspRun(
-            engine="mujoco",
-            t=t,
-            position=pos_log,
-            quaternion=quat_log,
-            velocity=vel_log,
-            target=self.target.sample(t)[0],
-            depth=depth_log,
-            contact_normals=normal_log,
-            force=force_log,
-            q=q_log,
-            tau=tau_log,
-            gravity=plant.gravity_vector.copy(),
-            engine_depth=mj_depth_log,
-            diverged_at=diverged_at,
-        )
+        gravity = self.plant.gravity_vector.copy()
+        return record_grasp_run(self.simulator(), self.q0, duration, self.target, gravity)
 
     def describe(self) -> dict[str, Any]:
         """The MuJoCo settings of the run (JSON-serialisable)."""

@@ -38,7 +38,8 @@ from multifinger.contact.coulomb_contact import CoulombContact
 from multifinger.contact.stiffness_limit import check_contact_stiffness
 from multifinger.exceptions import ContactStiffnessError, SpecError
 from multifinger.objects import BodyState, ObjectScene, kernels
-from multifinger.objects.disturbance import Disturbance, disturbance_wrench
+from multifinger.objects.disturbance import Disturbance
+from multifinger.simulation.stages.pushes import PushStage
 
 #: Floats per object in the world row: position (3), rotation (9, row-major),
 #: velocity (3), angular velocity (3).
@@ -377,45 +378,41 @@ class ObjectWorld:
         A disturbance acting at the world's clock (the start of the step) is
         added to the wrench.
         """
-        scene, row, clock, pushes = self.scene, self.row, self.clock, self.disturbances
+        scene, row, clock = self.scene, self.row, self.clock
         buffers = scene.step_buffers()
         advance = kernels.world_advance
         has_ground = scene.ground is not None
-        push = np.zeros(6)
-        windows = [(d.start, d.start + d.duration) for d in pushes]
+        pushes = PushStage(self.disturbances)  # the driver's push stage, as MuJoCo's plant
+        push, none = pushes.wrench, np.zeros(6)
 
         if not scene.compiled_law:  # the ground law is called from Python: ObjectScene.step
-            return self._python_law_advance(h, tip_force, push)
+            return self._python_law_advance(h, tip_force, pushes)
 
         def kernel() -> None:
             if has_ground and scene._checked_dt != h:  # the check ObjectScene.step makes
                 scene._check_stiffness(h)
-            now = clock[0]
-            if windows and any(a - 1e-12 <= now < b - 1e-12 for a, b in windows):
-                push_force, push_torque = disturbance_wrench(pushes, clock)
-                push[:3], push[3:] = push_force[0], push_torque[0]
-                advance(tip_force, row, push, *buffers, h)
-                push[:] = 0.0
-            else:
-                advance(tip_force, row, push, *buffers, h)
+            advance(tip_force, row, push if pushes(clock[0]) else none, *buffers, h)
             clock[0] += h
             scene.time += h
 
         return kernel
 
     def _python_law_advance(
-        self, h: float, tip_force: np.ndarray, push: np.ndarray
+        self, h: float, tip_force: np.ndarray, pushes: PushStage
     ) -> Callable[[], None]:
         """:meth:`advance_kernel` through :meth:`ObjectScene.step` (a ground law of its own)."""
-        scene, row, clock, pushes = self.scene, self.row, self.clock, self.disturbances
+        scene, row, clock = self.scene, self.row, self.clock
         points, position = self.points, self.io.position
         force, torque = self.object_force, self.object_torque
+        push = pushes.wrench
 
         def kernel() -> None:
             force[0] = tip_force.sum(axis=0)
             torque[0] = np.cross(points - position, tip_force).sum(axis=0)
-            push_force, push_torque = disturbance_wrench(pushes, clock)
-            scene.step(h, force + push_force, torque + push_torque)
+            if pushes(clock[0]):
+                scene.step(h, force + push[:3], torque + push[3:])
+            else:
+                scene.step(h, force, torque)
             clock[0] += h
             row[:18] = scene.step_buffers()[0][0, :18]
 
