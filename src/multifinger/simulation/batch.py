@@ -24,14 +24,15 @@ from multifinger.contact.contact_model import ContactModel
 from multifinger.control.controller import BatchControlIO, Controller, ControlPlan
 from multifinger.control.gains import IMPEDANCE_GAIN_NAMES
 from multifinger.exceptions import ModelError, NotBatchableError, SpecError
-from multifinger.jit import jit, jit_inline
+from multifinger.jit import jit
 from multifinger.model.hand_model import HandModel
 from multifinger.model.planar_kernels import add_jt, planar_tips, torque_bound
 from multifinger.resource_limits import check_log_memory
+from multifinger.simulation.driver import CHECK_EVERY, healthy
 from multifinger.simulation.noise import ForceNoise
 from multifinger.simulation.plant_limits import PlantLimits
-from multifinger.simulation.driver import CHECK_EVERY, healthy
 from multifinger.simulation.simulator import DEFAULT_DT, DEFAULT_VELOCITY_LIMIT, MAX_STEPS
+from multifinger.simulation.stages.limits import saturated, with_stop
 from multifinger.trajectory import JointTrajectory, fingertip_reference
 
 _TOL = 1e-12
@@ -82,21 +83,6 @@ def advance(
     planar_tips(q, vel, lengths, origins, x_axes, y_axes, tips, jac)
 
 
-@jit_inline
-def with_stop(
-    t: float, q: float, v: float, lower: float, upper: float, k: float, d: float
-) -> float:  # pragma: no cover - compiled
-    """Torque ``t`` plus a joint's stop spring ``-k o - d v``, ``o`` its signed penetration.
-
-    As :class:`Simulator`; ``t`` is returned unchanged inside the limits.
-    """
-    above, below = q - upper, q - lower
-    o = (above if not above <= 0.0 else 0.0) + (below if not below >= 0.0 else 0.0)
-    if o != 0.0:
-        t = (t - k * o) - d * v
-    return t
-
-
 @jit
 def plant_torques(
     tau: np.ndarray,
@@ -136,11 +122,7 @@ def plant_torques(
     n_runs, n = tau.shape
     for p in range(n_runs):
         for i in range(n):
-            t = tau[p, i]  # NaN stays NaN, as with np.maximum/np.minimum
-            if t < -effort[i]:
-                t = -effort[i]
-            elif t > effort[i]:
-                t = effort[i]
+            t = saturated(tau[p, i], effort[i])  # the single run's law (stages/limits.py)
             t = with_stop(t, q[p, i], vel[p, i], lower[i], upper[i], stiffness[i], damping[i])
             tau[p, i] = t
     add_jt(tau, -1.0, force, jac, out)
