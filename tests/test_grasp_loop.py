@@ -143,16 +143,20 @@ def test_chunked_and_pickled_runs_with_an_object_equal_the_whole_run() -> None:
 
 
 def test_too_stiff_a_contact_names_the_substeps_it_needs() -> None:
-    """The object is integrated explicitly: its apparent mass (m / 3.5 for a solid sphere
-    touched at its surface) bounds the stiffness: 0.05 / 3.5 kg (0.3 / 1 ms)^2 = 1286 N/m."""
+    """With the object explicit (coupled=False) its apparent mass (m / 3.5 for a solid sphere
+    touched at its surface) bounds the stiffness: 0.05 / 3.5 kg (0.3 / 1 ms)^2 = 1286 N/m.
+    Coupled (the default) nothing bounds it: the scenario runs at one substep."""
     sc = _short("tripod-hold")
     sc = dataclasses.replace(sc, contact=dataclasses.replace(sc.contact, stiffness=5000.0))
+    sim, _ = sc.build()
+    assert sim.substeps == 1 and sim.world.coupled
+    sim.world.coupled = False
     with pytest.raises(
         ContactStiffnessError, match=r"contact.stiffness = 5000 N/m .* 1286 N/m.* substeps >= 2"
     ):
-        dataclasses.replace(sc, substeps=1).build()
-    # left out, the substeps are chosen: the 2 the error asks for
-    assert sc.substeps is None and sc.build()[0].substeps == 2
+        sim.world.check_stiffness(sc.dt, 1)
+    sim.world.check_stiffness(sc.dt, 2)  # the 2 the error asks for
+    assert np.isfinite(sc.run().contact_force).all()
 
 
 def test_the_implicit_hand_step_carries_contacts_too_stiff_for_an_explicit_one() -> None:

@@ -122,7 +122,7 @@ def plant_torques(
     n_runs, n = tau.shape
     for p in range(n_runs):
         for i in range(n):
-            t = saturated(tau[p, i], effort[i])  # the single run's law (stages/limits.py)
+            t = saturated(tau[p, i], effort[i])  # the single run's law (LimitStage's)
             t = with_stop(t, q[p, i], vel[p, i], lower[i], upper[i], stiffness[i], damping[i])
             tau[p, i] = t
     add_jt(tau, -1.0, force, jac, out)

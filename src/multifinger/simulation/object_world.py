@@ -82,6 +82,12 @@ class ObjectWorld:
         initial: The object's initial state.
         disturbances: External pushes on the object (applied by the plant
             whether or not the controller knows them).
+        coupled: Step the object with the hand, linearly implicit in their
+            fingertip contacts (:mod:`~multifinger.simulation.plants.coupled`;
+            default): the fingertip law is then stable at any stiffness and
+            step for the object too. False: only the hand's side is implicit,
+            the object's explicit (the law must suit the object's smallest
+            apparent mass, :meth:`check_stiffness`).
 
     Raises:
         SpecError: If the scene has other than one object, or a radius is bad.
@@ -94,6 +100,8 @@ class ObjectWorld:
         tip_radius: np.ndarray,
         initial: BodyState,
         disturbances: Sequence[Disturbance] = (),
+        *,
+        coupled: bool = True,
     ) -> None:
         if scene.n_objects != 1:
             raise SpecError(
@@ -104,6 +112,9 @@ class ObjectWorld:
             raise SpecError("tip_radius", radius.tolist(), "must be N finite radii >= 0 [m]")
         self.scene, self.law, self.initial = scene, law, initial
         self.disturbances = tuple(disturbances)
+        if not isinstance(coupled, bool):
+            raise SpecError("coupled", coupled, "must be true or false")
+        self.coupled = coupled
         self.object = scene.objects[0]
         self.tip_radius = radius
         self.n_fingers = len(radius)
@@ -153,6 +164,7 @@ class ObjectWorld:
                 self.state_row(),
                 self.memory(),
                 float(self.clock[0]),
+                self.coupled,
             ),
         )
 
@@ -236,14 +248,17 @@ class ObjectWorld:
         """Refuse a fingertip law too stiff for the object's explicit step.
 
         The hand takes the contact implicitly (any stiffness is stable on the
-        finger's side); the object is integrated explicitly, so the law must
-        be soft enough for the object's smallest apparent mass at its surface
-        (:attr:`RigidObject.min_apparent_mass`).
+        finger's side). With ``coupled`` (the default) so does the object, and
+        nothing is refused; otherwise the object is integrated explicitly, so
+        the law must be soft enough for the object's smallest apparent mass at
+        its surface (:attr:`RigidObject.min_apparent_mass`).
 
         Args:
             dt: Control period [s].
             substeps: Plant substeps per period.
         """
+        if self.coupled:  # implicit on both sides: no explicit limit on the fingertip law
+            return
         mass = self.object.min_apparent_mass
         k = max(self.law.stiffness, float(self.law.tangential_stiffness))  # type: ignore[arg-type]
         field = "contact.stiffness" if k == self.law.stiffness else "contact.tangential_stiffness"
@@ -428,8 +443,9 @@ def _restored_world(
     objects: np.ndarray,
     memory: np.ndarray,
     time: float,
+    coupled: bool = True,
 ) -> ObjectWorld:
-    world = ObjectWorld(scene, law, radius, initial, disturbances)
+    world = ObjectWorld(scene, law, radius, initial, disturbances, coupled=coupled)
     world.reset(objects, memory, time)
     return world
 

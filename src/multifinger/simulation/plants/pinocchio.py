@@ -13,6 +13,7 @@ from multifinger.contact.contact_model import ContactModel
 from multifinger.exceptions import SpecError
 from multifinger.model.hand_model import HandModel
 from multifinger.simulation.object_world import GraspIO, ObjectWorld
+from multifinger.simulation.plants.coupled import coupled_step
 from multifinger.simulation.state import SimState
 
 
@@ -77,6 +78,8 @@ class PinocchioPlant:
         self.object_row = world.row if world is not None else None
         self.grasp: GraspIO | None = world.io if world is not None else None
         self.applied_force = world is not None
+        #: The object in the implicit step too (the world's ``coupled`` setting).
+        self.coupled = world is not None and world.coupled
         self._fresh = [False]
         self.step: Callable[[np.ndarray], None] = _unbound
 
@@ -176,7 +179,7 @@ class PinocchioPlant:
         return step_contact
 
     def _world_step(self, h: float, kinematics: Callable[[], None]) -> Callable[[np.ndarray], None]:
-        implicit = self._implicit_step(h)
+        implicit = self._coupled_step(h) if self.coupled else self._implicit_step(h)
         advance = self.world.advance_kernel(h, self.tip[2])  # type: ignore[union-attr]
         fresh = self._fresh
 
@@ -186,6 +189,48 @@ class PinocchioPlant:
             implicit(tau)
             advance()
             fresh[0] = False
+
+        return step
+
+    def _coupled_step(self, h: float) -> Callable[[np.ndarray], None]:
+        """``f(tau)``: the hand and the object linearly implicit in their contacts.
+
+        See :mod:`~multifinger.simulation.plants.coupled` (one compiled kernel
+        around Pinocchio's ``crba`` and ``nonLinearEffects``).
+        """
+        hand, world = self.hand, self.world
+        assert world is not None
+        model, data = hand.model, hand.data
+        nf, n = hand.n_fingers, hand.nq
+        q, vel, force = self.q, self.v, self.force.reshape(nf, 3)
+        jac_t = hand.tip_jacobian_transpose
+        stiffness, damping, row = world.tip_stiffness, world.tip_damping, world.row
+        obj = world.object
+        mass_o = float(obj.mass)
+        inertia = np.array(obj.inertia_body, dtype=float)
+        weight = mass_o * np.asarray(world.scene.gravity, dtype=float)
+        work, rhs = np.zeros((n + 6, n + 6)), np.zeros(n + 6)
+        crba, nle = pin.crba, pin.nonLinearEffects
+
+        def step(tau: np.ndarray) -> None:
+            coupled_step(
+                crba(model, data, q),
+                nle(model, data, q, vel),
+                tau,
+                jac_t,
+                stiffness,
+                damping,
+                force,
+                q,
+                vel,
+                row,
+                mass_o,
+                inertia,
+                weight,
+                h,
+                work,
+                rhs,
+            )
 
         return step
 
