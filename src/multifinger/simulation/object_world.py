@@ -38,7 +38,8 @@ from multifinger.contact.coulomb_contact import CoulombContact
 from multifinger.contact.stiffness_limit import check_contact_stiffness
 from multifinger.exceptions import ContactStiffnessError, SpecError
 from multifinger.objects import BodyState, ObjectScene, kernels
-from multifinger.objects.disturbance import Disturbance, disturbance_wrench
+from multifinger.objects.disturbance import Disturbance
+from multifinger.simulation.stages.pushes import PushStage
 
 #: Floats per object in the world row: position (3), rotation (9, row-major),
 #: velocity (3), angular velocity (3).
@@ -81,6 +82,12 @@ class ObjectWorld:
         initial: The object's initial state.
         disturbances: External pushes on the object (applied by the plant
             whether or not the controller knows them).
+        coupled: Step the object with the hand, linearly implicit in their
+            fingertip contacts (:mod:`~multifinger.simulation.plants.coupled`;
+            default): the fingertip law is then stable at any stiffness and
+            step for the object too. False: only the hand's side is implicit,
+            the object's explicit (the law must suit the object's smallest
+            apparent mass, :meth:`check_stiffness`).
 
     Raises:
         SpecError: If the scene has other than one object, or a radius is bad.
@@ -93,6 +100,8 @@ class ObjectWorld:
         tip_radius: np.ndarray,
         initial: BodyState,
         disturbances: Sequence[Disturbance] = (),
+        *,
+        coupled: bool = True,
     ) -> None:
         if scene.n_objects != 1:
             raise SpecError(
@@ -103,6 +112,9 @@ class ObjectWorld:
             raise SpecError("tip_radius", radius.tolist(), "must be N finite radii >= 0 [m]")
         self.scene, self.law, self.initial = scene, law, initial
         self.disturbances = tuple(disturbances)
+        if not isinstance(coupled, bool):
+            raise SpecError("coupled", coupled, "must be true or false")
+        self.coupled = coupled
         self.object = scene.objects[0]
         self.tip_radius = radius
         self.n_fingers = len(radius)
@@ -152,6 +164,7 @@ class ObjectWorld:
                 self.state_row(),
                 self.memory(),
                 float(self.clock[0]),
+                self.coupled,
             ),
         )
 
@@ -235,14 +248,17 @@ class ObjectWorld:
         """Refuse a fingertip law too stiff for the object's explicit step.
 
         The hand takes the contact implicitly (any stiffness is stable on the
-        finger's side); the object is integrated explicitly, so the law must
-        be soft enough for the object's smallest apparent mass at its surface
-        (:attr:`RigidObject.min_apparent_mass`).
+        finger's side). With ``coupled`` (the default) so does the object, and
+        nothing is refused; otherwise the object is integrated explicitly, so
+        the law must be soft enough for the object's smallest apparent mass at
+        its surface (:attr:`RigidObject.min_apparent_mass`).
 
         Args:
             dt: Control period [s].
             substeps: Plant substeps per period.
         """
+        if self.coupled:  # implicit on both sides: no explicit limit on the fingertip law
+            return
         mass = self.object.min_apparent_mass
         k = max(self.law.stiffness, float(self.law.tangential_stiffness))  # type: ignore[arg-type]
         field = "contact.stiffness" if k == self.law.stiffness else "contact.tangential_stiffness"
@@ -377,45 +393,41 @@ class ObjectWorld:
         A disturbance acting at the world's clock (the start of the step) is
         added to the wrench.
         """
-        scene, row, clock, pushes = self.scene, self.row, self.clock, self.disturbances
+        scene, row, clock = self.scene, self.row, self.clock
         buffers = scene.step_buffers()
         advance = kernels.world_advance
         has_ground = scene.ground is not None
-        push = np.zeros(6)
-        windows = [(d.start, d.start + d.duration) for d in pushes]
+        pushes = PushStage(self.disturbances)  # the driver's push stage, as MuJoCo's plant
+        push, none = pushes.wrench, np.zeros(6)
 
         if not scene.compiled_law:  # the ground law is called from Python: ObjectScene.step
-            return self._python_law_advance(h, tip_force, push)
+            return self._python_law_advance(h, tip_force, pushes)
 
         def kernel() -> None:
             if has_ground and scene._checked_dt != h:  # the check ObjectScene.step makes
                 scene._check_stiffness(h)
-            now = clock[0]
-            if windows and any(a - 1e-12 <= now < b - 1e-12 for a, b in windows):
-                push_force, push_torque = disturbance_wrench(pushes, clock)
-                push[:3], push[3:] = push_force[0], push_torque[0]
-                advance(tip_force, row, push, *buffers, h)
-                push[:] = 0.0
-            else:
-                advance(tip_force, row, push, *buffers, h)
+            advance(tip_force, row, push if pushes(clock[0]) else none, *buffers, h)
             clock[0] += h
             scene.time += h
 
         return kernel
 
     def _python_law_advance(
-        self, h: float, tip_force: np.ndarray, push: np.ndarray
+        self, h: float, tip_force: np.ndarray, pushes: PushStage
     ) -> Callable[[], None]:
         """:meth:`advance_kernel` through :meth:`ObjectScene.step` (a ground law of its own)."""
-        scene, row, clock, pushes = self.scene, self.row, self.clock, self.disturbances
+        scene, row, clock = self.scene, self.row, self.clock
         points, position = self.points, self.io.position
         force, torque = self.object_force, self.object_torque
+        push = pushes.wrench
 
         def kernel() -> None:
             force[0] = tip_force.sum(axis=0)
             torque[0] = np.cross(points - position, tip_force).sum(axis=0)
-            push_force, push_torque = disturbance_wrench(pushes, clock)
-            scene.step(h, force + push_force, torque + push_torque)
+            if pushes(clock[0]):
+                scene.step(h, force + push[:3], torque + push[3:])
+            else:
+                scene.step(h, force, torque)
             clock[0] += h
             row[:18] = scene.step_buffers()[0][0, :18]
 
@@ -431,8 +443,9 @@ def _restored_world(
     objects: np.ndarray,
     memory: np.ndarray,
     time: float,
+    coupled: bool = True,
 ) -> ObjectWorld:
-    world = ObjectWorld(scene, law, radius, initial, disturbances)
+    world = ObjectWorld(scene, law, radius, initial, disturbances, coupled=coupled)
     world.reset(objects, memory, time)
     return world
 
