@@ -24,10 +24,22 @@ two contacts the moment about the line through them cannot be produced by
 point contacts (:math:`G f` only yields torques with
 :math:`a\cdot T = a\cdot((c_1 - p)\times F)`, :math:`a` the line's direction):
 that component is dropped (and counted) before allocation.
-A failed allocation keeps the last forces and is counted
-(:attr:`GraspController.stats`); the first failure of a run is diagnosed
-(which constraint binds, logged once), later ones are not (the diagnosis
-solves tens of linear programs, ~40 ms, against a 1 ms control period).
+With soft-finger contacts (an allocator with ``torsional_friction``) the
+contacts' torsional friction carries that moment and nothing is dropped; the
+allocated moments are not commanded (a fingertip cannot twist on its own):
+the patch carries them as friction, and the allocation keeps the normal
+forces high enough for it.
+
+When no admissible forces produce the wrench (the allocation is infeasible
+under the controller's belief), the grasp applies the closest feasible
+forces instead (``on_infeasible="closest"``, the default:
+:meth:`~multifinger.grasp.ForceAllocator.closest_feasible`, the admissible
+forces whose wrench is nearest, in a least-squares sense) and counts them as
+fallbacks; ``on_infeasible="keep"`` keeps the last forces, as the project did
+before. Failures are counted (:attr:`GraspController.stats`); the first
+failure of a run is diagnosed (which constraint binds, logged once), later
+ones are not (the diagnosis solves tens of linear programs, ~40 ms, against
+a 1 ms control period).
 """
 
 from __future__ import annotations
@@ -37,6 +49,7 @@ import time
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 import pinocchio as pin
@@ -46,6 +59,8 @@ from multifinger.control.controller import ControlIO, ControlKernel, Controller,
 from multifinger.control.object_trajectory import DROP_DISTANCE, ObjectTrajectory
 from multifinger.exceptions import InfeasibleGraspError, SpecError
 from multifinger.grasp import ForceAllocator
+from multifinger.grasp.closest_feasible import grasp_length as _lever_length
+from multifinger.grasp.closest_feasible import weights as closest_weights
 from multifinger.objects.disturbance import Disturbance, disturbance_wrench
 from multifinger.trajectory import solve_fingertips
 
@@ -90,7 +105,14 @@ class AllocationStats:
 
     Attributes:
         solves: Allocations attempted.
-        failures: Allocations that failed (the last forces were kept).
+        failures: Allocations that found no admissible forces for the wrench.
+        fallbacks: Failures answered with the closest feasible forces (the
+            others kept the last forces).
+        fallback_residual_max: Largest wrench residual of those answers,
+            ``|W (G f - w)|`` [N] (torques over the grasp's lever, see
+            :mod:`multifinger.grasp.closest_feasible`).
+        kept_residual_max: Largest residual the last forces would have left
+            at those same steps (what keeping them gives instead) [N].
         released: Whether the grasp let go of an object that left its target.
         dropped_torque: Steps whose desired torque about the line of two
             contacts was dropped (it cannot be produced).
@@ -104,6 +126,9 @@ class AllocationStats:
 
     solves: int = 0
     failures: int = 0
+    fallbacks: int = 0
+    fallback_residual_max: float = 0.0
+    kept_residual_max: float = 0.0
     released: bool = False
     dropped_torque: int = 0
     solve_ns: deque[int] = field(default_factory=lambda: deque(maxlen=SOLVE_TIMES_KEPT))
@@ -112,7 +137,8 @@ class AllocationStats:
 
     def clear(self) -> None:
         """Zero every count, in place (kernels already bound keep this object)."""
-        self.solves = self.failures = self.dropped_torque = 0
+        self.solves = self.failures = self.dropped_torque = self.fallbacks = 0
+        self.fallback_residual_max = self.kept_residual_max = 0.0
         self.released = False
         self.solve_ns.clear()
         self.first_error = self.last_error = ""
@@ -122,6 +148,9 @@ class AllocationStats:
         return {
             "solves": self.solves,
             "failures": self.failures,
+            "fallbacks": self.fallbacks,
+            "fallback_residual_max": self.fallback_residual_max,
+            "kept_residual_max": self.kept_residual_max,
             "released": self.released,
             "dropped_torque": self.dropped_torque,
             "first_error": self.first_error,
@@ -158,6 +187,9 @@ class GraspController(Controller):
         release_distance: The grasp lets go (allocates no more forces) once the
             object's centre is this far from its target [m] (default the drop
             distance: a dropped object; pushing on would fling the fingers).
+        on_infeasible: ``"closest"`` (default): when no admissible forces
+            produce the wrench, apply the closest feasible ones; ``"keep"``:
+            keep the last forces.
     """
 
     def __init__(
@@ -173,6 +205,7 @@ class GraspController(Controller):
         disturbances: Sequence[Disturbance] = (),
         min_contacts: int = 2,
         release_distance: float = DROP_DISTANCE,
+        on_infeasible: Literal["closest", "keep"] = "closest",
     ) -> None:
         self.hand = hand
         self.model = hand.model
@@ -193,6 +226,9 @@ class GraspController(Controller):
             raise SpecError("min_contacts", min_contacts, "must be an integer >= 1")
         self.min_contacts = min_contacts
         self.release_distance = v.positive(release_distance, "release_distance", "m")
+        if on_infeasible not in ("closest", "keep"):
+            raise SpecError("on_infeasible", on_infeasible, "must be 'closest' or 'keep'")
+        self.on_infeasible = on_infeasible
         self.stats = AllocationStats()
         self.forces = np.zeros((self.model.n_fingers, 3))  # the last allocated forces [N]
 
@@ -263,6 +299,8 @@ class GraspController(Controller):
         )
         points, normals, depth = grasp.contact_points, grasp.contact_normals, grasp.depth
         allocator, stats, forces = self.allocator, self.stats, self.forces
+        closest, soft = self.on_infeasible == "closest", allocator.soft
+        lever = closest_weights
         min_contacts, release_sq = self.min_contacts, self.release_distance**2
         kp_m, kv_m, kr, kw = m * g.kp, m * g.kv, g.kr, g.kw
         wrench = np.zeros(6)
@@ -289,7 +327,7 @@ class GraspController(Controller):
             spin = inertia_w @ omega
             wrench[3:] = inertia_w @ (kr * log3(r_d @ rot.T) - kw * omega) + cross(omega, spin)
             wrench[3:] -= known_torque[i]
-            if n_active == 2:  # two point contacts: no moment about the line through them
+            if n_active == 2 and not soft:  # two point contacts: no moment about their line
                 a, b = points[active]
                 axis = (b - a) / max(float(np.linalg.norm(b - a)), 1e-12)
                 # G f can only give torques with axis . T = axis . ((a - p) x F).
@@ -303,10 +341,30 @@ class GraspController(Controller):
                     points, -normals, wrench, center=pos, active=active, diagnose=not stats.failures
                 )
             except InfeasibleGraspError as e:
-                forces[~active] = 0.0  # keep the last forces only where there is contact
                 stats.failures += 1
+                fallback = "keeping the last forces"
+                if closest:
+                    weight = lever(_lever_length(points[active], pos))
+                    forces[~active] = 0.0
+                    kept = allocator.check(
+                        points, -normals, forces, wrench, center=pos, active=active
+                    ).wrench_residual
+                    try:
+                        forces[:] = allocator.closest_feasible(
+                            points, -normals, wrench, center=pos, active=active
+                        )
+                    except InfeasibleGraspError:
+                        pass  # DAQP failed (not seen): keep the last forces
+                    else:
+                        stats.fallbacks += 1
+                        fallback = "applying the closest feasible forces"
+                        size = float(np.linalg.norm(allocator.last_residual * weight))
+                        stats.fallback_residual_max = max(stats.fallback_residual_max, size)
+                        size = float(np.linalg.norm(kept * weight))
+                        stats.kept_residual_max = max(stats.kept_residual_max, size)
+                forces[~active] = 0.0  # forces only where there is contact
                 if stats.failures == 1:
-                    log.warning("force allocation failed (keeping the last forces): %s", e)
+                    log.warning("force allocation failed (%s): %s", fallback, e)
                     stats.first_error = str(e)
                 stats.last_error = str(e)
             stats.solve_ns.append(clock() - t0)
@@ -378,6 +436,8 @@ class GraspController(Controller):
             },
             "allocation": self.allocator.name,
             "solver": self.allocator.solver,
+            "on_infeasible": self.on_infeasible,
+            "contact_type": "soft" if self.allocator.soft else "point",
         }
 
 

@@ -32,54 +32,67 @@ FAMILIES = ("friction", "min_normal_force", "max_normal_force")
 
 
 def feasible(
-    e: NDArray, w: NDArray, d: NDArray | None, lo: float, hi: float, mu_scale: float = 1.0
+    e: NDArray,
+    w: NDArray,
+    d: NDArray | None,
+    lo: float,
+    hi: float,
+    mu_scale: float = 1.0,
+    width: int = 3,
 ) -> bool:
-    """Is ``E x = w, D x <= 0 (if given), lo <= f_n <= hi`` feasible?"""
+    """Is ``E x = w, D x <= 0 (if given), lo <= f_n <= hi`` feasible?
+
+    ``width`` unknowns per contact (4 for soft fingers), the normal force
+    third; ``mu_scale`` multiplies the normal-force column of the cone rows
+    (for soft fingers: mu and mu_t together).
+    """
     nv = e.shape[1]
     if nv == 0:
         return bool(np.abs(w).max() <= 1e-9)
     bounds = [(None, None)] * nv
-    for j in range(2, nv, 3):
+    for j in range(2, nv, width):
         bounds[j] = (lo, None if math.isinf(hi) else hi)
     a_ub = b_ub = None
     if d is not None:
         a_ub = d.copy()
-        a_ub[:, 2::3] *= mu_scale  # scales mu in every facet row
+        a_ub[:, 2::width] *= mu_scale  # scales mu in every facet row
         b_ub = np.zeros(d.shape[0])
     res = linprog(np.zeros(nv), A_ub=a_ub, b_ub=b_ub, A_eq=e, b_eq=w, bounds=bounds,
                   method="highs")  # fmt: skip
     return bool(res.status == 0)
 
 
-def _needed_max(e: NDArray, w: NDArray, d: NDArray | None, lo: float) -> float:
+def _needed_max(e: NDArray, w: NDArray, d: NDArray | None, lo: float, width: int = 3) -> float:
     """Smallest max_normal_force that works with the other constraints (an LP in (x, t))."""
     nv = e.shape[1]
     c = np.zeros(nv + 1)
     c[-1] = 1.0
-    rows = [np.hstack([np.eye(nv)[j], -1.0]) for j in range(2, nv, 3)]  # f_n - t <= 0
+    rows = [np.hstack([np.eye(nv)[j], -1.0]) for j in range(2, nv, width)]  # f_n - t <= 0
     a_ub = np.array(rows)
     b_ub = np.zeros(len(rows))
     if d is not None:
         a_ub = np.vstack([a_ub, np.hstack([d, np.zeros((d.shape[0], 1))])])
         b_ub = np.concatenate([b_ub, np.zeros(d.shape[0])])
     bounds = [(None, None)] * nv + [(0.0, None)]
-    for j in range(2, nv, 3):
+    for j in range(2, nv, width):
         bounds[j] = (lo, None)
     a_eq = np.hstack([e, np.zeros((e.shape[0], 1))])
     res = linprog(c, A_ub=a_ub, b_ub=b_ub, A_eq=a_eq, b_eq=w, bounds=bounds, method="highs")
     return float(res.x[-1]) if res.status == 0 else math.inf
 
 
-def _needed_friction_scale(e: NDArray, w: NDArray, d: NDArray, lo: float, hi: float) -> float:
+def _needed_friction_scale(
+    e: NDArray, w: NDArray, d: NDArray, lo: float, hi: float, width: int = 3
+) -> float:
     """Smallest factor on every mu that makes the problem feasible (bisection, 1e-4 relative)."""
     lower, upper = 1.0, 2.0
-    while not feasible(e, w, d, lo, hi, upper):
+    while not feasible(e, w, d, lo, hi, upper, width):
         lower, upper = upper, upper * 4.0
         if upper > 1e6:
             return math.inf
     while upper - lower > 1e-4 * upper:
         mid = 0.5 * (lower + upper)
-        if feasible(e, w, d, lo, hi, mid):
+        if feasible(e, w, d, lo, hi, mid, width):
             upper = mid
         else:
             lower = mid
@@ -97,10 +110,11 @@ def diagnose(
     solver: str,
     status: str,
     tolerance: float,
+    width: int = 3,
 ) -> InfeasibleGraspError:
     """The error to raise after a failed solve (``solver``/``status`` from the backend)."""
     wrench_text = "wrench (" + ", ".join(f"{x:.6g}" for x in w) + ")"
-    if not feasible(e, w, None, 0.0, math.inf):
+    if not feasible(e, w, None, 0.0, math.inf, width=width):
         if e.shape[1]:
             x = np.linalg.lstsq(e, w, rcond=None)[0]
             residual = float(np.abs(e @ x - w).max())
@@ -132,6 +146,7 @@ def diagnose(
             d if "friction" in families else None,
             lo if "min_normal_force" in families else 0.0,
             hi if "max_normal_force" in families else math.inf,
+            width=width,
         )
 
     if ok(present):
@@ -153,18 +168,21 @@ def diagnose(
     elif "friction" in conflict:
         scale = _needed_friction_scale(
             e, w, d, lo if "min_normal_force" in conflict else 0.0,
-            hi if "max_normal_force" in conflict else math.inf,
+            hi if "max_normal_force" in conflict else math.inf, width,
         )  # fmt: skip
         need = "no friction coefficient suffices" if math.isinf(scale) else (
             f"it needs friction >= {scale:.6g} x the given mu"
         )  # fmt: skip
-        parts.append(f"friction mu = {mu_text} ({facets}-facet inscribed pyramid): {need}")
+        cone = f"{facets}-facet inscribed pyramid" if width == 3 else (
+            f"soft-finger cone, {2 * facets}-facet inscribed bipyramid; mu_t scaled alike"
+        )  # fmt: skip
+        parts.append(f"friction mu = {mu_text} ({cone}): {need}")
     if "min_normal_force" in conflict:
         parts.append(f"min_normal_force = {lo:g} N")
     if "max_normal_force" in conflict:
         need_max = _needed_max(
             e, w, d if "friction" in conflict else None,
-            lo if "min_normal_force" in conflict else 0.0,
+            lo if "min_normal_force" in conflict else 0.0, width,
         )  # fmt: skip
         parts.append(f"max_normal_force = {hi:g} N: it needs max_normal_force >= {need_max:.6g} N")
     joined = "+".join(conflict)

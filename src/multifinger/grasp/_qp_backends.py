@@ -5,6 +5,9 @@ Each backend solves, for the active contacts, in contact-frame coordinates
 
     minimise 1/2 |x|^2  s.t.  E x = w,  D x <= 0 (pyramids),  lo <= f_n <= hi,
 
+(soft fingers: ``x = (f_t1, f_t2, f_n, m)`` per contact and the soft-finger
+cone's rows; ``width`` is the number of unknowns per contact),
+
 and returns x, or None when it finds no solution (``last_status`` says why).
 ``E`` may have fewer than 6 rows (rank-reduced by the allocator). Only ``E``
 and ``w`` change between calls, so the persistent backends update those in
@@ -22,7 +25,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.linalg import block_diag
 
-from multifinger.grasp.friction_pyramid import pyramid_facets
+from multifinger.grasp.friction_pyramid import cone_facets
 
 #: Stand-in for infinity where a backend wants a finite number.
 BIG = 1e20
@@ -33,16 +36,22 @@ class Backend(ABC):
 
     name: str = ""
 
-    def __init__(self, friction: NDArray, facets: int, lo: float, hi: float) -> None:
+    def __init__(
+        self, friction: NDArray, facets: int, lo: float, hi: float, torsion: NDArray | None = None
+    ) -> None:
         self.n = friction.size
         self.k = facets
         self.lo, self.hi = lo, hi
-        self.pyramids = [pyramid_facets(float(m), facets) for m in friction]
+        self.width = 3 if torsion is None else 4
+        self.pyramids = [
+            cone_facets(float(m), None if torsion is None else float(torsion[i]), facets)
+            for i, m in enumerate(friction)
+        ]
         self.last_status = ""
         self._dense: dict[tuple[int, ...], NDArray] = {}
 
     def pyramid_matrix(self, idx: tuple[int, ...]) -> NDArray:
-        """Block-diagonal (k na, 3 na) pyramid rows of the contacts ``idx`` (cached)."""
+        """Block-diagonal (rows, width na) cone rows of the contacts ``idx`` (cached)."""
         d = self._dense.get(idx)
         if d is None:
             d = block_diag(*(self.pyramids[i] for i in idx)) if idx else np.zeros((0, 0))
@@ -78,8 +87,10 @@ class DAQPBackend(Backend):
     #: DAQP's constraint flags (daqp's types.h): in the working set, at the lower bound.
     ACTIVE, LOWER = 1, 2
 
-    def __init__(self, friction: NDArray, facets: int, lo: float, hi: float) -> None:
-        super().__init__(friction, facets, lo, hi)
+    def __init__(
+        self, friction: NDArray, facets: int, lo: float, hi: float, torsion: NDArray | None = None
+    ) -> None:
+        super().__init__(friction, facets, lo, hi, torsion)
         import daqp
 
         self._daqp = daqp
@@ -103,14 +114,15 @@ class DAQPBackend(Backend):
         if entry is None:
             na = len(idx)
             d = self.pyramid_matrix(idx)
-            a = np.zeros((m + d.shape[0], 3 * na))
+            nv, wd = self.width * na, self.width
+            a = np.zeros((m + d.shape[0], nv))
             a[m:] = d
-            upper = np.concatenate([np.full(3 * na, BIG), np.zeros(m), np.zeros(d.shape[0])])
-            lower = np.concatenate([np.full(3 * na, -BIG), np.zeros(m), np.full(d.shape[0], -BIG)])
-            upper[2 : 3 * na : 3] = min(self.hi, BIG)
-            lower[2 : 3 * na : 3] = self.lo
+            upper = np.concatenate([np.full(nv, BIG), np.zeros(m), np.zeros(d.shape[0])])
+            lower = np.concatenate([np.full(nv, -BIG), np.zeros(m), np.full(d.shape[0], -BIG)])
+            upper[2:nv:wd] = min(self.hi, BIG)
+            lower[2:nv:wd] = self.lo
             sense = np.zeros(upper.size, dtype=np.intc)
-            sense[3 * na : 3 * na + m] = 5  # equality
+            sense[nv : nv + m] = 5  # equality
             model = self._daqp.Model()
             entry = (model, a, upper, lower, sense, False)
             self._models[key] = entry
@@ -147,8 +159,10 @@ class QuadprogBackend(Backend):
 
     name = "quadprog"
 
-    def __init__(self, friction: NDArray, facets: int, lo: float, hi: float) -> None:
-        super().__init__(friction, facets, lo, hi)
+    def __init__(
+        self, friction: NDArray, facets: int, lo: float, hi: float, torsion: NDArray | None = None
+    ) -> None:
+        super().__init__(friction, facets, lo, hi, torsion)
         import quadprog
 
         self._solve_qp = quadprog.solve_qp
@@ -160,7 +174,7 @@ class QuadprogBackend(Backend):
         if entry is None:
             na = len(idx)
             d = self.pyramid_matrix(idx)
-            picks = np.eye(nv)[:, 2::3]
+            picks = np.eye(nv)[:, 2 :: self.width]
             blocks = [np.zeros((nv, m)), -d.T, picks]
             rhs = [np.zeros(m), np.zeros(d.shape[0]), np.full(na, self.lo)]
             if math.isfinite(self.hi):
@@ -187,14 +201,17 @@ class _FullSizeBackend(Backend):
     start of the previous step.
     """
 
-    def __init__(self, friction: NDArray, facets: int, lo: float, hi: float) -> None:
-        super().__init__(friction, facets, lo, hi)
-        n, k = self.n, self.k
+    def __init__(
+        self, friction: NDArray, facets: int, lo: float, hi: float, torsion: NDArray | None = None
+    ) -> None:
+        super().__init__(friction, facets, lo, hi, torsion)
+        n, wd = self.n, self.width
         self.d = self.pyramid_matrix(tuple(range(n)))
-        self.c = np.vstack([self.d, np.eye(3 * n)[2::3]])  # pyramid rows, then f_n rows
-        self.l = np.concatenate([np.full(k * n, -BIG), np.full(n, lo)])
-        self.u = np.concatenate([np.zeros(k * n), np.full(n, min(hi, BIG))])
-        self.e = np.zeros((6, 3 * n))
+        self.rows = self.d.shape[0]  # cone rows of all N contacts
+        self.c = np.vstack([self.d, np.eye(wd * n)[2::wd]])  # cone rows, then f_n rows
+        self.l = np.concatenate([np.full(self.rows, -BIG), np.full(n, lo)])
+        self.u = np.concatenate([np.zeros(self.rows), np.full(n, min(hi, BIG))])
+        self.e = np.zeros((6, wd * n))
         self.w = np.zeros(6)
         self._mask = tuple(range(n))
 
@@ -205,7 +222,8 @@ class _FullSizeBackend(Backend):
             self.e[:m] = e
         else:
             self.e[:] = 0.0
-            cols = np.array([3 * i + j for i in idx for j in range(3)], dtype=int)
+            wd = self.width
+            cols = np.array([wd * i + j for i in idx for j in range(wd)], dtype=int)
             self.e[:m, cols] = e
         self.e[m:] = 0.0
         self.w[:m] = w
@@ -213,7 +231,7 @@ class _FullSizeBackend(Backend):
         if idx != self._mask:
             on = np.zeros(self.n, dtype=bool)
             on[list(idx)] = True
-            rows = self.k * self.n + np.arange(self.n)
+            rows = self.rows + np.arange(self.n)
             self.l[rows] = np.where(on, self.lo, 0.0)
             self.u[rows] = np.where(on, min(self.hi, BIG), 0.0)
             self._mask = idx
@@ -222,7 +240,7 @@ class _FullSizeBackend(Backend):
         """The active part of a full-size solution."""
         if len(idx) == self.n:
             return x
-        return x.reshape(self.n, 3)[list(idx)].ravel()
+        return x.reshape(self.n, self.width)[list(idx)].ravel()
 
 
 class OSQPBackend(_FullSizeBackend):
@@ -249,20 +267,22 @@ class OSQPBackend(_FullSizeBackend):
         verbose=False,
     )
 
-    def __init__(self, friction: NDArray, facets: int, lo: float, hi: float) -> None:
-        super().__init__(friction, facets, lo, hi)
+    def __init__(
+        self, friction: NDArray, facets: int, lo: float, hi: float, torsion: NDArray | None = None
+    ) -> None:
+        super().__init__(friction, facets, lo, hi, torsion)
         import osqp
 
-        n = self.n
-        structure = np.vstack([np.ones((6, 3 * n)), self.c != 0.0])
+        n = self.width * self.n  # unknowns
+        structure = np.vstack([np.ones((6, n)), self.c != 0.0])
         rows, cols = np.nonzero(structure.T)  # column-major order, as CSC stores it
         cols, rows = rows, cols
-        values = np.vstack([np.ones((6, 3 * n)), self.c])[rows, cols]
+        values = np.vstack([np.ones((6, n)), self.c])[rows, cols]
         a = sp.csc_matrix((values, (rows, cols)), shape=structure.shape)
         a.sort_indices()
         assert a.nnz == rows.size  # the pattern keeps every structural entry
         # positions in a.data of the E entries, in column-major order of E
-        self._e_index = np.concatenate([a.indptr[j] + np.arange(6) for j in range(3 * n)])
+        self._e_index = np.concatenate([a.indptr[j] + np.arange(6) for j in range(n)])
         self._osqp = osqp
         self._a = a
         self._solver = None  # set up at the first call, so OSQP scales the real data
@@ -271,11 +291,11 @@ class OSQPBackend(_FullSizeBackend):
         self._solved = osqp.SolverStatus.OSQP_SOLVED
 
     def _setup(self) -> None:
-        n = self.n
+        n = self.width * self.n
         self._a.data[self._e_index] = self.e.ravel(order="F")
-        p = sp.triu(sp.identity(3 * n, format="csc"), format="csc")
+        p = sp.triu(sp.identity(n, format="csc"), format="csc")
         self._solver = self._osqp.OSQP()
-        self._solver.setup(p, np.zeros(3 * n), self._a, self._l_full, self._u_full, **self.SETTINGS)
+        self._solver.setup(p, np.zeros(n), self._a, self._l_full, self._u_full, **self.SETTINGS)
 
     def solve(self, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> NDArray | None:
         self.full(e, w, idx)
@@ -304,13 +324,15 @@ class ProxQPBackend(_FullSizeBackend):
 
     name = "proxqp"
 
-    def __init__(self, friction: NDArray, facets: int, lo: float, hi: float) -> None:
-        super().__init__(friction, facets, lo, hi)
+    def __init__(
+        self, friction: NDArray, facets: int, lo: float, hi: float, torsion: NDArray | None = None
+    ) -> None:
+        super().__init__(friction, facets, lo, hi, torsion)
         from proxsuite import proxqp
 
-        n = self.n
+        n = self.width * self.n
         self._proxqp = proxqp
-        qp = proxqp.dense.QP(3 * n, 6, self.c.shape[0])
+        qp = proxqp.dense.QP(n, 6, self.c.shape[0])
         qp.settings.eps_abs = 1e-10
         qp.settings.eps_rel = 0.0
         qp.settings.eps_primal_inf = 1e-12
@@ -323,7 +345,7 @@ class ProxQPBackend(_FullSizeBackend):
         qp.settings.max_iter = 10000
         qp.settings.verbose = False
         qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-        qp.init(np.eye(3 * n), np.zeros(3 * n), self.e, self.w, self.c, self.l, self.u)
+        qp.init(np.eye(n), np.zeros(n), self.e, self.w, self.c, self.l, self.u)
         self._qp = qp
         self._solved = proxqp.QPSolverOutput.PROXQP_SOLVED
 
@@ -346,8 +368,17 @@ class QPSolversBackend(Backend):
         "clarabel": {"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11, "tol_feas": 1e-11},
     }
 
-    def __init__(self, friction: NDArray, facets: int, lo: float, hi: float, solver: str) -> None:
-        super().__init__(friction, facets, lo, hi)
+    def __init__(
+        self,
+        friction: NDArray,
+        facets: int,
+        lo: float,
+        hi: float,
+        torsion: NDArray | None = None,
+        *,
+        solver: str,
+    ) -> None:
+        super().__init__(friction, facets, lo, hi, torsion)
         import qpsolvers
 
         self._qpsolvers = qpsolvers
@@ -358,8 +389,8 @@ class QPSolversBackend(Backend):
         nv = e.shape[1]
         lb = np.full(nv, -np.inf)
         ub = np.full(nv, np.inf)
-        lb[2::3] = self.lo
-        ub[2::3] = self.hi
+        lb[2 :: self.width] = self.lo
+        ub[2 :: self.width] = self.hi
         d = self.pyramid_matrix(idx)
         p = np.eye(nv)
         if self._sparse:  # hand sparse solvers CSC matrices (no conversion warning)
@@ -384,8 +415,15 @@ DIRECT: dict[str, type[Backend]] = {
 }
 
 
-def make_backend(solver: str, friction: NDArray, facets: int, lo: float, hi: float) -> Backend:
+def make_backend(
+    solver: str,
+    friction: NDArray,
+    facets: int,
+    lo: float,
+    hi: float,
+    torsion: NDArray | None = None,
+) -> Backend:
     """The backend for a solver name (already checked to be installed)."""
     if solver in DIRECT:
-        return DIRECT[solver](friction, facets, lo, hi)
-    return QPSolversBackend(friction, facets, lo, hi, solver)
+        return DIRECT[solver](friction, facets, lo, hi, torsion)
+    return QPSolversBackend(friction, facets, lo, hi, torsion, solver=solver)

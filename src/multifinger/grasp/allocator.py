@@ -3,7 +3,14 @@
 An allocator is built once per grasp (number of contacts, friction, bounds)
 and then called every control step with the current contact geometry and the
 wrench the object needs. It returns the forces the fingertips must exert on
-the object, or raises :class:`~multifinger.exceptions.InfeasibleGraspError`.
+the object, or raises :class:`~multifinger.exceptions.InfeasibleGraspError`;
+:meth:`ForceAllocator.closest_feasible` then gives the admissible forces whose
+wrench is nearest the one asked for.
+
+Contacts are point contacts (a force inside the friction cone) or, with
+``torsional_friction``, soft-finger contacts (a force and a moment about the
+normal inside the soft-finger cone, see
+:mod:`multifinger.grasp.friction_pyramid`).
 """
 
 from __future__ import annotations
@@ -14,10 +21,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import block_diag
 
 from multifinger.exceptions import ArgumentError
 from multifinger.grasp import _validation as check
+from multifinger.grasp.closest_feasible import closest_feasible_solution, grasp_length
 from multifinger.grasp.force_check import DEFAULT_TOLERANCE, ForceCheck, check_forces
+from multifinger.grasp.friction_pyramid import cone_facets
 from multifinger.grasp.grasp_matrix import grasp_matrix_in_frames
 from multifinger.registry import Registry
 
@@ -37,6 +47,10 @@ class ForceAllocator(ABC):
             for no limit).
         tolerance: Slack of the checks of every answer [N]; the wrench
             residual may be ``tolerance * (1 + max|wrench|)``.
+        torsional_friction: None for point contacts; else soft-finger
+            contacts with this torsional coefficient mu_t [m] (scalar or one
+            per contact, ≥ 0): the moment about the normal may reach
+            ``mu_t * f_n`` (the linear soft-finger cone).
 
     Raises:
         ArgumentError: An argument is outside its valid range.
@@ -59,6 +73,7 @@ class ForceAllocator(ABC):
         min_normal_force: float = 0.0,
         max_normal_force: float = math.inf,
         tolerance: float = DEFAULT_TOLERANCE,
+        torsional_friction: ArrayLike | None = None,
     ) -> None:
         self._n = check.count(n_contacts, "n_contacts")
         self._friction = check.friction(friction, self._n)
@@ -66,6 +81,16 @@ class ForceAllocator(ABC):
         self._facets = check.facets(facets)
         self._min, self._max = check.normal_bounds(min_normal_force, max_normal_force)
         self._tolerance = check.positive(tolerance, "tolerance", "[N]")
+        self._torsion: NDArray | None = None
+        if torsional_friction is not None:
+            self._torsion = check.friction(torsional_friction, self._n, "torsional_friction")
+            self._torsion.setflags(write=False)
+        #: Unknowns per contact: (f_t1, f_t2, f_n), and m for soft fingers.
+        self._width = 3 if self._torsion is None else 4
+        self._moments = np.zeros(self._n)
+        self._cones: dict[tuple[int, ...], NDArray] = {}
+        #: ``G f - w`` of the last :meth:`closest_feasible` answer (6,) [N, N m].
+        self.last_residual = np.zeros(6)
 
     @property
     def n_contacts(self) -> int:
@@ -96,6 +121,26 @@ class ForceAllocator(ABC):
     def tolerance(self) -> float:
         """Slack of the answer checks [N]."""
         return self._tolerance
+
+    @property
+    def torsional_friction(self) -> NDArray | None:
+        """(N,) torsional coefficients mu_t [m] of soft fingers; None for point contacts."""
+        return self._torsion
+
+    @property
+    def soft(self) -> bool:
+        """Whether the contacts are soft fingers (a moment about each normal)."""
+        return self._torsion is not None
+
+    @property
+    def moments(self) -> NDArray:
+        """(N,) moments about the inward normals of the last answer [N m] (0 for point contacts).
+
+        A fingertip does not command this moment: it is the torsional
+        friction the patch must carry (a reaction to the object's tendency
+        to spin), which the chosen normal forces keep inside the cone.
+        """
+        return self._moments
 
     def reset(self) -> None:
         """Forget what earlier solves left (a warm start); the default keeps nothing."""
@@ -142,13 +187,101 @@ class ForceAllocator(ABC):
                 control loop that has already reported the first failure.
 
         Returns:
-            (N, 3) forces the fingertips exert on the object [N], hand frame.
+            (N, 3) forces the fingertips exert on the object [N], hand frame
+            (soft fingers: their moments in :attr:`moments`).
 
         Raises:
             ArgumentError: Invalid shapes or values.
             InfeasibleGraspError: No admissible forces (or the backend failed);
                 ``.constraint`` says which constraint binds.
         """
+
+    def closest_feasible(
+        self,
+        points: ArrayLike,
+        normals: ArrayLike,
+        wrench: ArrayLike,
+        *,
+        center: ArrayLike | None = None,
+        active: ArrayLike | None = None,
+    ) -> NDArray:
+        r"""Admissible forces whose wrench is nearest ``wrench`` (for when :meth:`solve` fails).
+
+        Solves, over the active contacts and in contact-frame coordinates,
+
+        .. math::
+
+            \min_x \tfrac12 \|W (E x - w)\|^2 + \tfrac{\varepsilon}{2} \|x\|^2
+            \quad \text{s.t.} \quad D x \le 0,\ f_{\min} \le f_n \le f_{\max},
+
+        the same cones and bounds as :meth:`solve`, with
+        :math:`W = \mathrm{diag}(1, 1, 1, 1/L, 1/L, 1/L)`: torques count as the
+        forces that give them at the grasp's lever :math:`L` (the largest
+        distance of an active contact from ``center``), so the residual is in
+        newtons; :math:`\varepsilon` is
+        :data:`~multifinger.grasp.closest_feasible.REGULARIZATION`. It never
+        fails for want of feasibility: without any admissible wrench the
+        answer is the nearest one. :attr:`last_residual` is ``G f - w``.
+
+        Args:
+            points: As :meth:`solve`.
+            normals: As :meth:`solve`.
+            wrench: As :meth:`solve`.
+            center: As :meth:`solve`.
+            active: As :meth:`solve`.
+
+        Returns:
+            (N, 3) forces on the object [N] (moments in :attr:`moments`).
+
+        Raises:
+            ArgumentError: Invalid shapes or values.
+            InfeasibleGraspError: ``"solver"``: DAQP failed (not seen on these
+                strictly convex problems; the caller may keep its last forces).
+        """
+        e, w, p, mask = self._read(points, normals, wrench, center, active)
+        n, width = self._n, self._width
+        idx = tuple(range(n)) if mask is None else tuple(int(i) for i in np.flatnonzero(mask))
+        forces = np.zeros((n, 3))
+        self._moments = np.zeros(n)
+        if not idx:
+            self.last_residual = -w
+            return forces
+        cols = np.array([width * i + j for i in idx for j in range(width)], dtype=int)
+        ea = e[:, cols]
+        c = np.zeros(3) if center is None else np.asarray(center, dtype=float)
+        x = closest_feasible_solution(
+            ea, w, self.cone_matrix(idx), width, self._min, self._max,
+            grasp_length(p[list(idx)], c),
+        )  # fmt: skip
+        self.last_residual = ea @ x - w
+        self._store(x, ea, idx, forces)
+        return forces
+
+    def cone_matrix(self, idx: tuple[int, ...]) -> NDArray:
+        """Block-diagonal cone rows ``D`` of the contacts ``idx``: ``D x <= 0`` (cached)."""
+        d = self._cones.get(idx)
+        if d is None:
+            torsion = self._torsion
+            blocks = [
+                cone_facets(
+                    float(self._friction[i]),
+                    None if torsion is None else float(torsion[i]),
+                    self._facets,
+                )
+                for i in idx
+            ]
+            d = block_diag(*blocks) if blocks else np.zeros((0, 0))
+            self._cones[idx] = d
+        return d
+
+    def _store(self, x: NDArray, ea: NDArray, idx: tuple[int, ...], forces: NDArray) -> None:
+        """Forces (hand frame) and moments of a contact-frame answer ``x`` into the outputs."""
+        na, width = len(idx), self._width
+        xs = x.reshape(na, width)
+        frames = ea[:3].reshape(3, na, width)[:, :, :3]  # R_i columns (t1, t2, n)
+        forces[list(idx)] = np.einsum("aib,ib->ia", frames, xs[:, :3])
+        if width == 4:
+            self._moments[list(idx)] = xs[:, 3]
 
     def check(
         self,
@@ -160,7 +293,11 @@ class ForceAllocator(ABC):
         center: ArrayLike | None = None,
         active: ArrayLike | None = None,
     ) -> ForceCheck:
-        """Check forces against the wrench, the true cone and this allocator's bounds."""
+        """Check forces against the wrench, the true cone and this allocator's bounds.
+
+        Soft fingers are checked with the moments of the last answer
+        (:attr:`moments`) against the linear soft-finger cone.
+        """
         return check_forces(
             points,
             normals,
@@ -172,6 +309,8 @@ class ForceAllocator(ABC):
             center=center,
             active=active,
             tolerance=self._tolerance,
+            moments=None if self._torsion is None else self._moments,
+            torsional_friction=self._torsion,
         )
 
     def _read(
@@ -182,7 +321,7 @@ class ForceAllocator(ABC):
         center: ArrayLike | None,
         active: ArrayLike | None,
     ) -> tuple[NDArray, NDArray, NDArray, NDArray | None]:
-        """Checked inputs: E = G blockdiag(R), wrench, points, active mask.
+        """Checked inputs: E = G blockdiag(R) (with torsion columns), wrench, points, mask.
 
         Costs a few microseconds: one conversion and shape test per array and
         a single finiteness test on the sum of every input value.
@@ -199,7 +338,8 @@ class ForceAllocator(ABC):
             check.wrench(w)
         c = (0.0, 0.0, 0.0) if center is None else tuple(check.point(center).tolist())
         mask = None if active is None else check.active_mask(active, n)
-        e, total = grasp_matrix_in_frames(p.tolist(), nr.tolist(), c)  # type: ignore[arg-type]
+        soft = self._torsion is not None
+        e, total = grasp_matrix_in_frames(p.tolist(), nr.tolist(), c, soft)  # type: ignore[arg-type]
         if not math.isfinite(total + float(w.sum())):
             check.vectors(p, "points", n, " [m]")
             check.vectors(nr, "normals", n)

@@ -23,7 +23,9 @@ class ForceCheck:
         wrench_residual: (6,) ``G f - wrench`` [N, N m].
         normal_force: (N,) normal components ``f_i . n_i`` [N].
         friction_margin: (N,) ``mu f_n - |f_t|`` against the true Coulomb
-            cone [N]; negative means the force would slip.
+            cone [N]; negative means the force would slip. For soft fingers
+            the normal force to spare in the linear soft-finger cone,
+            ``f_n - |f_t| / mu - |m| / mu_t`` [N] (x / 0 is 0 for x = 0, else inf).
         active: (N,) contacts allowed to carry force.
         min_normal_force: Lower bound on active normal forces [N].
         max_normal_force: Upper bound on normal forces [N].
@@ -92,6 +94,8 @@ def check_forces(
     center: ArrayLike | None = None,
     active: ArrayLike | None = None,
     tolerance: float = DEFAULT_TOLERANCE,
+    moments: ArrayLike | None = None,
+    torsional_friction: ArrayLike | None = None,
 ) -> ForceCheck:
     """Check forces against ``G f = wrench``, the true cone and the bounds.
 
@@ -106,6 +110,10 @@ def check_forces(
         center: Torque reference point [m]; None is the origin.
         active: (N,) bool, contacts allowed to carry force; None is all.
         tolerance: Slack of every check [N].
+        moments: (N,) moments about the inward normals [N m] of soft fingers
+            (with ``torsional_friction``); they add ``m_i n_i`` to the torque.
+        torsional_friction: Torsional coefficient mu_t [m], scalar or (N,):
+            check the soft-finger cone instead of the Coulomb cone.
 
     Returns:
         A :class:`ForceCheck`; ``.ok`` and ``.violations`` summarise it.
@@ -123,10 +131,19 @@ def check_forces(
     tol = check.positive(tolerance, "tolerance", "[N]")
     fn = np.einsum("ij,ij->i", f, n)
     ft = np.sqrt(np.maximum(np.einsum("ij,ij->i", f, f) - fn * fn, 0.0))
+    residual = grasp_matrix_of(p, c) @ f.ravel() - w
+    margin = mu * fn - ft
+    if torsional_friction is not None:
+        mu_t = check.friction(torsional_friction, n_contacts, "torsional_friction")
+        m = np.zeros(n_contacts) if moments is None else check.vectors(
+            np.reshape(np.asarray(moments, dtype=float), (-1, 1)), "moments", n_contacts, " [N m]"
+        )[:, 0]  # fmt: skip
+        residual[3:] += (m[:, None] * n).sum(axis=0)
+        margin = fn - _ratio(ft, mu) - _ratio(np.abs(m), mu_t)
     return ForceCheck(
-        wrench_residual=grasp_matrix_of(p, c) @ f.ravel() - w,
+        wrench_residual=residual,
         normal_force=fn,
-        friction_margin=mu * fn - ft,
+        friction_margin=margin,
         active=mask,
         min_normal_force=lo,
         max_normal_force=hi,
@@ -134,6 +151,12 @@ def check_forces(
         wrench_scale=1.0 + float(np.abs(w).max()),
         inactive_force=np.where(mask, 0.0, np.linalg.norm(f, axis=1)),
     )
+
+
+def _ratio(x: NDArray, limit: NDArray) -> NDArray:
+    """``x / limit`` with ``0 / 0 = 0`` and ``x / 0 = inf`` for x > 0."""
+    safe = np.where(limit > 0.0, limit, 1.0)
+    return np.where(limit > 0.0, x / safe, np.where(x > 0.0, np.inf, 0.0))
 
 
 __all__ = ["DEFAULT_TOLERANCE", "ForceCheck", "check_forces"]

@@ -22,6 +22,28 @@ conservative. It contains the cone of the smaller coefficient
 :math:`\mu \cos(\pi / k)` (the distance from the axis to a facet), so it loses
 at most a factor :math:`\cos(\pi/k)` of friction: 29 % for 4 facets, 7.6 % for
 8, 1.9 % for 16.
+
+**Soft-finger contacts** (a contact patch that also resists a moment
+:math:`m` about the normal) use the linear soft-finger cone of the grasp
+literature (Kao, Lynch and Burdick, *Contact modeling and manipulation*, the
+Springer Handbook of Robotics),
+
+.. math::
+
+    \frac{\|f_t\|}{\mu} + \frac{|m|}{\mu_t} \le f_n,
+
+with :math:`\mu_t` [m] the torsional friction coefficient (the largest moment
+per newton of normal force). It lies inside the elliptic cone
+:math:`\|f_t\|^2/\mu^2 + m^2/\mu_t^2 \le f_n^2` (the ellipsoidal limit surface
+the plant uses), so forces inside it never slip. It is linearised as the point
+pyramid is: the inscribed bipyramid over the k-gon, edges
+:math:`(\mu\cos\theta_j, \mu\sin\theta_j, 1, 0)` and :math:`(0, 0, 1, \pm\mu_t)`,
+with the :math:`2k` facets
+
+.. math::
+
+    \frac{\cos\varphi_j f_{t1} + \sin\varphi_j f_{t2}}{\mu\cos(\pi/k)}
+    \pm \frac{m}{\mu_t} \le f_n .
 """
 
 from __future__ import annotations
@@ -66,4 +88,44 @@ def pyramid_edges(friction: float, facets: int) -> NDArray:
     return edges
 
 
-__all__ = ["pyramid_edges", "pyramid_facets"]
+def soft_finger_facets(friction: float, torsion: float, facets: int) -> NDArray:
+    r"""Facet rows ``A`` of the linearised soft-finger cone: ``A @ (f_t1, f_t2, f_n, m) <= 0``.
+
+    Args:
+        friction: Coefficient of friction mu (≥ 0).
+        torsion: Torsional friction coefficient mu_t [m] (≥ 0): the largest
+            moment about the normal per newton of normal force.
+        facets: Number k of facets of the tangential k-gon (≥ 3).
+
+    Returns:
+        For mu > 0 and mu_t > 0, (2k, 4) rows
+        :math:`(\mu_t\cos\varphi_j, \mu_t\sin\varphi_j, -\mu\mu_t\cos(\pi/k),
+        \pm\mu\cos(\pi/k))` (the facets of the module docstring times
+        :math:`\mu\mu_t\cos(\pi/k)`). When one coefficient is 0 the cone is
+        the product of the point pyramid and :math:`|m| \le \mu_t f_n`
+        (k + 2 rows): no tangential force, or no moment.
+    """
+    c = np.cos(np.pi / facets)
+    point = pyramid_facets(friction, facets)
+    if friction > 0.0 and torsion > 0.0:
+        rows = np.empty((2 * facets, 4))
+        for half, sign in ((slice(0, facets), 1.0), (slice(facets, 2 * facets), -1.0)):
+            rows[half, :2] = torsion * point[:, :2]
+            rows[half, 2] = -friction * torsion * c
+            rows[half, 3] = sign * friction * c
+        return rows
+    rows = np.zeros((facets + 2, 4))
+    rows[:facets, :3] = point
+    rows[facets:, 2] = -torsion
+    rows[facets, 3], rows[facets + 1, 3] = 1.0, -1.0
+    return rows
+
+
+def cone_facets(friction: float, torsion: float | None, facets: int) -> NDArray:
+    """Rows of one contact's linearised cone: the point pyramid (torsion None) or the soft one."""
+    if torsion is None:
+        return pyramid_facets(friction, facets)
+    return soft_finger_facets(friction, torsion, facets)
+
+
+__all__ = ["cone_facets", "pyramid_edges", "pyramid_facets", "soft_finger_facets"]

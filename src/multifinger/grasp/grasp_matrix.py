@@ -62,7 +62,10 @@ __all__ = ["grasp_matrix"]
 
 
 def grasp_matrix_in_frames(
-    points: list[list[float]], normals: list[list[float]], center: tuple[float, float, float]
+    points: list[list[float]],
+    normals: list[list[float]],
+    center: tuple[float, float, float],
+    torsion: bool = False,
 ) -> tuple[NDArray, float]:
     """``G @ blockdiag(R_i)``: the grasp matrix acting on forces in contact frames.
 
@@ -71,15 +74,20 @@ def grasp_matrix_in_frames(
     of :mod:`multifinger.grasp.contact_frame` and the columns of ``G R``.
     Column ``3 i + b`` maps component ``b`` (t1, t2, n) of contact ``i``'s force
     to the wrench; rows 0-2 of columns ``3 i .. 3 i + 2`` are ``R_i`` itself.
+    With ``torsion`` (soft-finger contacts) each contact has a fourth column,
+    ``4 i + 3``: the moment about its normal, ``(0, n_i)``, and the others are
+    ``4 i + b``.
 
     Args:
         points: N contact points as lists [m] (``ndarray.tolist()``).
         normals: N normals as lists, any nonzero length.
         center: Torque reference point [m].
+        torsion: Add each contact's moment column (soft fingers).
 
     Returns:
-        The (6, 3N) matrix and the sum of every input value (the caller tests
-        it for NaN/inf once instead of testing each array).
+        The (6, 3N) matrix ((6, 4N) with ``torsion``) and the sum of every
+        input value (the caller tests it for NaN/inf once instead of testing
+        each array).
 
     Raises:
         ArgumentError: A normal is shorter than the minimum length.
@@ -112,4 +120,6 @@ def grasp_matrix_in_frames(
             vx, vy, vz, ry * vz - rz * vy, rz * vx - rx * vz, rx * vy - ry * vx,
             x, y, z, ry * z - rz * y, rz * x - rx * z, rx * y - ry * x,
         )  # fmt: skip
+        if torsion:
+            columns += (0.0, 0.0, 0.0, x, y, z)
     return np.array(columns).reshape(-1, 6).T, total

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from multifinger.exceptions import InfeasibleGraspError
+from multifinger.exceptions import ArgumentError, InfeasibleGraspError
 from multifinger.grasp import _validation as check
 from multifinger.grasp.allocator import ForceAllocator
 from multifinger.grasp.grasp_matrix import grasp_matrix_of
@@ -38,6 +38,16 @@ class PinvAllocator(ForceAllocator):
     """
 
     name = "pinv"
+
+    def __init__(self, n_contacts: int, **options: object) -> None:
+        if options.get("torsional_friction") is not None:
+            raise ArgumentError(
+                "torsional_friction",
+                options["torsional_friction"],
+                "None: the pseudo-inverse baseline models point contacts only (use the 'qp' "
+                "allocator for soft fingers)",
+            )
+        super().__init__(n_contacts, **options)  # type: ignore[arg-type]
 
     @property
     def solver(self) -> str:

@@ -10,6 +10,10 @@ forces :math:`f_i = R_i x_i`, :math:`x_i = (f_{t1}, f_{t2}, f_n)`:
     \cos\varphi_j f_{t1,i} + \sin\varphi_j f_{t2,i} \le \mu_i \cos(\pi/k) f_{n,i},
     \quad f_{\min} \le f_{n,i} \le f_{\max}.
 
+Soft-finger contacts (``torsional_friction``) add the moment :math:`m_i`
+about the normal to each :math:`x_i` and use the linearised soft-finger cone
+(:func:`~multifinger.grasp.friction_pyramid.soft_finger_facets`).
+
 Only the equality matrix depends on the geometry: the pyramid rows and the
 bounds are constant in contact-frame coordinates, which is what lets the
 persistent backends update a few numbers per control step.
@@ -70,6 +74,9 @@ class QPAllocator(ForceAllocator):
             persistent warm-started problems), others via
             ``qpsolvers.solve_problem``.
         tolerance: Slack of the answer checks [N].
+        torsional_friction: None (point contacts), or soft-finger contacts
+            with this torsional coefficient mu_t [m] (see
+            :class:`~multifinger.grasp.ForceAllocator`).
 
     Raises:
         ArgumentError: Invalid argument, or a solver that is not installed.
@@ -87,6 +94,7 @@ class QPAllocator(ForceAllocator):
         max_normal_force: float = math.inf,
         solver: str | None = None,
         tolerance: float = DEFAULT_TOLERANCE,
+        torsional_friction: ArrayLike | None = None,
     ) -> None:
         super().__init__(
             n_contacts,
@@ -95,6 +103,7 @@ class QPAllocator(ForceAllocator):
             min_normal_force=min_normal_force,
             max_normal_force=max_normal_force,
             tolerance=tolerance,
+            torsional_friction=torsional_friction,
         )
         name = DEFAULT_SOLVER if solver is None else solver
         installed = installed_solvers()
@@ -106,7 +115,9 @@ class QPAllocator(ForceAllocator):
                 + ", ".join(repr(s) for s in installed)
                 + " (install more with pip install 'qpsolvers[open_source_solvers]')",
             )
-        self._backend = make_backend(name, self._friction, self._facets, self._min, self._max)
+        self._backend = make_backend(
+            name, self._friction, self._facets, self._min, self._max, self._torsion
+        )
         self._all = tuple(range(self._n))
         self._rows: dict[tuple[int, ...], tuple[NDArray, NDArray]] = {}
 
@@ -118,7 +129,7 @@ class QPAllocator(ForceAllocator):
     def reset(self) -> None:
         """A cold solver: the next solve does not warm-start from earlier ones."""
         self._backend = make_backend(
-            self._backend.name, self._friction, self._facets, self._min, self._max
+            self._backend.name, self._friction, self._facets, self._min, self._max, self._torsion
         )
 
     def state(self) -> dict[str, object]:
@@ -142,7 +153,12 @@ class QPAllocator(ForceAllocator):
     def __setstate__(self, state: dict[str, object]) -> None:
         self.__dict__.update(state)
         self._backend = make_backend(
-            str(state["_backend"]), self._friction, self._facets, self._min, self._max
+            str(state["_backend"]),
+            self._friction,
+            self._facets,
+            self._min,
+            self._max,
+            state.get("_torsion"),
         )
 
     def solve(
@@ -160,14 +176,16 @@ class QPAllocator(ForceAllocator):
         See :meth:`ForceAllocator.solve`.
         """
         e, w, p, mask = self._read(points, normals, wrench, center, active)
-        n = self._n
+        n, width = self._n, self._width
+        if width == 4:
+            self._moments = np.zeros(n)
         if mask is None or mask.all():
             idx = self._all
             ea = e
             pa = p
         else:
             idx = tuple(int(i) for i in np.flatnonzero(mask))
-            cols = np.array([3 * i + j for i in idx for j in range(3)], dtype=int)
+            cols = np.array([width * i + j for i in idx for j in range(width)], dtype=int)
             ea = e[:, cols]
             pa = p[list(idx)]
         forces = np.zeros((n, 3))
@@ -196,8 +214,12 @@ class QPAllocator(ForceAllocator):
                 self.solver,
                 status,
                 self._tolerance,
+                width,
             )
         na = len(idx)
+        if width == 4:
+            self._store(x, ea, idx, forces)
+            return forces
         f_active = (ea[:3].reshape(3, na, 3) * x.reshape(na, 3)).sum(axis=2).T
         if na == n:
             return f_active
@@ -215,18 +237,20 @@ class QPAllocator(ForceAllocator):
         ``u = ((p0 - c) x d, d)`` (``u^T G = 0``); the row of E where ``|u|``
         is largest is a combination of the others and is dropped, after
         checking ``u . w = 0`` (else the wrench is infeasible). A single point
-        is reduced by an SVD.
+        is reduced by an SVD, and so is any collinear set of soft fingers
+        (their moment columns may or may not fill the missing direction).
         """
         line = _line(points)
         if line is None:
             return e, w
         scale = self._tolerance * (1.0 + float(np.abs(w).max()))
-        if line is _POINT:
+        if line is _POINT or self._width == 4:
             u, s, _ = np.linalg.svd(e, full_matrices=True)
             rank = int((s > _RANK_TOLERANCE * s[0]).sum())
             null, keep = u[:, rank:].T, u[:, :rank].T
             if np.abs(null @ w).max() > scale:
-                raise self._out_of_range(w, float(np.abs(null @ w).max()), "their common point")
+                kind = "their common point" if line is _POINT else "the line through them"
+                raise self._out_of_range(w, float(np.abs(null @ w).max()), kind)
             return keep @ e, keep @ w
         rx, ry, rz = (points[0] if center is None else points[0] - center).tolist()
         dx, dy, dz = line
@@ -262,7 +286,7 @@ class QPAllocator(ForceAllocator):
         entry = self._rows.get(idx)
         if entry is None:
             d = self._backend.pyramid_matrix(idx)
-            picks = np.eye(d.shape[1])[2::3]
+            picks = np.eye(d.shape[1])[2 :: self._width]
             blocks, rhs = [d, -picks], [np.zeros(d.shape[0]), np.full(len(idx), -self._min)]
             if math.isfinite(self._max):
                 blocks.append(picks)

@@ -156,6 +156,16 @@ class GraspSpec:
         object_inertia: Its belief of the inertia (3 x 3, body axes) [kg m^2]
             (default: the true one).
         waypoints: Later target positions of the object (after holding its start).
+        on_infeasible: ``"closest"`` (default): when no admissible forces
+            produce the wanted wrench, apply the closest feasible ones;
+            ``"keep"``: keep the last forces (the behaviour before).
+        contact_type: ``"point"`` (default) or ``"soft"``: soft-finger
+            contacts, whose patches also carry a moment about the normal (the
+            linear soft-finger cone, qp allocation only).
+        torsional_friction: The controller's torsional coefficient mu_t [m]
+            of soft contacts (largest moment per newton of normal force);
+            default: from the plant's patch, ``c * friction * contact.patch_radius``
+            (c = 3 pi / 16 for a Hertzian patch, 2 / 3 for a uniform one).
     """
 
     allocation: Literal["qp", "pinv"] = "qp"
@@ -172,8 +182,27 @@ class GraspSpec:
     object_mass: float | None = None
     object_inertia: tuple[tuple[float, float, float], ...] | None = None
     waypoints: tuple[ObjectWaypoint, ...] = field(default_factory=tuple)
+    on_infeasible: Literal["closest", "keep"] = "closest"
+    contact_type: Literal["point", "soft"] = "point"
+    torsional_friction: float | None = None
 
     def __post_init__(self) -> None:
+        if self.on_infeasible not in ("closest", "keep"):
+            raise SpecError("on_infeasible", self.on_infeasible, "must be 'closest' or 'keep'")
+        if self.contact_type not in ("point", "soft"):
+            raise SpecError("contact_type", self.contact_type, "must be 'point' or 'soft'")
+        if self.torsional_friction is not None:
+            v.non_negative(self.torsional_friction, "torsional_friction", "m")
+            if self.contact_type != "soft":
+                raise SpecError(
+                    "torsional_friction",
+                    self.torsional_friction,
+                    "needs contact_type = 'soft' (point contacts carry no moment)",
+                )
+        if self.contact_type == "soft" and self.allocation != "qp":
+            raise SpecError(
+                "contact_type", "soft", "needs allocation = 'qp' (pinv models point contacts)"
+            )
         if self.allocation not in ALLOCATORS:
             raise SpecError(
                 "allocation", self.allocation, f"must be one of {', '.join(sorted(ALLOCATORS))}"
@@ -244,8 +273,13 @@ class GraspSpec:
         """Builders of the nested TOML fields."""
         return {"waypoints": array_builder(dataclass_builder(ObjectWaypoint))}
 
-    def allocator_options(self) -> dict[str, Any]:
-        """Keyword arguments of :func:`multifinger.grasp.make_allocator`."""
+    def allocator_options(self, torsional_friction: float | None = None) -> dict[str, Any]:
+        """Keyword arguments of :func:`multifinger.grasp.make_allocator`.
+
+        Args:
+            torsional_friction: mu_t [m] for soft contacts when the section
+                gives none (the scenario derives it from the plant's patch).
+        """
         options: dict[str, Any] = {
             "friction": self.friction,
             "facets": self.facets,
@@ -254,6 +288,9 @@ class GraspSpec:
         }
         if self.allocation == "qp" and self.solver is not None:
             options["solver"] = self.solver
+        if self.contact_type == "soft":
+            mu_t = self.torsional_friction
+            options["torsional_friction"] = mu_t if mu_t is not None else torsional_friction
         return options
 
 

@@ -483,7 +483,9 @@ class Scenario:
                     f"must be <= {plant.n_fingers}, the fingers of hand {self.hand!r}: the "
                     "allocator would never engage",
                 )
-            allocator = make_allocator(g.allocation, plant.n_fingers, **g.allocator_options())
+            allocator = make_allocator(
+                g.allocation, plant.n_fingers, **g.allocator_options(self._torsional_friction())
+            )
             body = self.object.body()
             target = self.object_target()
             return GraspController(
@@ -500,7 +502,31 @@ class Scenario:
                 gains=g.object_gains(),
                 disturbances=self.disturbance,  # the random pushes are unknown
                 min_contacts=g.min_contacts,
+                on_infeasible=g.on_infeasible,
             )
+
+    def _torsional_friction(self) -> float | None:
+        """The controller's mu_t [m] of soft contacts from the plant's patch (None: point).
+
+        ``c * grasp.friction * contact.patch_radius`` with c the patch's
+        pressure constant (:class:`~multifinger.objects.TorsionalPatch`).
+
+        Raises:
+            SpecError: Soft contacts without a ``[grasp].torsional_friction``
+                nor a ``contact.patch_radius`` > 0.
+        """
+        g = self.grasp
+        if g is None or g.contact_type != "soft" or g.torsional_friction is not None:
+            return None
+        patch = getattr(self.contact, "patch", lambda: None)()
+        if patch is None:
+            raise SpecError(
+                "grasp.contact_type",
+                "soft",
+                "needs grasp.torsional_friction [m] or contact.patch_radius > 0 [m] (the "
+                "patch the plant's fingertips press with)",
+            )
+        return patch.torsional_friction(g.friction)
 
     def run(
         self,
@@ -577,6 +603,11 @@ class Scenario:
                     "solver": sim.controller.allocator.solver,  # type: ignore[attr-defined]
                     "solves": stats.solves,
                     "failures": stats.failures,
+                    "fallbacks": stats.fallbacks,
+                    "fallback_residual_max_N": stats.fallback_residual_max,
+                    "kept_residual_max_N": stats.kept_residual_max,
+                    "on_infeasible": sim.controller.on_infeasible,  # type: ignore[attr-defined]
+                    "contact_type": self.grasp.contact_type if self.grasp is not None else None,
                     "dropped_torque_steps": stats.dropped_torque,
                     "released": stats.released,
                     "solve_us_p50": stats.percentile_us(50) if stats.solve_ns else None,
@@ -620,7 +651,8 @@ class Scenario:
         * with an object, ``object`` and ``contacts`` (see
           :mod:`multifinger.metrics.object_hold`: without a ``[grasp]``,
           ``object.dropped`` is None, there is no drop verdict) and
-          ``allocation`` (solver, failures, solve-time percentiles).
+          ``allocation`` (solver, failures, the fallbacks to the closest
+          feasible forces and their largest residual, solve-time percentiles).
         """
         tips = result.tip_positions[-1] * 1e3
         tip_error = np.linalg.norm(result.tip_positions[-1] - result.tip_ref[-1], axis=1) * 1e3
