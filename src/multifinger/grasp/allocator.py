@@ -27,7 +27,7 @@ from multifinger.exceptions import ArgumentError
 from multifinger.grasp import _validation as check
 from multifinger.grasp.closest_feasible import closest_feasible_solution, grasp_length
 from multifinger.grasp.force_check import DEFAULT_TOLERANCE, ForceCheck, check_forces
-from multifinger.grasp.friction_pyramid import cone_facets
+from multifinger.grasp.friction_pyramid import cone_facets, moment_scale
 from multifinger.grasp.grasp_matrix import grasp_matrix_in_frames
 from multifinger.registry import Registry
 
@@ -88,6 +88,12 @@ class ForceAllocator(ABC):
         #: Unknowns per contact: (f_t1, f_t2, f_n), and m for soft fingers.
         self._width = 3 if self._torsion is None else 4
         self._moments = np.zeros(self._n)
+        # the unknown of a soft finger is m / scale (see friction_pyramid.moment_scale)
+        self._scale = np.ones(self._n)
+        if self._torsion is not None:
+            self._scale = np.array(
+                [moment_scale(float(m), float(t)) for m, t in zip(self._friction, self._torsion)]
+            )
         self._cones: dict[tuple[int, ...], NDArray] = {}
         #: ``G f - w`` of the last :meth:`closest_feasible` answer (6,) [N, N m].
         self.last_residual = np.zeros(6)
@@ -281,7 +287,7 @@ class ForceAllocator(ABC):
         frames = ea[:3].reshape(3, na, width)[:, :, :3]  # R_i columns (t1, t2, n)
         forces[list(idx)] = np.einsum("aib,ib->ia", frames, xs[:, :3])
         if width == 4:
-            self._moments[list(idx)] = xs[:, 3]
+            self._moments[list(idx)] = xs[:, 3] * self._scale[list(idx)]
 
     def check(
         self,
@@ -340,6 +346,8 @@ class ForceAllocator(ABC):
         mask = None if active is None else check.active_mask(active, n)
         soft = self._torsion is not None
         e, total = grasp_matrix_in_frames(p.tolist(), nr.tolist(), c, soft)  # type: ignore[arg-type]
+        if soft:
+            e[3:, 3::4] *= self._scale
         if not math.isfinite(total + float(w.sum())):
             check.vectors(p, "points", n, " [m]")
             check.vectors(nr, "normals", n)

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from multifinger.exceptions import ArgumentError
 from multifinger.grasp import _validation as check
 from multifinger.grasp.grasp_matrix import grasp_matrix_of
 
@@ -135,9 +136,11 @@ def check_forces(
     margin = mu * fn - ft
     if torsional_friction is not None:
         mu_t = check.friction(torsional_friction, n_contacts, "torsional_friction")
-        m = np.zeros(n_contacts) if moments is None else check.vectors(
-            np.reshape(np.asarray(moments, dtype=float), (-1, 1)), "moments", n_contacts, " [N m]"
-        )[:, 0]  # fmt: skip
+        m = np.zeros(n_contacts) if moments is None else np.asarray(moments, dtype=float)
+        if m.shape != (n_contacts,) or not np.isfinite(m).all():
+            raise ArgumentError(
+                "moments", check._short(m), f"{n_contacts} finite moments about the normals [N m]"
+            )
         residual[3:] += (m[:, None] * n).sum(axis=0)
         margin = fn - _ratio(ft, mu) - _ratio(np.abs(m), mu_t)
     return ForceCheck(

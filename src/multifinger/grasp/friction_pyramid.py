@@ -121,11 +121,28 @@ def soft_finger_facets(friction: float, torsion: float, facets: int) -> NDArray:
     return rows
 
 
+def moment_scale(friction: float, torsion: float) -> float:
+    """The allocator's unit of a soft finger's moment: mu_t / mu [m] (1 if either is 0).
+
+    The allocator solves for ``m / moment_scale`` [N], in which the linear
+    soft-finger cone reads ``|f_t| + |m / scale| <= mu f_n``: tangential and
+    torsional friction weigh alike in the minimum-norm cost, and the facet
+    rows are well scaled whatever the patch size.
+    """
+    return torsion / friction if friction > 0.0 and torsion > 0.0 else 1.0
+
+
 def cone_facets(friction: float, torsion: float | None, facets: int) -> NDArray:
-    """Rows of one contact's linearised cone: the point pyramid (torsion None) or the soft one."""
+    """Rows of one contact's linearised cone in the allocator's unknowns.
+
+    The point pyramid (torsion None), or the soft-finger cone for
+    ``(f_t1, f_t2, f_n, m / moment_scale)``, each row of unit length.
+    """
     if torsion is None:
         return pyramid_facets(friction, facets)
-    return soft_finger_facets(friction, torsion, facets)
+    rows = soft_finger_facets(friction, torsion, facets)
+    rows[:, 3] *= moment_scale(friction, torsion)
+    return rows / np.linalg.norm(rows, axis=1)[:, None]
 
 
-__all__ = ["cone_facets", "pyramid_edges", "pyramid_facets", "soft_finger_facets"]
+__all__ = ["cone_facets", "moment_scale", "pyramid_edges", "pyramid_facets", "soft_finger_facets"]

@@ -247,6 +247,8 @@ class QPAllocator(ForceAllocator):
         if line is _POINT or self._width == 4:
             u, s, _ = np.linalg.svd(e, full_matrices=True)
             rank = int((s > _RANK_TOLERANCE * s[0]).sum())
+            if rank == e.shape[0]:  # soft fingers' moments fill the missing direction
+                return e, w
             null, keep = u[:, rank:].T, u[:, :rank].T
             if np.abs(null @ w).max() > scale:
                 kind = "their common point" if line is _POINT else "the line through them"

@@ -1,0 +1,136 @@
+"""Soft-finger contacts (issue 18, part 3): the allocator's cone and the plant's patch friction.
+
+Allocator (the linear soft-finger cone |f_t|/mu + |m|/mu_t <= f_n, linearised
+as the inscribed 2k-facet bipyramid):
+
+* its edges lie on the cone and every combination of them inside it, inside
+  the elliptic cone too (the plant's limit surface: the allocation is
+  conservative);
+* two opposed soft contacts resist a torque about the line through them
+  (point contacts cannot): pure torsion needs f_n = tau / (2 mu_t) each;
+* random soft grasps against scipy's SLSQP on the physical-unit facets to 1e-6.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from multifinger.exceptions import ArgumentError, InfeasibleGraspError
+from multifinger.grasp import (
+    QPAllocator,
+    contact_frames,
+    grasp_matrix,
+    installed_solvers,
+    make_allocator,
+)
+from multifinger.grasp.friction_pyramid import soft_finger_facets
+
+MU, PATCH = 0.5, 0.004  # [-], [m]
+MU_T = 3 * np.pi / 16 * MU * PATCH  # Hertzian patch [m]
+
+
+def opposed() -> tuple[np.ndarray, np.ndarray]:
+    return np.array([[-0.03, 0, 0], [0.03, 0, 0]]), np.array([[1.0, 0, 0], [-1.0, 0, 0]])
+
+
+@pytest.mark.parametrize("k", [4, 8])
+def test_the_bipyramid_is_inscribed_in_the_linear_and_the_elliptic_cone(k: int) -> None:
+    rows = soft_finger_facets(MU, MU_T, k)
+    theta = 2 * np.pi * np.arange(k) / k
+    edges = np.vstack(
+        [np.stack([MU * np.cos(theta), MU * np.sin(theta), np.ones(k), np.zeros(k)], 1),
+         [[0, 0, 1, MU_T], [0, 0, 1, -MU_T]]]
+    )  # fmt: skip
+    scale = np.abs(rows).max()
+    assert (rows @ edges.T).max() <= 1e-15 * scale  # every edge inside
+    assert np.allclose((np.abs(rows @ edges.T) < 1e-12 * scale).sum(axis=1), 3)  # on each facet
+    rng = np.random.default_rng(1)
+    x = rng.exponential(size=(2000, k + 2)) @ edges  # inside the bipyramid
+    ft, fn, m = np.linalg.norm(x[:, :2], axis=1), x[:, 2], np.abs(x[:, 3])
+    assert (rows @ x.T).max() <= 1e-12
+    assert (ft / MU + m / MU_T <= fn * (1 + 1e-12)).all()
+    assert ((ft / MU) ** 2 + (m / MU_T) ** 2 <= fn**2 * (1 + 1e-12)).all()
+    outside = np.array([0.0, 0.0, 1.0, 1.01 * MU_T])  # a moment beyond mu_t f_n
+    assert (rows @ outside).max() > 0
+
+
+@pytest.mark.parametrize("solver", installed_solvers())
+def test_two_soft_fingers_resist_torque_about_their_line(solver: str) -> None:
+    points, normals = opposed()
+    tau = 0.02  # [N m] about x, the line through the contacts
+    wrench = np.array([0, 0, 0, tau, 0, 0])
+    with pytest.raises(InfeasibleGraspError, match="cannot produce a torque about the line"):
+        QPAllocator(2, friction=MU).solve(points, normals, wrench)
+    soft = QPAllocator(2, friction=MU, torsional_friction=MU_T, min_normal_force=0.1, solver=solver)
+    forces = soft.solve(points, normals, wrench)
+    # minimum norm: the moment splits, each patch at its torsional limit
+    assert soft.moments == pytest.approx([tau / 2, -tau / 2], abs=1e-9)
+    assert forces[0] == pytest.approx([tau / (2 * MU_T), 0, 0], abs=1e-7)
+    assert soft.check(points, normals, forces, wrench).ok
+
+
+def test_weight_and_torsion_share_the_soft_cone() -> None:
+    """f_n = f_t / mu + |m| / mu_t on a facet through a tangential edge (f_t along t1)."""
+    points, normals = opposed()
+    frames = contact_frames(normals)
+    weight, tau = 2.0, 0.01  # [N], [N m]
+    t1 = frames[0][:, 0]  # contact 0's first tangent: an edge direction of its k-gon
+    wrench = np.concatenate([weight * t1, [tau, 0, 0]])
+    soft = QPAllocator(2, friction=MU, torsional_friction=MU_T, facets=8)
+    forces = soft.solve(points, normals, wrench)
+    fn = forces @ np.array([1.0, 0, 0]) * np.array([1, -1])
+    assert fn == pytest.approx(2 * [weight / 2 / MU + tau / 2 / MU_T], rel=1e-7)
+
+
+def random_soft_grasp(seed: int):
+    rng = np.random.default_rng(seed)
+    angles = 2 * np.pi * np.arange(3) / 3 + rng.uniform(-0.3, 0.3, 3)
+    lat = rng.uniform(-0.4, 0.4, 3)
+    outward = np.stack([np.cos(angles) * np.cos(lat), np.sin(angles) * np.cos(lat), np.sin(lat)], 1)
+    wrench = np.concatenate([rng.normal(0, 1.0, 3), rng.normal(0, 0.03, 3)])
+    return 0.03 * outward, -outward, wrench, rng.uniform(0.5, 2.0, 3) * MU_T
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_soft_allocation_equals_slsqp_in_physical_units(seed: int) -> None:
+    points, normals, wrench, mu_t = random_soft_grasp(seed)
+    lo = 0.2
+    alloc = QPAllocator(3, friction=MU, torsional_friction=mu_t, min_normal_force=lo)
+    forces = alloc.solve(points, normals, wrench)
+    frames, g = contact_frames(normals), grasp_matrix(points)
+    k = alloc.facets
+    # unknowns (f_t1, f_t2, f_n, m) per contact, cost |f|^2 + |m / (mu_t / mu)|^2
+    a = np.zeros((6, 12))
+    rows = np.zeros((3 * 2 * k, 12))
+    for i in range(3):
+        a[:, 4 * i : 4 * i + 3] = g[:, 3 * i : 3 * i + 3] @ frames[i]
+        a[3:, 4 * i + 3] = frames[i][:, 2]
+        rows[2 * k * i : 2 * k * (i + 1), 4 * i : 4 * i + 4] = soft_finger_facets(MU, mu_t[i], k)
+    weight = np.ones(12)
+    weight[3::4] = (MU / mu_t) ** 2
+    res = minimize(
+        lambda x: 0.5 * (weight * x) @ x, np.tile([0, 0, 1.0, 0], 3),
+        jac=lambda x: weight * x, method="SLSQP",
+        bounds=[(None, None), (None, None), (lo, None), (None, None)] * 3,
+        constraints=[{"type": "eq", "fun": lambda x: a @ x - wrench, "jac": lambda x: a},
+                     {"type": "ineq", "fun": lambda x: -rows @ x, "jac": lambda x: -rows}],
+        options={"ftol": 1e-15, "maxiter": 500},
+    )  # fmt: skip
+    assert res.success or res.status == 8, res.message
+    x = res.x.reshape(3, 4)
+    expected = np.einsum("iab,ib->ia", frames, x[:, :3])
+    assert np.abs(forces - expected).max() < 1e-6
+    assert np.abs(alloc.moments - x[:, 3]).max() < 1e-6 * MU_T / MU
+    assert alloc.check(points, normals, forces, wrench).ok
+    # the closest feasible answer of a feasible problem meets the wrench
+    alloc.closest_feasible(points, normals, wrench)
+    assert np.abs(alloc.last_residual).max() < 1e-4
+
+
+def test_soft_fingers_need_the_qp_allocator() -> None:
+    with pytest.raises(ArgumentError, match=r"torsional_friction.*point contacts only"):
+        make_allocator("pinv", 2, friction=MU, torsional_friction=MU_T)
+    with pytest.raises(ArgumentError, match="torsional_friction"):
+        QPAllocator(2, friction=MU, torsional_friction=-1.0)
