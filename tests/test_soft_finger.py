@@ -9,14 +9,26 @@ as the inscribed 2k-facet bipyramid):
 * two opposed soft contacts resist a torque about the line through them
   (point contacts cannot): pure torsion needs f_n = tau / (2 mu_t) each;
 * random soft grasps against scipy's SLSQP on the physical-unit facets to 1e-6.
+
+Plant (torsional friction over a patch of radius a, ellipsoidal limit surface):
+
+* the constants c of M_max = c mu N a (3 pi / 16 Hertzian, 2 / 3 uniform) are
+  the integrals of the pressure profiles (quadrature);
+* a disc pressed on both faces with N sticks under a torque below 2 c mu N a
+  and slips above it, spinning up at (T - 2 c mu N a) / I;
+* a two-finger pinch of a 150 g sphere twisted about the pinch axis spins
+  freely with point contacts and only by the patch's elastic twist with soft
+  fingers.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.integrate import quad
 from scipy.optimize import minimize
 
+from multifinger.contact import CoulombContact
 from multifinger.exceptions import ArgumentError, InfeasibleGraspError
 from multifinger.grasp import (
     QPAllocator,
@@ -26,6 +38,10 @@ from multifinger.grasp import (
     make_allocator,
 )
 from multifinger.grasp.friction_pyramid import soft_finger_facets
+from multifinger.objects import BodyState, Cylinder, ObjectScene
+from multifinger.objects.disturbance import Disturbance
+from multifinger.objects.torsional_patch import PRESSURE_CONSTANTS, TorsionalPatch
+from multifinger.simulation.object_world import ObjectWorld
 
 MU, PATCH = 0.5, 0.004  # [-], [m]
 MU_T = 3 * np.pi / 16 * MU * PATCH  # Hertzian patch [m]
@@ -134,3 +150,77 @@ def test_soft_fingers_need_the_qp_allocator() -> None:
         make_allocator("pinv", 2, friction=MU, torsional_friction=MU_T)
     with pytest.raises(ArgumentError, match="torsional_friction"):
         QPAllocator(2, friction=MU, torsional_friction=-1.0)
+
+
+# ---------------------------------------------------------------- the plant's patch
+def twisted_disc(pressure: str, pushes: tuple[Disturbance, ...], steps: int, damping=None):
+    """A 20 g disc (r 3 cm) pressed on its two faces with 1 N each, twisted about its axis.
+
+    Two fixed fingertips, no gravity, torques about the axis from ``pushes``;
+    ``damping`` is the patches' torsional damping [N m s/rad]. Returns per
+    step whether a contact slid and the spin rate [rad/s], the normal force
+    [N] and the world.
+    """
+    law = CoulombContact(stiffness=1000.0, damping=0.0, friction=MU)
+    disc = Cylinder(mass=0.02, radius=0.03, length=0.01)
+    scene = ObjectScene([disc], None, (0.0, 0.0, 0.0))
+    patch = TorsionalPatch(PATCH, pressure, damping=damping)  # type: ignore[arg-type]
+    world = ObjectWorld(scene, law, np.full(2, 0.008), BodyState(), pushes, patch)
+    depth = 1e-3  # [m]: 1 N each
+    tips = np.array([[0, 0, 0.005 + 0.008 - depth], [0, 0, -0.005 - 0.008 + depth]])
+    velocities, force, h = np.zeros((2, 3)), np.zeros((2, 3)), 1e-3
+    contacts = world.contact_kernel(tips, velocities, force, h)
+    advance = world.advance_kernel(h, force)
+    slid, spin = np.zeros(steps, dtype=bool), np.zeros(steps)
+    for k in range(steps):
+        contacts()
+        slid[k] = world.sliding.any()
+        advance()
+        spin[k] = world.io.angular_velocity[2]
+    return slid, spin, float(np.abs(force[:, 2]).mean()), world
+
+
+@pytest.mark.parametrize("pressure", ["hertz", "uniform"])
+def test_the_patch_constants_are_the_integrals_of_its_pressure(pressure: str) -> None:
+    """c = int rho p dA / (N a) for p uniform or Hertzian (p ~ sqrt(1 - rho^2/a^2))."""
+    profile = {"uniform": lambda r: 1.0, "hertz": lambda r: np.sqrt(1 - r * r)}[pressure]
+    load = quad(lambda r: profile(r) * 2 * np.pi * r, 0, 1)[0]
+    moment = quad(lambda r: r * profile(r) * 2 * np.pi * r, 0, 1)[0]
+    assert PRESSURE_CONSTANTS[pressure] == pytest.approx(moment / load, rel=1e-12)
+    patch = TorsionalPatch(PATCH, pressure)  # type: ignore[arg-type]
+    assert patch.torsional_friction(MU) == pytest.approx(moment / load * MU * PATCH)
+
+
+@pytest.mark.parametrize("pressure", ["hertz", "uniform"])
+def test_a_pressed_disc_slips_in_torsion_at_c_mu_n_a(pressure: str) -> None:
+    """It sticks under 0.97 x 2 c mu N a (two faces) and slips under 1.03 x.
+
+    The patches are damped well above critical (zeta ~ 5, 2e-3 N m s/rad each)
+    so that the twist creeps to its static value without the moment
+    overshooting the applied torque (an undamped step overshoots to 2 T).
+    """
+    limit = 2 * PRESSURE_CONSTANTS[pressure] * MU * 1.0 * PATCH  # [N m], N = 1 N per face
+    outcome = {}
+    for factor in (0.97, 1.03):
+        push = Disturbance(start=0, duration=10.0, force=(0, 0, 0), torque=(0, 0, factor * limit))
+        slid, spin, normal, world = twisted_disc(pressure, (push,), 800, damping=2e-3)
+        assert normal == pytest.approx(1.0, rel=1e-9)
+        outcome[factor] = slid.any()
+        if factor < 1.0:  # creeping onto an elastic twist T / (2 k_theta), k_theta = k_t a^2 / 2
+            k_theta = TorsionalPatch(PATCH).parameters(world.law)[1]
+            twist = np.arctan2(world.io.rotation[1, 0], world.io.rotation[0, 0])
+            assert 0.9 < twist / (factor * limit / (2 * k_theta)) < 1.0
+            assert abs(spin[-1]) < 0.05
+    assert outcome == {0.97: False, 1.03: True}
+
+
+@pytest.mark.parametrize("pressure", ["hertz", "uniform"])
+def test_a_sliding_patch_gives_exactly_its_limit(pressure: str) -> None:
+    """Under 1.5 x the limit the disc spins up at (T - 2 c mu N a) / I once it slides."""
+    limit = 2 * PRESSURE_CONSTANTS[pressure] * MU * 1.0 * PATCH
+    push = Disturbance(start=0.0, duration=10.0, force=(0, 0, 0), torque=(0, 0, 1.5 * limit))
+    slid, spin, _, world = twisted_disc(pressure, (push,), 200)
+    assert slid[100:].all()
+    inertia = world.object.inertia_body[2, 2]
+    rate = (spin[199] - spin[99]) / 0.1
+    assert rate == pytest.approx(0.5 * limit / inertia, rel=1e-9)

@@ -9,6 +9,7 @@ from multifinger import validation as v
 from multifinger.contact.contact_model import CONTACT_LAWS
 from multifinger.contact.coulomb_contact import CoulombContact
 from multifinger.exceptions import SpecError
+from multifinger.objects.torsional_patch import TorsionalPatch
 
 
 @CONTACT_LAWS.register("coulomb")
@@ -28,6 +29,14 @@ class CoulombContactSpec:
         exponent: Hunt-Crossley exponent p.
         tip_radius: Fingertip sphere radius [m] (default: the hand's own, 0
             for URDF hands without one).
+        patch_radius: Radius of each fingertip's contact patch [m]; > 0 makes
+            the contacts soft fingers with torsional friction (0, the
+            default: point contacts). See
+            :mod:`multifinger.objects.torsional_patch`.
+        patch_pressure: ``"hertz"`` (default) or ``"uniform"``: the largest
+            torsional moment is (3 pi / 16) mu N a or (2 / 3) mu N a.
+        torsional_stiffness: The patch's torsional spring [N m/rad] (default:
+            k_t a^2 / 2).
     """
 
     stiffness: float = 1000.0
@@ -38,12 +47,31 @@ class CoulombContactSpec:
     law: Literal["linear", "hunt_crossley"] = "linear"
     exponent: float = 1.5
     tip_radius: float | None = None
+    patch_radius: float = 0.0
+    patch_pressure: Literal["hertz", "uniform"] = "hertz"
+    torsional_stiffness: float | None = None
     model: Literal["coulomb"] = "coulomb"
 
     def __post_init__(self) -> None:
         self.contact_law()  # validates every field, naming it
         if self.tip_radius is not None:
             v.in_range(self.tip_radius, "tip_radius", 0.0, 0.1, "m")
+        v.in_range(self.patch_radius, "patch_radius", 0.0, 0.05, "m")
+        if self.patch_radius == 0.0 and self.torsional_stiffness is not None:
+            raise SpecError(
+                "torsional_stiffness",
+                self.torsional_stiffness,
+                "needs patch_radius > 0 (point contacts have no torsion)",
+            )
+        self.patch()
+
+    def patch(self) -> TorsionalPatch | None:
+        """The fingertips' contact patch (soft fingers), or None for point contacts."""
+        if self.patch_radius == 0.0:
+            return None
+        return TorsionalPatch(
+            float(self.patch_radius), self.patch_pressure, self.torsional_stiffness
+        )
 
     @staticmethod
     def toml_fields() -> dict[str, Any]:

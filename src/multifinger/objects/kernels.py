@@ -24,6 +24,9 @@ Packed parameters (built by :func:`shape_parameters`, :func:`law_parameters`):
   :data:`BOX` (a, b, c = half edges) or :data:`CYLINDER` (a = radius,
   b = half length);
 * law: ``(k, d, mu, k_t, d_t, p, hunt)`` (hunt = 1 for Hunt-Crossley);
+* patch: ``(mu_t, k_theta, d_theta, on)`` of a soft fingertip's torsional
+  friction (:class:`~multifinger.objects.torsional_patch.TorsionalPatch`;
+  all 0 for point contacts);
 * a scene's state: one row of :data:`STATE_WIDTH` per object, position (3),
   rotation (9, row-major), velocity (3), angular velocity (3), angular
   momentum (3): the first 18 are the world's object row.
@@ -249,16 +252,103 @@ def coulomb_forces(
         force[i, 0], force[i, 1], force[i, 2] = out[0], out[1], out[2]
 
 
+@jit_inline
+def soft_point(law, patch, depth, n, rel, spin, u, theta, j, h, out):  # pragma: no cover - compiled
+    r""":func:`coulomb_point` with torsional friction over a patch (a soft finger).
+
+    Args:
+        law: Packed law (7,).
+        patch: Packed patch ``(mu_t, k_theta, d_theta, on)`` (4,).
+        depth: Penetration [m].
+        n: Unit normal from A to B (3,).
+        rel: :math:`v_B - v_A` (3,) [m/s].
+        spin: :math:`(\omega_B - \omega_A) \cdot n` [rad/s].
+        u: Slip springs (M, 3) [m]; row ``j`` is read and overwritten.
+        theta: Torsion springs (M,) [rad]; entry ``j`` is read and overwritten.
+        j: The row.
+        h: Step [s].
+        out: Force on B (3,) [N].
+
+    Returns:
+        ``(sliding, moment)``: whether the point slides (in translation or
+        torsion: the trial left the ellipsoidal limit surface) and the moment
+        on B about ``n`` [N m].
+    """
+    k, d, mu, kt, d_t, p = law[0], law[1], law[2], law[3], law[4], law[5]
+    mu_t, k_th, d_th = patch[0], patch[1], patch[2]
+    touching = depth > 0.0
+    vn = rel[0] * n[0] + rel[1] * n[1] + rel[2] * n[2]
+    if not touching:
+        for a in range(3):
+            u[j, a] = 0.0
+            out[a] = 0.0
+        theta[j] = 0.0
+        return False, 0.0
+    if law[6] == 0.0:
+        lam = depth * k - vn * d
+    else:
+        lam = depth**p * (k - d * vn)
+    lam = max(lam, 0.0)
+    un = u[j, 0] * n[0] + u[j, 1] * n[1] + u[j, 2] * n[2]
+    t0 = rel[0] - vn * n[0]
+    t1 = rel[1] - vn * n[1]
+    t2 = rel[2] - vn * n[2]
+    u0 = u[j, 0] - un * n[0] + t0 * h
+    u1 = u[j, 1] - un * n[1] + t1 * h
+    u2 = u[j, 2] - un * n[2] + t2 * h
+    f0 = u0 * -kt - t0 * d_t
+    f1 = u1 * -kt - t1 * d_t
+    f2 = u2 * -kt - t2 * d_t
+    th = theta[j] + spin * h
+    moment = th * -k_th - spin * d_th
+    limit, twist_limit = lam * mu, lam * mu_t
+    magnitude2 = f0 * f0 + f1 * f1 + f2 * f2
+    # (|f| / limit)^2 + (m / twist_limit)^2 with x / 0 = 0 for x = 0, else inf
+    ratio2 = 0.0
+    if magnitude2 > 0.0:
+        ratio2 += magnitude2 / (limit * limit) if limit > 0.0 else math.inf
+    if moment != 0.0:
+        ratio2 += moment * moment / (twist_limit * twist_limit) if twist_limit > 0.0 else math.inf
+    sliding = ratio2 > 1.0
+    if sliding:
+        scale = 1.0 / math.sqrt(ratio2)  # 0 when a limit is 0 with a nonzero trial
+        f0, f1, f2, moment = f0 * scale, f1 * scale, f2 * scale, moment * scale
+        inv = -1.0 / kt
+        u0, u1, u2 = f0 * inv, f1 * inv, f2 * inv
+        th = -moment / k_th
+    u[j, 0], u[j, 1], u[j, 2] = u0, u1, u2
+    theta[j] = th
+    out[0] = f0 + lam * n[0]
+    out[1] = f1 + lam * n[1]
+    out[2] = f2 + lam * n[2]
+    return sliding, moment
+
+
 # ---------------------------------------------------------------- the fingertip contacts
 @jit
 def tip_contacts(
-    shape, law, row, tips, tip_vel, radius, slip, h, force, stiffness, damping
+    shape,
+    law,
+    patch,
+    row,
+    tips,
+    tip_vel,
+    radius,
+    slip,
+    torsion,
+    moment,
+    h,
+    force,
+    stiffness,
+    damping,
 ):  # pragma: no cover - compiled
     r"""The world's fingertip contacts (``ObjectWorld.contact_kernel``), in one call.
 
     Args:
         shape: Packed object shape (4,).
         law: Packed fingertip law (7,).
+        patch: Packed torsional patch (4,); ``patch[3] == 0``: point contacts
+            (the moments stay 0).
         row: The world row: object (18), then the contact block of N
             fingertips (points, normals, depth, sliding, slip velocity),
             filled here.
@@ -266,6 +356,10 @@ def tip_contacts(
         tip_vel: Their velocities (N, 3) [m/s].
         radius: Fingertip radii (N,) [m].
         slip: Fingertip friction springs (N, 3) [m], updated.
+        torsion: Fingertip torsion springs (N,) [rad], updated (soft fingers).
+        moment: Output: each fingertip's moment on the object about its
+            outward normal (N,) [N m] (soft fingers; the fingertip does not
+            spin, so the relative spin is :math:`-\omega \cdot n`).
         h: Plant step [s].
         force: Output: each fingertip's force on the object (N, 3) [N].
         stiffness: Output :math:`\partial F/\partial x` (N, 3, 3) [N/m]:
@@ -282,6 +376,7 @@ def tip_contacts(
     sliding = block[7 * nf : 8 * nf]
     slip_velocity = block[8 * nf : 11 * nf].reshape(nf, 3)
     k, d_n, kt, d_t, p, hunt = law[0], law[1], law[3], law[4], law[5], law[6] != 0.0
+    soft = patch[3] != 0.0
     rel = np.empty(3)
     out = np.empty(3)
     for i in range(nf):
@@ -296,7 +391,14 @@ def tip_contacts(
         vn = rel[0] * n[0] + rel[1] * n[1] + rel[2] * n[2]
         for a in range(3):
             slip_velocity[i, a] = rel[a] - vn * n[a]
-        slides = coulomb_point(law, depth[i], n, rel, slip, i, h, out)
+        if soft:
+            spin = -(omega[0] * n[0] + omega[1] * n[1] + omega[2] * n[2])
+            slides, on_tip = soft_point(
+                law, patch, depth[i], n, rel, spin, slip, torsion, i, h, out
+            )
+            moment[i] = -on_tip
+        else:
+            slides = coulomb_point(law, depth[i], n, rel, slip, i, h, out)
         sliding[i] = 1.0 if slides else 0.0
         for a in range(3):
             force[i, a] = -out[a]
@@ -507,13 +609,28 @@ def scene_step(
 
 @jit
 def world_advance(
-    tip_force, row, push, state, body, wrench, ground_points, owner, plane, law, slip, contacts, h
+    tip_force,
+    tip_moment,
+    row,
+    push,
+    state,
+    body,
+    wrench,
+    ground_points,
+    owner,
+    plane,
+    law,
+    slip,
+    contacts,
+    h,
 ):  # pragma: no cover - compiled
     """``ObjectWorld.advance_kernel``: the fingertips' wrench (+ a push), the scene's step.
 
     Args:
         tip_force: The fingertips' forces on the object (N, 3) [N], at the
             contact points of ``row``.
+        tip_moment: Their moments about the outward normals of ``row`` (N,)
+            [N m] (soft fingers; zeros for point contacts).
         row: The world row (its object part is refreshed from the new state).
         push: A disturbance's force and torque over the step (6,) [N, N m].
         state: As :func:`scene_step` (one object).
@@ -529,6 +646,7 @@ def world_advance(
     """
     nf = tip_force.shape[0]
     points = row[18 : 18 + 3 * nf].reshape(nf, 3)
+    normals = row[18 + 3 * nf : 18 + 6 * nf].reshape(nf, 3)
     fx, fy, fz, tx, ty, tz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     for i in range(nf):
         lx, ly, lz = points[i, 0] - row[0], points[i, 1] - row[1], points[i, 2] - row[2]
@@ -539,6 +657,11 @@ def world_advance(
         tx += ly * f2 - lz * f1
         ty += lz * f0 - lx * f2
         tz += lx * f1 - ly * f0
+        m = tip_moment[i]
+        if m != 0.0:
+            tx += m * normals[i, 0]
+            ty += m * normals[i, 1]
+            tz += m * normals[i, 2]
     wrench[0, 0], wrench[0, 1], wrench[0, 2] = fx + push[0], fy + push[1], fz + push[2]
     wrench[0, 3], wrench[0, 4], wrench[0, 5] = tx + push[3], ty + push[4], tz + push[5]
     scene_step(state, body, wrench, ground_points, owner, plane, law, slip, contacts, h)
@@ -606,6 +729,7 @@ __all__ = [
     "rotations_to_quaternions",
     "scene_step",
     "shape_parameters",
+    "soft_point",
     "sphere_contacts",
     "tip_contacts",
     "world_advance",

@@ -467,7 +467,8 @@ class Scenario:
             pushes = self.disturbance
             if self.random_pushes is not None:
                 pushes = pushes + self.random_pushes.draw(plant.gravity_vector)
-            return ObjectWorld(scene, law, radii, initial, pushes)
+            patch = getattr(law_spec, "patch", lambda: None)()
+            return ObjectWorld(scene, law, radii, initial, pushes, patch)
         except SpecError as e:  # an object below the ground
             raise e.within("object") from None
 
@@ -596,6 +597,13 @@ class Scenario:
                 "tangential_stiffness": law.tangential_stiffness,
                 "tip_radius": sim.world.tip_radius.tolist(),  # type: ignore[union-attr]
             }
+            patch = sim.world.patch  # type: ignore[union-attr]
+            if patch is not None:  # soft fingers (absent for point contacts: results unchanged)
+                result.metadata["contact"]["patch"] = {
+                    "radius": patch.radius,
+                    "pressure": patch.pressure,
+                    "torsional_friction": patch.torsional_friction(law.friction),
+                }
             stats = getattr(sim.controller, "stats", None)
             if stats is not None:
                 result.metadata["allocation"] = {

@@ -17,7 +17,12 @@ radius :math:`r_i`) against the object at its current pose, it computes
   the stick-slip friction spring, one spring per fingertip, kept across
   steps);
 
-and applies it equal and opposite: :math:`F_i` (the fingertip's force on the
+and, with a contact patch (soft fingers,
+:class:`~multifinger.objects.torsional_patch.TorsionalPatch`), the torsional
+friction moment :math:`m_i` about the normal, applied to the object as
+:math:`m_i n_i` (its reaction on the fingertip is not applied: the hand's
+plant takes point forces; see that module); and applies the force equal and
+opposite: :math:`F_i` (the fingertip's force on the
 object, the simulator's ``contact_force``) to the object as the wrench
 :math:`(\sum F_i, \sum (c_i - p)\times F_i)`, and :math:`-F_i` to the finger
 through :math:`-J^T F`.
@@ -39,6 +44,7 @@ from multifinger.contact.stiffness_limit import check_contact_stiffness
 from multifinger.exceptions import ContactStiffnessError, SpecError
 from multifinger.objects import BodyState, ObjectScene, kernels
 from multifinger.objects.disturbance import Disturbance
+from multifinger.objects.torsional_patch import NO_PATCH, TorsionalPatch
 from multifinger.simulation.stages.pushes import PushStage
 
 #: Floats per object in the world row: position (3), rotation (9, row-major),
@@ -82,6 +88,8 @@ class ObjectWorld:
         initial: The object's initial state.
         disturbances: External pushes on the object (applied by the plant
             whether or not the controller knows them).
+        patch: The fingertips' contact patch (soft fingers: torsional
+            friction), or None for point contacts.
 
     Raises:
         SpecError: If the scene has other than one object, or a radius is bad.
@@ -94,6 +102,7 @@ class ObjectWorld:
         tip_radius: np.ndarray,
         initial: BodyState,
         disturbances: Sequence[Disturbance] = (),
+        patch: TorsionalPatch | None = None,
     ) -> None:
         if scene.n_objects != 1:
             raise SpecError(
@@ -125,6 +134,10 @@ class ObjectWorld:
             depth=self.depth,
         )
         self.slip = np.zeros((nf, 3))  # fingertip friction springs [m]
+        self.patch = patch
+        self.torsion = np.zeros(nf)  # fingertip torsion springs [rad] (soft fingers)
+        #: Each fingertip's moment on the object about its outward normal [N m].
+        self.tip_moment = np.zeros(nf)
         # read-only views of the scene's live state (it updates them in place)
         self._scene_state = (
             scene.positions,
@@ -153,6 +166,8 @@ class ObjectWorld:
                 self.state_row(),
                 self.memory(),
                 float(self.clock[0]),
+                self.patch,
+                self.torsion.copy(),
             ),
         )
 
@@ -182,6 +197,8 @@ class ObjectWorld:
             )
         self.clock[0] = time
         self.slip[:] = 0.0
+        self.torsion[:] = 0.0  # (a soft finger's twist is in exact_state, not the memory)
+        self.tip_moment[:] = 0.0
         if memory is not None:
             mem = np.asarray(memory, dtype=float)
             self.slip[:] = mem[: self.n_fingers]
@@ -211,6 +228,7 @@ class ObjectWorld:
             "angular_momentum": np.array(scene.angular_momenta[0]),
             "clock": float(self.clock[0]),
             "scene_time": float(scene.time),
+            "torsion": self.torsion.tolist(),
         }
 
     def restore_exact(self, state: dict[str, object]) -> None:
@@ -220,6 +238,8 @@ class ObjectWorld:
         scene._l[0] = np.asarray(state["angular_momentum"], dtype=float).reshape(3)
         self.clock[0] = float(state["clock"])  # type: ignore[arg-type]
         scene.time = float(state["scene_time"])  # type: ignore[arg-type]
+        if "torsion" in state:
+            self.torsion[:] = state["torsion"]  # type: ignore[index]
         self._refresh_object()
 
     def _refresh_object(self) -> None:
@@ -304,8 +324,16 @@ class ObjectWorld:
         step. The slip springs integrate over ``h`` [s] (one plant step).
         """
         if type(self.law).forces is not CoulombContact.forces:
+            if self.patch is not None:
+                raise SpecError(
+                    "contact.patch_radius",
+                    self.patch.radius,
+                    "needs the compiled Coulomb law (a law with its own forces() has no patch)",
+                )
             return self._python_law_kernel(tip_positions, tip_velocities, force, h)
         shape, law = kernels.shape_parameters(self.object), kernels.law_parameters(self.law)
+        patch = NO_PATCH if self.patch is None else self.patch.parameters(self.law)
+        torsion, moment = self.torsion, self.tip_moment
         row, radius, slip = self.row, self.tip_radius, self.slip
         stiffness, damping, contacts = self.tip_stiffness, self.tip_damping, kernels.tip_contacts
 
@@ -313,11 +341,14 @@ class ObjectWorld:
             contacts(
                 shape,
                 law,
+                patch,
                 row,
                 tip_positions,
                 tip_velocities,
                 radius,
                 slip,
+                torsion,
+                moment,
                 h,
                 force,
                 stiffness,
@@ -379,6 +410,7 @@ class ObjectWorld:
         added to the wrench.
         """
         scene, row, clock = self.scene, self.row, self.clock
+        moment = self.tip_moment
         buffers = scene.step_buffers()
         advance = kernels.world_advance
         has_ground = scene.ground is not None
@@ -391,7 +423,7 @@ class ObjectWorld:
         def kernel() -> None:
             if has_ground and scene._checked_dt != h:  # the check ObjectScene.step makes
                 scene._check_stiffness(h)
-            advance(tip_force, row, push if pushes(clock[0]) else none, *buffers, h)
+            advance(tip_force, moment, row, push if pushes(clock[0]) else none, *buffers, h)
             clock[0] += h
             scene.time += h
 
@@ -406,9 +438,12 @@ class ObjectWorld:
         force, torque = self.object_force, self.object_torque
         push = pushes.wrench
 
+        normals, moment = self.normals, self.tip_moment
+
         def kernel() -> None:
             force[0] = tip_force.sum(axis=0)
             torque[0] = np.cross(points - position, tip_force).sum(axis=0)
+            torque[0] += moment @ normals
             if pushes(clock[0]):
                 scene.step(h, force + push[:3], torque + push[3:])
             else:
@@ -428,9 +463,13 @@ def _restored_world(
     objects: np.ndarray,
     memory: np.ndarray,
     time: float,
+    patch: TorsionalPatch | None = None,
+    torsion: np.ndarray | None = None,
 ) -> ObjectWorld:
-    world = ObjectWorld(scene, law, radius, initial, disturbances)
+    world = ObjectWorld(scene, law, radius, initial, disturbances, patch)
     world.reset(objects, memory, time)
+    if torsion is not None:
+        world.torsion[:] = torsion
     return world
 
 
