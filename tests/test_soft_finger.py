@@ -23,13 +23,17 @@ Plant (torsional friction over a patch of radius a, ellipsoidal limit surface):
 
 from __future__ import annotations
 
+import dataclasses
+from pathlib import Path
+
 import numpy as np
+import pinocchio as pin
 import pytest
 from scipy.integrate import quad
 from scipy.optimize import minimize
 
 from multifinger.contact import CoulombContact
-from multifinger.exceptions import ArgumentError, InfeasibleGraspError
+from multifinger.exceptions import ArgumentError, InfeasibleGraspError, SpecError
 from multifinger.grasp import (
     QPAllocator,
     contact_frames,
@@ -39,10 +43,14 @@ from multifinger.grasp import (
 )
 from multifinger.grasp.friction_pyramid import soft_finger_facets
 from multifinger.objects import BodyState, Cylinder, ObjectScene
+from multifinger.objects.body_state import quaternion_to_rotation
 from multifinger.objects.disturbance import Disturbance
 from multifinger.objects.torsional_patch import PRESSURE_CONSTANTS, TorsionalPatch
+from multifinger.scenarios import loads_scenario, scenario
+from multifinger.scenarios.grasp_sections import ObjectSpec
 from multifinger.simulation.object_world import ObjectWorld
 
+SCENARIOS = Path(__file__).parents[1] / "src" / "multifinger" / "scenarios" / "data"
 MU, PATCH = 0.5, 0.004  # [-], [m]
 MU_T = 3 * np.pi / 16 * MU * PATCH  # Hertzian patch [m]
 
@@ -224,3 +232,60 @@ def test_a_sliding_patch_gives_exactly_its_limit(pressure: str) -> None:
     inertia = world.object.inertia_body[2, 2]
     rate = (spin[199] - spin[99]) / 0.1
     assert rate == pytest.approx(0.5 * limit / inertia, rel=1e-9)
+
+
+def twisted_pinch(soft: bool):
+    """The paper's pinch holds a 150 g sphere (r 2 cm); 1.8 mN m about the pinch axis from 0.1 s.
+
+    Point contacts cannot resist it (the controller drops that torque); soft
+    fingers (3 mm Hertzian patches in the plant, the soft-finger cone in the
+    allocator) carry it by torsional friction.
+    """
+    sc = scenario("pinch-hold")
+    sphere = ObjectSpec(shape="sphere", radius=0.02, mass=0.15, position=sc.object.position)
+    contact = dataclasses.replace(sc.contact, patch_radius=0.003 if soft else 0.0)
+    grasp = dataclasses.replace(sc.grasp, contact_type="soft" if soft else "point", waypoints=())
+    twist = Disturbance(start=0.1, duration=0.25, force=(0, 0, 0), torque=(0.0018, 0, 0))
+    sc = dataclasses.replace(
+        sc, duration=0.35, object=sphere, contact=contact, grasp=grasp, disturbance=(twist,)
+    )
+    result = sc.run()
+    q = result.objects.quaternion
+    start = quaternion_to_rotation(q[0])
+    about_x = np.array([pin.log3(quaternion_to_rotation(x) @ start.T)[0] for x in q])
+    return sc, result, about_x
+
+
+def test_a_pinch_no_longer_spins_the_sphere_beyond_the_soft_finger_cone() -> None:
+    _, point, spin_point = twisted_pinch(soft=False)
+    sc, soft, spin_soft = twisted_pinch(soft=True)
+    assert point.metadata["allocation"]["dropped_torque_steps"] > 0
+    assert soft.metadata["allocation"]["dropped_torque_steps"] == 0
+    assert soft.metadata["allocation"]["contact_type"] == "soft"
+    mu_t = soft.metadata["contact"]["patch"]["torsional_friction"]
+    assert mu_t == pytest.approx(3 * np.pi / 16 * sc.contact.friction * 0.003)
+    # soft: the patches stick after the first contact (t > 20 ms), so the sphere
+    # turns only by their elastic twist, at most mu_t f_n / k_theta
+    after = soft.t > 0.02
+    assert not soft.objects.contact_sliding[after].any()
+    fn = -(soft.contact_force * soft.objects.contact_normals).sum(axis=2)
+    k_theta = sc.contact.contact_law().tangential_stiffness * 0.003**2 / 2
+    assert np.abs(spin_soft).max() < mu_t * fn[after].max() / k_theta
+    # point contacts let it spin several times as far, and it keeps turning
+    assert np.abs(spin_point).max() > 3 * np.abs(spin_soft).max()
+
+
+def test_soft_contacts_in_a_scenario_file_need_a_patch_or_a_coefficient() -> None:
+    text = (SCENARIOS / "pinch-hold.toml").read_text()
+    soft = text.replace('allocation = "qp"', 'allocation = "qp"\ncontact_type = "soft"')
+    with pytest.raises(SpecError, match=r"grasp\.contact_type = 'soft'.*patch_radius > 0"):
+        loads_scenario(soft)
+    patched = soft.replace("friction = 0.8", "friction = 0.8\npatch_radius = 0.003", 1)
+    sc = loads_scenario(patched)
+    assert sc.contact.patch().torsional_friction(0.6) == pytest.approx(3 * np.pi / 16 * 0.6 * 0.003)
+    with pytest.raises(SpecError, match="patch_radius"):
+        loads_scenario(text.replace("friction = 0.8", "friction = 0.8\npatch_radius = 0.2", 1))
+    with pytest.raises(SpecError, match=r"torsional_friction.*contact_type = 'soft'"):
+        loads_scenario(
+            text.replace('allocation = "qp"', 'allocation = "qp"\ntorsional_friction = 1e-3')
+        )

@@ -314,6 +314,7 @@ class Scenario:
                     raise SpecError(name, "<table>", "needs an [object] to act on")
             if self.disturbance or self.random_pushes is not None:
                 raise SpecError("disturbance", "<array>", "needs an [object] to push")
+        self._torsional_friction()  # soft contacts need a patch or a mu_t
 
     # ------------------------------------------------------------------ building
     def plant(self) -> HandModel:
