@@ -206,7 +206,7 @@ def test_a_held_sphere_turns_with_an_orientation_waypoint() -> None:
 
     The ``three`` hand's fingertips are soft under the joint PD (0-2 N/m), so the
     object's orientation is held mostly by the allocated forces: the default
-    kr = 100 leaves 0.84 deg, kr = 1000 (kw = 60, about critical) 0.14 deg.
+    kr = 100 leaves 0.77 deg, kr = 1000 (kw = 60, about critical) 0.14 deg.
     """
     goal = Rotation.from_rotvec([0.0, 0.0, math.radians(15.0)])
     waypoint = {
@@ -289,7 +289,7 @@ def test_rolling_levers_are_consistent_with_their_rates_and_roll_without_slippin
     np.testing.assert_allclose(rate, np.cross(omega[:, None, :], contact), atol=1e-12)
 
 
-@pytest.mark.slow  # 4 s of TriFinger simulated, ~4.5 s of CPU
+@pytest.mark.slow  # 4 s of TriFinger simulated: 1.3-1.9 s of CPU (warm numba cache)
 def test_trifinger_lifts_and_turns_the_cube_to_its_pose_goal() -> None:
     """trifinger-yaw: 5 cm up and 25 deg about the vertical, within the torque limit."""
     sc = scenario("trifinger-yaw")
