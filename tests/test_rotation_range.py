@@ -65,3 +65,13 @@ def test_a_symmetric_grasp_has_a_symmetric_range() -> None:
     assert rr.negative.angle == pytest.approx(-rr.positive.angle, abs=1e-12)
     assert rr.positive.reason == "reach"
     assert math.degrees(rr.positive.angle) == pytest.approx(9.0, abs=2.0)
+
+
+def test_a_pinch_cannot_turn_its_object_about_the_contact_line() -> None:
+    """Two point contacts exert no moment about their line: zero range, however free."""
+    sc = scenario("pinch-hold")
+    rr = grasp_rotation_range(sc, (1, 0, 0), at=1.0)
+    assert rr.span == 0.0 and rr.positive.reason == rr.negative.reason == "actuation"
+    # about the vertical the same pinch turns until a finger joint reaches its limit
+    rr = grasp_rotation_range(sc, (0, 0, 1), at=1.0, step=math.radians(2.0))
+    assert rr.positive.reason == "joint limit" and rr.positive.angle > math.radians(10)

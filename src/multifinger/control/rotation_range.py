@@ -5,7 +5,11 @@ at :math:`c_0`, the joints at :math:`q_0`) the object is turned about a
 fixed world axis in steps of :math:`\Delta\theta`, each way, with the
 fingertips rolling over it as the grasp controller moves them
 (:func:`~multifinger.control.grasp_controller.rolling_levers`). At each
-angle the sweep checks, in this order, and stops at the first failure:
+angle the sweep checks, in this order, and stops at the first failure
+(before the first step, **actuation**: the contacts must be able to exert
+a pure moment about the axis, :math:`G f = [0; a]` for some forces; a
+two-finger pinch about its contact line cannot, so its range there is zero
+however freely the object would turn):
 
 1. **reach**: the fingertip centres' IK (from the previous angle's
    solution) reaches its targets within ``reach_tolerance``;
@@ -37,7 +41,7 @@ from scipy.spatial.transform import Rotation
 from multifinger import validation as v
 from multifinger.control.grasp_controller import rolling_levers
 from multifinger.exceptions import InfeasibleGraspError, SpecError
-from multifinger.grasp import ForceAllocator, friction_margin
+from multifinger.grasp import ForceAllocator, friction_margin, grasp_matrix
 from multifinger.model.hand_model import HandModel
 from multifinger.objects import RigidObject
 from multifinger.trajectory import solve_fingertips
@@ -48,7 +52,15 @@ from multifinger.trajectory import solve_fingertips
 NORMAL_TOLERANCE = 0.1
 
 #: Why a sweep stopped: the checks of the module docstring, or the sweep's end.
-STOP_REASONS = ("reach", "contact", "joint limit", "friction", "torque", "end of sweep")
+STOP_REASONS = (
+    "actuation",
+    "reach",
+    "contact",
+    "joint limit",
+    "friction",
+    "torque",
+    "end of sweep",
+)
 
 
 @dataclass(frozen=True)
@@ -146,6 +158,14 @@ def rotation_range(
     _, _, normals = shape.sphere_contact(p, r0, centres, radii)
     offsets = (centres - p)[None]
     load = np.concatenate([-mass * model.gravity_vector, np.zeros(3)])
+    # can the contacts exert a pure moment about the axis (any forces, cones aside)?
+    g = grasp_matrix(centres - radii[:, None] * normals, p)
+    pure = np.concatenate([np.zeros(3), a])
+    forces, *_ = np.linalg.lstsq(g, pure, rcond=None)
+    if float(np.abs(g @ forces - pure).max()) > 1e-6:
+        detail = "the contacts cannot exert a moment about the axis (their line is parallel)"
+        stop = SweepLimit(0.0, "actuation", detail, math.inf, 0.0)
+        return RotationRange(tuple(a.tolist()), stop, stop)
     sweeps = [
         _sweep(
             model, allocator, shape, q0, p, r0, a, sign, offsets, normals[None], radii, load,
