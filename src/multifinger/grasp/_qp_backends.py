@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from scipy.linalg import block_diag
 
 from multifinger.grasp.friction_pyramid import cone_facets
+from multifinger.grasp.kernels import working_set
 
 #: Stand-in for infinity where a backend wants a finite number.
 BIG = 1e20
@@ -145,12 +146,10 @@ class DAQPBackend(Backend):
         if flag != 1:
             self.last_status = f"daqp exitflag {flag}"
             return None
-        lam = info["lam"]
-        self._flags[key] = (
-            sense
-            | (lam != 0.0).astype(np.intc) * self.ACTIVE
-            | (lam < 0.0).astype(np.intc) * self.LOWER
-        )
+        flags = self._flags.get(key)
+        if flags is None or flags is sense:
+            flags = self._flags[key] = np.empty_like(sense)
+        working_set(sense, info["lam"], self.ACTIVE, self.LOWER, flags)
         return x
 
 

@@ -28,8 +28,10 @@ from multifinger.grasp import _validation as check
 from multifinger.grasp.closest_feasible import closest_feasible_solution, grasp_length
 from multifinger.grasp.force_check import DEFAULT_TOLERANCE, ForceCheck, check_forces
 from multifinger.grasp.friction_pyramid import cone_facets, moment_scale
-from multifinger.grasp.grasp_matrix import grasp_matrix_in_frames
+from multifinger.grasp.kernels import frames_matrix
 from multifinger.registry import Registry
+
+_ORIGIN = np.zeros(3)
 
 #: Allocator classes by name (filled as the subclasses are defined).
 ALLOCATORS: Registry[type[ForceAllocator]] = Registry("force allocator", key="allocation")
@@ -329,8 +331,9 @@ class ForceAllocator(ABC):
     ) -> tuple[NDArray, NDArray, NDArray, NDArray | None]:
         """Checked inputs: E = G blockdiag(R) (with torsion columns), wrench, points, mask.
 
-        Costs a few microseconds: one conversion and shape test per array and
-        a single finiteness test on the sum of every input value.
+        Costs a few microseconds: one conversion and shape test per array, the
+        compiled grasp matrix (:func:`~multifinger.grasp.kernels.frames_matrix`)
+        and a single finiteness test on the sum of every input value.
         """
         n = self._n
         p = np.asarray(points, dtype=float)
@@ -342,16 +345,27 @@ class ForceAllocator(ABC):
         w = np.asarray(wrench, dtype=float)
         if w.shape != (6,):
             check.wrench(w)
-        c = (0.0, 0.0, 0.0) if center is None else tuple(check.point(center).tolist())
+        c = _ORIGIN if center is None else np.asarray(center, dtype=float)
+        if c.shape != (3,):
+            check.point(center)
         mask = None if active is None else check.active_mask(active, n)
         soft = self._torsion is not None
-        e, total = grasp_matrix_in_frames(p.tolist(), nr.tolist(), c, soft)  # type: ignore[arg-type]
+        e = np.empty((6, (4 if soft else 3) * n))
+        total, bad = frames_matrix(p, nr, c, soft, check.MIN_NORMAL_LENGTH, e)
+        if bad >= 0:
+            raise ArgumentError(
+                f"normals[{bad}]",
+                nr[bad].tolist(),
+                f"a nonzero vector (length >= {check.MIN_NORMAL_LENGTH:g}) "
+                "pointing into the object",
+            )
         if soft:
             e[3:, 3::4] *= self._scale
         if not math.isfinite(total + float(w.sum())):
             check.vectors(p, "points", n, " [m]")
             check.vectors(nr, "normals", n)
             check.wrench(w)
+            check.point(center)
         return e, w, p, mask
 
 

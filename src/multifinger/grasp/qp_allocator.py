@@ -32,6 +32,7 @@ from multifinger.grasp._diagnosis import diagnose as explain
 from multifinger.grasp._qp_backends import make_backend
 from multifinger.grasp.allocator import ForceAllocator
 from multifinger.grasp.force_check import DEFAULT_TOLERANCE
+from multifinger.grasp.kernels import answer_ok, frame_forces, line_direction
 
 log = logging.getLogger(__name__)
 
@@ -120,6 +121,7 @@ class QPAllocator(ForceAllocator):
         )
         self._all = tuple(range(self._n))
         self._rows: dict[tuple[int, ...], tuple[NDArray, NDArray]] = {}
+        self._index_cache: dict[tuple[int, ...], NDArray] = {}
 
     @property
     def solver(self) -> str:
@@ -152,6 +154,7 @@ class QPAllocator(ForceAllocator):
 
     def __setstate__(self, state: dict[str, object]) -> None:
         self.__dict__.update(state)
+        self.__dict__.setdefault("_index_cache", {})
         self._backend = make_backend(
             str(state["_backend"]),
             self._friction,
@@ -216,15 +219,17 @@ class QPAllocator(ForceAllocator):
                 self._tolerance,
                 width,
             )
-        na = len(idx)
         if width == 4:
             self._store(x, ea, idx, forces)
             return forces
-        f_active = (ea[:3].reshape(3, na, 3) * x.reshape(na, 3)).sum(axis=2).T
-        if na == n:
-            return f_active
-        forces[list(idx)] = f_active
+        frame_forces(ea, x, self._index_arrays(idx), forces)
         return forces
+
+    def _index_arrays(self, idx: tuple[int, ...]) -> NDArray:
+        found = self._index_cache.get(idx)
+        if found is None:
+            found = self._index_cache[idx] = np.array(idx, dtype=np.int64)
+        return found
 
     def _reduce(
         self, e: NDArray, w: NDArray, points: NDArray, center: NDArray | None
@@ -276,12 +281,7 @@ class QPAllocator(ForceAllocator):
     def _valid(self, x: NDArray, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> bool:
         """Check an answer: wrench residual, pyramid rows and normal bounds (NaN fails)."""
         rows, bounds = self._inequalities(idx)
-        worst_row = float((rows @ x - bounds).max())
-        residual = float(np.abs(e @ x - w).max())
-        tol = self._tolerance
-        return x.shape == (e.shape[1],) and (
-            worst_row <= tol and residual <= tol * (1.0 + float(np.abs(w).max()))
-        )
+        return bool(answer_ok(x, e, w, rows, bounds, self._tolerance))
 
     def _inequalities(self, idx: tuple[int, ...]) -> tuple[NDArray, NDArray]:
         """Stacked rows ``M x <= b``: pyramids, ``-f_n <= -min``, ``f_n <= max`` (cached)."""
@@ -308,23 +308,14 @@ _POINT = _Point()
 def _line(points: NDArray) -> tuple[float, float, float] | _Point | None:
     """Unit direction of the line through all points, _POINT if they coincide, else None.
 
-    Plain Python (N is small); relative tolerance 1e-9.
+    Relative tolerance 1e-9 (compiled: :func:`~multifinger.grasp.kernels.line_direction`).
     """
-    pts = points.tolist()
-    x0, y0, z0 = pts[0]
-    ds = [(x - x0, y - y0, z - z0) for x, y, z in pts[1:]]
-    if not ds:
+    kind, dx, dy, dz = line_direction(np.ascontiguousarray(points, dtype=float))
+    if kind == 0:
+        return None
+    if kind == 2:
         return _POINT
-    fx, fy, fz = max(ds, key=lambda d: d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-    scale = fx * fx + fy * fy + fz * fz
-    if scale == 0.0:
-        return _POINT
-    for dx, dy, dz in ds:
-        cx, cy, cz = fy * dz - fz * dy, fz * dx - fx * dz, fx * dy - fy * dx
-        if cx * cx + cy * cy + cz * cz > 1e-18 * scale * scale:
-            return None
-    length = math.sqrt(scale)
-    return fx / length, fy / length, fz / length
+    return dx, dy, dz
 
 
 __all__ = ["DEFAULT_SOLVER", "QPAllocator", "installed_solvers"]

@@ -1,0 +1,150 @@
+"""Compiled inner pieces of the force allocation: its glue around the QP solve.
+
+The allocation's own arithmetic is small (N ≤ 10 contacts): as numpy or
+plain-Python code its fixed costs (argument handling, temporary arrays) were
+most of a solve (about 50 µs of 70 at three contacts, the DAQP solve itself
+13 µs). These kernels do the same arithmetic in the same order, so the grasp
+matrix is bit for bit the plain-Python one (tests/test_grasp_kernels.py).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from multifinger.jit import jit
+
+
+@jit
+def frames_matrix(points, normals, center, torsion, min_length, out):  # pragma: no cover
+    """``G @ blockdiag(R_i)`` into ``out`` (6, w N), w = 3 (4 with ``torsion``).
+
+    The arithmetic of :func:`~multifinger.grasp.grasp_matrix.grasp_matrix_in_frames`.
+
+    Args:
+        points: Contact points (N, 3) [m].
+        normals: Normals (N, 3), any nonzero length.
+        center: Torque reference point (3,) [m].
+        torsion: Add each contact's moment column ``(0, n_i)``.
+        min_length: The shortest normal accepted.
+        out: Output (6, w N).
+
+    Returns:
+        ``(total, bad)``: the sum of every input value (NaN/inf shows there)
+        and the index of the first normal shorter than ``min_length`` (-1: none).
+    """
+    cx, cy, cz = center[0], center[1], center[2]
+    total = cx + cy + cz
+    width = 4 if torsion else 3
+    for i in range(points.shape[0]):
+        px, py, pz = points[i, 0], points[i, 1], points[i, 2]
+        x, y, z = normals[i, 0], normals[i, 1], normals[i, 2]
+        length = math.sqrt(x * x + y * y + z * z)
+        total += px + py + pz + length
+        if not length >= min_length:
+            if length < min_length:
+                return total, i
+            continue  # NaN: the caller reports it from the total
+        x, y, z = x / length, y / length, z / length
+        s = x * x + y * y
+        if z >= 0.0 or s > 0.0:
+            a = 1.0 / (1.0 + z) if z >= 0.0 else (1.0 - z) / s
+            axy = -a * x * y
+            ux, uy, uz = 1.0 - a * x * x, axy, -x
+            vx, vy, vz = axy, 1.0 - a * y * y, -y
+        else:  # n = -e_z exactly: the limit along +-y (see contact_frame)
+            ux, uy, uz, vx, vy, vz = 1.0, 0.0, 0.0, 0.0, -1.0, 0.0
+        rx, ry, rz = px - cx, py - cy, pz - cz
+        c = width * i
+        out[0, c], out[1, c], out[2, c] = ux, uy, uz
+        out[3, c], out[4, c], out[5, c] = ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux
+        out[0, c + 1], out[1, c + 1], out[2, c + 1] = vx, vy, vz
+        out[3, c + 1] = ry * vz - rz * vy
+        out[4, c + 1] = rz * vx - rx * vz
+        out[5, c + 1] = rx * vy - ry * vx
+        out[0, c + 2], out[1, c + 2], out[2, c + 2] = x, y, z
+        out[3, c + 2] = ry * z - rz * y
+        out[4, c + 2] = rz * x - rx * z
+        out[5, c + 2] = rx * y - ry * x
+        if torsion:
+            out[0, c + 3], out[1, c + 3], out[2, c + 3] = 0.0, 0.0, 0.0
+            out[3, c + 3], out[4, c + 3], out[5, c + 3] = x, y, z
+    return total, -1
+
+
+@jit
+def line_direction(points):  # pragma: no cover - compiled
+    """``(kind, dx, dy, dz)``: 0 not collinear, 1 all on a line along d, 2 one point.
+
+    The rule of ``qp_allocator._line`` (relative tolerance 1e-9).
+    """
+    x0, y0, z0 = points[0, 0], points[0, 1], points[0, 2]
+    n = points.shape[0]
+    if n == 1:
+        return 2, 0.0, 0.0, 0.0
+    fx, fy, fz, scale = 0.0, 0.0, 0.0, -1.0
+    for j in range(1, n):
+        dx, dy, dz = points[j, 0] - x0, points[j, 1] - y0, points[j, 2] - z0
+        d2 = dx * dx + dy * dy + dz * dz
+        if d2 > scale:
+            fx, fy, fz, scale = dx, dy, dz, d2
+    if scale == 0.0:
+        return 2, 0.0, 0.0, 0.0
+    for j in range(1, n):
+        dx, dy, dz = points[j, 0] - x0, points[j, 1] - y0, points[j, 2] - z0
+        cx, cy, cz = fy * dz - fz * dy, fz * dx - fx * dz, fx * dy - fy * dx
+        if cx * cx + cy * cy + cz * cz > 1e-18 * scale * scale:
+            return 0, 0.0, 0.0, 0.0
+    length = math.sqrt(scale)
+    return 1, fx / length, fy / length, fz / length
+
+
+@jit
+def answer_ok(x, e, w, rows, bounds, tol):  # pragma: no cover - compiled
+    """Whether ``x`` meets ``e x = w`` and ``rows x <= bounds`` within ``tol`` (NaN fails)."""
+    if x.shape[0] != e.shape[1]:
+        return False
+    worst = -np.inf
+    for r in range(rows.shape[0]):
+        s = -bounds[r]
+        for c in range(x.shape[0]):
+            s += rows[r, c] * x[c]
+        if not s <= worst:
+            worst = s if s == s else np.inf
+    scale = 0.0
+    for r in range(w.shape[0]):
+        scale = max(scale, abs(w[r]))
+    residual = 0.0
+    for r in range(e.shape[0]):
+        s = -w[r]
+        for c in range(x.shape[0]):
+            s += e[r, c] * x[c]
+        if not abs(s) <= residual:
+            residual = abs(s) if s == s else np.inf
+    return worst <= tol and residual <= tol * (1.0 + scale)
+
+
+@jit
+def working_set(sense, lam, active, lower, out):  # pragma: no cover - compiled
+    """DAQP's constraint flags for a warm start: ``sense | ACTIVE [λ≠0] | LOWER [λ<0]``."""
+    for r in range(sense.shape[0]):
+        f = sense[r]
+        if lam[r] != 0.0:
+            f |= active
+        if lam[r] < 0.0:
+            f |= lower
+        out[r] = f
+
+
+@jit
+def frame_forces(e, x, idx, out):  # pragma: no cover - compiled
+    """Each active contact's force ``R_j x_j`` (rows 0-2 of E hold ``R_j``) into ``out[idx[j]]``."""
+    for j in range(idx.shape[0]):
+        i = idx[j]
+        for k in range(3):
+            c = 3 * j
+            out[i, k] = e[k, c] * x[c] + e[k, c + 1] * x[c + 1] + e[k, c + 2] * x[c + 2]
+
+
+__all__ = ["answer_ok", "frame_forces", "frames_matrix", "line_direction", "working_set"]

@@ -1,0 +1,104 @@
+"""The allocation's compiled glue (grasp/kernels.py) against its plain-Python definitions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from multifinger.grasp import QPAllocator
+from multifinger.grasp._validation import MIN_NORMAL_LENGTH
+from multifinger.grasp.grasp_matrix import grasp_matrix_in_frames
+from multifinger.grasp.kernels import frames_matrix, line_direction
+
+coords = st.floats(-0.2, 0.2, allow_nan=False)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.tuples(coords, coords, coords), min_size=1, max_size=6),
+    st.data(),
+    st.booleans(),
+)
+def test_frames_matrix_is_the_plain_python_one_bit_for_bit(points, data, torsion):
+    n = len(points)
+    normals = data.draw(
+        st.lists(st.tuples(coords, coords, coords), min_size=n, max_size=n).filter(
+            lambda ns: all(np.linalg.norm(v) > 1e-3 for v in ns)
+        )
+    )
+    normals[0] = (0.0, 0.0, -1.0) if data.draw(st.booleans()) else normals[0]  # the -z branch
+    center = (0.01, -0.02, 0.03)
+    expect, total = grasp_matrix_in_frames(
+        [list(p) for p in points], [list(v) for v in normals], center, torsion
+    )
+    out = np.empty((6, (4 if torsion else 3) * n))
+    got_total, bad = frames_matrix(
+        np.array(points), np.array(normals), np.array(center), torsion, MIN_NORMAL_LENGTH, out
+    )
+    assert bad == -1
+    assert np.array_equal(out, expect) and got_total == total
+
+
+def test_frames_matrix_names_a_zero_normal_and_sums_nan():
+    out = np.empty((6, 6))
+    _, bad = frames_matrix(
+        np.zeros((2, 3)), np.array([[0, 0, 1.0], [0, 0, 0]]), np.zeros(3), False, 1e-12, out
+    )
+    assert bad == 1
+    total, bad = frames_matrix(
+        np.array([[np.nan, 0, 0], [0, 0, 0]]), np.ones((2, 3)), np.zeros(3), False, 1e-12, out
+    )
+    assert bad == -1 and not np.isfinite(total)
+
+
+def _line_reference(points):
+    """The plain-Python rule the kernel compiles (qp_allocator._line before it)."""
+    pts = points.tolist()
+    x0, y0, z0 = pts[0]
+    ds = [(x - x0, y - y0, z - z0) for x, y, z in pts[1:]]
+    if not ds:
+        return 2, None
+    f = max(ds, key=lambda d: d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+    scale = f[0] ** 2 + f[1] ** 2 + f[2] ** 2
+    if scale == 0.0:
+        return 2, None
+    for d in ds:
+        c = np.cross(f, d)
+        if c @ c > 1e-18 * scale * scale:
+            return 0, None
+    return 1, np.array(f) / np.sqrt(scale)
+
+
+@pytest.mark.parametrize(
+    "points",
+    [
+        [[0, 0, 0]],
+        [[0.1, 0, 0], [0.1, 0, 0]],
+        [[0, 0, 0], [0.05, 0, 0], [0.02, 0, 0]],  # on a line
+        [[0, 0, 0], [0.05, 0, 0], [0.02, 1e-6, 0]],  # 1 µm off it
+        [[0, 0, 0], [0, 0.1, 0], [0, 0, 0.1]],
+    ],
+)
+def test_line_direction_is_the_plain_rule(points):
+    points = np.array(points, dtype=float)
+    kind, *d = line_direction(points)
+    expect, direction = _line_reference(points)
+    assert kind == expect
+    if direction is not None:
+        assert np.allclose(d, direction, atol=1e-15)
+
+
+def test_an_allocation_through_the_kernels_is_the_minimum_norm_answer():
+    """Three contacts on a sphere carrying its weight: symmetric normals, forces sum to m g."""
+    angles = np.deg2rad([90.0, 210.0, 330.0])
+    normals = np.stack([np.cos(angles), np.zeros(3), np.sin(angles)], axis=1)
+    points = 0.025 * normals
+    wrench = np.array([0.0, 0.49, 0.0, 0.0, 0.0, 0.0])
+    forces = QPAllocator(3, friction=0.6, min_normal_force=0.5).solve(points, -normals, wrench)
+    assert np.allclose(forces.sum(axis=0), wrench[:3], atol=1e-9)
+    assert np.allclose(np.cross(points, forces).sum(axis=0), 0.0, atol=1e-9)
+    pressing = -np.einsum("ij,ij->i", forces, normals)
+    assert np.allclose(pressing, 0.5, atol=1e-9)  # the min normal force binds on each
+    assert np.allclose(forces[:, 1], 0.49 / 3, atol=1e-9)  # friction shares the weight
