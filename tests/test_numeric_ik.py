@@ -1,0 +1,42 @@
+"""Fingertip IK by damped least squares (trajectory/numeric_ik.py), against forward kinematics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from multifinger import HandModel, preset
+from multifinger.exceptions import UnreachableTargetError
+from multifinger.trajectory import solve_fingertips
+
+
+@pytest.fixture(scope="module")
+def hand():
+    return HandModel.from_spec(preset("three"))
+
+
+def test_a_reachable_target_is_reached_and_the_jacobian_is_the_answers(hand):
+    q_true = np.full(hand.nq, 0.6) + 0.1 * np.arange(hand.nq) / hand.nq
+    targets = hand.fingertip_positions(q_true)
+    jac = np.empty((3 * hand.n_fingers, hand.nv))
+    q = solve_fingertips(hand, np.full(hand.nq, 0.5), targets, tolerance=1e-10, jacobian_out=jac)
+    assert np.abs(hand.fingertip_positions(q) - targets).max() <= 1e-10
+    assert np.allclose(jac, hand.fingertip_jacobians(q).reshape(jac.shape), atol=1e-8)
+
+
+def test_targets_out_of_reach_stop_at_the_least_squares_answer(hand):
+    """A planar finger asked 1 mm out of its plane: the in-plane part is met, the rest is not."""
+    q0 = np.full(hand.nq, 0.7)
+    tips = hand.fingertip_positions(q0)
+    jac = hand.fingertip_jacobians(q0)[0]
+    u, s, _ = np.linalg.svd(jac)
+    out_of_plane = u[:, -1] if s[-1] < 1e-9 else None
+    if out_of_plane is None:
+        pytest.skip("this preset's finger is not planar")
+    targets = tips.copy()
+    targets[0] += 1e-3 * out_of_plane
+    q = solve_fingertips(hand, q0, targets, iterations=200, strict=False)
+    miss = hand.fingertip_positions(q)[0] - targets[0]
+    assert abs(abs(miss @ out_of_plane) - 1e-3) < 1e-5  # the out-of-plane millimetre stays
+    with pytest.raises(UnreachableTargetError):
+        solve_fingertips(hand, q0, targets, iterations=200)
