@@ -289,7 +289,7 @@ def test_rolling_levers_are_consistent_with_their_rates_and_roll_without_slippin
     np.testing.assert_allclose(rate, np.cross(omega[:, None, :], contact), atol=1e-12)
 
 
-@pytest.mark.slow  # 4 s of TriFinger simulated: 1.3-1.9 s of CPU (warm numba cache)
+@pytest.mark.slow  # 4 s of TriFinger simulated: about 1 s of CPU (warm numba cache)
 def test_trifinger_lifts_and_turns_the_cube_to_its_pose_goal() -> None:
     """trifinger-yaw: 5 cm up and 25 deg about the vertical, within the torque limit."""
     sc = scenario("trifinger-yaw")

@@ -573,13 +573,7 @@ class GraspController(Controller):
             else:
                 guess, previous = before if before is not None else (None, None)
             start = q_d[k] if guess is None else guess + (plan.q_d[k] - previous)
-            # from the previous step's solution 6 Gauss-Newton steps reach what 20 do to
-            # ~1e-12 rad (measured on tripod-hold, where the targets are 0.3 mm out of
-            # reach and every call runs to its limit) at a third of the cost
-            steps = 20 if guess is None else 6
-            q = solve_fingertips(
-                model, start, x_d[k], tolerance=1e-10, iterations=steps, strict=False
-            )
+            q = solve_fingertips(model, start, x_d[k], tolerance=1e-10, iterations=20, strict=False)
             jac = model.fingertip_jacobians(q).reshape(3 * model.n_fingers, model.nv)
             pinv = np.linalg.pinv(jac, rcond=1e-8)
             q_d[k] = q
