@@ -64,6 +64,7 @@ from multifinger.grasp.closest_feasible import weights as closest_weights
 from multifinger.objects import RigidObject
 from multifinger.objects.disturbance import Disturbance, disturbance_wrench
 from multifinger.trajectory import solve_fingertips
+from multifinger.trajectory.numeric_ik import fingertip_pinv
 
 log = logging.getLogger(__name__)
 
@@ -507,24 +508,48 @@ class GraspController(Controller):
         self._moving = moving
         if not moving.any():
             return plan
+        nf = self.model.n_fingers
+        x_d, xd_d = plan.x_d + shift[:, None], plan.xdot_d + v_d[:, None]
+        tip_v = np.repeat(v_d[:, None, :], nf, axis=1)
+        tip_a = np.repeat(a_d[:, None, :], nf, axis=1)
+        q_d, qd_d, qdd_d = self._ik_along(plan, moving, x_d, tip_v, tip_a, before)
+        return ControlPlan(plan.t, q_d, qd_d, qdd_d, x_d, xd_d)
+
+    def _ik_along(
+        self,
+        plan: ControlPlan,
+        moving: np.ndarray,
+        x_d: np.ndarray,
+        tip_v: np.ndarray,
+        tip_a: np.ndarray,
+        before: tuple[np.ndarray, np.ndarray] | None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The joint plan whose fingertips follow ``x_d`` (K, N, 3) where ``moving``.
+
+        Each moving step's IK starts from the previous step's solution moved by
+        the hand plan's own change (across blocks too, from ``before``: a run in
+        chunks is the whole run), so it converges in two or three Gauss–Newton
+        steps; the fingertip velocities and accelerations ``tip_v``, ``tip_a``
+        map to the joints through the pseudo-inverse of the answer's Jacobian,
+        finger by finger (:func:`~multifinger.trajectory.numeric_ik.fingertip_pinv`).
+        """
         model = self.model
         q_d, qd_d, qdd_d = plan.q_d.copy(), plan.v_d.copy(), plan.a_d.copy()
-        x_d, xd_d = plan.x_d + shift[:, None], plan.xdot_d + v_d[:, None]
+        jac = np.empty((3 * model.n_fingers, model.nv))
         for k in np.flatnonzero(moving):
-            # from the previous step's solution moved by the reference's change, if it
-            # moved too (across blocks as well: a run in chunks is the whole run)
             if k > 0:
                 guess, previous = (q_d[k - 1] if moving[k - 1] else None), plan.q_d[k - 1]
             else:
                 guess, previous = before if before is not None else (None, None)
             start = q_d[k] if guess is None else guess + (plan.q_d[k] - previous)
-            q = solve_fingertips(model, start, x_d[k], tolerance=1e-10, iterations=20, strict=False)
-            jac = model.fingertip_jacobians(q).reshape(3 * model.n_fingers, model.nv)
-            pinv = np.linalg.pinv(jac, rcond=1e-8)
+            q = solve_fingertips(
+                model, start, x_d[k], tolerance=1e-10, iterations=20, strict=False, jacobian_out=jac
+            )
+            pinv = fingertip_pinv(jac, model.finger_slices)
             q_d[k] = q
-            qd_d[k] += pinv @ np.tile(v_d[k], model.n_fingers)
-            qdd_d[k] += pinv @ np.tile(a_d[k], model.n_fingers)
-        return ControlPlan(plan.t, q_d, qd_d, qdd_d, x_d, xd_d)
+            qd_d[k] += pinv @ tip_v[k].reshape(-1)
+            qdd_d[k] += pinv @ tip_a[k].reshape(-1)
+        return q_d, qd_d, qdd_d
 
     def _follow_pose(
         self,
@@ -545,8 +570,6 @@ class GraspController(Controller):
         self._moving = moving
         if not moving.any():
             return plan
-        model = self.model
-        q_d, qd_d, qdd_d = plan.q_d.copy(), plan.v_d.copy(), plan.a_d.copy()
         # each fingertip's lever from the object's desired centre (K, N, 3), and its motion
         offsets = plan.x_d - start_p
         if self.shape is not None:  # the outward normals at the planned fingertips
@@ -567,18 +590,7 @@ class GraspController(Controller):
             np.einsum("kij,knj->kni", relative, plan.xdot_d) + tip_v,
             plan.xdot_d,
         )
-        for k in np.flatnonzero(moving):
-            if k > 0:
-                guess, previous = (q_d[k - 1] if moving[k - 1] else None), plan.q_d[k - 1]
-            else:
-                guess, previous = before if before is not None else (None, None)
-            start = q_d[k] if guess is None else guess + (plan.q_d[k] - previous)
-            q = solve_fingertips(model, start, x_d[k], tolerance=1e-10, iterations=20, strict=False)
-            jac = model.fingertip_jacobians(q).reshape(3 * model.n_fingers, model.nv)
-            pinv = np.linalg.pinv(jac, rcond=1e-8)
-            q_d[k] = q
-            qd_d[k] += pinv @ tip_v[k].reshape(-1)
-            qdd_d[k] += pinv @ tip_a[k].reshape(-1)
+        q_d, qd_d, qdd_d = self._ik_along(plan, moving, x_d, tip_v, tip_a, before)
         return ControlPlan(plan.t, q_d, qd_d, qdd_d, x_d, xd_d)
 
     def describe(self) -> dict[str, object]:

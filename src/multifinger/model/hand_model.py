@@ -591,6 +591,16 @@ class HandModel:
         return kernel
 
     @property
+    def tip_translation_views(self) -> list[np.ndarray]:
+        """Views of ``data.oMf[tip].translation`` per fingertip (3,) [m], updated in place.
+
+        Valid after any Pinocchio call that updates the frame placements on
+        :attr:`data` (e.g. ``updateFramePlacements``); reading a view is
+        cheaper than indexing ``data.oMf``.
+        """
+        return self._tip_translations
+
+    @property
     def tip_jacobian_transpose(self) -> np.ndarray:
         """A view, (nv, 3 n_fingers), of the Jacobian buffer :meth:`tip_kinematics` fills."""
         return self._tip_jac_t

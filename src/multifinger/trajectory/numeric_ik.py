@@ -61,16 +61,24 @@ def solve_fingertips(
         raise ShapeError("targets", goal.shape, (model.n_fingers, 3))
     nf = model.n_fingers
     eye = damping * np.eye(3 * nf)
-    mdl, data, frames = model.model, model.data, model.tip_frame_ids
+    mdl, data = model.model, model.data
     jac = np.empty((3 * nf, model.nv)) if jacobian_out is None else jacobian_out
     residual = np.empty(3 * nf)
+    joint_jacobians, placements = pin.computeJointJacobians, pin.updateFramePlacements
+    frame_jacobian, subtract = pin.getFrameJacobian, np.subtract
+    # (goal, residual rows, Jacobian rows, frame, view of data.oMf[frame].translation)
+    views = model.tip_translation_views
+    tips = [
+        (goal[k], residual[3 * k : 3 * k + 3], jac[3 * k : 3 * k + 3], f, views[k])
+        for k, f in enumerate(model.tip_frame_ids)
+    ]
     error = np.inf
     for _ in range(iterations):
-        pin.computeJointJacobians(mdl, data, q)
-        pin.updateFramePlacements(mdl, data)
-        for k, f in enumerate(frames):
-            residual[3 * k : 3 * k + 3] = goal[k] - data.oMf[f].translation
-            jac[3 * k : 3 * k + 3] = pin.getFrameJacobian(mdl, data, f, _WORLD_ALIGNED)[:3]
+        joint_jacobians(mdl, data, q)
+        placements(mdl, data)
+        for target, rows, jrows, f, position in tips:
+            subtract(target, position, out=rows)
+            jrows[...] = frame_jacobian(mdl, data, f, _WORLD_ALIGNED)[:3]
         error = float(np.abs(residual).max())
         if error <= tolerance:
             return q
@@ -85,4 +93,34 @@ def solve_fingertips(
     )
 
 
-__all__ = ["solve_fingertips"]
+def fingertip_pinv(
+    jacobian: np.ndarray, finger_slices: tuple[slice, ...], rcond: float = 1e-8
+) -> np.ndarray:
+    """Pseudo-inverse (nv, 3 N) of a stacked fingertip Jacobian, finger by finger.
+
+    Each fingertip moves with its own finger's joints only
+    (:attr:`HandModel.finger_slices`), so the Jacobian is block diagonal and
+    its pseudo-inverse is the block diagonal of the blocks' (one batched SVD
+    when the fingers have the same number of joints): 3 x 3 blocks instead of
+    one (3 N x nv) matrix. ``rcond`` applies per block.
+
+    Args:
+        jacobian: Stacked fingertip Jacobian (3 N, nv) [m/rad].
+        finger_slices: Each finger's joint columns (a partition of range(nv)).
+        rcond: Relative cut-off of small singular values.
+    """
+    nf = len(finger_slices)
+    out = np.zeros((jacobian.shape[1], 3 * nf))
+    widths = {s.stop - s.start for s in finger_slices}
+    if len(widths) == 1:
+        blocks = np.stack([jacobian[3 * k : 3 * k + 3, s] for k, s in enumerate(finger_slices)])
+        inverses = np.linalg.pinv(blocks, rcond=rcond)
+        for k, s in enumerate(finger_slices):
+            out[s, 3 * k : 3 * k + 3] = inverses[k]
+        return out
+    for k, s in enumerate(finger_slices):
+        out[s, 3 * k : 3 * k + 3] = np.linalg.pinv(jacobian[3 * k : 3 * k + 3, s], rcond=rcond)
+    return out
+
+
+__all__ = ["fingertip_pinv", "solve_fingertips"]
