@@ -56,6 +56,7 @@ import pinocchio as pin
 
 from multifinger import validation as v
 from multifinger.control.controller import ControlIO, ControlKernel, Controller, ControlPlan
+from multifinger.control.kernels import object_wrench
 from multifinger.control.object_trajectory import DROP_DISTANCE, ObjectTrajectory
 from multifinger.exceptions import InfeasibleGraspError, SpecError
 from multifinger.grasp import ForceAllocator
@@ -381,7 +382,7 @@ class GraspController(Controller):
         lever = closest_weights
         min_contacts, release_sq = self.min_contacts, self.release_distance**2
         kp_m, kv_m, kr, kw = m * g.kp, m * g.kv, g.kr, g.kw
-        wrench = np.zeros(6)
+        wrench, still = np.zeros(6), np.zeros(3)
         log3, clock = pin.log3, time.perf_counter_ns
 
         def kernel(i: int, out: np.ndarray) -> np.ndarray:
@@ -400,16 +401,17 @@ class GraspController(Controller):
                     self.release_distance,
                 )
                 return tau
-            wrench[:3] = feed_force[i] - kp_m * pos - kv_m * vel
-            inertia_w = rot @ inertia @ rot.T
-            spin = inertia_w @ omega
             if turning:  # track R_d(t), omega_d(t) with the feed-forward I alpha_d
-                wrench[3:] = inertia_w @ (
-                    alpha_d[i] + kr * log3(rot_d[i] @ rot.T) + kw * (omega_d[i] - omega)
-                ) + cross(omega, spin)
-            else:  # hold the start orientation (as before pose goals: bit-identical)
-                wrench[3:] = inertia_w @ (kr * log3(r_d @ rot.T) - kw * omega) + cross(omega, spin)
-            wrench[3:] -= known_torque[i]
+                error = log3(rot_d[i] @ rot.T)
+                object_wrench(
+                    feed_force[i], pos, vel, rot, omega, inertia, kp_m, kv_m, kr, kw,
+                    error, alpha_d[i], omega_d[i], known_torque[i], wrench,
+                )  # fmt: skip
+            else:  # hold the start orientation
+                object_wrench(
+                    feed_force[i], pos, vel, rot, omega, inertia, kp_m, kv_m, kr, kw,
+                    log3(r_d @ rot.T), still, still, known_torque[i], wrench,
+                )  # fmt: skip
             if n_active == 2 and not soft:  # two point contacts: no moment about their line
                 a, b = points[active]
                 axis = (b - a) / max(float(np.linalg.norm(b - a)), 1e-12)
