@@ -29,3 +29,21 @@ def test_object_wrench_is_the_pd_law_with_feed_forward_and_gyroscopic_terms():
         torque += np.cross(omega, inertia_w @ omega) - known
         assert np.allclose(out[:3], feed - kp_m * pos - kv_m * vel, atol=1e-12)
         assert np.allclose(out[3:], torque, atol=1e-11)
+
+
+def test_two_point_contacts_lose_exactly_the_torque_about_their_line():
+    """After the projection, the torque is what G f can give: (a - p) x F along the axis."""
+    from multifinger.control.kernels import drop_line_torque
+
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        points = rng.normal(size=(3, 3))
+        depth = np.array([1e-4, -1.0, 2e-4])  # the middle one does not touch
+        pos, wrench = rng.normal(size=3), rng.normal(size=6)
+        before = wrench.copy()
+        along = drop_line_torque(points, depth, pos, wrench)
+        a, b = points[0], points[2]
+        axis = (b - a) / np.linalg.norm(b - a)
+        assert np.allclose(wrench[:3], before[:3])
+        assert np.isclose(axis @ wrench[3:], axis @ np.cross(a - pos, wrench[:3]), atol=1e-12)
+        assert np.allclose(before[3:] - wrench[3:], along * axis, atol=1e-12)

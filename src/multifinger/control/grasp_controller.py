@@ -56,7 +56,7 @@ import pinocchio as pin
 
 from multifinger import validation as v
 from multifinger.control.controller import ControlIO, ControlKernel, Controller, ControlPlan
-from multifinger.control.kernels import object_wrench
+from multifinger.control.kernels import drop_line_torque, object_wrench
 from multifinger.control.object_trajectory import DROP_DISTANCE, ObjectTrajectory
 from multifinger.exceptions import InfeasibleGraspError, SpecError
 from multifinger.grasp import ForceAllocator
@@ -68,13 +68,6 @@ from multifinger.trajectory import solve_fingertips
 from multifinger.trajectory.numeric_ik import fingertip_pinv
 
 log = logging.getLogger(__name__)
-
-
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product of two 3-vectors (np.cross costs ~20 µs of argument handling)."""
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
 
 
 def rolling_levers(
@@ -388,7 +381,7 @@ class GraspController(Controller):
         def kernel(i: int, out: np.ndarray) -> np.ndarray:
             tau = inner(i, out)
             active = depth > 0.0
-            n_active = int(active.sum())
+            n_active = int(np.count_nonzero(active))
             if n_active < min_contacts or stats.released:
                 forces[:] = 0.0
                 return tau
@@ -413,12 +406,7 @@ class GraspController(Controller):
                     log3(r_d @ rot.T), still, still, known_torque[i], wrench,
                 )  # fmt: skip
             if n_active == 2 and not soft:  # two point contacts: no moment about their line
-                a, b = points[active]
-                axis = (b - a) / max(float(np.linalg.norm(b - a)), 1e-12)
-                # G f can only give torques with axis . T = axis . ((a - p) x F).
-                along = float(axis @ (wrench[3:] - cross(a - pos, wrench[:3])))
-                wrench[3:] -= along * axis
-                if abs(along) > 1e-9:  # [N m]
+                if abs(drop_line_torque(points, depth, pos, wrench)) > 1e-9:  # [N m]
                     stats.dropped_torque += 1
             t0 = clock()
             try:

@@ -68,4 +68,38 @@ def object_wrench(
     out[5] += omega[0] * spin[1] - omega[1] * spin[0] - known_torque[2]
 
 
-__all__ = ["object_wrench"]
+@jit
+def drop_line_torque(points, depth, pos, wrench):  # pragma: no cover - compiled
+    r"""Remove from ``wrench`` the torque two point contacts cannot give: about their line.
+
+    With the two touching contacts ``a``, ``b`` (``depth > 0``) and the unit
+    axis ``u = (b - a) / |b - a|``, :math:`G f` only gives torques with
+    :math:`u \cdot T = u \cdot ((a - p) \times F)`; the difference along ``u``
+    is removed from the torque rows.
+
+    Returns:
+        The torque removed along the axis [N m].
+    """
+    i = -1
+    j = -1
+    for k in range(depth.shape[0]):
+        if depth[k] > 0.0:
+            if i < 0:
+                i = k
+            else:
+                j = k
+    a, b = points[i], points[j]
+    d0, d1, d2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    length = max(np.sqrt(d0 * d0 + d1 * d1 + d2 * d2), 1e-12)
+    u0, u1, u2 = d0 / length, d1 / length, d2 / length
+    r0, r1, r2 = a[0] - pos[0], a[1] - pos[1], a[2] - pos[2]
+    f0, f1, f2 = wrench[0], wrench[1], wrench[2]
+    c0, c1, c2 = r1 * f2 - r2 * f1, r2 * f0 - r0 * f2, r0 * f1 - r1 * f0
+    along = u0 * (wrench[3] - c0) + u1 * (wrench[4] - c1) + u2 * (wrench[5] - c2)
+    wrench[3] -= along * u0
+    wrench[4] -= along * u1
+    wrench[5] -= along * u2
+    return along
+
+
+__all__ = ["drop_line_torque", "object_wrench"]

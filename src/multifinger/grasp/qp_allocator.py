@@ -39,6 +39,9 @@ log = logging.getLogger(__name__)
 #: Backend used when ``solver`` is None: the fastest in benchmarks/bench_allocation.py.
 DEFAULT_SOLVER = "daqp"
 
+#: The wrench rows without row k, for each k (the collinear reduction drops one).
+_ROWS_WITHOUT = tuple(np.array([r for r in range(6) if r != k]) for k in range(6))
+
 #: Singular values of E below this fraction of the largest count as zero.
 _RANK_TOLERANCE = 1e-10
 
@@ -266,7 +269,8 @@ class QPAllocator(ForceAllocator):
         off = abs(float(u @ w))
         if off > scale:
             raise self._out_of_range(w, off, "the line through them")
-        rows = [k for k in range(6) if k != int(np.argmax(np.abs(u)))]
+        drop = int(np.argmax(np.abs(u)))
+        rows = _ROWS_WITHOUT[drop]
         return e[rows], w[rows]
 
     @staticmethod
