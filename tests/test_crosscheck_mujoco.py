@@ -69,6 +69,18 @@ def test_verdict_thresholds_and_order():
         depth[40 : 40 + gap] = -1e-4
         out = _judge(np.zeros((100, 3)), depth)
         assert out.verdict is verdict and out.longest_no_contact == pytest.approx(gap * 1e-3)
+    # an approach (no contact yet, a bounce as the fingers close) is not a loss; never
+    # touching is, and so is a 20 ms loss once the grasp is made
+    depth = np.full((100, 3), 1e-4)
+    depth[:30], depth[60:90] = -1e-3, -1e-3  # a 30 ms touch, then 30 ms off, then held
+    longer = np.full((300, 3), 1e-4)
+    longer[:90] = depth[:90]
+    out = _judge(np.zeros((300, 3)), longer)
+    assert out.verdict is Verdict.HOLD and out.longest_no_contact == 0.0
+    longer[250:280] = -1e-3  # 30 ms off after 160 ms held: lost
+    assert _judge(np.zeros((300, 3)), longer).verdict is Verdict.DROP
+    out = _judge(np.zeros((100, 3)), np.full((100, 3), -1e-3))
+    assert out.verdict is Verdict.DROP and out.longest_no_contact == pytest.approx(0.1)
     with pytest.raises(SpecError, match="hold_tolerance"):
         VerdictThresholds(hold_tolerance=0.0)
 
@@ -197,3 +209,17 @@ def test_rolling_sphere_tips_fold_the_distal_joints_onto_their_stops(tripod):
     # rolling still costs accuracy: ten times our error, at the 5 mm slip edge
     assert theirs.outcome().max_error > 10 * ours.outcome().max_error
     assert theirs.outcome().max_error > 0.004
+
+
+def test_urdf_hands_on_a_table_run_in_mujoco_too():
+    """TriFinger lifting the RRC cube from the floor: MuJoCo's model is built from the hand's
+    own URDF (without meshes) with a ground plane under the object; both engines hold it."""
+    sc = scenario("trifinger-lift", {"duration": 3.2})  # the lift ends at 3 s
+    grasp = MujocoGrasp(sc)
+    names = [grasp.model.geom(i).name for i in range(grasp.model.ngeom)]
+    assert "multifinger_ground" in names and "multifinger_object_on_ground" in names
+    theirs, ours = grasp.run(), our_grasp_run(sc)
+    assert abs(theirs.position[0, 2] - 0.0325) < 1e-3  # the cube starts on the floor
+    for run in (theirs, ours):
+        assert run.outcome().verdict is Verdict.HOLD, run.outcome().summary()
+    assert theirs.position[-1, 2] > theirs.position[0, 2] + 0.02  # it was lifted off the floor

@@ -40,3 +40,22 @@ def test_targets_out_of_reach_stop_at_the_least_squares_answer(hand):
     assert abs(abs(miss @ out_of_plane) - 1e-3) < 1e-5  # the out-of-plane millimetre stays
     with pytest.raises(UnreachableTargetError):
         solve_fingertips(hand, q0, targets, iterations=200)
+
+
+def test_a_miss_out_of_reach_stops_when_the_error_stops_falling(hand, monkeypatch):
+    """An in-plane move plus an out-of-plane miss: a few iterations, not all 200."""
+    import multifinger.trajectory.numeric_ik as ik
+
+    q0 = np.full(hand.nq, 0.7)
+    jac = hand.fingertip_jacobians(q0)[0]
+    u, _, _ = np.linalg.svd(jac)
+    targets = hand.fingertip_positions(q0)
+    targets[0] += 2e-3 * u[:, 0] + 1e-3 * u[:, -1]  # 2 mm it can follow, 1 mm it cannot
+    calls = []
+    real = ik.pin.computeJointJacobians
+    monkeypatch.setattr(ik.pin, "computeJointJacobians", lambda *a: calls.append(1) or real(*a))
+    q = solve_fingertips(hand, q0, targets, iterations=200, strict=False)
+    miss = hand.fingertip_positions(q)[0] - targets[0]
+    assert abs(miss @ u[:, 0]) < 1e-9  # the reachable part is met
+    assert abs(abs(miss @ u[:, -1]) - 1e-3) < 2e-5
+    assert 2 <= len(calls) <= 8, len(calls)

@@ -175,3 +175,13 @@ def test_a_plant_that_blows_up_is_a_divergence_at_its_step():
         with pytest.raises(SimulationDivergedError) as err:
             sim.run(0.2, q0)
         assert 0 < err.value.step < 64, (kind, err.value)
+
+
+def test_the_state_after_steps_is_the_recorded_sample(whole):
+    """step(k) returns the state a record logs at sample k: joints and object together."""
+    kind, _, full = whole
+    _, sim, q0 = build(kind)
+    sim.reset(q0)
+    state = sim.step(37)
+    assert np.array_equal(state.q, full.q[37]) and np.array_equal(state.v, full.v[37])
+    assert np.array_equal(state.objects[0, :3], full.objects.position[37])

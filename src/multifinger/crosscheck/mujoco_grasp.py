@@ -68,8 +68,9 @@ if TYPE_CHECKING:
     from multifinger.scenarios.scenario import Scenario
 from multifinger.urdf.generator import exact_urdf_string
 
-#: Collision bits: fingertip spheres collide with the object only.
-_TIP_BIT, _OBJECT_BIT = 2, 4
+#: Collision bits: fingertip spheres collide with the object only, the object's
+#: own-size geom with the ground plane only (the tips' geom may be grown).
+_TIP_BIT, _OBJECT_BIT, _GROUND_BIT, _OBJECT_ON_GROUND_BIT = 2, 4, 8, 16
 #: Radius of MuJoCo's fingertip spheres with ``tips = "point"`` [m].
 POINT_TIP_RADIUS = 1e-5
 
@@ -194,17 +195,14 @@ def build_mujoco_model(
     Raises:
         ModelError: If the hand has neither a spec nor a URDF, or MuJoCo
             refuses it.
-        SpecError: If the scene has a ground plane (not supported here).
     """
     mujoco = import_mujoco()
-    if world.scene.ground is not None:
-        raise SpecError(
-            "ground", "<table>", "the MuJoCo cross-check supports scenes without a ground plane"
-        )
     if urdf is not None:
         spec = mujoco.MjSpec.from_file(str(urdf))
     elif plant.spec is not None:
         spec = mujoco.MjSpec.from_string(exact_urdf_string(plant.spec))
+    elif plant.urdf_text is not None:  # a URDF hand: its links' inertials, no meshes
+        spec = mujoco.MjSpec.from_string(_without_geometry(plant.urdf_text))
     else:
         raise ModelError("the hand has no spec: pass its URDF file (urdf=...) to MuJoCo")
     opt = spec.option
@@ -284,10 +282,53 @@ def build_mujoco_model(
         conaffinity=_TIP_BIT,
         **common,
     )
+    ground = world.scene.ground
+    if ground is not None:  # the object (its own size) on the plane; the hand never touches it
+        floor = {**common, "friction": [float(ground.friction), 0.0, 0.0]}
+        kind, size = _geom_of(mujoco, obj, 0.0)
+        body.add_geom(
+            name=f"{OBJECT_NAME}_on_ground",
+            type=kind,
+            size=size,
+            contype=_OBJECT_ON_GROUND_BIT,
+            conaffinity=_GROUND_BIT,
+            **floor,
+        )
+        spec.worldbody.add_geom(
+            name="multifinger_ground",
+            type=mujoco.mjtGeom.mjGEOM_PLANE,
+            size=[0.0, 0.0, 1.0],
+            pos=list(ground.point),
+            quat=_z_to(np.asarray(ground.normal, dtype=float)),
+            contype=_GROUND_BIT,
+            conaffinity=_OBJECT_ON_GROUND_BIT,
+            **floor,
+        )
     try:
         return spec.compile()
     except ValueError as e:
         raise ModelError(f"MuJoCo cannot compile the grasp scene: {e}") from None
+
+
+def _without_geometry(urdf_text: str) -> str:
+    """The URDF without its visual and collision elements (MuJoCo needs no meshes here)."""
+    from lxml import etree
+
+    root = etree.fromstring(urdf_text.encode("utf-8"))
+    for element in root.findall(".//visual") + root.findall(".//collision"):
+        element.getparent().remove(element)
+    return etree.tostring(root, encoding="unicode")
+
+
+def _z_to(normal: np.ndarray) -> list[float]:
+    """The quaternion (w, x, y, z) turning +z onto the unit ``normal`` (MuJoCo's plane axis)."""
+    z = np.array([0.0, 0.0, 1.0])
+    axis = np.cross(z, normal)
+    s, c = float(np.linalg.norm(axis)), float(z @ normal)
+    if s < 1e-12:
+        return [1.0, 0.0, 0.0, 0.0] if c > 0 else [0.0, 1.0, 0.0, 0.0]
+    half = 0.5 * np.arctan2(s, c)
+    return [float(np.cos(half)), *(np.sin(half) * axis / s).tolist()]
 
 
 def believed_controller(
@@ -331,7 +372,7 @@ class MujocoGrasp:
         urdf: The hand's URDF file, for hands without a spec.
 
     Raises:
-        SpecError: If the scenario has no free object or a ground plane, or
+        SpecError: If the scenario has no free object, or
             the belief is of another hand.
         ModelError: If MuJoCo is missing or refuses the scene.
     """

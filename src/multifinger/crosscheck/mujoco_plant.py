@@ -234,6 +234,9 @@ class MujocoPlant:
         self._stale = True
         if d.time < (self._steps - 0.5) * self._h:
             self.failure = "MuJoCo reset its state: unstable acceleration"
+        # the row holds the state just integrated (the driver checks it and SimState reads it)
+        self.q[:] = d.qpos[self.qpos_index] if self.failure is None else np.nan
+        self.v[:] = d.qvel[self.dof_index]
 
     def _tip_force_kernel(self) -> Any:
         """``f(force, mj_depth)``: each tip's force on the object (N, 3) from the contacts."""

@@ -8,7 +8,11 @@ control sample, and looks at the fingertip contacts:
 * **drop**: the object falls more than :attr:`VerdictThresholds.drop_distance`
   below its target, along gravity, at any sample,
   :math:`\max_t\, (p - p_d)\cdot \hat g > d_{drop}`; or no fingertip touches
-  it for :attr:`VerdictThresholds.lost_contact_time` in a row;
+  it for :attr:`VerdictThresholds.lost_contact_time` in a row once the grasp
+  is made, i.e. after the first :attr:`VerdictThresholds.grasp_time` of
+  uninterrupted fingertip contact (before it the hand is approaching and may
+  bounce off as it closes; a run whose grasp is never made counts its whole
+  length);
 * **hold**: otherwise, if it stays within
   :attr:`VerdictThresholds.hold_tolerance` of its target throughout,
   :math:`\max_t \lVert p - p_d\rVert \le e_{hold}`;
@@ -56,12 +60,16 @@ class VerdictThresholds:
         drop_distance: Fall below the target, along gravity, that counts as
             dropped [m].
         lost_contact_time: Time without any fingertip contact that counts as
-            dropped [s].
+            dropped [s], once the grasp is made.
+        grasp_time: Time of uninterrupted fingertip contact that makes the
+            grasp [s]: contact lost before (the fingers closing on the
+            object, bouncing off it) is the approach, not a drop.
     """
 
     hold_tolerance: float = 0.005  # [m]
     drop_distance: float = 0.03  # [m]
     lost_contact_time: float = 0.02  # [s]
+    grasp_time: float = 0.1  # [s]
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -75,6 +83,7 @@ class VerdictThresholds:
             "lost_contact_time",
             v.positive(self.lost_contact_time, "lost_contact_time", "s"),
         )
+        object.__setattr__(self, "grasp_time", v.positive(self.grasp_time, "grasp_time", "s"))
 
 
 @dataclass(frozen=True)
@@ -121,6 +130,23 @@ def longest_run(flags: np.ndarray | Sequence[bool]) -> int:
     return best
 
 
+def grasp_made(touching: np.ndarray, hold_time: float, dt: float) -> int:
+    """The first sample after which a fingertip has touched for ``hold_time`` in a row (0: never).
+
+    Args:
+        touching: Whether any fingertip touches, per sample (K,).
+        hold_time: How long the contact must last to count as a grasp [s].
+        dt: Sample spacing [s].
+    """
+    need = max(1, math.ceil(hold_time / dt - 1e-9)) if dt > 0.0 else 1
+    run = 0
+    for k, flag in enumerate(touching):
+        run = run + 1 if flag else 0
+        if run >= need:
+            return k - need + 1
+    return 0
+
+
 def judge(
     t: np.ndarray,
     position: np.ndarray,
@@ -157,7 +183,8 @@ def judge(
     descent = offset @ down
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
     touching = (np.asarray(depth) > 0.0).reshape(len(error), -1).any(axis=1)
-    no_contact = longest_run(np.logical_not(touching)) * dt
+    made = grasp_made(touching, th.grasp_time, dt)  # the approach is not a loss
+    no_contact = longest_run(np.logical_not(touching[made:])) * dt
     n = len(error)
     max_error = float(error.max()) if n else math.nan
     max_descent = float(descent.max()) if n else math.nan
@@ -181,4 +208,4 @@ def judge(
     )
 
 
-__all__ = ["GraspOutcome", "Verdict", "VerdictThresholds", "judge", "longest_run"]
+__all__ = ["GraspOutcome", "Verdict", "VerdictThresholds", "grasp_made", "judge", "longest_run"]

@@ -186,6 +186,8 @@ class HandModel:
             raise ModelError("tip_frames must be a non-empty list of frame names")
         self.model = model
         self.spec = spec
+        #: The URDF document the model was read from (:meth:`from_urdf`), or None.
+        self.urdf_text: str | None = None
         self.tip_frames: tuple[str, ...] = tuple(tip_frames)
         names = [f.name for f in model.frames]
         self.tip_frame_ids: tuple[int, ...] = tuple(
@@ -352,7 +354,9 @@ class HandModel:
             raise ModelError(f"{path}: Pinocchio cannot load the URDF: {reason}") from None
         if noise:
             _LOG.debug("Pinocchio's URDF parser said: %s", " | ".join(noise))
-        return cls(model, tip_frames, orientation=orientation, gravity=gravity, tip_radii=tip_radii)
+        hand = cls(model, tip_frames, orientation=orientation, gravity=gravity, tip_radii=tip_radii)
+        hand.urdf_text = path.read_text(encoding="utf-8")
+        return hand
 
     def _tip_radii(self, tip_radii: Sequence[float] | np.ndarray | None) -> np.ndarray:
         if tip_radii is None:

@@ -150,8 +150,10 @@ class Simulator:
                 type(physics).__name__,
                 "a given plant brings its own contacts: pass no contact or world",
             )
-        elif physics.hand.nq != plant.nq or physics.hand.n_fingers != plant.n_fingers:
-            raise SpecError("physics", type(physics).__name__, "must step the plant's hand")
+        elif physics.hand is not plant:  # the controller may read the plant's own buffers
+            raise SpecError(
+                "physics", type(physics).__name__, "must step this simulator's plant (one model)"
+            )
         physics.check(self.dt, self.substeps)
         self.physics = physics
 

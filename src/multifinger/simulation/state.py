@@ -33,7 +33,10 @@ class SimState:
             by part: ``"controller"`` (e.g. the grasp controller's last
             forces, counts and the allocator's warm start), ``"sensors"``
             (held and delayed readings, the random streams' positions),
-            ``"noise"`` (the force noise's stream). Plain data (numbers,
+            ``"noise"`` (the force noise's stream), ``"object"`` (the free
+            object integrator's exact rotation, momentum and clock, and the
+            soft fingers' twist) or ``"plant"`` (another engine's whole
+            state, e.g. MuJoCo's). Plain data (numbers,
             strings, lists, arrays). Restoring a state restores all of it, so
             a run continues exactly as the run it was taken from.
     """

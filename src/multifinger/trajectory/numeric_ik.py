@@ -9,6 +9,9 @@ from multifinger.exceptions import ShapeError, UnreachableTargetError
 from multifinger.model.hand_model import HandModel
 
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: |J^T r| [m^2/rad] below which the fingertip error is at its least squares (with
+#: J ~ 0.1 m/rad: the reachable part of the error below 1e-13 m).
+_GRADIENT = 1e-14
 
 
 def solve_fingertips(
@@ -29,10 +32,11 @@ def solve_fingertips(
     on the stacked fingertip Jacobian from ``q_start`` (Gauss–Newton with a
     small Levenberg damping :math:`\lambda` for singular poses), one
     kinematics pass (positions and Jacobians) per iteration. It stops when
-    every fingertip is within ``tolerance`` of its target, or when a step
-    moves no joint by more than ``step_tolerance`` (the least-squares answer
-    for targets out of reach: a planar finger asked to leave its plane stops
-    there instead of running every iteration). Joint limits are not enforced.
+    every fingertip is within ``tolerance`` of its target, when the error's
+    gradient :math:`J^T r` vanishes (below 1e-14 m²/rad: the least-squares
+    answer for targets out of reach, e.g. a planar finger asked to leave its
+    plane, instead of running every iteration), or when a step moves no joint
+    by more than ``step_tolerance``. Joint limits are not enforced.
 
     Args:
         model: The hand.
@@ -46,8 +50,8 @@ def solve_fingertips(
         step_tolerance: A step no larger than this (every joint) [rad] ends
             the iterations.
         jacobian_out: Receives the stacked fingertip Jacobian (3 N, nv) of the
-            last iterate (at the answer, or one step of at most
-            ``step_tolerance`` before it).
+            last iterate: at the answer when it stops on ``tolerance`` or on
+            the gradient, one step before it otherwise.
 
     Returns:
         The joint angles (nq,) [rad].
@@ -82,6 +86,9 @@ def solve_fingertips(
         error = float(np.abs(residual).max())
         if error <= tolerance:
             return q
+        gradient = jac.T @ residual  # zero at the least-squares answer
+        if float(np.abs(gradient).max()) <= _GRADIENT:
+            break
         step = jac.T @ np.linalg.solve(jac @ jac.T + eye, residual)
         q += step
         if float(np.abs(step).max()) <= step_tolerance:

@@ -4,7 +4,7 @@ A plant is the physics of one hand (and what it touches) written once: the
 driver (:mod:`multifinger.simulation.driver`) runs the same control period
 over any of them,
 
-    plan → plant.kinematics() → sense → control → stages → plant.step(τ, h) × substeps
+    plan → plant.kinematics() → sense → control → stages → plant.step(τ) × substeps
     → log and check,
 
 so torque saturation, joint stops, sensors and their faults, the controller's
@@ -47,6 +47,8 @@ class Plant(Protocol):
             the force applied over the step (a linearly implicit contact),
             which the driver then logs instead of the one sensed before it.
         name: The engine's name (``"pinocchio"``, ``"mujoco"``), for results.
+        failure: Why the plant's state became unusable (e.g. MuJoCo reset it),
+            or None; the driver adds it to its divergence report.
     """
 
     hand: HandModel
@@ -55,9 +57,15 @@ class Plant(Protocol):
     grasp: GraspIO | None
     applied_force: bool
     name: str
+    failure: str | None
 
-    def reset(self, q: np.ndarray, v: np.ndarray, state: SimState | None = None) -> None:
-        """Put the plant at joint state ``(q, v)``; with ``state``, also its object and memory."""
+    def reset(
+        self, q: np.ndarray, v: np.ndarray, h: float, state: SimState | None = None
+    ) -> None:
+        """Put the plant at ``(q, v)`` (with ``state``, its object and memory); steps of ``h`` [s].
+
+        The plant binds its step kernels for that step size here.
+        """
 
     def state(self) -> tuple[np.ndarray | None, np.ndarray | None, dict[str, Any] | None]:
         """The object's (1, 13) state row, the contact memory and the exact part, or Nones."""
@@ -68,8 +76,12 @@ class Plant(Protocol):
     def kinematics(self) -> None:
         """Refresh the row (fingertips, contact forces) and the object's views at the state."""
 
-    def step(self, tau: np.ndarray, h: float) -> None:
-        """Advance the plant by ``h`` seconds under joint torques ``tau`` (held)."""
+    def step(self, tau: np.ndarray) -> None:
+        """Advance the plant by one step (the ``h`` of :meth:`reset`) under joint torques ``tau``.
+
+        Afterwards the row's joint state is the new state (the rest of the row
+        is refreshed by the next :meth:`kinematics`).
+        """
 
     def check(self, dt: float, substeps: int) -> None:
         """Refuse a step the plant cannot take stably (e.g. a contact too stiff)."""

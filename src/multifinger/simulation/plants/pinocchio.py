@@ -26,10 +26,13 @@ class PinocchioPlant:
     * the hand alone or against a fixed contact (``contact``): explicit, with
       Pinocchio's ABA, :math:`M\ddot q + h + G = \tau - J^T F`, the contact force
       :math:`F` evaluated at the start of the step;
-    * with a free object (``world``): the hand's side linearly implicit in its
-      contacts (:meth:`_implicit_step`), so stiff fingertip contacts are stable
-      at any step, then the object's integration under the equal and opposite
-      forces (the world's compiled kernels).
+    * with a free object (``world``): the hand and the object linearly
+      implicit in their fingertip contacts together
+      (:mod:`~multifinger.simulation.plants.coupled`; with
+      ``ObjectWorld(coupled=False)`` the hand's side only,
+      :meth:`_implicit_step`), so stiff fingertip contacts are stable at any
+      step, then the object's integration under the force applied over the
+      step (the world's compiled kernels).
 
     Each step starts from the state's contact forces: the first of a control
     period from the driver's :meth:`kinematics` (what the sensors read), the
@@ -78,9 +81,8 @@ class PinocchioPlant:
         self.object_row = world.row if world is not None else None
         self.grasp: GraspIO | None = world.io if world is not None else None
         self.applied_force = world is not None
-        #: The object in the implicit step too (the world's ``coupled`` setting).
-        self.coupled = world is not None and world.coupled
         self._fresh = [False]
+        self.failure: str | None = None  # Pinocchio's state never becomes unusable by itself
         self.step: Callable[[np.ndarray], None] = _unbound
 
     def __reduce__(self) -> tuple[object, ...]:
@@ -179,7 +181,8 @@ class PinocchioPlant:
         return step_contact
 
     def _world_step(self, h: float, kinematics: Callable[[], None]) -> Callable[[np.ndarray], None]:
-        implicit = self._coupled_step(h) if self.coupled else self._implicit_step(h)
+        coupled = self.world.coupled  # type: ignore[union-attr]  # read at each reset
+        implicit = self._coupled_step(h) if coupled else self._implicit_step(h)
         advance = self.world.advance_kernel(h, self.tip[2])  # type: ignore[union-attr]
         fresh = self._fresh
 
