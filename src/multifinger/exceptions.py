@@ -391,3 +391,27 @@ class MemoryLimitError(MultifingerError, MemoryError):
 
 
 __all__ += ["MemoryLimitError"]
+
+
+class GraspNotFoundError(MultifingerError):
+    """Grasp synthesis found no grasp that meets every requirement.
+
+    Attributes:
+        requirement: The requirement that eliminated the last candidates:
+            ``"reach"`` (no contact reachable within the joint limits),
+            ``"collision"`` (links against the object, the palm, the ground
+            or each other), ``"torque"`` (Jᵀf beyond the effort limits) or
+            ``"quality"`` (no admissible contact forces resist the weight and
+            the wrench set).
+        detail: What was found, with numbers.
+        counts: Candidates rejected per requirement (``{"reach": 30, ...}``).
+    """
+
+    def __init__(self, requirement: str, detail: str, counts: dict[str, int] | None = None) -> None:
+        self.requirement = requirement
+        self.detail = detail
+        self.counts = dict(counts or {})
+        super().__init__(f"no grasp found ({requirement}): {detail}")
+
+
+__all__ += ["GraspNotFoundError"]

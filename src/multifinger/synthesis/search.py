@@ -1,0 +1,745 @@
+r"""Grasp synthesis: from a hand and a posed object to ranked fingertip grasps.
+
+The search (``docs/synthesis.md`` has the measured numbers):
+
+1. **Seeds.** For each finger, ``samples`` points on the object's surface
+   (:func:`~multifinger.synthesis.candidates.seed_points`: half around the
+   direction of the finger's base, half anywhere), from one seeded random
+   stream: the result is a function of ``seed``.
+2. **Reach (IK within the joint limits).** Seed set ``s`` sends every finger
+   to its ``s``-th seed at once (:class:`~multifinger.synthesis.ik.TipIK`,
+   pink: ``seek``), then slides each tip onto the surface at signed
+   distance ``r - depth`` (``settle``). A tip that ends farther than
+   :data:`REACH_TOLERANCE` from there has no contact near that seed.
+3. **Collision.** Each finger's links against the object (the distal link may
+   touch), the palm and the ground (coal,
+   :mod:`~multifinger.synthesis.collision`). Each surviving finger pose is
+   a candidate contact of its finger; candidates closer than
+   :data:`DUPLICATE_DISTANCE` to one already kept are dropped.
+4. **Combinations.** The fingers' joints are disjoint, so any choice of one
+   candidate per finger is a configuration. Up to :data:`MAX_COMBINATIONS`
+   choices (all of them, or a seeded sample) are checked: fingers against
+   each other, contact forces for the weight and every wrench of the wrench
+   set (:class:`~multifinger.synthesis.ranking.LoadCheck`: the QP the grasp
+   controller solves), and the joint torques ``g(q) + Jᵀf`` against the
+   effort limits.
+5. **Ranking.** The :data:`SHORTLIST` best by (σmin, friction margin) get
+   their Ferrari–Canny ε; all are sorted by the key of
+   :meth:`~multifinger.synthesis.ranking.GraspQuality.key`.
+6. **Pre-grasp.** Down the ranking, each grasp gets a pre-grasp: the tips
+   backed off by ``clearance`` along the normals (half of it if that is out
+   of reach), collision-free, and a collision-free straight joint-space path
+   to the grasp (checked at a quarter, half and three quarters). A grasp
+   without one is rejected (``collision``).
+
+No grasp → :class:`~multifinger.exceptions.GraspNotFoundError` naming the
+requirement that removed the last candidates.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+import time
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import coal
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from multifinger.exceptions import (
+    ArgumentError,
+    GraspNotFoundError,
+    InfeasibleGraspError,
+)
+from multifinger.model.hand_model import HandModel
+from multifinger.objects import Ground, RigidObject
+from multifinger.synthesis.candidates import PosedObject, seed_points
+from multifinger.synthesis.collision import CollisionScene, HandCollision
+from multifinger.synthesis.grasp import Grasp
+from multifinger.synthesis.ik import TipIK, inside_limits
+from multifinger.synthesis.ranking import GraspQuality, LoadCheck, why_lost
+
+log = logging.getLogger(__name__)
+
+#: A tip counts as on the surface when its centre is this close to the offset surface [m].
+REACH_TOLERANCE = 5e-5
+#: Candidates of one finger closer than this are duplicates [m].
+DUPLICATE_DISTANCE = 2e-3
+#: At most this many combinations (one candidate per finger) are checked.
+MAX_COMBINATIONS = 200
+#: A finger with fewer candidates than this after a round gets another round of
+#: seeds (at most :data:`EXTRA_ROUNDS` more).
+MIN_CANDIDATES = 3
+EXTRA_ROUNDS = 2
+#: Choices of one candidate per finger up to this many are enumerated (more: sampled).
+ENUMERATE_LIMIT = 20000
+#: This many of the feasible combinations get their Ferrari–Canny ε.
+SHORTLIST = 8
+#: How far the distal links may press into the object beyond the contact depth [m]
+#: (a fingertip sphere is part of its distal link: it touches the object by design).
+DISTAL_MARGIN = 2e-3
+#: Penetration counted as a collision [m].
+COLLISION_TOLERANCE = 1e-6
+#: IK iterations: seek (to the seeds), settle (onto the surface), pre-grasp.
+SEEK_ITERATIONS = 8
+SETTLE_ITERATIONS = 14
+PREGRASP_ITERATIONS = 12
+#: Order in which the requirements are checked (and named when nothing is left).
+REQUIREMENTS = ("reach", "collision", "quality", "torque")
+
+
+@dataclass(frozen=True)
+class _Candidate:
+    finger: int
+    q: NDArray  # the finger's joints
+    point: NDArray  # contact point on the surface
+    normal: NDArray  # outward surface normal there
+    center: NDArray  # tip centre
+
+
+@dataclass
+class _Ranked:
+    quality: GraspQuality
+    combo: tuple[_Candidate, ...]
+    q: NDArray
+
+
+# ---------------------------------------------------------------------- arguments
+def _number(value: object, name: str, low: float, high: float, valid: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ArgumentError(name, value, valid)
+    x = float(value)
+    if not (low <= x <= high) or math.isnan(x):
+        raise ArgumentError(name, value, valid)
+    return x
+
+
+def _integer(value: object, name: str, low: int, high: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ArgumentError(name, value, f"an integer in [{low}, {high}]")
+    if not low <= int(value) <= high:
+        raise ArgumentError(name, value, f"an integer in [{low}, {high}]")
+    return int(value)
+
+
+def _fingers(hand: HandModel, fingers: Sequence[int | str] | None) -> tuple[int, ...]:
+    if fingers is None:
+        return tuple(range(hand.n_fingers))
+    valid = (
+        f"a list of distinct finger indices in [0, {hand.n_fingers - 1}] or fingertip frame "
+        f"names ({', '.join(hand.tip_frames)}), at least 2"
+    )
+    if isinstance(fingers, (str, bytes)) or not isinstance(fingers, (list, tuple)):
+        raise ArgumentError("fingers", fingers, valid)
+    out = []
+    for f in fingers:
+        if isinstance(f, str) and f in hand.tip_frames:
+            out.append(hand.tip_frames.index(f))
+        elif isinstance(f, (int, np.integer)) and not isinstance(f, bool) and 0 <= f < hand.n_fingers:
+            out.append(int(f))
+        else:
+            raise ArgumentError("fingers", fingers, valid)
+    if len(set(out)) != len(out) or len(out) < 2:
+        raise ArgumentError("fingers", fingers, valid)
+    return tuple(sorted(out))
+
+
+def _wrenches(wrenches: ArrayLike | None) -> NDArray:
+    if wrenches is None:
+        return np.zeros((0, 6))
+    w = np.asarray(wrenches, dtype=float) if not isinstance(wrenches, str) else None
+    if w is not None and w.ndim == 1 and w.shape == (6,):
+        w = w[None]
+    if w is None or w.ndim != 2 or w.shape[1] != 6 or not np.all(np.isfinite(w)):
+        raise ArgumentError(
+            "wrenches",
+            wrenches,
+            "a (K, 6) array of finite external wrenches on the object: force [N], torque "
+            "about its centre of mass [N m]",
+        )
+    return w
+
+
+def _tip_radii(
+    hand: HandModel, collision: HandCollision, tip_radius: float | Sequence[float] | None
+) -> NDArray:
+    """The tip radii: the argument, the hand's, or a URDF sphere centred on each tip frame."""
+    if tip_radius is not None:
+        r = np.broadcast_to(np.asarray(tip_radius, dtype=float), (hand.n_fingers,)).copy()
+        if not np.all(np.isfinite(r)) or np.any(r < 0.0) or np.any(r > 0.1):
+            raise ArgumentError("tip_radius", tip_radius, "radii in [0, 0.1] [m], one or one per finger")
+        return r
+    r = np.asarray(hand.tip_radii, dtype=float).copy()
+    model = hand.model
+    for k, fid in enumerate(hand.tip_frame_ids):
+        if r[k] > 0.0:
+            continue
+        frame = model.frames[fid]
+        for g in collision.geometry.geometryObjects:
+            if (
+                isinstance(g.geometry, coal.Sphere)
+                and g.parentJoint == frame.parentJoint
+                and np.allclose(g.placement.translation, frame.placement.translation, atol=1e-6)
+            ):
+                r[k] = float(g.geometry.radius)
+                log.info("%s: tip radius %g m from the URDF's collision sphere", hand.tip_frames[k], r[k])
+    return r
+
+
+def collision_for(
+    hand: HandModel,
+    *,
+    urdf: str | Path | None = None,
+    package_dirs: Sequence[str | Path] = (),
+) -> HandCollision:
+    """The collision geometry of a hand: its spec, a URDF, the named hands', or inferred.
+
+    Args:
+        hand: The hand.
+        urdf: The URDF it was loaded from (None: known for generated hands,
+            TriFinger and Allegro; other hands get inferred capsules, with a
+            logged warning).
+        package_dirs: Folders resolving ``package://`` mesh paths of ``urdf``.
+    """
+    if urdf is not None:
+        return HandCollision.of(hand, urdf=urdf, package_dirs=package_dirs)
+    if hand.spec is not None:
+        return HandCollision.of(hand)
+    from multifinger.model.allegro import ALLEGRO_TIP_FRAMES
+    from multifinger.model.trifinger import (
+        TRIFINGER_TIP_FRAMES,
+        mesh_package_dirs,
+        trifinger_urdf_string,
+    )
+
+    name = hand.model.name
+    if name == "trifinger" and hand.tip_frames == TRIFINGER_TIP_FRAMES:
+        return HandCollision.of(
+            hand, urdf_text=trifinger_urdf_string(), package_dirs=mesh_package_dirs()
+        )
+    if name.startswith("allegro") and hand.tip_frames == ALLEGRO_TIP_FRAMES:
+        from multifinger.model.resolve import allegro_urdf
+
+        return HandCollision.of(hand, urdf=allegro_urdf("left" if "left" in name else "right"))
+    return HandCollision.of(hand)
+
+
+# ---------------------------------------------------------------------- the search
+class _Search:
+    def __init__(
+        self,
+        hand: HandModel,
+        obj: PosedObject,
+        collision: HandCollision,
+        *,
+        friction: float,
+        min_normal_force: float,
+        max_normal_force: float,
+        fingers: tuple[int, ...],
+        explicit_fingers: bool,
+        wrenches: NDArray,
+        seed: int,
+        facets: int,
+        depth: float,
+        clearance: float,
+        samples: int,
+        radii: NDArray,
+        ground: Ground | None,
+        q_start: NDArray,
+    ) -> None:
+        self.hand, self.obj = hand, obj
+        self.fingers, self.explicit = fingers, explicit_fingers
+        self.radii, self.depth, self.clearance = radii, depth, clearance
+        self.samples, self.friction = samples, friction
+        self.rng = np.random.default_rng(seed)
+        self.q_rest = inside_limits(hand, q_start)
+        self.ik = TipIK(hand)
+        self.scene: CollisionScene = collision.scene(
+            obj, ground, distal_allowance=depth + DISTAL_MARGIN, q_reference=self.q_rest
+        )
+        self.loads = LoadCheck(
+            hand,
+            mass=obj.mass,
+            center=obj.position,
+            wrenches=wrenches,
+            friction=friction,
+            facets=facets,
+            min_normal_force=min_normal_force,
+            max_normal_force=max_normal_force,
+        )
+        self.counts: Counter[str] = Counter()
+        self._pairs: dict[tuple[int, int], NDArray] = {}  # finger pair -> compatible candidates
+        self.closest = math.inf  # the nearest a rejected tip came to the offset surface [m]
+
+    # -- 1-3: candidate contacts per finger
+    def candidates(self) -> dict[int, list[_Candidate]]:
+        hand, obj = self.hand, self.obj
+        fingers = list(self.fingers)
+        offsets = self.radii[fingers] - self.depth
+        pin_data = hand.model.createData()
+        import pinocchio as pin
+
+        pin.forwardKinematics(hand.model, pin_data, self.q_rest)
+        anchors = []
+        for k in fingers:
+            first = hand.finger_slices[k].start
+            joint = next(j for j in range(1, hand.model.njoints) if hand.model.joints[j].idx_v == first)
+            anchors.append(np.array(pin_data.oMi[joint].translation))
+        out: dict[int, list[_Candidate]] = {k: [] for k in fingers}
+        active = list(range(len(fingers)))  # positions in `fingers` still searching
+        for _round in range(1 + EXTRA_ROUNDS):
+            self._round(out, [fingers[i] for i in active], [anchors[i] for i in active],
+                        offsets[active])  # fmt: skip
+            active = [i for i in active if len(out[fingers[i]]) < MIN_CANDIDATES]
+            if not active:
+                break
+        return out
+
+    def _round(
+        self,
+        out: dict[int, list[_Candidate]],
+        fingers: list[int],
+        anchors: list[NDArray],
+        offsets: NDArray,
+    ) -> None:
+        """One round of ``samples`` seed sets for ``fingers``; new candidates go to ``out``."""
+        hand, obj = self.hand, self.obj
+        seeds = [seed_points(obj, a, self.samples, self.rng, hand.gravity_vector) for a in anchors]
+        lo, hi = hand.model.lowerPositionLimit, hand.model.upperPositionLimit
+        for s in range(self.samples):
+            targets = np.array([p[s] + o * n[s] for (p, n), o in zip(seeds, offsets)])
+            # seed sets 0, 1 start from the open hand, 2, 3 from a random configuration
+            # (another elbow, another side of the object), and so on
+            random_start = inside_limits(hand, self.rng.uniform(lo, hi))
+            start = self.q_rest if (s // 2) % 2 == 0 else random_start
+            q1 = self.ik.seek(start, fingers, targets, iterations=SEEK_ITERATIONS)
+            q2, error = self.ik.settle(q1, fingers, obj, offsets, iterations=SETTLE_ITERATIONS)
+            penetration = self.scene.finger_penetration(q2)
+            centers = self.ik.tip_centers(q2)
+            _, points, normals = obj.surface(centers)
+            for i, k in enumerate(fingers):
+                if not error[i] <= REACH_TOLERANCE:
+                    self.counts["reach"] += 1
+                    self.closest = min(self.closest, float(error[i]))
+                    continue
+                if penetration[k].max() > COLLISION_TOLERANCE:
+                    self.counts["collision"] += 1
+                    continue
+                if any(np.linalg.norm(c.point - points[k]) < DUPLICATE_DISTANCE for c in out[k]):
+                    continue
+                sl = hand.finger_slices[k]
+                out[k].append(_Candidate(k, q2[sl].copy(), points[k], normals[k], centers[k]))
+
+    def _fail(self, stage: str, detail: str) -> GraspNotFoundError:
+        return GraspNotFoundError(stage, detail, dict(self.counts))
+
+    def _usable(self, found: dict[int, list[_Candidate]]) -> tuple[int, ...]:
+        names = self.hand.tip_frames
+        empty = [k for k in self.fingers if not found[k]]
+        if not empty:
+            return self.fingers
+        if self.explicit or len(self.fingers) - len(empty) < 2:
+            reached = self.counts["collision"] > 0
+            which = ", ".join(names[k] for k in empty)
+            tries = self.counts["collision"] + self.counts["reach"]
+            if not reached:
+                raise self._fail(
+                    "reach",
+                    f"unreachable within the joint limits: no fingertip of {which} reaches the "
+                    f"{self.obj.body.kind}'s surface from {(1 + EXTRA_ROUNDS) * self.samples} seeds (the closest came "
+                    f"{self.closest * 1e3:.3g} mm from it); move the object into the hand's "
+                    "workspace",
+                )
+            raise self._fail(
+                "collision",
+                f"{which}: every pose touching the {self.obj.body.kind} puts a link into it, "
+                f"the palm or the ground ({self.counts['collision']} of {tries} tries)",
+            )
+        log.info("fingers without a contact, left open: %s", ", ".join(names[k] for k in empty))
+        rest = self.scene.finger_penetration(self.q_rest)
+        for k in empty:
+            if rest[k].max() > COLLISION_TOLERANCE:
+                raise self._fail(
+                    "collision",
+                    f"{names[k]} reaches no contact and collides with the object at its start "
+                    "configuration",
+                )
+        return tuple(k for k in self.fingers if found[k])
+
+    # -- 4-5: combinations, ranking
+    def combinations(self, found: dict[int, list[_Candidate]], used: tuple[int, ...]) -> list[_Ranked]:
+        lists = [found[k] for k in used]
+        choices = self._compatible(lists, used)
+        before = Counter(self.counts)
+        feasible = []
+        for pick in choices:
+            combo = tuple(c[i] for c, i in zip(lists, pick))
+            q = self.q_rest.copy()
+            for cand in combo:
+                q[self.hand.finger_slices[cand.finger]] = cand.q
+            if len(used) < self.hand.n_fingers and (
+                self.scene.between_fingers(q) > COLLISION_TOLERANCE
+            ):  # an open finger in the way
+                self.counts["collision"] += 1
+                continue
+            points = np.array([c.point for c in combo])
+            normals = -np.array([c.normal for c in combo])
+            try:
+                quality = self.loads.evaluate(q, used, points, normals)
+            except InfeasibleGraspError:
+                self.counts["quality"] += 1
+                continue
+            if quality.torque_ratio > 1.0:
+                self.counts["torque"] += 1
+                continue
+            feasible.append(_Ranked(quality, combo, q))
+        if not feasible:
+            last = Counter({r: self.counts[r] - before[r] for r in ("collision", "quality", "torque")})
+            stage = max(("collision", "quality", "torque"), key=lambda r: last[r])
+            what = {
+                "collision": "an open finger collides with a closed one",
+                "quality": (
+                    f"no contact forces within the friction pyramids (mu = {self.friction:g}) and "
+                    f"the normal-force bounds [{self.loads.min_normal_force:g}, "
+                    f"{self.loads.max_normal_force:g}] N resist the weight"
+                    + (" and the wrench set" if self.loads.cases.shape[0] > 1 else "")
+                ),
+                "torque": "the joint torques g(q) + J^T f exceed the effort limits",
+            }[stage]
+            raise self._fail(
+                stage,
+                f"{what} in all {len(choices)} combinations of the reachable contacts "
+                f"(rejected: {dict(self.counts)})",
+            )
+        feasible.sort(key=lambda r: (r.quality.sigma_min, r.quality.friction_margin), reverse=True)
+        shortlist = feasible[: max(SHORTLIST, 1)]
+        for r in shortlist:
+            points = np.array([c.point for c in r.combo])
+            normals = -np.array([c.normal for c in r.combo])
+            r.quality = self.loads.with_epsilon(r.quality, points, normals)
+        shortlist.sort(key=lambda r: r.quality.key(), reverse=True)  # stable: ties keep order
+        return shortlist
+
+    def _compatible(
+        self, lists: list[list[_Candidate]], used: tuple[int, ...]
+    ) -> list[tuple[int, ...]]:
+        """Up to :data:`MAX_COMBINATIONS` choices of one candidate per finger, no two colliding.
+
+        Two fingers' candidates are checked against each other once
+        (pairwise), then the choices are enumerated depth-first, each
+        finger's candidates in a seeded random order (the first choices
+        found are a fair sample when there are more than the cap).
+        """
+        n = len(used)
+        compatible: dict[tuple[int, int], NDArray] = {}
+        for a, b in itertools.combinations(range(n), 2):
+            cached = self._pairs.get((used[a], used[b]))
+            if cached is not None:
+                compatible[(a, b)] = cached
+                continue
+            ok = np.ones((len(lists[a]), len(lists[b])), dtype=bool)
+            for i, ca in enumerate(lists[a]):
+                for j, cb in enumerate(lists[b]):
+                    q = self.q_rest.copy()
+                    q[self.hand.finger_slices[ca.finger]] = ca.q
+                    q[self.hand.finger_slices[cb.finger]] = cb.q
+                    worst = self.scene.between_fingers(q, (ca.finger, cb.finger))
+                    ok[i, j] = worst <= COLLISION_TOLERANCE
+            compatible[(a, b)] = ok
+            self._pairs[(used[a], used[b])] = ok
+            self.counts["collision"] += int((~ok).sum())
+        total = math.prod(len(c) for c in lists)
+
+        def fits(pick: tuple[int, ...]) -> bool:
+            return all(compatible[(a, b)][pick[a], pick[b]] for a, b in compatible)
+
+        if total <= ENUMERATE_LIMIT:  # every compatible choice, then a seeded sample of them
+            out = [p for p in itertools.product(*[range(len(c)) for c in lists]) if fits(p)]
+            if len(out) > MAX_COMBINATIONS:
+                keep = self.rng.choice(len(out), MAX_COMBINATIONS, replace=False)
+                out = [out[i] for i in sorted(keep)]
+        else:  # seeded rejection sampling
+            seen: set[tuple[int, ...]] = set()
+            out = []
+            for _ in range(50 * MAX_COMBINATIONS):
+                pick = tuple(int(self.rng.integers(len(c))) for c in lists)
+                if pick in seen:
+                    continue
+                seen.add(pick)
+                if fits(pick):
+                    out.append(pick)
+                    if len(out) >= MAX_COMBINATIONS:
+                        break
+        if not out:
+            raise self._fail(
+                "collision",
+                "the fingers collide with each other in every choice of one reachable contact "
+                f"per finger (pairs of finger poses rejected: {self.counts['collision']})",
+            )
+        return out
+
+    def best_subset(
+        self, found: dict[int, list[_Candidate]], usable: tuple[int, ...]
+    ) -> tuple[list[_Ranked], tuple[int, ...]]:
+        """The ranked grasps of the largest finger set that has any (all of ``usable`` first).
+
+        With ``fingers`` given, only that set is tried; otherwise, when every
+        choice of the full set fails, the subsets with one finger fewer are
+        tried, and so on down to two fingers; the best subset of a size wins.
+        """
+        sizes = [len(usable)] if self.explicit else range(len(usable), 1, -1)
+        error: GraspNotFoundError | None = None
+        for size in sizes:
+            best: tuple[list[_Ranked], tuple[int, ...]] | None = None
+            for subset in itertools.combinations(usable, size):
+                try:
+                    ranked = self.combinations(found, subset)
+                except GraspNotFoundError as e:
+                    error = error or e
+                    continue
+                if best is None or ranked[0].quality.key() > best[0][0].quality.key():
+                    best = (ranked, subset)
+            if best is not None:
+                if size < len(usable):
+                    log.info("no grasp with all %d fingers; best with %d", len(usable), size)
+                return best
+        assert error is not None
+        raise error
+
+    # -- 6: pre-grasp
+    def pregrasp(self, ranked: _Ranked, used: tuple[int, ...]) -> tuple[NDArray, float] | None:
+        centers = np.array([c.center for c in ranked.combo])
+        outward = np.array([c.normal for c in ranked.combo])
+        radii = self.radii[list(used)]
+        scene = self.scene
+        for clearance in (self.clearance, 0.5 * self.clearance):
+            targets = centers + clearance * outward
+            qp = self.ik.seek(ranked.q, used, targets, iterations=PREGRASP_ITERATIONS, tolerance=1e-5)
+            tips = self.ik.tip_centers(qp)[list(used)]
+            standoff = self.obj.surface(tips)[0] - radii
+            if standoff.min() < 0.5 * clearance:
+                continue
+            saved = scene.distal_allowance
+            try:  # at the pre-grasp nothing may touch
+                scene.set_distal_allowance(0.0)
+                clear = scene.finger_penetration(qp).max() <= COLLISION_TOLERANCE
+            finally:
+                scene.set_distal_allowance(saved)
+            if not clear or scene.between_fingers(qp, used) > COLLISION_TOLERANCE:
+                continue
+            path_clear = all(
+                scene.finger_penetration(qp + s * (ranked.q - qp)).max() <= COLLISION_TOLERANCE
+                and scene.between_fingers(qp + s * (ranked.q - qp), used) <= COLLISION_TOLERANCE
+                for s in (0.25, 0.5, 0.75)
+            )
+            if path_clear:
+                return qp, float(standoff.min())
+        return None
+
+
+def synthesize_ranked(
+    hand: HandModel,
+    obj: RigidObject | PosedObject,
+    *,
+    friction: float,
+    position: ArrayLike | None = None,
+    quaternion: ArrayLike = (0.0, 0.0, 0.0, 1.0),
+    min_normal_force: float = 0.5,
+    max_normal_force: float = 5.0,
+    fingers: Sequence[int | str] | None = None,
+    wrenches: ArrayLike | None = None,
+    seed: int = 0,
+    top: int = 5,
+    facets: int = 8,
+    depth: float = 5e-4,
+    clearance: float = 0.015,
+    samples: int = 12,
+    tip_radius: float | Sequence[float] | None = None,
+    ground: Ground | None = None,
+    q_start: ArrayLike | None = None,
+    urdf: str | Path | None = None,
+    package_dirs: Sequence[str | Path] = (),
+) -> list[Grasp]:
+    """The best ``top`` grasps of ``hand`` on ``obj``, best first (see :func:`synthesize`)."""
+    t0 = time.perf_counter()
+    if not isinstance(hand, HandModel):
+        raise ArgumentError("hand", hand, "a HandModel (multifinger.model.resolve_hand(name))")
+    if isinstance(obj, PosedObject):
+        posed = obj
+    elif isinstance(obj, RigidObject):
+        if position is None:
+            raise ArgumentError("position", None, "the object's centre of mass [m] (3 numbers)")
+        posed = PosedObject.at(obj, position, quaternion)
+    else:
+        raise ArgumentError("obj", obj, "a Sphere, Box or Cylinder (multifinger.objects)")
+    mu = _number(friction, "friction", 0.0, 10.0, "a coefficient of friction in [0, 10]")
+    fmin = _number(min_normal_force, "min_normal_force", 0.0, 1e4, "a force in [0, 1e4] [N]")
+    fmax = _number(max_normal_force, "max_normal_force", fmin, math.inf, f"a force >= min_normal_force = {fmin:g} N")
+    used = _fingers(hand, fingers)
+    w = _wrenches(wrenches)
+    seed_ = _integer(seed, "seed", 0, 2**63 - 1)
+    top_ = _integer(top, "top", 1, SHORTLIST)
+    facets_ = _integer(facets, "facets", 3, 64)
+    samples_ = _integer(samples, "samples", 1, 200)
+    clearance_ = _number(clearance, "clearance", 1e-4, 0.2, "a distance in [0.1 mm, 20 cm] [m]")
+    collision = collision_for(hand, urdf=urdf, package_dirs=package_dirs)
+    radii = _tip_radii(hand, collision, tip_radius)
+    depth_ = _number(depth, "depth", 0.0, 5e-3, "a depth in [0, 5 mm] [m]")
+    start = np.zeros(hand.nq) if q_start is None else np.asarray(q_start, dtype=float)
+    if start.shape != (hand.nq,) or not np.all(np.isfinite(start)):
+        raise ArgumentError("q_start", q_start, f"{hand.nq} finite joint angles [rad]")
+    if ground is not None and not isinstance(ground, Ground):
+        raise ArgumentError("ground", ground, "a multifinger.objects.Ground or None")
+    search = _Search(
+        hand,
+        posed,
+        collision,
+        friction=mu,
+        min_normal_force=fmin,
+        max_normal_force=fmax,
+        fingers=used,
+        explicit_fingers=fingers is not None,
+        wrenches=w,
+        seed=seed_,
+        facets=facets_,
+        depth=depth_,
+        clearance=clearance_,
+        samples=samples_,
+        radii=radii,
+        ground=ground,
+        q_start=start,
+    )
+    found = search.candidates()
+    usable = search._usable(found)
+    ranked, used = search.best_subset(found, usable)
+    accepted: list[tuple[_Ranked, NDArray, float]] = []
+    for r in ranked:
+        pre = search.pregrasp(r, used)
+        if pre is None:
+            search.counts["collision"] += 1
+            continue
+        accepted.append((r, pre[0], pre[1]))
+        if len(accepted) > top_:  # one more than asked: the runner-up of the last
+            break
+    if not accepted:
+        raise search._fail(
+            "collision",
+            f"none of the {len(ranked)} best grasps has a collision-free pre-grasp and approach "
+            f"(clearance {clearance_ * 1e3:g} mm or half of it)",
+        )
+    elapsed = time.perf_counter() - t0
+    log.info(
+        "synthesized %d grasp(s) in %.3f s (%d IK iterations; rejected %s)",
+        len(accepted),
+        elapsed,
+        search.ik.iterations,
+        dict(search.counts),
+    )
+    grasps = []
+    for i, (r, qp, standoff) in enumerate(accepted[:top_]):
+        runner = ""
+        if i + 1 < len(accepted):
+            other = accepted[i + 1][0]
+            runner = (
+                f"runner-up ({', '.join(hand.tip_frames[c.finger] for c in other.combo)}) lost on "
+                f"{why_lost(r.quality, other.quality)}"
+            )
+        grasps.append(
+            Grasp(
+                fingers=used,
+                tip_frames=tuple(hand.tip_frames[k] for k in used),
+                points=np.array([c.point for c in r.combo]),
+                normals=-np.array([c.normal for c in r.combo]),
+                q=r.q.copy(),
+                q_pregrasp=qp,
+                clearance=standoff,
+                quality=r.quality,
+                rank=i,
+                runner_up=runner,
+                rejected=dict(search.counts),
+                tip_radii=radii[list(used)].copy(),
+                depth=depth_,
+                friction=mu,
+                object_position=np.array(posed.position),
+                elapsed_s=elapsed,
+            )
+        )
+    return grasps
+
+
+def synthesize(
+    hand: HandModel,
+    obj: RigidObject | PosedObject,
+    *,
+    friction: float,
+    min_normal_force: float = 0.5,
+    max_normal_force: float = 5.0,
+    fingers: Sequence[int | str] | None = None,
+    wrenches: ArrayLike | None = None,
+    seed: int = 0,
+    **options: object,
+) -> Grasp:
+    """The best fingertip grasp of ``hand`` on ``obj`` (the method: the module docstring).
+
+    Args:
+        hand: Any :class:`~multifinger.model.HandModel`: generated (a preset or
+            a TOML spec), a URDF hand, TriFinger, Allegro. Its orientation
+            sets the direction of the object's weight.
+        obj: The object: a :class:`~multifinger.objects.Sphere`,
+            :class:`~multifinger.objects.Box` or
+            :class:`~multifinger.objects.Cylinder` (then ``position=`` and
+            optionally ``quaternion=`` say where), or a
+            :class:`~multifinger.synthesis.PosedObject`.
+        friction: μ the contact forces may use (the controller's estimate).
+        min_normal_force: Smallest normal force per contact [N].
+        max_normal_force: Largest normal force per contact [N].
+        fingers: Fingers that must touch (indices or fingertip frame names);
+            None: every finger that reaches a contact (at least two).
+        wrenches: (K, 6) external wrenches on the object the grasp must resist
+            besides gravity: force [N], torque about the centre of mass [N m].
+        seed: Seed of the search's one random stream: the same seed gives the
+            same grasp.
+        **options: ``position``, ``quaternion`` (x, y, z, w), ``facets`` (8),
+            ``depth`` (tip depth into the object at ``q``, 0.5 mm),
+            ``clearance`` (pre-grasp stand-off, 15 mm), ``samples`` (seeds
+            per finger, 12), ``tip_radius`` (default: the hand's, or the
+            URDF's collision sphere on each tip frame), ``ground`` (a
+            :class:`~multifinger.objects.Ground`), ``q_start`` (the open
+            hand, default 0 clipped into the limits), ``urdf`` and
+            ``package_dirs`` (a URDF hand's collision geometry).
+
+    Returns:
+        The best :class:`~multifinger.synthesis.Grasp`.
+
+    Raises:
+        ArgumentError: An argument out of range (naming it).
+        GraspNotFoundError: No grasp meets every requirement; ``requirement``
+            is ``reach``, ``collision``, ``torque`` or ``quality``.
+    """
+    return synthesize_ranked(
+        hand,
+        obj,
+        friction=friction,
+        min_normal_force=min_normal_force,
+        max_normal_force=max_normal_force,
+        fingers=fingers,
+        wrenches=wrenches,
+        seed=seed,
+        top=1,
+        **options,  # type: ignore[arg-type]
+    )[0]
+
+
+__all__ = [
+    "MAX_COMBINATIONS",
+    "REACH_TOLERANCE",
+    "SHORTLIST",
+    "collision_for",
+    "synthesize",
+    "synthesize_ranked",
+]
