@@ -35,7 +35,6 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from multifinger.exceptions import InfeasibleGraspError
 from multifinger.grasp import QPAllocator, ferrari_canny, friction_margin, min_singular_value
 from multifinger.model.hand_model import HandModel
 
@@ -144,7 +143,8 @@ class LoadCheck:
             InfeasibleGraspError: If a case has no admissible forces (undiagnosed).
         """
         allocator = self._allocator(points.shape[0])
-        allocator.reset()  # a cold start: the answer does not depend on the order of the calls
+        # warm-started from the previous call: the QP is strictly convex, so its answer is
+        # the same from any start (within the allocator's checked tolerance)
         return [
             allocator.solve(points, normals, w, center=self.center, diagnose=False)
             for w in self.cases
@@ -203,4 +203,4 @@ class LoadCheck:
         )
 
 
-__all__ = ["RANK_KEY", "GraspQuality", "InfeasibleGraspError", "LoadCheck", "why_lost"]
+__all__ = ["RANK_KEY", "GraspQuality", "LoadCheck", "why_lost"]

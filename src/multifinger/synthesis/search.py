@@ -27,8 +27,9 @@ The search (``docs/synthesis.md`` has the measured numbers):
    their Ferrari–Canny ε; all are sorted by the key of
    :meth:`~multifinger.synthesis.ranking.GraspQuality.key`.
 6. **Pre-grasp.** Down the ranking, each grasp gets a pre-grasp: the tips
-   backed off by ``clearance`` along the normals (half of it if that is out
-   of reach), collision-free, and a collision-free straight joint-space path
+   lifted off the surface along its normals to a stand-off of ``clearance``
+   (half of it if that is out of reach; at least half of the one tried),
+   nothing touching, and a collision-free straight joint-space path
    to the grasp (checked at a quarter, half and three quarters). A grasp
    without one is rejected (``collision``).
 
@@ -56,6 +57,7 @@ from multifinger.exceptions import (
     GraspNotFoundError,
     InfeasibleGraspError,
 )
+from multifinger.grasp import min_singular_value
 from multifinger.model.hand_model import HandModel
 from multifinger.objects import Ground, RigidObject
 from multifinger.synthesis.candidates import PosedObject, seed_points
@@ -78,8 +80,11 @@ MIN_CANDIDATES = 3
 EXTRA_ROUNDS = 2
 #: Choices of one candidate per finger up to this many are enumerated (more: sampled).
 ENUMERATE_LIMIT = 20000
-#: This many of the feasible combinations get their Ferrari–Canny ε.
-SHORTLIST = 8
+#: At least this many of the feasible combinations get their Ferrari–Canny ε
+#: (``top + 1`` if more: the runner-up of the last grasp returned needs one).
+SHORTLIST = 4
+#: Most grasps :func:`synthesize_ranked` returns.
+MAX_TOP = 10
 #: How far the distal links may press into the object beyond the contact depth [m]
 #: (a fingertip sphere is part of its distal link: it touches the object by design).
 DISTAL_MARGIN = 2e-3
@@ -251,8 +256,10 @@ class _Search:
         radii: NDArray,
         ground: Ground | None,
         q_start: NDArray,
+        top: int,
     ) -> None:
         self.hand, self.obj = hand, obj
+        self.top = top
         self.fingers, self.explicit = fingers, explicit_fingers
         self.radii, self.depth, self.clearance = radii, depth, clearance
         self.samples, self.friction = samples, friction
@@ -376,9 +383,19 @@ class _Search:
         lists = [found[k] for k in used]
         choices = self._compatible(lists, used)
         before = Counter(self.counts)
-        feasible = []
+        need = max(SHORTLIST, self.top + 1)
+        # sigma_min first (cheap: one SVD), then the force QPs in its order until the
+        # shortlist is full and the next sigma_min is lower than the shortlist's last
+        staged = []
         for pick in choices:
             combo = tuple(c[i] for c, i in zip(lists, pick))
+            points = np.array([c.point for c in combo])
+            staged.append((min_singular_value(points, self.obj.position), combo, points))
+        staged.sort(key=lambda item: item[0], reverse=True)  # stable: ties keep their order
+        feasible: list[_Ranked] = []
+        for sigma, combo, points in staged:
+            if len(feasible) >= need and sigma < feasible[-1].quality.sigma_min:
+                break
             q = self.q_rest.copy()
             for cand in combo:
                 q[self.hand.finger_slices[cand.finger]] = cand.q
@@ -387,7 +404,6 @@ class _Search:
             ):  # an open finger in the way
                 self.counts["collision"] += 1
                 continue
-            points = np.array([c.point for c in combo])
             normals = -np.array([c.normal for c in combo])
             try:
                 quality = self.loads.evaluate(q, used, points, normals)
@@ -413,11 +429,11 @@ class _Search:
             }[stage]
             raise self._fail(
                 stage,
-                f"{what} in all {len(choices)} combinations of the reachable contacts "
+                f"{what} in all {len(staged)} combinations of the reachable contacts "
                 f"(rejected: {dict(self.counts)})",
             )
         feasible.sort(key=lambda r: (r.quality.sigma_min, r.quality.friction_margin), reverse=True)
-        shortlist = feasible[: max(SHORTLIST, 1)]
+        shortlist = feasible[:need]
         for r in shortlist:
             points = np.array([c.point for c in r.combo])
             normals = -np.array([c.normal for c in r.combo])
@@ -513,13 +529,20 @@ class _Search:
 
     # -- 6: pre-grasp
     def pregrasp(self, ranked: _Ranked, used: tuple[int, ...]) -> tuple[NDArray, float] | None:
-        centers = np.array([c.center for c in ranked.combo])
-        outward = np.array([c.normal for c in ranked.combo])
+        """A collision-free pre-grasp with a collision-free straight path to the grasp.
+
+        The tips are lifted off the surface to the signed distance
+        ``r + clearance`` (:meth:`TipIK.settle` with that offset: each tip
+        moves along the surface normal as far as its joints let it), then
+        half that clearance is tried. Returns ``(q_pregrasp, stand-off)``,
+        or None.
+        """
         radii = self.radii[list(used)]
         scene = self.scene
         for clearance in (self.clearance, 0.5 * self.clearance):
-            targets = centers + clearance * outward
-            qp = self.ik.seek(ranked.q, used, targets, iterations=PREGRASP_ITERATIONS, tolerance=1e-5)
+            qp, _ = self.ik.settle(
+                ranked.q, used, self.obj, radii + clearance, iterations=PREGRASP_ITERATIONS
+            )
             tips = self.ik.tip_centers(qp)[list(used)]
             standoff = self.obj.surface(tips)[0] - radii
             if standoff.min() < 0.5 * clearance:
@@ -583,7 +606,7 @@ def synthesize_ranked(
     used = _fingers(hand, fingers)
     w = _wrenches(wrenches)
     seed_ = _integer(seed, "seed", 0, 2**63 - 1)
-    top_ = _integer(top, "top", 1, SHORTLIST)
+    top_ = _integer(top, "top", 1, MAX_TOP)
     facets_ = _integer(facets, "facets", 3, 64)
     samples_ = _integer(samples, "samples", 1, 200)
     clearance_ = _number(clearance, "clearance", 1e-4, 0.2, "a distance in [0.1 mm, 20 cm] [m]")
@@ -613,6 +636,7 @@ def synthesize_ranked(
         radii=radii,
         ground=ground,
         q_start=start,
+        top=top_,
     )
     found = search.candidates()
     usable = search._usable(found)

@@ -1,0 +1,101 @@
+"""Grasp synthesis: wall time per object and how often a grasp is found, per hand.
+
+For each hand, ``--objects`` objects (sphere, box, cylinder in turn) with sizes
+and masses drawn around the hand's built-in scenario object (sizes x0.8-1.2,
+10-200 g, positions jittered by up to 5 mm, one seeded stream) are given to
+``multifinger.synthesis.synthesize``; the table prints the median (p50) and
+p90 wall time per object and the counts of grasps found and refused (with
+the requirement named). The target of issue 18 is p50 <= 0.5 s for the presets.
+
+    python benchmarks/bench_synthesis.py            # 10 objects per hand
+    python benchmarks/bench_synthesis.py --objects 30 --hands three five
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from collections import Counter
+
+import numpy as np
+
+from multifinger.exceptions import GraspNotFoundError
+from multifinger.model import Orientation, resolve_hand
+from multifinger.objects import Box, Cylinder, Ground, Sphere
+from multifinger.synthesis import synthesize
+
+#: hand -> (orientation, object centre [m], nominal size [m], ground or None)
+HANDS = {
+    "three": (None, (0.0, 0.17, -0.035), 0.025, None),
+    "five": (None, (0.0, 0.16, -0.04), 0.025, None),
+    "paper": (None, (0.0, 0.17, -0.025), 0.017, None),
+    "allegro": (Orientation(yaw=-math.pi / 2), (0.1, 0.0, 0.02), 0.025, None),
+    "trifinger": (None, (0.0, 0.0, None), 0.0325, Ground((0, 0, 0), (0, 0, 1), 0.5, 1000.0, 5.0)),
+}
+
+
+def objects(hand: str, n: int, rng: np.random.Generator) -> list[tuple[object, np.ndarray]]:
+    """``n`` objects around the hand's scenario object: (body, position)."""
+    _, centre, size, ground = HANDS[hand]
+    out = []
+    for i in range(n):
+        s = size * rng.uniform(0.8, 1.2)
+        mass = float(rng.uniform(0.01, 0.2))
+        shape = ("sphere", "box", "cylinder")[i % 3]
+        if hand == "trifinger":
+            shape = "box"  # the RRC cube, any yaw (a box turned about z)
+        if shape == "sphere":
+            body = Sphere(mass=mass, radius=s)
+            half_height = s
+        elif shape == "box":
+            body = Box(mass=mass, size=(2 * s, 2 * s * rng.uniform(0.8, 1.2), 2 * s))
+            half_height = s
+        else:
+            body = Cylinder(mass=mass, radius=s * 0.8, length=2 * s * rng.uniform(0.9, 1.3))
+            half_height = s * 0.8
+        p = np.array([c if c is not None else 0.0 for c in centre], dtype=float)
+        # jitter in x and y only: the paper hand's two fingers move in the plane z = -b/2 and
+        # two hard contacts cannot resist the torque of a weight off the line between them
+        p[:2] += rng.uniform(-0.005, 0.005, 2)
+        if ground is not None:
+            p[2] = half_height  # resting on the floor
+        out.append((body, p))
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--objects", type=int, default=10, help="objects per hand (10)")
+    parser.add_argument("--hands", nargs="+", default=list(HANDS), choices=list(HANDS))
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    print(f"{'hand':10} {'found':>5} {'refused':>7} {'p50 [s]':>8} {'p90 [s]':>8}  refusals")
+    for name in args.hands:
+        orientation, _, _, ground = HANDS[name]
+        hand = resolve_hand(name, orientation=orientation)
+        rng = np.random.default_rng(args.seed)
+        times, found, refused = [], 0, Counter()
+        # a first call pays the imports and the geometry loading once
+        body, p = objects(name, 1, np.random.default_rng(99))[0]
+        try:
+            synthesize(hand, body, position=p, friction=0.6, ground=ground)
+        except GraspNotFoundError:
+            pass
+        for body, p in objects(name, args.objects, rng):
+            t0 = time.perf_counter()
+            try:
+                synthesize(hand, body, position=p, friction=0.6, ground=ground)
+                found += 1
+            except GraspNotFoundError as e:
+                refused[e.requirement] += 1
+            times.append(time.perf_counter() - t0)
+        t = np.array(times)
+        print(
+            f"{name:10} {found:5d} {sum(refused.values()):7d} {np.percentile(t, 50):8.3f} "
+            f"{np.percentile(t, 90):8.3f}  {dict(refused) or ''}"
+        )
+
+
+if __name__ == "__main__":
+    main()
