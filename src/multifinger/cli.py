@@ -285,6 +285,7 @@ PLUGGED_COMMANDS = (
     ("multifinger.tuning.cli", "tune", None),
     ("multifinger.robustness.cli", "robustness", None),
     ("multifinger.viz.cli", "view", "meshcat"),
+    ("multifinger.synthesis.cli", "grasp", None),
 )
 
 

@@ -28,6 +28,7 @@ __all__ = [
     "DEFAULT_TOLERANCE",
     "ForceAllocator",
     "ForceCheck",
+    "Grasp",
     "GraspAnalysis",
     "PinvAllocator",
     "QPAllocator",
@@ -43,4 +44,17 @@ __all__ = [
     "min_singular_value",
     "pyramid_edges",
     "pyramid_facets",
+    "synthesize",
 ]
+
+#: Grasp synthesis lives in :mod:`multifinger.synthesis` (it needs pink and coal);
+#: it is re-exported here, imported on first use so that this package stays light.
+_SYNTHESIS = ("Grasp", "synthesize")
+
+
+def __getattr__(name: str) -> object:
+    if name in _SYNTHESIS:
+        import multifinger.synthesis as synthesis
+
+        return getattr(synthesis, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
