@@ -55,7 +55,9 @@ class PosedObject:
         q = np.asarray(quaternion, dtype=float)
         if q.shape != (4,) or not np.all(np.isfinite(q)) or abs(np.linalg.norm(q) - 1.0) > 1e-3:
             raise ArgumentError("quaternion", q.tolist(), "a unit quaternion (x, y, z, w)")
-        return cls(body, np.asarray(position, dtype=float), quaternion_to_rotation(q / np.linalg.norm(q)))
+        return cls(
+            body, np.asarray(position, dtype=float), quaternion_to_rotation(q / np.linalg.norm(q))
+        )
 
     @property
     def mass(self) -> float:

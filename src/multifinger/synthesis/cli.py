@@ -1,12 +1,12 @@
-"""``multifinger grasp``: synthesize the grasps of a hand on an object; write a scenario.
+r"""``multifinger grasp``: synthesize the grasps of a hand on an object; write a scenario.
 
 ``multifinger.cli`` adds this subcommand with :func:`add_parser`. Examples::
 
-    multifinger grasp --hand three --object "sphere radius=0.025 mass=0.05 position=0,0.17,-0.035" \\
-        --friction 0.6 --top 5 --out results/grasp
-    multifinger grasp --hand trifinger --ground --friction 0.6 \\
+    multifinger grasp --hand three --friction 0.6 --top 5 --out results/grasp \
+        --object "sphere radius=0.025 mass=0.05 position=0,0.17,-0.035"
+    multifinger grasp --hand trifinger --ground --friction 0.6 \
         --object "box size=0.065,0.065,0.065 mass=0.094 position=0,0,0.0325"
-    multifinger grasp --hand allegro --rpy 0,0,-1.5708 --friction 0.6 --view \\
+    multifinger grasp --hand allegro --rpy 0,0,-1.5708 --friction 0.6 --view \
         --object "sphere radius=0.025 mass=0.1 position=0.1,0,0.02"
 
 It prints the ranked grasps (ε, σmin, friction margin, torque), then writes
@@ -151,6 +151,10 @@ def add_parser(subparsers: Any) -> None:
                    help="pre-grasp stand-off [m] (0.015)")  # fmt: skip
     p.add_argument("--duration", type=positive_float, default=3.0, metavar="S",
                    help="the written scenario's duration [s] (3)")  # fmt: skip
+    p.add_argument(
+        "--lift", type=non_negative_float, default=0.0, metavar="M",
+        help="the written scenario lifts the object this far [m] once grasped (0: holds it)",
+    )  # fmt: skip
     p.add_argument("--name", default="synthesized-grasp", metavar="NAME",
                    help="the written scenario's name")  # fmt: skip
     p.add_argument("--out", default="results/grasp", metavar="DIR", help="output folder")
@@ -194,7 +198,9 @@ def run_cli(args: argparse.Namespace) -> int:
         raise e.within("--object") from None
     body = spec.body()
     state = spec.initial_state()
-    ground = _ground_under(hand, body, np.array(state.position), state.rotation) if args.ground else None
+    ground = (
+        _ground_under(hand, body, np.array(state.position), state.rotation) if args.ground else None
+    )
     if args.fingers is not None:
         unknown = [f for f in args.fingers if f not in hand.tip_frames]
         if unknown:
@@ -204,7 +210,9 @@ def run_cli(args: argparse.Namespace) -> int:
                 f"({', '.join(hand.tip_frames)})",
             )  # fmt: skip
     if args.max_force < args.min_force:
-        raise SpecError("--max-force", args.max_force, f"must be >= --min-force = {args.min_force:g} N")
+        raise SpecError(
+            "--max-force", args.max_force, f"must be >= --min-force = {args.min_force:g} N"
+        )
     grasps = synthesize_ranked(
         hand,
         body,
@@ -236,9 +244,13 @@ def run_cli(args: argparse.Namespace) -> int:
         plant_friction=args.plant_friction,
         tip_radius=tip_radius,
         duration=args.duration,
+        lift=args.lift,
+        gravity_vector=hand.gravity_vector,
         name=args.name,
     )
-    scenario_from_dict(doc, base_dir=out)  # the file reads back (it is checked before it is written)
+    scenario_from_dict(
+        doc, base_dir=out
+    )  # the file reads back (it is checked before it is written)
     print(f"{len(grasps)} grasp(s) of {args.hand} on the {spec.shape} in {best.elapsed_s:.2f} s "
           f"(ranked by epsilon, then friction margin, then sigma_min):")  # fmt: skip
     for g in grasps:

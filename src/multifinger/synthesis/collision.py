@@ -111,11 +111,11 @@ def _urdf_geometry(
         with _quiet_stderr():
             if is_text:
                 geometry = pin.buildGeomFromUrdfString(
-                    hand.model, source, pin.COLLISION, list(package_dirs)
+                    hand.model, source, pin.COLLISION, package_dirs=list(package_dirs)
                 )
             else:
                 geometry = pin.buildGeomFromUrdf(
-                    hand.model, source, pin.COLLISION, list(package_dirs)
+                    hand.model, source, pin.COLLISION, package_dirs=list(package_dirs)
                 )
         for g in geometry.geometryObjects:  # meshes as their convex hulls (see the docstring)
             if isinstance(g.geometry, coal.BVHModelBase):

@@ -173,8 +173,7 @@ class LoadCheck:
         """
         cases = self.forces(points, normals)
         margin = min(
-            float(friction_margin(normals, f, self.friction, normalized=True).min())
-            for f in cases
+            float(friction_margin(normals, f, self.friction, normalized=True).min()) for f in cases
         )
         torques = [self.torques(q, fingers, f) for f in cases]
         effort = np.where(self.effort > 0.0, self.effort, np.inf)
@@ -189,7 +188,9 @@ class LoadCheck:
             load_cases=len(cases),
         )
 
-    def with_epsilon(self, quality: GraspQuality, points: NDArray, normals: NDArray) -> GraspQuality:
+    def with_epsilon(
+        self, quality: GraspQuality, points: NDArray, normals: NDArray
+    ) -> GraspQuality:
         """``quality`` with its Ferrari–Canny ε filled in."""
         eps = ferrari_canny(points, normals, self.friction, facets=self.facets, center=self.center)
         return GraspQuality(

@@ -48,6 +48,8 @@ def grasp_scenario(
     tip_radius: float | None = None,
     duration: float = 3.0,
     approach_time: float = 1.0,
+    lift: float = 0.0,
+    gravity_vector: Any = None,
     name: str = "synthesized-grasp",
     description: str = "",
 ) -> dict[str, Any]:
@@ -67,6 +69,11 @@ def grasp_scenario(
         tip_radius: ``contact.tip_radius`` [m] (None: the hand's own tips).
         duration: Simulated time [s].
         approach_time: With a ground, the time from the pre-grasp to the grasp [s].
+        lift: Lift the object this far against gravity [m] (0: hold it where
+            it is): one ``[[grasp.waypoints]]`` reached 1 s after the grasp is
+            closed (with a ground: after ``approach_time`` + 1 s), moving 1 s;
+            the scenario's duration is extended to 1 s after it if shorter.
+        gravity_vector: The hand's gravity vector (which way ``lift`` is up).
         name: Scenario name.
         description: Free text.
     """
@@ -102,6 +109,20 @@ def grasp_scenario(
         "max_normal_force": float(max_normal_force) if math.isfinite(max_normal_force) else "inf",
         "min_contacts": grasp.n_contacts,
     }
+    if lift > 0.0:
+        import numpy as np
+
+        gravity = np.asarray(gravity_vector if gravity_vector is not None else (0, -1, 0), float)
+        up = -gravity / np.linalg.norm(gravity)
+        reached = (approach_time if with_ground else 0.0) + 2.0
+        grasp_table["waypoints"] = [
+            {
+                "time": reached,
+                "position": _floats(np.asarray(obj.position) + lift * up),
+                "duration": 1.0,
+            }
+        ]
+        duration = max(duration, reached + 1.0)
     doc: dict[str, Any] = {
         "name": name,
         "description": description

@@ -145,7 +145,9 @@ def _fingers(hand: HandModel, fingers: Sequence[int | str] | None) -> tuple[int,
     for f in fingers:
         if isinstance(f, str) and f in hand.tip_frames:
             out.append(hand.tip_frames.index(f))
-        elif isinstance(f, (int, np.integer)) and not isinstance(f, bool) and 0 <= f < hand.n_fingers:
+        elif (
+            isinstance(f, (int, np.integer)) and not isinstance(f, bool) and 0 <= f < hand.n_fingers
+        ):
             out.append(int(f))
         else:
             raise ArgumentError("fingers", fingers, valid)
@@ -177,7 +179,9 @@ def _tip_radii(
     if tip_radius is not None:
         r = np.broadcast_to(np.asarray(tip_radius, dtype=float), (hand.n_fingers,)).copy()
         if not np.all(np.isfinite(r)) or np.any(r < 0.0) or np.any(r > 0.1):
-            raise ArgumentError("tip_radius", tip_radius, "radii in [0, 0.1] [m], one or one per finger")
+            raise ArgumentError(
+                "tip_radius", tip_radius, "radii in [0, 0.1] [m], one or one per finger"
+            )
         return r
     r = np.asarray(hand.tip_radii, dtype=float).copy()
     model = hand.model
@@ -192,7 +196,9 @@ def _tip_radii(
                 and np.allclose(g.placement.translation, frame.placement.translation, atol=1e-6)
             ):
                 r[k] = float(g.geometry.radius)
-                log.info("%s: tip radius %g m from the URDF's collision sphere", hand.tip_frames[k], r[k])
+                log.info(
+                    "%s: tip radius %g m from the URDF's collision sphere", hand.tip_frames[k], r[k]
+                )
     return r
 
 
@@ -285,7 +291,7 @@ class _Search:
 
     # -- 1-3: candidate contacts per finger
     def candidates(self) -> dict[int, list[_Candidate]]:
-        hand, obj = self.hand, self.obj
+        hand = self.hand
         fingers = list(self.fingers)
         offsets = self.radii[fingers] - self.depth
         pin_data = hand.model.createData()
@@ -295,7 +301,9 @@ class _Search:
         anchors = []
         for k in fingers:
             first = hand.finger_slices[k].start
-            joint = next(j for j in range(1, hand.model.njoints) if hand.model.joints[j].idx_v == first)
+            joint = next(
+                j for j in range(1, hand.model.njoints) if hand.model.joints[j].idx_v == first
+            )
             anchors.append(np.array(pin_data.oMi[joint].translation))
         out: dict[int, list[_Candidate]] = {k: [] for k in fingers}
         active = list(range(len(fingers)))  # positions in `fingers` still searching
@@ -358,7 +366,8 @@ class _Search:
                 raise self._fail(
                     "reach",
                     f"unreachable within the joint limits: no fingertip of {which} reaches the "
-                    f"{self.obj.body.kind}'s surface from {(1 + EXTRA_ROUNDS) * self.samples} seeds (the closest came "
+                    f"{self.obj.body.kind}'s surface from {(1 + EXTRA_ROUNDS) * self.samples} "
+                    "seeds (the closest came "
                     f"{self.closest * 1e3:.3g} mm from it); move the object into the hand's "
                     "workspace",
                 )
@@ -379,7 +388,9 @@ class _Search:
         return tuple(k for k in self.fingers if found[k])
 
     # -- 4-5: combinations, ranking
-    def combinations(self, found: dict[int, list[_Candidate]], used: tuple[int, ...]) -> list[_Ranked]:
+    def combinations(
+        self, found: dict[int, list[_Candidate]], used: tuple[int, ...]
+    ) -> list[_Ranked]:
         lists = [found[k] for k in used]
         choices = self._compatible(lists, used)
         before = Counter(self.counts)
@@ -415,7 +426,9 @@ class _Search:
                 continue
             feasible.append(_Ranked(quality, combo, q))
         if not feasible:
-            last = Counter({r: self.counts[r] - before[r] for r in ("collision", "quality", "torque")})
+            last = Counter(
+                {r: self.counts[r] - before[r] for r in ("collision", "quality", "torque")}
+            )
             stage = max(("collision", "quality", "torque"), key=lambda r: last[r])
             what = {
                 "collision": "an open finger collides with a closed one",
@@ -602,7 +615,13 @@ def synthesize_ranked(
         raise ArgumentError("obj", obj, "a Sphere, Box or Cylinder (multifinger.objects)")
     mu = _number(friction, "friction", 0.0, 10.0, "a coefficient of friction in [0, 10]")
     fmin = _number(min_normal_force, "min_normal_force", 0.0, 1e4, "a force in [0, 1e4] [N]")
-    fmax = _number(max_normal_force, "max_normal_force", fmin, math.inf, f"a force >= min_normal_force = {fmin:g} N")
+    fmax = _number(
+        max_normal_force,
+        "max_normal_force",
+        fmin,
+        math.inf,
+        f"a force >= min_normal_force = {fmin:g} N",
+    )
     used = _fingers(hand, fingers)
     w = _wrenches(wrenches)
     seed_ = _integer(seed, "seed", 0, 2**63 - 1)

@@ -1,0 +1,252 @@
+"""Grasp synthesis (multifinger.synthesis) against independent truths.
+
+Each synthesis runs once per module (fixtures): the tripod preset on the
+tripod-hold sphere, TriFinger on the RRC cube resting on the floor. The
+checks use Pinocchio's forward kinematics, closed-form sphere and box
+geometry, finite differences and the functions of multifinger.grasp, never
+the synthesis code's own intermediate values.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from multifinger.exceptions import ArgumentError, GraspNotFoundError
+from multifinger.grasp import (
+    check_forces,
+    ferrari_canny,
+    friction_margin,
+    min_singular_value,
+)
+from multifinger.model import resolve_hand
+from multifinger.objects import Box, Ground, Sphere
+from multifinger.synthesis import RANK_KEY, synthesize, synthesize_ranked
+
+MU = 0.6
+SPHERE_CENTER = np.array([0.0, 0.17, -0.035])  # tripod-hold's sphere
+SPHERE = Sphere(mass=0.05, radius=0.025)
+#: tripod-hold's hand-computed q0 (scenarios/data/tripod-hold.toml)
+TRIPOD_HOLD_Q0 = np.array([0.981470, 1.050565, 1.031018] * 3)
+CUBE = Box(mass=0.094, size=(0.065, 0.065, 0.065))
+CUBE_CENTER = np.array([0.0, 0.0, 0.0325])
+FLOOR = Ground((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 0.5, 1000.0, 5.0)
+
+
+@pytest.fixture(scope="module")
+def three():
+    return resolve_hand("three")
+
+
+@pytest.fixture(scope="module")
+def tripod(three):
+    return synthesize_ranked(three, SPHERE, position=SPHERE_CENTER, friction=MU, top=3, seed=0)
+
+
+@pytest.fixture(scope="module")
+def trifinger():
+    return resolve_hand("trifinger")
+
+
+@pytest.fixture(scope="module")
+def cube_grasp(trifinger):
+    return synthesize(trifinger, CUBE, position=CUBE_CENTER, friction=MU, ground=FLOOR)
+
+
+def _tip_centers(hand, q):
+    data = hand.model.createData()
+    pin.framesForwardKinematics(hand.model, data, q)
+    return np.array([data.oMf[f].translation.copy() for f in hand.tip_frame_ids])
+
+
+def test_joints_within_limits(three, tripod, trifinger, cube_grasp):
+    for hand, grasp in [(three, g) for g in tripod] + [(trifinger, cube_grasp)]:
+        lo, hi = hand.model.lowerPositionLimit, hand.model.upperPositionLimit
+        for q in (grasp.q, grasp.q_pregrasp):
+            assert np.all(q >= lo) and np.all(q <= hi), (q, lo, hi)
+
+
+def test_fingertips_sit_on_the_sphere(three, tripod):
+    """Pinocchio FK: each tip centre is R + r - depth from the sphere's centre (1e-4 m)."""
+    grasp = tripod[0]
+    centers = _tip_centers(three, grasp.q)[list(grasp.fingers)]
+    distance = np.linalg.norm(centers - SPHERE_CENTER, axis=1)
+    expected = SPHERE.radius + grasp.tip_radii - grasp.depth
+    np.testing.assert_allclose(distance, expected, atol=1e-4)
+    # the contact point is on the sphere, on the line from its centre to the tip
+    np.testing.assert_allclose(
+        np.linalg.norm(grasp.points - SPHERE_CENTER, axis=1), 0.025, atol=1e-9
+    )
+    # the pre-grasp tips stand off the surface by the reported clearance
+    pre = _tip_centers(three, grasp.q_pregrasp)[list(grasp.fingers)]
+    standoff = np.linalg.norm(pre - SPHERE_CENTER, axis=1) - SPHERE.radius - grasp.tip_radii
+    assert standoff.min() == pytest.approx(grasp.clearance, abs=1e-9)
+    assert grasp.clearance >= 0.0075
+
+
+def test_fingertips_sit_on_the_cube(trifinger, cube_grasp):
+    """The tip's signed distance to the box, in closed form, is r - depth."""
+    centers = _tip_centers(trifinger, cube_grasp.q)[list(cube_grasp.fingers)]
+    local = np.abs(centers - CUBE_CENTER) - 0.0325
+    outside = np.linalg.norm(np.maximum(local, 0.0), axis=1) + np.minimum(local.max(axis=1), 0.0)
+    np.testing.assert_allclose(outside, cube_grasp.tip_radii - cube_grasp.depth, atol=1e-4)
+    # no contact on the bottom face (it rests on the floor) and nothing below the floor
+    assert np.all(cube_grasp.points[:, 2] > 1e-6)
+
+
+def test_normals_are_the_surface_normals(tripod, cube_grasp):
+    grasp = tripod[0]
+    inward = (SPHERE_CENTER - grasp.points) / SPHERE.radius
+    np.testing.assert_allclose(grasp.normals, inward, atol=1e-9)
+    # a box face normal is an axis: one component +-1 where the point is on that face
+    for p, n in zip(cube_grasp.points, cube_grasp.normals):
+        face = int(np.argmax(np.abs(n)))
+        assert abs(n[face]) == pytest.approx(1.0, abs=1e-9)
+        assert -np.sign(n[face]) * (p - CUBE_CENTER)[face] == pytest.approx(0.0325, abs=1e-9)
+
+
+@pytest.mark.parametrize("case", ["tripod", "cube"])
+def test_grasp_resists_gravity(case, three, tripod, trifinger, cube_grasp):
+    """The allocated forces carry m g (closed form), inside the cones and bounds."""
+    hand, grasp, body, c = (
+        (three, tripod[0], SPHERE, SPHERE_CENTER)
+        if case == "tripod"
+        else (trifinger, cube_grasp, CUBE, CUBE_CENTER)
+    )
+    f = grasp.quality.forces
+    np.testing.assert_allclose(f.sum(axis=0), -body.mass * hand.gravity_vector, atol=1e-6)
+    torque = np.cross(grasp.points - c, f).sum(axis=0)
+    np.testing.assert_allclose(torque, 0.0, atol=1e-7)
+    weight = np.concatenate([-body.mass * hand.gravity_vector, np.zeros(3)])
+    check = check_forces(
+        grasp.points, grasp.normals, f, weight, friction=MU, min_normal_force=0.5,
+        max_normal_force=5.0, center=c,
+    )  # fmt: skip
+    assert check.ok, check.violations
+
+
+def test_torques_by_virtual_work(three, tripod):
+    """tau - g(q) = J^T f, checked by finite differences of Pinocchio's FK (virtual work)."""
+    grasp = tripod[0]
+    tau = grasp.quality.torques
+    gravity = pin.computeGeneralizedGravity(three.model, three.model.createData(), grasp.q)
+    h = 1e-7
+    for j in range(three.nq):
+        dq = np.zeros(three.nq)
+        dq[j] = h
+        dp = (_tip_centers(three, grasp.q + dq) - _tip_centers(three, grasp.q - dq)) / (2 * h)
+        work = sum(dp[k] @ f for k, f in zip(grasp.fingers, grasp.quality.forces))
+        assert tau[j] - gravity[j] == pytest.approx(work, abs=1e-6)
+    assert grasp.quality.torque_ratio == pytest.approx(
+        np.max(np.abs(tau) / three.model.effortLimit)
+    )
+
+
+def test_quality_figures_match_grasp_quality(tripod, cube_grasp):
+    for grasp, c in ((tripod[0], SPHERE_CENTER), (cube_grasp, CUBE_CENTER)):
+        q = grasp.quality
+        assert q.epsilon == pytest.approx(ferrari_canny(grasp.points, grasp.normals, MU, center=c))
+        assert q.sigma_min == pytest.approx(min_singular_value(grasp.points, c))
+        margin = friction_margin(grasp.normals, q.forces, MU, normalized=True).min()
+        assert q.friction_margin == pytest.approx(margin, abs=1e-12)
+        assert q.epsilon > 0.0  # force closure
+
+
+def test_ranking_follows_the_stated_key(tripod):
+    assert "epsilon" in RANK_KEY
+    keys = [g.quality.key() for g in tripod]
+    assert keys == sorted(keys, reverse=True)
+    assert [g.rank for g in tripod] == [0, 1, 2]
+    assert "lost on" in tripod[0].runner_up and "epsilon" in tripod[0].runner_up
+
+
+def test_deterministic_given_the_seed(three, tripod):
+    again = synthesize(three, SPHERE, position=SPHERE_CENTER, friction=MU, seed=0)
+    np.testing.assert_array_equal(again.q, tripod[0].q)  # same process: bit for bit
+    np.testing.assert_array_equal(again.q_pregrasp, tripod[0].q_pregrasp)
+
+
+def test_as_good_as_the_hand_computed_tripod_hold(three, tripod):
+    """Regression: tripod-hold's hand-made q0 (tips on the equator) vs the synthesized grasp."""
+    tips = _tip_centers(three, TRIPOD_HOLD_Q0)
+    inward = SPHERE_CENTER - tips
+    inward /= np.linalg.norm(inward, axis=1, keepdims=True)
+    points = SPHERE_CENTER - SPHERE.radius * inward
+    eps = ferrari_canny(points, inward, MU, center=SPHERE_CENTER)
+    sigma = min_singular_value(points, SPHERE_CENTER)
+    assert tripod[0].quality.epsilon >= 0.95 * eps
+    assert tripod[0].quality.sigma_min >= 0.95 * sigma
+
+
+def test_unreachable_object_raises_the_typed_error(three):
+    with pytest.raises(GraspNotFoundError, match="unreachable within the joint limits") as info:
+        synthesize(three, SPHERE, position=[0.0, 0.6, -0.035], friction=MU, samples=4)
+    assert info.value.requirement == "reach"
+    assert info.value.counts["reach"] > 0
+
+
+def test_bad_arguments_name_the_field(three):
+    with pytest.raises(ArgumentError, match="friction"):
+        synthesize(three, SPHERE, position=SPHERE_CENTER, friction=-1.0)
+    with pytest.raises(ArgumentError, match="fingers"):
+        synthesize(three, SPHERE, position=SPHERE_CENTER, friction=MU, fingers=["nope", "f1_tip"])
+    with pytest.raises(ArgumentError, match="position"):
+        synthesize(three, SPHERE, friction=MU)
+
+
+def test_reexported_from_grasp():
+    import multifinger.grasp as grasp
+    import multifinger.synthesis as synthesis
+
+    assert grasp.synthesize is synthesis.synthesize
+    assert grasp.Grasp is synthesis.Grasp
+    for name in synthesis.__all__:
+        assert getattr(synthesis, name) is not None
+
+
+# ---------------------------------------------------------------------- the CLI
+SPHERE_ARG = "sphere radius=0.025 mass=0.05 position=0,0.17,-0.035"
+
+
+def test_cli_scenario_holds_the_object(tmp_path, capsys):
+    """`multifinger grasp` writes a scenario that runs and holds: at rest the tips carry m g."""
+    from multifinger.cli import main
+    from multifinger.scenarios import scenario
+
+    out = tmp_path / "out"
+    argv = ["grasp", "--hand", "three", "--object", SPHERE_ARG, "--friction", "0.6"]
+    assert main([*argv, "--top", "2", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "#1: fingers f1_tip, f2_tip, f3_tip" in printed and "#2:" in printed
+    assert sorted(p.name for p in out.iterdir()) == ["grasp.toml", "grasps.json"]
+    sc = scenario(out / "grasp.toml", {"duration": 0.3})
+    result = sc.run()
+    carried = result.contact_force[-1].sum(axis=0)  # the tips' forces on the object
+    np.testing.assert_allclose(carried, [0.0, 0.05 * 9.81, 0.0], atol=0.02 * 0.05 * 9.81)
+    moved = np.linalg.norm(result.objects.position[-1] - SPHERE_CENTER)
+    assert moved < 1e-3
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--object", "sphere radius=abc mass=0.05"], "radius must be numbers"),
+        (["--object", "sphere radius=0.025 mass=0.05 position=0,0.6,-0.035"], "(reach)"),
+        (["--object", "cone radius=0.02 mass=0.05"], "shape"),
+        (["--object", SPHERE_ARG, "--fingers", "f1_tip,f9_tip"], "f9_tip"),
+    ],
+)
+def test_cli_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, extra, message):
+    from multifinger.cli import main
+
+    out = tmp_path / "out"
+    argv = ["grasp", "--hand", "three", "--friction", "0.6", "--samples", "3", "--out", str(out)]
+    try:
+        code = main([*argv, *extra])
+    except SystemExit as e:  # argparse's usage errors
+        code = e.code
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and message in err, err
+    assert not out.exists()
