@@ -250,3 +250,84 @@ def test_cli_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, extra, m
     assert code == 2
     assert len(err.splitlines()) == 1 and message in err, err
     assert not out.exists()
+
+
+# ---------------------------------------------------------------------- scenarios
+TRIPOD_DOC = """
+name = "tripod-synthesized"
+hand = "three"
+duration = 0.3
+[object]
+shape = "sphere"
+radius = 0.025
+mass = 0.05
+position = [0.0, 0.17, -0.035]
+[contact]
+model = "coulomb"
+stiffness = 1000.0
+damping = 1.0
+friction = 0.8
+[grasp]
+friction = 0.6
+min_normal_force = 0.5
+max_normal_force = 5.0
+"""
+
+
+def test_scenario_without_joint_angles_synthesizes_and_holds(three):
+    from multifinger.scenarios import loads_scenario
+
+    sc = loads_scenario(TRIPOD_DOC)
+    q0 = np.array(sc.q0)
+    assert np.all(q0 >= three.model.lowerPositionLimit)
+    assert np.all(q0 <= three.model.upperPositionLimit)
+    distance = np.linalg.norm(_tip_centers(three, q0) - SPHERE_CENTER, axis=1)
+    np.testing.assert_allclose(distance, 0.025 + 0.005 - 5e-4, atol=1e-4)
+    result = sc.run()
+    carried = result.contact_force[-1].sum(axis=0)
+    np.testing.assert_allclose(carried, [0.0, 0.05 * 9.81, 0.0], atol=0.02 * 0.05 * 9.81)
+    assert np.linalg.norm(result.objects.position[-1] - SPHERE_CENTER) < 1e-3
+
+
+PIN = "max_normal_force = 5.0\n"
+
+
+@pytest.mark.parametrize(
+    ("before", "pin", "message"),
+    [
+        ("q0 = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n", 'fingers = ["f1_tip", "f2_tip"]',
+         "pins a synthesized grasp"),
+        ("", "clearance = -0.01", "grasp.clearance = -0.01 is invalid"),
+        ("", "approach_time = 1.0", "needs a \\[ground\\]"),
+    ],
+)  # fmt: skip
+def test_grasp_pins_are_checked(before, pin, message):
+    from multifinger.exceptions import SpecError
+    from multifinger.scenarios import loads_scenario
+
+    text = before + TRIPOD_DOC.replace(PIN, PIN + pin + "\n")
+    with pytest.raises(SpecError, match=message):
+        loads_scenario(text)
+
+
+def test_urdf_hand_table():
+    from multifinger.exceptions import SpecError
+    from multifinger.model.allegro import ALLEGRO_TIP_FRAMES
+    from multifinger.model.resolve import allegro_urdf
+    from multifinger.scenarios import scenario_from_dict
+
+    doc = {
+        "name": "urdf-hand",
+        "hand": {
+            "urdf": str(allegro_urdf()),
+            "tips": list(ALLEGRO_TIP_FRAMES),
+            "tip_radius": 0.012,
+        },
+        "duration": 0.1,
+        "reference": {"type": "step", "final": 0.3},
+    }
+    hand = scenario_from_dict(doc).plant()
+    assert hand.nq == 16 and hand.tip_frames == ALLEGRO_TIP_FRAMES
+    np.testing.assert_array_equal(hand.tip_radii, [0.012] * 4)
+    with pytest.raises(SpecError, match=r"hand\.tips"):
+        scenario_from_dict({**doc, "hand": {"urdf": str(allegro_urdf())}})

@@ -15,6 +15,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from multifinger.exceptions import SpecError
 from multifinger.model.allegro import allegro_hand, example_robot_data_file
 from multifinger.model.hand_model import HandModel
@@ -47,6 +49,26 @@ def allegro_urdf(side: str = "right") -> Path:
 URDF_HANDS: Registry[NamedHand] = Registry("named URDF hand", key="hand")
 URDF_HANDS.register("allegro")(NamedHand(allegro_hand, allegro_urdf))
 URDF_HANDS.register("trifinger")(NamedHand(trifinger, lambda: None))
+
+
+#: Prefix of a hand given by its URDF file (a scenario's ``hand = { urdf = ..., tips = [...] }``):
+#: ``urdf:`` then a JSON object ``{"urdf": PATH, "tips": [...], "tip_radius": R}``.
+URDF_PREFIX = "urdf:"
+
+
+def urdf_hand_name(urdf: str, tips: list[str], tip_radius: float | list[float] | None) -> str:
+    """The name :func:`resolve_hand` loads as the URDF ``urdf`` with fingertip frames ``tips``."""
+    import json
+
+    return URDF_PREFIX + json.dumps({"urdf": urdf, "tips": tips, "tip_radius": tip_radius})
+
+
+def parse_urdf_hand(name: str) -> tuple[str, list[str], float | list[float] | None]:
+    """``(urdf, tips, tip_radius)`` of a name made by :func:`urdf_hand_name`."""
+    import json
+
+    d = json.loads(name.removeprefix(URDF_PREFIX))
+    return str(d["urdf"]), [str(t) for t in d["tips"]], d.get("tip_radius")
 
 
 def hand_names() -> list[str]:
@@ -95,6 +117,13 @@ def resolve_hand(
         return HandModel.from_spec(preset(text), orientation=orientation, gravity=gravity)
     if text in URDF_HANDS:
         return URDF_HANDS.get(text).load(orientation=orientation, gravity=gravity)
+    if text.startswith(URDF_PREFIX):
+        urdf, tips, radius = parse_urdf_hand(text)
+        file = Path(urdf) if Path(urdf).is_absolute() else Path(base_dir) / urdf
+        radii = None if radius is None else np.broadcast_to(radius, (len(tips),)).tolist()
+        return HandModel.from_urdf(
+            file, tips, orientation=orientation, gravity=gravity, tip_radii=radii
+        )
     path = Path(text)
     if not path.is_absolute():
         path = Path(base_dir) / path
@@ -103,4 +132,13 @@ def resolve_hand(
     raise SpecError(field, text, _valid_names())
 
 
-__all__ = ["URDF_HANDS", "NamedHand", "allegro_urdf", "hand_names", "resolve_hand"]
+__all__ = [
+    "URDF_HANDS",
+    "URDF_PREFIX",
+    "NamedHand",
+    "allegro_urdf",
+    "hand_names",
+    "parse_urdf_hand",
+    "resolve_hand",
+    "urdf_hand_name",
+]

@@ -126,8 +126,59 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str | Path = ".") -> Scen
     Raises:
         SpecError: Naming the first invalid, unknown or missing field.
     """
+    if isinstance(data, dict) and isinstance(data.get("hand"), dict):  # a URDF hand's table
+        data = {**data, "hand": _urdf_hand(data["hand"])}
+    grasp = data.get("grasp") if isinstance(data, dict) else None
+    if isinstance(grasp, dict) and isinstance(data.get("object"), dict):
+        given = [k for k in ("q0", "reference") if k in data]
+        pins = [k for k in _GRASP_PINS if k in grasp]
+        if not given:  # no joint angles: the grasp is synthesized (docs/synthesis.md)
+            from multifinger.synthesis.scenario_grasp import synthesized_scenario
+
+            return synthesized_scenario(data, base_dir)
+        if pins:
+            raise SpecError(
+                f"grasp.{pins[0]}",
+                grasp[pins[0]],
+                f"pins a synthesized grasp, but the scenario gives {' and '.join(given)}: "
+                "leave those out to synthesize the grasp, or remove the pin",
+            )
     kwargs = table_kwargs(data, "", Scenario, _NESTED, exclude=("base_dir",))
     return construct(Scenario, {**kwargs, "base_dir": str(base_dir)}, "")
+
+
+def _urdf_hand(table: dict[str, Any]) -> str:
+    """``hand = { urdf = "x.urdf", tips = [...], tip_radius = r }`` as a hand name.
+
+    Raises:
+        SpecError: Naming ``hand.KEY`` for an unknown or missing key or a bad value.
+    """
+    from multifinger.model.resolve import urdf_hand_name
+
+    keys = ("urdf", "tips", "tip_radius")
+    for key in table:
+        if key not in keys:
+            valid = f"unknown key; valid keys: {', '.join(keys)}"
+            raise SpecError(f"hand.{key}", table[key], valid)
+    urdf, tips, radius = table.get("urdf"), table.get("tips"), table.get("tip_radius")
+    if not isinstance(urdf, str) or not urdf:
+        valid = "must be the path of a URDF file (relative to the scenario's folder)"
+        raise SpecError("hand.urdf", "<missing>" if urdf is None else urdf, valid)
+    if not isinstance(tips, list) or not tips or not all(isinstance(t, str) for t in tips):
+        valid = "must be a list of fingertip frame names, one per finger"
+        raise SpecError("hand.tips", "<missing>" if tips is None else tips, valid)
+    radii = radius if isinstance(radius, list) else [] if radius is None else [radius]
+    good = all(
+        isinstance(r, (int, float)) and not isinstance(r, bool) and 0 <= r <= 0.1 for r in radii
+    )
+    if radius is not None and (len(radii) not in (1, len(tips)) or not good):
+        valid = "must be a radius in [0, 0.1] [m], or one per fingertip"
+        raise SpecError("hand.tip_radius", radius, valid)
+    return urdf_hand_name(urdf, list(tips), radius)
+
+
+#: ``[grasp]`` keys that pin a synthesized grasp (multifinger.synthesis.scenario_grasp).
+_GRASP_PINS = ("fingers", "clearance", "approach_time", "seed")
 
 
 def apply_overrides(sc: Scenario, overrides: dict[str, Any]) -> Scenario:
