@@ -9,6 +9,15 @@ the requirement named). The target of issue 18 is p50 <= 0.5 s for the presets.
 
     python benchmarks/bench_synthesis.py            # 10 objects per hand
     python benchmarks/bench_synthesis.py --objects 30 --hands three five
+    python benchmarks/bench_synthesis.py --hold --check-refusals   # + simulate, + recheck
+
+``--hold`` simulates every grasp found with the scenario ``multifinger grasp``
+writes (multifinger.synthesis.scenario_file): 2 s of hold, then a 2 cm lift
+over 1 s (TriFinger: closing from the pre-grasp first), plant friction 0.8
+against the controller's 0.6; a run counts as held when the object ends
+within 3 cm of its target (ObjectDropped). ``--check-refusals`` searches
+again for every refused object with 4x the seeds and three other seeds: a
+refusal is confirmed when none of them finds a grasp either.
 """
 
 from __future__ import annotations
@@ -69,13 +78,20 @@ def main() -> None:
     parser.add_argument("--objects", type=int, default=10, help="objects per hand (10)")
     parser.add_argument("--hands", nargs="+", default=list(HANDS), choices=list(HANDS))
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--hold", action="store_true", help="simulate each grasp: hold, lift")
+    parser.add_argument("--check-refusals", action="store_true", help="search refusals again")
     args = parser.parse_args()
-    print(f"{'hand':10} {'found':>5} {'refused':>7} {'p50 [s]':>8} {'p90 [s]':>8}  refusals")
+    print(
+        f"{'hand':10} {'found':>5} {'refused':>7} {'p50 [s]':>8} {'p90 [s]':>8}"
+        + (f" {'held':>5}" if args.hold else "")
+        + (f" {'confirmed':>9}" if args.check_refusals else "")
+        + "  refusals"
+    )
     for name in args.hands:
         orientation, _, _, ground = HANDS[name]
         hand = resolve_hand(name, orientation=orientation)
         rng = np.random.default_rng(args.seed)
-        times, found, refused = [], 0, Counter()
+        times, found, refused, held, confirmed = [], 0, Counter(), 0, 0
         # a first call pays the imports and the geometry loading once
         body, p = objects(name, 1, np.random.default_rng(99))[0]
         try:
@@ -85,16 +101,56 @@ def main() -> None:
         for body, p in objects(name, args.objects, rng):
             t0 = time.perf_counter()
             try:
-                synthesize(hand, body, position=p, friction=0.6, ground=ground)
+                grasp = synthesize(hand, body, position=p, friction=0.6, ground=ground)
                 found += 1
             except GraspNotFoundError as e:
+                times.append(time.perf_counter() - t0)
                 refused[e.requirement] += 1
+                if args.check_refusals:
+                    confirmed += all(
+                        _refused(hand, body, p, ground, seed) for seed in (1, 2, 3)
+                    )
+                continue
             times.append(time.perf_counter() - t0)
+            if args.hold:
+                held += _holds(name, hand, body, p, ground, grasp)
         t = np.array(times)
         print(
             f"{name:10} {found:5d} {sum(refused.values()):7d} {np.percentile(t, 50):8.3f} "
-            f"{np.percentile(t, 90):8.3f}  {dict(refused) or ''}"
+            f"{np.percentile(t, 90):8.3f}"
+            + (f" {held:5d}" if args.hold else "")
+            + (f" {confirmed:9d}" if args.check_refusals else "")
+            + f"  {dict(refused) or ''}"
         )
+
+
+def _refused(hand, body, p, ground, seed: int) -> bool:
+    try:
+        synthesize(hand, body, position=p, friction=0.6, ground=ground, seed=seed, samples=48)
+    except GraspNotFoundError:
+        return True
+    return False
+
+
+def _holds(name, hand, body, p, ground, grasp) -> bool:
+    """Simulate the scenario `multifinger grasp` would write: hold 2 s, lift 2 cm."""
+    from multifinger.scenarios.grasp_sections import ObjectSpec
+    from multifinger.scenarios.toml_io import scenario_from_dict
+    from multifinger.synthesis.scenario_file import grasp_scenario
+
+    fields = {"shape": body.kind, "mass": body.mass, "position": tuple(p)}
+    for key in ("radius", "size", "length"):
+        if hasattr(body, key):
+            fields[key] = getattr(body, key)
+    radius = float(grasp.tip_radii[0]) if not np.any(hand.tip_radii > 0) else None
+    doc = grasp_scenario(
+        grasp, hand=name, obj=ObjectSpec(**fields), min_normal_force=0.5, max_normal_force=5.0,
+        orientation=hand.orientation, ground=ground, plant_friction=0.8, tip_radius=radius,
+        duration=3.0, lift=0.02, gravity_vector=hand.gravity_vector,
+    )  # fmt: skip
+    sc = scenario_from_dict(doc)
+    result = sc.run(stop_on_drop=True)
+    return not sc.summary(result)["object"]["dropped"]
 
 
 if __name__ == "__main__":
