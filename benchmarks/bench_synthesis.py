@@ -29,7 +29,7 @@ from collections import Counter
 
 import numpy as np
 
-from multifinger.exceptions import GraspNotFoundError
+from multifinger.exceptions import GraspNotFoundError, SimulationDivergedError
 from multifinger.model import Orientation, resolve_hand
 from multifinger.objects import Box, Cylinder, Ground, Sphere
 from multifinger.synthesis import synthesize
@@ -100,15 +100,19 @@ def main() -> None:
             pass
         for body, p in objects(name, args.objects, rng):
             t0 = time.perf_counter()
+            lift = 0.02 * -hand.gravity_vector / np.linalg.norm(hand.gravity_vector)
+            follow = [lift] if args.hold else None  # the grasp must be able to lift it
             try:
-                grasp = synthesize(hand, body, position=p, friction=0.6, ground=ground)
+                grasp = synthesize(
+                    hand, body, position=p, friction=0.6, ground=ground, displacements=follow
+                )
                 found += 1
             except GraspNotFoundError as e:
                 times.append(time.perf_counter() - t0)
                 refused[e.requirement] += 1
                 if args.check_refusals:
                     confirmed += all(
-                        _refused(hand, body, p, ground, seed) for seed in (1, 2, 3)
+                        _refused(hand, body, p, ground, seed, follow) for seed in (1, 2, 3)
                     )
                 continue
             times.append(time.perf_counter() - t0)
@@ -124,9 +128,12 @@ def main() -> None:
         )
 
 
-def _refused(hand, body, p, ground, seed: int) -> bool:
+def _refused(hand, body, p, ground, seed: int, follow) -> bool:
     try:
-        synthesize(hand, body, position=p, friction=0.6, ground=ground, seed=seed, samples=48)
+        synthesize(
+            hand, body, position=p, friction=0.6, ground=ground, seed=seed, samples=48,
+            displacements=follow,
+        )  # fmt: skip
     except GraspNotFoundError:
         return True
     return False
@@ -149,7 +156,11 @@ def _holds(name, hand, body, p, ground, grasp) -> bool:
         duration=3.0, lift=0.02, gravity_vector=hand.gravity_vector,
     )  # fmt: skip
     sc = scenario_from_dict(doc)
-    result = sc.run(stop_on_drop=True)
+    try:
+        result = sc.run(stop_on_drop=True)
+    except SimulationDivergedError as e:  # counted as not held
+        print(f"  {name} {body.kind}: the simulation diverged: {e}")
+        return False
     return not sc.summary(result)["object"]["dropped"]
 
 

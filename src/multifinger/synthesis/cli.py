@@ -228,6 +228,11 @@ def run_cli(args: argparse.Namespace) -> int:
         samples=args.samples,
         clearance=args.clearance,
         ground=ground,
+        displacements=(
+            [args.lift * -hand.gravity_vector / np.linalg.norm(hand.gravity_vector)]
+            if args.lift > 0.0
+            else None
+        ),
     )
     best = grasps[0]
     tip_radius = None

@@ -8,7 +8,8 @@ read (``docs/synthesis.md``, "Scenarios without joint angles"):
   fingertip radius (``contact.tip_radius``) and the controller's friction,
   facets and normal-force bounds (``[grasp]``) are the scenario's own;
 * the scenario's pushes (``[[disturbance]]``: force and torque at the centre
-  of mass) are the wrench set the grasp must resist besides the weight;
+  of mass) are the wrench set the grasp must resist besides the weight, and
+  its ``[[grasp.waypoints]]`` the displacements the tips must follow;
 * ``[grasp]`` may pin the search: ``fingers`` (fingertip frames that must
   touch), ``clearance`` (pre-grasp stand-off [m]), ``approach_time`` [s],
   ``seed``.
@@ -105,6 +106,8 @@ def synthesized_scenario(data: dict[str, Any], base_dir: str | Path = ".") -> An
             tip_radius=getattr(sc.contact, "tip_radius", None),
             ground=sc.ground.ground() if sc.ground is not None else None,
             urdf=urdf,
+            displacements=[np.asarray(w.position) - sc.object.position for w in sc.grasp.waypoints]
+            or None,
         )
     except ArgumentError as e:  # a pin the hand refuses, e.g. an unknown fingertip
         raise SpecError(f"grasp.{e.name}", e.value, e.valid) from None

@@ -26,7 +26,10 @@ The search (``docs/synthesis.md`` has the measured numbers):
 5. **Ranking.** The :data:`SHORTLIST` best by (σmin, friction margin) get
    their Ferrari–Canny ε; all are sorted by the key of
    :meth:`~multifinger.synthesis.ranking.GraspQuality.key`.
-6. **Pre-grasp.** Down the ranking, each grasp gets a pre-grasp: the tips
+6. **Following.** With ``displacements`` (e.g. a planned lift), the tips must
+   follow the object through them within the joint limits (IK at the middle
+   and the end of each leg), else the grasp is rejected (``reach``).
+7. **Pre-grasp.** Down the ranking, each grasp gets a pre-grasp: the tips
    lifted off the surface along its normals to a stand-off of ``clearance``
    (half of it if that is out of reach; at least half of the one tried),
    nothing touching, and a collision-free straight joint-space path
@@ -44,9 +47,10 @@ import logging
 import math
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import coal
 import numpy as np
@@ -83,6 +87,10 @@ ENUMERATE_LIMIT = 20000
 #: At least this many of the feasible combinations get their Ferrari–Canny ε
 #: (``top + 1`` if more: the runner-up of the last grasp returned needs one).
 SHORTLIST = 4
+#: How closely the tips must follow the object's displacements [m].
+FOLLOW_TOLERANCE = 2e-4
+#: Shortlists of one finger set gone through for pre-grasps before the next set is tried.
+MAX_SHORTLISTS = 5
 #: Most grasps :func:`synthesize_ranked` returns.
 MAX_TOP = 10
 #: How far the distal links may press into the object beyond the contact depth [m]
@@ -112,6 +120,40 @@ class _Ranked:
     quality: GraspQuality
     combo: tuple[_Candidate, ...]
     q: NDArray
+
+
+class _Batches:
+    """The feasible choices of one finger set, one shortlist at a time.
+
+    Choices are taken in σmin order; a shortlist is the next ``need``
+    feasible ones (and any more with the same σmin as its last: two-finger
+    grasps all have σmin = 0), with ε computed and sorted by the ranking key.
+    """
+
+    def __init__(
+        self, search: _Search, used: tuple[int, ...], staged: list[Any], need: int
+    ) -> None:
+        self._search, self._used, self._staged, self._need = search, used, staged, need
+        self._next = 0
+
+    def next(self) -> list[_Ranked]:
+        """The next shortlist ([] when the choices are used up)."""
+        batch: list[_Ranked] = []
+        while self._next < len(self._staged):
+            sigma, combo, points = self._staged[self._next]
+            if len(batch) >= self._need and sigma < batch[-1].quality.sigma_min:
+                break
+            self._next += 1
+            ranked = self._search.evaluate(self._used, combo, points)
+            if ranked is not None:
+                batch.append(ranked)
+        loads = self._search.loads
+        for r in batch:
+            points = np.array([c.point for c in r.combo])
+            normals = -np.array([c.normal for c in r.combo])
+            r.quality = loads.with_epsilon(r.quality, points, normals)
+        batch.sort(key=lambda r: r.quality.key(), reverse=True)  # stable: ties keep order
+        return batch
 
 
 # ---------------------------------------------------------------------- arguments
@@ -263,9 +305,11 @@ class _Search:
         ground: Ground | None,
         q_start: NDArray,
         top: int,
+        displacements: NDArray,
     ) -> None:
         self.hand, self.obj = hand, obj
         self.top = top
+        self.displacements = displacements
         self.fingers, self.explicit = fingers, explicit_fingers
         self.radii, self.depth, self.clearance = radii, depth, clearance
         self.samples, self.friction = samples, friction
@@ -390,42 +434,27 @@ class _Search:
     # -- 4-5: combinations, ranking
     def combinations(
         self, found: dict[int, list[_Candidate]], used: tuple[int, ...]
-    ) -> list[_Ranked]:
+    ) -> tuple[list[_Ranked], _Batches]:
+        """The first shortlist of the finger set ``used``, and the source of the next ones.
+
+        Raises:
+            GraspNotFoundError: No choice survives (fingers colliding, no
+                admissible forces, torques beyond the limits).
+        """
         lists = [found[k] for k in used]
         choices = self._compatible(lists, used)
         before = Counter(self.counts)
-        need = max(SHORTLIST, self.top + 1)
-        # sigma_min first (cheap: one SVD), then the force QPs in its order until the
-        # shortlist is full and the next sigma_min is lower than the shortlist's last
+        # sigma_min first (cheap: one SVD); the force QPs then run in its order, a
+        # shortlist at a time (_Batches)
         staged = []
         for pick in choices:
             combo = tuple(c[i] for c, i in zip(lists, pick))
             points = np.array([c.point for c in combo])
             staged.append((min_singular_value(points, self.obj.position), combo, points))
         staged.sort(key=lambda item: item[0], reverse=True)  # stable: ties keep their order
-        feasible: list[_Ranked] = []
-        for sigma, combo, points in staged:
-            if len(feasible) >= need and sigma < feasible[-1].quality.sigma_min:
-                break
-            q = self.q_rest.copy()
-            for cand in combo:
-                q[self.hand.finger_slices[cand.finger]] = cand.q
-            if len(used) < self.hand.n_fingers and (
-                self.scene.between_fingers(q) > COLLISION_TOLERANCE
-            ):  # an open finger in the way
-                self.counts["collision"] += 1
-                continue
-            normals = -np.array([c.normal for c in combo])
-            try:
-                quality = self.loads.evaluate(q, used, points, normals)
-            except InfeasibleGraspError:
-                self.counts["quality"] += 1
-                continue
-            if quality.torque_ratio > 1.0:
-                self.counts["torque"] += 1
-                continue
-            feasible.append(_Ranked(quality, combo, q))
-        if not feasible:
+        batches = _Batches(self, used, staged, max(SHORTLIST, self.top + 1))
+        first = batches.next()
+        if not first:
             last = Counter(
                 {r: self.counts[r] - before[r] for r in ("collision", "quality", "torque")}
             )
@@ -445,14 +474,30 @@ class _Search:
                 f"{what} in all {len(staged)} combinations of the reachable contacts "
                 f"(rejected: {dict(self.counts)})",
             )
-        feasible.sort(key=lambda r: (r.quality.sigma_min, r.quality.friction_margin), reverse=True)
-        shortlist = feasible[:need]
-        for r in shortlist:
-            points = np.array([c.point for c in r.combo])
-            normals = -np.array([c.normal for c in r.combo])
-            r.quality = self.loads.with_epsilon(r.quality, points, normals)
-        shortlist.sort(key=lambda r: r.quality.key(), reverse=True)  # stable: ties keep order
-        return shortlist
+        return first, batches
+
+    def evaluate(
+        self, used: tuple[int, ...], combo: tuple[_Candidate, ...], points: NDArray
+    ) -> _Ranked | None:
+        """The figures of one choice (ε left out), or None (rejection counted)."""
+        q = self.q_rest.copy()
+        for cand in combo:
+            q[self.hand.finger_slices[cand.finger]] = cand.q
+        if len(used) < self.hand.n_fingers and (
+            self.scene.between_fingers(q) > COLLISION_TOLERANCE
+        ):  # an open finger in the way
+            self.counts["collision"] += 1
+            return None
+        normals = -np.array([c.normal for c in combo])
+        try:
+            quality = self.loads.evaluate(q, used, points, normals)
+        except InfeasibleGraspError:
+            self.counts["quality"] += 1
+            return None
+        if quality.torque_ratio > 1.0:
+            self.counts["torque"] += 1
+            return None
+        return _Ranked(quality, combo, q)
 
     def _compatible(
         self, lists: list[list[_Candidate]], used: tuple[int, ...]
@@ -512,33 +557,92 @@ class _Search:
             )
         return out
 
-    def best_subset(
+    def finger_sets(
         self, found: dict[int, list[_Candidate]], usable: tuple[int, ...]
-    ) -> tuple[list[_Ranked], tuple[int, ...]]:
-        """The ranked grasps of the largest finger set that has any (all of ``usable`` first).
+    ) -> Iterator[list[tuple[list[_Ranked], _Batches, tuple[int, ...]]]]:
+        """Finger sets with feasible choices, largest size first, best first within a size.
 
-        With ``fingers`` given, only that set is tried; otherwise, when every
-        choice of the full set fails, the subsets with one finger fewer are
-        tried, and so on down to two fingers; the best subset of a size wins.
+        With ``fingers`` given, only that set; otherwise all of ``usable``,
+        then (for the sizes the caller asks for) every subset with one finger
+        fewer, down to two. Each item: ``(first shortlist, the next ones, set)``.
+
+        Raises:
+            GraspNotFoundError: No set of any size has a feasible choice.
         """
         sizes = [len(usable)] if self.explicit else range(len(usable), 1, -1)
         error: GraspNotFoundError | None = None
+        yielded = False
         for size in sizes:
-            best: tuple[list[_Ranked], tuple[int, ...]] | None = None
+            options = []
             for subset in itertools.combinations(usable, size):
                 try:
-                    ranked = self.combinations(found, subset)
+                    first, batches = self.combinations(found, subset)
                 except GraspNotFoundError as e:
                     error = error or e
                     continue
-                if best is None or ranked[0].quality.key() > best[0][0].quality.key():
-                    best = (ranked, subset)
-            if best is not None:
+                options.append((first, batches, subset))
+            if options:
                 if size < len(usable):
-                    log.info("no grasp with all %d fingers; best with %d", len(usable), size)
-                return best
-        assert error is not None
-        raise error
+                    log.info("no grasp with all %d fingers; trying %d", len(usable), size)
+                options.sort(key=lambda o: o[0][0].quality.key(), reverse=True)
+                yielded = True
+                yield options
+        if not yielded:
+            assert error is not None
+            raise error
+
+    def accept(
+        self, first: list[_Ranked], batches: _Batches, used: tuple[int, ...]
+    ) -> list[tuple[_Ranked, NDArray, float]]:
+        """Grasps of one finger set with a pre-grasp: ``top + 1`` at most, best key first.
+
+        Goes down the shortlists (at most :data:`MAX_SHORTLISTS`) until
+        enough have a collision-free pre-grasp and approach.
+        """
+        accepted: list[tuple[_Ranked, NDArray, float]] = []
+        batch = first
+        for _ in range(MAX_SHORTLISTS):
+            for r in batch:
+                if not self.follows(r, used):
+                    self.counts["reach"] += 1
+                    continue
+                pre = self.pregrasp(r, used)
+                if pre is None:
+                    self.counts["collision"] += 1
+                    continue
+                accepted.append((r, pre[0], pre[1]))
+                if len(accepted) > self.top:  # one more than asked: the runner-up of the last
+                    break
+            if len(accepted) > self.top:
+                break
+            batch = batches.next()
+            if not batch:
+                break
+        accepted.sort(key=lambda item: item[0].quality.key(), reverse=True)
+        return accepted
+
+    def follows(self, ranked: _Ranked, used: tuple[int, ...]) -> bool:
+        """Whether the fingertips can follow the object through ``displacements`` (IK).
+
+        The path runs from the grasp through each displacement in turn; at the
+        middle and the end of each leg every used tip, moved with the object
+        (a translation: the contacts stay where they are on it), must be
+        reached within :data:`FOLLOW_TOLERANCE` inside the joint limits.
+        """
+        if not len(self.displacements):
+            return True
+        centers = np.array([c.center for c in ranked.combo])
+        q = ranked.q
+        previous = np.zeros(3)
+        for d in self.displacements:
+            for s in (0.5, 1.0):
+                targets = centers + previous + s * (d - previous)
+                q = self.ik.seek(q, used, targets, iterations=PREGRASP_ITERATIONS, tolerance=1e-5)
+                error = np.abs(self.ik.tip_centers(q)[list(used)] - targets).max()
+                if error > FOLLOW_TOLERANCE:
+                    return False
+            previous = d
+        return True
 
     # -- 6: pre-grasp
     def pregrasp(self, ranked: _Ranked, used: tuple[int, ...]) -> tuple[NDArray, float] | None:
@@ -598,6 +702,7 @@ def synthesize_ranked(
     tip_radius: float | Sequence[float] | None = None,
     ground: Ground | None = None,
     q_start: ArrayLike | None = None,
+    displacements: ArrayLike | None = None,
     urdf: str | Path | None = None,
     package_dirs: Sequence[str | Path] = (),
 ) -> list[Grasp]:
@@ -635,6 +740,13 @@ def synthesize_ranked(
     start = np.zeros(hand.nq) if q_start is None else np.asarray(q_start, dtype=float)
     if start.shape != (hand.nq,) or not np.all(np.isfinite(start)):
         raise ArgumentError("q_start", q_start, f"{hand.nq} finite joint angles [rad]")
+    moves = np.zeros((0, 3)) if displacements is None else np.asarray(displacements, float)
+    if moves.ndim == 1 and moves.shape == (3,):
+        moves = moves[None]
+    if moves.ndim != 2 or moves.shape[1] != 3 or not np.all(np.isfinite(moves)):
+        raise ArgumentError(
+            "displacements", displacements, "a (K, 3) array of object displacements [m]"
+        )
     if ground is not None and not isinstance(ground, Ground):
         raise ArgumentError("ground", ground, "a multifinger.objects.Ground or None")
     search = _Search(
@@ -656,23 +768,24 @@ def synthesize_ranked(
         ground=ground,
         q_start=start,
         top=top_,
+        displacements=moves,
     )
     found = search.candidates()
     usable = search._usable(found)
-    ranked, used = search.best_subset(found, usable)
     accepted: list[tuple[_Ranked, NDArray, float]] = []
-    for r in ranked:
-        pre = search.pregrasp(r, used)
-        if pre is None:
-            search.counts["collision"] += 1
-            continue
-        accepted.append((r, pre[0], pre[1]))
-        if len(accepted) > top_:  # one more than asked: the runner-up of the last
+    used = usable
+    for options in search.finger_sets(found, usable):
+        for first, batches, subset in options:
+            accepted = search.accept(first, batches, subset)
+            if accepted:
+                used = subset
+                break
+        if accepted:
             break
     if not accepted:
         raise search._fail(
             "collision",
-            f"none of the {len(ranked)} best grasps has a collision-free pre-grasp and approach "
+            "no feasible grasp has a collision-free pre-grasp and approach "
             f"(clearance {clearance_ * 1e3:g} mm or half of it)",
         )
     elapsed = time.perf_counter() - t0
@@ -753,8 +866,11 @@ def synthesize(
             per finger, 12), ``tip_radius`` (default: the hand's, or the
             URDF's collision sphere on each tip frame), ``ground`` (a
             :class:`~multifinger.objects.Ground`), ``q_start`` (the open
-            hand, default 0 clipped into the limits), ``urdf`` and
-            ``package_dirs`` (a URDF hand's collision geometry).
+            hand, default 0 clipped into the limits), ``displacements``
+            ((K, 3) object displacements from its start [m], e.g. a lift, that
+            the tips must be able to follow within the limits: the path
+            through them is checked by IK), ``urdf`` and ``package_dirs`` (a
+            URDF hand's collision geometry).
 
     Returns:
         The best :class:`~multifinger.synthesis.Grasp`.
