@@ -186,6 +186,15 @@ def test_unreachable_object_raises_the_typed_error(three):
     assert info.value.counts["reach"] > 0
 
 
+def test_a_motion_the_fingers_cannot_follow_is_refused(three):
+    """A 30 cm lift is beyond the tripod's reach: refused as reach, naming the motion."""
+    with pytest.raises(GraspNotFoundError, match="along the motion") as info:
+        synthesize(
+            three, SPHERE, position=SPHERE_CENTER, friction=MU, displacements=[[0.0, 0.3, 0.0]]
+        )
+    assert info.value.requirement == "reach"
+
+
 def test_bad_arguments_name_the_field(three):
     with pytest.raises(ArgumentError, match="friction"):
         synthesize(three, SPHERE, position=SPHERE_CENTER, friction=-1.0)

@@ -310,6 +310,8 @@ class _Search:
         self.hand, self.obj = hand, obj
         self.top = top
         self.displacements = displacements
+        self.unfollowed = 0  # feasible grasps whose tips cannot follow the displacements
+        self.no_pregrasp = 0  # feasible grasps without a pre-grasp
         self.fingers, self.explicit = fingers, explicit_fingers
         self.radii, self.depth, self.clearance = radii, depth, clearance
         self.samples, self.friction = samples, friction
@@ -605,10 +607,12 @@ class _Search:
             for r in batch:
                 if not self.follows(r, used):
                     self.counts["reach"] += 1
+                    self.unfollowed += 1
                     continue
                 pre = self.pregrasp(r, used)
                 if pre is None:
                     self.counts["collision"] += 1
+                    self.no_pregrasp += 1
                     continue
                 accepted.append((r, pre[0], pre[1]))
                 if len(accepted) > self.top:  # one more than asked: the runner-up of the last
@@ -782,6 +786,13 @@ def synthesize_ranked(
                 break
         if accepted:
             break
+    if not accepted and search.unfollowed >= search.no_pregrasp:
+        raise search._fail(
+            "reach",
+            f"unreachable within the joint limits along the motion: in {search.unfollowed} "
+            "feasible grasps the fingertips cannot follow the object through the "
+            f"displacements {np.round(moves, 4).tolist()} m",
+        )
     if not accepted:
         raise search._fail(
             "collision",
