@@ -23,8 +23,9 @@ class Grasp:
             (the convention of :mod:`multifinger.grasp`): minus the surface's
             outward normal at each point.
         q: Grasp configuration (nq,) [rad], inside the joint limits: each used
-            fingertip sphere ``depth`` into the object; unused fingers at the
-            start configuration.
+            fingertip sphere ``depth`` into the object; each unused finger
+            parked off it (at a contact pose lifted to the stand-off
+            ``clearance``, or at the start configuration if it reached none).
         q_pregrasp: Pre-grasp configuration (nq,) [rad]: the used fingertips
             backed off along the normals by :attr:`clearance`.
         clearance: How far the pre-grasp tips stand off the surface [m].

@@ -594,7 +594,11 @@ class _Search:
             raise error
 
     def accept(
-        self, first: list[_Ranked], batches: _Batches, used: tuple[int, ...]
+        self,
+        first: list[_Ranked],
+        batches: _Batches,
+        used: tuple[int, ...],
+        parked: dict[int, NDArray],
     ) -> list[tuple[_Ranked, NDArray, float]]:
         """Grasps of one finger set with a pre-grasp: ``top + 1`` at most, best key first.
 
@@ -605,7 +609,14 @@ class _Search:
         batch = first
         for _ in range(MAX_SHORTLISTS):
             for r in batch:
-                if not self.follows(r, used):
+                if parked:  # the open fingers at their parking poses
+                    for k, qk in parked.items():
+                        r.q[self.hand.finger_slices[k]] = qk
+                    if self.scene.between_fingers(r.q) > COLLISION_TOLERANCE:
+                        self.counts["collision"] += 1
+                        self.no_pregrasp += 1
+                        continue
+                if not self.follows(r.q, list(used) + list(parked)):
                     self.counts["reach"] += 1
                     self.unfollowed += 1
                     continue
@@ -625,28 +636,66 @@ class _Search:
         accepted.sort(key=lambda item: item[0].quality.key(), reverse=True)
         return accepted
 
-    def follows(self, ranked: _Ranked, used: tuple[int, ...]) -> bool:
-        """Whether the fingertips can follow the object through ``displacements`` (IK).
+    def follows(self, q: NDArray, fingers: Sequence[int]) -> bool:
+        """Whether the fingertips of ``fingers`` can follow the object through ``displacements``.
 
-        The path runs from the grasp through each displacement in turn; at the
-        middle and the end of each leg every used tip, moved with the object
-        (a translation: the contacts stay where they are on it), must be
-        reached within :data:`FOLLOW_TOLERANCE` inside the joint limits.
+        The path runs from ``q`` through each displacement in turn; at the
+        middle and the end of each leg every tip, moved with the object (a
+        translation: the contacts stay where they are on it), must be reached
+        within :data:`FOLLOW_TOLERANCE` inside the joint limits (IK). The grasp
+        controller moves every fingertip with the object, touching or not, so
+        the open fingers are checked too.
         """
-        if not len(self.displacements):
+        if not len(self.displacements) or not len(fingers):
             return True
-        centers = np.array([c.center for c in ranked.combo])
-        q = ranked.q
+        idx = list(fingers)
+        centers = self.ik.tip_centers(q)[idx]
         previous = np.zeros(3)
         for d in self.displacements:
             for s in (0.5, 1.0):
                 targets = centers + previous + s * (d - previous)
-                q = self.ik.seek(q, used, targets, iterations=PREGRASP_ITERATIONS, tolerance=1e-5)
-                error = np.abs(self.ik.tip_centers(q)[list(used)] - targets).max()
+                q = self.ik.seek(q, idx, targets, iterations=PREGRASP_ITERATIONS, tolerance=1e-5)
+                error = np.abs(self.ik.tip_centers(q)[idx] - targets).max()
                 if error > FOLLOW_TOLERANCE:
                     return False
             previous = d
         return True
+
+    def park(
+        self, found: dict[int, list[_Candidate]], used: tuple[int, ...]
+    ) -> dict[int, NDArray] | None:
+        """Poses of the fingers left open: off the object, and able to follow it.
+
+        An open finger that reached a contact is put at that contact's pose
+        lifted to the stand-off ``clearance`` (collision-free, and able to
+        follow the displacements); one that reached none stays at the start
+        configuration. Returns finger -> its joints, or None when an open
+        finger cannot follow the displacements from any pose tried.
+        """
+        parked: dict[int, NDArray] = {}
+        saved = self.scene.distal_allowance
+        for k in (k for k in range(self.hand.n_fingers) if k not in used):
+            sl = self.hand.finger_slices[k]
+            offset = np.array([self.radii[k] + self.clearance])
+            for cand in found.get(k, [])[:4]:
+                q = self.q_rest.copy()
+                q[sl] = cand.q
+                q, _ = self.ik.settle(q, [k], self.obj, offset, iterations=PREGRASP_ITERATIONS)
+                standoff = self.obj.surface(self.ik.tip_centers(q)[[k]])[0][0] - self.radii[k]
+                if standoff < 0.5 * self.clearance:
+                    continue
+                try:
+                    self.scene.set_distal_allowance(0.0)
+                    clear = self.scene.finger_penetration(q)[k].max() <= COLLISION_TOLERANCE
+                finally:
+                    self.scene.set_distal_allowance(saved)
+                if clear and self.follows(q, [k]):
+                    parked[k] = q[sl].copy()
+                    break
+            else:
+                if not self.follows(self.q_rest, [k]):
+                    return None
+        return parked
 
     # -- 6: pre-grasp
     def pregrasp(self, ranked: _Ranked, used: tuple[int, ...]) -> tuple[NDArray, float] | None:
@@ -780,7 +829,12 @@ def synthesize_ranked(
     used = usable
     for options in search.finger_sets(found, usable):
         for first, batches, subset in options:
-            accepted = search.accept(first, batches, subset)
+            parked = search.park(found, subset)
+            if parked is None:  # an open finger could not follow the object
+                search.counts["reach"] += 1
+                search.unfollowed += 1
+                continue
+            accepted = search.accept(first, batches, subset, parked)
             if accepted:
                 used = subset
                 break
