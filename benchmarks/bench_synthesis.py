@@ -12,8 +12,10 @@ the requirement named). The target of issue 18 is p50 <= 0.5 s for the presets.
     python benchmarks/bench_synthesis.py --hold --check-refusals   # + simulate, + recheck
 
 ``--hold`` simulates every grasp found with the scenario ``multifinger grasp``
-writes (multifinger.synthesis.scenario_file): 2 s of hold, then a 2 cm lift
-over 1 s (TriFinger: closing from the pre-grasp first), plant friction 0.8
+writes (multifinger.synthesis.scenario_file): 1 s of hold, then a ``--lift``
+(1 cm) lift over 1 s, 1 s more of hold (TriFinger: closing from the
+pre-grasp over 1 s first); the lift is given to the synthesis as a
+displacement the tips must follow; plant friction 0.8
 against the controller's 0.6; a run counts as held when the object ends
 within 3 cm of its target (ObjectDropped). ``--check-refusals`` searches
 again for every refused object with 4x the seeds and three other seeds: a
@@ -79,6 +81,7 @@ def main() -> None:
     parser.add_argument("--hands", nargs="+", default=list(HANDS), choices=list(HANDS))
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--hold", action="store_true", help="simulate each grasp: hold, lift")
+    parser.add_argument("--lift", type=float, default=0.01, help="lift with --hold [m] (0.01)")
     parser.add_argument("--check-refusals", action="store_true", help="search refusals again")
     args = parser.parse_args()
     print(
@@ -100,7 +103,7 @@ def main() -> None:
             pass
         for body, p in objects(name, args.objects, rng):
             t0 = time.perf_counter()
-            lift = 0.02 * -hand.gravity_vector / np.linalg.norm(hand.gravity_vector)
+            lift = args.lift * -hand.gravity_vector / np.linalg.norm(hand.gravity_vector)
             follow = [lift] if args.hold else None  # the grasp must be able to lift it
             try:
                 grasp = synthesize(
@@ -117,7 +120,7 @@ def main() -> None:
                 continue
             times.append(time.perf_counter() - t0)
             if args.hold:
-                held += _holds(name, hand, body, p, ground, grasp)
+                held += _holds(name, hand, body, p, ground, grasp, args.lift)
         t = np.array(times)
         print(
             f"{name:10} {found:5d} {sum(refused.values()):7d} {np.percentile(t, 50):8.3f} "
@@ -139,8 +142,8 @@ def _refused(hand, body, p, ground, seed: int, follow) -> bool:
     return False
 
 
-def _holds(name, hand, body, p, ground, grasp) -> bool:
-    """Simulate the scenario `multifinger grasp` would write: hold 2 s, lift 2 cm."""
+def _holds(name, hand, body, p, ground, grasp, lift: float = 0.01) -> bool:
+    """Simulate the scenario `multifinger grasp` would write: hold, then lift."""
     from multifinger.scenarios.grasp_sections import ObjectSpec
     from multifinger.scenarios.toml_io import scenario_from_dict
     from multifinger.synthesis.scenario_file import grasp_scenario
@@ -153,7 +156,7 @@ def _holds(name, hand, body, p, ground, grasp) -> bool:
     doc = grasp_scenario(
         grasp, hand=name, obj=ObjectSpec(**fields), min_normal_force=0.5, max_normal_force=5.0,
         orientation=hand.orientation, ground=ground, plant_friction=0.8, tip_radius=radius,
-        duration=3.0, lift=0.02, gravity_vector=hand.gravity_vector,
+        duration=3.0, lift=lift, gravity_vector=hand.gravity_vector,
     )  # fmt: skip
     sc = scenario_from_dict(doc)
     try:
