@@ -89,6 +89,8 @@ ENUMERATE_LIMIT = 20000
 SHORTLIST = 4
 #: How closely the tips must follow the object's displacements [m].
 FOLLOW_TOLERANCE = 2e-4
+#: Parking poses tried per open finger (its first contact candidates).
+PARKING_OPTIONS = 4
 #: Shortlists of one finger set gone through for pre-grasps before the next set is tried.
 MAX_SHORTLISTS = 5
 #: Most grasps :func:`synthesize_ranked` returns.
@@ -598,7 +600,7 @@ class _Search:
         first: list[_Ranked],
         batches: _Batches,
         used: tuple[int, ...],
-        parked: dict[int, NDArray],
+        parked: dict[int, list[NDArray]],
     ) -> list[tuple[_Ranked, NDArray, float]]:
         """Grasps of one finger set with a pre-grasp: ``top + 1`` at most, best key first.
 
@@ -610,12 +612,12 @@ class _Search:
         for _ in range(MAX_SHORTLISTS):
             for r in batch:
                 if parked:  # the open fingers at their parking poses
-                    for k, qk in parked.items():
-                        r.q[self.hand.finger_slices[k]] = qk
-                    if self.scene.between_fingers(r.q) > COLLISION_TOLERANCE:
+                    q = self.with_parked(r.q, parked)
+                    if q is None:
                         self.counts["collision"] += 1
                         self.no_pregrasp += 1
                         continue
+                    r.q = q
                 if not self.follows(r.q, list(used) + list(parked)):
                     self.counts["reach"] += 1
                     self.unfollowed += 1
@@ -663,21 +665,28 @@ class _Search:
 
     def park(
         self, found: dict[int, list[_Candidate]], used: tuple[int, ...]
-    ) -> dict[int, NDArray] | None:
-        """Poses of the fingers left open: off the object, and able to follow it.
+    ) -> dict[int, list[NDArray]] | None:
+        """Poses for the fingers left open: finger -> options, best first.
 
-        An open finger that reached a contact is put at that contact's pose
-        lifted to the stand-off ``clearance`` (collision-free, and able to
-        follow the displacements); one that reached none stays at the start
-        configuration. Returns finger -> its joints, or None when an open
-        finger cannot follow the displacements from any pose tried.
+        Without ``displacements`` an open finger stays at the start
+        configuration (out of the way). With them it must follow the object
+        too (the grasp controller moves every fingertip with it), and a
+        generated finger at rest is stretched, a singular pose the
+        controller's least-squares IK cannot follow from: its options are
+        then its contact poses lifted to the stand-off ``clearance``
+        (collision-free with the object, able to follow), then the start
+        configuration if that can follow. None when an open finger has no
+        option.
         """
-        parked: dict[int, NDArray] = {}
+        options: dict[int, list[NDArray]] = {}
+        if not len(self.displacements):
+            return options
         saved = self.scene.distal_allowance
         for k in (k for k in range(self.hand.n_fingers) if k not in used):
             sl = self.hand.finger_slices[k]
             offset = np.array([self.radii[k] + self.clearance])
-            for cand in found.get(k, [])[:4]:
+            poses = []
+            for cand in found.get(k, [])[:PARKING_OPTIONS]:
                 q = self.q_rest.copy()
                 q[sl] = cand.q
                 q, _ = self.ik.settle(q, [k], self.obj, offset, iterations=PREGRASP_ITERATIONS)
@@ -690,12 +699,24 @@ class _Search:
                 finally:
                     self.scene.set_distal_allowance(saved)
                 if clear and self.follows(q, [k]):
-                    parked[k] = q[sl].copy()
-                    break
-            else:
-                if not self.follows(self.q_rest, [k]):
-                    return None
-        return parked
+                    poses.append(q[sl].copy())
+            if self.follows(self.q_rest, [k]):
+                poses.append(self.q_rest[sl].copy())
+            if not poses:
+                return None
+            options[k] = poses
+        return options
+
+    def with_parked(self, q: NDArray, parked: dict[int, list[NDArray]]) -> NDArray | None:
+        """``q`` with the open fingers at the first poses that collide with no finger."""
+        fingers = list(parked)
+        for choice in itertools.product(*[range(len(parked[k])) for k in fingers]):
+            trial = q.copy()
+            for k, i in zip(fingers, choice):
+                trial[self.hand.finger_slices[k]] = parked[k][i]
+            if self.scene.between_fingers(trial) <= COLLISION_TOLERANCE:
+                return trial
+        return None
 
     # -- 6: pre-grasp
     def pregrasp(self, ranked: _Ranked, used: tuple[int, ...]) -> tuple[NDArray, float] | None:
