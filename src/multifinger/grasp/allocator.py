@@ -345,7 +345,10 @@ class ForceAllocator(ABC):
         w = np.asarray(wrench, dtype=float)
         if w.shape != (6,):
             check.wrench(w)
-        c = _ORIGIN if center is None else np.asarray(center, dtype=float)
+        try:
+            c = _ORIGIN if center is None else np.asarray(center, dtype=float)
+        except (TypeError, ValueError):  # not numbers: the checked path names the field
+            c = check.point(center)
         if c.shape != (3,):
             check.point(center)
         mask = None if active is None else check.active_mask(active, n)
