@@ -59,3 +59,11 @@ def test_a_miss_out_of_reach_stops_when_the_error_stops_falling(hand, monkeypatc
     assert abs(miss @ u[:, 0]) < 1e-9  # the reachable part is met
     assert abs(abs(miss @ u[:, -1]) - 1e-3) < 2e-5
     assert 2 <= len(calls) <= 8, len(calls)
+
+
+def test_it_converges_from_the_stretched_singular_pose(hand):
+    """Every finger straight (q = 0: its Jacobian is rank 2) to a bent grasp 0.8 rad away."""
+    q_true = np.tile([0.3, 0.8, 0.6], hand.n_fingers)
+    targets = hand.fingertip_positions(q_true)
+    q = solve_fingertips(hand, np.zeros(hand.nq), targets, iterations=100)
+    assert np.abs(hand.fingertip_positions(q) - targets).max() <= 1e-9

@@ -9,6 +9,9 @@ from multifinger.exceptions import ShapeError, UnreachableTargetError
 from multifinger.model.hand_model import HandModel
 
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: Largest joint change of one iteration [rad]: near a singular pose the
+#: Gauss-Newton step can leap across the workspace; bounded, it converges.
+_MAX_STEP = 0.2
 #: |J^T r| [m^2/rad] below which the fingertip error is at its least squares (with
 #: J ~ 0.1 m/rad: the reachable part of the error below 1e-13 m).
 _GRADIENT = 1e-14
@@ -90,8 +93,11 @@ def solve_fingertips(
         if float(np.abs(gradient).max()) <= _GRADIENT:
             break
         step = jac.T @ np.linalg.solve(jac @ jac.T + eye, residual)
+        size = float(np.abs(step).max())
+        if size > _MAX_STEP:  # near a singular pose: a bounded step, not a leap
+            step *= _MAX_STEP / size
         q += step
-        if float(np.abs(step).max()) <= step_tolerance:
+        if size <= step_tolerance:
             break
     if not strict:
         return q
