@@ -223,3 +223,41 @@ def test_urdf_hands_on_a_table_run_in_mujoco_too():
     for run in (theirs, ours):
         assert run.outcome().verdict is Verdict.HOLD, run.outcome().summary()
     assert theirs.position[-1, 2] > theirs.position[0, 2] + 0.02  # it was lifted off the floor
+
+
+def test_soft_fingers_are_torsional_friction_in_mujoco_too():
+    """The 150 g sphere pinched and twisted by 1.8 mN m: MuJoCo's condim-4 contacts with the
+    patch's mu_t = (3 pi / 16) mu a hold its turn small, its point contacts let it spin."""
+    import pinocchio as pin
+
+    from multifinger.objects.body_state import quaternion_to_rotation
+    from multifinger.objects.disturbance import Disturbance
+    from multifinger.scenarios.scenario import ObjectSpec
+
+    base = scenario("pinch-hold")
+    sphere = ObjectSpec(shape="sphere", radius=0.02, mass=0.15, position=base.object.position)
+    twist = Disturbance(start=0.1, duration=0.25, force=(0, 0, 0), torque=(0.0018, 0, 0))
+    spins = {}
+    for soft in (False, True):
+        sc = dataclasses.replace(
+            base,
+            duration=0.35,
+            object=sphere,
+            contact=dataclasses.replace(base.contact, patch_radius=0.003 if soft else 0.0),
+            grasp=dataclasses.replace(
+                base.grasp, contact_type="soft" if soft else "point", waypoints=()
+            ),
+            disturbance=(twist,),
+        )
+        grasp = MujocoGrasp(sc)
+        tip = grasp.tip_geoms[0]
+        assert grasp.model.geom_condim[tip] == (4 if soft else 3)
+        if soft:
+            mu = sc.contact.friction
+            assert grasp.model.geom_friction[tip, 1] == pytest.approx(3 * np.pi / 16 * mu * 0.003)
+        run = grasp.run()
+        start = quaternion_to_rotation(run.quaternion[0])
+        spins[soft] = max(
+            abs(pin.log3(quaternion_to_rotation(x) @ start.T)[0]) for x in run.quaternion
+        )
+    assert spins[False] > 3 * spins[True], spins

@@ -22,7 +22,9 @@ loop around MuJoCo instead of our simulator:
   cylinder, the same mass and inertia about its centre of mass, a free
   joint) at the scenario's initial pose. Only fingertip–object pairs collide.
 * **The contact.** Elliptic friction cones, ``condim = 3`` (point contact
-  with friction, no torsion: the allocator's model), the friction
+  with friction, no torsion: the allocator's model; soft fingers, a scenario
+  ``contact.patch_radius``, are ``condim = 4`` with MuJoCo's torsional
+  friction set to the patch's :math:`\mu_t = c\,\mu\,a`), the friction
   coefficient of both geoms equal to the plant's :math:`\mu`
   (``contact.friction``), ``impratio`` :math:`\ge` 10 (see
   :class:`MujocoContact`; the softness is a choice, documented there and in
@@ -215,9 +217,10 @@ def build_mujoco_model(
     for joint in spec.joints:  # our LimitStage stops them (see the module docstring)
         joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
     mu = world.law.friction
-    common = {
-        "condim": 3,
-        "friction": [mu, 0.0, 0.0],
+    patch = getattr(world, "patch", None)
+    common = {  # point contacts: condim 3; soft fingers: 4, MuJoCo's torsional friction
+        "condim": 3 if patch is None else 4,
+        "friction": [mu, 0.0 if patch is None else patch.torsional_friction(mu), 0.0],
         "solref": [contact.timeconst, contact.dampratio],
         "solimp": list(contact.solimp),
     }
