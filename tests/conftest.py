@@ -127,6 +127,38 @@ needs_chromium = pytest.mark.skipif(
 )
 
 
+#: Test files in the order pytest-xdist hands them to the workers (``--dist loadfile
+#: --no-loadscope-reorder`` in pyproject.toml), the longest first: a long file started
+#: last keeps one worker busy while the other idles (xdist's default order, by the
+#: number of tests per file, put the screenshots, the examples and the killed
+#: processes last). Per-file seconds summed from ``--junitxml``, tests/README.md
+#: says how; files not listed follow in name order.
+LONGEST_FIRST = (
+    "test_viz_screenshots.py",
+    "test_lifecycle.py",
+    "test_examples.py",
+    "test_viz.py",
+    "test_viz_objects.py",
+    "test_interrupts.py",
+    "test_tuning.py",
+    "test_robustness_campaign.py",
+    "test_batch.py",
+    "test_tuning_grasps.py",
+    "test_bad_inputs.py",
+    "test_scenarios.py",
+    "test_object_kernels.py",
+    "test_grasp_loop.py",
+)
+
+
+def pytest_collection_modifyitems(
+    session: pytest.Session, config: pytest.Config, items: list[pytest.Item]
+) -> None:
+    """Put the longest files first (a stable sort: a file's tests keep their order)."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
+
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
         "markers",

@@ -60,10 +60,37 @@ def dotted(data, key):
 
 
 @pytest.fixture(scope="module")
-def paper_out(tmp_path_factory):
+def reproduction(tmp_path_factory):
+    """One reproduction for the whole file: ``reproduce()``'s folder and dict, and what it
+    simulated and drew (its :class:`Experiments` and the figure objects it saved as PNGs)."""
+    import multifinger.paper.experiments as experiments_module
+    import multifinger.paper.figures as figures_module
+
+    seen = {}
+
+    def run_experiments_seen(*args, **kwargs):
+        seen["exp"] = run_experiments(*args, **kwargs)
+        return seen["exp"]
+
+    def make_figures_seen(exp):
+        seen["figs"] = make_figures(exp)
+        return seen["figs"]
+
     out = tmp_path_factory.mktemp("paper")
-    results = reproduce(out, duration_scale=SCALE)
-    return out, results
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(experiments_module, "run_experiments", run_experiments_seen)
+        mp.setattr(figures_module, "make_figures", make_figures_seen)
+        results = reproduce(out, duration_scale=SCALE)
+    yield out, results, seen["exp"], seen["figs"]
+    import matplotlib.pyplot as plt
+
+    for fig in seen["figs"].values():
+        plt.close(fig)
+
+
+@pytest.fixture(scope="module")
+def paper_out(reproduction):
+    return reproduction[:2]
 
 
 @pytest.fixture(scope="module")
@@ -134,14 +161,9 @@ def test_figures_are_valid_pngs(paper_out, results):
 
 
 @pytest.fixture(scope="module")
-def figures():
-    import matplotlib.pyplot as plt
-
-    exp = run_experiments(SCALE)
-    figs = make_figures(exp)
-    yield exp, figs
-    for fig in figs.values():
-        plt.close(fig)
+def figures(reproduction):
+    """The figures of the PNGs the reproduction wrote, and the runs they show."""
+    return reproduction[2], reproduction[3]
 
 
 def _texts(fig):
