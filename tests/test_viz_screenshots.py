@@ -22,6 +22,8 @@ import pytest
 
 from conftest import needs_chromium, skip_without_chromium
 from multifinger.model import ALLEGRO_TIP_FRAMES
+from multifinger.scenarios import Scenario
+from multifinger.simulation import SimulationResult
 from multifinger.viz import cli as viz_cli
 from multifinger.viz.browser import changed_fraction, load_rgb
 
@@ -79,17 +81,29 @@ def shots(
         pytest.skip("no Chromium: run scripts/install_chromium.sh (CI does)")
     out = tmp_path_factory.mktemp("screenshots")
     pages: dict[str, dict[str, Path]] = {}
-    for name, template in SCENES.items():
-        args = [a.format(allegro=allegro_run) for a in template]
-        entry = {}
-        for kind, extra in (("scene", []), ("empty", ["--empty"])):
-            html, png = out / f"{name}-{kind}.html", out / f"{name}-{kind}.png"
-            assert _view(*args, *extra, "--html", str(html), "--screenshot", str(png)) == 0
-            entry[f"{kind}_html"], entry[kind] = html, png
-        pages[name] = entry
-        if UPDATE:
-            DOCS_SHOTS.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(entry["scene"], DOCS_SHOTS / f"{name}.png")
+    # The scene's page and its empty stage simulate the same scenario: run it once.
+    runs: dict[str, SimulationResult] = {}
+    real_run = Scenario.run
+
+    def run_once(sc: Scenario, *args, **kwargs) -> SimulationResult:
+        key = repr((sc, args, kwargs))
+        if key not in runs:
+            runs[key] = real_run(sc, *args, **kwargs)
+        return runs[key]
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(Scenario, "run", run_once)
+        for name, template in SCENES.items():
+            args = [a.format(allegro=allegro_run) for a in template]
+            entry = {}
+            for kind, extra in (("scene", []), ("empty", ["--empty"])):
+                html, png = out / f"{name}-{kind}.html", out / f"{name}-{kind}.png"
+                assert _view(*args, *extra, "--html", str(html), "--screenshot", str(png)) == 0
+                entry[f"{kind}_html"], entry[kind] = html, png
+            pages[name] = entry
+            if UPDATE:
+                DOCS_SHOTS.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(entry["scene"], DOCS_SHOTS / f"{name}.png")
     return pages
 
 
