@@ -176,14 +176,23 @@ def _case_key(nodeid: str) -> str:
     return f"{path.removesuffix('.py').replace('/', '.')}::{name}"
 
 
-def _run_own_process_tests(session: pytest.Session) -> None:
-    """Run every ``own_process`` test this worker holds in one ``pytest -n0``; keep each outcome."""
+def _run_own_process_tests(session: pytest.Session, path: os.PathLike) -> None:
+    """Run the ``own_process`` tests of file ``path`` in one ``pytest -n0``; keep each outcome.
+
+    One file's: a worker is handed whole files (``--dist loadfile``), while its
+    ``session.items`` is the whole collection (all of them would run once per
+    worker). They live in tests/test_interrupts.py, so one process runs them.
+    """
     import subprocess
     import sys
     import tempfile
     import xml.etree.ElementTree as ET
 
-    ids = [i.nodeid for i in session.items if i.get_closest_marker("own_process") is not None]
+    ids = [
+        i.nodeid
+        for i in session.items
+        if i.get_closest_marker("own_process") is not None and i.path == path
+    ]
     env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")}
     with tempfile.TemporaryDirectory() as tmp:
         report = os.path.join(tmp, "report.xml")
@@ -223,7 +232,7 @@ def _run_own_process_tests(session: pytest.Session) -> None:
 def pytest_pyfunc_call(pyfuncitem: pytest.Function) -> bool | None:
     """Run the ``own_process`` tests in a fresh ``pytest -n0`` when inside an xdist worker.
 
-    All of a worker's ``own_process`` tests run in one such process (each one
+    All of a file's ``own_process`` tests run in one such process (each one
     alone would pay the imports again); each test then reports its own outcome.
     """
     if pyfuncitem.get_closest_marker("own_process") is None:
@@ -232,7 +241,7 @@ def pytest_pyfunc_call(pyfuncitem: pytest.Function) -> bool | None:
         return None  # the body runs here, as usual
     key = _case_key(pyfuncitem.nodeid)
     if key not in _OWN_PROCESS_RESULTS:
-        _run_own_process_tests(pyfuncitem.session)
+        _run_own_process_tests(pyfuncitem.session, pyfuncitem.path)
     failure = _OWN_PROCESS_RESULTS[key]
     if failure is not None:
         pytest.fail(f"in its own process:\n{failure[-6000:]}", pytrace=False)

@@ -326,3 +326,81 @@ def test_a_real_ctrl_c_still_saves_the_last_completed_generation(tmp_path, monke
         )
     assert read_checkpoint(tmp_path / "cut" / CHECKPOINT_NAME)["done"] == 2
     assert sorted(p.name for p in (tmp_path / "cut").iterdir()) == [CHECKPOINT_NAME]
+
+
+# ---------------------------------------------------------------------- SIGTERM's handler
+# (from tests/test_lifecycle.py: here all the tests that signal their own process
+# share one pytest process, see tests/conftest.py)
+def _sigterm_self() -> None:
+    _signal_self(signal.SIGTERM)
+
+
+@pytest.mark.own_process
+def test_only_the_first_sigterm_interrupts_and_the_handler_is_restored() -> None:
+    from multifinger.lifecycle import sigterm_as_interrupt
+
+    before = signal.getsignal(signal.SIGTERM)
+    cleaned = []
+    with pytest.raises(KeyboardInterrupt):
+        with sigterm_as_interrupt():
+            with sigterm_as_interrupt():  # nested: the same handler and state
+                try:
+                    _sigterm_self()
+                    pytest.fail("SIGTERM did not interrupt")
+                finally:
+                    _sigterm_self()  # a second one, while cleaning up: ignored
+                    cleaned.append(True)
+    assert cleaned == [True]
+    assert signal.getsignal(signal.SIGTERM) == before
+    with pytest.raises(KeyboardInterrupt):  # a new block interrupts again
+        with sigterm_as_interrupt():
+            _sigterm_self()
+    assert signal.getsignal(signal.SIGTERM) == before
+
+
+@pytest.mark.own_process
+def test_a_sigterm_in_a_deferred_block_interrupts_at_its_end() -> None:
+    from multifinger.lifecycle import interrupts_deferred, sigterm_as_interrupt
+
+    steps = []
+    with pytest.raises(KeyboardInterrupt):
+        with sigterm_as_interrupt():
+            with interrupts_deferred():
+                _sigterm_self()
+                steps.append("after the signal")
+            steps.append("not reached")
+    assert steps == ["after the signal"]
+    with interrupts_deferred():  # no handler of ours: nothing held
+        steps.append("plain")
+    assert steps[-1] == "plain"
+
+
+@pytest.mark.own_process
+def test_a_second_sigterm_while_the_interruption_is_reported_is_ignored(
+    capsys, monkeypatch
+) -> None:
+    import builtins
+
+    from multifinger.cli import run_command
+    from multifinger.exceptions import MultifingerError
+
+    def handler() -> int:
+        try:
+            _sigterm_self()
+        except KeyboardInterrupt:
+            raise MultifingerError("interrupted; resume with --resume") from None
+        return 0
+
+    real_print = print
+
+    def print_and_kill(*args, **kwargs):  # the second SIGTERM arrives during the line
+        _sigterm_self()
+        real_print(*args, **kwargs)
+
+    monkeypatch.setattr(builtins, "print", print_and_kill)
+    code = run_command("tune", handler)
+    monkeypatch.undo()
+    assert code == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1] == (
+        "multifinger tune: error: interrupted; resume with --resume"
+    )
