@@ -30,11 +30,13 @@ from multifinger.viz import ForceScale, HandViewer, ViewObject
 from multifinger.viz import cli as viz_cli
 from multifinger.viz.browser import screenshot
 from multifinger.viz.live import ChunkedRun, stream_scenario
-from multifinger.viz.viewer import allegro_urdf, geometry_bounds
+from multifinger.viz.viewer import TIME_NODE, allegro_urdf, geometry_bounds, time_text
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS_SHOTS = ROOT / "docs" / "screenshots"
 UPDATE = os.environ.get("MULTIFINGER_UPDATE_SCREENSHOTS") == "1"
+#: The live view's time label as Meshcat's commands name it.
+TIME_PATH = f"/meshcat/{TIME_NODE}"
 
 
 def test_screenshot_needs_a_page(tmp_path: Path) -> None:
@@ -254,17 +256,26 @@ def test_cli_views_a_urdf_with_named_tips(tmp_path: Path) -> None:
 
 # ---------------------------------------------------------------------- live
 def _websocket_counter(url: str) -> dict:
-    """Connect to Meshcat's websocket like a browser; count the messages it gets."""
+    """Connect to Meshcat's websocket like a browser; count the messages it gets.
+
+    Also keeps the texts of the time label (``state["times"]``): the text
+    textures of the ``set_object`` commands at the label's path, in order.
+    """
     import tornado.websocket
+    import umsgpack
 
     ws_url = url.replace("http://", "ws://").split("/static")[0] + "/"
-    state: dict = {"messages": 0, "connected": threading.Event()}
+    state: dict = {"messages": 0, "connected": threading.Event(), "times": []}
 
     async def listen() -> None:
         conn = await tornado.websocket.websocket_connect(ws_url)
         state["connected"].set()
-        while await conn.read_message() is not None:
+        while (message := await conn.read_message()) is not None:
             state["messages"] += 1
+            command = umsgpack.unpackb(message) if isinstance(message, bytes) else {}
+            if command.get("type") == "set_object" and command.get("path") == TIME_PATH:
+                textures = command["object"].get("textures", [])
+                state["times"] += [x["text"] for x in textures if x.get("type") == "_text"]
 
     def run() -> None:
         try:
@@ -302,6 +313,14 @@ def test_live_server_streams_frames_then_stops() -> None:
     assert stats.sim_time == pytest.approx(2.0 * (stats.frames - 1) / 30, abs=0.01)
     # The browser got the scene and then every frame's updates.
     assert client["ws"]["messages"] > 5 * stats.frames
+    # ... with the simulated time of each frame's sample: frame k shows the sample at
+    # k * speed / fps = k / 15 s (1 ms samples: within half a step), as a recorded page.
+    times = client["ws"]["times"]
+    assert len(times) == stats.frames
+    assert all(re.fullmatch(r"t = \d+\.\d{3} s", x) for x in times), times[:3]
+    shown = np.array([float(x.split()[2]) for x in times])
+    assert np.allclose(shown, np.arange(stats.frames) * 2.0 / 30, atol=1e-3)
+    assert times[-1] == time_text(stats.sim_time) and viewer.shown_time == stats.sim_time
     assert time.monotonic() - t0 < 30
 
 

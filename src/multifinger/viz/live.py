@@ -233,6 +233,7 @@ class _Streamer:
                 tips=piece.tip_positions[i],
                 object_frame=frame,
             )
+            viewer.show_time(float(t[i]))  # the sample's simulated time, as a recorded page
             self.frames += 1
             self.sim_time = float(t[i] - t_origin)
 

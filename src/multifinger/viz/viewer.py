@@ -32,6 +32,10 @@ or purple points (the paper's spring anchors), friction cones translucent
 purple, outside the object (:meth:`HandViewer.cone_height` high), the ground
 grey. A played run shows the simulated time of the frame on view (top left,
 ``#mf-time``; kept up to date by the page's script while the animation plays).
+A live view (Meshcat's own page, which takes scene commands only) shows it as
+a text label in the scene, ``/meshcat/multifinger_time``, near the top of the
+view and facing the camera, rewritten with every frame sent
+(:meth:`HandViewer.show_time`).
 """
 
 from __future__ import annotations
@@ -93,6 +97,8 @@ GROUND_COLOR = 0x8C8C8C
 
 ROOT = "multifinger"
 HAND_NODE = f"{ROOT}/hand"
+#: A live view's time label (outside ROOT: in the camera's frame, z up, origin at the hand centre).
+TIME_NODE = f"{ROOT}_time"
 #: Meshcat's camera; its position is in the "rotated" (y-up) frame.
 CAMERA_PATH = ("Cameras", "default", "rotated", "<object>")
 #: Meshcat's perspective camera: PerspectiveCamera(75, aspect, 0.01, 100).
@@ -713,6 +719,7 @@ class HandViewer:
         self.n_frames = 0
         self.frame_times: np.ndarray = np.zeros(0)
         self.still_time: float | None = None  # simulated time of the still scene [s]
+        self.shown_time: float | None = None  # live: simulated time last shown [s]
         self._targets_drawn = False
         self._arrows_drawn = False
         self._q = np.clip(
@@ -1340,6 +1347,47 @@ class HandViewer:
         c, s = math.cos(az), math.sin(az)
         horiz = np.array([c * base[0] - s * base[1], s * base[0] + c * base[1], 0.0])
         return np.array([horiz[0] * math.cos(el), horiz[1] * math.cos(el), math.sin(el)])
+
+    # ------------------------------------------------------------------ live time
+    def show_time(self, t: float) -> None:
+        """Show the simulated time ``t`` [s] in a live view (the label ``t = 0.200 s``).
+
+        Meshcat's live page takes scene commands only (no HTML overlay as a
+        recorded page's ``#mf-time``), so the time is a text texture on a thin
+        square in the scene, facing the camera placed by :meth:`frame_camera`:
+        halfway between the camera and the hand, near the top of the view
+        (at 80 % of the half field of view), a quarter of the view wide. Each
+        call replaces it (one small message). Offline the recorded page's
+        overlay shows the time, so this only keeps ``t`` (:attr:`shown_time`).
+        """
+        self.shown_time = float(t)
+        if not self.live:
+            return
+        distance = float(np.linalg.norm(self.camera_position))
+        if not distance > 0:  # not framed yet: as from the default camera
+            distance, direction = 3.0 * self._size(), np.array([0.0, -1.0, 0.0])
+        else:
+            direction = self.camera_position / distance
+        right = np.cross(-direction, [0.0, 0.0, 1.0])
+        if np.linalg.norm(right) < 1e-9:  # looking straight down or up
+            right = np.array([1.0, 0.0, 0.0])
+        right /= np.linalg.norm(right)
+        up = np.cross(direction, right)
+        depth = 0.5 * distance  # from the camera
+        half_height = depth * math.tan(math.radians(CAMERA_FOV_DEG / 2))
+        pose = np.eye(4)
+        pose[:3, :3] = np.column_stack([right, up, direction])  # the square's +z to the camera
+        pose[:3, 3] = direction * (distance - depth) + up * (0.8 * half_height)
+        width = 0.5 * half_height  # the text fills the square's width: ~1/4 of a 4:3 view
+        text = {"type": "_text", "text": time_text(t), "font_size": 48, "font_face": "sans-serif"}
+        node = self.vis[TIME_NODE]
+        node.set_object(  # a thin square: its +z face carries the text
+            mg.Box([width, width, 1e-3 * width]),
+            # front faces only (three.js FrontSide; Meshcat's default is both): the
+            # back face's text would show through, mirrored
+            mg.MeshBasicMaterial(map=mg.GenericTexture(text), transparent=True, side=0),
+        )
+        node.set_transform(pose)
 
     # ------------------------------------------------------------------ output
     def _legend_html(self) -> str:
