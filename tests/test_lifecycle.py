@@ -82,15 +82,13 @@ def _all_gone(procs: list, timeout: float = 10.0) -> bool:
 
 @pytest.fixture(scope="module")
 def uninterrupted(tmp_path_factory) -> dict:
+    """The same tuning uninterrupted, in this process and serial: a pool gives the serial
+    run bit for bit (tests/test_tuning.py), without a second interpreter and pool start."""
+    from multifinger.cli import main
+
     out = tmp_path_factory.mktemp("whole")
-    done = subprocess.run(
-        [sys.executable, "-m", "multifinger", *TUNE, "--out", str(out)],
-        env=_env(),
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert done.returncode == 0, done.stderr
+    serial = [*TUNE[: TUNE.index("--workers")], *TUNE[TUNE.index("--workers") + 2 :]]
+    assert main([*serial, "--workers", "1", "--out", str(out)]) == 0
     return json.loads((out / "tuning.json").read_text())
 
 
