@@ -13,7 +13,6 @@ import dataclasses
 import math
 import os
 import re
-import subprocess
 import sys
 import threading
 import time
@@ -324,13 +323,12 @@ def test_live_server_streams_frames_then_stops() -> None:
     assert time.monotonic() - t0 < 30
 
 
-def test_live_cli_stops_by_itself(tmp_path: Path) -> None:
+def test_live_cli_stops_by_itself(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # In this process (the imports are paid); tests/test_lifecycle.py runs and
+    # kills `view paper --live` as a real process.
     t0 = time.monotonic()
-    done = subprocess.run(
+    code = viz_cli.main(
         [
-            sys.executable,
-            "-m",
-            "multifinger.viz.cli",
             "view",
             "paper",
             "--live",
@@ -340,15 +338,12 @@ def test_live_cli_stops_by_itself(tmp_path: Path) -> None:
             "2",
             "--html",
             str(tmp_path / "live.html"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        cwd=tmp_path,
+        ]
     )
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert "live view: http://127.0.0.1:" in done.stdout
-    assert "streamed paper-test2" in done.stdout
+    out = capsys.readouterr()
+    assert code == 0, out.err[-2000:]
+    assert "live view: http://127.0.0.1:" in out.out
+    assert "streamed paper-test2" in out.out
     assert (tmp_path / "live.html").stat().st_size > 1e5
     assert time.monotonic() - t0 < 30
 
@@ -368,30 +363,30 @@ def test_chunked_run_matches_the_scenario_run() -> None:
     assert np.array_equal(streamed.contact_force, whole.contact_force)
 
 
-def test_paper_example_view_streams_test2(tmp_path: Path) -> None:
-    """``examples/two_finger_paper.py --view`` serves Test 2 live and returns by itself."""
-    root = Path(__file__).resolve().parents[1]
-    env = {**os.environ, "BROWSER": "true"}  # webbrowser runs `true URL`: no window
+def test_paper_example_view_streams_test2(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``examples/two_finger_paper.py --view`` serves Test 2 live and returns by itself.
+
+    The example runs as ``__main__`` in this process (as tests/test_examples.py
+    runs the examples); the browser it opens is recorded, not started.
+    """
+    import runpy
+    import webbrowser
+
+    opened: list[str] = []
+    monkeypatch.setattr(webbrowser, "open", lambda url, *a, **k: opened.append(url) or True)
+    script = ROOT / "examples" / "two_finger_paper.py"
+    argv = [str(script), "--out", str(tmp_path), "--duration-scale", "0.1", "--no-figures"]
+    monkeypatch.setattr(sys, "argv", [*argv, "--view"])
     t0 = time.monotonic()
-    done = subprocess.run(
-        [
-            sys.executable,
-            str(root / "examples" / "two_finger_paper.py"),
-            "--out",
-            str(tmp_path),
-            "--duration-scale",
-            "0.1",
-            "--no-figures",
-            "--view",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env=env,
-    )
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert "live view of Test 2: http://127.0.0.1:" in done.stdout
-    assert "streamed Test 2: 9" in done.stdout  # 3 s at 30 fps: 90 or 91 frames
+    with pytest.raises(SystemExit) as done:
+        runpy.run_path(str(script), run_name="__main__")
+    out = capsys.readouterr()
+    assert done.value.code == 0, out.err[-2000:]
+    assert "live view of Test 2: http://127.0.0.1:" in out.out
+    assert "streamed Test 2: 9" in out.out  # 3 s at 30 fps: 90 or 91 frames
+    assert opened and opened[0].startswith("http://127.0.0.1:")
     assert time.monotonic() - t0 < 60
 
 

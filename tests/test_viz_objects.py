@@ -14,8 +14,6 @@ import dataclasses
 import math
 import os
 import shutil
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -306,13 +304,12 @@ def test_live_stream_moves_the_object(hold: tuple) -> None:
     assert sum(p.startswith(f"{CONES}/") for p in viewer.recorder.paths()) == 3
 
 
-def test_live_cli_streams_tripod_hold(tmp_path: Path) -> None:
+def test_live_cli_streams_tripod_hold(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # In this process (the imports are paid): tests/test_lifecycle.py runs the live
+    # view as a real process.
     t0 = time.monotonic()
-    done = subprocess.run(
+    code = viz_cli.main(
         [
-            sys.executable,
-            "-m",
-            "multifinger.viz.cli",
             "view",
             "three",
             "--scenario",
@@ -327,14 +324,11 @@ def test_live_cli_streams_tripod_hold(tmp_path: Path) -> None:
             "1",
             "--html",
             str(tmp_path / "live.html"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        cwd=tmp_path,
+        ]
     )
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert "streamed tripod-hold" in done.stdout
+    out = capsys.readouterr()
+    assert code == 0, out.err[-2000:]
+    assert "streamed tripod-hold" in out.out
     page = (tmp_path / "live.html").read_text(encoding="utf-8")
     assert "free sphere (r = 25 mm)" in page and "friction cones: mu = 0.6" in page
     assert time.monotonic() - t0 < 30
