@@ -50,9 +50,20 @@ def test_batch_equals_single_runs(name: str) -> None:
     assert np.array_equal(result.t, single.t)
 
 
-def _torque_bounds(hand: HandModel, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+def _planar(hand: HandModel) -> tuple[PlanarFingers, np.ndarray]:
+    """The hand's planar fingers and its gravity in their planes (the model's, not the state's)."""
     fingers = PlanarFingers.from_model(hand)
-    g = fingers.in_plane(hand.model.gravity.linear)
+    return fingers, fingers.in_plane(hand.model.gravity.linear)
+
+
+def _torque_bounds(
+    hand: HandModel,
+    v: np.ndarray,
+    a: np.ndarray,
+    planar: tuple[PlanarFingers, np.ndarray] | None = None,
+) -> np.ndarray:
+    """The planar bound of every joint; ``planar``: :func:`_planar` of the hand, if at hand."""
+    fingers, g = _planar(hand) if planar is None else planar
     out = np.empty((hand.n_fingers, 3))
     for f in range(hand.n_fingers):
         inertial = (fingers.masses, fingers.com_radii, fingers.izz, fingers.armature)
@@ -84,13 +95,14 @@ def test_torque_bound_holds_for_every_state_and_is_tight(
     if regime in ("speed", "acceleration"):
         m.gravity = pin.Motion.Zero()
     data = m.createData()
+    planar = _planar(hand)  # of the (perturbed) model: once, not per state
     worst = 0.0
     for _ in range(400):
         q = rng.uniform(-np.pi, np.pi, m.nq)
         v = rng.normal(0.0, 30.0, m.nv) if regime in ("speed", "all") else np.zeros(m.nv)
         a = rng.normal(0.0, 300.0, m.nv) if regime in ("acceleration", "all") else np.zeros(m.nv)
         tau = np.abs(pin.rnea(m, data, q, v, a))
-        bound = _torque_bounds(hand, v, a)
+        bound = _torque_bounds(hand, v, a, planar)
         assert np.all(tau <= bound * (1 + 1e-12)), tau / bound
         worst = max(worst, float(np.max(tau / bound)))
     tight = {"gravity": 0.99, "speed": 0.5, "acceleration": 0.5, "all": 0.4}[regime]
