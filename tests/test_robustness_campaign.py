@@ -185,9 +185,11 @@ def test_refused_variants_are_recorded_not_raised(tripod) -> None:
 def test_early_stop_keeps_every_verdict_and_cuts_only_dropped_runs() -> None:
     sc = scenario("tripod-hold", {"duration": 0.8})
     vary = ["contact.friction=0.2:0.9", "object.mass=0.04:0.2"]
-    fast = run_campaign(prepare(sc, 10, vary, seed=3, compare="allocation=qp,pinv"), workers=2)
+    # serial: the runner does not change a run (test_serial_workers_and_chunking_...), and
+    # beside the suite's other worker a pool of 2 only added its start-up
+    fast = run_campaign(prepare(sc, 10, vary, seed=3, compare="allocation=qp,pinv"))
     slow = run_campaign(
-        prepare(sc, 10, vary, seed=3, compare="allocation=qp,pinv", early_stop=False), workers=2
+        prepare(sc, 10, vary, seed=3, compare="allocation=qp,pinv", early_stop=False)
     )
     stopped = 0
     for a, b in zip(fast.entries, slow.entries, strict=True):

@@ -513,8 +513,10 @@ def test_serial_process_pool_and_dask_give_identical_runs() -> None:
     serial = tune("paper-test2", **kw)
     pooled = tune("paper-test2", workers=2, **kw)
     assert pooled.runner == {"kind": "processes", "workers": 2}
+    # One Dask worker: every chunk still goes through the scheduler and the
+    # worker's (un)pickling; splitting over several processes is the pool's case.
     with distributed.LocalCluster(
-        n_workers=2,
+        n_workers=1,
         threads_per_worker=1,
         processes=True,
         host="127.0.0.1",
