@@ -308,7 +308,10 @@ def test_live_server_streams_frames_then_stops() -> None:
     assert proc.poll() is not None  # the server process is gone
     client["ws"]["thread"].join(10)
     assert stats.frames >= 20 and not stats.completed  # 1 s at 30 fps, cut by max_seconds
-    assert 0.9 < stats.wall_time < 3.0
+    # paced at real time: at least the 1 s shown; the cut itself is the frame count
+    # (frames are due by the clock, so 31 whatever the load); the upper bound only
+    # catches a stream that does not stop (6 s seen on a machine loaded 4x over)
+    assert 0.9 < stats.wall_time < 15.0
     assert stats.sim_time == pytest.approx(2.0 * (stats.frames - 1) / 30, abs=0.01)
     # The browser got the scene and then every frame's updates.
     assert client["ws"]["messages"] > 5 * stats.frames
