@@ -86,9 +86,9 @@ def test_cli_refuses_then_allows_out_of_limits_and_reports_torque(tmp_path) -> N
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
     assert "outside the joint's range" in done.stderr
-    done = subprocess.run(
-        [*cmd, "--allow-out-of-limits"], capture_output=True, text=True, timeout=120
-    )
-    assert done.returncode == 0, done.stderr
+    # the run it then allows needs no interpreter of its own: main() in this process
+    from multifinger.cli import main
+
+    assert main([*cmd[3:], "--allow-out-of-limits"]) == 0
     torque = json.loads((tmp_path / "o" / "summary.json").read_text())["torque"]
     assert torque["limited"] and torque["max_abs_Nm"] > 0

@@ -71,20 +71,26 @@ def test_batch_follows_a_change_of_gravity() -> None:
 
 
 def test_commands_work_without_meshcat(tmp_path) -> None:
-    """Only ``view`` needs the viz extra: block meshcat and run another command."""
+    """Only ``view`` needs the viz extra: block meshcat and run another command.
+
+    One interpreter with meshcat blocked runs both commands, ``urdf`` first (it
+    must not need meshcat) then ``view`` (one line naming the package).
+    """
     code = (
         "import sys; sys.modules['meshcat'] = None\n"
         "from multifinger.cli import main\n"
-        f"sys.exit(main(['urdf', 'paper', '-o', r'{tmp_path / 'p.urdf'}']))\n"
+        f"urdf = main(['urdf', 'paper', '-o', r'{tmp_path / 'p.urdf'}'])\n"
+        "print('urdf exit', urdf, file=sys.stderr, flush=True)\n"
+        f"sys.exit(main(['view', 'paper', '--html', r'{tmp_path / 'p.html'}']))\n"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
+    first, _, rest = done.stderr.partition("\n")
+    assert first == "urdf exit 0", done.stderr
     assert (tmp_path / "p.urdf").is_file()
-    code = code.replace("['urdf', 'paper', '-o'", "['view', 'paper', '--html'")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 2
-    assert "Traceback" not in done.stderr
-    assert "pip install meshcat" in done.stderr
+    assert "Traceback" not in rest
+    assert len(rest.strip().splitlines()) == 1 and "pip install meshcat" in rest
+    assert not (tmp_path / "p.html").exists()
 
 
 def test_absurd_tuning_bounds_are_refused() -> None:
