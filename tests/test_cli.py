@@ -346,6 +346,7 @@ def test_output_onto_a_directory(tmp_path, capsys):
     assert_one_line_error(*run(capsys, ["urdf", "paper", "-o", str(tmp_path)]))
 
 
+@pytest.mark.slow
 def test_subprocess_bad_spec_has_no_traceback(tmp_path):
     text, line = edit_lines("negative_length")
     spec = tmp_path / "bad.toml"

@@ -170,6 +170,7 @@ def test_simulate_bad_duration(tmp_path, capsys, duration):
     assert "--duration" in msg
 
 
+@pytest.mark.slow
 def test_subprocess_bad_file_has_no_traceback(tmp_path):
     text = TIP.replace('tip = "f1_tip"', 'tip = "f7_tip"')
     path = tmp_path / "bad.toml"

@@ -114,6 +114,7 @@ def test_mujoco_scene_matches_our_plant(tripod, tips):
 
 
 # ---------------------------------------------------------------- (a) as written
+@pytest.mark.slow
 def test_tripod_hold_holds_in_both_engines(tripod):
     cc = cross_check(tripod)  # 4 s: the hold, the 0.3 N push at 1 s, the 2 cm lift
     ours, theirs = cc.outcomes

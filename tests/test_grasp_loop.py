@@ -94,6 +94,7 @@ def test_too_little_friction_for_the_squeeze_drops_the_object() -> None:
     assert result.objects.contact_sliding.any()
 
 
+@pytest.mark.slow
 def test_lift_follows_the_waypoint() -> None:
     sc = scenario("tripod-hold")
     result = sc.run()

@@ -354,6 +354,7 @@ def test_body_state_from_pose_refuses_non_rotation() -> None:
 
 
 # ---------------------------------------------------------------- free flight
+@pytest.mark.slow
 def test_tumbling_box_keeps_world_angular_momentum_over_10_s() -> None:
     box = SHAPES["box"]
     body = FreeBody(

@@ -79,6 +79,7 @@ def test_bad_limits_are_one_clear_error() -> None:
         loads_scenario(STEP.format(final=0.1).replace("duration = 0.5", "duration = 1e-9"))
 
 
+@pytest.mark.slow
 def test_cli_refuses_then_allows_out_of_limits_and_reports_torque(tmp_path) -> None:
     f = tmp_path / "s.toml"
     f.write_text(STEP.format(final=2.0))

@@ -70,6 +70,7 @@ def test_batch_follows_a_change_of_gravity() -> None:
     assert np.allclose(pool.getModel(0).gravity.linear, [0.0, -2.0, 0.0])
 
 
+@pytest.mark.slow
 def test_commands_work_without_meshcat(tmp_path) -> None:
     """Only ``view`` needs the viz extra: block meshcat and run another command.
 

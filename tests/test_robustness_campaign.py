@@ -182,6 +182,7 @@ def test_refused_variants_are_recorded_not_raised(tripod) -> None:
     assert s["errors"][0]["cases"] >= 1
 
 
+@pytest.mark.slow
 def test_early_stop_keeps_every_verdict_and_cuts_only_dropped_runs() -> None:
     sc = scenario("tripod-hold", {"duration": 0.8})
     vary = ["contact.friction=0.2:0.9", "object.mass=0.04:0.2"]
@@ -292,6 +293,7 @@ def dask_cluster():
             p.wait(timeout=20)
 
 
+@pytest.mark.slow
 def test_a_dask_cluster_gives_the_serial_campaign(tripod, dask_cluster) -> None:
     c = small(tripod)
     serial = campaign_document(run_campaign(c))
@@ -518,6 +520,7 @@ def test_cli_errors_are_one_line_and_leave_no_files(capsys, tmp_path, extra, mat
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_cli_error_from_a_real_process(tmp_path) -> None:
     from conftest import cli_error_line
 

@@ -436,6 +436,7 @@ def test_warm_up_runs_every_kernel_of_a_lockstep_evaluation(test2, name: str) ->
     evaluate_module.warm_up(test2, fitness_function(name, {}))  # scores a two-sample run
 
 
+@pytest.mark.slow
 def test_warm_up_leaves_no_kernel_for_a_forked_worker_to_load() -> None:
     """In a fresh process, warm_up compiles (or loads) every kernel a chunk calls."""
     import subprocess
@@ -507,6 +508,7 @@ def test_runners_drop_their_pool_when_pickled(test2) -> None:
     assert dask._client is None and dask.address == "tcp://127.0.0.1:1"
 
 
+@pytest.mark.slow
 def test_serial_process_pool_and_dask_give_identical_runs() -> None:
     distributed = pytest.importorskip("distributed")
     kw = dict(bounds=SMALL_BOX, generations=2, population=6, seed=5, duration=SHORT)

@@ -350,6 +350,7 @@ def test_a_contact_safety_ga_on_test2_improves_on_its_start(test2) -> None:
     assert score == pytest.approx(result.best_fitness, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_an_interrupted_grasp_tuning_resumes_to_the_uninterrupted_run(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -418,6 +419,7 @@ def test_cli_bad_input_is_one_line_exit_2(
     assert not (tmp_path / "o").exists()  # nothing written
 
 
+@pytest.mark.slow
 def test_cli_bad_input_in_a_real_process_is_one_line(tmp_path: Path) -> None:
     """The same in a real interpreter: exit 2, one line, no traceback (conftest.cli_error_line)."""
     line = cli_error_line(

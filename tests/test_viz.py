@@ -169,6 +169,7 @@ def test_the_page_shows_the_simulated_time() -> None:
     assert '<div id="mf-time">t = 0.500 s</div>' in viewer.to_html()
 
 
+@pytest.mark.slow
 @needs_chromium
 def test_the_time_overlay_follows_the_animation_in_a_browser(tmp_path: Path) -> None:
     from multifinger.viz.browser import page_dom
@@ -288,6 +289,7 @@ def _websocket_counter(url: str) -> dict:
     return state
 
 
+@pytest.mark.slow
 def test_live_server_streams_frames_then_stops() -> None:
     t0 = time.monotonic()
     sc = scenario("paper-test2")
@@ -326,6 +328,7 @@ def test_live_server_streams_frames_then_stops() -> None:
     assert time.monotonic() - t0 < 30
 
 
+@pytest.mark.slow
 def test_live_cli_stops_by_itself(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # In this process (the imports are paid); tests/test_lifecycle.py runs and
     # kills `view paper --live` as a real process.
@@ -366,6 +369,7 @@ def test_chunked_run_matches_the_scenario_run() -> None:
     assert np.array_equal(streamed.contact_force, whole.contact_force)
 
 
+@pytest.mark.slow
 def test_paper_example_view_streams_test2(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:

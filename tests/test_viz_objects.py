@@ -304,6 +304,7 @@ def test_live_stream_moves_the_object(hold: tuple) -> None:
     assert sum(p.startswith(f"{CONES}/") for p in viewer.recorder.paths()) == 3
 
 
+@pytest.mark.slow
 def test_live_cli_streams_tripod_hold(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # In this process (the imports are paid): tests/test_lifecycle.py runs the live
     # view as a real process.
@@ -335,6 +336,7 @@ def test_live_cli_streams_tripod_hold(tmp_path: Path, capsys: pytest.CaptureFixt
 
 
 # ---------------------------------------------------------------------- browser
+@pytest.mark.slow
 @pytest.mark.skipif(skip_without_chromium(), reason="no Chromium: run scripts/install_chromium.sh")
 def test_screenshot_of_tripod_hold(tmp_path: Path) -> None:
     args = ["three", "--scenario", "tripod-hold", "--duration", str(DURATION), "--cones"]
