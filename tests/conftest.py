@@ -127,6 +127,38 @@ needs_chromium = pytest.mark.skipif(
 )
 
 
+#: Test files in the order pytest-xdist hands them to the workers (``--dist loadfile
+#: --no-loadscope-reorder`` in pyproject.toml), the longest first: a long file started
+#: last keeps one worker busy while the other idles (xdist's default order, by the
+#: number of tests per file, put the screenshots, the examples and the killed
+#: processes last). Per-file seconds summed from ``--junitxml``, tests/README.md
+#: says how; files not listed follow in name order.
+LONGEST_FIRST = (
+    "test_viz_screenshots.py",
+    "test_lifecycle.py",
+    "test_examples.py",
+    "test_viz.py",
+    "test_viz_objects.py",
+    "test_interrupts.py",
+    "test_tuning.py",
+    "test_robustness_campaign.py",
+    "test_batch.py",
+    "test_tuning_grasps.py",
+    "test_bad_inputs.py",
+    "test_scenarios.py",
+    "test_object_kernels.py",
+    "test_grasp_loop.py",
+)
+
+
+def pytest_collection_modifyitems(
+    session: pytest.Session, config: pytest.Config, items: list[pytest.Item]
+) -> None:
+    """Put the longest files first (a stable sort: a file's tests keep their order)."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
+
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
         "markers",
@@ -144,14 +176,23 @@ def _case_key(nodeid: str) -> str:
     return f"{path.removesuffix('.py').replace('/', '.')}::{name}"
 
 
-def _run_own_process_tests(session: pytest.Session) -> None:
-    """Run every ``own_process`` test this worker holds in one ``pytest -n0``; keep each outcome."""
+def _run_own_process_tests(session: pytest.Session, path: os.PathLike) -> None:
+    """Run the ``own_process`` tests of file ``path`` in one ``pytest -n0``; keep each outcome.
+
+    One file's: a worker is handed whole files (``--dist loadfile``), while its
+    ``session.items`` is the whole collection (all of them would run once per
+    worker). They live in tests/test_interrupts.py, so one process runs them.
+    """
     import subprocess
     import sys
     import tempfile
     import xml.etree.ElementTree as ET
 
-    ids = [i.nodeid for i in session.items if i.get_closest_marker("own_process") is not None]
+    ids = [
+        i.nodeid
+        for i in session.items
+        if i.get_closest_marker("own_process") is not None and i.path == path
+    ]
     env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")}
     with tempfile.TemporaryDirectory() as tmp:
         report = os.path.join(tmp, "report.xml")
@@ -191,7 +232,7 @@ def _run_own_process_tests(session: pytest.Session) -> None:
 def pytest_pyfunc_call(pyfuncitem: pytest.Function) -> bool | None:
     """Run the ``own_process`` tests in a fresh ``pytest -n0`` when inside an xdist worker.
 
-    All of a worker's ``own_process`` tests run in one such process (each one
+    All of a file's ``own_process`` tests run in one such process (each one
     alone would pay the imports again); each test then reports its own outcome.
     """
     if pyfuncitem.get_closest_marker("own_process") is None:
@@ -200,7 +241,7 @@ def pytest_pyfunc_call(pyfuncitem: pytest.Function) -> bool | None:
         return None  # the body runs here, as usual
     key = _case_key(pyfuncitem.nodeid)
     if key not in _OWN_PROCESS_RESULTS:
-        _run_own_process_tests(pyfuncitem.session)
+        _run_own_process_tests(pyfuncitem.session, pyfuncitem.path)
     failure = _OWN_PROCESS_RESULTS[key]
     if failure is not None:
         pytest.fail(f"in its own process:\n{failure[-6000:]}", pytrace=False)

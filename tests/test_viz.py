@@ -13,7 +13,6 @@ import dataclasses
 import math
 import os
 import re
-import subprocess
 import sys
 import threading
 import time
@@ -30,11 +29,13 @@ from multifinger.viz import ForceScale, HandViewer, ViewObject
 from multifinger.viz import cli as viz_cli
 from multifinger.viz.browser import screenshot
 from multifinger.viz.live import ChunkedRun, stream_scenario
-from multifinger.viz.viewer import allegro_urdf, geometry_bounds
+from multifinger.viz.viewer import TIME_NODE, allegro_urdf, geometry_bounds, time_text
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS_SHOTS = ROOT / "docs" / "screenshots"
 UPDATE = os.environ.get("MULTIFINGER_UPDATE_SCREENSHOTS") == "1"
+#: The live view's time label as Meshcat's commands name it.
+TIME_PATH = f"/meshcat/{TIME_NODE}"
 
 
 def test_screenshot_needs_a_page(tmp_path: Path) -> None:
@@ -168,6 +169,7 @@ def test_the_page_shows_the_simulated_time() -> None:
     assert '<div id="mf-time">t = 0.500 s</div>' in viewer.to_html()
 
 
+@pytest.mark.slow
 @needs_chromium
 def test_the_time_overlay_follows_the_animation_in_a_browser(tmp_path: Path) -> None:
     from multifinger.viz.browser import page_dom
@@ -254,17 +256,26 @@ def test_cli_views_a_urdf_with_named_tips(tmp_path: Path) -> None:
 
 # ---------------------------------------------------------------------- live
 def _websocket_counter(url: str) -> dict:
-    """Connect to Meshcat's websocket like a browser; count the messages it gets."""
+    """Connect to Meshcat's websocket like a browser; count the messages it gets.
+
+    Also keeps the texts of the time label (``state["times"]``): the text
+    textures of the ``set_object`` commands at the label's path, in order.
+    """
     import tornado.websocket
+    import umsgpack
 
     ws_url = url.replace("http://", "ws://").split("/static")[0] + "/"
-    state: dict = {"messages": 0, "connected": threading.Event()}
+    state: dict = {"messages": 0, "connected": threading.Event(), "times": []}
 
     async def listen() -> None:
         conn = await tornado.websocket.websocket_connect(ws_url)
         state["connected"].set()
-        while await conn.read_message() is not None:
+        while (message := await conn.read_message()) is not None:
             state["messages"] += 1
+            command = umsgpack.unpackb(message) if isinstance(message, bytes) else {}
+            if command.get("type") == "set_object" and command.get("path") == TIME_PATH:
+                textures = command["object"].get("textures", [])
+                state["times"] += [x["text"] for x in textures if x.get("type") == "_text"]
 
     def run() -> None:
         try:
@@ -278,6 +289,7 @@ def _websocket_counter(url: str) -> dict:
     return state
 
 
+@pytest.mark.slow
 def test_live_server_streams_frames_then_stops() -> None:
     t0 = time.monotonic()
     sc = scenario("paper-test2")
@@ -298,20 +310,31 @@ def test_live_server_streams_frames_then_stops() -> None:
     assert proc.poll() is not None  # the server process is gone
     client["ws"]["thread"].join(10)
     assert stats.frames >= 20 and not stats.completed  # 1 s at 30 fps, cut by max_seconds
-    assert 0.9 < stats.wall_time < 3.0
+    # paced at real time: at least the 1 s shown; the cut itself is the frame count
+    # (frames are due by the clock, so 31 whatever the load); the upper bound only
+    # catches a stream that does not stop (6 s seen on a machine loaded 4x over)
+    assert 0.9 < stats.wall_time < 15.0
     assert stats.sim_time == pytest.approx(2.0 * (stats.frames - 1) / 30, abs=0.01)
     # The browser got the scene and then every frame's updates.
     assert client["ws"]["messages"] > 5 * stats.frames
+    # ... with the simulated time of each frame's sample: frame k shows the sample at
+    # k * speed / fps = k / 15 s (1 ms samples: within half a step), as a recorded page.
+    times = client["ws"]["times"]
+    assert len(times) == stats.frames
+    assert all(re.fullmatch(r"t = \d+\.\d{3} s", x) for x in times), times[:3]
+    shown = np.array([float(x.split()[2]) for x in times])
+    assert np.allclose(shown, np.arange(stats.frames) * 2.0 / 30, atol=1e-3)
+    assert times[-1] == time_text(stats.sim_time) and viewer.shown_time == stats.sim_time
     assert time.monotonic() - t0 < 30
 
 
-def test_live_cli_stops_by_itself(tmp_path: Path) -> None:
+@pytest.mark.slow
+def test_live_cli_stops_by_itself(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # In this process (the imports are paid); tests/test_lifecycle.py runs and
+    # kills `view paper --live` as a real process.
     t0 = time.monotonic()
-    done = subprocess.run(
+    code = viz_cli.main(
         [
-            sys.executable,
-            "-m",
-            "multifinger.viz.cli",
             "view",
             "paper",
             "--live",
@@ -321,15 +344,12 @@ def test_live_cli_stops_by_itself(tmp_path: Path) -> None:
             "2",
             "--html",
             str(tmp_path / "live.html"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        cwd=tmp_path,
+        ]
     )
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert "live view: http://127.0.0.1:" in done.stdout
-    assert "streamed paper-test2" in done.stdout
+    out = capsys.readouterr()
+    assert code == 0, out.err[-2000:]
+    assert "live view: http://127.0.0.1:" in out.out
+    assert "streamed paper-test2" in out.out
     assert (tmp_path / "live.html").stat().st_size > 1e5
     assert time.monotonic() - t0 < 30
 
@@ -349,30 +369,31 @@ def test_chunked_run_matches_the_scenario_run() -> None:
     assert np.array_equal(streamed.contact_force, whole.contact_force)
 
 
-def test_paper_example_view_streams_test2(tmp_path: Path) -> None:
-    """``examples/two_finger_paper.py --view`` serves Test 2 live and returns by itself."""
-    root = Path(__file__).resolve().parents[1]
-    env = {**os.environ, "BROWSER": "true"}  # webbrowser runs `true URL`: no window
+@pytest.mark.slow
+def test_paper_example_view_streams_test2(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``examples/two_finger_paper.py --view`` serves Test 2 live and returns by itself.
+
+    The example runs as ``__main__`` in this process (as tests/test_examples.py
+    runs the examples); the browser it opens is recorded, not started.
+    """
+    import runpy
+    import webbrowser
+
+    opened: list[str] = []
+    monkeypatch.setattr(webbrowser, "open", lambda url, *a, **k: opened.append(url) or True)
+    script = ROOT / "examples" / "two_finger_paper.py"
+    argv = [str(script), "--out", str(tmp_path), "--duration-scale", "0.1", "--no-figures"]
+    monkeypatch.setattr(sys, "argv", [*argv, "--view"])
     t0 = time.monotonic()
-    done = subprocess.run(
-        [
-            sys.executable,
-            str(root / "examples" / "two_finger_paper.py"),
-            "--out",
-            str(tmp_path),
-            "--duration-scale",
-            "0.1",
-            "--no-figures",
-            "--view",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env=env,
-    )
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert "live view of Test 2: http://127.0.0.1:" in done.stdout
-    assert "streamed Test 2: 9" in done.stdout  # 3 s at 30 fps: 90 or 91 frames
+    with pytest.raises(SystemExit) as done:
+        runpy.run_path(str(script), run_name="__main__")
+    out = capsys.readouterr()
+    assert done.value.code == 0, out.err[-2000:]
+    assert "live view of Test 2: http://127.0.0.1:" in out.out
+    assert "streamed Test 2: 9" in out.out  # 3 s at 30 fps: 90 or 91 frames
+    assert opened and opened[0].startswith("http://127.0.0.1:")
     assert time.monotonic() - t0 < 60
 
 
