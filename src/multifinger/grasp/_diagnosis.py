@@ -9,6 +9,8 @@ coordinates ``x = (f_t1, f_t2, f_n)`` per active contact:
     f_n >= min_normal_force                        -- "min_normal_force"
     f_n <= max_normal_force                        -- "max_normal_force"
 
+(the bounds may differ between contacts: ``set_normal_bounds``).
+
 If even the first line is infeasible the wrench itself is impossible
 (``"wrench"``: outside the range of G, or it needs a contact to pull).
 Otherwise a deletion filter over the three families finds a minimal
@@ -28,6 +30,22 @@ from scipy.optimize import linprog
 
 from multifinger.exceptions import InfeasibleGraspError
 
+#: A normal-force bound: one for every contact, or one per active contact (na,) [N].
+Bound = float | NDArray
+
+
+def _per_contact(value: Bound, na: int) -> NDArray:
+    return np.broadcast_to(np.asarray(value, dtype=float), (na,))
+
+
+def _text(value: Bound) -> str:
+    """A bound for a message: ``2 N``, or ``[2, 0.5] N`` when it differs between contacts."""
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 0 or np.ptp(a) == 0:
+        return f"{float(a.ravel()[0]) if a.ndim else float(a):g} N"
+    return "[" + ", ".join(f"{x:g}" for x in a) + "] N (per contact)"
+
+
 FAMILIES = ("friction", "min_normal_force", "max_normal_force")
 
 
@@ -35,8 +53,8 @@ def feasible(
     e: NDArray,
     w: NDArray,
     d: NDArray | None,
-    lo: float,
-    hi: float,
+    lo: Bound,
+    hi: Bound,
     mu_scale: float = 1.0,
     width: int = 3,
 ) -> bool:
@@ -49,9 +67,10 @@ def feasible(
     nv = e.shape[1]
     if nv == 0:
         return bool(np.abs(w).max() <= 1e-9)
-    bounds = [(None, None)] * nv
-    for j in range(2, nv, width):
-        bounds[j] = (lo, None if math.isinf(hi) else hi)
+    bounds: list[tuple[float | None, float | None]] = [(None, None)] * nv
+    los, his = _per_contact(lo, nv // width), _per_contact(hi, nv // width)
+    for a, j in enumerate(range(2, nv, width)):
+        bounds[j] = (float(los[a]), None if math.isinf(his[a]) else float(his[a]))
     a_ub = b_ub = None
     if d is not None:
         a_ub = d.copy()
@@ -62,7 +81,7 @@ def feasible(
     return bool(res.status == 0)
 
 
-def _needed_max(e: NDArray, w: NDArray, d: NDArray | None, lo: float, width: int = 3) -> float:
+def _needed_max(e: NDArray, w: NDArray, d: NDArray | None, lo: Bound, width: int = 3) -> float:
     """Smallest max_normal_force that works with the other constraints (an LP in (x, t))."""
     nv = e.shape[1]
     c = np.zeros(nv + 1)
@@ -73,16 +92,17 @@ def _needed_max(e: NDArray, w: NDArray, d: NDArray | None, lo: float, width: int
     if d is not None:
         a_ub = np.vstack([a_ub, np.hstack([d, np.zeros((d.shape[0], 1))])])
         b_ub = np.concatenate([b_ub, np.zeros(d.shape[0])])
-    bounds = [(None, None)] * nv + [(0.0, None)]
-    for j in range(2, nv, width):
-        bounds[j] = (lo, None)
+    bounds: list[tuple[float | None, float | None]] = [(None, None)] * nv + [(0.0, None)]
+    los = _per_contact(lo, nv // width)
+    for a, j in enumerate(range(2, nv, width)):
+        bounds[j] = (float(los[a]), None)
     a_eq = np.hstack([e, np.zeros((e.shape[0], 1))])
     res = linprog(c, A_ub=a_ub, b_ub=b_ub, A_eq=a_eq, b_eq=w, bounds=bounds, method="highs")
     return float(res.x[-1]) if res.status == 0 else math.inf
 
 
 def _needed_friction_scale(
-    e: NDArray, w: NDArray, d: NDArray, lo: float, hi: float, width: int = 3
+    e: NDArray, w: NDArray, d: NDArray, lo: Bound, hi: Bound, width: int = 3
 ) -> float:
     """Smallest factor on every mu that makes the problem feasible (bisection, 1e-4 relative)."""
     lower, upper = 1.0, 2.0
@@ -103,8 +123,8 @@ def diagnose(
     e: NDArray,
     w: NDArray,
     d: NDArray,
-    lo: float,
-    hi: float,
+    lo: Bound,
+    hi: Bound,
     friction: NDArray,
     facets: int,
     solver: str,
@@ -134,9 +154,9 @@ def diagnose(
             "whatever the friction and force limits",
         )
     present = ["friction"]
-    if lo > 0.0:
+    if bool(np.any(np.asarray(lo) > 0.0)):
         present.append("min_normal_force")
-    if math.isfinite(hi):
+    if bool(np.any(np.isfinite(hi))):
         present.append("max_normal_force")
 
     def ok(families: list[str]) -> bool:
@@ -178,13 +198,18 @@ def diagnose(
         )  # fmt: skip
         parts.append(f"friction mu = {mu_text} ({cone}): {need}")
     if "min_normal_force" in conflict:
-        parts.append(f"min_normal_force = {lo:g} N")
+        parts.append(f"min_normal_force = {_text(lo)}")
     if "max_normal_force" in conflict:
         need_max = _needed_max(
             e, w, d if "friction" in conflict else None,
             lo if "min_normal_force" in conflict else 0.0, width,
         )  # fmt: skip
-        parts.append(f"max_normal_force = {hi:g} N: it needs max_normal_force >= {need_max:.6g} N")
+        if np.ndim(hi) and np.ptp(hi) != 0:  # per contact: the uniform cap says little
+            parts.append(f"max_normal_force = {_text(hi)}")
+        else:
+            parts.append(
+                f"max_normal_force = {_text(hi)}: it needs max_normal_force >= {need_max:.6g} N"
+            )
     joined = "+".join(conflict)
     together = "this constraint binds" if len(conflict) == 1 else (
         "these constraints bind together (relaxing any one of them makes it feasible)"

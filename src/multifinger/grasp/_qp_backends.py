@@ -16,7 +16,6 @@ place and warm-start from the previous answer.
 
 from __future__ import annotations
 
-import math
 import warnings
 from abc import ABC, abstractmethod
 
@@ -43,6 +42,8 @@ class Backend(ABC):
         self.n = friction.size
         self.k = facets
         self.lo, self.hi = lo, hi
+        #: (N,) per-contact bounds [N] (all lo, hi until set_bounds)
+        self.lo_n, self.hi_n = np.full(self.n, lo), np.full(self.n, hi)
         self.width = 3 if torsion is None else 4
         self.pyramids = [
             cone_facets(float(m), None if torsion is None else float(torsion[i]), facets)
@@ -58,6 +59,15 @@ class Backend(ABC):
             d = block_diag(*(self.pyramids[i] for i in idx)) if idx else np.zeros((0, 0))
             self._dense[idx] = d
         return d
+
+    def set_bounds(self, lower: NDArray, upper: NDArray) -> None:
+        """Per-contact normal-force bounds (N,) [N] for the next solves (checked by the caller)."""
+        self.lo_n, self.hi_n = np.array(lower, dtype=float), np.array(upper, dtype=float)
+        self._bounds_changed()
+
+    def _bounds_changed(self) -> None:
+        """Hook: update the stored problems after :meth:`set_bounds` (default: nothing)."""
+        return
 
     @abstractmethod
     def solve(self, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> NDArray | None:
@@ -120,14 +130,22 @@ class DAQPBackend(Backend):
             a[m:] = d
             upper = np.concatenate([np.full(nv, BIG), np.zeros(m), np.zeros(d.shape[0])])
             lower = np.concatenate([np.full(nv, -BIG), np.zeros(m), np.full(d.shape[0], -BIG)])
-            upper[2:nv:wd] = min(self.hi, BIG)
-            lower[2:nv:wd] = self.lo
+            sel = list(idx)
+            upper[2:nv:wd] = np.minimum(self.hi_n[sel], BIG)
+            lower[2:nv:wd] = self.lo_n[sel]
             sense = np.zeros(upper.size, dtype=np.intc)
             sense[nv : nv + m] = 5  # equality
             model = self._daqp.Model()
             entry = (model, a, upper, lower, sense, False)
             self._models[key] = entry
         return entry
+
+    def _bounds_changed(self) -> None:
+        """Rewrite the normal-force bounds of every stored workspace (the warm starts stay)."""
+        for (idx, _), (_, _, upper, lower, _, _) in self._models.items():
+            nv, wd, sel = self.width * len(idx), self.width, list(idx)
+            upper[2:nv:wd] = np.minimum(self.hi_n[sel], BIG)
+            lower[2:nv:wd] = self.lo_n[sel]
 
     def solve(self, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> NDArray | None:
         m, nv = e.shape
@@ -167,18 +185,21 @@ class QuadprogBackend(Backend):
         self._solve_qp = quadprog.solve_qp
         self._cache: dict[tuple[tuple[int, ...], int], tuple] = {}
 
+    def _bounds_changed(self) -> None:
+        self._cache.clear()  # stateless: the next solve builds its rows again (microseconds)
+
     def solve(self, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> NDArray | None:
         m, nv = e.shape
         entry = self._cache.get((idx, m))
         if entry is None:
-            na = len(idx)
             d = self.pyramid_matrix(idx)
             picks = np.eye(nv)[:, 2 :: self.width]
+            sel = list(idx)
             blocks = [np.zeros((nv, m)), -d.T, picks]
-            rhs = [np.zeros(m), np.zeros(d.shape[0]), np.full(na, self.lo)]
-            if math.isfinite(self.hi):
+            rhs = [np.zeros(m), np.zeros(d.shape[0]), self.lo_n[sel]]
+            if np.isfinite(self.hi_n[sel]).any():
                 blocks.append(-picks)
-                rhs.append(np.full(na, -self.hi))
+                rhs.append(-np.minimum(self.hi_n[sel], BIG))
             entry = (np.eye(nv), np.zeros(nv), np.hstack(blocks), np.concatenate(rhs))
             self._cache[(idx, m)] = entry
         h, q, c, b = entry
@@ -208,11 +229,14 @@ class _FullSizeBackend(Backend):
         self.d = self.pyramid_matrix(tuple(range(n)))
         self.rows = self.d.shape[0]  # cone rows of all N contacts
         self.c = np.vstack([self.d, np.eye(wd * n)[2::wd]])  # cone rows, then f_n rows
-        self.l = np.concatenate([np.full(self.rows, -BIG), np.full(n, lo)])
-        self.u = np.concatenate([np.zeros(self.rows), np.full(n, min(hi, BIG))])
+        self.l = np.concatenate([np.full(self.rows, -BIG), self.lo_n])
+        self.u = np.concatenate([np.zeros(self.rows), np.minimum(self.hi_n, BIG)])
         self.e = np.zeros((6, wd * n))
         self.w = np.zeros(6)
-        self._mask = tuple(range(n))
+        self._mask: tuple[int, ...] | None = tuple(range(n))
+
+    def _bounds_changed(self) -> None:
+        self._mask = None  # the next full() writes the bound rows again
 
     def full(self, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> None:
         """Scatter the active E, w into the fixed-size buffers and set the bounds."""
@@ -231,8 +255,8 @@ class _FullSizeBackend(Backend):
             on = np.zeros(self.n, dtype=bool)
             on[list(idx)] = True
             rows = self.rows + np.arange(self.n)
-            self.l[rows] = np.where(on, self.lo, 0.0)
-            self.u[rows] = np.where(on, min(self.hi, BIG), 0.0)
+            self.l[rows] = np.where(on, self.lo_n, 0.0)
+            self.u[rows] = np.where(on, np.minimum(self.hi_n, BIG), 0.0)
             self._mask = idx
 
     def pick(self, x: NDArray, idx: tuple[int, ...]) -> NDArray:
@@ -388,8 +412,8 @@ class QPSolversBackend(Backend):
         nv = e.shape[1]
         lb = np.full(nv, -np.inf)
         ub = np.full(nv, np.inf)
-        lb[2 :: self.width] = self.lo
-        ub[2 :: self.width] = self.hi
+        lb[2 :: self.width] = self.lo_n[list(idx)]
+        ub[2 :: self.width] = self.hi_n[list(idx)]
         d = self.pyramid_matrix(idx)
         p = np.eye(nv)
         if self._sparse:  # hand sparse solvers CSC matrices (no conversion warning)

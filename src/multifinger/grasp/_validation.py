@@ -169,6 +169,33 @@ def normal_bounds(min_normal_force: Any, max_normal_force: Any) -> tuple[float, 
     return lo, hi
 
 
+def normal_bound_arrays(
+    lower: ArrayLike, upper: ArrayLike, n: int, names: tuple[str, str] = ("lower", "upper")
+) -> tuple[NDArray, NDArray]:
+    """Per-contact normal-force bounds: (n,) finite ``lower >= 0``, ``upper >= lower`` (inf ok) [N].
+
+    A scalar is broadcast to all ``n`` contacts.
+    """
+    lo_name, hi_name = names
+    lo = _as_float_array(lower, lo_name)
+    hi = _as_float_array(upper, hi_name)
+    if lo.ndim == 0:
+        lo = np.full(n, float(lo))
+    if hi.ndim == 0:
+        hi = np.full(n, float(hi))
+    if lo.shape != (n,):
+        raise ArgumentError(lo_name, _short(lo), f"{n} lower bounds [N], one a contact")
+    if hi.shape != (n,):
+        raise ArgumentError(hi_name, _short(hi), f"{n} upper bounds [N], one a contact")
+    for i in range(n):
+        if not math.isfinite(lo[i]) or lo[i] < 0.0:
+            raise ArgumentError(f"{lo_name}[{i}]", float(lo[i]), "a finite number >= 0 [N]")
+        if math.isnan(hi[i]) or hi[i] < lo[i]:
+            valid = f"a number >= {lo_name}[{i}] = {lo[i]:g} [N], or inf"
+            raise ArgumentError(f"{hi_name}[{i}]", float(hi[i]), valid)
+    return lo.copy(), hi.copy()
+
+
 def active_mask(value: ArrayLike | None, n: int, name: str = "active") -> NDArray[np.bool_] | None:
     """An (n,) boolean mask, or None for all contacts active."""
     if value is None:

@@ -82,6 +82,9 @@ class ForceAllocator(ABC):
         self._friction.setflags(write=False)
         self._facets = check.facets(facets)
         self._min, self._max = check.normal_bounds(min_normal_force, max_normal_force)
+        # per-contact bounds (set_normal_bounds); None while every contact has the scalars
+        self._lower: NDArray | None = None
+        self._upper: NDArray | None = None
         self._tolerance = check.positive(tolerance, "tolerance", "[N]")
         self._torsion: NDArray | None = None
         if torsional_friction is not None:
@@ -124,6 +127,67 @@ class ForceAllocator(ABC):
     def max_normal_force(self) -> float:
         """Largest normal force [N]."""
         return self._max
+
+    @property
+    def normal_bounds(self) -> tuple[NDArray, NDArray]:
+        """(N,) lower and (N,) upper normal-force bounds of the active contacts [N] (copies)."""
+        if self._lower is None or self._upper is None:
+            return np.full(self._n, self._min), np.full(self._n, self._max)
+        return self._lower.copy(), self._upper.copy()
+
+    @property
+    def uniform_bounds(self) -> bool:
+        """Whether every contact has the scalar bounds (no :meth:`set_normal_bounds` in force)."""
+        return self._lower is None
+
+    def set_normal_bounds(self, lower: ArrayLike, upper: ArrayLike) -> None:
+        """Per-contact normal-force bounds for the next solves (they may change between solves).
+
+        An active contact ``i`` must push with ``lower[i] <= f_n <= upper[i]``
+        (an inactive contact still carries nothing). Bounds equal to the
+        scalars ``min_normal_force``/``max_normal_force`` for every contact
+        restore the scalar problem exactly (the same numbers, bit for bit).
+
+        Args:
+            lower: (N,) or a scalar, finite and >= 0 [N].
+            upper: (N,) or a scalar, >= lower (inf: no limit) [N].
+
+        Raises:
+            ArgumentError: A bound is outside its range (the message names
+                ``lower[i]`` or ``upper[i]``).
+        """
+        lo, hi = check.normal_bound_arrays(lower, upper, self._n)
+        if bool((lo == self._min).all() and (hi == self._max).all()):
+            if self._lower is None:
+                return
+            self._lower = self._upper = None
+        else:
+            if (
+                self._lower is not None
+                and self._upper is not None
+                and np.array_equal(lo, self._lower)
+                and np.array_equal(hi, self._upper)
+            ):
+                return
+            lo.setflags(write=False)
+            hi.setflags(write=False)
+            self._lower, self._upper = lo, hi
+        self._bounds_changed()
+
+    def clear_normal_bounds(self) -> None:
+        """Back to the scalar bounds for every contact."""
+        self.set_normal_bounds(self._min, self._max)
+
+    def _bounds_changed(self) -> None:
+        """Hook: the per-contact bounds changed (a persistent backend updates its problem)."""
+        return
+
+    def _bounds(self, idx: tuple[int, ...]) -> tuple[Any, Any]:
+        """The bounds of the contacts ``idx``: the scalars, or (na,) arrays if set per contact."""
+        if self._lower is None or self._upper is None:
+            return self._min, self._max
+        sel = list(idx)
+        return self._lower[sel], self._upper[sel]
 
     @property
     def tolerance(self) -> float:
@@ -222,7 +286,8 @@ class ForceAllocator(ABC):
             \min_x \tfrac12 \|W (E x - w)\|^2 + \tfrac{\varepsilon}{2} \|x\|^2
             \quad \text{s.t.} \quad D x \le 0,\ f_{\min} \le f_n \le f_{\max},
 
-        the same cones and bounds as :meth:`solve`, with
+        the same cones and bounds as :meth:`solve` (per contact under
+        :meth:`set_normal_bounds`), with
         :math:`W = \mathrm{diag}(1, 1, 1, 1/L, 1/L, 1/L)`: torques count as the
         forces that give them at the grasp's lever :math:`L` (the largest
         distance of an active contact from ``center``), so the residual is in
@@ -257,8 +322,9 @@ class ForceAllocator(ABC):
         cols = np.array([width * i + j for i in idx for j in range(width)], dtype=int)
         ea = e[:, cols]
         c = np.zeros(3) if center is None else np.asarray(center, dtype=float)
+        lo, hi = self._bounds(idx)
         x = closest_feasible_solution(
-            ea, w, self.cone_matrix(idx), width, self._min, self._max,
+            ea, w, self.cone_matrix(idx), width, lo, hi,
             grasp_length(p[list(idx)], c),
         )  # fmt: skip
         self.last_residual = ea @ x - w
@@ -312,8 +378,8 @@ class ForceAllocator(ABC):
             forces,
             wrench,
             friction=self._friction,
-            min_normal_force=self._min,
-            max_normal_force=self._max,
+            min_normal_force=self._min if self._lower is None else self._lower,
+            max_normal_force=self._max if self._upper is None else self._upper,
             center=center,
             active=active,
             tolerance=self._tolerance,

@@ -52,8 +52,8 @@ def closest_feasible_solution(
     w: NDArray,
     cones: NDArray,
     width: int,
-    lo: float,
-    hi: float,
+    lo: float | NDArray,
+    hi: float | NDArray,
     length: float,
     regularization: float = REGULARIZATION,
 ) -> NDArray:
@@ -65,8 +65,8 @@ def closest_feasible_solution(
         cones: (rows, width * na) cone rows ``D`` (``D x <= 0``).
         width: Unknowns per contact (3: point, 4: soft finger); the normal
             force is component 2.
-        lo: Smallest normal force [N].
-        hi: Largest normal force [N] (inf: none).
+        lo: Smallest normal force [N], a scalar or one per active contact (na,).
+        hi: Largest normal force [N] (inf: none), a scalar or (na,).
         length: Lever L of the torque weighting [m].
         regularization: epsilon.
 
@@ -85,8 +85,12 @@ def closest_feasible_solution(
     f = -(we.T @ ww)
     upper = np.concatenate([np.full(nv, _BIG), np.zeros(cones.shape[0])])
     lower = np.concatenate([np.full(nv, -_BIG), np.full(cones.shape[0], -_BIG)])
-    upper[2:nv:width] = min(hi, _BIG) if math.isfinite(hi) else _BIG
-    lower[2:nv:width] = lo
+    if np.ndim(lo) or np.ndim(hi):  # per-contact bounds (na,)
+        upper[2:nv:width] = np.minimum(hi, _BIG)
+        lower[2:nv:width] = lo
+    else:
+        upper[2:nv:width] = min(hi, _BIG) if math.isfinite(hi) else _BIG
+        lower[2:nv:width] = lo
     sense = np.zeros(upper.size, dtype=np.intc)
     x, _, flag, _ = daqp.solve(h, f, cones, upper, lower, sense)
     if flag != 1:

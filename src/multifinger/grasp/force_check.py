@@ -28,8 +28,9 @@ class ForceCheck:
             the normal force to spare in the linear soft-finger cone,
             ``f_n - |f_t| / mu - |m| / mu_t`` [N] (x / 0 is 0 for x = 0, else inf).
         active: (N,) contacts allowed to carry force.
-        min_normal_force: Lower bound on active normal forces [N].
-        max_normal_force: Upper bound on normal forces [N].
+        min_normal_force: Lower bound on active normal forces [N], one for
+            all contacts or (N,) per contact.
+        max_normal_force: Upper bound on normal forces [N], a scalar or (N,).
         tolerance: Slack allowed on every check [N]; the wrench residual may
             be ``tolerance * (1 + max|wrench|)``.
         wrench_scale: ``1 + max|wrench|``.
@@ -40,8 +41,8 @@ class ForceCheck:
     normal_force: NDArray
     friction_margin: NDArray
     active: NDArray = field(repr=False)
-    min_normal_force: float
-    max_normal_force: float
+    min_normal_force: float | NDArray
+    max_normal_force: float | NDArray
     tolerance: float
     wrench_scale: float
     inactive_force: NDArray = field(repr=False)
@@ -51,6 +52,9 @@ class ForceCheck:
         """Human-readable list of the violated conditions (empty if all hold)."""
         tol = self.tolerance
         out = []
+        n = self.normal_force.size
+        lows = np.broadcast_to(self.min_normal_force, (n,))
+        highs = np.broadcast_to(self.max_normal_force, (n,))
         res = float(np.abs(self.wrench_residual).max())
         if res > tol * self.wrench_scale:
             out.append(f"wrench residual {res:.3g} > {tol * self.wrench_scale:.3g}")
@@ -65,15 +69,15 @@ class ForceCheck:
                 out.append(
                     f"contact {i} outside the friction cone by {-self.friction_margin[i]:.3g} N"
                 )
-            if self.normal_force[i] < self.min_normal_force - tol:
+            if self.normal_force[i] < lows[i] - tol:
                 out.append(
                     f"contact {i} normal force {self.normal_force[i]:.6g} N < "
-                    f"min_normal_force {self.min_normal_force:g} N"
+                    f"min_normal_force {lows[i]:g} N"
                 )
-            if self.normal_force[i] > self.max_normal_force + tol:
+            if self.normal_force[i] > highs[i] + tol:
                 out.append(
                     f"contact {i} normal force {self.normal_force[i]:.6g} N > "
-                    f"max_normal_force {self.max_normal_force:g} N"
+                    f"max_normal_force {highs[i]:g} N"
                 )
         return tuple(out)
 
@@ -90,8 +94,8 @@ def check_forces(
     wrench: ArrayLike,
     *,
     friction: ArrayLike,
-    min_normal_force: float = 0.0,
-    max_normal_force: float = math.inf,
+    min_normal_force: ArrayLike = 0.0,
+    max_normal_force: ArrayLike = math.inf,
     center: ArrayLike | None = None,
     active: ArrayLike | None = None,
     tolerance: float = DEFAULT_TOLERANCE,
@@ -106,8 +110,9 @@ def check_forces(
         forces: (N, 3) forces the fingertips exert on the object [N].
         wrench: (6,) wrench the forces should produce [N, N m] about ``center``.
         friction: Coefficient of friction, scalar or (N,).
-        min_normal_force: Smallest normal force on an active contact [N].
-        max_normal_force: Largest normal force [N].
+        min_normal_force: Smallest normal force on an active contact [N]: a
+            scalar, or (N,) one per contact.
+        max_normal_force: Largest normal force [N]: a scalar or (N,).
         center: Torque reference point [m]; None is the origin.
         active: (N,) bool, contacts allowed to carry force; None is all.
         tolerance: Slack of every check [N].
@@ -125,7 +130,14 @@ def check_forces(
     f = check.vectors(forces, "forces", n_contacts, " [N]")
     w = check.wrench(wrench)
     mu = check.friction(friction, n_contacts)
-    lo, hi = check.normal_bounds(min_normal_force, max_normal_force)
+    lo: float | NDArray
+    hi: float | NDArray
+    if np.ndim(min_normal_force) == 0 and np.ndim(max_normal_force) == 0:
+        lo, hi = check.normal_bounds(min_normal_force, max_normal_force)
+    else:
+        lo, hi = check.normal_bound_arrays(
+            min_normal_force, max_normal_force, n_contacts, ("min_normal_force", "max_normal_force")
+        )
     c = check.point(center)
     mask = check.active_mask(active, n_contacts)
     mask = np.ones(n_contacts, dtype=bool) if mask is None else mask

@@ -6,11 +6,11 @@ r"""The classical baseline: pseudo-inverse of the grasp matrix plus a squeeze.
     \nu = (n_1, \dots, n_N) \in \mathbb{R}^{3N},
 
 over the active contacts: the minimum-norm forces that produce the wrench,
-plus the part of "push every contact with ``min_normal_force`` along its
-normal" that lies in the null space of G (internal forces, which produce no
-wrench). For two opposed contacts the squeeze is exactly ``min_normal_force``
-along each normal; in general its normal components are smaller than
-``min_normal_force``.
+plus the part of "push every contact with ``min_normal_force`` (its own
+lower bound under ``set_normal_bounds``) along its normal" that lies in the
+null space of G (internal forces, which produce no wrench). For two opposed
+contacts the squeeze is exactly ``min_normal_force`` along each normal; in
+general its normal components are smaller than ``min_normal_force``.
 
 It does not enforce friction or the normal-force bounds. By design it returns
 its forces and lets the caller see the violation with :meth:`check` (or
@@ -90,9 +90,13 @@ class PinvAllocator(ForceAllocator):
                 f"the wrench ({', '.join(f'{v:.6g}' for v in w)}) is outside the range of the "
                 f"grasp matrix (least-squares residual {residual:.3g})",
             )
-        if self._min > 0.0:
+        lo, _ = self._bounds(tuple(int(i) for i in idx))
+        if np.any(np.asarray(lo) > 0.0):
             unit_normals = e[:3, 2::3].T[idx]  # column n_i of each contact frame
-            squeeze = self._min * unit_normals.ravel()
+            if np.ndim(lo):  # per-contact bounds (set_normal_bounds)
+                squeeze = (np.asarray(lo)[:, None] * unit_normals).ravel()
+            else:
+                squeeze = self._min * unit_normals.ravel()
             f += squeeze - g_pinv @ (g @ squeeze)
         forces[idx] = f.reshape(na, 3)
         return forces

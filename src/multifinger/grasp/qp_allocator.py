@@ -136,6 +136,14 @@ class QPAllocator(ForceAllocator):
         self._backend = make_backend(
             self._backend.name, self._friction, self._facets, self._min, self._max, self._torsion
         )
+        if self._lower is not None:
+            self._backend.set_bounds(self._lower, self._upper)  # type: ignore[arg-type]
+
+    def _bounds_changed(self) -> None:
+        """Hand the per-contact bounds to the backend; the answer checks' rows are rebuilt."""
+        lower, upper = self.normal_bounds
+        self._backend.set_bounds(lower, upper)
+        self._rows.clear()
 
     def state(self) -> dict[str, object]:
         """The backend's warm start as data (DAQP's working sets; {} for the others)."""
@@ -166,6 +174,8 @@ class QPAllocator(ForceAllocator):
             self._max,
             state.get("_torsion"),
         )
+        if state.get("_lower") is not None:
+            self._backend.set_bounds(self._lower, self._upper)  # type: ignore[arg-type]
 
     def solve(
         self,
@@ -209,12 +219,13 @@ class QPAllocator(ForceAllocator):
                     f"backend {self.solver!r} found no admissible forces ({status}); which "
                     "constraint binds was not diagnosed (diagnose=False)",
                 )
+            lo, hi = self._bounds(idx)
             raise explain(
                 ea,
                 w,
                 self._backend.pyramid_matrix(idx),
-                self._min,
-                self._max,
+                lo,
+                hi,
                 self._friction[list(idx)],
                 self._facets,
                 self.solver,
@@ -288,15 +299,21 @@ class QPAllocator(ForceAllocator):
         return bool(answer_ok(x, e, w, rows, bounds, self._tolerance))
 
     def _inequalities(self, idx: tuple[int, ...]) -> tuple[NDArray, NDArray]:
-        """Stacked rows ``M x <= b``: pyramids, ``-f_n <= -min``, ``f_n <= max`` (cached)."""
+        """Stacked rows ``M x <= b``: pyramids, ``-f_n <= -min``, ``f_n <= max`` (cached).
+
+        With per-contact bounds the ``f_n <= max`` rows are kept if any contact
+        of ``idx`` has a finite upper bound (``x - inf <= tol`` holds for the others).
+        """
         entry = self._rows.get(idx)
         if entry is None:
             d = self._backend.pyramid_matrix(idx)
             picks = np.eye(d.shape[1])[2 :: self._width]
-            blocks, rhs = [d, -picks], [np.zeros(d.shape[0]), np.full(len(idx), -self._min)]
-            if math.isfinite(self._max):
+            lo, hi = self._bounds(idx)
+            lo_a, hi_a = np.broadcast_to(lo, len(idx)), np.broadcast_to(hi, len(idx))
+            blocks, rhs = [d, -picks], [np.zeros(d.shape[0]), -lo_a]
+            if np.isfinite(hi_a).any():
                 blocks.append(picks)
-                rhs.append(np.full(len(idx), self._max))
+                rhs.append(hi_a)
             entry = (np.vstack(blocks), np.concatenate(rhs))
             self._rows[idx] = entry
         return entry
