@@ -55,6 +55,7 @@ import numpy as np
 import pinocchio as pin
 
 from multifinger import validation as v
+from multifinger.control.contact_phases import ContactPhase, ContactSchedule
 from multifinger.control.controller import ControlIO, ControlKernel, Controller, ControlPlan
 from multifinger.control.kernels import drop_line_torque, object_wrench
 from multifinger.control.object_trajectory import DROP_DISTANCE, ObjectTrajectory
@@ -246,6 +247,9 @@ class GraspController(Controller):
         on_infeasible: ``"closest"`` (default): when no admissible forces
             produce the wrench, apply the closest feasible ones; ``"keep"``:
             keep the last forces.
+        phases: Contact switching: fingers released and joined with a force
+            hand-over (:mod:`multifinger.control.contact_phases`); empty: the
+            contact set is whoever touches.
     """
 
     def __init__(
@@ -264,6 +268,7 @@ class GraspController(Controller):
         shape: RigidObject | None = None,
         tip_radii: Sequence[float] | np.ndarray | None = None,
         on_infeasible: Literal["closest", "keep"] = "closest",
+        phases: Sequence[ContactPhase] = (),
     ) -> None:
         self.hand = hand
         self.model = hand.model
@@ -295,6 +300,17 @@ class GraspController(Controller):
         if on_infeasible not in ("closest", "keep"):
             raise SpecError("on_infeasible", on_infeasible, "must be 'closest' or 'keep'")
         self.on_infeasible = on_infeasible
+        self.phases = (
+            ContactSchedule(
+                phases,
+                self.model.n_fingers,
+                min_normal_force=allocator.min_normal_force,
+                max_normal_force=allocator.max_normal_force,
+                min_contacts=min_contacts,
+            )
+            if phases
+            else None
+        )
         self.stats = AllocationStats()
         self.forces = np.zeros((self.model.n_fingers, 3))  # the last allocated forces [N]
 
@@ -304,6 +320,9 @@ class GraspController(Controller):
         self.stats.clear()
         self.forces[:] = 0.0
         self.allocator.reset()
+        if self.phases is not None:
+            self.phases.reset()
+            self.allocator.clear_normal_bounds()
         self._ik_before = None
         self._moving = None
 
@@ -320,6 +339,7 @@ class GraspController(Controller):
             "stats": self.stats.state(),
             "allocator": self.allocator.state(),
             "ik": self._ik_memory(step_in_block),
+            **({} if self.phases is None else {"phases": self.phases.state()}),
         }
 
     def restore(self, state: dict[str, object]) -> None:
@@ -328,6 +348,8 @@ class GraspController(Controller):
         self.forces[:] = state["forces"]
         self.stats.restore(state["stats"])  # type: ignore[arg-type]
         self.allocator.restore(state["allocator"])  # type: ignore[arg-type]
+        if self.phases is not None:
+            self.phases.restore(state["phases"])  # type: ignore[arg-type]
         ik = state["ik"]
         self._ik_before = None if ik is None else (ik[0], ik[1])  # type: ignore[index]
         self._moving = None
@@ -377,10 +399,13 @@ class GraspController(Controller):
         kp_m, kv_m, kr, kw = m * g.kp, m * g.kv, g.kr, g.kw
         wrench, still = np.zeros(6), np.zeros(3)
         log3, clock = pin.log3, time.perf_counter_ns
+        phases, times = self.phases, plan.t
 
         def kernel(i: int, out: np.ndarray) -> np.ndarray:
             tau = inner(i, out)
             active = depth > 0.0
+            if phases is not None:  # contact switching: only the fingers in the grasp
+                touching, active = active, phases.mask(active)
             n_active = int(np.count_nonzero(active))
             if n_active < min_contacts or stats.released:
                 forces[:] = 0.0
@@ -410,9 +435,16 @@ class GraspController(Controller):
                     stats.dropped_torque += 1
             t0 = clock()
             try:
-                forces[:] = allocator.solve(
-                    points, -normals, wrench, center=pos, active=active, diagnose=not stats.failures
-                )
+                if phases is None:
+                    forces[:] = allocator.solve(
+                        points, -normals, wrench, center=pos, active=active,
+                        diagnose=not stats.failures,
+                    )  # fmt: skip
+                else:  # the hand-over's bounds and contact set (may update active)
+                    forces[:] = phases.solve(
+                        float(times[i]), allocator, points, -normals, wrench, pos, touching,
+                        active, forces, not stats.failures,
+                    )  # fmt: skip
             except InfeasibleGraspError as e:
                 stats.failures += 1
                 fallback = "keeping the last forces"
@@ -598,6 +630,7 @@ class GraspController(Controller):
             "solver": self.allocator.solver,
             "on_infeasible": self.on_infeasible,
             "contact_type": "soft" if self.allocator.soft else "point",
+            **({} if self.phases is None else {"contact_phases": len(self.phases.phases)}),
         }
 
 

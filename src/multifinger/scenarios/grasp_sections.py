@@ -12,6 +12,7 @@ from typing import Any, Literal
 import numpy as np
 
 from multifinger import validation as v
+from multifinger.control.contact_phases import ContactPhase
 from multifinger.control.grasp_controller import ObjectGains
 from multifinger.control.object_trajectory import ObjectWaypoint
 from multifinger.exceptions import SpecError
@@ -168,6 +169,9 @@ class GraspSpec:
             of soft contacts (largest moment per newton of normal force);
             default: from the plant's patch, ``c * friction * contact.patch_radius``
             (c = 3 pi / 16 for a Hertzian patch, 2 / 3 for a uniform one).
+        phases: Contact switching, the ``[[grasp.phases]]`` tables: fingers
+            released and joined with a force hand-over
+            (:class:`~multifinger.control.contact_phases.ContactPhase`, docs/manipulation.md).
     """
 
     allocation: Literal["qp", "pinv"] = "qp"
@@ -187,6 +191,7 @@ class GraspSpec:
     on_infeasible: Literal["closest", "keep"] = "closest"
     contact_type: Literal["point", "soft"] = "point"
     torsional_friction: float | None = None
+    phases: tuple[ContactPhase, ...] = field(default_factory=tuple)
 
     def __post_init__(self) -> None:
         if self.on_infeasible not in ("closest", "keep"):
@@ -273,7 +278,10 @@ class GraspSpec:
     @staticmethod
     def toml_fields() -> dict[str, Any]:
         """Builders of the nested TOML fields."""
-        return {"waypoints": array_builder(dataclass_builder(ObjectWaypoint))}
+        return {
+            "waypoints": array_builder(dataclass_builder(ObjectWaypoint)),
+            "phases": array_builder(dataclass_builder(ContactPhase)),
+        }
 
     def allocator_options(self, torsional_friction: float | None = None) -> dict[str, Any]:
         """Keyword arguments of :func:`multifinger.grasp.make_allocator`.

@@ -507,6 +507,7 @@ class Scenario:
                 shape=body,  # for a turning target: where the fingertips roll
                 tip_radii=self._tip_radii(plant),
                 on_infeasible=g.on_infeasible,
+                phases=g.phases,
             )
 
     def _tip_radii(self, plant: HandModel) -> np.ndarray:
@@ -631,6 +632,9 @@ class Scenario:
                     "first_error": stats.first_error or None,
                     "last_error": stats.last_error or None,
                 }
+                schedule = getattr(sim.controller, "phases", None)
+                if schedule is not None:  # contact switching (absent without phases)
+                    result.metadata["allocation"]["contact_phases"] = schedule.summary()
         return result
 
     def object_target(self) -> ObjectTrajectory:
