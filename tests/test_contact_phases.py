@@ -223,3 +223,10 @@ def test_a_hand_over_run_in_chunks_equals_the_whole_run() -> None:
         assert np.array_equal(joined, getattr(whole, name)), name
     joined = np.concatenate([p.objects.position for p in parts])
     assert np.array_equal(joined, whole.objects.position)
+    # steps planned ahead (step() plans 1000), then a record from inside the release ramp
+    sim.reset(q0)
+    sim.step(160)
+    sim.step(15)
+    rest = sim.record(len(whole.t) - 175)
+    assert np.array_equal(rest.q, whole.q[175:])
+    assert np.array_equal(rest.contact_force, whole.contact_force[175:])
