@@ -5,8 +5,9 @@ do on arrays; here each kernel is held to them at 1e-12 (absolute, on
 quantities of order 1) over seeded random geometries (hypothesis, derandomized):
 
 * ``sphere_contacts`` (and the world's ``tip_contacts``) against
-  ``RigidObject.sphere_contact`` for the sphere, box and cylinder, centres
-  outside, inside, on faces, edges, corners and symmetry axes;
+  ``RigidObject.sphere_contact`` for the sphere, box, cylinder, capsule and a
+  convex mesh (a skewed octagonal prism's hull), centres outside, inside, on
+  faces, edges, corners and symmetry axes;
 * ``coulomb_forces`` against ``CoulombContact.forces`` (linear and
   Hunt-Crossley, touching and open, sticking and sliding, slip springs);
 * ``exp3`` against ``pin.exp3``, small angles included;
@@ -32,6 +33,8 @@ from multifinger.contact import CoulombContact
 from multifinger.objects import (
     BodyState,
     Box,
+    Capsule,
+    ConvexMesh,
     Cylinder,
     Ground,
     ObjectScene,
@@ -46,6 +49,15 @@ SHAPES = {
     "sphere": Sphere(0.05, 0.025),
     "box": Box(0.1, (0.06, 0.04, 0.02)),
     "cylinder": Cylinder(0.08, 0.02, 0.07),
+    "capsule": Capsule(0.06, 0.015, 0.05),
+    "mesh": ConvexMesh(  # an octagonal prism, sheared: no face is axis-aligned
+        0.07,
+        tuple(
+            (0.03 * math.cos(a) + 0.2 * z, 0.02 * math.sin(a), z)
+            for a in np.arange(8) * math.pi / 4 + 0.1
+            for z in (-0.025, 0.025)
+        ),
+    ),
 }
 seeds = st.integers(0, 2**31 - 1)
 
@@ -68,6 +80,20 @@ def query_points(rng: np.random.Generator, obj, m: int = 40) -> np.ndarray:
         a = rng.uniform(0, 2 * np.pi, size=m)
         rim = np.column_stack([obj.radius * np.cos(a), obj.radius * np.sin(a)])
         pts.append(np.column_stack([rim, rng.choice([-0.5, 0.5], m) * obj.length]))  # rims
+    elif obj.kind == "capsule":
+        z = rng.uniform(-obj.length, obj.length, size=m)
+        pts.append(np.column_stack([np.zeros(m), np.zeros(m), z]))  # on the segment's line
+        pts.append(np.array([[0.0, 0.0, 0.5 * obj.length], [0.0, 0.0, -0.5 * obj.length]]))
+    elif obj.kind == "mesh":
+        # 1 % off the corners and edge midpoints, in and out: exactly on them the faces
+        # meeting there tie (the last bit picks the normal), and much nearer the
+        # normal (x - p) / |x - p| divides rounding by a tiny distance
+        v, f = obj.hull_vertices, obj.hull_faces
+        mid = 0.5 * (v[f[:, 0]] + v[f[:, 1]])
+        for p in (v, mid):
+            pts.append(p * rng.choice([1 - 1e-2, 1 + 1e-2, 1.3], size=(len(p), 1)))
+        pts.append(v * rng.uniform(0.5, 1.5, size=(len(v), 1)))
+        pts.append(np.zeros((1, 3)))
     else:
         pts.append(np.zeros((1, 3)))  # the sphere's centre
         pts.append(rng.normal(size=(m, 3)) * 1e-3)
@@ -220,7 +246,7 @@ def scene_reference(scene: ObjectScene, steps: int, dt: float):
 
 @pytest.mark.parametrize("incline", [0.0, 0.35, 0.6])
 def test_scene_step_matches_the_numpy_pieces(incline):
-    """Box, sphere and cylinder dropped tumbling onto a plane: 300 steps, both paths."""
+    """Every shape dropped tumbling onto a plane: 300 steps, both paths."""
     normal = (0.0, -math.sin(incline), math.cos(incline))
     ground = Ground((0.0, 0.0, 0.0), normal, 0.5, 300.0, 1.0)
     scene = ObjectScene(list(SHAPES.values()), ground, (0.0, 0.0, -9.81))
@@ -229,7 +255,7 @@ def test_scene_step_matches_the_numpy_pieces(incline):
         BodyState.from_pose(
             (0.2 * i, 0.0, 0.05), random_rotation(rng), (0.1, 0.0, 0.0), tuple(rng.normal(size=3))
         )
-        for i in range(3)
+        for i in range(len(SHAPES))
     ]
     scene.reset(states)
     reference = ObjectScene(list(SHAPES.values()), ground, (0.0, 0.0, -9.81))
@@ -426,12 +452,13 @@ def test_the_scene_names_are_views_of_its_packed_state():
     """positions, rotations, ... are the kernel's state rows: writing one shows in the other."""
     scene = ObjectScene(list(SHAPES.values()), None, (0, 0, -9.81))
     rotation = pin.exp3(np.array([0.3, -0.2, 0.1]))
-    scene.reset([BodyState.from_pose((0.1, 0.2, 0.3), rotation, (1, 2, 3), (4, 5, 6))] * 3)
+    n = len(SHAPES)
+    scene.reset([BodyState.from_pose((0.1, 0.2, 0.3), rotation, (1, 2, 3), (4, 5, 6))] * n)
     state = scene.step_buffers()[0]
-    np.testing.assert_allclose(state[:, 3:12].reshape(3, 3, 3), scene.rotations, atol=1e-15)
+    np.testing.assert_allclose(state[:, 3:12].reshape(n, 3, 3), scene.rotations, atol=1e-15)
     scene.step(1e-3)
     np.testing.assert_array_equal(state[:, 0:3], scene.positions)
-    np.testing.assert_array_equal(state[:, 3:12].reshape(3, 3, 3), scene.rotations)
+    np.testing.assert_array_equal(state[:, 3:12].reshape(n, 3, 3), scene.rotations)
     np.testing.assert_array_equal(
         state[:, 12:18], np.hstack([scene.velocities, scene.angular_velocities])
     )

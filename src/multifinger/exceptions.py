@@ -58,6 +58,22 @@ class SpecError(MultifingerError, ValueError):
         return SpecError(self.field, self.value, self.valid, source=source, line=line)
 
 
+class MeshError(SpecError):
+    """A mesh file the objects refuse: unreadable, open (not watertight), flat or out of range.
+
+    ``field`` is the scenario key (``object.file``), ``value`` the file.
+    """
+
+    def within(self, prefix: str) -> MeshError:
+        """The same error with ``prefix`` prepended to its field path."""
+        field = f"{prefix}.{self.field}" if self.field else prefix
+        return MeshError(field, self.value, self.valid, source=self.source, line=self.line)
+
+    def located(self, source: str, line: int | None) -> MeshError:
+        """The same error attributed to a file and line."""
+        return MeshError(self.field, self.value, self.valid, source=source, line=line)
+
+
 class InvalidGoalError(SpecError):
     """A goal pose the task refuses: outside the arena, too low or high, a corner below the floor.
 
@@ -346,6 +362,7 @@ class DamagedFileError(MultifingerError, ValueError):
 
 
 __all__ += ["DamagedFileError", "OutputLockedError", "OutputPathError", "URDFInertialError"]
+__all__ += ["MeshError"]
 
 
 class FieldPathError(SpecError):

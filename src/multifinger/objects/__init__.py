@@ -1,4 +1,4 @@
-"""Free rigid objects (sphere, box, cylinder), their state, integrator and ground contact.
+"""Free rigid objects (sphere, box, cylinder, capsule, convex mesh), their state and contacts.
 
 Everything is in the hand base frame (the world of the objects), SI units;
 quaternions are ``(x, y, z, w)``.
@@ -9,6 +9,8 @@ from typing import Any
 from multifinger.exceptions import SpecError
 from multifinger.objects.body_state import BodyState
 from multifinger.objects.box import Box
+from multifinger.objects.capsule import Capsule
+from multifinger.objects.convex_mesh import ConvexMesh, load_mesh_vertices
 from multifinger.objects.cylinder import CYLINDER_RIM_SAMPLES, Cylinder
 from multifinger.objects.free_body import FreeBody, integrate_free_bodies
 from multifinger.objects.ground import Ground
@@ -48,6 +50,8 @@ __all__ = [
     "OBJECT_TYPES",
     "BodyState",
     "Box",
+    "Capsule",
+    "ConvexMesh",
     "Cylinder",
     "FreeBody",
     "Ground",
@@ -57,6 +61,7 @@ __all__ = [
     "RigidObject",
     "Sphere",
     "integrate_free_bodies",
+    "load_mesh_vertices",
     "make_object",
     "point_wrench",
 ]

@@ -21,8 +21,11 @@ bit for bit (a sum of three products may associate differently).
 Packed parameters (built by :func:`shape_parameters`, :func:`law_parameters`):
 
 * shape: ``(kind, a, b, c)`` with kind :data:`SPHERE` (a = radius),
-  :data:`BOX` (a, b, c = half edges) or :data:`CYLINDER` (a = radius,
-  b = half length);
+  :data:`BOX` (a, b, c = half edges), :data:`CYLINDER` (a = radius,
+  b = half length) or :data:`CAPSULE` (a = radius, b = half the segment);
+  :data:`MESH` (a convex hull of F triangles): ``(MESH, F, 0, 0)``, then
+  the face planes, 4 floats each (outward unit normal :math:`n`, offset
+  :math:`d = n \cdot a`), then the triangles, 9 floats each (corners a, b, c);
 * law: ``(k, d, mu, k_t, d_t, p, hunt)`` (hunt = 1 for Hunt-Crossley);
 * patch: ``(mu_t, k_theta, d_theta, on)`` of a soft fingertip's torsional
   friction (:class:`~multifinger.objects.torsional_patch.TorsionalPatch`;
@@ -41,7 +44,8 @@ import numpy as np
 from multifinger.jit import jit, jit_inline
 
 #: Shape codes of the packed shape parameters.
-SPHERE, BOX, CYLINDER = 0, 1, 2
+SPHERE, BOX, CYLINDER, CAPSULE, MESH = 0, 1, 2, 3, 4
+
 #: Floats per object in a scene's packed state (see the module docstring).
 STATE_WIDTH = 21
 #: Floats per object in a scene's packed body constants: 1/m, I^-1 in body
@@ -55,13 +59,22 @@ _EXP_TAYLOR = 1e-4
 
 
 def shape_parameters(obj: object) -> np.ndarray:
-    """The packed ``(kind, a, b, c)`` of a sphere, box or cylinder (4,)."""
+    """The packed shape of an object (see the module docstring): (4,), or (4 + 13 F,) a mesh."""
     kind = obj.kind  # type: ignore[attr-defined]
     if kind == "sphere":
         return np.array([SPHERE, obj.radius, 0.0, 0.0])  # type: ignore[attr-defined]
     if kind == "box":
         return np.array([BOX, *(0.5 * np.asarray(obj.size))])  # type: ignore[attr-defined]
-    return np.array([CYLINDER, obj.radius, 0.5 * obj.length, 0.0])  # type: ignore[attr-defined]
+    if kind == "cylinder":
+        return np.array([CYLINDER, obj.radius, 0.5 * obj.length, 0.0])  # type: ignore[attr-defined]
+    if kind == "capsule":
+        return np.array([CAPSULE, obj.radius, 0.5 * obj.length, 0.0])  # type: ignore[attr-defined]
+    if kind == "mesh":
+        normals, offsets = obj.face_planes  # type: ignore[attr-defined]
+        triangles = obj.hull_vertices[obj.hull_faces]  # type: ignore[attr-defined]
+        planes = np.column_stack([normals, offsets]).ravel()
+        return np.concatenate([[MESH, len(offsets), 0.0, 0.0], planes, triangles.ravel()])
+    raise ValueError(f"no packed shape for a {kind!r}")  # pragma: no cover
 
 
 def law_parameters(law: object) -> np.ndarray:
@@ -125,6 +138,18 @@ def closest_surface(shape, x, y, z):  # pragma: no cover - compiled
         else:
             pz, nz = sign * h, sign
         return q, px, py, pz, nx, ny, nz
+    if kind == CAPSULE:
+        radius, half = shape[1], shape[2]
+        sz = min(max(z, -half), half)
+        dz = z - sz
+        dist = math.sqrt(x * x + y * y + dz * dz)
+        if dist > 1e-15:
+            nx, ny, nz = x / dist, y / dist, dz / dist
+        else:
+            nx, ny, nz = 1.0, 0.0, 0.0
+        return dist - radius, radius * nx, radius * ny, sz + radius * nz, nx, ny, nz
+    if kind == MESH:
+        return _closest_on_hull(shape, x, y, z)
     # cylinder along body z
     radius, half = shape[1], shape[2]
     rho = math.hypot(x, y)
@@ -146,6 +171,76 @@ def closest_surface(shape, x, y, z):  # pragma: no cover - compiled
     return max(d_side, d_cap), x, y, zsign * half, 0.0, 0.0, zsign
 
 
+@jit_inline
+def _closest_on_hull(shape, x, y, z):  # pragma: no cover - compiled
+    """:func:`closest_surface` of a packed convex mesh (the face planes, then the triangles)."""
+    nf = int(shape[1])
+    best, best_face = -math.inf, 0
+    for f in range(nf):  # the highest face plane: np.argmax's first of equal maxima
+        o = 4 + 4 * f
+        s = shape[o] * x + shape[o + 1] * y + shape[o + 2] * z - shape[o + 3]
+        if s > best:
+            best, best_face = s, f
+    o = 4 + 4 * best_face
+    fx, fy, fz = shape[o], shape[o + 1], shape[o + 2]
+    if best <= 0.0:  # inside: the projection on the nearest face plane
+        return best, x - best * fx, y - best * fy, z - best * fz, fx, fy, fz
+    d2_best, cx, cy, cz = math.inf, 0.0, 0.0, 0.0
+    corners = 4 + 4 * nf
+    for f in range(nf):  # outside: the nearest point of the faces seen from x
+        o = 4 + 4 * f
+        if shape[o] * x + shape[o + 1] * y + shape[o + 2] * z - shape[o + 3] <= 0.0:
+            continue
+        px, py, pz = _closest_on_triangle(shape, corners + 9 * f, x, y, z)
+        d2 = (x - px) ** 2 + (y - py) ** 2 + (z - pz) ** 2
+        if d2 < d2_best:
+            d2_best, cx, cy, cz = d2, px, py, pz
+    dist = math.sqrt(d2_best)
+    if dist > 1e-15:
+        return dist, cx, cy, cz, (x - cx) / dist, (y - cy) / dist, (z - cz) / dist
+    return dist, cx, cy, cz, fx, fy, fz
+
+
+@jit_inline
+def _closest_on_triangle(t, o, x, y, z):  # pragma: no cover - compiled
+    """Nearest point of the triangle ``t[o:o+9]`` (corners a, b, c) to x (Ericson, 5.1.5)."""
+    ax, ay, az = t[o], t[o + 1], t[o + 2]
+    abx, aby, abz = t[o + 3] - ax, t[o + 4] - ay, t[o + 5] - az
+    acx, acy, acz = t[o + 6] - ax, t[o + 7] - ay, t[o + 8] - az
+    apx, apy, apz = x - ax, y - ay, z - az
+    d1 = abx * apx + aby * apy + abz * apz
+    d2 = acx * apx + acy * apy + acz * apz
+    if d1 <= 0.0 and d2 <= 0.0:
+        return ax, ay, az  # vertex a
+    bpx, bpy, bpz = x - t[o + 3], y - t[o + 4], z - t[o + 5]
+    d3 = abx * bpx + aby * bpy + abz * bpz
+    d4 = acx * bpx + acy * bpy + acz * bpz
+    if d3 >= 0.0 and d4 <= d3:
+        return t[o + 3], t[o + 4], t[o + 5]  # vertex b
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+        s = d1 / (d1 - d3)
+        return ax + s * abx, ay + s * aby, az + s * abz  # edge ab
+    cpx, cpy, cpz = x - t[o + 6], y - t[o + 7], z - t[o + 8]
+    d5 = abx * cpx + aby * cpy + abz * cpz
+    d6 = acx * cpx + acy * cpy + acz * cpz
+    if d6 >= 0.0 and d5 <= d6:
+        return t[o + 6], t[o + 7], t[o + 8]  # vertex c
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+        s = d2 / (d2 - d6)
+        return ax + s * acx, ay + s * acy, az + s * acz  # edge ac
+    va = d3 * d6 - d5 * d4
+    if va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
+        s = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        bx, by, bz = t[o + 3], t[o + 4], t[o + 5]
+        return bx + s * (t[o + 6] - bx), by + s * (t[o + 7] - by), bz + s * (t[o + 8] - bz)
+    denom = 1.0 / (va + vb + vc)  # inside the face: barycentric (u, v, w)
+    v = vb * denom
+    w = vc * denom
+    return ax + abx * v + acx * w, ay + aby * v + acy * w, az + abz * v + acz * w
+
+
 @jit
 def sphere_contacts(
     shape, position, rotation, centers, radius, depth, points, normals
@@ -153,7 +248,7 @@ def sphere_contacts(
     """:meth:`RigidObject.sphere_contact` of M spheres, into ``depth``, ``points``, ``normals``.
 
     Args:
-        shape: Packed shape (4,).
+        shape: Packed shape (4,), (4 + 13 F,) for a mesh.
         position: COM (3,) [m].
         rotation: Body to world (3, 3).
         centers: Sphere centres (M, 3) [m].
@@ -345,7 +440,7 @@ def tip_contacts(
     r"""The world's fingertip contacts (``ObjectWorld.contact_kernel``), in one call.
 
     Args:
-        shape: Packed object shape (4,).
+        shape: Packed object shape (4,), (4 + 13 F,) for a mesh.
         law: Packed fingertip law (7,).
         patch: Packed torsional patch (4,); ``patch[3] == 0``: point contacts
             (the moments stay 0).
@@ -714,8 +809,10 @@ def rotations_to_quaternions(rotations, out):  # pragma: no cover - compiled
 __all__ = [
     "BODY_WIDTH",
     "BOX",
+    "CAPSULE",
     "CYLINDER",
     "GROUND_WIDTH",
+    "MESH",
     "SPHERE",
     "STATE_WIDTH",
     "closest_surface",

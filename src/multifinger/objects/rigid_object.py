@@ -20,7 +20,7 @@ from multifinger import validation as v
 from multifinger.exceptions import SpecError
 from multifinger.registry import Registry
 
-ObjectKind = Literal["box", "cylinder", "sphere"]
+ObjectKind = Literal["box", "capsule", "cylinder", "mesh", "sphere"]
 
 #: Accepted object masses [kg]: 1 mg to 100 kg (the hand's own range,
 #: :data:`multifinger.validation.MASS_RANGE`).
@@ -81,7 +81,7 @@ OBJECT_TYPES: Registry[type] = Registry("object shape", key="shape")
 
 @dataclass(frozen=True)
 class RigidObject(ABC):
-    """A free rigid body with a simple shape (sphere, box or cylinder).
+    """A free rigid body of one shape (sphere, box, cylinder, capsule or convex mesh).
 
     Args:
         mass: Mass [kg], in :data:`MASS_RANGE`.
@@ -92,13 +92,13 @@ class RigidObject(ABC):
 
     Raises:
         SpecError: A field is out of range (``mass``, ``inertia``, ``radius``,
-            ``size``, ``length``).
+            ``size``, ``length``, ``vertices``).
     """
 
     mass: float
     inertia: tuple[tuple[float, float, float], ...] | None = field(default=None, kw_only=True)
 
-    #: Shape name, one of ``"sphere"``, ``"box"``, ``"cylinder"``.
+    #: Shape name, one of ``"sphere"``, ``"box"``, ``"cylinder"``, ``"capsule"``, ``"mesh"``.
     kind: ClassVar[ObjectKind]
 
     def __post_init__(self) -> None:

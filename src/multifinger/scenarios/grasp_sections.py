@@ -20,7 +20,15 @@ from multifinger.objects import OBJECT_TYPES, BodyState, Ground, RigidObject
 from multifinger.tomlio import array_builder, dataclass_builder
 
 #: Shape fields each object shape takes.
-_SHAPE_FIELDS = {"sphere": ("radius",), "box": ("size",), "cylinder": ("radius", "length")}
+_SHAPE_FIELDS = {
+    "sphere": ("radius",),
+    "box": ("size",),
+    "cylinder": ("radius", "length"),
+    "capsule": ("radius", "length"),
+    "mesh": ("file",),
+}
+#: Optional shape fields, and the shapes that take them.
+_OPTIONAL_FIELDS = {"scale": ("mesh",)}
 
 
 @dataclass(frozen=True)
@@ -28,11 +36,17 @@ class ObjectSpec:
     """A free rigid object: its shape, mass and initial state.
 
     Args:
-        shape: ``"sphere"``, ``"box"`` or ``"cylinder"``.
+        shape: ``"sphere"``, ``"box"``, ``"cylinder"``, ``"capsule"`` or ``"mesh"``.
         mass: [kg].
-        radius: Sphere or cylinder radius [m].
+        radius: Sphere, cylinder or capsule radius [m].
         size: Box full edge lengths (3,) [m].
-        length: Cylinder length along its body z [m].
+        length: Cylinder length, or a capsule's segment (its cylindrical
+            part), along its body z [m].
+        file: A mesh's STL, OBJ, PLY or OFF file; in a scenario file, relative
+            to the scenario's folder. The object is its convex hull (a
+            non-convex mesh is convexified with a warning; an open one is
+            refused), its body frame the mesh's moved to the centre of mass.
+        scale: A mesh's file units to metres (default 1; 0.001 for millimetres).
         inertia: Inertia about the centre of mass in body axes (3 x 3)
             [kg m^2] (default: a uniform solid of the shape).
         position: Initial centre of mass [m].
@@ -46,6 +60,8 @@ class ObjectSpec:
     radius: float | None = None
     size: tuple[float, float, float] | None = None
     length: float | None = None
+    file: str | None = None
+    scale: float | None = None
     inertia: tuple[tuple[float, float, float], ...] | None = None
     position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     quaternion: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
@@ -71,27 +87,44 @@ class ObjectSpec:
                 "inertia",
                 tuple(v.vector(r, f"inertia[{i}]", 3, "kg m^2") for i, r in enumerate(rows)),
             )
-        self.body()
+        if self.file is not None and not isinstance(self.file, str):
+            raise SpecError("file", self.file, "must be a mesh file path (a string)")
+        object.__setattr__(self, "_body", None)
+        object.__setattr__(self, "_body", self.body())  # a mesh is read once
         self.initial_state()
 
     def body(self) -> RigidObject:
-        """The rigid object (shape, mass, inertia)."""
+        """The rigid object (shape, mass, inertia); a mesh's file is read once per spec."""
+        cached = getattr(self, "_body", None)
+        if cached is not None:
+            return cached
         if self.shape not in OBJECT_TYPES:
             raise SpecError(
                 "shape", self.shape, f"must be one of {', '.join(sorted(OBJECT_TYPES))}"
             )
         wanted = _SHAPE_FIELDS[self.shape]
         fields_: dict[str, Any] = {}
-        for name in ("radius", "size", "length"):
+        for name in ("radius", "size", "length", "file", "scale"):
             value = getattr(self, name)
+            takes = wanted + tuple(k for k, s in _OPTIONAL_FIELDS.items() if self.shape in s)
             if name in wanted and value is None:
                 raise SpecError(name, "<missing>", f"a {self.shape} needs {', '.join(wanted)}")
-            if name not in wanted and value is not None:
+            if name not in takes and value is not None:
                 raise SpecError(
-                    name, value, f"is not a field of a {self.shape} (it takes {', '.join(wanted)})"
+                    name, value, f"is not a field of a {self.shape} (it takes {', '.join(takes)})"
                 )
             if value is not None:
                 fields_[name] = value
+        if self.shape == "mesh":
+            from multifinger.objects import ConvexMesh
+
+            return ConvexMesh.from_file(
+                fields_["file"],
+                self.mass,
+                scale=fields_.get("scale", 1.0),
+                inertia=self.inertia,
+                field="file",
+            )
         return OBJECT_TYPES[self.shape](mass=self.mass, inertia=self.inertia, **fields_)
 
     def initial_state(self) -> BodyState:
@@ -101,7 +134,7 @@ class ObjectSpec:
     def description(self) -> dict[str, Any]:
         """JSON form for results and views."""
         d: dict[str, Any] = {"shape": self.shape, "mass": self.mass}
-        for name in ("radius", "size", "length"):
+        for name in ("radius", "size", "length", "file", "scale"):
             if getattr(self, name) is not None:
                 value = getattr(self, name)
                 d[name] = list(value) if isinstance(value, tuple) else value

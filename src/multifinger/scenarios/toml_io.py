@@ -128,6 +128,7 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str | Path = ".") -> Scen
     """
     if isinstance(data, dict) and isinstance(data.get("hand"), dict):  # a URDF hand's table
         data = {**data, "hand": _urdf_hand(data["hand"])}
+    data = _object_file_resolved(data, base_dir)
     grasp = data.get("grasp") if isinstance(data, dict) else None
     if isinstance(grasp, dict) and isinstance(data.get("object"), dict):
         given = [k for k in ("q0", "reference") if k in data]
@@ -145,6 +146,15 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str | Path = ".") -> Scen
             )
     kwargs = table_kwargs(data, "", Scenario, _NESTED, exclude=("base_dir",))
     return construct(Scenario, {**kwargs, "base_dir": str(base_dir)}, "")
+
+
+def _object_file_resolved(data: Any, base_dir: str | Path) -> Any:
+    """``data`` with a relative ``[object].file`` (a mesh) taken from the scenario's folder."""
+    obj = data.get("object") if isinstance(data, dict) else None
+    file = obj.get("file") if isinstance(obj, dict) else None
+    if not isinstance(file, str) or not file or Path(file).is_absolute():
+        return data
+    return {**data, "object": {**obj, "file": str(Path(base_dir) / file)}}  # type: ignore[dict-item]
 
 
 def _urdf_hand(table: dict[str, Any]) -> str:
