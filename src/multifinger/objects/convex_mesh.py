@@ -78,7 +78,8 @@ def load_mesh_vertices(path: str | Path, scale: float = 1.0, *, field: str = "fi
     if not path.is_file():
         raise MeshError(field, shown, "no such file")
     try:
-        mesh = trimesh.load_mesh(path, process=True)
+        with np.errstate(invalid="ignore", divide="ignore"):  # an open mesh's "volume"
+            mesh = trimesh.load_mesh(path, process=True)
     except Exception as error:  # trimesh raises many types for a bad file
         raise MeshError(field, shown, f"is not a mesh trimesh can read ({error})") from None
     if isinstance(mesh, trimesh.Scene):  # an OBJ with several objects: one mesh
