@@ -223,3 +223,52 @@ def test_urdf_hands_on_a_table_run_in_mujoco_too():
     for run in (theirs, ours):
         assert run.outcome().verdict is Verdict.HOLD, run.outcome().summary()
     assert theirs.position[-1, 2] > theirs.position[0, 2] + 0.02  # it was lifted off the floor
+
+
+# ---------------------------------------------------------------- capsule and mesh objects
+def test_capsule_and_mesh_objects_map_to_mujoco_geoms(tripod, tmp_path):
+    """A capsule is MuJoCo's capsule; a mesh its convex mesh, placed as our hull.
+
+    With sphere tips (nothing grown) MuJoCo's sphere-mesh distances at the
+    start are ours, the nearest points of the hull.
+    """
+    import trimesh
+
+    from multifinger.scenarios import load_scenario
+
+    capsule = dataclasses.replace(
+        tripod,
+        object=dataclasses.replace(tripod.object, shape="capsule", radius=0.02, length=0.01),
+    )
+    grasp = MujocoGrasp(capsule, contact=MujocoContact(tips="sphere"))
+    m = grasp.model
+    assert m.geom_type[grasp.object_geom] == mujoco.mjtGeom.mjGEOM_CAPSULE
+    assert np.allclose(m.geom_size[grasp.object_geom, :2], [0.02, 0.005])
+    trimesh.creation.icosphere(subdivisions=2, radius=0.025).export(tmp_path / "ball.stl")
+    text = scenario_text("tripod-hold").replace(
+        'shape = "sphere"\nradius = 0.025', 'shape = "mesh"\nfile = "ball.stl"\n#'
+    )
+    (tmp_path / "ball.toml").write_text(text)
+    sc = load_scenario(tmp_path / "ball.toml")
+    grasp = MujocoGrasp(sc, contact=MujocoContact(tips="sphere"))
+    grasp.reset()
+    m, d, g = grasp.model, grasp.data, grasp.object_geom
+    assert m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH
+    mesh = m.geom_dataid[g]
+    start = m.mesh_vertadr[mesh]
+    vertices = m.mesh_vert[start : start + m.mesh_vertnum[mesh]]
+    placed = vertices @ d.geom_xmat[g].reshape(3, 3).T + d.geom_xpos[g]
+    ours = sc.object.body().hull_vertices + np.array(sc.object.position)
+    gaps = np.linalg.norm(placed[:, None] - ours[None], axis=2).min(axis=1)
+    assert len(placed) == len(ours) and gaps.max() < 1e-9
+    depth = sc.object.body().sphere_contact(
+        np.array(sc.object.position), np.eye(3), grasp.plant.fingertip_positions(grasp.q0), 0.005
+    )[0]
+    assert d.ncon == 3 and depth.min() > 1e-4
+    assert np.allclose(sorted(-d.contact[i].dist for i in range(3)), sorted(depth), atol=1e-9)
+
+
+def scenario_text(name: str) -> str:
+    from importlib import resources
+
+    return (resources.files("multifinger.scenarios") / "data" / f"{name}.toml").read_text()

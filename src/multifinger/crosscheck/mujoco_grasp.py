@@ -59,7 +59,7 @@ from multifinger.crosscheck.grasp_run import GraspRun, record_grasp_run
 from multifinger.crosscheck.mujoco_plant import OBJECT_NAME, MujocoPlant
 from multifinger.exceptions import ModelError, SpecError
 from multifinger.model.hand_model import HandModel
-from multifinger.objects import Box, Cylinder, RigidObject, Sphere
+from multifinger.objects import Box, Capsule, ConvexMesh, Cylinder, RigidObject, Sphere
 from multifinger.simulation.object_world import ObjectWorld
 from multifinger.simulation.simulator import Simulator
 from multifinger.trajectory import JointTrajectory
@@ -167,7 +167,36 @@ def _geom_of(mujoco: Any, obj: RigidObject, grow: float) -> tuple[Any, list[floa
         return mujoco.mjtGeom.mjGEOM_BOX, [s / 2.0 + grow for s in obj.size]
     if isinstance(obj, Cylinder):
         return mujoco.mjtGeom.mjGEOM_CYLINDER, [obj.radius + grow, obj.length / 2.0 + grow, 0.0]
-    raise SpecError("object.shape", obj.kind, "must be a sphere, box or cylinder for MuJoCo")
+    if isinstance(obj, Capsule):  # MuJoCo's size: radius, half the segment (as ours)
+        return mujoco.mjtGeom.mjGEOM_CAPSULE, [obj.radius + grow, obj.length / 2.0, 0.0]
+    if isinstance(obj, ConvexMesh):
+        return mujoco.mjtGeom.mjGEOM_MESH, [0.0, 0.0, 0.0]
+    raise SpecError(
+        "object.shape", obj.kind, "must be a sphere, box, cylinder, capsule or mesh for MuJoCo"
+    )
+
+
+def _geom(mujoco: Any, spec: Any, obj: RigidObject, grow: float, name: str) -> dict[str, Any]:
+    """``add_geom`` keywords of an object grown by ``grow`` [m]; a mesh is added to ``spec``.
+
+    A mesh grows as the box does: each face plane moves out by ``grow``
+    (sharp corners, not the rounded Minkowski sum), the vertices being those
+    planes' intersection (scipy's half-space intersection). MuJoCo moves a
+    mesh to its own inertial frame and offsets the geom by the same, so the
+    hull stays where it is in body axes.
+    """
+    kind, size = _geom_of(mujoco, obj, grow)
+    if not isinstance(obj, ConvexMesh):
+        return {"type": kind, "size": size}
+    vertices = obj.hull_vertices
+    if grow > 0.0:
+        from scipy.spatial import HalfspaceIntersection
+
+        normals, offsets = obj.face_planes
+        halfspaces = np.column_stack([normals, -(offsets + grow)])  # n x - (d + g) <= 0
+        vertices = HalfspaceIntersection(halfspaces, np.zeros(3)).intersections
+    spec.add_mesh(name=name, uservert=np.asarray(vertices, dtype=float).ravel().tolist())
+    return {"type": kind, "meshname": name}
 
 
 def build_mujoco_model(
@@ -273,11 +302,9 @@ def build_mujoco_model(
         inertia[0, 2],
         inertia[1, 2],
     ]
-    kind, size = _geom_of(mujoco, obj, grow)
     body.add_geom(
         name=OBJECT_NAME,
-        type=kind,
-        size=size,
+        **_geom(mujoco, spec, obj, grow, f"{OBJECT_NAME}_mesh"),
         contype=_OBJECT_BIT,
         conaffinity=_TIP_BIT,
         **common,
@@ -285,11 +312,9 @@ def build_mujoco_model(
     ground = world.scene.ground
     if ground is not None:  # the object (its own size) on the plane; the hand never touches it
         floor = {**common, "friction": [float(ground.friction), 0.0, 0.0]}
-        kind, size = _geom_of(mujoco, obj, 0.0)
         body.add_geom(
             name=f"{OBJECT_NAME}_on_ground",
-            type=kind,
-            size=size,
+            **_geom(mujoco, spec, obj, 0.0, f"{OBJECT_NAME}_on_ground_mesh"),
             contype=_OBJECT_ON_GROUND_BIT,
             conaffinity=_GROUND_BIT,
             **floor,
