@@ -155,6 +155,36 @@ def test_box_and_cylinder_have_their_size_and_the_cylinder_axis_is_body_z(hold: 
     assert [g["width"], g["height"], g["depth"]] == pytest.approx([0.04, 0.03, 0.02])
 
 
+def _positions(geometry: dict) -> np.ndarray:
+    """The vertices (V, 3) of a BufferGeometry as the recorder holds it (a msgpack Ext)."""
+    array = geometry["data"]["attributes"]["position"]["array"]
+    return np.frombuffer(getattr(array, "data", array), dtype=np.float32).reshape(-1, 3)
+
+
+def test_capsule_and_mesh_are_drawn_as_their_triangles(hold: tuple, tmp_path: Path) -> None:
+    """A capsule (trimesh's) spans r + l/2 along body z; a mesh is its hull's triangles."""
+    import trimesh
+
+    sc, _ = hold
+    viewer = HandViewer(sc.plant())
+    viewer.add_object({"shape": "capsule", "radius": 0.01, "length": 0.04, "mass": 0.1})
+    node = "/meshcat/multifinger/object/free capsule (r = 10 mm, l = 40 mm)/capsule"
+    g = _geometry(viewer, node)
+    assert g["type"] == "BufferGeometry"
+    xyz = _positions(g)
+    assert np.allclose(xyz.min(axis=0), [-0.01, -0.01, -0.03], atol=1e-6)
+    assert np.allclose(xyz.max(axis=0), [0.01, 0.01, 0.03], atol=1e-6)
+    moved = trimesh.creation.box((0.04, 0.03, 0.02))
+    moved.apply_translation([0.1, 0.0, 0.0])  # drawn about its centre of mass
+    moved.export(tmp_path / "brick.stl")
+    mesh = HandViewer(sc.plant())
+    view = mesh.add_object({"shape": "mesh", "file": str(tmp_path / "brick.stl"), "mass": 0.1})
+    assert view.as_dict() == {"shape": "mesh", "file": str(tmp_path / "brick.stl"), "scale": 1.0}
+    g = _geometry(mesh, "/meshcat/multifinger/object/free mesh (brick.stl, 12 faces)/mesh")
+    assert np.allclose(np.abs(_positions(g)).max(axis=0), [0.02, 0.015, 0.01], atol=1e-6)
+    assert view.bounding_radius == pytest.approx(0.5 * math.sqrt(0.04**2 + 0.03**2 + 0.02**2))
+
+
 def test_arrows_are_at_the_contact_points_and_only_while_touching(hold: tuple) -> None:
     sc, result = hold
     lifted = copy.deepcopy(result)

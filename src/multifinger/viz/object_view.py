@@ -5,9 +5,10 @@ A free object (a scenario's ``[object]``, a run's
 real shape and moved to the recorded pose of every frame; these are the pieces
 that do not depend on the hand:
 
-* :func:`shape_geometry`: the Meshcat geometry of a sphere, box or cylinder in
-  body axes (Meshcat's cylinder is along its y axis, ours along body z: the
-  mesh gets a fixed :math:`R_x(+90°)` under the body node);
+* :func:`shape_geometry`: the Meshcat geometry of a sphere, box, cylinder,
+  capsule (trimesh's triangulated capsule) or convex mesh (its hull's
+  triangles) in body axes (Meshcat's cylinder is along its y axis, ours along
+  body z: the mesh gets a fixed :math:`R_x(+90°)` under the body node);
 * :class:`FrictionCones` and :func:`cone_mesh`: the friction cone drawn at a
   touching contact, apex at the contact point, axis along the OUTWARD normal
   (the mirror image of the cone of forces on the object, drawn outside it
@@ -38,7 +39,7 @@ from multifinger.objects.body_state import quaternion_to_rotation
 from multifinger.viz._errors import ViewerError
 
 #: Shapes a free object can have.
-FREE_SHAPES = ("box", "cylinder", "sphere")
+FREE_SHAPES = ("box", "capsule", "cylinder", "mesh", "sphere")
 #: Facets of the pyramid drawn for the plant's Coulomb cone (no ``[grasp]``).
 CONE_FACETS = 32
 #: Meshcat's cylinder axis (y) onto ours (body z): a rotation of +90 deg about x.
@@ -84,15 +85,20 @@ class ObjectFrame(NamedTuple):
 
 
 def shape_geometry(
-    shape: str, radius: float, size: tuple[float, float, float] | None, length: float
+    shape: str,
+    radius: float,
+    size: tuple[float, float, float] | None,
+    length: float,
+    mesh: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[Any, np.ndarray]:
     """The Meshcat geometry of a free object and the rotation that puts it in body axes.
 
     Args:
-        shape: ``"sphere"``, ``"box"`` or ``"cylinder"``.
-        radius: Sphere or cylinder radius [m].
+        shape: ``"sphere"``, ``"box"``, ``"cylinder"``, ``"capsule"`` or ``"mesh"``.
+        radius: Sphere, cylinder or capsule radius [m].
         size: Box full edge lengths [m].
-        length: Cylinder length along body z [m].
+        length: Cylinder length, or a capsule's segment, along body z [m].
+        mesh: A mesh's hull ``(vertices (V, 3) [m], triangles (F, 3))`` in body axes.
 
     Returns:
         ``(geometry, rotation)``: the mesh is drawn at ``rotation`` under the
@@ -105,6 +111,18 @@ def shape_geometry(
         return mg.Box(list(size)), np.eye(3)
     if shape == "cylinder":
         return mg.Cylinder(length, radius), Y_TO_Z
+    if shape == "capsule":
+        import trimesh
+
+        capsule = trimesh.creation.capsule(height=length, radius=radius, count=[24, 24])
+        return mg.TriangularMeshGeometry(capsule.vertices, capsule.faces), np.eye(3)
+    if shape == "mesh":
+        if mesh is None:
+            raise SpecError("object.file", "<missing>", "a mesh needs its vertices and faces")
+        vertices, faces = mesh
+        return mg.TriangularMeshGeometry(
+            np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.uint32)
+        ), np.eye(3)
     raise SpecError("object.shape", shape, f"must be one of {', '.join(FREE_SHAPES)}")
 
 

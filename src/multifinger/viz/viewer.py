@@ -117,9 +117,14 @@ class ViewObject:
             the hand base frame [m].
         radius: Sphere or cylinder radius [m].
         anchors: Fingertip frame -> object point [m].
-        shape: A free object's shape: ``"sphere"``, ``"box"`` or ``"cylinder"``.
+        shape: A free object's shape: ``"sphere"``, ``"box"``, ``"cylinder"``,
+            ``"capsule"`` or ``"mesh"``.
         size: A free box's full edge lengths [m].
-        length: A free cylinder's length along its body z [m].
+        length: A free cylinder's length (a capsule's segment) along its body z [m].
+        file: A free mesh's file (as the scenario gave it, resolved).
+        scale: A free mesh's file units to metres.
+        hull: A free mesh's convex hull in body axes: vertices (V, 3) [m] and
+            triangles (F, 3), as nested tuples.
         quaternion: A free object's initial orientation (x, y, z, w).
         posed: Whether ``center``/``quaternion`` are known (False for a shape
             read from a result's metadata: the run gives the pose).
@@ -134,6 +139,9 @@ class ViewObject:
     length: float = 0.0
     quaternion: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
     posed: bool = True
+    file: str = ""
+    scale: float = 1.0
+    hull: tuple[tuple[tuple[float, ...], ...], tuple[tuple[int, ...], ...]] | None = None
 
     @classmethod
     def sphere(cls, center: Sequence[float], radius: float) -> ViewObject:
@@ -160,14 +168,19 @@ class ViewObject:
         length: float | None = None,
         position: Sequence[float] | None = None,
         quaternion: Sequence[float] | None = None,
+        file: str | None = None,
+        scale: float | None = None,
     ) -> ViewObject:
-        """A free rigid object (sizes in [m]): a sphere, box or cylinder (axis = body z).
+        """A free rigid object (sizes in [m]): a sphere, box, cylinder, capsule or convex mesh.
 
         Args:
-            shape: ``"sphere"``, ``"box"`` or ``"cylinder"`` (axis = body z).
-            radius: Sphere or cylinder radius [m].
+            shape: ``"sphere"``, ``"box"``, ``"cylinder"``, ``"capsule"`` (axis =
+                body z) or ``"mesh"``.
+            radius: Sphere, cylinder or capsule radius [m].
             size: Box full edge lengths (3,) [m].
-            length: Cylinder length [m].
+            length: Cylinder length, or a capsule's segment [m].
+            file: A mesh's file (read again here: its convex hull is drawn).
+            scale: A mesh's file units to metres (default 1).
             position: Initial centre of mass [m] (None: given by the run played).
             quaternion: Initial orientation (x, y, z, w).
 
@@ -187,8 +200,19 @@ class ViewObject:
                 raise SpecError(f"object.{name}", value, "must be a positive number [m]")
             return x
 
-        r = positive("radius", radius) if shape in ("sphere", "cylinder") else 0.0
-        ell = positive("length", length) if shape == "cylinder" else 0.0
+        r = positive("radius", radius) if shape in ("sphere", "cylinder", "capsule") else 0.0
+        ell = positive("length", length) if shape in ("cylinder", "capsule") else 0.0
+        hull = None
+        if shape == "mesh":
+            from multifinger.objects import ConvexMesh
+
+            if not isinstance(file, str) or not file:
+                raise SpecError("object.file", file, "a mesh needs its file")
+            body = ConvexMesh.from_file(file, 1.0, scale=1.0 if scale is None else scale)
+            hull = (
+                tuple(tuple(float(x) for x in p) for p in body.hull_vertices),
+                tuple(tuple(int(i) for i in f) for f in body.hull_faces),
+            )
         box = None
         if shape == "box":
             edges = list(size) if size is not None else None
@@ -211,6 +235,9 @@ class ViewObject:
             length=ell,
             quaternion=(float(quat[0]), float(quat[1]), float(quat[2]), float(quat[3])),
             posed=position is not None,
+            file=file if hull is not None else "",  # type: ignore[arg-type]
+            scale=1.0 if scale is None else float(scale),
+            hull=hull,
         )
 
     @classmethod
@@ -243,6 +270,8 @@ class ViewObject:
                 length=obj.length,
                 position=obj.position,
                 quaternion=obj.quaternion,
+                file=obj.file,
+                scale=obj.scale,
             )
         if isinstance(obj, Mapping) and "shape" in obj:
             return cls.free(
@@ -252,6 +281,8 @@ class ViewObject:
                 length=obj.get("length"),
                 position=obj.get("position"),
                 quaternion=obj.get("quaternion"),
+                file=obj.get("file"),
+                scale=obj.get("scale"),
             )
         if isinstance(obj, Mapping) and obj.get("model") == "coulomb":
             raise ViewerError(
@@ -280,10 +311,12 @@ class ViewObject:
         """The JSON form stored in a result's ``metadata["object"]``."""
         if self.kind == "free":
             d: dict[str, Any] = {"shape": self.shape}
-            if self.shape in ("sphere", "cylinder"):
+            if self.shape in ("sphere", "cylinder", "capsule"):
                 d["radius"] = self.radius
-            if self.shape == "cylinder":
+            if self.shape in ("cylinder", "capsule"):
                 d["length"] = self.length
+            if self.shape == "mesh":
+                d["file"], d["scale"] = self.file, self.scale
             if self.size is not None:
                 d["size"] = list(self.size)
             if self.posed:
@@ -336,6 +369,10 @@ class ViewObject:
             return 0.5 * float(np.linalg.norm(self.size))
         if self.shape == "cylinder":
             return float(math.hypot(self.radius, 0.5 * self.length))
+        if self.shape == "capsule":
+            return self.radius + 0.5 * self.length
+        if self.shape == "mesh" and self.hull is not None:
+            return float(np.max(np.linalg.norm(np.array(self.hull[0]), axis=1)))
         return self.radius
 
     @property
@@ -345,6 +382,8 @@ class ViewObject:
             return 0.5 * float(min(self.size))
         if self.shape == "cylinder":
             return min(self.radius, 0.5 * self.length)
+        if self.shape == "mesh" and self.hull is not None:
+            return 0.5 * float(np.min(np.ptp(np.array(self.hull[0]), axis=0)))
         return self.radius
 
     def bounds_at(self, centres: np.ndarray) -> np.ndarray:
@@ -360,6 +399,11 @@ class ViewObject:
             return f"free box ({dims} mm)"
         if self.shape == "cylinder":
             return f"free cylinder (r = {self.radius * 1e3:.3g} mm, l = {self.length * 1e3:.3g} mm)"
+        if self.shape == "capsule":
+            return f"free capsule (r = {self.radius * 1e3:.3g} mm, l = {self.length * 1e3:.3g} mm)"
+        if self.shape == "mesh" and self.hull is not None:
+            name = Path(self.file).name if self.file else "mesh"
+            return f"free mesh ({name}, {len(self.hull[1])} faces)"
         return f"free sphere (r = {self.radius * 1e3:.3g} mm)"
 
 
@@ -781,7 +825,13 @@ class HandViewer:
         self.vis[f"{ROOT}/object"].delete()
         self._object_node = None
         if view.is_free:
-            geometry, local = shape_geometry(view.shape, view.radius, view.size, view.length)
+            geometry, local = shape_geometry(
+                view.shape,
+                view.radius,
+                view.size,
+                view.length,
+                None if view.hull is None else (np.array(view.hull[0]), np.array(view.hull[1])),
+            )
             # No depth writes: the cones inside the translucent body stay visible.
             mat = mg.MeshPhongMaterial(
                 color=OBJECT_COLOR, opacity=0.45, transparent=True, depthWrite=False
