@@ -327,3 +327,34 @@ def test_scenario_files_take_a_capsule_and_a_mesh(tmp_path: Path) -> None:
 def test_scenario_object_errors_name_the_field(table: str, message: str) -> None:
     with pytest.raises(SpecError, match=message):
         loads_scenario(OBJECT_SCENARIO.format(object=table))
+
+
+@pytest.mark.parametrize(
+    "body", [CAPSULE, Capsule(0.1, 0.03, 0.01), MESH_BOX], ids=["capsule", "short", "mesh"]
+)
+def test_synthesis_ray_casts_and_collision_shapes_of_the_new_shapes(body) -> None:
+    """Grasp synthesis' surface rays end on the surface, along the ray; coal's shape agrees."""
+    import coal
+
+    from multifinger.synthesis.candidates import PosedObject
+    from multifinger.synthesis.collision import _object_shape
+
+    rng = np.random.default_rng(2)
+    posed = PosedObject(body, rng.normal(size=3) * 0.1, _rotation(rng))
+    d = rng.normal(size=(300, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    points, _ = posed.surface_along(d)
+    depth = body.sphere_contact(posed.position, posed.rotation, points, 0.0)[0]
+    assert np.abs(depth).max() < 1e-15
+    assert np.linalg.norm(np.cross(points - posed.position, d), axis=1).max() < 1e-15
+    # coal's distance from a small sphere to the shape is our signed distance
+    shape, probe = _object_shape(posed), coal.Sphere(1e-4)
+    body_points = rng.uniform(-0.06, 0.06, (20, 3))
+    ours = -body.sphere_contact(np.zeros(3), np.eye(3), body_points, 1e-4)[0]
+    for x, want in zip(body_points, ours):
+        if want <= 1e-3:
+            continue  # coal's convex distance is for separated shapes
+        request, result = coal.DistanceRequest(), coal.DistanceResult()
+        here = coal.Transform3s(np.eye(3), np.asarray(x, dtype=float))
+        got = coal.distance(shape, coal.Transform3s(), probe, here, request, result)
+        assert got == pytest.approx(want, abs=1e-7)

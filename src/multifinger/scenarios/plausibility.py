@@ -76,7 +76,8 @@ def check_object_start(
             overlap = float(box.sphere_contact(center, eye, position[None], body.radius)[0][0])
         else:
             points = np.vstack([body.ground_points() @ rotation.T + position, position])
-            overlap = float(box.sphere_contact(center, eye, points, 0.0)[0].max())
+            offset = body._plane_offset  # a capsule's ground points are its segment's ends
+            overlap = float(box.sphere_contact(center, eye, points, offset)[0].max())
             corners = center + 0.5 * palm.size * np.array(
                 [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
             )

@@ -81,9 +81,11 @@ class PosedObject:
     def surface_along(self, directions: NDArray) -> tuple[NDArray, NDArray]:
         """Where rays from the centre along world directions leave the object, and the normals.
 
-        Exact ray casts for the three convex shapes: a sphere at ``r d``, a
+        Exact ray casts for the convex shapes: a sphere at ``r d``, a
         box at ``t d`` with ``t = min_i h_i / |d_i|`` (body axes, ``h`` the
-        half edges), a cylinder at the nearer of its side and its caps. The
+        half edges), a cylinder at the nearer of its side and its caps, a
+        capsule at its side or a hemisphere, a convex mesh at the nearest
+        face plane ahead, ``t = min d_i / (n_i · d)`` over ``n_i · d > 0``. The
         points are spread over the faces as the directions are over the
         sphere (not gathered on edges, as closest points to far points are).
 
@@ -95,12 +97,22 @@ class PosedObject:
         """
         body = self.body
         d = np.asarray(directions, dtype=float) @ self.rotation  # body axes
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore"):  # the branch not taken
             if body.kind == "sphere":
                 t = np.full(len(d), body.radius)  # type: ignore[attr-defined]
             elif body.kind == "box":
                 half = 0.5 * np.asarray(body.size)  # type: ignore[attr-defined]
                 t = np.min(half / np.abs(d), axis=1)
+            elif body.kind == "capsule":
+                r, h = body.radius, 0.5 * body.length  # type: ignore[attr-defined]
+                side = r / np.hypot(d[:, 0], d[:, 1])
+                up = np.abs(d[:, 2])
+                cap = h * up + np.sqrt(r * r - h * h * (1.0 - up * up))
+                t = np.where(side * up <= h, side, cap)
+            elif body.kind == "mesh":
+                normals, offsets = body.face_planes  # type: ignore[attr-defined]
+                ahead = d @ normals.T
+                t = np.min(np.where(ahead > 0.0, offsets / ahead, np.inf), axis=1)
             else:  # cylinder
                 rho = np.hypot(d[:, 0], d[:, 1])
                 t = np.minimum(

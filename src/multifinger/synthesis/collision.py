@@ -267,6 +267,15 @@ def _object_shape(obj: PosedObject) -> coal.CollisionGeometry:
         return coal.Box(*body.size)  # type: ignore[attr-defined]
     if body.kind == "cylinder":
         return coal.Cylinder(body.radius, body.length)  # type: ignore[attr-defined]
+    if body.kind == "capsule":  # coal's lz: the segment's length, as ours
+        return coal.Capsule(body.radius, body.length)  # type: ignore[attr-defined]
+    if body.kind == "mesh":  # the convex hull, in body axes (origin at the COM)
+        points, triangles = coal.StdVec_Vec3s(), coal.StdVec_Triangle()
+        for p in body.hull_vertices:  # type: ignore[attr-defined]
+            points.append(np.array(p, dtype=float))
+        for a, b, c in body.hull_faces:  # type: ignore[attr-defined]
+            triangles.append(coal.Triangle(int(a), int(b), int(c)))
+        return coal.Convex(points, triangles)
     raise ValueError(f"no collision shape for a {body.kind}")  # pragma: no cover
 
 
