@@ -67,3 +67,43 @@ def test_it_converges_from_the_stretched_singular_pose(hand):
     targets = hand.fingertip_positions(q_true)
     q = solve_fingertips(hand, np.zeros(hand.nq), targets, iterations=100)
     assert np.abs(hand.fingertip_positions(q) - targets).max() <= 1e-9
+
+
+# ------------------------------------------------------------ the compiled arithmetic
+@pytest.mark.parametrize("widths", [(3, 3, 3), (4, 4, 4, 4), (2, 3, 4)], ids=str)
+@pytest.mark.parametrize("rank_deficient", [False, True])
+def test_block_pseudo_inverse_is_numpys(widths, rank_deficient):
+    """Block by block, numpy's pinv (planar fingers: rank 2 blocks; the Allegro's 3 x 4)."""
+    from multifinger.trajectory.numeric_ik import fingertip_pinv
+
+    rng = np.random.default_rng(len(widths) + rank_deficient)
+    stops = np.cumsum(widths)
+    slices = tuple(slice(int(b - w), int(b)) for w, b in zip(widths, stops))
+    jac = np.zeros((3 * len(widths), int(stops[-1])))
+    for k, s in enumerate(slices):
+        block = rng.normal(size=(3, s.stop - s.start))
+        if rank_deficient:
+            block[2] = 0.3 * block[0] - 2.0 * block[1]
+        jac[3 * k : 3 * k + 3, s] = block
+    want = np.linalg.pinv(jac, rcond=1e-8)  # block diagonal: the whole matrix's pinv
+    assert np.allclose(fingertip_pinv(jac, slices), want, rtol=1e-10, atol=1e-12)
+
+
+def test_one_gauss_newton_step_is_the_damped_least_squares_formula():
+    from multifinger.trajectory.ik_kernels import CONTINUE, LEAST_SQUARES, REACHED, STALLED
+    from multifinger.trajectory.ik_kernels import gauss_newton_step as step
+
+    rng = np.random.default_rng(7)
+    jac, r, q = rng.normal(size=(6, 5)), 1e-3 * rng.normal(size=6), rng.normal(size=5)
+    want = q + jac.T @ np.linalg.solve(jac @ jac.T + 1e-4 * np.eye(6), r)
+    got = q.copy()
+    assert step(jac, r, got, 1e-4, 1.0, 1e-14, 1e-9, 1e-13) == (CONTINUE, np.abs(r).max())
+    assert np.allclose(got, want, rtol=1e-12, atol=1e-15)
+    got = q.copy()  # a bounded step: the same direction, its largest joint change 1e-4 rad
+    step(jac, r, got, 1e-4, 1e-4, 1e-14, 1e-9, 1e-13)
+    assert np.allclose((got - q) / 1e-4, (want - q) / np.abs(want - q).max(), atol=1e-12)
+    got = q.copy()
+    assert step(jac, r, got, 1e-4, 1.0, 1e-14, 1e-2, 1e-13)[0] == REACHED
+    assert step(jac, np.zeros(6), got, 1e-4, 1.0, 1e-14, -1.0, 1e-13)[0] == LEAST_SQUARES
+    assert step(jac, r, got, 1e-4, 1.0, 1e-14, 1e-9, 1.0)[0] == STALLED
+    assert np.allclose(got, want, rtol=1e-12, atol=1e-15)  # only the stalled step moved q

@@ -7,6 +7,7 @@ import pinocchio as pin
 
 from multifinger.exceptions import ShapeError, UnreachableTargetError
 from multifinger.model.hand_model import HandModel
+from multifinger.trajectory.ik_kernels import CONTINUE, REACHED, block_pinv, gauss_newton_step
 
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: Largest joint change of one iteration [rad]: near a singular pose the
@@ -67,12 +68,11 @@ def solve_fingertips(
     if goal.shape != (model.n_fingers, 3):
         raise ShapeError("targets", goal.shape, (model.n_fingers, 3))
     nf = model.n_fingers
-    eye = damping * np.eye(3 * nf)
     mdl, data = model.model, model.data
     jac = np.empty((3 * nf, model.nv)) if jacobian_out is None else jacobian_out
     residual = np.empty(3 * nf)
     joint_jacobians, placements = pin.computeJointJacobians, pin.updateFramePlacements
-    frame_jacobian, subtract = pin.getFrameJacobian, np.subtract
+    frame_jacobian, subtract, step = pin.getFrameJacobian, np.subtract, gauss_newton_step
     # (goal, residual rows, Jacobian rows, frame, view of data.oMf[frame].translation)
     views = model.tip_translation_views
     tips = [
@@ -86,18 +86,12 @@ def solve_fingertips(
         for target, rows, jrows, f, position in tips:
             subtract(target, position, out=rows)
             jrows[...] = frame_jacobian(mdl, data, f, _WORLD_ALIGNED)[:3]
-        error = float(np.abs(residual).max())
-        if error <= tolerance:
+        answer, error = step(
+            jac, residual, q, damping, _MAX_STEP, _GRADIENT, tolerance, step_tolerance
+        )
+        if answer == REACHED:
             return q
-        gradient = jac.T @ residual  # zero at the least-squares answer
-        if float(np.abs(gradient).max()) <= _GRADIENT:
-            break
-        step = jac.T @ np.linalg.solve(jac @ jac.T + eye, residual)
-        size = float(np.abs(step).max())
-        if size > _MAX_STEP:  # near a singular pose: a bounded step, not a leap
-            step *= _MAX_STEP / size
-        q += step
-        if size <= step_tolerance:
+        if answer != CONTINUE:
             break
     if not strict:
         return q
@@ -113,9 +107,9 @@ def fingertip_pinv(
 
     Each fingertip moves with its own finger's joints only
     (:attr:`HandModel.finger_slices`), so the Jacobian is block diagonal and
-    its pseudo-inverse is the block diagonal of the blocks' (one batched SVD
-    when the fingers have the same number of joints): 3 x 3 blocks instead of
-    one (3 N x nv) matrix. ``rcond`` applies per block.
+    its pseudo-inverse is the block diagonal of the blocks': one SVD of each
+    3 x n_k block (compiled, :func:`~multifinger.trajectory.ik_kernels.block_pinv`)
+    instead of one (3 N x nv) matrix. ``rcond`` applies per block.
 
     Args:
         jacobian: Stacked fingertip Jacobian (3 N, nv) [m/rad].
@@ -123,17 +117,10 @@ def fingertip_pinv(
         rcond: Relative cut-off of small singular values.
     """
     nf = len(finger_slices)
-    out = np.zeros((jacobian.shape[1], 3 * nf))
-    widths = {s.stop - s.start for s in finger_slices}
-    if len(widths) == 1:
-        blocks = np.stack([jacobian[3 * k : 3 * k + 3, s] for k, s in enumerate(finger_slices)])
-        inverses = np.linalg.pinv(blocks, rcond=rcond)
-        for k, s in enumerate(finger_slices):
-            out[s, 3 * k : 3 * k + 3] = inverses[k]
-        return out
-    for k, s in enumerate(finger_slices):
-        out[s, 3 * k : 3 * k + 3] = np.linalg.pinv(jacobian[3 * k : 3 * k + 3, s], rcond=rcond)
-    return out
+    starts = np.array([s.start for s in finger_slices], dtype=np.int64)
+    stops = np.array([s.stop for s in finger_slices], dtype=np.int64)
+    out = np.empty((jacobian.shape[1], 3 * nf))
+    return block_pinv(np.asarray(jacobian, dtype=float), starts, stops, rcond, out)
 
 
 __all__ = ["fingertip_pinv", "solve_fingertips"]
