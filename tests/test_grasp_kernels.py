@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from multifinger.grasp import QPAllocator
 from multifinger.grasp._validation import MIN_NORMAL_LENGTH
 from multifinger.grasp.grasp_matrix import grasp_matrix_in_frames
-from multifinger.grasp.kernels import frames_matrix, line_direction
+from multifinger.grasp.kernels import frames_matrix, line_direction, line_null_row
 
 coords = st.floats(-0.2, 0.2, allow_nan=False)
 
@@ -88,6 +88,27 @@ def test_line_direction_is_the_plain_rule(points):
     assert kind == expect
     if direction is not None:
         assert np.allclose(d, direction, atol=1e-15)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.tuples(coords, coords, coords), st.tuples(coords, coords, coords), st.data())
+def test_the_dropped_row_of_a_line_is_the_null_directions_largest(p0, d, data):
+    """u = ((p0 - c) x d, d) is orthogonal to the grasp matrix of contacts on the line."""
+    d = np.array(d)
+    if np.linalg.norm(d) < 1e-3:
+        d = np.array([0.0, 0.0, 1.0])
+    d /= np.linalg.norm(d)
+    center = np.array(data.draw(st.tuples(coords, coords, coords)))
+    w = np.array(data.draw(st.lists(coords, min_size=6, max_size=6)))
+    points = np.array([p0, np.array(p0) + 0.03 * d])
+    u = np.concatenate([np.cross(points[0] - center, d), d])
+    u /= np.linalg.norm(u)
+    drop, off = line_null_row(points, center, *d, w)
+    assert abs(abs(u[drop]) - np.abs(u).max()) <= 1e-15  # the largest (argmax up to a tie)
+    assert off == pytest.approx(abs(u @ w), rel=1e-12, abs=1e-15)
+    for p in points:  # every unit force at a contact on the line: no component along u
+        for f in np.eye(3):
+            assert abs(u @ np.concatenate([f, np.cross(p - center, f)])) < 1e-14
 
 
 def test_an_allocation_through_the_kernels_is_the_minimum_norm_answer():

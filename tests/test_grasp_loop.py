@@ -202,7 +202,11 @@ model = "coulomb"
     [
         ("mass = 0.05", "mass = -1.0", r"object.mass = -1.0"),
         ("mass = 0.05", "mass = 0.0", r"object.mass = 0.0"),
-        ('shape = "sphere"', 'shape = "torus"', r"object.shape = 'torus'.*box, capsule, cylinder, mesh, sphere"),
+        (
+            'shape = "sphere"',
+            'shape = "torus"',
+            r"object.shape = 'torus'.*box, capsule, cylinder, mesh, sphere",
+        ),
         ("radius = 0.025", "size = [0.05, 0.05, 0.05]", r"object.(radius|size)"),
         ("position = [0.0, 0.17, -0.035]", "position = [0.0, 0.05, -0.025]", r"inside the palm"),
         ("position = [0.0, 0.17, -0.035]", "position = [0.0, 0.17, -0.02]", r"inside the sphere"),

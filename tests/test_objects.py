@@ -110,7 +110,10 @@ def test_custom_inertia_and_world_inertia(rng: np.random.Generator) -> None:
 def test_make_object() -> None:
     assert make_object("sphere", mass=0.1, radius=0.02) == Sphere(0.1, 0.02)
     assert make_object("cylinder", mass=0.1, radius=0.02, length=0.1).length == 0.1
-    with pytest.raises(SpecError, match=r"shape = 'cone' is invalid: must be one of box, capsule, cylinder, mesh, sphere"):
+    with pytest.raises(
+        SpecError,
+        match=r"shape = 'cone' is invalid: must be one of box, capsule, cylinder, mesh, sphere",
+    ):
         make_object("cone", mass=1.0)
     with pytest.raises(SpecError, match="bad fields"):
         make_object("box", mass=1.0, radius=0.1)

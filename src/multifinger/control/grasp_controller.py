@@ -65,8 +65,8 @@ from multifinger.grasp.closest_feasible import grasp_length as _lever_length
 from multifinger.grasp.closest_feasible import weights as closest_weights
 from multifinger.objects import RigidObject
 from multifinger.objects.disturbance import Disturbance, disturbance_wrench
-from multifinger.trajectory import solve_fingertips
-from multifinger.trajectory.numeric_ik import fingertip_pinv
+from multifinger.trajectory.ik_kernels import LEAST_SQUARES, REACHED
+from multifinger.trajectory.numeric_ik import fingertip_pinv, gauss_newton
 
 log = logging.getLogger(__name__)
 
@@ -558,17 +558,25 @@ class GraspController(Controller):
         model = self.model
         q_d, qd_d, qdd_d = plan.q_d.copy(), plan.v_d.copy(), plan.a_d.copy()
         jac = np.empty((3 * model.n_fingers, model.nv))
+        settled, pinv = -1, None  # the last step whose IK ended where its Jacobian was taken
         for k in np.flatnonzero(moving):
-            if k > 0:
-                guess, previous = (q_d[k - 1] if moving[k - 1] else None), plan.q_d[k - 1]
+            if (
+                settled == k - 1
+                and (x_d[k] == x_d[k - 1]).all()
+                and (plan.q_d[k] == plan.q_d[k - 1]).all()
+            ):  # the same targets from the same start: the same answer, bit for bit
+                q_d[k] = q_d[k - 1]
+                settled = k
             else:
-                guess, previous = before if before is not None else (None, None)
-            start = q_d[k] if guess is None else guess + (plan.q_d[k] - previous)
-            q = solve_fingertips(
-                model, start, x_d[k], tolerance=1e-10, iterations=20, strict=False, jacobian_out=jac
-            )
-            pinv = fingertip_pinv(jac, model.finger_slices)
-            q_d[k] = q
+                if k > 0:
+                    guess, previous = (q_d[k - 1] if moving[k - 1] else None), plan.q_d[k - 1]
+                else:
+                    guess, previous = before if before is not None else (None, None)
+                start = q_d[k] if guess is None else guess + (plan.q_d[k] - previous)
+                q, answer, _ = gauss_newton(model, start, x_d[k], 1e-10, 20, 1e-8, 1e-13, jac)
+                settled = k if answer in (REACHED, LEAST_SQUARES) else -1
+                pinv = fingertip_pinv(jac, model.finger_slices)
+                q_d[k] = q
             qd_d[k] += pinv @ tip_v[k].reshape(-1)
             qdd_d[k] += pinv @ tip_a[k].reshape(-1)
         return q_d, qd_d, qdd_d

@@ -101,6 +101,27 @@ def line_direction(points):  # pragma: no cover - compiled
 
 
 @jit
+def line_null_row(points, center, dx, dy, dz, w):  # pragma: no cover - compiled
+    r"""For contacts on a line: (the row of E to drop, :math:`|u \cdot w|`).
+
+    For a line through ``points[0]`` along the unit ``d``, :math:`u = ((p_0 - c)
+    \times d, d)/|\cdot|` satisfies :math:`u^T G = 0`; the row where :math:`|u|` is
+    largest (the first of equals, as ``np.argmax``) is a combination of the
+    others. The rule of ``qp_allocator.QPAllocator._reduce``.
+    """
+    rx, ry, rz = points[0, 0] - center[0], points[0, 1] - center[1], points[0, 2] - center[2]
+    u0, u1, u2 = ry * dz - rz * dy, rz * dx - rx * dz, rx * dy - ry * dx
+    norm = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2 + dx * dx + dy * dy + dz * dz)
+    u = (u0 / norm, u1 / norm, u2 / norm, dx / norm, dy / norm, dz / norm)
+    off, drop, big = 0.0, 0, -1.0
+    for i in range(6):
+        off += u[i] * w[i]
+        if abs(u[i]) > big:
+            drop, big = i, abs(u[i])
+    return drop, abs(off)
+
+
+@jit
 def answer_ok(x, e, w, rows, bounds, tol):  # pragma: no cover - compiled
     """Whether ``x`` meets ``e x = w`` and ``rows x <= bounds`` within ``tol`` (NaN fails)."""
     if x.shape[0] != e.shape[1]:

@@ -30,9 +30,9 @@ from numpy.typing import ArrayLike, NDArray
 from multifinger.exceptions import ArgumentError, InfeasibleGraspError
 from multifinger.grasp._diagnosis import diagnose as explain
 from multifinger.grasp._qp_backends import make_backend
-from multifinger.grasp.allocator import ForceAllocator
+from multifinger.grasp.allocator import _ORIGIN, ForceAllocator
 from multifinger.grasp.force_check import DEFAULT_TOLERANCE
-from multifinger.grasp.kernels import answer_ok, frame_forces, line_direction
+from multifinger.grasp.kernels import answer_ok, frame_forces, line_direction, line_null_row
 
 log = logging.getLogger(__name__)
 
@@ -273,14 +273,10 @@ class QPAllocator(ForceAllocator):
                 kind = "their common point" if line is _POINT else "the line through them"
                 raise self._out_of_range(w, float(np.abs(null @ w).max()), kind)
             return keep @ e, keep @ w
-        rx, ry, rz = (points[0] if center is None else points[0] - center).tolist()
         dx, dy, dz = line
-        u = np.array([ry * dz - rz * dy, rz * dx - rx * dz, rx * dy - ry * dx, dx, dy, dz])
-        u /= math.sqrt(float(u @ u))
-        off = abs(float(u @ w))
+        drop, off = line_null_row(points, _ORIGIN if center is None else center, dx, dy, dz, w)
         if off > scale:
             raise self._out_of_range(w, off, "the line through them")
-        drop = int(np.argmax(np.abs(u)))
         rows = _ROWS_WITHOUT[drop]
         return e[rows], w[rows]
 

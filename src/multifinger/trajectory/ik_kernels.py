@@ -64,10 +64,10 @@ def gauss_newton_step(
 
 @jit
 def block_pinv(jac, starts, stops, rcond, out):  # pragma: no cover - compiled
-    """Pseudo-inverse of a block-diagonal fingertip Jacobian into ``out`` (nv, 3 N).
+    r"""Pseudo-inverse of a block-diagonal fingertip Jacobian into ``out`` (nv, 3 N).
 
     Block ``k`` is rows ``3k:3k+3`` and columns ``starts[k]:stops[k]``; its
-    pseudo-inverse is :math:`V \\Sigma^+ U^T` from its SVD, singular values
+    pseudo-inverse is :math:`V \Sigma^+ U^T` from its SVD, singular values
     at or below ``rcond`` times the largest dropped (numpy's ``pinv`` rule).
     """
     out[:] = 0.0

@@ -63,6 +63,33 @@ def solve_fingertips(
     Raises:
         UnreachableTargetError: If ``strict`` and the error stays above ``tolerance``.
     """
+    q, answer, error = gauss_newton(
+        model, q_start, targets, tolerance, iterations, damping, step_tolerance, jacobian_out
+    )
+    if answer == REACHED or not strict:
+        return q
+    raise UnreachableTargetError(
+        np.asarray(targets, dtype=float).tolist(),
+        f"the fingertips stay {error * 1e3:.3g} mm from it after {iterations} steps",
+    )
+
+
+def gauss_newton(
+    model: HandModel,
+    q_start: np.ndarray,
+    targets: np.ndarray,
+    tolerance: float,
+    iterations: int,
+    damping: float,
+    step_tolerance: float,
+    jacobian_out: np.ndarray | None,
+) -> tuple[np.ndarray, int, float]:
+    """:func:`solve_fingertips`' iterations: (q, how they ended, largest fingertip error [m]).
+
+    How they ended is one of :mod:`~multifinger.trajectory.ik_kernels`' answers:
+    ``REACHED`` or ``LEAST_SQUARES`` (``q`` is where the Jacobian and the error
+    were evaluated last), ``STALLED`` or ``CONTINUE`` (the iterations ran out).
+    """
     q = np.array(q_start, dtype=float)
     goal = np.asarray(targets, dtype=float)
     if goal.shape != (model.n_fingers, 3):
@@ -79,7 +106,7 @@ def solve_fingertips(
         (goal[k], residual[3 * k : 3 * k + 3], jac[3 * k : 3 * k + 3], f, views[k])
         for k, f in enumerate(model.tip_frame_ids)
     ]
-    error = np.inf
+    answer, error = CONTINUE, np.inf
     for _ in range(iterations):
         joint_jacobians(mdl, data, q)
         placements(mdl, data)
@@ -89,15 +116,9 @@ def solve_fingertips(
         answer, error = step(
             jac, residual, q, damping, _MAX_STEP, _GRADIENT, tolerance, step_tolerance
         )
-        if answer == REACHED:
-            return q
         if answer != CONTINUE:
             break
-    if not strict:
-        return q
-    raise UnreachableTargetError(
-        goal.tolist(), f"the fingertips stay {error * 1e3:.3g} mm from it after {iterations} steps"
-    )
+    return q, answer, error
 
 
 def fingertip_pinv(
@@ -123,4 +144,4 @@ def fingertip_pinv(
     return block_pinv(np.asarray(jacobian, dtype=float), starts, stops, rcond, out)
 
 
-__all__ = ["fingertip_pinv", "solve_fingertips"]
+__all__ = ["fingertip_pinv", "gauss_newton", "solve_fingertips"]

@@ -59,9 +59,7 @@ class Plant(Protocol):
     name: str
     failure: str | None
 
-    def reset(
-        self, q: np.ndarray, v: np.ndarray, h: float, state: SimState | None = None
-    ) -> None:
+    def reset(self, q: np.ndarray, v: np.ndarray, h: float, state: SimState | None = None) -> None:
         """Put the plant at ``(q, v)`` (with ``state``, its object and memory); steps of ``h`` [s].
 
         The plant binds its step kernels for that step size here.
