@@ -107,3 +107,41 @@ def test_one_gauss_newton_step_is_the_damped_least_squares_formula():
     assert step(jac, np.zeros(6), got, 1e-4, 1.0, 1e-14, -1.0, 1e-13)[0] == LEAST_SQUARES
     assert step(jac, r, got, 1e-4, 1.0, 1e-14, 1e-9, 1.0)[0] == STALLED
     assert np.allclose(got, want, rtol=1e-12, atol=1e-15)  # only the stalled step moved q
+
+
+@pytest.mark.parametrize("name", ["five-finger-hold", "pinch-hold"])
+def test_a_moving_grasps_ik_over_a_block_is_its_ik_step_by_step(name):
+    """GraspController._ik_along over a block (a move, then the targets held: the IK
+    skipped and its answer reused) equals the same steps bound one at a time (each
+    solved from the last, across blocks), bit for bit on this machine; the answers
+    put the fingertips on the reachable part of the targets."""
+    from multifinger.control.controller import ControlPlan
+    from multifinger.scenarios import scenario
+
+    sim, _ = scenario(name).build()
+    ctrl, model = sim.controller, sim.plant
+    k_steps, n = 12, model.n_fingers
+    q_plan = np.tile(sim.reference.sample(np.zeros(1))[0], (k_steps, 1))
+    x_plan = np.tile(model.fingertip_positions(q_plan[0]), (k_steps, 1, 1))
+    zeros = np.zeros_like(q_plan)
+    plan = ControlPlan(np.arange(k_steps) * 1e-3, q_plan, zeros, zeros, x_plan, x_plan * 0)
+    lift = np.minimum(np.arange(k_steps), 5)[:, None, None] * np.array([2e-5, -1e-5, 3e-5])
+    x_d = x_plan + lift  # moves for five steps, then holds
+    tip_v = np.broadcast_to(np.array([0.02, -0.01, 0.03]), (k_steps, n, 3)).copy()
+    tip_a = 0.5 * tip_v
+    moving = np.ones(k_steps, dtype=bool)
+    whole = ctrl._ik_along(plan, moving, x_d, tip_v, tip_a, None)
+    before, rows = None, []
+    for k in range(k_steps):
+        one = ControlPlan(plan.t[k : k + 1], q_plan[k : k + 1], zeros[k : k + 1],
+                          zeros[k : k + 1], x_plan[k : k + 1], x_plan[k : k + 1] * 0)  # fmt: skip
+        got = ctrl._ik_along(one, moving[:1], x_d[k : k + 1], tip_v[k : k + 1],
+                             tip_a[k : k + 1], before)  # fmt: skip
+        rows.append(got)
+        before = (got[0][0].copy(), q_plan[k].copy())
+    for part, name_ in zip(range(3), ("q_d", "qd_d", "qdd_d")):
+        stepwise = np.concatenate([r[part] for r in rows])
+        assert np.array_equal(whole[part], stepwise), name_
+    jac = model.fingertip_jacobians(whole[0][-1])  # (N, 3, nv): the answer's gradient is 0
+    miss = (x_d[-1] - model.fingertip_positions(whole[0][-1])).reshape(-1)
+    assert np.abs(jac.reshape(3 * n, -1).T @ miss).max() < 1e-12

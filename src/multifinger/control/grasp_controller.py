@@ -558,10 +558,11 @@ class GraspController(Controller):
         model = self.model
         q_d, qd_d, qdd_d = plan.q_d.copy(), plan.v_d.copy(), plan.a_d.copy()
         jac = np.empty((3 * model.n_fingers, model.nv))
-        settled, pinv = -1, None  # the last step whose IK ended where its Jacobian was taken
+        settled, pinv = -2, None  # the last step whose IK ended where its Jacobian was taken
         for k in np.flatnonzero(moving):
             if (
-                settled == k - 1
+                k > 0
+                and settled == k - 1
                 and (x_d[k] == x_d[k - 1]).all()
                 and (plan.q_d[k] == plan.q_d[k - 1]).all()
             ):  # the same targets from the same start: the same answer, bit for bit
@@ -574,7 +575,7 @@ class GraspController(Controller):
                     guess, previous = before if before is not None else (None, None)
                 start = q_d[k] if guess is None else guess + (plan.q_d[k] - previous)
                 q, answer, _ = gauss_newton(model, start, x_d[k], 1e-10, 20, 1e-8, 1e-13, jac)
-                settled = k if answer in (REACHED, LEAST_SQUARES) else -1
+                settled = k if answer in (REACHED, LEAST_SQUARES) else -2
                 pinv = fingertip_pinv(jac, model.finger_slices)
                 q_d[k] = q
             qd_d[k] += pinv @ tip_v[k].reshape(-1)
