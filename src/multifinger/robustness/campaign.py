@@ -175,6 +175,31 @@ class Campaign:
             sc = set_path(sc, path, value)
         return sc
 
+    @property
+    def label(self) -> str:
+        """What the progress bar calls the campaign (the scenario's name)."""
+        return self.scenario.name
+
+    def run_case(self, case: int) -> dict[str, Any]:
+        """Run one case: :func:`run_trial`."""
+        return run_trial(self, case)
+
+    def check_entry(self, c: int, entry: dict[str, Any]) -> str | None:
+        """Why a checkpointed entry of case ``c`` is damaged, or None (it may be reused)."""
+        trial, setting = self.case(c)
+        wanted = {"case": c, "trial": trial, "params": self.params(trial)}
+        wanted["seeds"] = self.trial_seeds(trial)
+        if self.compare:
+            wanted["setting"] = setting
+        reason = check_entry_fields(c, entry, wanted, _ENTRY_TYPES)
+        if reason:
+            return reason
+        if entry["status"] not in ("ok", "error", "diverged"):
+            return f"entry {c}: status = {entry['status']!r} is not ok, error or diverged"
+        if entry["status"] == "ok" and entry["dropped"] is None:
+            return f"entry {c}: a finished run without its dropped verdict"
+        return None
+
     def config(self) -> dict[str, Any]:
         """What identifies the campaign's results (for checkpoints and campaign.json)."""
         return {
@@ -444,15 +469,15 @@ def _run_trial(campaign: Campaign, case: int) -> dict[str, Any]:
     return entry
 
 
-def run_chunk(campaign: Campaign, cases: Sequence[int]) -> list[dict[str, Any]]:
-    """Run several cases (one task of a runner)."""
-    return [run_trial(campaign, c) for c in cases]
+def run_chunk(campaign: Any, cases: Sequence[int]) -> list[dict[str, Any]]:
+    """Run several cases (one task of a runner): ``campaign.run_case`` of each."""
+    return [campaign.run_case(c) for c in cases]
 
 
 # --------------------------------------------------------------------------- checkpoints
 
 
-def _read_checkpoint(path: Path, campaign: Campaign) -> dict[int, dict[str, Any]]:
+def _read_checkpoint(path: Path, campaign: Any) -> dict[int, dict[str, Any]]:
     try:
         state = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
@@ -493,13 +518,13 @@ _ENTRY_TYPES: dict[str, tuple[type, ...]] = {
 }
 
 
-def _checked_entries(path: Path, campaign: Campaign, entries: Any) -> dict[int, dict[str, Any]]:
-    """The checkpoint's entries by case, each checked against what the campaign would run.
+def _checked_entries(path: Path, campaign: Any, entries: Any) -> dict[int, dict[str, Any]]:
+    """The checkpoint's entries by case, each checked by ``campaign.check_entry``.
 
     Raises:
         DamagedFileError: For entries that are not a table, a case out of
-            range, an entry of the wrong trial, setting, values or seeds, a
-            missing field or one of the wrong type.
+            range, or an entry its campaign refuses (the wrong trial, setting,
+            values or seeds, a missing field or one of the wrong type).
     """
 
     def damaged(reason: str) -> DamagedFileError:
@@ -516,31 +541,40 @@ def _checked_entries(path: Path, campaign: Campaign, entries: Any) -> dict[int, 
         c = int(key)
         if not isinstance(entry, dict) or not entry:
             raise damaged(f"entry {c} is {entry!r}, not a run's record")
-        trial, setting = campaign.case(c)
-        wanted = {"case": c, "trial": trial, "params": campaign.params(trial)}
-        wanted["seeds"] = campaign.trial_seeds(trial)
-        if campaign.compare:
-            wanted["setting"] = setting
-        for name, value in _jsonable(wanted).items():
-            if name not in entry:
-                raise damaged(f"entry {c} has no {name}")
-            if entry[name] != value or type(entry[name]) is not type(value):
-                raise damaged(f"entry {c}: {name} = {entry[name]!r}, the campaign has {value!r}")
-        for name, kinds in _ENTRY_TYPES.items():
-            if name not in entry:
-                raise damaged(f"entry {c} has no {name}")
-            value = entry[name]
-            if not isinstance(value, kinds) or (isinstance(value, bool) and bool not in kinds):
-                raise damaged(f"entry {c}: {name} = {value!r} is of the wrong type")
-        if entry["status"] not in ("ok", "error", "diverged"):
-            raise damaged(f"entry {c}: status = {entry['status']!r} is not ok, error or diverged")
-        if entry["status"] == "ok" and entry["dropped"] is None:
-            raise damaged(f"entry {c}: a finished run without its dropped verdict")
+        reason = campaign.check_entry(c, entry)
+        if reason:
+            raise damaged(reason)
         out[c] = entry
     return out
 
 
-def _write_checkpoint(path: Path, campaign: Campaign, done: dict[int, dict[str, Any]]) -> None:
+def check_entry_fields(
+    c: int, entry: dict[str, Any], wanted: dict[str, Any], types: dict[str, tuple[type, ...]]
+) -> str | None:
+    """Why checkpointed ``entry`` of case ``c`` is damaged, or None.
+
+    Args:
+        c: The case.
+        entry: Its record, as read.
+        wanted: Fields whose values must equal these (as JSON gives them back).
+        types: Fields that must be present, with their allowed types (a bool
+            only where ``bool`` is listed).
+    """
+    for name, value in _jsonable(wanted).items():
+        if name not in entry:
+            return f"entry {c} has no {name}"
+        if entry[name] != value or type(entry[name]) is not type(value):
+            return f"entry {c}: {name} = {entry[name]!r}, the campaign has {value!r}"
+    for name, kinds in types.items():
+        if name not in entry:
+            return f"entry {c} has no {name}"
+        value = entry[name]
+        if not isinstance(value, kinds) or (isinstance(value, bool) and bool not in kinds):
+            return f"entry {c}: {name} = {value!r} is of the wrong type"
+    return None
+
+
+def _write_checkpoint(path: Path, campaign: Any, done: dict[int, dict[str, Any]]) -> None:
     state = {
         "format": CHECKPOINT_FORMAT,
         "config": campaign.config(),
@@ -582,7 +616,7 @@ class CampaignResult:
 
 @locks_keyword("checkpoint", "--checkpoint")
 def run_campaign(
-    campaign: Campaign,
+    campaign: Any,
     *,
     workers: int = 1,
     scheduler: Any = None,
@@ -596,7 +630,10 @@ def run_campaign(
     """Run every case of ``campaign``.
 
     Args:
-        campaign: From :func:`prepare`.
+        campaign: From :func:`prepare`, or any campaign with the same
+            protocol: ``n_cases``, ``config()``, ``label``, ``run_case(c)``
+            (a JSON-able dict with ``case`` and ``success``) and
+            ``check_entry(c, entry)`` (e.g. :class:`multifinger.rrc.RRCCampaign`).
         workers: Local worker processes (1: this process); with a scheduler,
             ignored.
         scheduler: A Dask scheduler address (``tcp://host:8786``) or client.
@@ -659,7 +696,7 @@ def run_campaign(
     bar = tqdm(
         total=campaign.n_cases,
         initial=resumed,
-        desc=campaign.scenario.name,
+        desc=campaign.label,
         unit="run",
         disable=not progress,
         dynamic_ncols=True,
@@ -698,6 +735,7 @@ __all__ = [
     "METRICS",
     "Campaign",
     "CampaignResult",
+    "check_entry_fields",
     "default_chunk",
     "prepare",
     "run_campaign",
