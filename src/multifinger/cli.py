@@ -286,6 +286,7 @@ PLUGGED_COMMANDS = (
     ("multifinger.robustness.cli", "robustness", None),
     ("multifinger.viz.cli", "view", "meshcat"),
     ("multifinger.synthesis.cli", "grasp", None),
+    ("multifinger.rrc.cli", "rrc", None),
 )
 
 

@@ -1,0 +1,200 @@
+"""The ``multifinger rrc`` benchmark: bad input, trials per level, JSON fields, determinism."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from multifinger.cli import main
+from multifinger.exceptions import DamagedFileError, SpecError
+from multifinger.robustness.campaign import CHECKPOINT_NAME, _read_checkpoint
+from multifinger.rrc import task
+from multifinger.rrc.benchmark import (
+    ENTRY_TYPES,
+    FAILURES,
+    RRCCampaign,
+    draw_trial,
+    output_names,
+    rounded,
+)
+from multifinger.rrc.plan import MAX_EPISODE, check_episode, min_episode
+
+POSE_FIELDS = (
+    "goal_position",
+    "goal_quaternion",
+    "initial_position",
+    "initial_quaternion",
+    "final_position",
+    "final_quaternion",
+)
+
+
+def _run(tmp_path: Path, *args: str) -> int:
+    """``multifinger rrc ARGS``' exit code (a usage error exits from the parser)."""
+    try:
+        return main(["rrc", "--quiet", *args])
+    except SystemExit as e:
+        return int(e.code)
+
+
+@pytest.mark.parametrize(
+    ("args", "field"),
+    [
+        (["--level", "0", "--trials", "2"], "--level"),
+        (["--level", "5", "--trials", "2"], "--level"),
+        (["--level", "x", "--trials", "2"], "--level"),
+        (["--level", "4", "--trials", "2", "--episode", "2"], "--episode"),
+        (["--level", "1", "--trials", "2", "--episode", "31"], "--episode"),
+        (["--level", "1", "--trials", "2", "--episode", "nan"], "--episode"),
+        (["--level", "1", "--trials", "0"], "--trials"),
+        (["--level", "1", "--trials", "2", "--resume"], "--resume"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, args, field):
+    out = tmp_path / "out"
+    assert _run(tmp_path, *args, "--out", str(out)) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and field in err, err
+    assert not out.exists()
+
+
+def test_episode_range_names_the_shortest_plan():
+    for level in task.LEVELS:
+        low = min_episode(level)
+        assert check_episode(low, level) == low
+        assert check_episode(MAX_EPISODE, level) == MAX_EPISODE
+        with pytest.raises(SpecError, match=rf"--episode.*\[{low:g}, 30\] s at level {level}"):
+            check_episode(low - 0.01, level)
+    assert min_episode(4) > min_episode(3)  # the turn takes time
+    with pytest.raises(SpecError, match="level"):
+        RRCCampaign(5, 2)
+
+
+def test_trials_are_drawn_per_index_from_the_task_samplers():
+    a, b = draw_trial(3, 4, 7), draw_trial(3, 4, 7)
+    assert a == b and draw_trial(3, 4, 8) != a and draw_trial(4, 4, 7) != a
+    rng = np.random.default_rng([3, 4, 7])
+    assert a[0] == task.sample_initial_pose(rng) and a[1] == task.sample_goal(4, rng)
+
+
+def test_rounding_keeps_types_and_drops_negative_zero():
+    x = rounded({"a": [1.234567891234, -1e-30 * 0.0, 3], "b": True, "c": None, "d": "s"})
+    assert x == {"a": [1.234568, 0.0, 3], "b": True, "c": None, "d": "s"}
+    assert math.copysign(1.0, x["a"][1]) == 1.0 and type(x["a"][2]) is int
+
+
+def _check_document(doc: dict, level: int, trials: int, episode: float) -> None:
+    assert doc["config"]["level"] == level and doc["config"]["episode_s"] == episode
+    assert len(doc["trials"]) == trials
+    for i, e in enumerate(doc["trials"]):
+        assert e["trial"] == i and e["level"] == level
+        for name, kinds in ENTRY_TYPES.items():
+            if name in ("wall_s", "cpu_s"):
+                assert name not in e  # timings live in the execution file
+                continue
+            assert isinstance(e[name], kinds), (name, e[name])
+        for name in POSE_FIELDS:
+            assert len(e[name]) == (3 if name.endswith("position") else 4)
+            assert all(isinstance(x, float) for x in e[name])
+        initial, goal = draw_trial(0, level, i)
+        assert np.allclose(e["initial_position"], initial.position, atol=1e-6)
+        assert np.allclose(e["goal_position"], goal.pose.position, atol=1e-6)
+        task.check_goal_pose(goal.pose)
+        final = task.Pose(e["final_position"], e["final_quaternion"])
+        # the cost and verdict are the task's, recomputed here from the written poses
+        score = goal.evaluate(final)
+        assert e["cost"] == pytest.approx(score.cost, abs=1e-5)
+        assert e["success"] == (score.success and e["status"] == "ok")
+        assert (e["failure"] is None) == e["success"] and (e["failure"] in (None, *FAILURES))
+        if e["status"] == "no grasp":  # nothing moved the cube
+            assert e["final_position"] == e["initial_position"]
+        if e["max_torque_Nm"] is not None:  # the plant's limit stage: never above 0.396 N m
+            assert e["max_torque_Nm"] <= task.TORQUE_LIMIT + 1e-9
+    s = doc["summary"]
+    assert s["trials"] == trials and s["successes"] == sum(e["success"] for e in doc["trials"])
+    lo, hi = s["success_ci95"]
+    assert 0.0 <= lo <= s["success_rate"] <= hi <= 1.0
+    assert s["median_cost"] == pytest.approx(np.median([e["cost"] for e in doc["trials"]]))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("level", task.LEVELS)
+def test_two_trials_per_level(tmp_path, capsys, level):
+    episode = min_episode(level)
+    out = tmp_path / "out"
+    rc = _run(
+        tmp_path,
+        "--level",
+        str(level),
+        "--trials",
+        "2",
+        "--episode",
+        str(episode),
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+    )
+    assert rc == 0
+    line = capsys.readouterr().out.strip()
+    assert line.startswith(f"rrc level {level}: ") and "median cost" in line
+    assert sorted(p.name for p in out.iterdir()) == sorted(output_names(level))
+    doc = json.loads((out / f"rrc-level{level}.json").read_text())
+    _check_document(doc, level, 2, episode)
+    execution = json.loads((out / f"rrc-level{level}-execution.json").read_text())
+    assert execution["runner"]["kind"] == "serial" and execution["wall_s"] > 0
+
+
+@pytest.mark.slow
+def test_serial_workers_and_resumed_runs_write_the_same_bytes(tmp_path):
+    args = ["--level", "2", "--trials", "3", "--episode", str(min_episode(2)), "--chunk-size", "1"]
+    name = "rrc-level2.json"
+    ck = tmp_path / "ck"
+    assert (
+        _run(
+            tmp_path,
+            *args,
+            "--workers",
+            "1",
+            "--checkpoint",
+            str(ck),
+            "--out",
+            str(tmp_path / "serial"),
+        )
+        == 0
+    )
+    assert _run(tmp_path, *args, "--workers", "2", "--out", str(tmp_path / "pool")) == 0
+    serial = (tmp_path / "serial" / name).read_bytes()
+    assert (tmp_path / "pool" / name).read_bytes() == serial
+    # a campaign cut after its first trial, resumed: the same file
+    path = ck / CHECKPOINT_NAME
+    state = json.loads(path.read_text())
+    state["entries"] = {"0": state["entries"]["0"]}
+    path.write_text(json.dumps(state))
+    assert (
+        _run(
+            tmp_path,
+            *args,
+            "--workers",
+            "1",
+            "--checkpoint",
+            str(ck),
+            "--resume",
+            "--out",
+            str(tmp_path / "resumed"),
+        )
+        == 0
+    )
+    assert (tmp_path / "resumed" / name).read_bytes() == serial
+    resumed = json.loads((tmp_path / "resumed" / "rrc-level2-execution.json").read_text())
+    assert resumed["resumed_trials"] == 1
+    # a checkpoint whose entry is not the campaign's trial is refused, naming the field
+    state = json.loads(path.read_text())
+    state["entries"]["1"]["goal_position"] = [0.0, 0.0, 0.05]
+    path.write_text(json.dumps(state))
+    with pytest.raises(DamagedFileError, match="entry 1: goal_position"):
+        _read_checkpoint(path, RRCCampaign(2, 3, 0, min_episode(2)))
