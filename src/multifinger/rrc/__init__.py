@@ -1,5 +1,7 @@
-"""The Real Robot Challenge move-cube benchmark: the task's definitions (see :mod:`.task`)."""
+"""The Real Robot Challenge move-cube benchmark: the task (:mod:`.task`), plans, campaigns."""
 
+from multifinger.rrc.benchmark import RRCCampaign
+from multifinger.rrc.plan import TrialPlan, plan_trial
 from multifinger.rrc.task import (
     ARENA_RADIUS,
     CUBE_EDGE,
@@ -25,11 +27,14 @@ __all__ = [
     "MAX_CENTRE_RADIUS",
     "Goal",
     "Pose",
+    "RRCCampaign",
     "Score",
+    "TrialPlan",
     "check_goal_pose",
     "cost",
     "evaluate",
     "make_rng",
+    "plan_trial",
     "sample_goal",
     "sample_initial_pose",
 ]
