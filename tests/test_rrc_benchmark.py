@@ -108,7 +108,7 @@ def _check_document(doc: dict, level: int, trials: int, episode: float) -> None:
         # the cost and verdict are the task's, recomputed here from the written poses
         score = goal.evaluate(final)
         assert e["cost"] == pytest.approx(score.cost, abs=1e-5)
-        assert e["success"] == (score.success and e["status"] == "ok")
+        assert e["success"] == (score.success and e["status"] in ("ok", "no grasp"))
         assert (e["failure"] is None) == e["success"] and (e["failure"] in (None, *FAILURES))
         if e["status"] == "no grasp":  # nothing moved the cube
             assert e["final_position"] == e["initial_position"]

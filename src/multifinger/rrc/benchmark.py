@@ -301,7 +301,9 @@ def run_rrc_trial(campaign: RRCCampaign, case: int) -> dict[str, Any]:
         cost=score.cost,
         position_error=score.position_error,
         rotation_error=score.rotation_error,
-        success=bool(score.success and entry["status"] == "ok"),
+        # the task's verdict on where the cube ends, even if nothing moved it (a goal
+        # drawn within 2 cm of the start); a refused or diverged run never succeeds
+        success=bool(score.success and entry["status"] in ("ok", "no grasp")),
     )
     if entry["status"] in ("diverged", "error"):
         entry["failure"] = entry["status"]
