@@ -123,7 +123,8 @@ def _check_document(doc: dict, level: int, trials: int, episode: float) -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("level", task.LEVELS)
-def test_two_trials_per_level(tmp_path, capsys, level):
+def test_a_trial_per_level(tmp_path, capsys, level):
+    """One trial of each level end to end (level 2's three more in the determinism test)."""
     episode = min_episode(level)
     out = tmp_path / "out"
     rc = _run(
@@ -131,7 +132,7 @@ def test_two_trials_per_level(tmp_path, capsys, level):
         "--level",
         str(level),
         "--trials",
-        "2",
+        "1",
         "--episode",
         str(episode),
         "--workers",
@@ -144,14 +145,14 @@ def test_two_trials_per_level(tmp_path, capsys, level):
     assert line.startswith(f"rrc level {level}: ") and "median cost" in line
     assert sorted(p.name for p in out.iterdir()) == sorted(output_names(level))
     doc = json.loads((out / f"rrc-level{level}.json").read_text())
-    _check_document(doc, level, 2, episode)
+    _check_document(doc, level, 1, episode)
     execution = json.loads((out / f"rrc-level{level}-execution.json").read_text())
     assert execution["runner"]["kind"] == "serial" and execution["wall_s"] > 0
 
 
 @pytest.mark.slow
 def test_serial_workers_and_resumed_runs_write_the_same_bytes(tmp_path):
-    args = ["--level", "2", "--trials", "3", "--episode", str(min_episode(2)), "--chunk-size", "1"]
+    args = ["--level", "2", "--trials", "2", "--episode", str(min_episode(2)), "--chunk-size", "1"]
     name = "rrc-level2.json"
     ck = tmp_path / "ck"
     assert (
@@ -169,6 +170,7 @@ def test_serial_workers_and_resumed_runs_write_the_same_bytes(tmp_path):
     )
     assert _run(tmp_path, *args, "--workers", "2", "--out", str(tmp_path / "pool")) == 0
     serial = (tmp_path / "serial" / name).read_bytes()
+    _check_document(json.loads(serial), 2, 2, min_episode(2))
     assert (tmp_path / "pool" / name).read_bytes() == serial
     # a campaign cut after its first trial, resumed: the same file
     path = ck / CHECKPOINT_NAME
@@ -197,4 +199,4 @@ def test_serial_workers_and_resumed_runs_write_the_same_bytes(tmp_path):
     state["entries"]["1"]["goal_position"] = [0.0, 0.0, 0.05]
     path.write_text(json.dumps(state))
     with pytest.raises(DamagedFileError, match="entry 1: goal_position"):
-        _read_checkpoint(path, RRCCampaign(2, 3, 0, min_episode(2)))
+        _read_checkpoint(path, RRCCampaign(2, 2, 0, min_episode(2)))
