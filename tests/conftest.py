@@ -60,7 +60,7 @@ def cli_error_line(args: list[str], cwd) -> str:
         [sys.executable, "-m", "multifinger", *args],
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=600,  # a hang guard, not a speed bound
         cwd=cwd,
     )
     assert proc.returncode == 2

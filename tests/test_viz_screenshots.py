@@ -65,7 +65,7 @@ def allegro_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
         [sys.executable, str(ROOT / "examples" / "allegro_hand.py"), "--out", str(out)],
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=600,  # a hang guard: a fresh clone compiles numba's kernels here (slow at load 13)
         cwd=out,
     )
     assert done.returncode == 0, done.stderr[-3000:]
