@@ -66,29 +66,7 @@ def add_parser(subparsers: Any) -> None:
         "--duration", type=positive_float, metavar="S", help="simulated time per run [s]"
     )
     p.add_argument("--seed", type=count(0), default=0, metavar="S", help="campaign seed (0)")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument(
-        "--workers",
-        type=count(1),
-        default=os.cpu_count() or 1,
-        metavar="W",
-        help="local worker processes (default: one per core; 1 runs in this process)",
-    )
-    where.add_argument(
-        "--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://10.0.0.5:8786"
-    )
-    p.add_argument(
-        "--chunk-size",
-        type=count(1),
-        metavar="C",
-        help="runs per task and per checkpoint (default: about 8 tasks per worker, <= 20)",
-    )
-    p.add_argument(
-        "--checkpoint",
-        metavar="DIR",
-        help="checkpoint folder, rewritten after every completed chunk of runs",
-    )
-    p.add_argument("--resume", action="store_true", help="continue the campaign in --checkpoint")
+    add_runner_options(p, "runs", " (default: about 8 tasks per worker, <= 20)")
     p.add_argument(
         "--no-reseed",
         action="store_true",
@@ -104,10 +82,86 @@ def add_parser(subparsers: Any) -> None:
     p.set_defaults(handler=run_cli)
 
 
+def check_runner_folders(args: argparse.Namespace) -> Path:
+    """Check ``--out`` and ``--checkpoint`` (``--resume`` needs one); return the out folder."""
+    out = Path(args.out)
+    check_output_dir(out, "--out")
+    if args.checkpoint:
+        check_output_dir(args.checkpoint, "--checkpoint")
+    elif args.resume:
+        raise CampaignError("--resume needs --checkpoint DIR (the folder of the checkpoint)")
+    return out
+
+
+def run_interruptibly(
+    campaign: Any, args: argparse.Namespace, what: str, on_chunk: Any = None
+) -> Any:
+    """:func:`~multifinger.robustness.campaign.run_campaign` with the runner options of ``args``.
+
+    Ctrl-C or SIGTERM becomes one :class:`RunInterrupted` line saying whether
+    and how the campaign can be resumed (``what``: ``"runs"``, ``"trials"``).
+    """
+    from multifinger.robustness.campaign import CHECKPOINT_NAME, run_campaign
+
+    try:
+        with sigterm_as_interrupt():  # kill PID behaves like Ctrl-C
+            return run_campaign(
+                campaign,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                chunk_size=args.chunk_size,
+                checkpoint=args.checkpoint,
+                resume=args.resume,
+                progress=not args.quiet,
+                on_chunk=on_chunk,
+            )
+    except KeyboardInterrupt:
+        if not args.checkpoint:
+            hint = " (pass --checkpoint DIR to be able to resume)"
+        elif (Path(args.checkpoint) / CHECKPOINT_NAME).exists():
+            hint = f"; resume with --checkpoint {args.checkpoint} --resume"
+        else:
+            hint = f" before the first {what} completed; nothing was written"
+        raise RunInterrupted(f"interrupted{hint}") from None
+
+
+def add_runner_options(p: argparse.ArgumentParser, what: str, chunk_default: str) -> None:
+    """The campaign runner's options: where it runs, its chunks, its checkpoint.
+
+    Args:
+        p: The subcommand's parser.
+        what: What a campaign is made of, in the help texts (``"runs"``, ``"trials"``).
+        chunk_default: The ``--chunk-size`` help's note on its default.
+    """
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers",
+        type=count(1),
+        default=os.cpu_count() or 1,
+        metavar="W",
+        help="local worker processes (default: one per core; 1 runs in this process)",
+    )
+    where.add_argument(
+        "--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://10.0.0.5:8786"
+    )
+    p.add_argument(
+        "--chunk-size",
+        type=count(1),
+        metavar="C",
+        help=f"{what} per task and per checkpoint{chunk_default}",
+    )
+    p.add_argument(
+        "--checkpoint",
+        metavar="DIR",
+        help=f"checkpoint folder, rewritten after every completed chunk of {what}",
+    )
+    p.add_argument("--resume", action="store_true", help="continue the campaign in --checkpoint")
+
+
 @locks_folders("--out", "--checkpoint")
 def run_cli(args: argparse.Namespace) -> int:
     """Run ``multifinger robustness``; return the exit code (errors raise MultifingerError)."""
-    from multifinger.robustness.campaign import CHECKPOINT_NAME, prepare, run_campaign
+    from multifinger.robustness.campaign import prepare
     from multifinger.robustness.report import (
         comparison_rows,
         format_table,
@@ -117,12 +171,7 @@ def run_cli(args: argparse.Namespace) -> int:
     )
     from multifinger.scenarios import scenario
 
-    out = Path(args.out)
-    check_output_dir(out, "--out")
-    if args.checkpoint:
-        check_output_dir(args.checkpoint, "--checkpoint")
-    elif args.resume:
-        raise CampaignError("--resume needs --checkpoint DIR (the folder of the checkpoint)")
+    out = check_runner_folders(args)
     overrides = {"duration": args.duration} if args.duration is not None else None
     base = scenario(args.scenario, overrides)
     campaign = prepare(
@@ -138,25 +187,7 @@ def run_cli(args: argparse.Namespace) -> int:
     for name in output_names(campaign):
         check_output_file(out / name, "--out", create_dirs=True)
     _check_memory(campaign.scenario, min(args.workers, campaign.n_cases))
-    try:
-        with sigterm_as_interrupt():  # kill PID behaves like Ctrl-C
-            result = run_campaign(
-                campaign,
-                workers=args.workers,
-                scheduler=args.scheduler,
-                chunk_size=args.chunk_size,
-                checkpoint=args.checkpoint,
-                resume=args.resume,
-                progress=not args.quiet,
-            )
-    except KeyboardInterrupt:
-        if not args.checkpoint:
-            hint = " (pass --checkpoint DIR to be able to resume)"
-        elif (Path(args.checkpoint) / CHECKPOINT_NAME).exists():
-            hint = f"; resume with --checkpoint {args.checkpoint} --resume"
-        else:
-            hint = " before the first runs completed; nothing was written"
-        raise RunInterrupted(f"interrupted{hint}") from None
+    result = run_interruptibly(campaign, args, "runs")
     paths = write_outputs(result, out)
     s = summarize(result.entries)
     lo, hi = s["success_ci95"]

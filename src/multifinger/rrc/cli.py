@@ -17,15 +17,13 @@ from __future__ import annotations
 
 import argparse
 import logging
-import os
-from pathlib import Path
 from typing import Any
 
 from multifinger.cli_types import count
-from multifinger.exceptions import CampaignError, RunInterrupted, SpecError
-from multifinger.io_utils import check_output_dir, check_output_file, locks_folders
-from multifinger.lifecycle import sigterm_as_interrupt
+from multifinger.exceptions import SpecError
+from multifinger.io_utils import check_output_file, locks_folders
 from multifinger.resource_limits import MAX_TRIALS
+from multifinger.robustness.cli import add_runner_options, check_runner_folders, run_interruptibly
 
 HELP = "run the Real Robot Challenge 2020 move-cube benchmark (levels 1-4) on TriFinger"
 
@@ -60,29 +58,7 @@ def add_parser(subparsers: Any) -> None:
         metavar="SECONDS",
         help=f"simulated time per trial [s] (default {DEFAULT_EPISODE:g}, at most {MAX_EPISODE:g})",
     )
-    where = p.add_mutually_exclusive_group()
-    where.add_argument(
-        "--workers",
-        type=count(1),
-        default=os.cpu_count() or 1,
-        metavar="W",
-        help="local worker processes (default: one per core; 1: this process)",
-    )
-    where.add_argument(
-        "--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://10.0.0.5:8786"
-    )
-    p.add_argument(
-        "--chunk-size",
-        type=count(1),
-        metavar="C",
-        help="trials per task and per checkpoint (default: about 8 tasks per worker)",
-    )
-    p.add_argument(
-        "--checkpoint",
-        metavar="DIR",
-        help="checkpoint folder, rewritten after every completed chunk of trials",
-    )
-    p.add_argument("--resume", action="store_true", help="continue the campaign in --checkpoint")
+    add_runner_options(p, "trials", " (default: about 8 tasks per worker)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.set_defaults(handler=run_cli)
@@ -91,7 +67,6 @@ def add_parser(subparsers: Any) -> None:
 @locks_folders("--out", "--checkpoint")
 def run_cli(args: argparse.Namespace) -> int:
     """Run ``multifinger rrc``; return the exit code (errors raise MultifingerError)."""
-    from multifinger.robustness.campaign import CHECKPOINT_NAME, run_campaign
     from multifinger.rrc.benchmark import RRCCampaign, output_names, summarize, write_outputs
     from multifinger.rrc.task import check_level
 
@@ -100,36 +75,15 @@ def run_cli(args: argparse.Namespace) -> int:
     except SpecError as e:
         raise SpecError("--level", e.value, e.valid) from None
     campaign = RRCCampaign(level, args.trials, args.seed, args.episode)
-    out = Path(args.out)
-    check_output_dir(out, "--out")
-    if args.checkpoint:
-        check_output_dir(args.checkpoint, "--checkpoint")
-    elif args.resume:
-        raise CampaignError("--resume needs --checkpoint DIR (the folder of the checkpoint)")
+    out = check_runner_folders(args)
     for name in output_names(level):
         check_output_file(out / name, "--out", create_dirs=True)
-    try:
-        with sigterm_as_interrupt():  # kill PID behaves like Ctrl-C
-            result = run_campaign(
-                campaign,
-                workers=args.workers,
-                scheduler=args.scheduler,
-                chunk_size=args.chunk_size,
-                checkpoint=args.checkpoint,
-                resume=args.resume,
-                progress=not args.quiet,
-                on_chunk=lambda done, total: log.info(
-                    "rrc level %d: %d/%d trials", level, done, total
-                ),
-            )
-    except KeyboardInterrupt:
-        if not args.checkpoint:
-            hint = " (pass --checkpoint DIR to be able to resume)"
-        elif (Path(args.checkpoint) / CHECKPOINT_NAME).exists():
-            hint = f"; resume with --checkpoint {args.checkpoint} --resume"
-        else:
-            hint = " before the first trials completed; nothing was written"
-        raise RunInterrupted(f"interrupted{hint}") from None
+    result = run_interruptibly(
+        campaign,
+        args,
+        "trials",
+        on_chunk=lambda done, total: log.info("rrc level %d: %d/%d trials", level, done, total),
+    )
     paths = write_outputs(campaign, result, out)
     s = summarize(result.entries)
     lo, hi = s["success_ci95"]
