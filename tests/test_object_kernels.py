@@ -387,7 +387,7 @@ def test_a_law_of_its_own_is_called_and_agrees_with_the_compiled_one():
     """A subclass overriding forces() runs from Python (the incline test's viscous law does)."""
     from multifinger.scenarios import scenario
 
-    sc = scenario("pinch-hold")
+    sc = scenario("pinch-hold", {"contact.links": False})  # (links need the compiled law)
     results = []
     for own in (False, True):
         sim, q0 = sc.build()

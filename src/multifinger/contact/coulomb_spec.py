@@ -37,6 +37,11 @@ class CoulombContactSpec:
             torsional moment is (3 pi / 16) mu N a or (2 / 3) mu N a.
         torsional_stiffness: The patch's torsional spring [N m/rad] (default:
             k_t a^2 / 2).
+        links: The finger links against the object with the same law
+            (:mod:`multifinger.simulation.link_contacts`): ``true`` (the
+            default: every finger link's capsule), ``false`` (the fingertips
+            only: a finger passes through the object), or a list of link
+            names (only those).
     """
 
     stiffness: float = 1000.0
@@ -50,6 +55,7 @@ class CoulombContactSpec:
     patch_radius: float = 0.0
     patch_pressure: Literal["hertz", "uniform"] = "hertz"
     torsional_stiffness: float | None = None
+    links: bool | tuple[str, ...] = True
     model: Literal["coulomb"] = "coulomb"
 
     def __post_init__(self) -> None:
@@ -64,6 +70,14 @@ class CoulombContactSpec:
                 "needs patch_radius > 0 (point contacts have no torsion)",
             )
         self.patch()
+        links = self.links
+        if isinstance(links, list):
+            links = tuple(links)
+            object.__setattr__(self, "links", links)
+        if not isinstance(links, bool) and not (
+            isinstance(links, tuple) and all(isinstance(x, str) and x for x in links)
+        ):
+            raise SpecError("links", links, "must be true, false or a list of finger link names")
 
     def patch(self) -> TorsionalPatch | None:
         """The fingertips' contact patch (soft fingers), or None for point contacts."""

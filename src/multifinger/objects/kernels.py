@@ -708,6 +708,8 @@ def world_advance(
     tip_moment,
     row,
     push,
+    link_force,
+    link_points,
     state,
     body,
     wrench,
@@ -719,7 +721,7 @@ def world_advance(
     contacts,
     h,
 ):  # pragma: no cover - compiled
-    """``ObjectWorld.advance_kernel``: the fingertips' wrench (+ a push), the scene's step.
+    """``ObjectWorld.advance_kernel``: the fingertips' and links' wrench (+ a push), the step.
 
     Args:
         tip_force: The fingertips' forces on the object (N, 3) [N], at the
@@ -728,6 +730,9 @@ def world_advance(
             [N m] (soft fingers; zeros for point contacts).
         row: The world row (its object part is refreshed from the new state).
         push: A disturbance's force and torque over the step (6,) [N, N m].
+        link_force: The finger links' forces on the object (L, 3) [N] (0
+            where not touching; L = 0 without link contacts).
+        link_points: Their contact points (L, 3) [m].
         state: As :func:`scene_step` (one object).
         body: As :func:`scene_step`.
         wrench: Scratch (1, 6) (the total wrench on exit).
@@ -757,6 +762,19 @@ def world_advance(
             tx += m * normals[i, 0]
             ty += m * normals[i, 1]
             tz += m * normals[i, 2]
+    for i in range(link_force.shape[0]):
+        f0, f1, f2 = link_force[i, 0], link_force[i, 1], link_force[i, 2]
+        if f0 == 0.0 and f1 == 0.0 and f2 == 0.0:
+            continue
+        lx = link_points[i, 0] - row[0]
+        ly = link_points[i, 1] - row[1]
+        lz = link_points[i, 2] - row[2]
+        fx += f0
+        fy += f1
+        fz += f2
+        tx += ly * f2 - lz * f1
+        ty += lz * f0 - lx * f2
+        tz += lx * f1 - ly * f0
     wrench[0, 0], wrench[0, 1], wrench[0, 2] = fx + push[0], fy + push[1], fz + push[2]
     wrench[0, 3], wrench[0, 4], wrench[0, 5] = tx + push[3], ty + push[4], tz + push[5]
     scene_step(state, body, wrench, ground_points, owner, plane, law, slip, contacts, h)

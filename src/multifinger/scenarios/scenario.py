@@ -30,7 +30,7 @@ from multifinger.metrics.object_hold import object_summary
 from multifinger.metrics.torque import torque_summary
 from multifinger.model import HandModel, Orientation, resolve_hand
 from multifinger.model.orientation import STANDARD_GRAVITY
-from multifinger.objects import ObjectScene
+from multifinger.objects import BodyState, ObjectScene, RigidObject
 from multifinger.objects.disturbance import Disturbance, RandomPushes
 from multifinger.resource_limits import MAX_SUBSTEPS
 from multifinger.scenarios.grasp_sections import GraspSpec, GroundSpec, ObjectSpec, rotation_of
@@ -38,6 +38,7 @@ from multifinger.scenarios.plausibility import check_fixed_sphere, check_object_
 from multifinger.scenarios.references import ReferenceSpec
 from multifinger.scenarios.tuning_section import TuningSpec
 from multifinger.simulation import ForceNoise, SimulationResult, Simulator, mismatched_model
+from multifinger.simulation.link_contacts import LinkContacts
 from multifinger.simulation.mismatch import with_link_masses
 from multifinger.simulation.object_world import ObjectWorld
 from multifinger.simulation.plant_limits import PlantLimits
@@ -469,9 +470,35 @@ class Scenario:
             if self.random_pushes is not None:
                 pushes = pushes + self.random_pushes.draw(plant.gravity_vector)
             patch = getattr(law_spec, "patch", lambda: None)()
-            return ObjectWorld(scene, law, radii, initial, pushes, patch)
+        except SpecError as e:  # pragma: no cover - the pushes were checked when read
+            raise e.within("object") from None
+        links = self._link_contacts(plant, radii, body, initial, q0)
+        try:
+            return ObjectWorld(scene, law, radii, initial, pushes, patch, links=links)
         except SpecError as e:  # an object below the ground
             raise e.within("object") from None
+
+    def _link_contacts(
+        self,
+        plant: HandModel,
+        radii: np.ndarray,
+        body: RigidObject,
+        initial: BodyState,
+        q0: np.ndarray,
+    ) -> LinkContacts | None:
+        """The finger links' capsules of ``contact.links`` (None: fingertips only).
+
+        Raises:
+            SpecError: ``contact.links`` names a link that is not a finger
+                link with collision geometry, or a link starts inside the object.
+        """
+        links = getattr(self.contact, "links", False)
+        if links is False:
+            return None
+        names = None if links is True else list(links)
+        contacts = LinkContacts.of(plant, names, tip_radius=radii, field="contact.links")
+        contacts.check_start(plant, q0, body, initial.position, initial.rotation, "contact.links")
+        return contacts
 
     def _grasp_controller(self, hand: HandController, plant: HandModel) -> GraspController:
         """The object-level stage around the hand controller."""

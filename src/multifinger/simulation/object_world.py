@@ -42,9 +42,11 @@ import numpy as np
 from multifinger.contact.coulomb_contact import CoulombContact
 from multifinger.contact.stiffness_limit import check_contact_stiffness
 from multifinger.exceptions import ContactStiffnessError, SpecError
+from multifinger.model.hand_model import HandModel
 from multifinger.objects import BodyState, ObjectScene, kernels
 from multifinger.objects.disturbance import Disturbance
 from multifinger.objects.torsional_patch import NO_PATCH, TorsionalPatch
+from multifinger.simulation.link_contacts import LinkBuffers, LinkContacts
 from multifinger.simulation.stages.pushes import PushStage
 
 #: Floats per object in the world row: position (3), rotation (9, row-major),
@@ -96,6 +98,11 @@ class ObjectWorld:
             step for the object too. False: only the hand's side is implicit,
             the object's explicit (the law must suit the object's smallest
             apparent mass, :meth:`check_stiffness`).
+        links: The finger links' capsules, pressed against the object with
+            the fingertips' law
+            (:class:`~multifinger.simulation.link_contacts.LinkContacts`), or
+            None: only the fingertips touch it. Needs ``coupled`` and the
+            compiled law.
 
     Raises:
         SpecError: If the scene has other than one object, or a radius is bad.
@@ -111,6 +118,7 @@ class ObjectWorld:
         patch: TorsionalPatch | None = None,
         *,
         coupled: bool = True,
+        links: LinkContacts | None = None,
     ) -> None:
         if scene.n_objects != 1:
             raise SpecError(
@@ -124,6 +132,13 @@ class ObjectWorld:
         if not isinstance(coupled, bool):
             raise SpecError("coupled", coupled, "must be true or false")
         self.coupled = coupled
+        if links is not None and not isinstance(links, LinkContacts):
+            raise SpecError("links", links, "must be a LinkContacts or None")
+        self.links = links
+        #: The link contacts' buffers (0 links without ``links``).
+        self.link = LinkBuffers(
+            0 if links is None else links.n_links, 0 if links is None else links.support.shape[1]
+        )
         self.object = scene.objects[0]
         self.tip_radius = radius
         self.n_fingers = len(radius)
@@ -180,6 +195,8 @@ class ObjectWorld:
                 self.patch,
                 self.torsion.copy(),
                 self.coupled,
+                self.links,
+                self.link.slip.copy(),
             ),
         )
 
@@ -211,6 +228,7 @@ class ObjectWorld:
         self.slip[:] = 0.0
         self.torsion[:] = 0.0  # (a soft finger's twist is in exact_state, not the memory)
         self.tip_moment[:] = 0.0
+        self.link.clear()  # (the links' springs are in exact_state, not the memory)
         if memory is not None:
             mem = np.asarray(memory, dtype=float)
             self.slip[:] = mem[: self.n_fingers]
@@ -241,6 +259,7 @@ class ObjectWorld:
             "clock": float(self.clock[0]),
             "scene_time": float(scene.time),
             "torsion": self.torsion.tolist(),
+            "link_slip": self.link.slip.tolist(),
         }
 
     def restore_exact(self, state: dict[str, object]) -> None:
@@ -252,6 +271,8 @@ class ObjectWorld:
         scene.time = float(state["scene_time"])  # type: ignore[arg-type]
         if "torsion" in state:
             self.torsion[:] = state["torsion"]  # type: ignore[index]
+        if "link_slip" in state and self.link.slip.size:
+            self.link.slip[:] = np.asarray(state["link_slip"], dtype=float)
         self._refresh_object()
 
     def _refresh_object(self) -> None:
@@ -339,6 +360,13 @@ class ObjectWorld:
         step. The slip springs integrate over ``h`` [s] (one plant step).
         """
         if type(self.law).forces is not CoulombContact.forces:
+            if self.links is not None:
+                raise SpecError(
+                    "contact.links",
+                    True,
+                    "needs the compiled Coulomb law (a law with its own forces() has no link "
+                    "contacts); set contact.links = false",
+                )
             if self.patch is not None:
                 raise SpecError(
                     "contact.patch_radius",
@@ -412,6 +440,25 @@ class ObjectWorld:
 
         return kernel
 
+    def link_kernel(self, hand: HandModel, velocity: np.ndarray, h: float) -> Callable[[], None]:
+        """``f()``: the links' contacts at the current state into :attr:`link` (see there).
+
+        Call it after the hand's kinematics (``computeJointJacobians`` on
+        ``hand.data``): it reads the joint placements and Jacobian there.
+
+        Args:
+            hand: The plant's hand.
+            velocity: Its joint velocities (a view the plant updates) [rad/s].
+            h: Plant step [s] (the slip springs integrate over it).
+
+        Raises:
+            SpecError: The world has no links.
+        """
+        if self.links is None:
+            raise SpecError("links", None, "the world has no link contacts")
+        law = kernels.law_parameters(self.law)
+        return self.links.kernel(hand, self.object, law, self.row, velocity, h, self.link)
+
     def advance_kernel(self, h: float, tip_force: np.ndarray) -> Callable[[], None]:
         """``f()``: integrate the scene over ``h`` [s] under the fingertips' forces.
 
@@ -435,10 +482,21 @@ class ObjectWorld:
         if not scene.compiled_law:  # the ground law is called from Python: ObjectScene.step
             return self._python_law_advance(h, tip_force, pushes)
 
+        link_force, link_points = self.link.force, self.link.points
+
         def kernel() -> None:
             if has_ground and scene._checked_dt != h:  # the check ObjectScene.step makes
                 scene._check_stiffness(h)
-            advance(tip_force, moment, row, push if pushes(clock[0]) else none, *buffers, h)
+            advance(
+                tip_force,
+                moment,
+                row,
+                push if pushes(clock[0]) else none,
+                link_force,
+                link_points,
+                *buffers,
+                h,
+            )
             clock[0] += h
             scene.time += h
 
@@ -454,11 +512,15 @@ class ObjectWorld:
         push = pushes.wrench
 
         normals, moment = self.normals, self.tip_moment
+        link_force, link_points = self.link.force, self.link.points
 
         def kernel() -> None:
             force[0] = tip_force.sum(axis=0)
             torque[0] = np.cross(points - position, tip_force).sum(axis=0)
             torque[0] += moment @ normals
+            if len(link_force):
+                force[0] += link_force.sum(axis=0)
+                torque[0] += np.cross(link_points - position, link_force).sum(axis=0)
             if pushes(clock[0]):
                 scene.step(h, force + push[:3], torque + push[3:])
             else:
@@ -481,11 +543,17 @@ def _restored_world(
     patch: TorsionalPatch | None = None,
     torsion: np.ndarray | None = None,
     coupled: bool = True,
+    links: LinkContacts | None = None,
+    link_slip: np.ndarray | None = None,
 ) -> ObjectWorld:
-    world = ObjectWorld(scene, law, radius, initial, disturbances, patch, coupled=coupled)
+    world = ObjectWorld(
+        scene, law, radius, initial, disturbances, patch, coupled=coupled, links=links
+    )
     world.reset(objects, memory, time)
     if torsion is not None:
         world.torsion[:] = torsion
+    if link_slip is not None:
+        world.link.slip[:] = link_slip
     return world
 
 

@@ -31,7 +31,137 @@ from __future__ import annotations
 
 import numpy as np
 
-from multifinger.jit import jit
+from multifinger.jit import jit, jit_inline
+
+
+@jit_inline
+def _add_contact(li, ki, di, fi, v, twist, h, n, nd, a, rhs, pred, ci, rel):  # pragma: no cover
+    """One contact's terms: A += h L^T C L, rhs -= h L^T F_hat; F_hat, C L into ``pred``, ``ci``.
+
+    ``li`` is :math:`L_i` (3, n + 6) filled by the caller, ``fi`` the force at
+    the start of the step (3,).
+    """
+    # relative velocity J v - Gamma nu = L_i [v; nu]
+    for k in range(3):
+        s = 0.0
+        for j in range(n):
+            s += li[k, j] * v[j]
+        for j in range(6):
+            s += li[k, n + j] * twist[j]
+        rel[k] = s
+    for k in range(3):
+        s = fi[k]
+        for m in range(3):
+            s += h * ki[k, m] * rel[m]
+        pred[k] = s
+    for k in range(3):
+        for j in range(nd):
+            s = 0.0
+            for m in range(3):
+                s += (h * ki[k, m] + di[k, m]) * li[m, j]
+            ci[k, j] = s
+    # A += h L^T C L ; rhs -= h L^T F_hat  (hand: -J^T F, object: +Gamma^T F)
+    for r in range(nd):
+        s = 0.0
+        for k in range(3):
+            s += li[k, r] * pred[k]
+        rhs[r] -= h * s
+        for c in range(nd):
+            s = 0.0
+            for k in range(3):
+                s += li[k, r] * ci[k, c]
+            a[r, c] += h * s
+
+
+@jit_inline
+def _object_columns(li, n, lever):  # pragma: no cover - compiled
+    r""":math:`-\Gamma_i` into the object's columns of ``li``: [-I, [r]x]."""
+    for k in range(3):
+        for j in range(6):
+            li[k, n + j] = 0.0
+        li[k, n + k] = -1.0
+    # -Gamma_i's angular part: +[r]x (v_c = v_o + w x r = v_o - [r]x w)
+    li[0, n + 4], li[0, n + 5] = -lever[2], lever[1]
+    li[1, n + 3], li[1, n + 5] = lever[2], -lever[0]
+    li[2, n + 3], li[2, n + 4] = -lever[1], lever[0]
+
+
+@jit_inline
+def _system(
+    mass, bias, tau, q, row, object_mass, inertia_body, weight, h, a, rhs
+):  # pragma: no cover
+    """The unconstrained part: diag(M, M_o) and h [tau - b; m g]."""
+    n = q.shape[0]
+    nd = n + 6
+    for r in range(nd):
+        rhs[r] = 0.0
+        for c in range(nd):
+            a[r, c] = 0.0
+    for r in range(n):
+        for c in range(r, n):
+            a[r, c] = mass[r, c]
+            a[c, r] = mass[r, c]
+        rhs[r] = h * (tau[r] - bias[r])
+    rot = row[3:12].reshape(3, 3)
+    for r in range(3):
+        a[n + r, n + r] = object_mass
+        rhs[n + r] = h * weight[r]
+        for c in range(3):
+            s = 0.0
+            for k in range(3):
+                for m in range(3):
+                    s += rot[r, k] * inertia_body[k, m] * rot[c, m]
+            a[n + 3 + r, n + 3 + c] = s
+
+
+@jit_inline
+def _tip_terms(
+    jac_t, stiffness, damping, force, v, row, h, a, rhs, ell, cl, pred
+):  # pragma: no cover
+    """Every fingertip contact's terms (``ell``, ``cl``, ``pred``: (N, 3, n + 6), (N, 3))."""
+    n = v.shape[0]
+    nd = n + 6
+    twist = row[12:18]
+    lever = np.empty(3)
+    rel = np.empty(3)
+    for i in range(force.shape[0]):
+        for k in range(3):
+            lever[k] = row[18 + 3 * i + k] - row[k]
+        li = ell[i]
+        for k in range(3):
+            for j in range(n):
+                li[k, j] = jac_t[j, 3 * i + k]
+        _object_columns(li, n, lever)
+        _add_contact(
+            li, stiffness[i], damping[i], force[i], v, twist, h, n, nd, a, rhs, pred[i], cl[i], rel
+        )
+
+
+@jit_inline
+def _solve_and_update(a, rhs, q, v, h, force, pred, cl):  # pragma: no cover - compiled
+    """Solve for u = (dv, dnu); advance q, v; the fingertips' forces over the step.
+
+    Returns:
+        u, or None for a non-finite system (q and v are then NaN: a diverged state).
+    """
+    n = q.shape[0]
+    nd = n + 6
+    if not (np.isfinite(a).all() and np.isfinite(rhs).all()):  # a diverged state: report it
+        for j in range(n):
+            v[j] = np.nan
+            q[j] = np.nan
+        return np.full(nd, np.nan)
+    u = np.linalg.solve(a, rhs)
+    for j in range(n):
+        v[j] += u[j]
+        q[j] += h * v[j]
+    for i in range(force.shape[0]):
+        for k in range(3):
+            s = pred[i, k]
+            for j in range(nd):
+                s += cl[i, k, j] * u[j]
+            force[i, k] = s
+    return u
 
 
 @jit
@@ -77,93 +207,124 @@ def coupled_step(
     n = q.shape[0]
     nf = force.shape[0]
     nd = n + 6
-    a = work
-    for r in range(nd):
-        rhs[r] = 0.0
-        for c in range(nd):
-            a[r, c] = 0.0
-    for r in range(n):
-        for c in range(r, n):
-            a[r, c] = mass[r, c]
-            a[c, r] = mass[r, c]
-        rhs[r] = h * (tau[r] - bias[r])
-    rot = row[3:12].reshape(3, 3)
-    for r in range(3):
-        a[n + r, n + r] = object_mass
-        rhs[n + r] = h * weight[r]
-        for c in range(3):
-            s = 0.0
-            for k in range(3):
-                for m in range(3):
-                    s += rot[r, k] * inertia_body[k, m] * rot[c, m]
-            a[n + 3 + r, n + 3 + c] = s
-    twist = row[12:18]
-    lever = np.empty(3)
+    _system(mass, bias, tau, q, row, object_mass, inertia_body, weight, h, work, rhs)
     ell = np.empty((nf, 3, nd))  # L_i
     cl = np.empty((nf, 3, nd))  # C_i L_i
     pred = np.empty((nf, 3))
+    _tip_terms(jac_t, stiffness, damping, force, v, row, h, work, rhs, ell, cl, pred)
+    _solve_and_update(work, rhs, q, v, h, force, pred, cl)
+
+
+@jit
+def coupled_step_with_links(
+    mass,
+    bias,
+    tau,
+    jac_t,
+    stiffness,
+    damping,
+    force,
+    q,
+    v,
+    row,
+    object_mass,
+    inertia_body,
+    weight,
+    h,
+    work,
+    rhs,
+    link_jac,
+    link_stiffness,
+    link_damping,
+    link_force,
+    link_points,
+    link_near,
+):  # pragma: no cover - compiled
+    """:func:`coupled_step` with the links' contacts too (the touching ones).
+
+    Args:
+        mass: As :func:`coupled_step`.
+        bias: As :func:`coupled_step`.
+        tau: As :func:`coupled_step`.
+        jac_t: As :func:`coupled_step`.
+        stiffness: As :func:`coupled_step`.
+        damping: As :func:`coupled_step`.
+        force: As :func:`coupled_step`.
+        q: As :func:`coupled_step`.
+        v: As :func:`coupled_step`.
+        row: As :func:`coupled_step`.
+        object_mass: As :func:`coupled_step`.
+        inertia_body: As :func:`coupled_step`.
+        weight: As :func:`coupled_step`.
+        h: As :func:`coupled_step`.
+        work: As :func:`coupled_step`.
+        rhs: As :func:`coupled_step`.
+        link_jac: The Jacobian of each link's material point at its contact
+            point (L, 3, n) [m/rad].
+        link_stiffness: :math:`K` of each link contact (L, 3, 3) [N/m].
+        link_damping: :math:`D` (L, 3, 3) [N s/m].
+        link_force: Each link's force on the object (L, 3) [N]: in, at the
+            start of the step; out, applied over it (0 where not touching).
+        link_points: The contact points on the object (L, 3) [m].
+        link_near: 1.0 for the touching links (the others are left out).
+    """
+    n = q.shape[0]
+    nf = force.shape[0]
+    nd = n + 6
+    _system(mass, bias, tau, q, row, object_mass, inertia_body, weight, h, work, rhs)
+    ell = np.empty((nf, 3, nd))
+    cl = np.empty((nf, 3, nd))
+    pred = np.empty((nf, 3))
+    _tip_terms(jac_t, stiffness, damping, force, v, row, h, work, rhs, ell, cl, pred)
+    active = 0
+    for i in range(link_near.shape[0]):
+        if link_near[i] != 0.0:
+            active += 1
+    link_ell = np.empty((active, 3, nd))
+    link_cl = np.empty((active, 3, nd))
+    link_pred = np.empty((active, 3))
+    twist = row[12:18]
+    lever = np.empty(3)
     rel = np.empty(3)
-    for i in range(nf):
+    m = 0
+    for i in range(link_near.shape[0]):
+        if link_near[i] == 0.0:
+            continue
         for k in range(3):
-            lever[k] = row[18 + 3 * i + k] - row[k]
-        li = ell[i]
+            lever[k] = link_points[i, k] - row[k]
+        li = link_ell[m]
         for k in range(3):
             for j in range(n):
-                li[k, j] = jac_t[j, 3 * i + k]
-            for j in range(6):
-                li[k, n + j] = 0.0
-            li[k, n + k] = -1.0
-        # -Gamma_i's angular part: +[r]x (v_c = v_o + w x r = v_o - [r]x w)
-        li[0, n + 4], li[0, n + 5] = -lever[2], lever[1]
-        li[1, n + 3], li[1, n + 5] = lever[2], -lever[0]
-        li[2, n + 3], li[2, n + 4] = -lever[1], lever[0]
-        # relative velocity J v - Gamma nu = L_i [v; nu]
+                li[k, j] = link_jac[i, k, j]
+        _object_columns(li, n, lever)
+        _add_contact(
+            li,
+            link_stiffness[i],
+            link_damping[i],
+            link_force[i],
+            v,
+            twist,
+            h,
+            n,
+            nd,
+            work,
+            rhs,
+            link_pred[m],
+            link_cl[m],
+            rel,
+        )
+        m += 1
+    u = _solve_and_update(work, rhs, q, v, h, force, pred, cl)
+    m = 0
+    for i in range(link_near.shape[0]):
+        if link_near[i] == 0.0:
+            continue
         for k in range(3):
-            s = 0.0
-            for j in range(n):
-                s += li[k, j] * v[j]
-            for j in range(6):
-                s += li[k, n + j] * twist[j]
-            rel[k] = s
-        ki, di = stiffness[i], damping[i]
-        for k in range(3):
-            s = force[i, k]
-            for m in range(3):
-                s += h * ki[k, m] * rel[m]
-            pred[i, k] = s
-        ci = cl[i]
-        for k in range(3):
+            s = link_pred[m, k]
             for j in range(nd):
-                s = 0.0
-                for m in range(3):
-                    s += (h * ki[k, m] + di[k, m]) * li[m, j]
-                ci[k, j] = s
-        # A += h L^T C L ; rhs -= h L^T F_hat  (hand: -J^T F, object: +Gamma^T F)
-        for r in range(nd):
-            s = 0.0
-            for k in range(3):
-                s += li[k, r] * pred[i, k]
-            rhs[r] -= h * s
-            for c in range(nd):
-                s = 0.0
-                for k in range(3):
-                    s += li[k, r] * ci[k, c]
-                a[r, c] += h * s
-    if not (np.isfinite(a).all() and np.isfinite(rhs).all()):  # a diverged state: report it
-        for j in range(n):
-            v[j] = np.nan
-            q[j] = np.nan
-        return
-    u = np.linalg.solve(a, rhs)
-    for j in range(n):
-        v[j] += u[j]
-        q[j] += h * v[j]
-    for i in range(nf):
-        for k in range(3):
-            s = pred[i, k]
-            for j in range(nd):
-                s += cl[i, k, j] * u[j]
-            force[i, k] = s
+                s += link_cl[m, k, j] * u[j]
+            link_force[i, k] = s
+        m += 1
 
 
-__all__ = ["coupled_step"]
+__all__ = ["coupled_step", "coupled_step_with_links"]

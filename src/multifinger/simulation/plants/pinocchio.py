@@ -13,7 +13,7 @@ from multifinger.contact.contact_model import ContactModel
 from multifinger.exceptions import SpecError
 from multifinger.model.hand_model import HandModel
 from multifinger.simulation.object_world import GraspIO, ObjectWorld
-from multifinger.simulation.plants.coupled import coupled_step
+from multifinger.simulation.plants.coupled import coupled_step, coupled_step_with_links
 from multifinger.simulation.state import SimState
 
 
@@ -32,7 +32,9 @@ class PinocchioPlant:
       ``ObjectWorld(coupled=False)`` the hand's side only,
       :meth:`_implicit_step`), so stiff fingertip contacts are stable at any
       step, then the object's integration under the force applied over the
-      step (the world's compiled kernels).
+      step (the world's compiled kernels); the world's finger links
+      (``ObjectWorld(links=...)``) are contacts of the same kind, each at its
+      link's point of contact (:mod:`~multifinger.simulation.link_contacts`).
 
     Each step starts from the state's contact forces: the first of a control
     period from the driver's :meth:`kinematics` (what the sensors read), the
@@ -128,6 +130,12 @@ class PinocchioPlant:
             forces = contact.forces_kernel(tip[0], tip[1], tip[2])
         if world is not None:
             forces = world.contact_kernel(tip[0], tip[1], tip[2], h)
+            if world.links is not None and world.links.n_links:
+                tip_forces, link_forces = forces, world.link_kernel(hand, vel, h)
+
+                def forces() -> None:
+                    tip_forces()
+                    link_forces()
 
         if forces is None:
 
@@ -214,6 +222,39 @@ class PinocchioPlant:
         weight = mass_o * np.asarray(world.scene.gravity, dtype=float)
         work, rhs = np.zeros((n + 6, n + 6)), np.zeros(n + 6)
         crba, nle = pin.crba, pin.nonLinearEffects
+        if world.links is not None and world.links.n_links:
+            link = world.link
+            link_args = (
+                link.jacobian,
+                link.stiffness,
+                link.damping,
+                link.force,
+                link.points,
+                link.near,
+            )
+
+            def step_links(tau: np.ndarray) -> None:
+                coupled_step_with_links(
+                    crba(model, data, q),
+                    nle(model, data, q, vel),
+                    tau,
+                    jac_t,
+                    stiffness,
+                    damping,
+                    force,
+                    q,
+                    vel,
+                    row,
+                    mass_o,
+                    inertia,
+                    weight,
+                    h,
+                    work,
+                    rhs,
+                    *link_args,
+                )
+
+            return step_links
 
         def step(tau: np.ndarray) -> None:
             coupled_step(
@@ -263,6 +304,7 @@ class PinocchioPlant:
         stiffness, damping = world.tip_stiffness, world.tip_damping
         crba, nle = pin.crba, pin.nonLinearEffects
         h2 = h * h
+        link = world.link if world.links is not None and world.links.n_links else None
 
         def step(tau: np.ndarray) -> None:
             jac = jac_t.T.reshape(nf, 3, n)
@@ -273,10 +315,21 @@ class PinocchioPlant:
             lhs = mass + (jt @ (h2 * kj + h * dj)).sum(axis=0)
             rhs = tau - nle(model, data, q, vel) - jac_t @ force.reshape(-1)
             rhs -= h * (jt @ (kj @ vel)[..., None]).sum(axis=0)[:, 0]
+            touching = np.flatnonzero(link.near) if link is not None else ()
+            if len(touching):  # the touching links: contacts like the fingertips
+                lj = link.jacobian[touching]  # type: ignore[union-attr]
+                lkj = link.stiffness[touching] @ lj  # type: ignore[union-attr]
+                ldj = link.damping[touching] @ lj  # type: ignore[union-attr]
+                ljt = lj.transpose(0, 2, 1)
+                lhs += (ljt @ (h2 * lkj + h * ldj)).sum(axis=0)
+                rhs -= (ljt @ link.force[touching][..., None]).sum(axis=0)[:, 0]  # type: ignore[union-attr]
+                rhs -= h * (ljt @ (lkj @ vel)[..., None]).sum(axis=0)[:, 0]
             dv = h * solve_spd(lhs, rhs)
             np.add(vel, dv, out=vel)
             np.add(q, h * vel, out=q)
             np.add(force, (h * kj @ vel + dj @ dv).reshape(nf, 3), out=force)
+            if len(touching):
+                link.force[touching] += h * lkj @ vel + ldj @ dv  # type: ignore[union-attr]
 
         return step
 
