@@ -436,3 +436,17 @@ def test_bad_link_input_names_the_field_the_value_and_the_range(hand):
     with pytest.raises(SpecError, match=r"contact\.links.*starts 5 mm inside"):
         scenario_from_dict(deep).build()
 
+
+def test_mujoco_collides_the_same_link_capsules():
+    """MuJoCo's cross-check under the same switch: the box rests on the links, or falls."""
+    pytest.importorskip("mujoco")
+    from multifinger.crosscheck import MujocoGrasp
+
+    ends = {}
+    for links in (True, False):
+        sc, ours, q0 = _resting(links)
+        grasp = MujocoGrasp(sc)
+        ends[links] = grasp.simulator().run(0.3, grasp.q0).objects.position[-1, 1]
+        if links:
+            assert ends[links] == pytest.approx(ours.run(0.3, q0).objects.position[-1, 1], abs=1e-3)
+    assert ends[False] < RESTING["object"]["position"][1] - 0.02

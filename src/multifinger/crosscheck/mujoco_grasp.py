@@ -20,7 +20,11 @@ loop around MuJoCo instead of our simulator:
   fingertip frame's parent joint, at the frame's placement (the sphere's
   centre is the fingertip point :math:`X_i`), and the object (sphere, box or
   cylinder, the same mass and inertia about its centre of mass, a free
-  joint) at the scenario's initial pose. Only fingertip–object pairs collide.
+  joint) at the scenario's initial pose. Only fingertip–object pairs collide,
+  and, with the world's link contacts (``contact.links``, on by default),
+  the same capsules as our plant's on the same link bodies against the
+  object (each shrunk by the object's growth with point tips, so that the
+  contact distance stays ours); the URDF's own shapes never collide.
 * **The contact.** Elliptic friction cones, ``condim = 3`` (point contact
   with friction, no torsion: the allocator's model; soft fingers, a scenario
   ``contact.patch_radius``, are ``condim = 4`` with MuJoCo's torsional
@@ -73,6 +77,8 @@ from multifinger.urdf.generator import exact_urdf_string
 #: Collision bits: fingertip spheres collide with the object only, the object's
 #: own-size geom with the ground plane only (the tips' geom may be grown).
 _TIP_BIT, _OBJECT_BIT, _GROUND_BIT, _OBJECT_ON_GROUND_BIT = 2, 4, 8, 16
+#: The finger links' capsules (``contact.links``) collide with the object only.
+_LINK_BIT = 32
 #: Radius of MuJoCo's fingertip spheres with ``tips = "point"`` [m].
 POINT_TIP_RADIUS = 1e-5
 
@@ -289,6 +295,30 @@ def build_mujoco_model(
             conaffinity=_OBJECT_BIT,
             **common,
         )
+    links = getattr(world, "links", None)
+    if links is not None:
+        for i, (capsule, joint) in enumerate(zip(links.capsules, links.table[:, 0])):
+            joint_name = model.names[int(joint)]
+            if joint_name not in joint_bodies:
+                raise ModelError(
+                    f"MuJoCo's model of the URDF has no joint {joint_name!r} (link "
+                    f"{capsule.link!r}); its joints: {sorted(joint_bodies)}"
+                )
+            size = max(capsule.radius - grow, POINT_TIP_RADIUS)
+            shape = (
+                {"type": mujoco.mjtGeom.mjGEOM_SPHERE, "size": [size, 0.0, 0.0],
+                 "pos": list(capsule.start)}
+                if capsule.length < 1e-9
+                else {"type": mujoco.mjtGeom.mjGEOM_CAPSULE, "size": [size, 0.0, 0.0],
+                      "fromto": [*capsule.start, *capsule.end]}
+            )  # fmt: skip
+            joint_bodies[joint_name].add_geom(
+                name=f"multifinger_link_{i}",
+                **shape,
+                contype=_LINK_BIT,
+                conaffinity=_OBJECT_BIT,
+                **common,
+            )
     obj, initial = world.object, world.initial
     x, y, z, w = initial.quaternion
     body = spec.worldbody.add_body(name=OBJECT_NAME, pos=list(initial.position), quat=[w, x, y, z])
