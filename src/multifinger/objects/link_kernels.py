@@ -39,7 +39,9 @@ capsule, and its derivatives :math:`K, D` for the implicit step.
 A broad phase costs each capsule far from the object a distance between two
 bounding spheres only: the capsule's (centre the segment's midpoint,
 radius :math:`|b - a|/2 + r`) and the object's
-(:attr:`~multifinger.objects.RigidObject.bounding_radius`).
+(:attr:`~multifinger.objects.RigidObject.bounding_radius`); one that passes
+is ruled out by the distance at its segment's middle when that exceeds half
+the segment plus the radius (the distance is 1-Lipschitz), before any search.
 """
 
 from __future__ import annotations
@@ -221,7 +223,8 @@ def link_contacts(
         slip: Link friction springs (L, 3) [m], updated (0 when apart).
         h: Plant step [s].
         depth: Output penetrations (L,) [m] (-inf when the broad phase
-            rules the capsule out).
+            rules the capsule out; a negative bound when the distance at
+            the segment's middle does).
         points: Output contact points on the object's surface (L, 3) [m].
         normals: Output outward normals there (L, 3).
         sliding: Output 1.0 where sliding, else 0.0 (L,).
@@ -267,12 +270,17 @@ def link_contacts(
             ux = wux * rot[0, 0] + wuy * rot[1, 0] + wuz * rot[2, 0]
             uy = wux * rot[0, 1] + wuy * rot[1, 1] + wuz * rot[2, 1]
             uz = wux * rot[0, 2] + wuy * rot[1, 2] + wuz * rot[2, 2]
-            _, dist, px, py, pz, nx, ny, nz = segment_surface(shape, bx, by, bz, ux, uy, uz)
-            depth[i] = radius - dist
-            for a in range(3):
-                points[i, a] = rot[a, 0] * px + rot[a, 1] * py + rot[a, 2] * pz + position[a]
-                normals[i, a] = rot[a, 0] * nx + rot[a, 1] * ny + rot[a, 2] * nz
-            touching = depth[i] > 0.0
+            # the distance is 1-Lipschitz: apart by more than half + r at the middle, apart
+            middle = _distance(shape, bx + 0.5 * ux, by + 0.5 * uy, bz + 0.5 * uz)
+            if middle > half + radius:
+                depth[i] = radius + half - middle  # < 0: a bound, not the depth
+            else:
+                _, dist, px, py, pz, nx, ny, nz = segment_surface(shape, bx, by, bz, ux, uy, uz)
+                depth[i] = radius - dist
+                for a in range(3):
+                    points[i, a] = rot[a, 0] * px + rot[a, 1] * py + rot[a, 2] * pz + position[a]
+                    normals[i, a] = rot[a, 0] * nx + rot[a, 1] * ny + rot[a, 2] * nz
+                touching = depth[i] > 0.0
         else:
             depth[i] = -math.inf
         if not touching:
