@@ -25,6 +25,12 @@ gravity). The matrix is symmetric positive definite, so the fingertip contact
 is stable at any stiffness and step on both sides: a light object needs no
 substeps for a stiff fingertip law. Without the object's block (an object far
 heavier than the contact is stiff) it is the hand-only implicit step.
+
+The finger links' contacts (:func:`coupled_step_with_links`,
+:mod:`~multifinger.simulation.link_contacts`) are more terms of the same
+kind: :math:`J_i` is then the Jacobian of the link's material point at the
+contact point :math:`c_i` and :math:`r_i = c_i - p` (the force acts at
+:math:`c_i` on both bodies).
 """
 
 from __future__ import annotations
