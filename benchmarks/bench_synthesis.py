@@ -17,7 +17,11 @@ writes (multifinger.synthesis.scenario_file): 1 s of hold, then a ``--lift``
 pre-grasp over 1 s first); the lift is given to the synthesis as a
 displacement the tips must follow; plant friction 0.8
 against the controller's 0.6; a run counts as held when the object ends
-within 3 cm of its target (ObjectDropped). ``--check-refusals`` searches
+within 3 cm of its target (ObjectDropped). ``--mujoco`` (with ``--hold``)
+runs the same scenario in MuJoCo too (multifinger.crosscheck: the same
+driver stages and controller, MuJoCo's contacts and integrator) and counts
+how often the two engines' verdicts (hold / slip / drop, docs/crosscheck.md)
+agree, printing each disagreement. ``--check-refusals`` searches
 again for every refused object with 4x the seeds and three other seeds: a
 refusal is confirmed when none of them finds a grasp either.
 """
@@ -83,18 +87,22 @@ def main() -> None:
     parser.add_argument("--hold", action="store_true", help="simulate each grasp: hold, lift")
     parser.add_argument("--lift", type=float, default=0.01, help="lift with --hold [m] (0.01)")
     parser.add_argument("--check-refusals", action="store_true", help="search refusals again")
+    parser.add_argument(
+        "--mujoco", action="store_true", help="with --hold: MuJoCo runs them too (verdicts)"
+    )
     args = parser.parse_args()
     print(
         f"{'hand':10} {'found':>5} {'refused':>7} {'p50 [s]':>8} {'p90 [s]':>8}"
         + (f" {'held':>5}" if args.hold else "")
         + (f" {'confirmed':>9}" if args.check_refusals else "")
+        + (f" {'agree':>5}" if args.mujoco else "")
         + "  refusals"
     )
     for name in args.hands:
         orientation, _, _, ground = HANDS[name]
         hand = resolve_hand(name, orientation=orientation)
         rng = np.random.default_rng(args.seed)
-        times, found, refused, held, confirmed = [], 0, Counter(), 0, 0
+        times, found, refused, held, confirmed, agree = [], 0, Counter(), 0, 0, 0
         # a first call pays the imports and the geometry loading once
         body, p = objects(name, 1, np.random.default_rng(99))[0]
         try:
@@ -120,13 +128,15 @@ def main() -> None:
                 continue
             times.append(time.perf_counter() - t0)
             if args.hold:
-                held += _holds(name, hand, body, p, ground, grasp, args.lift)
+                ok, same = _holds(name, hand, body, p, ground, grasp, args.lift, args.mujoco)
+                held, agree = held + ok, agree + same
         t = np.array(times)
         print(
             f"{name:10} {found:5d} {sum(refused.values()):7d} {np.percentile(t, 50):8.3f} "
             f"{np.percentile(t, 90):8.3f}"
             + (f" {held:5d}" if args.hold else "")
             + (f" {confirmed:9d}" if args.check_refusals else "")
+            + (f" {agree:5d}" if args.mujoco else "")
             + f"  {dict(refused) or ''}"
         )
 
@@ -142,8 +152,15 @@ def _refused(hand, body, p, ground, seed: int, follow) -> bool:
     return False
 
 
-def _holds(name, hand, body, p, ground, grasp, lift: float = 0.01) -> bool:
-    """Simulate the scenario `multifinger grasp` would write: hold, then lift."""
+def _holds(
+    name, hand, body, p, ground, grasp, lift: float = 0.01, mujoco: bool = False
+) -> tuple[bool, bool]:
+    """Simulate the scenario `multifinger grasp` would write: hold, then lift.
+
+    Returns:
+        (held, the engines agree): with ``mujoco``, whether MuJoCo's verdict
+        is ours (else False).
+    """
     from multifinger.scenarios.grasp_sections import ObjectSpec
     from multifinger.scenarios.toml_io import scenario_from_dict
     from multifinger.synthesis.scenario_file import grasp_scenario
@@ -157,14 +174,24 @@ def _holds(name, hand, body, p, ground, grasp, lift: float = 0.01) -> bool:
         grasp, hand=name, obj=ObjectSpec(**fields), min_normal_force=0.5, max_normal_force=5.0,
         orientation=hand.orientation, ground=ground, plant_friction=0.8, tip_radius=radius,
         duration=3.0, lift=lift, gravity_vector=hand.gravity_vector,
+        links=hand.urdf_text is None,
     )  # fmt: skip
     sc = scenario_from_dict(doc)
     try:
         result = sc.run(stop_on_drop=True)
     except SimulationDivergedError as e:  # counted as not held
         print(f"  {name} {body.kind}: the simulation diverged: {e}")
-        return False
-    return not sc.summary(result)["object"]["dropped"]
+        return False, False
+    held = not sc.summary(result)["object"]["dropped"]
+    if not mujoco:
+        return held, False
+    from multifinger.crosscheck import MujocoGrasp, our_grasp_run
+
+    ours = our_grasp_run(sc).outcome().verdict
+    theirs = MujocoGrasp(sc).run().outcome().verdict
+    if ours != theirs:
+        print(f"  {name} {body.kind} {body.mass * 1e3:.0f} g: ours {ours}, MuJoCo {theirs}")
+    return held, ours == theirs
 
 
 if __name__ == "__main__":

@@ -340,3 +340,29 @@ def test_urdf_hand_table():
     np.testing.assert_array_equal(hand.tip_radii, [0.012] * 4)
     with pytest.raises(SpecError, match=r"hand\.tips"):
         scenario_from_dict({**doc, "hand": {"urdf": str(allegro_urdf())}})
+
+
+def test_a_synthesized_grasp_starts_within_the_plants_link_tolerance():
+    """A 187 g cylinder in the five-finger hand (lifted 1 cm): the distal links may press
+    in only as far as the plant's link contacts accept at the start (they refused this
+    grasp when synthesis let the distal capsules in 2 mm beyond the contact depth)."""
+    from multifinger.objects import Cylinder
+    from multifinger.scenarios.grasp_sections import ObjectSpec
+    from multifinger.scenarios.toml_io import scenario_from_dict
+    from multifinger.simulation.link_contacts import START_TOLERANCE
+    from multifinger.synthesis.scenario_file import grasp_scenario
+
+    hand = resolve_hand("five")
+    body = Cylinder(mass=0.1875, radius=0.023116, length=0.060282)
+    position = np.array([0.000715, 0.158219, -0.04])
+    lift = 0.01 * -hand.gravity_vector / np.linalg.norm(hand.gravity_vector)
+    grasp = synthesize(hand, body, position=position, friction=0.6, displacements=[lift])
+    spec = ObjectSpec(shape="cylinder", mass=body.mass, radius=body.radius,
+                      length=body.length, position=tuple(position))  # fmt: skip
+    doc = grasp_scenario(grasp, hand="five", obj=spec, min_normal_force=0.5,
+                         max_normal_force=5.0, duration=0.2)  # fmt: skip
+    sim, q0 = scenario_from_dict(doc).build()  # the plant's start check passes
+    world = sim.world
+    assert world.links is not None and world.links.n_links == 15
+    depth = world.links.penetration(sim.plant, q0, body, position, np.eye(3))
+    assert depth.max() <= START_TOLERANCE

@@ -252,6 +252,7 @@ def run_cli(args: argparse.Namespace) -> int:
         lift=args.lift,
         gravity_vector=hand.gravity_vector,
         name=args.name,
+        links=hand.urdf_text is None,  # a URDF hand's link capsules bound its meshes
     )
     scenario_from_dict(
         doc, base_dir=out

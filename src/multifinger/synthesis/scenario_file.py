@@ -52,6 +52,7 @@ def grasp_scenario(
     gravity_vector: Any = None,
     name: str = "synthesized-grasp",
     description: str = "",
+    links: bool = True,
 ) -> dict[str, Any]:
     """The scenario document (a dict that :func:`multifinger.scenarios.scenario_from_dict` reads).
 
@@ -67,6 +68,10 @@ def grasp_scenario(
         ground: The ground the object rests on, or None.
         plant_friction: The plant's μ (default: the grasp's).
         tip_radius: ``contact.tip_radius`` [m] (None: the hand's own tips).
+        links: ``contact.links``: whether the fingers' links touch the object
+            in the plant. Pass False for a URDF hand: its links are bounding
+            capsules of its meshes (docs/simulation.md), which may touch an
+            object the meshes clear, as the built-in TriFinger scenarios say.
         duration: Simulated time [s].
         approach_time: With a ground, the time from the pre-grasp to the grasp [s].
         lift: Lift the object this far against gravity [m] (0: hold it where
@@ -101,6 +106,8 @@ def grasp_scenario(
     }
     if tip_radius is not None:
         contact["tip_radius"] = float(tip_radius)
+    if not links:
+        contact["links"] = False
     grasp_table: dict[str, Any] = {
         "allocation": "qp",
         "friction": float(grasp.friction),

@@ -97,7 +97,10 @@ MAX_SHORTLISTS = 5
 MAX_TOP = 10
 #: How far the distal links may press into the object beyond the contact depth [m]
 #: (a fingertip sphere is part of its distal link: it touches the object by design).
-DISTAL_MARGIN = 2e-3
+#: With the contact depth (0.5 mm) it stays within the plant's start tolerance for
+#: its link contacts (1 mm, ``link_contacts.START_TOLERANCE``), whose distal capsule
+#: is the synthesis' one without the fingertip's end.
+DISTAL_MARGIN = 0.5e-3
 #: Penetration counted as a collision [m].
 COLLISION_TOLERANCE = 1e-6
 #: IK iterations: seek (to the seeds), settle (onto the surface), pre-grasp.
