@@ -240,6 +240,9 @@ def build_mujoco_model(
         spec = mujoco.MjSpec.from_string(exact_urdf_string(plant.spec))
     elif plant.urdf_text is not None:  # a URDF hand: its links' inertials, no meshes
         spec = mujoco.MjSpec.from_string(_without_geometry(plant.urdf_text))
+        # MuJoCo refuses principal moments that break A + B >= C (the Allegro URDF's
+        # link_3.0; Pinocchio takes them): its own fix raises the smallest moments
+        spec.compiler.balanceinertia = True
     else:
         raise ModelError("the hand has no spec: pass its URDF file (urdf=...) to MuJoCo")
     opt = spec.option

@@ -97,10 +97,14 @@ MAX_SHORTLISTS = 5
 MAX_TOP = 10
 #: How far the distal links may press into the object beyond the contact depth [m]
 #: (a fingertip sphere is part of its distal link: it touches the object by design).
-#: With the contact depth (0.5 mm) it stays within the plant's start tolerance for
-#: its link contacts (1 mm, ``link_contacts.START_TOLERANCE``), whose distal capsule
-#: is the synthesis' one without the fingertip's end.
+#: A generated hand's: with the contact depth (0.5 mm) it stays within the plant's
+#: start tolerance for its link contacts (1 mm, ``link_contacts.START_TOLERANCE``),
+#: whose distal capsule is the synthesis' one without the fingertip's end.
 DISTAL_MARGIN = 0.5e-3
+#: A URDF hand's: its distal meshes are bulkier than the tip sphere (the Allegro's
+#: tips found no grasp at 0.5 mm), and its plant scenarios leave the links out
+#: (``contact.links = false``: their capsules only bound the meshes).
+URDF_DISTAL_MARGIN = 2e-3
 #: Penetration counted as a collision [m].
 COLLISION_TOLERANCE = 1e-6
 #: IK iterations: seek (to the seeds), settle (onto the surface), pre-grasp.
@@ -323,8 +327,9 @@ class _Search:
         self.rng = np.random.default_rng(seed)
         self.q_rest = inside_limits(hand, q_start)
         self.ik = TipIK(hand)
+        margin = DISTAL_MARGIN if hand.urdf_text is None else URDF_DISTAL_MARGIN
         self.scene: CollisionScene = collision.scene(
-            obj, ground, distal_allowance=depth + DISTAL_MARGIN, q_reference=self.q_rest
+            obj, ground, distal_allowance=depth + margin, q_reference=self.q_rest
         )
         self.loads = LoadCheck(
             hand,
