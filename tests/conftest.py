@@ -127,6 +127,19 @@ needs_chromium = pytest.mark.skipif(
 )
 
 
+@pytest.fixture(scope="session")
+def chromium():
+    """One headless Chromium per test process, for every page it renders (a start-up each
+    was most of a screenshot's time); the tests that check the CLI's ``--screenshot``
+    start their own, as a user's command does."""
+    if skip_without_chromium():
+        pytest.skip("no Chromium: run scripts/install_chromium.sh (CI does)")
+    from multifinger.viz.browser import Chromium
+
+    with Chromium() as browser:
+        yield browser
+
+
 #: Test files in the order pytest-xdist hands them to the workers (``--dist loadfile
 #: --no-loadscope-reorder`` in pyproject.toml), the longest first: a long file started
 #: last keeps one worker busy while the other idles (xdist's default order, by the

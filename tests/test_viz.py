@@ -25,9 +25,9 @@ from conftest import needs_chromium
 from multifinger.model import ALLEGRO_TIP_FRAMES, HandModel
 from multifinger.scenarios import scenario
 from multifinger.spec import preset
-from multifinger.viz import ForceScale, HandViewer, ViewObject
+from multifinger.viz import ForceScale, HandViewer, ViewerError, ViewObject
 from multifinger.viz import cli as viz_cli
-from multifinger.viz.browser import screenshot
+from multifinger.viz.browser import load_rgb, screenshot
 from multifinger.viz.live import ChunkedRun, stream_scenario
 from multifinger.viz.viewer import TIME_NODE, allegro_urdf, geometry_bounds, time_text
 
@@ -41,6 +41,31 @@ TIME_PATH = f"/meshcat/{TIME_NODE}"
 def test_screenshot_needs_a_page(tmp_path: Path) -> None:
     with pytest.raises(Exception, match=r"no such page|no Chromium"):
         screenshot(tmp_path / "missing.html", tmp_path / "x.png")
+
+
+@pytest.mark.slow
+@needs_chromium
+def test_a_shared_chromium_refuses_what_it_cannot_open_and_quits_when_closed(
+    tmp_path: Path,
+) -> None:
+    from multifinger.viz.browser import Chromium
+
+    page = tmp_path / "page.html"
+    page.write_text("<!DOCTYPE html><html><body><p id='x'>static</p></body></html>")
+    with Chromium(timeout=60) as browser:
+        with pytest.raises(ViewerError, match="no such page"):
+            browser.screenshot(tmp_path / "missing.html", tmp_path / "x.png")
+        assert not (tmp_path / "x.png").exists()
+        with pytest.raises(ViewerError, match="no such page"):
+            browser.dom(tmp_path / "missing.html")
+        # still serving after a refusal; a non-default size is the picture's size
+        assert '<p id="x">static</p>' in browser.dom(page)
+        png = browser.screenshot(page, tmp_path / "small.png", size=(320, 200))
+        assert load_rgb(png).shape == (200, 320, 3)
+        proc = browser._proc
+    assert proc.poll() is not None  # closed: the browser quit
+    with pytest.raises(ViewerError, match="closed"):
+        browser.dom(page)
 
 
 # ---------------------------------------------------------------------- scene content
@@ -171,17 +196,19 @@ def test_the_page_shows_the_simulated_time() -> None:
 
 @pytest.mark.slow
 @needs_chromium
-def test_the_time_overlay_follows_the_animation_in_a_browser(tmp_path: Path) -> None:
+def test_the_time_overlay_follows_the_animation_in_a_browser(tmp_path: Path, chromium) -> None:
     from multifinger.viz.browser import page_dom
 
     sc = dataclasses.replace(scenario("paper-test2"), duration=0.5)
     run = sc.run()
     found = {}
-    for name, at in (("still", 0.2), ("played", None)):
+    # the still page in a Chromium of its own (--dump-dom), the played one in the shared
+    # browser (the animation runs there in virtual time too)
+    for name, at, browser in (("still", 0.2, None), ("played", None, chromium)):
         viewer = HandViewer(sc.plant())
         viewer.add_object(sc.contact)
         viewer.play(run, fps=10, at=at)
-        dom = page_dom(viewer.save_html(tmp_path / f"{name}.html"))
+        dom = page_dom(viewer.save_html(tmp_path / f"{name}.html"), browser=browser)
         found[name] = re.search(r'<div id="mf-time" data-source="(\w+)">([^<]*)</div>', dom)
     # the script ran (only it sets data-source); the still page keeps its frame's time,
     # the played one follows the animation to its end

@@ -368,15 +368,18 @@ def test_live_cli_streams_tripod_hold(tmp_path: Path, capsys: pytest.CaptureFixt
 # ---------------------------------------------------------------------- browser
 @pytest.mark.slow
 @pytest.mark.skipif(skip_without_chromium(), reason="no Chromium: run scripts/install_chromium.sh")
-def test_screenshot_of_tripod_hold(tmp_path: Path) -> None:
+def test_screenshot_of_tripod_hold(tmp_path: Path, chromium) -> None:
+    # The scene by the docs' command (--screenshot: a Chromium of its own, as a user's);
+    # its empty stage in the shared one (tests/test_viz_screenshots.py takes all its
+    # pictures there): the two ways must frame and render alike for the comparison.
     args = ["three", "--scenario", "tripod-hold", "--duration", str(DURATION), "--cones"]
     shots = {}
     for kind, extra in (("scene", []), ("empty", ["--empty"])):
         html, png = tmp_path / f"{kind}.html", tmp_path / f"{kind}.png"
-        assert (
-            viz_cli.main(["view", *args, *extra, "--html", str(html), "--screenshot", str(png)])
-            == 0
-        )
+        shot = ["--screenshot", str(png)] if kind == "scene" else []
+        assert viz_cli.main(["view", *args, *extra, "--html", str(html), *shot]) == 0
+        if kind == "empty":
+            chromium.screenshot(html, png)
         shots[kind] = png
     img = load_rgb(shots["scene"])
     assert img.shape == (600, 800, 3)

@@ -20,12 +20,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import needs_chromium, skip_without_chromium
+from conftest import needs_chromium
 from multifinger.model import ALLEGRO_TIP_FRAMES
 from multifinger.scenarios import Scenario
 from multifinger.simulation import SimulationResult
 from multifinger.viz import cli as viz_cli
-from multifinger.viz.browser import changed_fraction, load_rgb
+from multifinger.viz.browser import Chromium, changed_fraction, load_rgb
 
 pytestmark = pytest.mark.slow
 
@@ -74,11 +74,15 @@ def allegro_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="module")
 def shots(
-    tmp_path_factory: pytest.TempPathFactory, allegro_run: Path
+    tmp_path_factory: pytest.TempPathFactory, allegro_run: Path, chromium: Chromium
 ) -> dict[str, dict[str, Path]]:
-    """Each scene's page and screenshot, and its empty stage's (same viewer, nothing drawn)."""
-    if skip_without_chromium():
-        pytest.skip("no Chromium: run scripts/install_chromium.sh (CI does)")
+    """Each scene's page and screenshot, and its empty stage's (same viewer, nothing drawn).
+
+    The pages are the docs' commands' (``--html``); their screenshots are taken in one
+    Chromium (``chromium``), not one per page as ``--screenshot`` starts: the same
+    picture (tests/test_viz_objects.py takes a scene with ``--screenshot`` and its empty
+    stage in the shared Chromium), ~1.5 s of start-up less each.
+    """
     out = tmp_path_factory.mktemp("screenshots")
     pages: dict[str, dict[str, Path]] = {}
     # The scene's page and its empty stage simulate the same scenario: run it once.
@@ -98,7 +102,8 @@ def shots(
             entry = {}
             for kind, extra in (("scene", []), ("empty", ["--empty"])):
                 html, png = out / f"{name}-{kind}.html", out / f"{name}-{kind}.png"
-                assert _view(*args, *extra, "--html", str(html), "--screenshot", str(png)) == 0
+                assert _view(*args, *extra, "--html", str(html)) == 0
+                chromium.screenshot(html, png)
                 entry[f"{kind}_html"], entry[kind] = html, png
             pages[name] = entry
             if UPDATE:
