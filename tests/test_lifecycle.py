@@ -2,7 +2,8 @@
 
 Real processes: ``multifinger tune --workers 2`` and ``multifinger view --live``
 are started, killed with SIGTERM or SIGKILL, and their children must be gone
-10 s later; an interrupted tuning resumed gives the uninterrupted result.
+10 s later; an interrupted tuning resumed (here, ``main()``: the checkpoint on
+disk is all a resume has) gives the uninterrupted result.
 (The in-process rules of the SIGTERM handler are in tests/test_interrupts.py,
 with the other tests that signal their own process: one ``pytest -n0`` runs
 them all.)
@@ -28,7 +29,7 @@ SRC = str(Path(__file__).resolve().parents[1] / "src")
 TUNE = [
     "tune",
     "--generations",
-    "6",
+    "10",
     "--population",
     "6",
     "--duration",
@@ -62,7 +63,7 @@ def _wait_for(predicate, timeout: float) -> bool:
     while time.monotonic() < end:
         if predicate():
             return True
-        time.sleep(0.05)
+        time.sleep(0.01)
     return False
 
 
@@ -96,12 +97,23 @@ def uninterrupted(tmp_path_factory) -> dict:
 def test_killed_tuning_leaves_no_worker_and_resumes_to_the_same_result(
     tmp_path, sig, uninterrupted
 ) -> None:
+    from multifinger.cli import main
+    from multifinger.tuning.ga import read_checkpoint
+
     out = tmp_path / "run"
     proc = _start([*TUNE, "--out", str(out)], tmp_path)
     ckpt = out / "checkpoint" / "tuning.ckpt"
-    assert _wait_for(lambda: len(_children(proc.pid)) >= 2 and ckpt.exists(), 60), proc.stderr
+
+    def saved() -> int:  # generations in the checkpoint (written atomically; 0 at the start)
+        try:
+            return read_checkpoint(ckpt)["done"]
+        except Exception:  # not there yet
+            return 0
+
+    # Killed as soon as the first generation is saved: the workers are busy with the
+    # next ones (each ~0.05-0.1 s; that the GA was still running is checked below).
+    assert _wait_for(lambda: saved() >= 1 and len(_children(proc.pid)) >= 2, 60), proc.stderr
     workers = _children(proc.pid)
-    time.sleep(0.5)  # mid-generation
     proc.send_signal(sig)
     _stdout, stderr = proc.communicate(timeout=60)
     if sig == signal.SIGTERM:
@@ -113,14 +125,9 @@ def test_killed_tuning_leaves_no_worker_and_resumes_to_the_same_result(
         assert proc.returncode == -signal.SIGKILL
     assert _all_gone(workers), [p.pid for p in workers if p.is_running()]
     assert not (out / "tuning.json").exists()
-    resumed = subprocess.run(
-        [sys.executable, "-m", "multifinger", *TUNE, "--out", str(out), "--resume"],
-        env=_env(),
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert resumed.returncode == 0, resumed.stderr
+    generations = int(TUNE[TUNE.index("--generations") + 1])
+    assert 1 <= saved() < generations  # killed mid-run
+    assert main([*TUNE, "--out", str(out), "--resume"]) == 0
     got = json.loads((out / "tuning.json").read_text())
     assert {k: got[k] for k in COMPARED} == {k: uninterrupted[k] for k in COMPARED}
 
