@@ -175,87 +175,103 @@ def pytest_collection_modifyitems(
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
         "markers",
-        "own_process: signals itself (SIGINT/SIGTERM); under pytest-xdist it runs in a pytest "
-        "process of its own, since a signal to a worker would end the worker",
+        "own_process: signals itself (SIGINT/SIGTERM); under pytest-xdist it runs in a forked "
+        "child of the worker, since a signal to a worker would end the worker",
     )
 
 
-_OWN_PROCESS_RESULTS: dict[str, str | None] = {}
+#: Wall-time limit of one ``own_process`` test's child [s] (a generous "stops by itself").
+OWN_PROCESS_TIMEOUT = 300.0
 
 
-def _case_key(nodeid: str) -> str:
-    """``tests/test_x.py::test_y[a]`` as JUnit XML names it: ``tests.test_x::test_y[a]``."""
-    path, _, name = nodeid.partition("::")
-    return f"{path.removesuffix('.py').replace('/', '.')}::{name}"
+def _worker_loop_as_main() -> None:
+    """Name the xdist worker's loop the program's ``__main__`` (in a forked child only).
 
-
-def _run_own_process_tests(session: pytest.Session, path: os.PathLike) -> None:
-    """Run the ``own_process`` tests of file ``path`` in one ``pytest -n0``; keep each outcome.
-
-    One file's: a worker is handed whole files (``--dist loadfile``), while its
-    ``session.items`` is the whole collection (all of them would run once per
-    worker). They live in tests/test_interrupts.py, so one process runs them.
+    The loop is ``xdist/remote.py`` run as a module body (``__channelexec__``),
+    which multifinger's handler takes for a package being imported, where an
+    interruption waits (``lifecycle._in_unsafe_code``); in a ``pytest`` process
+    of its own the bottom of the stack is pytest's ``__main__``, as in a user's.
     """
-    import subprocess
     import sys
-    import tempfile
-    import xml.etree.ElementTree as ET
 
-    ids = [
-        i.nodeid
-        for i in session.items
-        if i.get_closest_marker("own_process") is not None and i.path == path
-    ]
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")}
-    with tempfile.TemporaryDirectory() as tmp:
-        report = os.path.join(tmp, "report.xml")
-        done = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "pytest",
-                "-n0",
-                "-q",
-                "-p",
-                "no:cacheprovider",
-                f"--junitxml={report}",
-                *ids,
-            ],
-            cwd=session.config.rootpath,
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=900,
-        )
-        cases = ET.parse(report).getroot().iter("testcase") if os.path.exists(report) else []
-        for case in cases:
-            name = f"{case.get('classname', '')}::{case.get('name', '')}"
-            failure = case.find("failure")
-            if failure is None:
-                failure = case.find("error")
-            message = None if failure is None else (failure.text or failure.get("message", ""))
-            _OWN_PROCESS_RESULTS[name] = message
-    for nodeid in ids:
-        _OWN_PROCESS_RESULTS.setdefault(
-            _case_key(nodeid), f"not run:\n{done.stdout[-4000:]}\n{done.stderr[-2000:]}"
-        )
+    frame = sys._getframe()
+    while frame is not None:
+        if frame.f_code.co_name == "<module>" and frame.f_globals.get("__name__") == (
+            "__channelexec__"
+        ):
+            frame.f_globals["__name__"] = "__main__"
+        frame = frame.f_back
+
+
+def _run_forked(pyfuncitem: pytest.Function) -> str | None:
+    """Run the test's body in a forked child of this process; its failure text, None if it passed.
+
+    The child has the worker's imports and the test's fixtures (set up here,
+    before the fork; torn down here, after it), so it starts at once, where a
+    ``pytest`` process of its own paid ~4 s of imports; whatever the test
+    signals reaches the child only. The child reports through a pipe and
+    leaves with ``os._exit`` (no teardown, no flush of the worker's buffers).
+    """
+    import select
+    import time
+    import traceback
+
+    names = pyfuncitem._fixtureinfo.argnames
+    kwargs = {name: pyfuncitem.funcargs[name] for name in names}
+    read_end, write_end = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child
+        code = 1
+        try:
+            os.close(read_end)
+            _worker_loop_as_main()
+            try:
+                pyfuncitem.obj(**kwargs)
+                message, code = b"", 0
+            except BaseException:  # pytest.fail, KeyboardInterrupt: all reported
+                message = traceback.format_exc().encode(errors="replace")
+            view = memoryview(message)
+            while view:
+                view = view[os.write(write_end, view) :]
+        finally:
+            os._exit(code)
+    os.close(write_end)
+    chunks, deadline = [], time.monotonic() + OWN_PROCESS_TIMEOUT
+    try:
+        while True:
+            ready, _, _ = select.select([read_end], [], [], max(0.0, deadline - time.monotonic()))
+            if not ready:
+                os.kill(pid, 9)
+                os.waitpid(pid, 0)
+                return f"its child was still running after {OWN_PROCESS_TIMEOUT:g} s (killed)"
+            chunk = os.read(read_end, 1 << 16)
+            if not chunk:
+                break
+            chunks.append(chunk)
+    finally:
+        os.close(read_end)
+    _, status = os.waitpid(pid, 0)
+    message = b"".join(chunks).decode(errors="replace")
+    if os.WIFSIGNALED(status):
+        return f"its child was ended by signal {os.WTERMSIG(status)}\n{message}"
+    if os.WEXITSTATUS(status) != 0:
+        return message or f"its child exited with {os.WEXITSTATUS(status)}"
+    return None
 
 
 @pytest.hookimpl(tryfirst=True)
 def pytest_pyfunc_call(pyfuncitem: pytest.Function) -> bool | None:
-    """Run the ``own_process`` tests in a fresh ``pytest -n0`` when inside an xdist worker.
+    """Run an ``own_process`` test in a forked child when inside an xdist worker.
 
-    All of a file's ``own_process`` tests run in one such process (each one
-    alone would pay the imports again); each test then reports its own outcome.
+    Under ``-n0`` (or without ``fork``) the body runs here, as usual: the
+    signals then reach the pytest process itself, which the tests' handlers
+    catch.
     """
     if pyfuncitem.get_closest_marker("own_process") is None:
         return None
-    if "PYTEST_XDIST_WORKER" not in os.environ:
+    if "PYTEST_XDIST_WORKER" not in os.environ or not hasattr(os, "fork"):
         return None  # the body runs here, as usual
-    key = _case_key(pyfuncitem.nodeid)
-    if key not in _OWN_PROCESS_RESULTS:
-        _run_own_process_tests(pyfuncitem.session, pyfuncitem.path)
-    failure = _OWN_PROCESS_RESULTS[key]
+    failure = _run_forked(pyfuncitem)
     if failure is not None:
         pytest.fail(f"in its own process:\n{failure[-6000:]}", pytrace=False)
     return True
