@@ -4,9 +4,9 @@ The examples run in this process (``runpy``, with ``sys.argv`` and the working
 directory a user would have): the worker's imports are already paid, where a
 fresh interpreter per example cost ~2 s of imports each. What a subprocess
 would add, a ``python examples/x.py`` of its own, is checked once here
-(``custom_hand.py``) and by the examples that other files run as real
-processes (``allegro_hand.py`` in tests/test_viz_screenshots.py,
-``two_finger_paper.py --view`` in tests/test_viz.py).
+(``custom_hand.py``); ``allegro_hand.py`` runs the same way in
+tests/test_viz_screenshots.py (its default length, its JSON checked), and
+``two_finger_paper.py --view`` in tests/test_viz.py.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ ARGS: dict[str, list[str]] = {
     "hold_object.py": ["--out", "{tmp}", "--duration", "0.4"],
     "trifinger_lift.py": ["--out", "{tmp}", "--duration", "0.6"],
 }
-#: Examples run in full by another file (as a user runs them, in a real process).
+#: Examples run in full by another file (as their ``__main__``, as here).
 RUN_ELSEWHERE = {
     "allegro_hand.py": "tests/test_viz_screenshots.py::allegro_run (default length, JSON checked)",
 }

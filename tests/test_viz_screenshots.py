@@ -12,8 +12,8 @@ from __future__ import annotations
 import json
 import os
 import re
+import runpy
 import shutil
-import subprocess
 import sys
 from pathlib import Path
 
@@ -59,16 +59,23 @@ def _view(*args: str) -> int:
 
 @pytest.fixture(scope="module")
 def allegro_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """examples/allegro_hand.py run as a user would (default duration)."""
+    """examples/allegro_hand.py run as its ``__main__`` (default duration), in this process.
+
+    As tests/test_examples.py runs the other examples (``runpy``, the user's
+    ``sys.argv`` and working directory): what a ``python examples/x.py`` of its
+    own adds is checked there once (~2.5 s of imports each).
+    """
     out = tmp_path_factory.mktemp("allegro")
-    done = subprocess.run(
-        [sys.executable, str(ROOT / "examples" / "allegro_hand.py"), "--out", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        cwd=out,
-    )
-    assert done.returncode == 0, done.stderr[-3000:]
+    script = ROOT / "examples" / "allegro_hand.py"
+    with pytest.MonkeyPatch.context() as mp:
+        mp.chdir(out)
+        mp.setattr(sys, "argv", [str(script), "--out", str(out)])
+        try:
+            runpy.run_path(str(script), run_name="__main__")
+            code = 0
+        except SystemExit as e:
+            code = e.code
+    assert code in (0, None)
     return out
 
 
