@@ -1,8 +1,18 @@
 """Shared fixtures: hand models built once per session, seeded RNGs."""
+# ruff: noqa: E402 (the bytecode switch below comes before the imports it is for)
 
 from __future__ import annotations
 
 import os
+import sys
+
+# Bytecode caches, written as Python does by default. Where the environment turns
+# them off (PYTHONDONTWRITEBYTECODE=1, as the project's sandboxes do), every run
+# compiled the package and pytest rewrote the asserts of every test file again, in
+# each worker (~5 s of its start) and in each interpreter the suite starts; cached,
+# the later ones read them. They go beside the sources, in the git-ignored
+# __pycache__ folders numba's kernel cache uses too. Before the package is imported.
+sys.dont_write_bytecode = False
 
 import numpy as np
 import pytest
