@@ -158,19 +158,21 @@ def chromium():
 #: says how; files not listed follow in name order.
 LONGEST_FIRST = (
     "test_viz_screenshots.py",
-    "test_lifecycle.py",
-    "test_examples.py",
     "test_viz.py",
-    "test_viz_objects.py",
-    "test_interrupts.py",
-    "test_tuning.py",
+    "test_lifecycle.py",
     "test_robustness_campaign.py",
-    "test_batch.py",
-    "test_tuning_grasps.py",
-    "test_bad_inputs.py",
-    "test_scenarios.py",
-    "test_object_kernels.py",
+    "test_tuning.py",
+    "test_interrupts.py",
+    "test_viz_objects.py",
     "test_grasp_loop.py",
+    "test_tuning_grasps.py",
+    "test_crosscheck_mujoco.py",
+    "test_examples.py",
+    "test_grasp_allocation.py",
+    "test_paper.py",
+    "test_cli_simulate.py",
+    "test_bad_inputs.py",
+    "test_object_kernels.py",
 )
 
 
