@@ -222,59 +222,17 @@ class PinocchioPlant:
         weight = mass_o * np.asarray(world.scene.gravity, dtype=float)
         work, rhs = np.zeros((n + 6, n + 6)), np.zeros(n + 6)
         crba, nle = pin.crba, pin.nonLinearEffects
-        if world.links is not None and world.links.n_links:
+        fixed = (jac_t, stiffness, damping, force, q, vel, row)
+        fixed += (mass_o, inertia, weight, h, work, rhs)
+        kernel, links = coupled_step, ()
+        if world.links is not None and world.links.n_links:  # the links' contacts too
             link = world.link
-            link_args = (
-                link.jacobian,
-                link.stiffness,
-                link.damping,
-                link.force,
-                link.points,
-                link.near,
-            )
-
-            def step_links(tau: np.ndarray) -> None:
-                coupled_step_with_links(
-                    crba(model, data, q),
-                    nle(model, data, q, vel),
-                    tau,
-                    jac_t,
-                    stiffness,
-                    damping,
-                    force,
-                    q,
-                    vel,
-                    row,
-                    mass_o,
-                    inertia,
-                    weight,
-                    h,
-                    work,
-                    rhs,
-                    *link_args,
-                )
-
-            return step_links
+            kernel = coupled_step_with_links
+            links = (link.jacobian, link.stiffness, link.damping)
+            links += (link.force, link.points, link.near)
 
         def step(tau: np.ndarray) -> None:
-            coupled_step(
-                crba(model, data, q),
-                nle(model, data, q, vel),
-                tau,
-                jac_t,
-                stiffness,
-                damping,
-                force,
-                q,
-                vel,
-                row,
-                mass_o,
-                inertia,
-                weight,
-                h,
-                work,
-                rhs,
-            )
+            kernel(crba(model, data, q), nle(model, data, q, vel), tau, *fixed, *links)
 
         return step
 
