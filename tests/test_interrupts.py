@@ -117,12 +117,17 @@ def test_ctrl_c_early_in_a_command_is_one_line_exit_130_and_writes_nothing(
     out = tmp_path / "out"
     code, stdout, stderr = _interrupt([*COMMANDS[command], "--out", str(out)], tmp_path, at)
     assert code == INTERRUPT_EXIT_CODE == 130, stderr
-    assert stderr.splitlines() == [f"multifinger {command}: interrupted"] or (
-        command == "tune"  # after its first generation: the checkpoint is kept
-        and stderr.splitlines() == ["multifinger tune: interrupted; resume with --resume"]
-    ), stderr
+    nothing = [f"multifinger {command}: interrupted"]
+    if command == "tune":  # the GA started, no generation done: nothing kept either
+        started = "multifinger tune: interrupted before the first generation completed; "
+        nothing = [nothing, [started + "nothing was written"]]
+    else:
+        nothing = [nothing]
+    kept = ["multifinger tune: interrupted; resume with --resume"]  # after a generation
+    lines = stderr.splitlines()
+    assert lines in nothing or (command == "tune" and lines == kept), stderr
     assert stdout == ""
-    if stderr.splitlines() == [f"multifinger {command}: interrupted"]:
+    if lines in nothing:
         assert sorted(p.name for p in tmp_path.rglob("*")) == [], "files were written"
 
 
