@@ -280,6 +280,35 @@ def _sphere_contact(
 
 # ---------------------------------------------------------------- the stick-slip law
 @jit_inline
+def _spring_trial(law, depth, n, rel, u, j, h):  # pragma: no cover - compiled
+    """A touching point's normal force and its tangential spring's trial step.
+
+    Returns:
+        ``(lam, u0, u1, u2, f0, f1, f2)``: the normal force [N] (>= 0), the
+        slip spring row ``j`` stepped by the tangential velocity over ``h``
+        (projected off the normal) [m] and its trial tangential force [N].
+    """
+    k, d, kt, d_t, p = law[0], law[1], law[3], law[4], law[5]
+    vn = rel[0] * n[0] + rel[1] * n[1] + rel[2] * n[2]
+    if law[6] == 0.0:
+        lam = depth * k - vn * d
+    else:
+        lam = depth**p * (k - d * vn)
+    lam = max(lam, 0.0)
+    un = u[j, 0] * n[0] + u[j, 1] * n[1] + u[j, 2] * n[2]
+    t0 = rel[0] - vn * n[0]
+    t1 = rel[1] - vn * n[1]
+    t2 = rel[2] - vn * n[2]
+    u0 = u[j, 0] - un * n[0] + t0 * h
+    u1 = u[j, 1] - un * n[1] + t1 * h
+    u2 = u[j, 2] - un * n[2] + t2 * h
+    f0 = u0 * -kt - t0 * d_t
+    f1 = u1 * -kt - t1 * d_t
+    f2 = u2 * -kt - t2 * d_t
+    return lam, u0, u1, u2, f0, f1, f2
+
+
+@jit_inline
 def coulomb_point(law, depth, n, rel, u, j, h, out):  # pragma: no cover - compiled
     """:meth:`CoulombContact.forces` at one point: the force on B into ``out`` (3,).
 
@@ -296,31 +325,13 @@ def coulomb_point(law, depth, n, rel, u, j, h, out):  # pragma: no cover - compi
     Returns:
         Whether the point slides (always False when not touching).
     """
-    k, d, mu, kt, d_t, p = law[0], law[1], law[2], law[3], law[4], law[5]
-    touching = depth > 0.0
-    vn = rel[0] * n[0] + rel[1] * n[1] + rel[2] * n[2]
-    if not touching:
-        lam = 0.0
-    elif law[6] == 0.0:
-        lam = depth * k - vn * d
-    else:
-        lam = depth**p * (k - d * vn)
-    lam = max(lam, 0.0)
-    if not touching:
+    mu, kt = law[2], law[3]
+    if not depth > 0.0:
         for a in range(3):
             u[j, a] = 0.0
             out[a] = 0.0
         return False
-    un = u[j, 0] * n[0] + u[j, 1] * n[1] + u[j, 2] * n[2]
-    t0 = rel[0] - vn * n[0]
-    t1 = rel[1] - vn * n[1]
-    t2 = rel[2] - vn * n[2]
-    u0 = u[j, 0] - un * n[0] + t0 * h
-    u1 = u[j, 1] - un * n[1] + t1 * h
-    u2 = u[j, 2] - un * n[2] + t2 * h
-    f0 = u0 * -kt - t0 * d_t
-    f1 = u1 * -kt - t1 * d_t
-    f2 = u2 * -kt - t2 * d_t
+    lam, u0, u1, u2, f0, f1, f2 = _spring_trial(law, depth, n, rel, u, j, h)
     magnitude2 = f0 * f0 + f1 * f1 + f2 * f2
     limit = lam * mu
     sliding = magnitude2 > limit * limit
@@ -369,31 +380,15 @@ def soft_point(law, patch, depth, n, rel, spin, u, theta, j, h, out):  # pragma:
         torsion: the trial left the ellipsoidal limit surface) and the moment
         on B about ``n`` [N m].
     """
-    k, d, mu, kt, d_t, p = law[0], law[1], law[2], law[3], law[4], law[5]
+    mu, kt = law[2], law[3]
     mu_t, k_th, d_th = patch[0], patch[1], patch[2]
-    touching = depth > 0.0
-    vn = rel[0] * n[0] + rel[1] * n[1] + rel[2] * n[2]
-    if not touching:
+    if not depth > 0.0:
         for a in range(3):
             u[j, a] = 0.0
             out[a] = 0.0
         theta[j] = 0.0
         return False, 0.0
-    if law[6] == 0.0:
-        lam = depth * k - vn * d
-    else:
-        lam = depth**p * (k - d * vn)
-    lam = max(lam, 0.0)
-    un = u[j, 0] * n[0] + u[j, 1] * n[1] + u[j, 2] * n[2]
-    t0 = rel[0] - vn * n[0]
-    t1 = rel[1] - vn * n[1]
-    t2 = rel[2] - vn * n[2]
-    u0 = u[j, 0] - un * n[0] + t0 * h
-    u1 = u[j, 1] - un * n[1] + t1 * h
-    u2 = u[j, 2] - un * n[2] + t2 * h
-    f0 = u0 * -kt - t0 * d_t
-    f1 = u1 * -kt - t1 * d_t
-    f2 = u2 * -kt - t2 * d_t
+    lam, u0, u1, u2, f0, f1, f2 = _spring_trial(law, depth, n, rel, u, j, h)
     th = theta[j] + spin * h
     moment = th * -k_th - spin * d_th
     limit, twist_limit = lam * mu, lam * mu_t

@@ -50,7 +50,7 @@ import math
 
 import numpy as np
 
-from multifinger.jit import jit
+from multifinger.jit import jit, jit_inline
 from multifinger.objects.kernels import SPHERE, closest_surface, coulomb_point
 
 #: Golden-section steps along a capsule's segment (see the module docstring).
@@ -79,6 +79,24 @@ def _surface(shape, x, y, z):  # pragma: no cover - compiled
     made the kernels take minutes to compile.)
     """
     return closest_surface(shape, x, y, z)
+
+
+@jit_inline
+def _flat_edge(shape, ax, ay, az, ux, uy, uz, end, inside, level):  # pragma: no cover
+    """Where ``{t: d(a + t u) <= level}`` ends towards ``end`` (0 or 1), from ``inside`` in it.
+
+    ``end`` itself when it lies in the set; else bisection (:data:`FLAT_ITERATIONS`).
+    """
+    if _distance(shape, ax + end * ux, ay + end * uy, az + end * uz) <= level:
+        return end
+    out = end
+    for _ in range(FLAT_ITERATIONS):
+        mid = 0.5 * (out + inside)
+        if _distance(shape, ax + mid * ux, ay + mid * uy, az + mid * uz) > level:
+            out = mid
+        else:
+            inside = mid
+    return inside
 
 
 @jit
@@ -114,25 +132,8 @@ def segment_surface(shape, ax, ay, az, ux, uy, uz):  # pragma: no cover - compil
         # the middle of the flat set {f <= f(t) + FLAT_TOLERANCE} (an interval: f is
         # convex): a capsule along a face is pushed at the middle of the line it touches
         level = _distance(shape, ax + t * ux, ay + t * uy, az + t * uz) + FLAT_TOLERANCE
-        left, right = 0.0, 1.0
-        if _distance(shape, ax, ay, az) > level:
-            out, inside = 0.0, t
-            for _ in range(FLAT_ITERATIONS):
-                mid = 0.5 * (out + inside)
-                if _distance(shape, ax + mid * ux, ay + mid * uy, az + mid * uz) > level:
-                    out = mid
-                else:
-                    inside = mid
-            left = inside
-        if _distance(shape, ax + ux, ay + uy, az + uz) > level:
-            out, inside = 1.0, t
-            for _ in range(FLAT_ITERATIONS):
-                mid = 0.5 * (out + inside)
-                if _distance(shape, ax + mid * ux, ay + mid * uy, az + mid * uz) > level:
-                    out = mid
-                else:
-                    inside = mid
-            right = inside
+        left = _flat_edge(shape, ax, ay, az, ux, uy, uz, 0.0, t, level)
+        right = _flat_edge(shape, ax, ay, az, ux, uy, uz, 1.0, t, level)
         t = 0.5 * (left + right)
     dist, px, py, pz, nx, ny, nz = _surface(shape, ax + t * ux, ay + t * uy, az + t * uz)
     return t, dist, px, py, pz, nx, ny, nz
