@@ -75,6 +75,25 @@ def test_contact_frames_near_the_pole_do_not_lose_digits() -> None:
     assert np.allclose(frames[2], frames[1], atol=1e-8)
 
 
+def test_contact_frames_next_to_the_pole_stay_finite_in_every_implementation() -> None:
+    """x^2 + y^2 ~ 1e-310 (hypothesis found (0, 1.95e-156, -0.125)): a = (1-z)/s overflowed."""
+    from multifinger.grasp.grasp_matrix import grasp_matrix_in_frames
+    from multifinger.grasp.kernels import frames_matrix
+
+    normals = [[0.0, 1.9466681869887686e-156, -0.125], [3e-160, -2e-155, -1.0], [0, 0, -1.0]]
+    frames = contact_frames(normals)
+    assert np.isfinite(frames).all()
+    assert np.allclose(frames.transpose(0, 2, 1) @ frames, np.eye(3), atol=1e-14)
+    assert np.array_equal(frames[0, :, :2], frames[2, :, :2])  # the pole's tangents
+    points = np.zeros((3, 3))
+    expect, _ = grasp_matrix_in_frames(points.tolist(), normals, [0.0, 0.0, 0.0], False)
+    out = np.empty((6, 9))
+    frames_matrix(points, np.array(normals), np.zeros(3), False, 1e-12, out)
+    assert np.isfinite(expect).all() and np.array_equal(out, expect)
+    for i in range(3):  # the first three rows: the frames (t1, t2, n)
+        assert np.array_equal(out[:3, 3 * i : 3 * i + 3], frames[i])
+
+
 # ---------------------------------------------------------------- grasp matrix
 def test_grasp_matrix_is_force_sum_and_torque(rng: np.random.Generator) -> None:
     for n in (1, 2, 3, 5):

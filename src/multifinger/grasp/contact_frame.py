@@ -19,7 +19,10 @@ one control step to the next. The two expressions of :math:`a` are equal on the
 unit sphere; the first is used for :math:`z \ge 0` and the second, which does
 not lose digits near the pole, for :math:`z < 0`. At the pole itself the frame
 is the limit reached along the :math:`\pm y` axis,
-:math:`(t_1, t_2, n) = (e_x, -e_y, -e_z)`.
+:math:`(t_1, t_2, n) = (e_x, -e_y, -e_z)`; so is it within :data:`POLE_S` of
+the pole (:math:`x^2 + y^2 <` ``POLE_S``, :math:`z < 0`), where :math:`a`
+would overflow (:math:`x^2 + y^2 = 2.4 \cdot 10^{-310}` gives
+:math:`a = \infty` and NaN tangents).
 """
 
 from __future__ import annotations
@@ -29,6 +32,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from multifinger.grasp import _validation as check
 
+#: Normals with :math:`z < 0` and :math:`x^2 + y^2` below this take the pole's
+#: frame: :math:`a = (1 - z)/(x^2 + y^2)` stays below 2e290, far from overflow.
+POLE_S = 1e-290
+
 
 def frames_of_unit_normals(n: NDArray) -> NDArray:
     """:func:`contact_frames` for normals already of unit length (no checks)."""
@@ -37,7 +44,7 @@ def frames_of_unit_normals(n: NDArray) -> NDArray:
     north = z >= 0.0
     denominator = np.where(north, 1.0 + z, s)
     numerator = np.where(north, 1.0, 1.0 - z)
-    pole = denominator == 0.0  # only n = -e_z exactly (1 + z >= 1 in the north)
+    pole = denominator < POLE_S  # only at and next to n = -e_z (1 + z >= 1 in the north)
     a = numerator / np.where(pole, 1.0, denominator)
     a[pole] = 0.0
     frames = np.empty((n.shape[0], 3, 3))
@@ -49,8 +56,9 @@ def frames_of_unit_normals(n: NDArray) -> NDArray:
     frames[:, 1, 1] = 1.0 - a * y * y
     frames[:, 2, 1] = -y
     frames[:, :, 2] = n
-    if pole.any():
-        frames[pole] = np.diag([1.0, -1.0, -1.0])
+    if pole.any():  # the tangents of the pole's frame; the normal stays the given one
+        frames[pole, :, 0] = (1.0, 0.0, 0.0)
+        frames[pole, :, 1] = (0.0, -1.0, 0.0)
     return frames
 
 

@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from multifinger.exceptions import ArgumentError
 from multifinger.grasp import _validation as check
+from multifinger.grasp.contact_frame import POLE_S
 
 
 def grasp_matrix_of(points: NDArray, center: NDArray) -> NDArray:
@@ -107,12 +108,12 @@ def grasp_matrix_in_frames(
             )
         x, y, z = x / length, y / length, z / length
         s = x * x + y * y
-        if z >= 0.0 or s > 0.0:
+        if z >= 0.0 or s >= POLE_S:
             a = 1.0 / (1.0 + z) if z >= 0.0 else (1.0 - z) / s
             axy = -a * x * y
             ux, uy, uz = 1.0 - a * x * x, axy, -x
             vx, vy, vz = axy, 1.0 - a * y * y, -y
-        else:  # n = -e_z exactly: the limit along +-y (see contact_frame)
+        else:  # n = -e_z (or within POLE_S of it): the limit along +-y (see contact_frame)
             ux, uy, uz, vx, vy, vz = 1.0, 0.0, 0.0, 0.0, -1.0, 0.0
         rx, ry, rz = px - cx, py - cy, pz - cz
         columns += (

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from multifinger.grasp.contact_frame import POLE_S
 from multifinger.jit import jit
 
 
@@ -48,12 +49,12 @@ def frames_matrix(points, normals, center, torsion, min_length, out):  # pragma:
             continue  # NaN: the caller reports it from the total
         x, y, z = x / length, y / length, z / length
         s = x * x + y * y
-        if z >= 0.0 or s > 0.0:
+        if z >= 0.0 or s >= POLE_S:
             a = 1.0 / (1.0 + z) if z >= 0.0 else (1.0 - z) / s
             axy = -a * x * y
             ux, uy, uz = 1.0 - a * x * x, axy, -x
             vx, vy, vz = axy, 1.0 - a * y * y, -y
-        else:  # n = -e_z exactly: the limit along +-y (see contact_frame)
+        else:  # n = -e_z (or within POLE_S of it): the limit along +-y (see contact_frame)
             ux, uy, uz, vx, vy, vz = 1.0, 0.0, 0.0, 0.0, -1.0, 0.0
         rx, ry, rz = px - cx, py - cy, pz - cz
         c = width * i
