@@ -207,8 +207,14 @@ def test_compiled_eq75_equals_score_series(seed: int) -> None:
     out, bad = np.empty(p_runs), np.empty(p_runs)
     # time-major logs seen through transposed views, as the batched simulator gives them
     q_view = np.ascontiguousarray(q.transpose(1, 0, 2)).transpose(1, 0, 2)
-    eq75_rows(t, q_view, j0, start, goal, moving, size, x_ref, x, v_ref, xv, force, kf,
-              diverged, w, out, bad)  # fmt: skip
+    # and the tip's series as strided views of (..., N, 3) logs (one compiled variant: the GA's)
+    def strided(a):
+        b = np.zeros(a.shape[:-1] + (2, 3))
+        b[..., 0, :] = a
+        return b[..., 0, :]
+
+    eq75_rows(t, q_view, j0, start, goal, moving, size, strided(x_ref), strided(x),
+              strided(v_ref), strided(xv), strided(force), kf, diverged, w, out, bad)  # fmt: skip
     assert np.isnan(out[1]) and np.isnan(bad[1])  # skipped: the caller scores it
     assert bad[2] == t[150] and bad[3] == t[250]
     assert want[2] == divergence_penalty(t[150], float(t[-1]))

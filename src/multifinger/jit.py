@@ -24,6 +24,11 @@ jit = njit(**JIT_OPTIONS)
 
 #: The same for small helpers called inside other kernels: inlined where they
 #: are called (a compiled call passing arrays costs ~0.15 µs, more than their work).
+#: Only for small ones: numba inlines at its own IR level, so every caller
+#: type-infers and lowers its own copy of the body. The contact geometry and the
+#: coupled step's parts are plain :data:`jit` (compiled once, LLVM still inlines
+#: what pays): the grasp kernels' first compile went from 48 to 33 s of CPU with
+#: the same run times.
 jit_inline = njit(inline="always", **JIT_OPTIONS)
 
 __all__ = ["JIT_OPTIONS", "jit", "jit_inline"]

@@ -202,14 +202,14 @@ class QPAllocator(ForceAllocator):
         else:
             idx = tuple(int(i) for i in np.flatnonzero(mask))
             cols = np.array([width * i + j for i in idx for j in range(width)], dtype=int)
-            ea = e[:, cols]
+            ea = e.take(cols, axis=1)  # C order (e[:, cols] is F): one compiled variant
             pa = p[list(idx)]
         forces = np.zeros((n, 3))
         if not idx:
             if np.abs(w).max() > self._tolerance:
                 raise InfeasibleGraspError("wrench", "no contact is active, the wrench is not zero")
             return forces
-        er, wr = self._reduce(ea, w, pa, None if center is None else np.asarray(center, float))
+        er, wr = self._reduce(ea, w, pa, None if center is None else np.array(center, float))
         x = self._backend.solve(er, wr, idx)
         if x is None or not self._valid(x, ea, w, idx):
             status = self._backend.last_status if x is None else "answer failed the checks"

@@ -93,7 +93,7 @@ def law_parameters(law: object) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- geometry
-@jit_inline
+@jit
 def closest_surface(shape, x, y, z):  # pragma: no cover - compiled
     """Signed distance, surface point and outward normal of one body-frame point.
 
@@ -171,7 +171,7 @@ def closest_surface(shape, x, y, z):  # pragma: no cover - compiled
     return max(d_side, d_cap), x, y, zsign * half, 0.0, 0.0, zsign
 
 
-@jit_inline
+@jit
 def _closest_on_hull(shape, x, y, z):  # pragma: no cover - compiled
     """:func:`closest_surface` of a packed convex mesh (the face planes, then the triangles)."""
     nf = int(shape[1])
@@ -201,7 +201,7 @@ def _closest_on_hull(shape, x, y, z):  # pragma: no cover - compiled
     return dist, cx, cy, cz, fx, fy, fz
 
 
-@jit_inline
+@jit
 def _closest_on_triangle(t, o, x, y, z):  # pragma: no cover - compiled
     """Nearest point of the triangle ``t[o:o+9]`` (corners a, b, c) to x (Ericson, 5.1.5)."""
     ax, ay, az = t[o], t[o + 1], t[o + 2]
@@ -279,7 +279,7 @@ def _sphere_contact(
 
 
 # ---------------------------------------------------------------- the stick-slip law
-@jit_inline
+@jit
 def _spring_trial(law, depth, n, rel, u, j, h):  # pragma: no cover - compiled
     """A touching point's normal force and its tangential spring's trial step.
 
@@ -308,7 +308,7 @@ def _spring_trial(law, depth, n, rel, u, j, h):  # pragma: no cover - compiled
     return lam, u0, u1, u2, f0, f1, f2
 
 
-@jit_inline
+@jit
 def coulomb_point(law, depth, n, rel, u, j, h, out):  # pragma: no cover - compiled
     """:meth:`CoulombContact.forces` at one point: the force on B into ``out`` (3,).
 
@@ -358,7 +358,7 @@ def coulomb_forces(
         force[i, 0], force[i, 1], force[i, 2] = out[0], out[1], out[2]
 
 
-@jit_inline
+@jit
 def soft_point(law, patch, depth, n, rel, spin, u, theta, j, h, out):  # pragma: no cover - compiled
     r""":func:`coulomb_point` with torsional friction over a patch (a soft finger).
 
@@ -556,7 +556,7 @@ def _omega(rotation, inverse, momentum, out):  # pragma: no cover - compiled
         out[a] = rotation[a, 0] * b0 + rotation[a, 1] * b1 + rotation[a, 2] * b2
 
 
-@jit_inline
+@jit
 def integrate_body(
     p, rotation, v, omega, momentum, inverse_mass, inverse, force, torque, h, tmp
 ):  # pragma: no cover - compiled

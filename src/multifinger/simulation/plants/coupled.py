@@ -40,7 +40,7 @@ import numpy as np
 from multifinger.jit import jit, jit_inline
 
 
-@jit_inline
+@jit
 def _add_contact(li, ki, di, fi, v, twist, h, n, nd, a, rhs, pred, ci, rel):  # pragma: no cover
     """One contact's terms: A += h L^T C L, rhs -= h L^T F_hat; F_hat, C L into ``pred``, ``ci``.
 
@@ -92,7 +92,7 @@ def _object_columns(li, n, lever):  # pragma: no cover - compiled
     li[2, n + 3], li[2, n + 4] = -lever[1], lever[0]
 
 
-@jit_inline
+@jit
 def _system(
     mass, bias, tau, q, row, object_mass, inertia_body, weight, h, a, rhs
 ):  # pragma: no cover
@@ -120,7 +120,7 @@ def _system(
             a[n + 3 + r, n + 3 + c] = s
 
 
-@jit_inline
+@jit
 def _tip_terms(
     jac_t, stiffness, damping, force, v, row, h, a, rhs, ell, cl, pred
 ):  # pragma: no cover
@@ -143,7 +143,7 @@ def _tip_terms(
         )
 
 
-@jit_inline
+@jit
 def _solve_and_update(a, rhs, q, v, h, force, pred, cl):  # pragma: no cover - compiled
     """Solve for u = (dv, dnu); advance q, v; the fingertips' forces over the step.
 
