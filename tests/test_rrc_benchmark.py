@@ -110,8 +110,12 @@ def _check_document(doc: dict, level: int, trials: int, episode: float) -> None:
         assert e["cost"] == pytest.approx(score.cost, abs=1e-5)
         assert e["success"] == (score.success and e["status"] in ("ok", "no grasp"))
         assert (e["failure"] is None) == e["success"] and (e["failure"] in (None, *FAILURES))
-        if e["status"] == "no grasp":  # nothing moved the cube
+        if e["status"] == "no grasp" and e["pushes"] == 0:  # nothing moved the cube
             assert e["final_position"] == e["initial_position"]
+        assert e["pushes"] == sum(s["kind"] == "push" for s in e["stages"])
+        for s in e["stages"]:  # each stage is a scenario document: the plan as data
+            assert s["kind"] in ("push", "grasp") and s["scenario"]["hand"] == "trifinger"
+            assert s["max_torque_Nm"] <= task.TORQUE_LIMIT + 1e-9
         if e["max_torque_Nm"] is not None:  # the plant's limit stage: never above 0.396 N m
             assert e["max_torque_Nm"] <= task.TORQUE_LIMIT + 1e-9
     s = doc["summary"]

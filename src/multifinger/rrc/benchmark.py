@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from multifinger.exceptions import MultifingerError, SimulationDivergedError, SpecError
-from multifinger.rrc.plan import DEFAULT_EPISODE, check_episode, final_pose, plan_trial
+from multifinger.rrc.plan import DEFAULT_EPISODE, check_episode
 from multifinger.rrc.task import (
     SUCCESS_POSITION,
     SUCCESS_ROTATION,
@@ -51,6 +51,7 @@ DIGITS = 7
 FORMAT = "multifinger-rrc/1"
 #: Why a trial failed (``failure`` of an entry; None for a success).
 FAILURES = (
+    "push fell short",  # level 1: the pushes end > 2 cm from the goal, and no grasp moves it
     "no grasp",  # no grasp of the cube where it lies, even for the lift
     "goal out of reach",  # no grasp follows the whole move; the cube ends short
     "rotation beyond the grasp",  # level 4: the turn needs a regrasp
@@ -75,6 +76,9 @@ ENTRY_TYPES: dict[str, tuple[type, ...]] = {
     "final_position": (list,),
     "final_quaternion": (list,),
     "fingers": (list,),
+    "pushes": (int,),
+    "stages": (list,),
+    "push_note": (str,),
     "path_fraction": (int, float),
     "rotation_needed": (int, float),
     "rotation_planned": (int, float),
@@ -167,7 +171,7 @@ class RRCCampaign:
 
     def config(self) -> dict[str, Any]:
         """What identifies the results (checkpoint and output)."""
-        from multifinger.rrc import plan
+        from multifinger.rrc import execute, plan, push
 
         planning = {
             "nominal_s": dict(plan.NOMINAL),
@@ -176,6 +180,18 @@ class RRCCampaign:
             "level4_carry_height_m": plan.LEVEL4_CARRY_HEIGHT,
             "rotation_margin": plan.ROTATION_MARGIN,
             "path_fractions": list(plan.PATH_FRACTIONS),
+            "transit_s": dict(plan.TRANSIT),
+            "max_pushes": execute.MAX_PUSHES,
+            "push_tolerance_m": execute.PUSH_TOLERANCE,
+            "grasp_radius_m": execute.GRASP_RADIUS,
+            "push": {
+                "cone_rad": push.PUSH_CONE,
+                "height_m": push.PUSH_HEIGHT,
+                "lead_m": push.PUSH_LEAD,
+                "stroke_step_m": push.STROKE_STEP,
+                "gains": dict(push.PUSH_GAINS),
+                "timing_s": dict(push.TIMING),
+            },
         }
         return {
             "benchmark": "rrc-move-cube",
@@ -222,6 +238,8 @@ def _failure(campaign: RRCCampaign, plan: Any, goal: Goal, actual: Pose) -> str 
     score = goal.evaluate(actual)
     if score.success:
         return None
+    if plan is None:
+        return "push fell short"
     if plan.scenario is None:
         return "no grasp"
     if plan.path_fraction < 1.0:
@@ -236,6 +254,7 @@ def _failure(campaign: RRCCampaign, plan: Any, goal: Goal, actual: Pose) -> str 
 def run_rrc_trial(campaign: RRCCampaign, case: int) -> dict[str, Any]:
     """One trial's entry (see the module docstring); refusals and divergence are recorded."""
     from multifinger.robustness.campaign import _quiet_library_warnings
+    from multifinger.rrc.execute import execute_trial
 
     initial, goal = draw_trial(campaign.seed, campaign.level, case)
     entry: dict[str, Any] = {
@@ -249,6 +268,9 @@ def run_rrc_trial(campaign: RRCCampaign, case: int) -> dict[str, Any]:
         "status": "ok",
         "error": None,
         "fingers": [],
+        "pushes": 0,
+        "stages": [],
+        "push_note": "",
         "path_fraction": 0.0,
         "rotation_needed": 0.0,
         "rotation_planned": 0.0,
@@ -263,30 +285,34 @@ def run_rrc_trial(campaign: RRCCampaign, case: int) -> dict[str, Any]:
     start, cpu = time.perf_counter(), time.thread_time()
     actual = initial  # where the cube stays when nothing moves it
     plan = None
+    ex = None
     try:
         with _quiet_library_warnings():
-            plan = plan_trial(campaign.level, initial, goal, campaign.episode, seed=0)
+            ex = execute_trial(campaign.level, initial, goal, campaign.episode, seed=0)
+            plan = ex.plan
+            actual = ex.final if ex.final is not None else initial
+            torque = ex.torque()
             entry.update(
-                fingers=list(plan.fingers),
-                path_fraction=plan.path_fraction,
-                rotation_needed=plan.rotation_needed,
-                rotation_planned=plan.rotation_planned,
-                rotation_reachable=plan.rotation_reachable,
-                rotation_limit=plan.rotation_limit,
-                note=plan.note,
+                pushes=ex.pushes,
+                stages=ex.stages,
+                push_note=ex.note,
+                max_torque_Nm=torque["max_abs_Nm"],
+                max_torque_command_Nm=torque["max_command_Nm"],
+                saturated_fraction=torque["saturated_fraction"],
+                simulated_s=ex.simulated,
             )
-            if plan.scenario is None:
-                entry["status"] = "no grasp"
-            else:
-                result = plan.scenario.run()
-                torque = plan.scenario.summary(result)["torque"]
-                actual = final_pose(result)
+            if plan is not None:
                 entry.update(
-                    max_torque_Nm=float(torque["max_abs_Nm"]),
-                    max_torque_command_Nm=float(torque["max_command_Nm"]),
-                    saturated_fraction=float(torque["saturated_fraction"]),
-                    simulated_s=float(result.t[-1]),
+                    fingers=list(plan.fingers),
+                    path_fraction=plan.path_fraction,
+                    rotation_needed=plan.rotation_needed,
+                    rotation_planned=plan.rotation_planned,
+                    rotation_reachable=plan.rotation_reachable,
+                    rotation_limit=plan.rotation_limit,
+                    note=plan.note,
                 )
+                if plan.scenario is None:
+                    entry["status"] = "no grasp"
     except SimulationDivergedError as e:
         entry.update(status="diverged", error=" ".join(str(e).split()))
     except MultifingerError as e:
@@ -307,7 +333,7 @@ def run_rrc_trial(campaign: RRCCampaign, case: int) -> dict[str, Any]:
     )
     if entry["status"] in ("diverged", "error"):
         entry["failure"] = entry["status"]
-    elif plan is not None:
+    elif ex is not None:
         entry["failure"] = None if entry["success"] else _failure(campaign, plan, goal, actual)
     entry["wall_s"] = time.perf_counter() - start
     entry["cpu_s"] = time.thread_time() - cpu

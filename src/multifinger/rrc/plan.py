@@ -60,8 +60,8 @@ log = logging.getLogger(__name__)
 
 #: Longest episode [s] (issue 19: episodes of at most 30 s simulated).
 MAX_EPISODE = 30.0
-#: Default episode [s].
-DEFAULT_EPISODE = 8.0
+#: Default episode [s] (the 2020 simulation phase's length): room for two pushes and a grasp.
+DEFAULT_EPISODE = 15.0
 #: Nominal phase durations [s]: approach (pre-grasp to grasp), settle, lift, turn
 #: (level 4 only), carry, place.
 NOMINAL = {"approach": 1.0, "settle": 0.5, "lift": 1.0, "turn": 1.5, "carry": 2.0, "place": 1.0}
@@ -76,6 +76,8 @@ CARRY_CLEARANCE = 0.025
 LEVEL4_CARRY_HEIGHT = 0.07
 #: Fraction of a grasp's quasi-static rotation range the plan uses.
 ROTATION_MARGIN = 0.9
+#: Transit of the grasp stage from the raised hand [s]: above the pre-grasp, then down to it.
+TRANSIT = {"transit": 0.6, "descend": 0.4}
 #: Fractions of the horizontal move tried when a grasp cannot follow the whole path.
 PATH_FRACTIONS = (1.0, 0.5, 0.0)
 #: The platform's initial joint angles per finger [rad] (the synthesis' open hand).
@@ -104,7 +106,7 @@ def _phases(level: int) -> tuple[str, ...]:
 def min_episode(level: int) -> float:
     """The shortest episode of ``level`` that fits a plan at the fastest speed [s]."""
     nominal = sum(NOMINAL[p] for p in _phases(check_level(level)))
-    return MIN_SPEED_FACTOR * nominal + MIN_HOLD
+    return MIN_SPEED_FACTOR * (nominal + sum(TRANSIT.values())) + MIN_HOLD
 
 
 def check_episode(episode: Any, level: int) -> float:
@@ -124,7 +126,7 @@ def check_episode(episode: Any, level: int) -> float:
             "--episode",
             episode,
             f"must be in [{low:g}, {MAX_EPISODE:g}] s at level {level}: the shortest plan "
-            f"(approach, lift, {'turn, ' if level == 4 else ''}carry and place at "
+            f"(transit, approach, lift, {'turn, ' if level == 4 else ''}carry and place at "
             f"{1 / MIN_SPEED_FACTOR:g}x the nominal speed, then {MIN_HOLD:g} s held) takes "
             f"{low:g} s, and episodes are at most {MAX_EPISODE:g} s",
         )
@@ -146,6 +148,8 @@ class TrialPlan:
         rotation_limit: What stops the grasp's rotation range ("" if not level 4).
         note: Why the plan is short of the goal ("" if it is not).
         speed: The speed factor of the phases (1: nominal).
+        document: The scenario as a document (``scenario_from_dict`` builds
+            ``scenario`` from it), None without a grasp.
     """
 
     scenario: Any
@@ -157,6 +161,7 @@ class TrialPlan:
     rotation_limit: str = ""
     note: str = ""
     speed: float = 1.0
+    document: dict[str, Any] | None = None
 
 
 def _scenario_document(initial: Pose, episode: float) -> dict[str, Any]:
@@ -181,8 +186,11 @@ def _scenario_document(initial: Pose, episode: float) -> dict[str, Any]:
 
 
 def _timeline(level: int, speed: float) -> dict[str, tuple[float, float]]:
-    """Each phase's (start, end) [s] at ``speed``."""
+    """Each phase's (start, end) [s] at ``speed``, the transit from the raised hand first."""
     t, out = 0.0, {}
+    for p, d in TRANSIT.items():
+        out[p] = (t, t + d * speed)
+        t += d * speed
     for p in _phases(level):
         d = NOMINAL[p] * speed
         out[p] = (t, t + d)
@@ -240,31 +248,71 @@ def _synthesize(sc: Any, displacements: list[np.ndarray], seed: int) -> Any:
     )
 
 
-def _with_grasp(doc: dict[str, Any], grasp: Any, approach: float, waypoints: list) -> Any:
-    from multifinger.scenarios.toml_io import scenario_from_dict
+def _above(q: np.ndarray) -> np.ndarray:
+    """``q`` with every fingertip raised to the transit height (as far as its limits allow)."""
+    from multifinger.rrc.push import TRANSIT_HEIGHT, _seek, fingertip_centers
 
-    doc = {
-        **doc,
-        "q0": [float(x) for x in grasp.q_pregrasp],
-        "reference": {
-            "type": "point_to_point",
-            "final": [float(x) for x in grasp.q],
-            "duration": approach,
-        },
-        "grasp": {**doc["grasp"], "min_contacts": len(grasp.fingers), "waypoints": waypoints},
-    }
-    return scenario_from_dict(doc)
+    tips = fingertip_centers(q)
+    out = np.array(q, dtype=float)
+    for k in range(3):
+        if tips[k][2] < TRANSIT_HEIGHT:
+            out, _ = _seek(out, k, np.array([tips[k][0], tips[k][1], TRANSIT_HEIGHT]))
+    return out
 
 
-def plan_trial(level: int, initial: Pose, goal: Goal, episode: float, seed: int = 0) -> TrialPlan:
-    """The plan of one trial (see the module docstring).
+def _grasp_document(
+    doc: dict[str, Any], grasp: Any, times: dict[str, tuple[float, float]], waypoints: list
+) -> dict[str, Any]:
+    """The grasp stage's scenario document, every number at the plan file's 7 digits.
+
+    The hand starts raised (:func:`~multifinger.rrc.push.raised_configuration`),
+    moves its fingertips above their pre-grasp points, down to them, and
+    closes onto the grasp (``joint_waypoints``).
+    """
+    from multifinger.rrc.benchmark import rounded
+    from multifinger.rrc.push import raised_configuration
+
+    pre = np.asarray(grasp.q_pregrasp, dtype=float)
+    knots = [_above(pre), pre, np.asarray(grasp.q, dtype=float)]
+    ends = [times["transit"][1], times["descend"][1], times["approach"][1]]
+    return rounded(
+        {
+            **doc,
+            # the link contacts' bounding capsules reach the cube at grasps whose link
+            # meshes clear it (as in the built-in trifinger-lift; the synthesis checks the
+            # meshes): the grasp stage's links stay out, the push stages' are simulated
+            "contact": {**doc["contact"], "links": False},
+            "q0": [float(x) for x in raised_configuration()],
+            "reference": {
+                "type": "joint_waypoints",
+                "times": ends,
+                "knots": [[float(x) for x in k] for k in knots],
+            },
+            "grasp": {**doc["grasp"], "min_contacts": len(grasp.fingers), "waypoints": waypoints},
+        }
+    )
+
+
+def plan_trial(
+    level: int,
+    initial: Pose,
+    goal: Goal,
+    episode: float,
+    seed: int = 0,
+    *,
+    duration: float | None = None,
+) -> TrialPlan:
+    """The grasp stage of one trial (see the module docstring).
 
     Args:
         level: 1–4.
-        initial: The cube's initial pose (on the floor).
+        initial: The cube's pose when the stage starts (on the floor).
         goal: The goal.
-        episode: Simulated time [s], in ``[min_episode(level), MAX_EPISODE]``.
+        episode: Simulated time of the whole trial [s], in
+            ``[min_episode(level), MAX_EPISODE]``.
         seed: Seed of the grasp synthesis.
+        duration: Time left for this stage [s] (default: the whole episode);
+            at least :func:`min_episode` (the caller's check).
 
     Raises:
         SpecError: A level or episode out of range.
@@ -274,10 +322,11 @@ def plan_trial(level: int, initial: Pose, goal: Goal, episode: float, seed: int 
 
     level = check_level(level)
     episode = check_episode(episode, level)
-    nominal = sum(NOMINAL[p] for p in _phases(level))
-    speed = max(MIN_SPEED_FACTOR, min(1.0, (episode - MIN_HOLD) / nominal))
+    stage = episode if duration is None else float(duration)
+    nominal = sum(NOMINAL[p] for p in _phases(level)) + sum(TRANSIT.values())
+    speed = max(MIN_SPEED_FACTOR, min(1.0, (stage - MIN_HOLD) / nominal))
     times = _timeline(level, speed)
-    doc = _scenario_document(initial, episode)
+    doc = _scenario_document(initial, stage)
     bare = scenario_from_dict({**doc, "q0": [0.0] * 9, "reference": {"type": "step", "final": 0}})
     delta = goal.pose.rotation * initial.rotation.inv()  # world frame: R_goal R_0^T
     needed = float(delta.magnitude()) if level == 4 else 0.0
@@ -297,11 +346,10 @@ def plan_trial(level: int, initial: Pose, goal: Goal, episode: float, seed: int 
     turn, reachable, limit = None, None, ""
     if level == 4 and needed > 0.0:
         axis = delta.as_rotvec() / needed
-        lifted = _with_grasp(
-            doc,
-            grasp,
-            times["approach"][1] - times["approach"][0],
-            _waypoints(level, initial, goal, times, fraction, None)[:1],
+        lifted = scenario_from_dict(
+            _grasp_document(
+                doc, grasp, times, _waypoints(level, initial, goal, times, fraction, None)[:1]
+            )
         )
         swept = grasp_rotation_range(lifted, axis, at=times["lift"][1], max_angle=needed)
         reachable, limit = float(swept.positive.angle), swept.positive.reason
@@ -312,9 +360,9 @@ def plan_trial(level: int, initial: Pose, goal: Goal, episode: float, seed: int 
             short += f" (its range ends at {math.degrees(reachable):.0f} deg: {limit})"
             note = f"{note}; {short}" if note else short
     wps = _waypoints(level, initial, goal, times, fraction, turn)
-    sc = _with_grasp(doc, grasp, times["approach"][1] - times["approach"][0], wps)
+    document = _grasp_document(doc, grasp, times, wps)
     return TrialPlan(
-        sc,
+        scenario_from_dict(document),
         fingers=tuple(int(f) for f in grasp.fingers),
         path_fraction=fraction,
         rotation_needed=needed,
@@ -323,6 +371,7 @@ def plan_trial(level: int, initial: Pose, goal: Goal, episode: float, seed: int 
         rotation_limit=limit,
         note=note,
         speed=speed,
+        document=document,
     )
 
 

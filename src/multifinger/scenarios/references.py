@@ -14,6 +14,7 @@ from multifinger.registry import Registry
 from multifinger.tomlio import array_builder, dataclass_builder
 from multifinger.trajectory import (
     JointTrajectory,
+    JointWaypoints,
     PointToPoint,
     Sine,
     Step,
@@ -126,6 +127,45 @@ class PointToPointReference:
         return PointToPoint(tuple(q0), final, duration=self.duration, start_time=self.start_time)
 
 
+@REFERENCE_TYPES.register("joint_waypoints")
+@dataclass(frozen=True)
+class JointWaypointsReference:
+    """Minimum-jerk moves from the start configuration through ``knots``, at rest at each.
+
+    Args:
+        times: Arrival time of each knot [s], strictly increasing, the first > 0.
+        knots: Joint angles of each knot [rad], one list per time.
+    """
+
+    times: tuple[float, ...]
+    knots: tuple[tuple[float, ...], ...]
+    type: Literal["joint_waypoints"] = "joint_waypoints"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.times, (list, tuple)) or not self.times:
+            raise SpecError("times", self.times, "must be a non-empty list of times [s]")
+        object.__setattr__(
+            self, "times", tuple(v.number(t, f"times[{i}]", "s") for i, t in enumerate(self.times))
+        )
+        if not isinstance(self.knots, (list, tuple)) or len(self.knots) != len(self.times):
+            raise SpecError(
+                "knots", self.knots, f"must be {len(self.times)} lists of joint angles [rad]"
+            )
+        knots = []
+        for i, k in enumerate(self.knots):
+            if not isinstance(k, (list, tuple)):
+                raise SpecError(f"knots[{i}]", k, "must be a list of joint angles [rad]")
+            knots.append(tuple(v.number(x, f"knots[{i}][{j}]", "rad") for j, x in enumerate(k)))
+        object.__setattr__(self, "knots", tuple(knots))
+
+    def build(self, model: HandModel, q0: np.ndarray) -> JointTrajectory:
+        """A :class:`JointWaypoints` from ``q0``."""
+        for i, k in enumerate(self.knots):
+            if len(k) != model.nq:
+                raise SpecError(f"knots[{i}]", list(k), f"must have {model.nq} joint angles")
+        return JointWaypoints(tuple(q0), self.times, self.knots)
+
+
 @dataclass(frozen=True)
 class TipTarget:
     """Where one fingertip should go.
@@ -224,4 +264,6 @@ class TipReference:
         )
 
 
-ReferenceSpec = SineReference | StepReference | PointToPointReference | TipReference
+ReferenceSpec = (
+    SineReference | StepReference | PointToPointReference | JointWaypointsReference | TipReference
+)

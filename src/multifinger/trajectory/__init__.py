@@ -3,6 +3,7 @@
 * :class:`Sine` — ``offset + A sin(ω t + phase)`` (the paper's 0.2 sin(πt));
 * :class:`Step` — a jump at a given time (the paper's 20° step);
 * :class:`PointToPoint` — a minimum-jerk move between two configurations;
+* :class:`JointWaypoints` — minimum-jerk moves through a list of configurations;
 * :func:`joint_goal_for_tips`, :func:`tip_step`, :func:`tip_point_to_point` —
   the same from fingertip targets (closed-form IK);
 * :func:`solve_fingertips` — numerical IK of all fingertips (any hand);
@@ -12,7 +13,7 @@
 
 from multifinger.trajectory.joint_trajectory import JointTrajectory
 from multifinger.trajectory.numeric_ik import solve_fingertips
-from multifinger.trajectory.point_to_point import PointToPoint
+from multifinger.trajectory.point_to_point import JointWaypoints, PointToPoint
 from multifinger.trajectory.sine import Sine
 from multifinger.trajectory.step import Step
 from multifinger.trajectory.task_space import (
@@ -24,6 +25,7 @@ from multifinger.trajectory.task_space import (
 
 __all__ = [
     "JointTrajectory",
+    "JointWaypoints",
     "PointToPoint",
     "Sine",
     "Step",

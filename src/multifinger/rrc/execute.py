@@ -1,0 +1,257 @@
+r"""A move-cube trial as a sequence of stages: pushes on the floor, then a grasp.
+
+:func:`execute_trial` plans and runs one stage at a time, each planned on the
+cube's pose where the previous stage left it (closed loop over stages, open
+loop within one):
+
+1. **Pushes** (:mod:`multifinger.rrc.push`), at most :data:`MAX_PUSHES`,
+   while the cube's centre is more than :data:`PUSH_TOLERANCE` from the push
+   target and the episode has room for the push (and, at levels 2–4, for the
+   shortest grasp stage after it). The push target is the goal's position on
+   the floor at level 1 (a push delivers the cube there), and at levels 2–4
+   the point nearest the goal within :data:`GRASP_RADIUS` of the arena's centre,
+   where the three fingers overlap.
+2. **The grasp stage** (levels 2–4; at level 1 only if the pushes left the
+   cube more than the task's 2 cm from the goal):
+   :func:`~multifinger.rrc.plan.plan_trial` on the cube's pose after the
+   pushes, with the time that is left.
+
+Every stage is a scenario document (the format of scenario files, every
+number at 7 significant digits) whose cube starts where the previous stage's
+cube ended (rounded the same way) and whose hand starts and ends raised
+(:func:`~multifinger.rrc.push.raised_configuration`). A push stage ends with
+the hand raised and the cube at rest on the floor, so a stage boundary carries
+no velocity and no contact: the next stage's contacts start unloaded. What is
+not carried over is the hand's tracking error at the boundary (the next stage
+starts exactly on the raised configuration; the error is recorded,
+``hand_jump_rad``) and the ground contacts' friction anchors (the cube is at
+rest, so they carry only its static load). The stages are the plan as data:
+:func:`replay` runs them again from a trial's JSON and gives the same run.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from multifinger.rrc.plan import TrialPlan, final_pose, min_episode, plan_trial
+from multifinger.rrc.task import SUCCESS_POSITION, Goal, Pose
+
+log = logging.getLogger(__name__)
+
+#: Most pushes per trial.
+MAX_PUSHES = 3
+#: A cube this close to its push target is not pushed again [m].
+PUSH_TOLERANCE = 0.01
+#: Radius around the arena's centre where the grasp stage starts [m] (the
+#: synthesis finds three-finger grasps at 30 mm in 11 of 12 directions).
+GRASP_RADIUS = 0.03
+#: Slowest cube at the end of a push stage [m/s] (faster is logged).
+REST_SPEED = 1e-3
+
+
+def push_target(level: int, pose: Pose, goal: Goal) -> np.ndarray:
+    """Where the pushes should bring the cube's centre (x, y) [m]."""
+    g = np.array(goal.pose.position[:2], dtype=float)
+    if level == 1:
+        return g
+    r = float(np.linalg.norm(g))
+    return g if r <= GRASP_RADIUS else g * (GRASP_RADIUS / r)
+
+
+def push_document(pose: Pose, push: Any) -> dict[str, Any]:
+    """The scenario document of a push stage (hand raised at start and end, no grasp)."""
+    from multifinger.rrc.benchmark import rounded
+    from multifinger.rrc.plan import _scenario_document
+    from multifinger.rrc.push import PUSH_GAINS, raised_configuration
+
+    doc = _scenario_document(pose, push.duration)
+    doc.pop("grasp")
+    doc["description"] = "a TriFinger move-cube push stage (multifinger rrc)"
+    doc.update(
+        q0=[float(x) for x in raised_configuration()],
+        reference={
+            "type": "joint_waypoints",
+            "times": list(push.times),
+            "knots": [list(k) for k in push.knots],
+        },
+        joint_gains=dict(PUSH_GAINS),
+    )
+    return rounded(doc)
+
+
+def _pose_dict(pose: Pose) -> dict[str, list[float]]:
+    return {"position": list(pose.position), "quaternion": list(pose.quaternion)}
+
+
+def _rounded_pose(pose: Pose) -> Pose:
+    from multifinger.rrc.benchmark import rounded
+
+    return Pose(tuple(rounded(list(pose.position))), tuple(rounded(list(pose.quaternion))))
+
+
+def run_stage(document: dict[str, Any]) -> tuple[Any, Any]:
+    """Build and run one stage's scenario: ``(scenario, result)``."""
+    from multifinger.scenarios.toml_io import scenario_from_dict
+
+    sc = scenario_from_dict(document)
+    return sc, sc.run()
+
+
+@dataclass
+class Execution:
+    """A trial's stages as run.
+
+    Attributes:
+        stages: One JSON-ready record per stage (``kind``, ``start_s``,
+            ``duration_s``, ``scenario``, ``push``, ``cube_start``, ``cube_end``,
+            ``max_torque_Nm``, ``max_torque_command_Nm``, ``saturated_fraction``,
+            ``hand_jump_rad``, ``end_speed_m_s``).
+        final: The cube's pose at the end.
+        plan: The grasp stage's plan (None: no grasp stage was run or found).
+        pushes: Push stages run.
+        note: Why the trial stops short (pushes; the grasp stage's own note is
+            ``plan.note``).
+        simulated: Simulated time over all stages [s].
+    """
+
+    stages: list[dict[str, Any]] = field(default_factory=list)
+    final: Pose | None = None
+    plan: TrialPlan | None = None
+    pushes: int = 0
+    note: str = ""
+    simulated: float = 0.0
+
+    def torque(self) -> dict[str, float | None]:
+        """Largest applied and commanded torque, and the saturated fraction over the stages."""
+        if not self.stages:
+            return {"max_abs_Nm": None, "max_command_Nm": None, "saturated_fraction": None}
+        total = sum(s["duration_s"] for s in self.stages)
+        return {
+            "max_abs_Nm": max(s["max_torque_Nm"] for s in self.stages),
+            "max_command_Nm": max(s["max_torque_command_Nm"] for s in self.stages),
+            "saturated_fraction": sum(
+                s["saturated_fraction"] * s["duration_s"] for s in self.stages
+            )
+            / total,
+        }
+
+
+def _record(
+    kind: str, start: float, document: dict[str, Any], sc: Any, result: Any, before: Pose
+) -> dict[str, Any]:
+    torque = sc.summary(result)["torque"]
+    after = final_pose(result)
+    o = result.objects
+    return {
+        "kind": kind,
+        "start_s": start,
+        "duration_s": float(result.t[-1]),
+        "scenario": document,
+        "push": None,
+        "cube_start": _pose_dict(before),
+        "cube_end": _pose_dict(after),
+        "max_torque_Nm": float(torque["max_abs_Nm"]),
+        "max_torque_command_Nm": float(torque["max_command_Nm"]),
+        "saturated_fraction": float(torque["saturated_fraction"]),
+        "hand_jump_rad": float(np.abs(result.q[-1] - result.q_ref[-1]).max()),
+        "end_speed_m_s": float(np.linalg.norm(o.velocity[-1])),
+    }
+
+
+def execute_trial(level: int, initial: Pose, goal: Goal, episode: float, seed: int = 0) -> Execution:
+    """Plan and run one trial stage by stage (see the module docstring).
+
+    Args:
+        level: 1–4.
+        initial: The cube's initial pose.
+        goal: The goal.
+        episode: Simulated time of the trial [s] (:func:`~multifinger.rrc.plan.check_episode`).
+        seed: Seed of the grasp synthesis.
+
+    Returns:
+        The stages as run, the final pose and the grasp stage's plan.
+    """
+    from multifinger.rrc.push import plan_push
+
+    ex = Execution(final=initial)
+    pose, t = initial, 0.0
+    last = initial  # the cube's pose at the end of the last stage run, unrounded
+    reserve = 0.0 if level == 1 else min_episode(level)
+    target = push_target(level, initial, goal)
+    for _ in range(MAX_PUSHES):
+        gap = float(np.linalg.norm(np.array(pose.position[:2]) - target))
+        if gap <= PUSH_TOLERANCE:
+            break
+        push = plan_push(pose, target)
+        if push is None:
+            ex.note = f"no finger can push the cube {gap * 1e3:.0f} mm to its push target"
+            break
+        if t + push.duration + reserve > episode:
+            ex.note = f"no time left for a push of {gap * 1e3:.0f} mm"
+            break
+        document = push_document(pose, push)
+        sc, result = run_stage(document)
+        record = _record("push", t, document, sc, result, pose)
+        record["push"] = push.as_dict()
+        if record["end_speed_m_s"] > REST_SPEED:
+            log.info("push %d ends with the cube at %.2g m/s", ex.pushes, record["end_speed_m_s"])
+        ex.stages.append(record)
+        ex.pushes += 1
+        t += record["duration_s"]
+        last = final_pose(result)
+        pose = _rounded_pose(last)
+    else:
+        gap = float(np.linalg.norm(np.array(pose.position[:2]) - target))
+        if gap > PUSH_TOLERANCE:
+            ex.note = f"{MAX_PUSHES} pushes leave the cube {gap * 1e3:.0f} mm from its push target"
+    ex.final = last
+    off = float(np.linalg.norm(np.array(last.position) - np.array(goal.pose.position)))
+    if level == 1 and off <= SUCCESS_POSITION:
+        ex.simulated = t
+        return ex
+    if episode - t < min_episode(level):
+        ex.note = ex.note or "no time left for the grasp"
+        ex.simulated = t
+        return ex
+    plan = plan_trial(level, pose, goal, episode, seed=seed, duration=episode - t)
+    ex.plan = plan
+    if plan.scenario is not None:
+        assert plan.document is not None
+        result = plan.scenario.run()
+        ex.stages.append(_record("grasp", t, plan.document, plan.scenario, result, pose))
+        t += float(result.t[-1])
+        ex.final = final_pose(result)
+    ex.simulated = t
+    return ex
+
+
+def replay(stages: list[dict[str, Any]]) -> Pose:
+    """Run a trial's stages again from their documents (a trial's ``stages``): the final pose.
+
+    Each stage's scenario is built from its document alone; the cube of each
+    stage starts where the document says (the previous stage's end, rounded).
+    """
+    pose = None
+    for record in stages:
+        _, result = run_stage(record["scenario"])
+        pose = final_pose(result)
+    if pose is None:
+        raise ValueError("a replay needs at least one stage")
+    return pose
+
+
+__all__ = [
+    "GRASP_RADIUS",
+    "MAX_PUSHES",
+    "PUSH_TOLERANCE",
+    "Execution",
+    "execute_trial",
+    "push_document",
+    "push_target",
+    "replay",
+    "run_stage",
+]

@@ -1,0 +1,319 @@
+r"""A one-finger push on the floor: the primitive that brings a far cube within reach.
+
+With the platform's joint limits each TriFinger finger reaches the cube's
+mid-height over one side of the arena only, and the three overlap only within
+about 60 mm of the centre (docs/manipulation.md). One finger, though, reaches
+the far side of almost any cube in the arena and can stroke it 70–150 mm
+towards the centre (the diagnosis in docs/manipulation.md). :func:`plan_push`
+plans such a push from the cube's current pose towards a target on the floor:
+
+* **Direction.** The cube rests on a face, so four of its faces are vertical
+  with horizontal normals :math:`n_i`. The pushed face is the one most opposite
+  the wanted displacement :math:`\hat u`; the push direction :math:`d` is
+  :math:`\hat u` if the angle between :math:`\hat u` and :math:`-n` is at
+  most :data:`PUSH_CONE`, else :math:`-n` turned towards :math:`\hat u` by
+  :data:`PUSH_CONE` (the rest is left to the next push). :data:`PUSH_CONE`
+  (0.35 rad) is well inside the fingertip's friction cone
+  (:math:`\arctan 0.6` = 0.54 rad for the controller's μ, 0.67 rad for the
+  plant's 0.8), so the fingertip sticks on the face.
+* **Contact.** Where the line through the cube's centre along :math:`-d`
+  leaves the pushed face, at :data:`PUSH_HEIGHT` above the floor: the push
+  then passes through the centre of the floor's friction (uniform pressure),
+  and no moment turns the cube. Tipping needs :math:`F h > m g a / 2`; with
+  :math:`F = \mu_{floor} m g` that is :math:`h > a / (2 \mu_{floor})` = 65 mm,
+  above the cube: a push at 25 mm slides it.
+* **Stroke.** The projection of the displacement on :math:`d`, plus
+  :data:`PUSH_LEAD` (the fingertip's lag behind its reference under the
+  push stage's stiffer joint gains), in :data:`STROKE_STEP` steps, each a
+  minimum-jerk move ending at rest (a quasi-static push: on the floor's
+  friction the cube stops with the finger). If the finger cannot reach the
+  whole stroke within its limits, the longest reachable part (at least
+  :data:`MIN_STROKE`) is planned.
+* **Path.** From the raised hand (:func:`raised_configuration`) the pushing
+  finger goes above its pre-push point (20 mm behind the face, at
+  :data:`TRANSIT_HEIGHT`), down, onto the face, along the stroke, back
+  20 mm, up, and home to the raised hand; the other fingers stay raised.
+
+Every knot is a configuration from the fingertip IK of the synthesis
+(:class:`~multifinger.synthesis.ik.TipIK`) inside the platform's joint limits,
+accepted when its fingertip is within :data:`REACH_TOLERANCE` of the target.
+The finger links' contacts with the cube are simulated (the plant's link
+contacts), so a link that touches the cube shows in the run.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from multifinger.rrc.task import CUBE_EDGE, Pose
+
+#: Largest angle between the push direction and the pushed face's inward normal [rad].
+PUSH_CONE = 0.35
+#: Height of the fingertip centre above the floor during the push [m].
+PUSH_HEIGHT = 0.025
+#: Height of the fingertip centres while they move over the arena [m] (cube top + 30 mm).
+TRANSIT_HEIGHT = CUBE_EDGE + 0.03
+#: Distance of the pre-push fingertip (centre) from its contact position, behind the face [m].
+BACKOFF = 0.02
+#: How far the reference leads the stroke's end [m] (the fingertip lags by force / stiffness).
+PUSH_LEAD = 0.004
+#: The fingertip's reference goes this deep into the face when it touches [m].
+PRESS_DEPTH = 0.002
+#: Length of one quasi-static stroke step [m].
+STROKE_STEP = 0.02
+#: Shortest stroke worth a push [m].
+MIN_STROKE = 0.01
+#: A knot is reachable when the fingertip IK ends this close to its target [m].
+REACH_TOLERANCE = 1.5e-3
+#: Raise of each fingertip above the platform's initial pose [m] (the raised hand).
+RAISE = 0.05
+#: Joint gains of a push stage [1/s^2, 1/s]: critically damped at 50 rad/s, so the
+#: fingertip is a 60-250 N/m spring (the grasp's default 100 1/s^2 gives 2-10 N/m,
+#: which would lag the 0.46 N push by centimetres).
+PUSH_GAINS = {"kp": 2500.0, "kv": 100.0}
+#: Durations [s]: to above the pre-push point, down to it, onto the face, per stroke
+#: step, back off, up, home, and the settle at the end of the stage.
+TIMING = {
+    "transit": 0.6,
+    "descend": 0.4,
+    "touch": 0.3,
+    "step": 0.2,
+    "backoff": 0.3,
+    "rise": 0.3,
+    "home": 0.5,
+    "settle": 0.3,
+}
+#: The platform's initial joint angles per finger [rad].
+INITIAL_JOINTS = (0.0, 0.9, -1.7)
+
+
+@functools.lru_cache(maxsize=1)
+def _tools() -> tuple[Any, Any]:
+    """The TriFinger hand model and a fingertip IK (built once per process)."""
+    from multifinger.rrc.plan import _scenario_document
+    from multifinger.scenarios.toml_io import scenario_from_dict
+    from multifinger.synthesis.ik import TipIK
+
+    doc = _scenario_document(Pose((0.0, 0.0, CUBE_EDGE / 2), (0.0, 0.0, 0.0, 1.0)), 8.0)
+    sc = scenario_from_dict({**doc, "q0": [0.0] * 9, "reference": {"type": "step", "final": 0}})
+    hand = sc.plant()
+    return hand, TipIK(hand)
+
+
+def _seek(q: np.ndarray, finger: int, target: np.ndarray) -> tuple[np.ndarray, float]:
+    """IK of one fingertip to ``target`` from ``q``: (configuration, miss [m])."""
+    _, ik = _tools()
+    q1 = ik.seek(q, [finger], target[None, :], iterations=80, tolerance=2e-4)
+    return q1, float(np.linalg.norm(ik.tip_centers(q1)[finger] - target))
+
+
+@functools.lru_cache(maxsize=1)
+def _raised() -> tuple[float, ...]:
+    q = np.array(INITIAL_JOINTS * 3)
+    _, ik = _tools()
+    tips = ik.tip_centers(q)
+    for k in range(3):
+        q, miss = _seek(q, k, tips[k] + np.array([0.0, 0.0, RAISE]))
+        if miss > REACH_TOLERANCE:  # pragma: no cover - a property of the platform's model
+            raise RuntimeError(f"finger {k} cannot rise {RAISE} m above the initial pose")
+    return tuple(float(f"{x:.7g}") for x in q)
+
+
+def raised_configuration() -> np.ndarray:
+    """The raised hand [rad]: each fingertip :data:`RAISE` above the platform's initial pose.
+
+    Its fingertips (centres 122 mm above the floor) clear the cube's top face
+    (65 mm) wherever the cube is; every stage of a plan starts and ends there.
+    """
+    return np.array(_raised())
+
+
+def fingertip_centers(q: np.ndarray) -> np.ndarray:
+    """Fingertip centres at ``q`` in the platform frame, (3, 3) [m]."""
+    _, ik = _tools()
+    return ik.tip_centers(np.asarray(q, dtype=float))
+
+
+def side_normals(pose: Pose) -> np.ndarray:
+    """Outward normals of the cube's four vertical faces (rows), unit, horizontal."""
+    axes = pose.rotation.as_matrix().T  # rows: the cube's axes in the platform frame
+    out = []
+    for a in axes:
+        if abs(a[2]) < 0.5:
+            h = np.array([a[0], a[1], 0.0])
+            h /= np.linalg.norm(h)
+            out += [h, -h]
+    return np.array(out)
+
+
+@dataclass(frozen=True)
+class Push:
+    """A planned push (all vectors in the platform frame).
+
+    Attributes:
+        finger: The pushing finger (0-based).
+        normal: Outward normal of the pushed face (unit, horizontal).
+        direction: Push direction (unit, horizontal).
+        contact: Fingertip centre when it touches the face [m].
+        stroke: Planned stroke, without the lead [m].
+        wanted: The displacement's length asked for [m].
+        times: Arrival time of each knot from the stage's start [s].
+        knots: Joint configurations [rad].
+        phases: Name of the move ending at each knot.
+    """
+
+    finger: int
+    normal: tuple[float, float, float]
+    direction: tuple[float, float, float]
+    contact: tuple[float, float, float]
+    stroke: float
+    wanted: float
+    times: tuple[float, ...]
+    knots: tuple[tuple[float, ...], ...]
+    phases: tuple[str, ...]
+
+    @property
+    def duration(self) -> float:
+        """Length of the push stage, its final settle included [s]."""
+        return self.times[-1] + TIMING["settle"]
+
+    def as_dict(self) -> dict[str, Any]:
+        """The push's description for a plan file (no joint knots: those are the scenario's)."""
+        return {
+            "finger": self.finger,
+            "face_normal": list(self.normal),
+            "direction": list(self.direction),
+            "contact": list(self.contact),
+            "stroke_m": self.stroke,
+            "wanted_m": self.wanted,
+            "phases": [
+                {"name": n, "until_s": t} for n, t in zip(self.phases, self.times, strict=True)
+            ],
+        }
+
+
+def push_direction(pose: Pose, displacement: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """``(normal, direction, stroke)`` of the push that best moves the cube by ``displacement``.
+
+    Args:
+        pose: The cube's pose (resting on a face).
+        displacement: Wanted horizontal displacement (2 or 3 components; z ignored) [m].
+
+    Returns:
+        The pushed face's outward normal, the push direction (within
+        :data:`PUSH_CONE` of the inward normal, as close to the displacement
+        as that allows) and the stroke: the displacement's projection on it [m].
+    """
+    u = np.array([displacement[0], displacement[1], 0.0])
+    dist = float(np.linalg.norm(u))
+    if dist == 0.0:
+        raise ValueError("a push needs a non-zero displacement")
+    u /= dist
+    normals = side_normals(pose)
+    n = normals[int(np.argmin(normals @ u))]
+    inward = -n
+    angle = math.acos(max(-1.0, min(1.0, float(inward @ u))))
+    if angle <= PUSH_CONE:
+        d = u
+    else:  # turn the inward normal towards u by PUSH_CONE, about the vertical
+        sign = 1.0 if float(np.cross(inward, u)[2]) >= 0.0 else -1.0
+        c, s = math.cos(sign * PUSH_CONE), math.sin(sign * PUSH_CONE)
+        d = np.array([c * inward[0] - s * inward[1], s * inward[0] + c * inward[1], 0.0])
+    return n, d, dist * float(d @ u)
+
+
+def plan_push(
+    pose: Pose, target_xy: np.ndarray, tip_radius: float = 0.0095, time_scale: float = 1.0
+) -> Push | None:
+    """A push of the cube at ``pose`` towards ``target_xy``, or None if no finger can.
+
+    Args:
+        pose: The cube's pose (on the floor).
+        target_xy: Where its centre should go [m] (x, y).
+        tip_radius: Fingertip radius [m].
+        time_scale: Factor on every duration of :data:`TIMING` (> 0).
+
+    Returns:
+        The push with the longest reachable stroke (the lowest finger index
+        among equals), or None if none reaches :data:`MIN_STROKE`.
+    """
+    p = np.array(pose.position, dtype=float)
+    n, d, stroke = push_direction(pose, np.asarray(target_xy, dtype=float) - p[:2])
+    # the line through the centre along -d leaves the pushed face (plane n.x = a/2) here
+    face = p + (CUBE_EDGE / 2) / float(-(n @ d)) * (-d)
+    contact = np.array([face[0], face[1], PUSH_HEIGHT]) + tip_radius * n
+    pre = contact + BACKOFF * n
+    above = np.array([pre[0], pre[1], TRANSIT_HEIGHT])
+    steps = max(1, math.ceil((stroke + PUSH_LEAD) / STROKE_STEP))
+    along = [(stroke + PUSH_LEAD) * (j + 1) / steps for j in range(steps)]
+    home = raised_configuration()
+    best: tuple[float, int, list[np.ndarray], list[str], list[float]] | None = None
+    for k in range(3):
+        q, knots, names = home, [], []
+        ok = True
+        for name, target in (
+            ("transit", above),
+            ("descend", pre),
+            ("touch", contact - PRESS_DEPTH * n),
+        ):
+            q, miss = _seek(q, k, target)
+            if miss > REACH_TOLERANCE:
+                ok = False
+                break
+            knots.append(q)
+            names.append(name)
+        if not ok:
+            continue
+        reached = 0.0
+        start = contact - PRESS_DEPTH * n
+        for s in along:
+            q, miss = _seek(q, k, start + s * d)
+            if miss > REACH_TOLERANCE:
+                break
+            knots.append(q)
+            names.append("stroke")
+            reached = s
+        stroke_k = max(0.0, reached - PUSH_LEAD)
+        if stroke_k < MIN_STROKE:
+            continue
+        end = start + reached * d
+        tail_ok = True
+        for name, target in (
+            ("backoff", end + BACKOFF * n - 0.002 * d),
+            ("rise", np.array([end[0] + BACKOFF * n[0], end[1] + BACKOFF * n[1], TRANSIT_HEIGHT])),
+        ):
+            q, miss = _seek(q, k, target)
+            if miss > REACH_TOLERANCE:
+                tail_ok = False
+                break
+            knots.append(q)
+            names.append(name)
+        if not tail_ok:
+            continue
+        knots.append(home)
+        names.append("home")
+        if best is None or stroke_k > best[0] + 1e-9:
+            durations = [TIMING["step" if nm == "stroke" else nm] * time_scale for nm in names]
+            best = (stroke_k, k, knots, names, list(np.cumsum(durations)))
+        if stroke_k >= stroke - 1e-9:
+            break
+    if best is None:
+        return None
+    stroke_k, k, knots, names, times = best
+    r7 = lambda xs: tuple(float(f"{x:.7g}") for x in xs)  # noqa: E731 - the plan file's digits
+    return Push(
+        finger=k,
+        normal=r7(n),
+        direction=r7(d),
+        contact=r7(contact),
+        stroke=float(f"{stroke_k:.7g}"),
+        wanted=float(f"{stroke:.7g}"),
+        times=r7(times),
+        knots=tuple(r7(q) for q in knots),
+        phases=tuple(names),
+    )

@@ -1,0 +1,131 @@
+"""The move-cube push and the staged plan: geometry by hand, physics of a simulated push, replay."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from multifinger.exceptions import SpecError
+from multifinger.rrc import execute, push
+from multifinger.rrc.task import CUBE_EDGE, CUBE_MASS, TORQUE_LIMIT, Goal, Pose
+from multifinger.trajectory import JointWaypoints
+
+
+def _pose(x: float, y: float, yaw_deg: float = 0.0) -> Pose:
+    q = Rotation.from_euler("z", yaw_deg, degrees=True).as_quat()
+    return Pose((x, y, CUBE_EDGE / 2), tuple(float(c) for c in q))
+
+
+def test_push_direction_by_hand():
+    # straight along a face normal: the +x face, pushed along -x by the whole distance
+    n, d, stroke = push.push_direction(_pose(0.1, 0.0), np.array([-0.07, 0.0]))
+    assert np.allclose(n, [1, 0, 0]) and np.allclose(d, [-1, 0, 0]) and stroke == pytest.approx(0.07)
+    # 45 deg off every normal: the inward normal turned by PUSH_CONE towards the goal,
+    # the stroke the displacement's projection on it
+    u = np.array([-1.0, -1.0]) / math.sqrt(2)
+    n, d, stroke = push.push_direction(_pose(0.1, 0.1), 0.1 * u)
+    assert math.acos(-n @ d) == pytest.approx(push.PUSH_CONE)
+    assert stroke == pytest.approx(0.1 * math.cos(math.pi / 4 - push.PUSH_CONE))
+    # within the cone: exactly the displacement; a face-up turn keeps the side normals level
+    tilted = Pose((0.1, 0.0, CUBE_EDGE / 2), tuple(Rotation.from_euler("xz", [90, 10], degrees=True).as_quat()))
+    normals = push.side_normals(tilted)
+    assert normals.shape == (4, 3) and np.allclose(normals[:, 2], 0.0)
+    n, d, stroke = push.push_direction(tilted, np.array([-0.05, 0.0]))
+    assert np.allclose(d, [-1, 0, 0]) and stroke == pytest.approx(0.05)
+    assert math.degrees(math.acos(-n @ d)) == pytest.approx(10.0)
+
+
+def test_joint_waypoints_reach_each_knot_at_rest_and_derivatives_match():
+    traj = JointWaypoints((0.0, 1.0), (0.5, 1.5), ((1.0, 0.0), (-1.0, 2.0)))
+    for t, k in ((0.5, (1.0, 0.0)), (1.5, (-1.0, 2.0)), (9.0, (-1.0, 2.0)), (-1.0, (0.0, 1.0))):
+        q, qd, qdd = traj.at(t)
+        assert np.allclose(q, k, atol=1e-15) and np.allclose(qd, 0.0) and np.allclose(qdd, 0.0)
+    t = np.linspace(0.01, 1.49, 149)
+    h = 1e-6
+    q, qd, qdd = traj.sample(t)
+    qp, qdp, _ = traj.sample(t + h)
+    qm, qdm, _ = traj.sample(t - h)
+    assert np.allclose(qd, (qp - qm) / (2 * h), atol=1e-6)
+    # the jerk jumps at a knot (t = 0.5): there the central difference is off by ~jerk h
+    assert np.allclose(qdd, (qdp - qdm) / (2 * h), atol=1e-3)
+    with pytest.raises(SpecError, match="times"):
+        JointWaypoints((0.0,), (0.5, 0.5), ((1.0,), (2.0,)))
+    with pytest.raises(SpecError, match="knots"):
+        JointWaypoints((0.0,), (0.5,), ((1.0, 2.0),))
+
+
+@pytest.fixture(scope="module")
+def pushed():
+    """A level-1 trial whose goal is 80 mm inwards: one push, run once for the file."""
+    initial = _pose(0.11, 0.0, 5.0)
+    goal = Goal(1, Pose((0.03, 0.0, CUBE_EDGE / 2), (0.0, 0.0, 0.0, 1.0)))
+    ex = execute.execute_trial(1, initial, goal, 15.0)
+    return initial, goal, ex
+
+
+@pytest.mark.slow
+def test_a_push_slides_the_cube_where_planned_within_the_friction_cone(pushed):
+    initial, goal, ex = pushed
+    assert ex.pushes >= 1 and ex.stages[0]["kind"] == "push"
+    stage = ex.stages[0]
+    plan = stage["push"]
+    # the plant's link capsules are fatter than the meshes (trifinger-lift's note): with
+    # them the lower link's capsule meets the face 3 mm before the fingertip does; the
+    # same stage with fingertip contacts only shows the fingertip's force, and moves the
+    # cube the same way
+    doc = {**stage["scenario"], "contact": {**stage["scenario"]["contact"], "links": False}}
+    sc, result = execute.run_stage(doc)
+    with_links = np.array(stage["cube_end"]["position"]) - np.array(stage["cube_start"]["position"])
+    o = result.objects
+    moved = o.position[-1] - o.position[0]
+    # the cube slides along the planned direction (within 10 deg), on the floor, untipped
+    d = np.array(plan["direction"])
+    assert math.degrees(math.acos(moved @ d / np.linalg.norm(moved))) < 10.0
+    assert np.linalg.norm(moved[:2]) > 0.5 * plan["stroke_m"]
+    assert np.linalg.norm(moved - with_links) < 5e-3
+    assert np.abs(o.position[:, 2] - CUBE_EDGE / 2).max() < 1e-3
+    tilt = [np.degrees(np.arccos(np.clip((Rotation.from_quat(qq).as_matrix()[:, 2] @ Rotation.from_quat(o.quaternion[0]).as_matrix()[:, 2]), -1, 1))) for qq in o.quaternion[::50]]
+    assert max(tilt) < 2.0
+    # while the pushing fingertip touches, it sticks: its force stays inside the friction cone
+    k = plan["finger"]
+    touching = o.contact_depth[:, k] > 0.0
+    assert touching.sum() > 0.5 / (result.t[1] - result.t[0])  # >= 0.5 s of contact
+    assert o.contact_sliding[touching, k].mean() < 0.05
+    # the cube slid, so the push reached the floor's friction mu m g (1000 N/m contact)
+    assert 1000.0 * o.contact_depth[:, k].max() > 0.5 * 9.81 * CUBE_MASS
+    # the other fingers never touch; the cube ends at rest; torques within the platform's limit
+    others = [j for j in range(3) if j != k]
+    assert (o.contact_depth[:, others] <= 0.0).all()
+    assert np.linalg.norm(o.velocity[-1]) < execute.REST_SPEED
+    assert np.abs(result.tau).max() <= TORQUE_LIMIT + 1e-12
+    assert stage["saturated_fraction"] == 0.0
+
+
+@pytest.mark.slow
+def test_pushes_bring_the_cube_to_a_floor_goal_and_a_replay_equals_the_run(pushed):
+    initial, goal, ex = pushed
+    assert goal.evaluate(ex.final).success, ex.final
+    # every stage starts where the previous one left the cube
+    for a, b in zip(ex.stages, ex.stages[1:]):
+        assert b["scenario"]["object"]["position"] == a["cube_end"]["position"] or np.allclose(
+            b["scenario"]["object"]["position"], a["cube_end"]["position"], atol=1e-6
+        )
+    # the plan is data: replayed from its stage documents (JSON-ready), the same run
+    import json
+
+    stages = json.loads(json.dumps(ex.stages))
+    again = execute.replay(stages)
+    assert again.position == ex.final.position and again.quaternion == ex.final.quaternion
+
+
+def test_push_targets_and_bad_replay():
+    goal = Goal(2, Pose((0.0, 0.0, 0.0825), (0.0, 0.0, 0.0, 1.0)))
+    assert np.allclose(execute.push_target(2, _pose(0.1, 0.0), goal), [0, 0])
+    far = Goal(3, Pose((0.1, 0.0, 0.05), (0.0, 0.0, 0.0, 1.0)))
+    assert np.allclose(execute.push_target(3, _pose(0.1, 0.0), far), [execute.GRASP_RADIUS, 0])
+    assert np.allclose(execute.push_target(1, _pose(0.1, 0.0), Goal(1, _pose(0.1, 0.05))), [0.1, 0.05])
+    with pytest.raises(ValueError, match="at least one stage"):
+        execute.replay([])
