@@ -1,4 +1,8 @@
-r"""One move-cube trial as a scenario: grasp the cube where it lies, lift, turn, carry, place.
+r"""The grasp stage of a move-cube trial: grasp the cube where it lies, lift, turn, carry, place.
+
+A trial runs pushes first when the cube lies out of the three fingers' reach
+(:mod:`multifinger.rrc.execute`, :mod:`multifinger.rrc.push`); this module
+plans the stage that grasps it.
 
 :func:`plan_trial` turns an initial pose and a goal (:mod:`multifinger.rrc.task`)
 into a :class:`~multifinger.scenarios.Scenario` of the project's TriFinger
@@ -14,8 +18,10 @@ limit, enforced by the plant's limit stage), with one grasp and no regrasp:
    horizontal move that a grasp can follow (the cube then ends short of the
    goal, and the trial is scored where it ends). No grasp even for the lift:
    the trial has no plan; the cube stays where it lies.
-2. **Approach.** The hand starts at the grasp's pre-grasp (tips 15 mm off the
-   faces) and closes along a minimum-jerk joint move.
+2. **Approach.** The hand starts raised
+   (:func:`~multifinger.rrc.push.raised_configuration`), moves its fingertips
+   above their pre-grasp points (:data:`TRANSIT`), down to the pre-grasp (tips
+   15 mm off the faces), and closes along a minimum-jerk joint move.
 3. **Lift** straight up to the carry height: :data:`CARRY_CLEARANCE` above the
    floor, or the goal's height if higher; at level 4 at least
    :data:`LEVEL4_CARRY_HEIGHT` so that the cube turns clear of the floor.
