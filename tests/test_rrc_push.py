@@ -22,7 +22,9 @@ def _pose(x: float, y: float, yaw_deg: float = 0.0) -> Pose:
 def test_push_direction_by_hand():
     # straight along a face normal: the +x face, pushed along -x by the whole distance
     n, d, stroke = push.push_direction(_pose(0.1, 0.0), np.array([-0.07, 0.0]))
-    assert np.allclose(n, [1, 0, 0]) and np.allclose(d, [-1, 0, 0]) and stroke == pytest.approx(0.07)
+    assert (
+        np.allclose(n, [1, 0, 0]) and np.allclose(d, [-1, 0, 0]) and stroke == pytest.approx(0.07)
+    )
     # 45 deg off every normal: the inward normal turned by PUSH_CONE towards the goal,
     # the stroke the displacement's projection on it
     u = np.array([-1.0, -1.0]) / math.sqrt(2)
@@ -30,7 +32,10 @@ def test_push_direction_by_hand():
     assert math.acos(-n @ d) == pytest.approx(push.PUSH_CONE)
     assert stroke == pytest.approx(0.1 * math.cos(math.pi / 4 - push.PUSH_CONE))
     # within the cone: exactly the displacement; a face-up turn keeps the side normals level
-    tilted = Pose((0.1, 0.0, CUBE_EDGE / 2), tuple(Rotation.from_euler("xz", [90, 10], degrees=True).as_quat()))
+    tilted = Pose(
+        (0.1, 0.0, CUBE_EDGE / 2),
+        tuple(Rotation.from_euler("xz", [90, 10], degrees=True).as_quat()),
+    )
     normals = push.side_normals(tilted)
     assert normals.shape == (4, 3) and np.allclose(normals[:, 2], 0.0)
     n, d, stroke = push.push_direction(tilted, np.array([-0.05, 0.0]))
@@ -68,7 +73,7 @@ def pushed():
 
 @pytest.mark.slow
 def test_a_push_slides_the_cube_where_planned_within_the_friction_cone(pushed):
-    initial, goal, ex = pushed
+    ex = pushed[2]
     assert ex.pushes >= 1 and ex.stages[0]["kind"] == "push"
     stage = ex.stages[0]
     plan = stage["push"]
@@ -77,7 +82,7 @@ def test_a_push_slides_the_cube_where_planned_within_the_friction_cone(pushed):
     # same stage with fingertip contacts only shows the fingertip's force, and moves the
     # cube the same way
     doc = {**stage["scenario"], "contact": {**stage["scenario"]["contact"], "links": False}}
-    sc, result = execute.run_stage(doc)
+    _, result = execute.run_stage(doc)
     with_links = np.array(stage["cube_end"]["position"]) - np.array(stage["cube_start"]["position"])
     o = result.objects
     moved = o.position[-1] - o.position[0]
@@ -87,8 +92,9 @@ def test_a_push_slides_the_cube_where_planned_within_the_friction_cone(pushed):
     assert np.linalg.norm(moved[:2]) > 0.5 * plan["stroke_m"]
     assert np.linalg.norm(moved - with_links) < 5e-3
     assert np.abs(o.position[:, 2] - CUBE_EDGE / 2).max() < 1e-3
-    tilt = [np.degrees(np.arccos(np.clip((Rotation.from_quat(qq).as_matrix()[:, 2] @ Rotation.from_quat(o.quaternion[0]).as_matrix()[:, 2]), -1, 1))) for qq in o.quaternion[::50]]
-    assert max(tilt) < 2.0
+    up0 = Rotation.from_quat(o.quaternion[0]).as_matrix()[:, 2]
+    ups = Rotation.from_quat(o.quaternion[::50]).as_matrix()[:, :, 2]
+    assert np.degrees(np.arccos(np.clip(ups @ up0, -1.0, 1.0))).max() < 2.0  # no tipping
     # while the pushing fingertip touches, it sticks: its force stays inside the friction cone
     k = plan["finger"]
     touching = o.contact_depth[:, k] > 0.0
@@ -106,7 +112,7 @@ def test_a_push_slides_the_cube_where_planned_within_the_friction_cone(pushed):
 
 @pytest.mark.slow
 def test_pushes_bring_the_cube_to_a_floor_goal_and_a_replay_equals_the_run(pushed):
-    initial, goal, ex = pushed
+    _, goal, ex = pushed
     assert goal.evaluate(ex.final).success, ex.final
     # every stage starts where the previous one left the cube
     for a, b in zip(ex.stages, ex.stages[1:]):
@@ -126,6 +132,8 @@ def test_push_targets_and_bad_replay():
     assert np.allclose(execute.push_target(2, _pose(0.1, 0.0), goal), [0, 0])
     far = Goal(3, Pose((0.1, 0.0, 0.05), (0.0, 0.0, 0.0, 1.0)))
     assert np.allclose(execute.push_target(3, _pose(0.1, 0.0), far), [execute.GRASP_RADIUS, 0])
-    assert np.allclose(execute.push_target(1, _pose(0.1, 0.0), Goal(1, _pose(0.1, 0.05))), [0.1, 0.05])
+    assert np.allclose(
+        execute.push_target(1, _pose(0.1, 0.0), Goal(1, _pose(0.1, 0.05))), [0.1, 0.05]
+    )
     with pytest.raises(ValueError, match="at least one stage"):
         execute.replay([])

@@ -162,7 +162,9 @@ def _record(
     }
 
 
-def execute_trial(level: int, initial: Pose, goal: Goal, episode: float, seed: int = 0) -> Execution:
+def execute_trial(
+    level: int, initial: Pose, goal: Goal, episode: float, seed: int = 0
+) -> Execution:
     """Plan and run one trial stage by stage (see the module docstring).
 
     Args:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from itertools import pairwise
 
 import numpy as np
 
@@ -109,7 +110,7 @@ class JointWaypoints(JointTrajectory):
         if not isinstance(self.times, (list, tuple)) or not self.times:
             raise SpecError("times", self.times, "must be a non-empty list of times [s]")
         times = tuple(v.number(t, f"times[{i}]", "s") for i, t in enumerate(self.times))
-        if times[0] <= 0.0 or any(b <= a for a, b in zip(times, times[1:])):
+        if times[0] <= 0.0 or any(b <= a for a, b in pairwise(times)):
             raise SpecError("times", list(times), "must be strictly increasing and > 0 [s]")
         if not isinstance(self.knots, (list, tuple)) or len(self.knots) != len(times):
             raise SpecError(
