@@ -223,8 +223,10 @@ def _waypoints(
     end = [float(xy[0]), float(xy[1]), float(target[2])]
 
     def wp(phase: str, position: list[float]) -> dict[str, Any]:
+        # on a 0.1 ms grid and 0.1 ms short, so that the plan file's 7 digits keep each
+        # move starting after the previous one ends
         t0, t1 = times[phase]
-        return {"time": t1, "duration": t1 - t0, "position": position}
+        return {"time": round(t1, 4), "duration": round(t1 - t0, 4) - 1e-4, "position": position}
 
     out = [wp("lift", lifted)]
     if turn is not None:
