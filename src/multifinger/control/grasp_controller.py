@@ -39,15 +39,19 @@ fallbacks; ``on_infeasible="keep"`` keeps the last forces, as the project did
 before. Failures are counted (:attr:`GraspController.stats`); the first
 failure of a run is diagnosed (which constraint binds, logged once), later
 ones are not (the diagnosis solves tens of linear programs, ~40 ms, against
-a 1 ms control period).
+a 1 ms control period). Inside :func:`counting_failures_only` (a campaign,
+which records only the count) not even the first one is: the same forces,
+the same counts, an undiagnosed message.
 """
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import logging
 import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -69,6 +73,27 @@ from multifinger.trajectory.ik_kernels import LEAST_SQUARES, REACHED
 from multifinger.trajectory.numeric_ik import fingertip_pinv, gauss_newton
 
 log = logging.getLogger(__name__)
+
+_DIAGNOSE_FIRST: contextvars.ContextVar[bool] = contextvars.ContextVar(
+    "multifinger_diagnose_first_failure", default=True
+)
+
+
+@contextlib.contextmanager
+def counting_failures_only() -> Iterator[None]:
+    """Within the block, grasp controllers bound there diagnose no allocation failure.
+
+    The failures are counted and handled exactly as otherwise (the same
+    forces, fallbacks and counts); only the first failure's explanation
+    (tens of linear programs, 40–60 ms a run) is left out, so
+    ``stats.first_error`` holds the backend's undiagnosed message. For
+    campaigns, whose entries record only the count. Per thread.
+    """
+    token = _DIAGNOSE_FIRST.set(False)
+    try:
+        yield
+    finally:
+        _DIAGNOSE_FIRST.reset(token)
 
 
 def rolling_levers(
@@ -400,6 +425,7 @@ class GraspController(Controller):
         wrench, still = np.zeros(6), np.zeros(3)
         log3, clock = pin.log3, time.perf_counter_ns
         phases, times = self.phases, plan.t
+        diagnosing = _DIAGNOSE_FIRST.get()  # False in a campaign: count only
 
         def kernel(i: int, out: np.ndarray) -> np.ndarray:
             tau = inner(i, out)
@@ -438,12 +464,12 @@ class GraspController(Controller):
                 if phases is None:
                     forces[:] = allocator.solve(
                         points, -normals, wrench, center=pos, active=active,
-                        diagnose=not stats.failures,
+                        diagnose=diagnosing and not stats.failures,
                     )  # fmt: skip
                 else:  # the hand-over's bounds and contact set (may update active)
                     forces[:] = phases.solve(
                         float(times[i]), allocator, points, -normals, wrench, pos, touching,
-                        active, forces, not stats.failures,
+                        active, forces, diagnosing and not stats.failures,
                     )  # fmt: skip
             except InfeasibleGraspError as e:
                 stats.failures += 1
@@ -643,4 +669,4 @@ class GraspController(Controller):
         }
 
 
-__all__ = ["AllocationStats", "GraspController", "ObjectGains"]
+__all__ = ["AllocationStats", "GraspController", "ObjectGains", "counting_failures_only"]

@@ -48,7 +48,7 @@ import numpy as np
 
 from multifinger.control.object_trajectory import ObjectTrajectory
 from multifinger.grasp import friction_margin
-from multifinger.objects.body_state import quaternion_to_rotation
+from multifinger.objects.body_state import quaternions_to_rotations
 from multifinger.simulation.result import SimulationResult
 from multifinger.simulation.stop_condition import DROP_DISTANCE, target_distance
 
@@ -136,7 +136,7 @@ def object_summary(
     if o is None:
         raise ValueError("the run has no free object")
     distance = target_distance(target, result.t, o.position)  # as ObjectDropped decides
-    rotations = np.array([quaternion_to_rotation(q) for q in o.quaternion])
+    rotations = quaternions_to_rotations(o.quaternion)
     wanted = target.rotations(result.t) if target.rotates else target.rotation  # a pose goal
     relative = wanted @ np.transpose(rotations, (0, 2, 1))
     cos = np.clip((np.trace(relative, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)

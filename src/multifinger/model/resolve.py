@@ -21,6 +21,7 @@ from multifinger.exceptions import SpecError
 from multifinger.model.allegro import allegro_hand, example_robot_data_file
 from multifinger.model.hand_model import HandModel
 from multifinger.model.orientation import STANDARD_GRAVITY, Orientation
+from multifinger.model.reuse import reused, reusing
 from multifinger.model.trifinger import trifinger
 from multifinger.registry import Registry
 from multifinger.spec import PRESETS, HandSpec, load_spec, preset
@@ -107,7 +108,33 @@ def resolve_hand(
         SpecError: If ``name`` is none of these; the message lists the valid names.
         SpecFileError: If the TOML file cannot be read or parsed.
         ModelError: If a named hand cannot be loaded (e.g. its package is missing).
+
+    Inside :func:`~multifinger.model.reuse.reusing_models` (a campaign's
+    chunk of runs) a hand asked for again with the same arguments is the one
+    built before.
     """
+    if reusing():
+        what = repr(name) if isinstance(name, HandSpec) else (type(name).__name__, str(name))
+        key = ("resolve_hand", what, str(base_dir), repr(orientation), repr(gravity), field)
+        return reused(
+            key,
+            lambda: _resolve_hand(
+                name, base_dir=base_dir, orientation=orientation, gravity=gravity, field=field
+            ),
+        )
+    return _resolve_hand(
+        name, base_dir=base_dir, orientation=orientation, gravity=gravity, field=field
+    )
+
+
+def _resolve_hand(
+    name: str | Path | HandSpec,
+    *,
+    base_dir: str | Path,
+    orientation: Orientation | None,
+    gravity: float,
+    field: str,
+) -> HandModel:
     if isinstance(name, HandSpec):
         return HandModel.from_spec(name, orientation=orientation, gravity=gravity)
     if not isinstance(name, (str, Path)) or not str(name):

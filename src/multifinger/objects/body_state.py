@@ -22,6 +22,32 @@ def quaternion_to_rotation(quaternion: np.ndarray) -> np.ndarray:
     return pin.Quaternion(w, x, y, z).toRotationMatrix()
 
 
+def quaternions_to_rotations(quaternions: np.ndarray) -> np.ndarray:
+    """Rotation matrices (K, 3, 3) of unit quaternions (K, 4), x y z w, in one pass.
+
+    Eigen's ``toRotationMatrix`` arithmetic, operation for operation, so each
+    matrix is the one :func:`quaternion_to_rotation` gives (tested), without
+    one Pinocchio call per sample (a 2 s run's 2 001 calls took 5 ms).
+    """
+    qs = np.asarray(quaternions, dtype=float)
+    x, y, z, w = qs[:, 0], qs[:, 1], qs[:, 2], qs[:, 3]
+    tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
+    twx, twy, twz = tx * w, ty * w, tz * w
+    txx, txy, txz = tx * x, ty * x, tz * x
+    tyy, tyz, tzz = ty * y, tz * y, tz * z
+    out = np.empty((len(qs), 3, 3))
+    out[:, 0, 0] = 1.0 - (tyy + tzz)
+    out[:, 0, 1] = txy - twz
+    out[:, 0, 2] = txz + twy
+    out[:, 1, 0] = txy + twz
+    out[:, 1, 1] = 1.0 - (txx + tzz)
+    out[:, 1, 2] = tyz - twx
+    out[:, 2, 0] = txz - twy
+    out[:, 2, 1] = tyz + twx
+    out[:, 2, 2] = 1.0 - (txx + tyy)
+    return out
+
+
 def rotation_to_quaternion(rotation: np.ndarray) -> np.ndarray:
     """Unit quaternion (x, y, z, w) of a rotation matrix, with w >= 0."""
     q = pin.Quaternion(np.asarray(rotation, dtype=float)).coeffs().copy()

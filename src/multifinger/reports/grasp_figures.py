@@ -20,7 +20,7 @@ import numpy as np
 
 from multifinger.control.object_trajectory import ObjectTrajectory
 from multifinger.io_utils import atomic_path
-from multifinger.objects.body_state import quaternion_to_rotation
+from multifinger.objects.body_state import quaternions_to_rotations
 from multifinger.simulation.result import SimulationResult
 
 #: Shading of each kind of window: colour, opacity.
@@ -106,7 +106,7 @@ def _errors(result: SimulationResult, target: ObjectTrajectory) -> tuple[np.ndar
     assert o is not None
     p_d = target.sample(result.t)[0]
     position = np.linalg.norm(o.position - p_d, axis=1) * 1e3
-    rot = np.array([quaternion_to_rotation(q) for q in o.quaternion])
+    rot = quaternions_to_rotations(o.quaternion)
     wanted = target.rotations(result.t) if target.rotates else target.rotation  # a pose goal
     rel = wanted @ np.transpose(rot, (0, 2, 1))
     cos = np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1, 1)

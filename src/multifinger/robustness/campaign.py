@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from multifinger.control.grasp_controller import counting_failures_only
 from multifinger.exceptions import (
     CampaignError,
     DamagedFileError,
@@ -36,6 +37,7 @@ from multifinger.exceptions import (
     SpecError,
 )
 from multifinger.io_utils import atomic_write_text, check_output_dir, locks_keyword
+from multifinger.model.reuse import reusing_models
 from multifinger.resource_limits import MAX_TRIALS, WARN_TRIALS
 from multifinger.robustness.paths import (
     coerce,
@@ -470,8 +472,17 @@ def _run_trial(campaign: Campaign, case: int) -> dict[str, Any]:
 
 
 def run_chunk(campaign: Any, cases: Sequence[int]) -> list[dict[str, Any]]:
-    """Run several cases (one task of a runner): ``campaign.run_case`` of each."""
-    return [campaign.run_case(c) for c in cases]
+    """Run several cases (one task of a runner): ``campaign.run_case`` of each.
+
+    The cases run one after the other, so they share their hand models
+    (:func:`~multifinger.model.reuse.reusing_models`: each hand built once
+    per chunk, not once per case; the same numbers), and allocation failures
+    are counted, not diagnosed
+    (:func:`~multifinger.control.grasp_controller.counting_failures_only`:
+    an entry records only ``allocation_failures``; the same runs).
+    """
+    with reusing_models(), counting_failures_only():
+        return [campaign.run_case(c) for c in cases]
 
 
 # --------------------------------------------------------------------------- checkpoints

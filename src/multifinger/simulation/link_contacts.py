@@ -65,6 +65,7 @@ import pinocchio as pin
 from multifinger import validation as v
 from multifinger.exceptions import SpecError
 from multifinger.model.hand_model import HandModel
+from multifinger.model.reuse import reused, reusing
 from multifinger.objects import link_kernels
 from multifinger.objects.link_kernels import LINK_WIDTH
 
@@ -181,6 +182,21 @@ class LinkContacts:
             SpecError: A name in ``links`` that is not a finger link with
                 collision geometry (listing the valid ones).
         """
+        if reusing():  # a campaign's chunk: the capsules of this very hand, made once
+            radii = np.asarray(hand.tip_radii if tip_radius is None else tip_radius, dtype=float)
+            names = links if links is None or isinstance(links, str) else tuple(links)
+            key = ("LinkContacts.of", id(hand), repr(names), radii.tobytes(), field)
+            return reused(key, lambda: cls._of(hand, links, radii, field), owner=hand)
+        return cls._of(hand, links, tip_radius, field)
+
+    @classmethod
+    def _of(
+        cls,
+        hand: HandModel,
+        links: Sequence[str] | None,
+        tip_radius: Sequence[float] | np.ndarray | None,
+        field: str,
+    ) -> LinkContacts:
         from multifinger.synthesis.search import collision_for
 
         radii = np.asarray(hand.tip_radii if tip_radius is None else tip_radius, dtype=float)
