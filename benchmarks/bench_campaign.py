@@ -24,13 +24,22 @@ cost / single run (the unvaried scenario, which holds its object). Variants
 differ in cost (a dropped object ends its run at the drop, by default;
 refused variants cost only their checks), so the campaign ratios are below 1. Machines are shared:
 the load average is printed with the results, and only ratios measured in the
-same run mean anything. Goal: 1 000 trials in < 300 s on 2 cores.
+same run mean anything. Goals: 1 000 trials in < 300 s on 2 cores (issue 11),
+≤ 45 s on 2 workers (issue 17); the verdict line compares both the wall time
+at this load and the CPU time per worker (the wall time on idle cores).
 
 ``--profile`` runs one trial under cProfile and prints where its time goes.
+
+``--against SRC`` compares two versions of the code fairly on a shared
+machine: two serial campaigns of ``--ab-trials`` trials run **at the same
+time**, one importing this checkout's package, one the package under
+``SRC`` (e.g. an exported older commit's ``src``), so both see the same
+load; each prints its runs' CPU time, in all and per outcome.
 
 Run:
     python benchmarks/bench_campaign.py [--trials 100] [--workers 2] [--duration 2]
         [--repeats 3] [--serial-trials 20] [--profile] [--json OUT]
+    python benchmarks/bench_campaign.py --against OLD/src [--ab-trials 150]
 """
 
 from __future__ import annotations
@@ -41,6 +50,8 @@ import json
 import os
 import platform
 import pstats
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -48,7 +59,7 @@ from multifinger.robustness import prepare, run_campaign, run_trial
 from multifinger.scenarios import scenario
 
 VARY = ("contact.friction=0.2:0.9", "object.mass=0.02:0.2")
-GOAL_S = 300.0  # 1000 trials on 2 cores
+GOAL_S = 45.0  # 1000 trials on 2 workers (issue 17; issue 11's was 300 s)
 
 
 def single_run(sc, repeats: int) -> tuple[float, float]:
@@ -81,6 +92,61 @@ def campaign_cost(campaign, workers: int) -> dict:
     }
 
 
+def outcome(entry: dict) -> str:
+    """held, dropped, or the status of a run that did not finish."""
+    if entry["status"] != "ok":
+        return entry["status"]
+    return "dropped" if entry["dropped"] else "held"
+
+
+def serial_json(duration: float, trials: int, seed: int) -> None:
+    """One serial campaign; print its runs' CPU time as one JSON line (for ``--against``)."""
+    sc = scenario("tripod-hold", {"duration": duration})
+    sc.summary(sc.run())  # imports and compiled kernels loaded before the clock starts
+    t = time.perf_counter()
+    result = run_campaign(prepare(sc, trials, VARY, seed=seed), workers=1)
+    wall = time.perf_counter() - t
+    by: dict[str, list[float]] = {}
+    for e in result.entries:
+        by.setdefault(outcome(e), []).append(e["cpu_s"])
+    print(
+        json.dumps(
+            {
+                "wall_s": wall,
+                "cpu_s": sum(sum(v) for v in by.values()),
+                "by_outcome": {
+                    k: {"runs": len(v), "mean_cpu_s": sum(v) / len(v)} for k, v in by.items()
+                },
+                "load_average": os.getloadavg()[0],
+            }
+        )
+    )
+
+
+def against(src: Path, duration: float, trials: int, seed: int) -> None:
+    """This checkout's package and the one under ``src``, serial campaigns at the same time."""
+    args = [sys.executable, __file__, "--serial-json", "--duration", str(duration)]
+    args += ["--ab-trials", str(trials), "--seed", str(seed)]
+    here = Path(__file__).resolve().parent.parent / "src"
+    procs = {}
+    for name, path in (("this checkout", here), (str(src), src.resolve())):
+        env = {**os.environ, "PYTHONPATH": str(path)}
+        procs[name] = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, text=True)
+    out = {
+        name: json.loads(p.communicate()[0].strip().splitlines()[-1]) for name, p in procs.items()
+    }
+    print(
+        f"{trials} trials, serial, both at once; load average {os.getloadavg()[0]:.2f} at the end"
+    )
+    for name, r in out.items():
+        parts = ", ".join(
+            f"{k} {v['runs']} x {v['mean_cpu_s']:.3f} s" for k, v in sorted(r["by_outcome"].items())
+        )
+        print(f"  {name}: runs' CPU {r['cpu_s']:.1f} s (wall {r['wall_s']:.0f} s); {parts}")
+    (a, ra), (b, rb) = out.items()
+    print(f"  CPU ratio {a} / {b}: {ra['cpu_s'] / rb['cpu_s']:.3f}")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--trials", type=int, default=100, help="trials of the parallel campaign")
@@ -91,7 +157,16 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--profile", action="store_true", help="cProfile one trial")
     p.add_argument("--json", type=Path, help="also write the numbers here")
+    p.add_argument("--against", type=Path, help="another version's src folder (see above)")
+    p.add_argument("--ab-trials", type=int, default=150, help="trials of each --against run")
+    p.add_argument("--serial-json", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args()
+    if args.serial_json:
+        serial_json(args.duration, args.ab_trials, args.seed)
+        return
+    if args.against is not None:
+        against(args.against, args.duration, args.ab_trials, args.seed)
+        return
 
     sc = scenario("tripod-hold", {"duration": args.duration})
     load_before = os.getloadavg()
@@ -122,11 +197,12 @@ def main() -> None:
         )
     projected = par["wall_per_trial_s"] * 1000
     idle = par["cpu_per_trial_s"] * 1000 / args.workers
-    verdict = "meets" if projected < GOAL_S else "MISSES"
+    verdict = "meets" if projected <= GOAL_S else "MISSES"
+    idle_verdict = "meets" if idle <= GOAL_S else "MISSES"
     print(
         f"1000 trials with {args.workers} workers: {projected:.0f} s at this load "
         f"({verdict} the {GOAL_S:.0f} s goal); {idle:.0f} s of CPU per worker (the wall time "
-        f"on {args.workers} otherwise idle cores); speed-up over serial "
+        f"on {args.workers} otherwise idle cores: {idle_verdict} it); speed-up over serial "
         f"{serial['wall_per_trial_s'] / par['wall_per_trial_s']:.2f}x"
     )
     print(

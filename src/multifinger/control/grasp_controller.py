@@ -426,6 +426,8 @@ class GraspController(Controller):
         log3, clock = pin.log3, time.perf_counter_ns
         phases, times = self.phases, plan.t
         diagnosing = _DIAGNOSE_FIRST.get()  # False in a campaign: count only
+        n_tips = allocator.n_contacts
+        inward = np.empty_like(normals)  # -normals, the allocator's convention
 
         def kernel(i: int, out: np.ndarray) -> np.ndarray:
             tau = inner(i, out)
@@ -461,9 +463,10 @@ class GraspController(Controller):
                     stats.dropped_torque += 1
             t0 = clock()
             try:
-                if phases is None:
+                if phases is None:  # every tip touching: no mask (the same solve, ~4 µs less)
                     forces[:] = allocator.solve(
-                        points, -normals, wrench, center=pos, active=active,
+                        points, np.negative(normals, out=inward), wrench, center=pos,
+                        active=None if n_active == n_tips else active,
                         diagnose=diagnosing and not stats.failures,
                     )  # fmt: skip
                 else:  # the hand-over's bounds and contact set (may update active)
