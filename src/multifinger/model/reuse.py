@@ -4,7 +4,7 @@ A campaign's worker runs its cases one after the other, and every case of a
 scenario builds the same hand: :func:`~multifinger.model.resolve_hand`
 (Pinocchio's model from the generated URDF, about 5 ms) and the finger
 links' capsules (:meth:`~multifinger.simulation.link_contacts.LinkContacts.of`,
-two URDF strings and a collision model, about 4 ms), against a few ms of
+two URDF strings and a collision model, about 7 ms), against a few ms of
 simulation for a run that drops its object early. Inside
 :func:`reusing_models` both are built once and handed to every later run
 that asks for the same hand.
@@ -15,7 +15,7 @@ persistent Jacobian buffers a simulator steps in place. Each run overwrites
 them from its own state before reading them (the mass matrix's lower
 triangle, which ``crba`` leaves as it found it, is never read), so a run's
 numbers are the same bit for bit with a fresh or a reused hand
-(tests/test_batch_grasp.py checks whole campaigns). Outside the context
+(tests/test_campaign_reuse.py checks a campaign chunk). Outside the context
 nothing is cached, so simulators a user holds side by side never share one.
 The context is per thread (a :class:`contextvars.ContextVar`).
 """
