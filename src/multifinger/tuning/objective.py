@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from multifinger.exceptions import SpecError, UnreachableTargetError, UnstableGainsError
+from multifinger.model.reuse import reusing_models
 from multifinger.scenarios import Scenario
 from multifinger.tuning.faults import RobustnessSet, robustness_set
 from multifinger.tuning.fitness import (
@@ -105,7 +106,18 @@ def evaluate_objective(
     Returns:
         ``(fitness (P,), sim_steps)``: one score per row, in row order, and
         the control periods simulated over every variant.
+
+    The runs are taken one after the other, so they share their hand models
+    (:func:`~multifinger.model.reuse.reusing_models`: each hand built once
+    per call, not once per run; the same numbers).
     """
+    with reusing_models():
+        return _evaluate_objective(scenario, x, objective)
+
+
+def _evaluate_objective(
+    scenario: Scenario, x: np.ndarray, objective: TuningObjective
+) -> tuple[np.ndarray, int]:
     from multifinger.tuning import evaluate
 
     x = np.atleast_2d(np.asarray(x, dtype=float))
