@@ -190,6 +190,49 @@ def pytest_configure(config: pytest.Config) -> None:
         "own_process: signals itself (SIGINT/SIGTERM); under pytest-xdist it runs in a forked "
         "child of the worker, since a signal to a worker would end the worker",
     )
+    if not hasattr(config, "workerinput") and _runs_on_workers(config) and _kernel_cache_is_cold():
+        _warm_kernel_cache(config)
+
+
+def _runs_on_workers(config: pytest.Config) -> bool:
+    """Whether pytest-xdist will start workers (``-n auto`` or ``-n N`` with N >= 1)."""
+    n = getattr(config.option, "numprocesses", None)
+    return n not in (None, 0, "0") and getattr(config.option, "dist", "no") != "no"
+
+
+def _kernel_cache_is_cold() -> bool:
+    """No numba index file where the package's kernels cache (a fresh clone)."""
+    import multifinger
+
+    where = os.environ.get("NUMBA_CACHE_DIR") or os.path.dirname(multifinger.__file__)
+    return not any(name.endswith(".nbi") for _, _, names in os.walk(where) for name in names)
+
+
+def _warm_kernel_cache(config: pytest.Config) -> None:
+    """Compile the kernels on both cores before the workers start (tests/warm_kernels.py).
+
+    Without it each worker, and each CLI process a test starts, compiles what it
+    meets, the same kernel sometimes in two processes at once. A failure here only
+    leaves the compile to the tests (it is reported, the tests then show it).
+    """
+    import subprocess
+    import time
+
+    from warm_kernels import FAMILIES
+
+    script = os.path.join(os.path.dirname(__file__), "warm_kernels.py")
+    start = time.perf_counter()
+    procs = {
+        family: subprocess.Popen(
+            [sys.executable, script, family], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+        )
+        for family in FAMILIES
+    }
+    failed = [f"{f}: {p.communicate()[1].decode(errors='replace').strip().splitlines()[-1:]}"
+              for f, p in procs.items() if p.wait() != 0]  # fmt: skip
+    took = time.perf_counter() - start
+    say = f"numba's kernel cache was cold: compiled in two processes in {took:.0f} s"
+    sys.stderr.write(say + ("; failed: " + "; ".join(failed) if failed else "") + "\n")
 
 
 #: Wall-time limit of one ``own_process`` test's child [s] (a generous "stops by itself").

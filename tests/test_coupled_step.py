@@ -52,7 +52,9 @@ def test_the_kernel_satisfies_both_bodies_momentum_equations():
     n, nf, h = hand.nq, hand.n_fingers, sim.dt / sim.substeps
     q, v = plant.q.copy(), plant.v.copy()
     f0 = plant.force.reshape(nf, 3).copy()
-    jac_t = hand.tip_jacobian_transpose.copy(order="K")  # its layout (F): the compiled variant the plant uses
+    jac_t = hand.tip_jacobian_transpose.copy(
+        order="K"
+    )  # its layout (F): the compiled variant the plant uses
     k, d = world.tip_stiffness.copy(), world.tip_damping.copy()
     row = world.row.copy()
     tau = np.linspace(-0.01, 0.02, n)

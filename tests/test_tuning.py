@@ -207,9 +207,10 @@ def test_compiled_eq75_equals_score_series(seed: int) -> None:
     out, bad = np.empty(p_runs), np.empty(p_runs)
     # time-major logs seen through transposed views, as the batched simulator gives them
     q_view = np.ascontiguousarray(q.transpose(1, 0, 2)).transpose(1, 0, 2)
+
     # and the tip's series as strided views of (..., N, 3) logs (one compiled variant: the GA's)
     def strided(a):
-        b = np.zeros(a.shape[:-1] + (2, 3))
+        b = np.zeros((*a.shape[:-1], 2, 3))
         b[..., 0, :] = a
         return b[..., 0, :]
 

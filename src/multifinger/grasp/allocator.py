@@ -417,7 +417,7 @@ class ForceAllocator(ABC):
             c = check.point(center)
         if c.shape != (3,):
             check.point(center)
-        if not c.flags.writeable:  # a read-only view: the compiled kernels' one variant takes a copy
+        if not c.flags.writeable:  # a read-only view: the kernels compile one variant
             c = c.copy()
         mask = None if active is None else check.active_mask(active, n)
         soft = self._torsion is not None
