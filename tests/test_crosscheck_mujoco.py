@@ -125,6 +125,48 @@ def test_mujoco_scene_matches_our_plant(tripod, tips):
     assert np.allclose([-d.contact[i].dist for i in range(d.ncon)], ours, atol=1e-9)
 
 
+@pytest.mark.parametrize("name", ["allegro-hold", "trifinger-lift", "tripod-hold"])
+def test_mujoco_hand_has_pinocchios_joint_space_dynamics(name):
+    """MuJoCo's hand has our plant's joint-space dynamics: Pinocchio's mass matrix and
+    gravity torques at q0 (joints by name: a permutation would show), no joint damping or
+    dry friction (our plant has none; the Allegro URDF's 3-10 N m s/rad and 5-12 N m, which
+    MuJoCo's URDF import reads, locked its fingers), and so, from rest under a torque,
+    Pinocchio's acceleration."""
+    import pinocchio as pin
+
+    grasp = MujocoGrasp(scenario(name))
+    m, d, plant = grasp.model, grasp.data, grasp.plant
+    pm, pd = plant.model, plant.model.createData()
+    if name == "allegro-hold":  # what the URDF says, and MuJoCo would read
+        assert pm.damping.max() == 10.0 and pm.friction.max() == 12.0
+    dof = grasp.physics.dof_index
+    assert np.all(m.dof_damping[dof] == 0.0) and np.all(m.dof_frictionloss[dof] == 0.0)
+    assert np.array_equal(m.dof_armature[dof], pm.armature)
+    grasp.reset()
+    a = grasp.physics.object_qpos
+    d.qpos[a : a + 3] = [5.0, 5.0, 5.0]  # the object far away: the hand alone
+    mujoco.mj_forward(m, d)
+    assert d.ncon == 0
+    q = d.qpos[grasp.physics.qpos_index].copy()
+    dense = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, dense)
+    mass = pin.crba(pm, pd, q)
+    mass = np.triu(mass) + np.triu(mass, 1).T
+    # MuJoCo's own balanceinertia made the Allegro's distal links isotropic: 4-26 % off
+    assert np.allclose(dense[np.ix_(dof, dof)], mass, rtol=1e-9, atol=1e-15)
+    gravity = pin.computeGeneralizedGravity(pm, pd, q)
+    assert np.allclose(d.qfrc_bias[dof], gravity, rtol=1e-9, atol=1e-12)
+    # a torque on the first finger's second joint from rest: one MuJoCo step moves the hand
+    # as Pinocchio's forward dynamics says (the Allegro's joints stuck)
+    tau = np.zeros(plant.nq)
+    tau[1] = 0.25  # [N m], what the Allegro grasps command; its URDF friction is 5 N m
+    d.qfrc_applied[dof] = tau
+    mujoco.mj_step(m, d)
+    expected = pin.aba(pm, pd, q, np.zeros(plant.nq), tau) * m.opt.timestep
+    assert np.abs(expected).max() > 1e-3  # it moves
+    assert np.allclose(d.qvel[dof], expected, rtol=1e-6, atol=1e-9)
+
+
 # ---------------------------------------------------------------- (a) as written
 @pytest.mark.slow
 def test_tripod_hold_holds_in_both_engines(tripod):

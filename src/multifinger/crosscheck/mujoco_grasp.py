@@ -9,8 +9,10 @@ loop around MuJoCo instead of our simulator:
 * **The scene.** The hand's URDF (generated from its spec, or given) loaded
   by ``mujoco.MjSpec``; the hand base frame is MuJoCo's world frame and
   gravity is the hand's ``gravity_vector``. The URDF's own collision geoms
-  are switched off (our plant has no link collisions) and its joint limits
-  dropped: MuJoCo's hard limits are replaced by our plant's own stages, the
+  are switched off (our plant has no link collisions), its joint damping and
+  dry friction (``<dynamics>``, which our plant has not) and its joint limits
+  dropped, and a URDF hand's moving bodies take Pinocchio's inertias (each
+  joint's links merged): the same mass matrix in both engines. MuJoCo's hard limits are replaced by our plant's own stages, the
   torque saturation and joint-stop springs of the scenario's
   :class:`~multifinger.simulation.PlantLimits`
   (:class:`~multifinger.simulation.stages.LimitStage`, once per control
@@ -51,6 +53,7 @@ controller kernel and applies its torques.
 from __future__ import annotations
 
 import dataclasses
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -73,6 +76,8 @@ from multifinger.trajectory import JointTrajectory
 if TYPE_CHECKING:
     from multifinger.scenarios.scenario import Scenario
 from multifinger.urdf.generator import exact_urdf_string
+
+log = logging.getLogger(__name__)
 
 #: Collision bits: fingertip spheres collide with the object only, the object's
 #: own-size geom with the ground plane only (the tips' geom may be grown).
@@ -238,11 +243,9 @@ def build_mujoco_model(
         spec = mujoco.MjSpec.from_file(str(urdf))
     elif plant.spec is not None:
         spec = mujoco.MjSpec.from_string(exact_urdf_string(plant.spec))
-    elif plant.urdf_text is not None:  # a URDF hand: its links' inertials, no meshes
+    elif plant.urdf_text is not None:  # a URDF hand: Pinocchio's inertias, no meshes
         spec = mujoco.MjSpec.from_string(_without_geometry(plant.urdf_text))
-        # MuJoCo refuses principal moments that break A + B >= C (the Allegro URDF's
-        # link_3.0; Pinocchio takes them): its own fix raises the smallest moments
-        spec.compiler.balanceinertia = True
+        _pinocchio_inertias(spec, plant)
     else:
         raise ModelError("the hand has no spec: pass its URDF file (urdf=...) to MuJoCo")
     opt = spec.option
@@ -252,8 +255,7 @@ def build_mujoco_model(
     opt.impratio = contact.impratio
     for geom in spec.geoms:  # the URDF's collision shapes: not in our plant
         geom.contype, geom.conaffinity = 0, 0
-    for joint in spec.joints:  # our LimitStage stops them (see the module docstring)
-        joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+    _joints_as_ours(mujoco, spec, plant)
     mu = world.law.friction
     patch = getattr(world, "patch", None)
     common = {  # point contacts: condim 3; soft fingers: 4, MuJoCo's torsional friction
@@ -369,6 +371,86 @@ def build_mujoco_model(
         return spec.compile()
     except ValueError as e:
         raise ModelError(f"MuJoCo cannot compile the grasp scene: {e}") from None
+
+
+def _joints_as_ours(mujoco: Any, spec: Any, plant: HandModel) -> None:
+    """MuJoCo's hand joints with our plant's joint dynamics: no limits, damping or friction.
+
+    Our plant's joints have no limits (the :class:`LimitStage` stops them), no
+    viscous damping and no dry friction, and their armature is the Pinocchio
+    model's. MuJoCo's URDF import reads ``<dynamics damping= friction=>`` as
+    joint damping and ``frictionloss``: the Allegro URDF's 3-10 N m s/rad and
+    5-12 N m, forty times the 0.25 N m the grasp controller commands, lock
+    its joints in MuJoCo and nowhere else (``docs/crosscheck.md``). They are
+    dropped here, and logged.
+    """
+    model = plant.model
+    dropped = []
+    for joint in spec.joints:  # our LimitStage stops them (see the module docstring)
+        joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+        if np.any(np.asarray(joint.damping) != 0.0) or joint.frictionloss != 0.0:
+            dropped.append(
+                f"{joint.name} (damping {np.asarray(joint.damping)[0]:g} N m s/rad, "
+                f"friction {joint.frictionloss:g} N m)"
+            )
+        joint.damping = np.zeros_like(np.asarray(joint.damping, dtype=float))
+        joint.frictionloss = 0.0
+        joint.stiffness = np.zeros_like(np.asarray(joint.stiffness, dtype=float))
+        if model.existJointName(joint.name):
+            j = model.joints[model.getJointId(joint.name)]
+            if j.nv == 1:
+                joint.armature = float(model.armature[j.idx_v])
+    if dropped:
+        log.info(
+            "MuJoCo: the URDF's joint damping and friction are not in our plant, dropped "
+            "for the cross-check: %s",
+            ", ".join(dropped),
+        )
+
+
+def _pinocchio_inertias(spec: Any, plant: HandModel) -> None:
+    """Give MuJoCo's moving bodies Pinocchio's inertias, each joint's links merged.
+
+    Pinocchio merges the links welded to a joint's link (a fingertip link on
+    its distal link) into one body; MuJoCo's ``fusestatic`` does the same, but
+    only after checking each link alone, and the Allegro URDF's distal links
+    ``link_3.0`` ... ``link_15.0`` alone break MuJoCo's A + B >= C test (their
+    merged bodies pass it). With ``balanceinertia`` MuJoCo would make them
+    isotropic, 26 % off Pinocchio's mass matrix on the thumb's distal joint.
+    Here each joint's body takes Pinocchio's merged inertia (mass, centre of
+    mass, rotational inertia about it, joint frame = MuJoCo body frame, as for
+    the fingertip geoms), and the welded links carry none.
+
+    Raises:
+        ModelError: If Pinocchio's merged inertia of a joint breaks the
+            triangle inequality (MuJoCo would refuse or alter it).
+    """
+    model = plant.model
+    moving: set[str] = set()
+    for body in spec.bodies:
+        joints = [j.name for j in body.joints]
+        parent = body.parent
+        if joints or (parent is not None and parent.name in moving):
+            moving.add(body.name)
+        if body.name not in moving:
+            continue
+        body.explicitinertial = True
+        named = [n for n in joints if model.existJointName(n)]
+        if not named:  # welded to a moving link: merged into its joint's body
+            body.mass, body.ipos, body.inertia = 0.0, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+            body.fullinertia = [np.nan, 0.0, 0.0, 0.0, 0.0, 0.0]  # MuJoCo's "unset"
+            continue
+        inertia = model.inertias[model.getJointId(named[0])]
+        rot = np.asarray(inertia.inertia)
+        moments = np.linalg.eigvalsh(rot)
+        if moments[0] + moments[1] < moments[2] * (1.0 - 1e-9):
+            raise ModelError(
+                f"the inertia of joint {named[0]!r}'s links, principal moments "
+                f"{moments.tolist()} kg m^2, breaks A + B >= C: MuJoCo cannot take it"
+            )
+        body.mass = float(inertia.mass)
+        body.ipos = np.asarray(inertia.lever, dtype=float).tolist()
+        body.fullinertia = [rot[0, 0], rot[1, 1], rot[2, 2], rot[0, 1], rot[0, 2], rot[1, 2]]
 
 
 def _without_geometry(urdf_text: str) -> str:
