@@ -1,4 +1,4 @@
-"""Regenerate the verdict table of docs/crosscheck.md: tripod-hold's cases in both engines.
+"""Regenerate the verdict table of docs/crosscheck.md: tripod-hold's cases, allegro-hold.
 
 Run from anywhere (about a minute):
 
@@ -35,6 +35,13 @@ CASES = (
 )
 
 
+#: (label, built-in scenario, duration [s]): other hands' scenarios as written.
+OTHERS = (
+    ("(e) `allegro-hold` as written (palm down, 100 g ball; 0.5 N push at 1.5 s)",
+     "allegro-hold", 3.0),
+)  # fmt: skip
+
+
 def cell(outcome) -> str:
     """Verdict, max and final error, mean normal force of a run's outcome."""
     force = float(outcome.mean_normal_force.mean())
@@ -58,6 +65,10 @@ def rows() -> list[str]:
             contact=MujocoContact(**contact) if contact else None,
         )
         ours, theirs = check.outcomes
+        lines.append(f"| {label} | {duration:g} s | {cell(ours)} | {cell(theirs)} |")
+        print(lines[-1], flush=True)
+    for label, name, duration in OTHERS:
+        ours, theirs = cross_check(scenario(name), duration=duration).outcomes
         lines.append(f"| {label} | {duration:g} s | {cell(ours)} | {cell(theirs)} |")
         print(lines[-1], flush=True)
     return lines
