@@ -148,6 +148,9 @@ def test_mujoco_hand_has_pinocchios_joint_space_dynamics(name):
     mujoco.mj_forward(m, d)
     assert d.ncon == 0
     q = d.qpos[grasp.physics.qpos_index].copy()
+    # the fingertip geoms sit on our fingertip points; gravity is the hand's (palm down)
+    assert np.allclose(d.geom_xpos[grasp.tip_geoms], plant.fingertip_positions(q), atol=1e-12)
+    assert np.allclose(m.opt.gravity, plant.gravity_vector)
     dense = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, dense)
     mass = pin.crba(pm, pd, q)
