@@ -186,6 +186,15 @@ def test_unreachable_object_raises_the_typed_error(three):
     assert info.value.counts["reach"] > 0
 
 
+def test_an_object_inside_the_palm_is_refused(three):
+    """A box reaching 7 mm into the palm box (closed form: its lowest face) is bad input."""
+    palm = three.spec.palm
+    top = palm.center[1] + 0.5 * palm.size[1]  # the palm's face towards the fingers [m]
+    box = Box(mass=0.05, size=(0.04, 0.04, 0.04))
+    with pytest.raises(ArgumentError, match=r"position.*7 mm inside it \(at most 1 mm\)"):
+        synthesize(three, box, position=[0.0, top + 0.02 - 0.007, -0.035], friction=MU)
+
+
 def test_a_motion_the_fingers_cannot_follow_is_refused(three):
     """A 30 cm lift is beyond the tripod's reach: refused as reach, naming the motion."""
     with pytest.raises(GraspNotFoundError, match="along the motion") as info:

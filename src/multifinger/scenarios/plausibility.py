@@ -48,6 +48,38 @@ def check_fixed_sphere(hand: HandModel, center: np.ndarray, radius: float) -> No
         )
 
 
+def palm_overlap(
+    hand: HandModel, body: RigidObject, position: np.ndarray, rotation: np.ndarray
+) -> float:
+    """How deep an object at a pose overlaps a generated hand's palm box [m] (<= 0: clear).
+
+    The object's ground points (its vertices, or a capsule's segment ends with
+    its radius) and its centre against the palm box, and the palm's corners
+    against the object. A hand without a spec (a URDF hand) has no palm box: 0.
+
+    Args:
+        hand: The hand.
+        body: The object.
+        position: Its centre of mass (3,) [m], hand base frame.
+        rotation: Body to hand base (3, 3).
+    """
+    if hand.spec is None:
+        return 0.0
+    position = np.asarray(position, dtype=float)
+    palm = hand.spec.palm
+    box = Box(mass=1.0, size=tuple(palm.size))
+    center, eye = palm.center, np.eye(3)
+    if body.kind == "sphere":
+        return float(box.sphere_contact(center, eye, position[None], body.radius)[0][0])
+    points = np.vstack([body.ground_points() @ rotation.T + position, position])
+    offset = body._plane_offset  # a capsule's ground points are its segment's ends
+    overlap = float(box.sphere_contact(center, eye, points, offset)[0].max())
+    corners = center + 0.5 * palm.size * np.array(
+        [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
+    )
+    return max(overlap, float(body.sphere_contact(position, rotation, corners, 0.0)[0].max()))
+
+
 def check_object_start(
     hand: HandModel,
     body: RigidObject,
@@ -69,21 +101,7 @@ def check_object_start(
     """
     position, rotation = np.asarray(state.position), state.rotation
     if hand.spec is not None:
-        palm = hand.spec.palm
-        box = Box(mass=1.0, size=tuple(palm.size))
-        center, eye = palm.center, np.eye(3)
-        if body.kind == "sphere":
-            overlap = float(box.sphere_contact(center, eye, position[None], body.radius)[0][0])
-        else:
-            points = np.vstack([body.ground_points() @ rotation.T + position, position])
-            offset = body._plane_offset  # a capsule's ground points are its segment's ends
-            overlap = float(box.sphere_contact(center, eye, points, offset)[0].max())
-            corners = center + 0.5 * palm.size * np.array(
-                [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
-            )
-            overlap = max(
-                overlap, float(body.sphere_contact(position, rotation, corners, 0.0)[0].max())
-            )
+        overlap = palm_overlap(hand, body, position, rotation)
         if overlap > PALM_TOLERANCE:
             raise SpecError(
                 "position",
@@ -103,4 +121,10 @@ def check_object_start(
         )
 
 
-__all__ = ["PALM_TOLERANCE", "TIP_TOLERANCE", "check_fixed_sphere", "check_object_start"]
+__all__ = [
+    "PALM_TOLERANCE",
+    "TIP_TOLERANCE",
+    "check_fixed_sphere",
+    "check_object_start",
+    "palm_overlap",
+]

@@ -800,6 +800,16 @@ def synthesize_ranked(
         posed = PosedObject.at(obj, position, quaternion)
     else:
         raise ArgumentError("obj", obj, "a Sphere, Box or Cylinder (multifinger.objects)")
+    from multifinger.scenarios.plausibility import PALM_TOLERANCE, palm_overlap
+
+    inside = palm_overlap(hand, posed.body, posed.position, posed.rotation)
+    if inside > PALM_TOLERANCE:  # a grasp found there would be of an object that cannot be
+        raise ArgumentError(
+            "position",
+            [float(x) for x in posed.position],
+            f"an object clear of the palm: the {posed.body.kind} is {inside * 1e3:.3g} mm inside "
+            f"it (at most {PALM_TOLERANCE * 1e3:g} mm)",
+        )
     mu = _number(friction, "friction", 0.0, 10.0, "a coefficient of friction in [0, 10]")
     fmin = _number(min_normal_force, "min_normal_force", 0.0, 1e4, "a force in [0, 1e4] [N]")
     fmax = _number(
