@@ -10,8 +10,9 @@ scenario ``allegro-hold`` puts a free 100 g ball (radius 25 mm) among the four
 controller and QP force allocation for 3 s, with a 0.5 N push at 1.5 s. The
 ball is a free body: if the fingers let go it falls.
 
-Grasp. The configuration ``q0`` of the scenario was found by the search below
-(``--search`` prints it again): for a few candidate spheres (centre in front
+Grasp. The scenario synthesizes its grasp when it is loaded (docs/synthesis.md);
+until issue 18 its ``q0`` was the one the search below finds (``--search``
+prints it): for a few candidate spheres (centre in front
 of the palm, radius 25-35 mm) and a few flexed seeds, each finger is moved by
 damped least squares, inside its joint limits, until its fingertip sphere
 sits 0.5 mm inside the object sphere; the candidate whose four inward contact

@@ -58,6 +58,27 @@ anchors = {{ f1_tip = [0.118, 0.1527, -0.025] }}
 """
 
 
+#: The tripod's hand-computed grasp before the built-in scenarios synthesized
+#: theirs: every fingertip on the sphere's equator at its finger's heading, the
+#: three fingers in the same posture (tripod-hold's q0 until issue 18). Tests
+#: that need a grasp symmetric under the hand's 120-degree turns use it, and
+#: tests/test_synthesis.py compares the synthesized grasp with it.
+TRIPOD_SYMMETRIC_Q0 = (0.981470, 1.050565, 1.031018) * 3
+
+
+def symmetric_tripod(overrides: dict | None = None):
+    """``tripod-hold`` (with ``overrides``) holding the sphere by :data:`TRIPOD_SYMMETRIC_Q0`."""
+    import dataclasses
+
+    from multifinger.scenarios import scenario
+    from multifinger.scenarios.references import StepReference
+
+    sc = scenario("tripod-hold", overrides)
+    return dataclasses.replace(
+        sc, q0=TRIPOD_SYMMETRIC_Q0, reference=StepReference(final=TRIPOD_SYMMETRIC_Q0)
+    )
+
+
 def cli_error_line(args: list[str], cwd) -> str:
     """Run ``python -m multifinger ARGS`` for real; assert it failed cleanly; its one line.
 

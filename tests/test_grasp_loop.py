@@ -18,9 +18,15 @@ def _short(name: str, duration: float = 1.5, **changes):
 
 
 def _soft(name: str = "tripod-hold", **changes):
-    """One plant step per control period: a contact soft enough for it."""
+    """One plant step per control period: a contact soft enough for it.
+
+    Fingertip contacts only (``links = false``): the balances below are of the
+    fingertip forces the result logs. At 150 N/m the 0.5 N squeeze sinks a tip
+    3.3 mm, deeper than the synthesized grasp's links clear the sphere (3.5 mm);
+    the links' own forces and moments are checked in tests/test_link_contacts.py.
+    """
     sc = _short(name, duration=0.4, substeps=1)
-    contact = dataclasses.replace(sc.contact, stiffness=150.0, damping=0.2)
+    contact = dataclasses.replace(sc.contact, stiffness=150.0, damping=0.2, links=False)
     return dataclasses.replace(sc, contact=contact, **changes)
 
 

@@ -198,12 +198,13 @@ def test_icosphere_hold_forces_within_one_percent_of_the_sphere(tmp_path: Path) 
         'shape = "sphere"\nradius = 0.025', 'shape = "mesh"\nfile = "ball.stl"\n#'
     )
     assert mesh_text != text
-    (tmp_path / "ball.toml").write_text(mesh_text)
     short = {"duration": 0.2, "disturbance": []}
-    runs = [
-        scenario("tripod-hold", short).run(),
-        load_scenario(tmp_path / "ball.toml", short).run(),
-    ]
+    sphere_sc = scenario("tripod-hold", short)
+    # the same grasp on both: the sphere's synthesized one, written into the mesh's file
+    q0 = list(sphere_sc.q0)
+    mesh_text = f'q0 = {q0}\n{mesh_text}\n[reference]\ntype = "step"\nfinal = {q0}\n'
+    (tmp_path / "ball.toml").write_text(mesh_text)
+    runs = [sphere_sc.run(), load_scenario(tmp_path / "ball.toml", short).run()]
     sphere, mesh = (np.asarray(r.contact_force[-1]) for r in runs)
     scale = np.linalg.norm(sphere, axis=1)
     assert np.all(scale > 0.4)  # held: each fingertip presses ~0.53 N

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 import pytest
 
+from conftest import symmetric_tripod
 from multifinger.control.rotation_range import rotation_range
 from multifinger.exceptions import SpecError
 from multifinger.scenarios import scenario
@@ -22,8 +22,9 @@ def trifinger():
 
 def test_trifinger_yaw_range_stops_at_a_joint_limit_and_at_the_torque_limit(trifinger) -> None:
     rr = grasp_rotation_range(trifinger, (0, 0, 1), at=4.0, step=math.radians(2.0))
-    # the 2020 winners yawed at most 120 deg per grasp; this grasp spans 49 + 76 deg
-    assert math.degrees(rr.span) == pytest.approx(125.0, abs=6.0)
+    # the 2020 winners yawed at most 120 deg per grasp; the synthesized grasp spans
+    # 38 + 54 deg (the hand-computed one before issue 18: 49 + 76)
+    assert math.degrees(rr.span) == pytest.approx(92.0, abs=6.0)
     assert rr.negative.reason == "joint limit" and "upper_joint" in rr.negative.detail
     assert rr.positive.reason == "torque" and "> 0.396 N m" in rr.positive.detail
     assert rr.positive.max_torque <= 0.396  # the angles that passed stay within the limit
@@ -58,9 +59,12 @@ def test_lifting_a_limit_moves_the_stop(trifinger) -> None:
 
 
 def test_a_symmetric_grasp_has_a_symmetric_range() -> None:
-    """tripod-hold's planar fingers follow a tilt about x only 9 deg each way (0.1 mm reach)."""
-    sc = scenario("tripod-hold")
-    sc = dataclasses.replace(sc, disturbance=())
+    """The symmetric tripod's planar fingers follow a tilt about x only 9 deg each way.
+
+    (0.1 mm reach.) The grasp tripod-hold synthesizes is not symmetric (its
+    fingers' postures differ): the symmetric one is the hand-computed grasp.
+    """
+    sc = symmetric_tripod({"disturbance": []})
     rr = grasp_rotation_range(sc, (1, 0, 0), at=0.5, step=math.radians(1.0))
     assert rr.negative.angle == pytest.approx(-rr.positive.angle, abs=1e-12)
     assert rr.positive.reason == "reach"

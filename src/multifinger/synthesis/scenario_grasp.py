@@ -18,11 +18,21 @@ Without a ground the object floats where the file puts it, so the hand starts
 at the grasp (``q0`` = the grasp, a step reference to it). With a ground it
 rests there: the hand starts at the pre-grasp and closes onto the grasp along
 a minimum-jerk ``point_to_point`` reference over ``approach_time``.
+
+The synthesized grasp is kept for the rest of the process, keyed by the
+document, its folder and (for a hand given by a file) that file's size and
+modification time: a scenario loaded again (the built-in grasp scenarios are
+loaded by many tests and tools, each with its own overrides) costs no second
+synthesis. Overrides are applied to the loaded scenario afterwards
+(:func:`~multifinger.scenarios.toml_io.loads_scenario`), so they never change
+the grasp.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
+import logging
 import math
 from pathlib import Path
 from typing import Any
@@ -31,6 +41,11 @@ import numpy as np
 
 from multifinger.exceptions import ArgumentError, SpecError
 from multifinger.model.resolve import URDF_PREFIX, parse_urdf_hand
+
+log = logging.getLogger(__name__)
+
+#: The grasps synthesized in this process: cache key -> (q0, reference).
+_SYNTHESIZED: dict[str, tuple[tuple[float, ...], Any]] = {}
 
 #: ``[grasp]`` keys that pin the synthesis (they mean nothing with ``q0`` or a ``[reference]``).
 PIN_KEYS = ("fingers", "clearance", "approach_time", "seed")
@@ -71,9 +86,7 @@ def synthesized_scenario(data: dict[str, Any], base_dir: str | Path = ".") -> An
             field the scenario itself refuses.
         GraspNotFoundError: No grasp meets every requirement.
     """
-    from multifinger.scenarios.references import PointToPointReference, StepReference
     from multifinger.scenarios.toml_io import scenario_from_dict
-    from multifinger.synthesis.search import synthesize
 
     table = dict(data["grasp"])
     pins = _pins(table)
@@ -82,6 +95,35 @@ def synthesized_scenario(data: dict[str, Any], base_dir: str | Path = ".") -> An
     placeholder = {"type": "step", "final": 0.0}  # replaced below
     sc = scenario_from_dict({**data, "grasp": table, "reference": placeholder}, base_dir)
     assert sc.object is not None and sc.grasp is not None
+    key = _cache_key(data, sc)
+    if key not in _SYNTHESIZED:
+        _SYNTHESIZED[key] = _synthesized_start(sc, pins)
+    else:
+        log.debug("scenario %r: the grasp synthesized before in this process", sc.name)
+    q0, reference = _SYNTHESIZED[key]
+    return dataclasses.replace(sc, q0=q0, reference=reference)
+
+
+def _cache_key(data: dict[str, Any], sc: Any) -> str:
+    """The document, its folder and the hand file's identity, as one string."""
+    hand_file: Any = None
+    if sc.hand.startswith(URDF_PREFIX):
+        path = Path(parse_urdf_hand(sc.hand)[0])
+        hand_file = path if path.is_absolute() else Path(sc.base_dir) / path
+    elif sc.hand.lower().endswith(".toml"):
+        hand_file = Path(sc.hand) if Path(sc.hand).is_absolute() else Path(sc.base_dir) / sc.hand
+    stamp = None
+    if hand_file is not None and hand_file.exists():
+        st = hand_file.stat()
+        stamp = [str(hand_file.resolve()), st.st_size, st.st_mtime_ns]
+    return json.dumps([data, str(sc.base_dir), stamp], sort_keys=True, default=repr)
+
+
+def _synthesized_start(sc: Any, pins: dict[str, Any]) -> tuple[tuple[float, ...], Any]:
+    """``(q0, reference)`` of scenario ``sc`` from its synthesized grasp."""
+    from multifinger.scenarios.references import PointToPointReference, StepReference
+    from multifinger.synthesis.search import synthesize
+
     hand = sc.plant()
     body = sc.object.body()
     wrenches = [np.concatenate([d.force, d.torque]) for d in sc.disturbance]
@@ -120,12 +162,24 @@ def synthesized_scenario(data: dict[str, Any], base_dir: str | Path = ".") -> An
     if sc.ground is not None:
         q0 = grasp.q_pregrasp
         reference: Any = PointToPointReference(
-            final=tuple(float(x) for x in grasp.q), duration=pins.get("approach_time", 1.0)
+            final=_rounded(grasp.q), duration=pins.get("approach_time", 1.0)
         )
     else:
         q0 = grasp.q
-        reference = StepReference(final=tuple(float(x) for x in grasp.q))
-    return dataclasses.replace(sc, q0=tuple(float(x) for x in q0), reference=reference)
+        reference = StepReference(final=_rounded(grasp.q))
+    log.info(
+        "scenario %r: grasp synthesized (%s; epsilon %.4g) in %.3f s",
+        sc.name,
+        ", ".join(grasp.tip_frames),
+        grasp.quality.epsilon,
+        grasp.elapsed_s,
+    )
+    return _rounded(q0), reference
+
+
+def _rounded(q: Any) -> tuple[float, ...]:
+    """Joint angles to 1e-9 rad (as ``multifinger grasp`` writes them; no -0.0)."""
+    return tuple(round(float(x), 9) + 0.0 for x in q)
 
 
 __all__ = ["PIN_KEYS", "synthesized_scenario"]
