@@ -1,37 +1,56 @@
-"""Grasp synthesis: wall time per object and how often a grasp is found, per hand.
+"""Grasp synthesis per hand: how often a grasp is found, held and lifted, and how fast.
 
-For each hand, ``--objects`` objects (sphere, box, cylinder in turn) with sizes
-and masses drawn around the hand's built-in scenario object (sizes x0.8-1.2,
-10-200 g, positions jittered by up to 5 mm, one seeded stream) are given to
-``multifinger.synthesis.synthesize``; the table prints the median (p50) and
-p90 wall time per object and the counts of grasps found and refused (with
-the requirement named). The target of issue 18 is p50 <= 0.5 s for the presets.
+Two modes. The default (issue 18's goals table) draws ``--objects`` random
+objects per hand from one seeded stream per hand and, for each one,
+synthesizes a grasp (:func:`multifinger.synthesis.synthesize`, the lift given
+as a displacement the tips must follow), simulates the scenario
+``multifinger grasp`` writes (multifinger.synthesis.scenario_file: hold 1 s,
+lift 1-5 cm over 1 s, hold 2 s at the top; TriFinger closes from the
+pre-grasp over 1 s first; plant mu 0.8, controller mu 0.6, normal forces
+0.5-5 N) and checks every refusal independently (:func:`refusal_check`):
 
-    python benchmarks/bench_synthesis.py            # 10 objects per hand
-    python benchmarks/bench_synthesis.py --objects 30 --hands three five
-    python benchmarks/bench_synthesis.py --hold --check-refusals   # + simulate, + recheck
+* objects: sphere, box, cylinder in turn; half-size uniform in the hand's
+  range (:data:`HANDS`), 10-200 g, a uniformly random orientation (boxes and
+  cylinders), the centre uniform within +-10 mm of the hand's nominal one
+  (placed so that the middle of the lift is there: the start and the top
+  both within reach); TriFinger: the RRC cube (65 mm, 94 g) anywhere on the
+  arena floor at any yaw and face up (``multifinger.rrc.task.sample_initial_pose``);
+* held: the object's verdict is ``held`` (within 3 cm of its target to the end);
+* a refusal is **confirmed** when an independent search finds no grasp
+  either, even ignoring collisions: each finger's inverse kinematics onto the
+  object's surface by scipy's bounded least squares (not pink) from 40
+  random starts within the limits, each contact kept only if the tip can
+  follow the lift; then a linear programme (scipy ``linprog``) for forces in
+  the friction pyramids with normal forces in [0.5, 5] N that carry the
+  weight, over up to 400 choices of contacts for every set of two or more
+  fingers. A grasp found there means the synthesis missed one (or refused
+  it for a collision the check ignores): *unconfirmed*.
 
-``--hold`` simulates every grasp found with the scenario ``multifinger grasp``
-writes (multifinger.synthesis.scenario_file): 1 s of hold, then a ``--lift``
-(1 cm) lift over 1 s, 1 s more of hold (TriFinger: closing from the
-pre-grasp over 1 s first); the lift is given to the synthesis as a
-displacement the tips must follow; plant friction 0.8
-against the controller's 0.6; a run counts as held when the object ends
-within 3 cm of its target (ObjectDropped). ``--mujoco`` (with ``--hold``)
-runs the same scenario in MuJoCo too (multifinger.crosscheck: the same
-driver stages and controller, MuJoCo's contacts and integrator) and counts
-how often the two engines' verdicts (hold / slip / drop, docs/crosscheck.md)
-agree, printing each disagreement. ``--check-refusals`` searches
-again for every refused object with 4x the seeds and three other seeds: a
-refusal is confirmed when none of them finds a grasp either.
+One JSON line per object goes to ``--json`` (default
+``results/bench_synthesis/HAND.jsonl``); a run finds the objects already in
+the file and goes on after them (resumable), and ``--table`` prints the
+Markdown table of docs/synthesis.md from the files alone.
+
+    python benchmarks/bench_synthesis.py --hand three --objects 200
+    python benchmarks/bench_synthesis.py --table --hand three five four allegro trifinger
+    python benchmarks/bench_synthesis.py --legacy --hands three five --hold --check-refusals
+
+``--legacy`` keeps the earlier benchmark (objects around the built-in
+scenario's object, sizes x0.8-1.2, a 1 cm lift; ``--hold``, ``--mujoco``,
+``--check-refusals`` as before).
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
+import json
 import math
+import sys
 import time
 from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -40,26 +59,400 @@ from multifinger.model import Orientation, resolve_hand
 from multifinger.objects import Box, Cylinder, Ground, Sphere
 from multifinger.synthesis import synthesize
 
-#: hand -> (orientation, object centre [m], nominal size [m], ground or None)
+ROOT = Path(__file__).resolve().parent
+#: The 4-finger hand written as a TOML spec (examples/custom_hand.py's hand, saved).
+FOUR_FINGER = ROOT / "hands" / "four_finger.toml"
+FLOOR = Ground((0, 0, 0), (0, 0, 1), 0.5, 1000.0, 5.0)
+MU_BELIEF, MU_PLANT, F_MIN, F_MAX = 0.6, 0.8, 0.5, 5.0
+
+
+@dataclass(frozen=True)
+class HandCase:
+    """A hand of the benchmark and where its objects are drawn.
+
+    Attributes:
+        hand: The name (or TOML path) :func:`resolve_hand` loads.
+        orientation: The hand's orientation (None: upright).
+        centre: The nominal object centre in the hand base frame [m].
+        half_size: (low, high) of the object's half-size [m].
+        jitter: Axes the centre is jittered along, by up to +-10 mm.
+        ground: The floor the object rests on, or None.
+    """
+
+    hand: str
+    orientation: Orientation | None
+    centre: tuple[float, float, float]
+    half_size: tuple[float, float]
+    jitter: tuple[int, ...] = (0, 1, 2)
+    ground: Ground | None = None
+
+
 HANDS = {
-    "three": (None, (0.0, 0.17, -0.035), 0.025, None),
-    "five": (None, (0.0, 0.16, -0.04), 0.025, None),
-    "paper": (None, (0.0, 0.17, -0.025), 0.017, None),
-    "allegro": (Orientation(yaw=-math.pi / 2), (0.1, 0.0, 0.02), 0.025, None),
-    "trifinger": (None, (0.0, 0.0, None), 0.0325, Ground((0, 0, 0), (0, 0, 1), 0.5, 1000.0, 5.0)),
+    "three": HandCase("three", None, (0.0, 0.17, -0.035), (0.018, 0.032)),
+    "five": HandCase("five", None, (0.0, 0.16, -0.04), (0.018, 0.032)),
+    "four": HandCase(str(FOUR_FINGER), None, (0.0, 0.15, -0.04), (0.018, 0.032)),
+    # the paper hand's fingers move in one plane: no jitter out of it
+    "paper": HandCase("paper", None, (0.0, 0.17, -0.025), (0.014, 0.02), (0, 1)),
+    "allegro": HandCase("allegro", Orientation(yaw=-math.pi / 2), (0.1, 0.0, 0.02), (0.02, 0.032)),
+    "trifinger": HandCase("trifinger", None, (0.0, 0.0, 0.0325), (0.0325, 0.0325), (), FLOOR),
 }
 
 
-def objects(hand: str, n: int, rng: np.random.Generator) -> list[tuple[object, np.ndarray]]:
+def _rotation_quaternion(rng: np.random.Generator) -> tuple[float, ...]:
+    """A uniformly random unit quaternion (x, y, z, w) (Shoemake's method)."""
+    u1, u2, u3 = rng.random(3)
+    a, b = math.sqrt(1.0 - u1), math.sqrt(u1)
+    return (
+        a * math.sin(2 * math.pi * u2),
+        a * math.cos(2 * math.pi * u2),
+        b * math.sin(2 * math.pi * u3),
+        b * math.cos(2 * math.pi * u3),
+    )
+
+
+def draw_objects(name: str, n: int, seed: int, hand) -> list[dict]:
+    """The first ``n`` objects of hand ``name``'s stream: shape, sizes, mass, pose, lift.
+
+    An object that would start within 2 mm of a generated hand's palm is drawn
+    again (pose and all): it is not a graspable object there.
+    """
+    from multifinger.objects.body_state import quaternion_to_rotation
+    from multifinger.scenarios.plausibility import palm_overlap
+
+    up = -hand.gravity_vector / np.linalg.norm(hand.gravity_vector)
+    out = []
+    rng = np.random.default_rng([seed, sum(map(ord, name))])
+    while len(out) < n:
+        obj = _draw(name, len(out), rng, up)
+        rot = quaternion_to_rotation(np.asarray(obj["quaternion"]))
+        clear = hand.spec is None or (  # a URDF hand: its palm is in the synthesis' collisions
+            palm_overlap(hand, body_of(obj), np.asarray(obj["position"]), rot) < -2e-3
+        )
+        if not clear:
+            continue
+        out.append(obj)
+    return out
+
+
+def _draw(name: str, i: int, rng: np.random.Generator, up: np.ndarray) -> dict:
+    """Object ``i`` of hand ``name`` from ``rng``."""
+    case = HANDS[name]
+    lift = float(rng.uniform(0.01, 0.05))
+    if name == "trifinger":
+        from multifinger.rrc.task import CUBE_EDGE, CUBE_MASS, sample_initial_pose
+
+        pose = sample_initial_pose(rng)
+        return {"shape": "box", "size": [CUBE_EDGE] * 3, "mass": CUBE_MASS,
+                "position": list(pose.position), "quaternion": list(pose.quaternion),
+                "lift": lift}  # fmt: skip
+    s = float(rng.uniform(*case.half_size))
+    mass = float(rng.uniform(0.01, 0.2))
+    shape = ("sphere", "box", "cylinder")[i % 3]
+    quat = (0.0, 0.0, 0.0, 1.0) if shape == "sphere" else _rotation_quaternion(rng)
+    obj: dict = {"shape": shape, "mass": mass}
+    if shape == "sphere":
+        obj["radius"] = s
+    elif shape == "box":
+        obj["size"] = [2 * s, 2 * s * float(rng.uniform(0.8, 1.2)), 2 * s]
+    else:
+        obj["radius"] = 0.8 * s
+        obj["length"] = 2 * s * float(rng.uniform(0.9, 1.3))
+    p = np.array(case.centre) - 0.5 * lift * up
+    for axis in case.jitter:
+        p[axis] += rng.uniform(-0.01, 0.01)
+    if name == "paper":  # planar: the old +-5 mm in x and y
+        p[:2] = np.array(case.centre[:2]) + rng.uniform(-0.005, 0.005, 2)
+    obj.update(position=[float(x) for x in p], quaternion=[float(x) for x in quat],
+               lift=lift)  # fmt: skip
+    return obj
+
+
+def body_of(obj: dict):
+    """The :mod:`multifinger.objects` body of a drawn object."""
+    if obj["shape"] == "sphere":
+        return Sphere(mass=obj["mass"], radius=obj["radius"])
+    if obj["shape"] == "box":
+        return Box(mass=obj["mass"], size=tuple(obj["size"]))
+    return Cylinder(mass=obj["mass"], radius=obj["radius"], length=obj["length"])
+
+
+# ---------------------------------------------------------------- the independent check
+
+
+def _finger_contacts(hand, posed, finger: int, radius: float, lift, ground, rng, starts=40):
+    """Contacts finger ``finger`` reaches within its limits (scipy least squares) and can follow.
+
+    Returns:
+        (M, 2, 3): contact point and outward normal per reachable contact.
+    """
+    from scipy.optimize import least_squares
+
+    sl = hand.finger_slices[finger]
+    lo = hand.model.lowerPositionLimit[sl].copy()
+    hi = hand.model.upperPositionLimit[sl].copy()
+    q = np.zeros(hand.nq)
+    offset = radius - 5e-4  # the tip's centre sits at this signed distance
+
+    def tip(x):
+        q[sl] = x
+        return hand.fingertip_positions(q)[finger]
+
+    def jac(x):
+        q[sl] = x
+        return hand.fingertip_jacobians(q)[finger][:, sl]
+
+    def on_surface(x):
+        d, _, _ = posed.surface(tip(x)[None])
+        return [d[0] - offset]
+
+    def on_surface_jac(x):
+        _, _, normal = posed.surface(tip(x)[None])
+        return normal[0][None] @ jac(x)
+
+    found = []
+    for _ in range(starts):
+        x0 = rng.uniform(lo, hi)
+        r = least_squares(on_surface, x0, jac=on_surface_jac, bounds=(lo, hi), xtol=1e-12,
+                          ftol=1e-12, gtol=1e-12, max_nfev=60)  # fmt: skip
+        if abs(r.fun[0]) > 5e-5:
+            continue
+        centre = tip(r.x)
+        _, point, normal = posed.surface(centre[None])
+        if ground is not None and centre[2] < radius + 1e-4:  # a tip below the floor
+            continue
+        target = centre + lift
+        f = least_squares(
+            lambda x, target=target: tip(x) - target, r.x, jac=jac, bounds=(lo, hi), max_nfev=60
+        )
+        if np.linalg.norm(f.fun) > 2e-4:
+            continue  # cannot follow the lift from there
+        if all(np.linalg.norm(point[0] - c[0]) > 2e-3 for c in found):
+            found.append((point[0], normal[0]))
+    return np.array(found).reshape(-1, 2, 3)
+
+
+def _carries_weight(points, normals, centre, weight, mu, fmin, fmax, facets=8) -> bool:
+    """Whether forces in the inscribed pyramids, normals in [fmin, fmax], carry ``weight`` (LP)."""
+    from scipy.optimize import linprog
+
+    k = len(points)
+    mu_in = mu * math.cos(math.pi / facets)
+    a_eq, a_ub, b_ub = np.zeros((6, 3 * k)), [], []
+    for i, (c, n) in enumerate(zip(points, normals)):
+        inward = -n
+        a_eq[:3, 3 * i : 3 * i + 3] = np.eye(3)
+        r = c - centre
+        a_eq[3:, 3 * i : 3 * i + 3] = np.array(
+            [[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]]
+        )
+        t1 = np.cross(inward, [1.0, 0, 0] if abs(inward[0]) < 0.9 else [0, 1.0, 0])
+        t1 /= np.linalg.norm(t1)
+        t2 = np.cross(inward, t1)
+        for j in range(facets):
+            phi = 2 * math.pi * j / facets
+            row = np.zeros(3 * k)  # (cos t1 + sin t2) . f <= mu_in inward . f
+            row[3 * i : 3 * i + 3] = math.cos(phi) * t1 + math.sin(phi) * t2 - mu_in * inward
+            a_ub.append(row)
+            b_ub.append(0.0)
+        for sign, bound in ((-1.0, -fmin), (1.0, fmax)):
+            row = np.zeros(3 * k)
+            row[3 * i : 3 * i + 3] = sign * inward
+            a_ub.append(row)
+            b_ub.append(bound)
+    b_eq = np.concatenate([-weight, np.zeros(3)])  # the tips' forces balance the weight
+    res = linprog(np.zeros(3 * k), A_ub=np.array(a_ub), b_ub=b_ub, A_eq=a_eq, b_eq=b_eq,
+                  bounds=[(None, None)] * (3 * k), method="highs")  # fmt: skip
+    return res.status == 0
+
+
+def refusal_check(hand, obj: dict, radii, ground, seed: int = 0) -> dict:
+    """The independent check of a refusal: does any grasp exist, ignoring collisions?
+
+    Returns:
+        ``{"confirmed": bool, "reachable": [contacts per finger], "exists": fingers or None}``.
+    """
+    from multifinger.synthesis.candidates import PosedObject
+
+    posed = PosedObject.at(body_of(obj), obj["position"], obj["quaternion"])
+    up = -hand.gravity_vector / np.linalg.norm(hand.gravity_vector)
+    lift = obj["lift"] * up
+    rng = np.random.default_rng(seed)
+    contacts = [
+        _finger_contacts(hand, posed, i, float(radii[i]), lift, ground, rng)
+        for i in range(hand.n_fingers)
+    ]
+    weight = obj["mass"] * hand.gravity_vector
+    usable = [i for i in range(hand.n_fingers) if len(contacts[i])]
+    for size in range(len(usable), 1, -1):
+        for fingers in itertools.combinations(usable, size):
+            picks = list(itertools.product(*(range(len(contacts[i])) for i in fingers)))
+            if len(picks) > 400:
+                idx = rng.choice(len(picks), 400, replace=False)
+                picks = [picks[j] for j in idx]
+            for pick in picks:
+                pts = np.array([contacts[i][j][0] for i, j in zip(fingers, pick)])
+                nrm = np.array([contacts[i][j][1] for i, j in zip(fingers, pick)])
+                if _carries_weight(pts, nrm, posed.position, weight, MU_BELIEF, F_MIN, F_MAX):
+                    return {"confirmed": False, "reachable": [len(c) for c in contacts],
+                            "exists": [hand.tip_frames[i] for i in fingers]}  # fmt: skip
+    return {"confirmed": True, "reachable": [len(c) for c in contacts], "exists": None}
+
+
+# ---------------------------------------------------------------- one object
+
+
+def _scenario(name, hand, obj, grasp, ground, lift):
+    from multifinger.scenarios.grasp_sections import ObjectSpec
+    from multifinger.scenarios.toml_io import scenario_from_dict
+    from multifinger.synthesis.scenario_file import grasp_scenario
+
+    fields = {k: obj[k] for k in ("shape", "mass", "radius", "size", "length") if k in obj}
+    fields["position"] = tuple(obj["position"])
+    fields["quaternion"] = tuple(obj["quaternion"])
+    radius = float(grasp.tip_radii[0]) if not np.any(hand.tip_radii > 0) else None
+    approach = 1.0 if ground is not None else 0.0
+    doc = grasp_scenario(
+        grasp, hand=HANDS[name].hand, obj=ObjectSpec(**fields), min_normal_force=F_MIN,
+        max_normal_force=F_MAX, orientation=hand.orientation, ground=ground,
+        plant_friction=MU_PLANT, tip_radius=radius, duration=approach + 4.0, lift=lift,
+        gravity_vector=hand.gravity_vector, links=hand.urdf_text is None,
+    )  # fmt: skip
+    return scenario_from_dict(doc), approach
+
+
+def run_object(name: str, hand, obj: dict, index: int) -> dict:
+    """Synthesize, simulate or check the refusal of one object: its JSON record."""
+    case = HANDS[name]
+    up = -hand.gravity_vector / np.linalg.norm(hand.gravity_vector)
+    record = {"hand": name, "index": index, "object": obj}
+    t0 = time.perf_counter()
+    try:
+        grasp = synthesize(
+            hand, body_of(obj), position=obj["position"], quaternion=obj["quaternion"],
+            friction=MU_BELIEF, min_normal_force=F_MIN, max_normal_force=F_MAX,
+            ground=case.ground, displacements=[obj["lift"] * up],
+        )  # fmt: skip
+    except GraspNotFoundError as e:
+        record["synthesis_s"] = time.perf_counter() - t0
+        record["refused"] = e.requirement
+        from multifinger.synthesis.search import _tip_radii, collision_for
+
+        radii = _tip_radii(hand, collision_for(hand), None)
+        record["check"] = refusal_check(hand, obj, radii, case.ground)
+        return record
+    record["synthesis_s"] = time.perf_counter() - t0
+    record["fingers"] = list(grasp.tip_frames)
+    record["epsilon"] = float(grasp.quality.epsilon)
+    sc, approach = _scenario(name, hand, obj, grasp, case.ground, obj["lift"])
+    try:
+        result = sc.run(stop_on_drop=True)
+    except SimulationDivergedError as e:
+        record.update(verdict="diverged", held=False, detail=str(e)[:200])
+        return record
+    summary = sc.summary(result)["object"]
+    record["verdict"] = summary["verdict"]
+    record["held"] = summary["verdict"] == "held"
+    record["drop_time_s"] = summary.get("drop_time_s")
+    record["max_position_error_mm"] = float(summary["max_position_error_mm"])
+    record["lift_starts_s"] = approach + 1.0
+    return record
+
+
+def _phase(r: dict) -> str:
+    """When a dropped object went: during the hold, the lift, or at the top."""
+    t = r.get("drop_time_s")
+    if r["verdict"] == "diverged" or t is None:
+        return r["verdict"]
+    start = r["lift_starts_s"]
+    return "hold" if t < start else "lift" if t < start + 1.0 else "top"
+
+
+def table(names: list[str], files: dict[str, Path]) -> str:
+    """The Markdown table of docs/synthesis.md from the JSON files."""
+    lines = [
+        "| hand | objects | returned | held (% of returned) | refused (%) | refusals confirmed "
+        "| synthesis p50 [s] | p90 [s] | not held: when | refused: why |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name in names:
+        rs = [json.loads(x) for x in files[name].read_text().splitlines() if '"index"' in x]
+        rs = sorted({r["index"]: r for r in rs}.values(), key=lambda r: r["index"])
+        if not rs:
+            continue
+        got = [r for r in rs if "refused" not in r]
+        ref = [r for r in rs if "refused" in r]
+        held = sum(r["held"] for r in got)
+        conf = sum(r["check"]["confirmed"] for r in ref)
+        t = np.array([r["synthesis_s"] for r in rs])
+        drops = Counter(_phase(r) for r in got if not r["held"])
+        why = Counter(r["refused"] for r in ref)
+        lines.append(
+            f"| {name} | {len(rs)} | {len(got)} | {held} ({100 * held / max(len(got), 1):.1f} %) "
+            f"| {len(ref)} ({100 * len(ref) / len(rs):.1f} %) | {conf} of {len(ref)} "
+            f"| {np.percentile(t, 50):.2f} | {np.percentile(t, 90):.2f} "
+            f"| {', '.join(f'{k} {v}' for k, v in sorted(drops.items())) or '–'} "
+            f"| {', '.join(f'{k} {v}' for k, v in sorted(why.items())) or '–'} |"
+        )
+    return "\n".join(lines)
+
+
+def goals(args) -> int:
+    """The goals-table mode: run (resumably) and print the table."""
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    files = {name: out / f"{name}.jsonl" for name in args.hand}
+    config = {"seed": args.seed, "version": 2}
+    if not args.table:
+        for name in args.hand:
+            case = HANDS[name]
+            hand = resolve_hand(case.hand, orientation=case.orientation)
+            path = files[name]
+            lines = path.read_text().splitlines() if path.exists() else []
+            if lines and json.loads(lines[0]) != {"config": config}:
+                print(f"{path}: written with another configuration ({lines[0]}); "
+                      "use another --out", file=sys.stderr)  # fmt: skip
+                return 2
+            done = {json.loads(x)["index"] for x in lines[1:]}
+            todo = [
+                (i, o) for i, o in enumerate(draw_objects(name, args.objects, args.seed, hand))
+                if i not in done
+            ]  # fmt: skip
+            if todo:  # a first call pays the imports and the geometry loading, untimed
+                warm = draw_objects(name, 1, args.seed + 1, hand)[0]
+                try:
+                    synthesize(hand, body_of(warm), position=warm["position"],
+                               quaternion=warm["quaternion"], friction=MU_BELIEF,
+                               ground=case.ground)  # fmt: skip
+                except GraspNotFoundError:
+                    pass
+            with path.open("a", encoding="utf-8") as f:
+                if not lines:
+                    f.write(json.dumps({"config": config}) + "\n")
+                for i, obj in todo:
+                    record = run_object(name, hand, obj, i)
+                    f.write(json.dumps(record) + "\n")
+                    f.flush()
+                    if args.verbose:
+                        print(json.dumps({k: v for k, v in record.items() if k != "object"}))
+    print(table(args.hand, files))
+    return 0
+
+
+# ---------------------------------------------------------------- the earlier benchmark
+
+
+def legacy_objects(hand: str, n: int, rng: np.random.Generator) -> list[tuple[object, np.ndarray]]:
     """``n`` objects around the hand's scenario object: (body, position)."""
-    _, centre, size, ground = HANDS[hand]
+    case = HANDS[hand]
+    size = {"three": 0.025, "five": 0.025, "four": 0.025, "paper": 0.017, "allegro": 0.025,
+            "trifinger": 0.0325}[hand]  # fmt: skip
     out = []
     for i in range(n):
         s = size * rng.uniform(0.8, 1.2)
         mass = float(rng.uniform(0.01, 0.2))
         shape = ("sphere", "box", "cylinder")[i % 3]
         if hand == "trifinger":
-            shape = "box"  # the RRC cube, any yaw (a box turned about z)
+            shape = "box"
         if shape == "sphere":
             body = Sphere(mass=mass, radius=s)
             half_height = s
@@ -69,28 +462,15 @@ def objects(hand: str, n: int, rng: np.random.Generator) -> list[tuple[object, n
         else:
             body = Cylinder(mass=mass, radius=s * 0.8, length=2 * s * rng.uniform(0.9, 1.3))
             half_height = s * 0.8
-        p = np.array([c if c is not None else 0.0 for c in centre], dtype=float)
-        # jitter in x and y only: the paper hand's two fingers move in the plane z = -b/2 and
-        # two hard contacts cannot resist the torque of a weight off the line between them
+        p = np.array(case.centre, dtype=float)
         p[:2] += rng.uniform(-0.005, 0.005, 2)
-        if ground is not None:
-            p[2] = half_height  # resting on the floor
+        if case.ground is not None:
+            p[2] = half_height
         out.append((body, p))
     return out
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--objects", type=int, default=10, help="objects per hand (10)")
-    parser.add_argument("--hands", nargs="+", default=list(HANDS), choices=list(HANDS))
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--hold", action="store_true", help="simulate each grasp: hold, lift")
-    parser.add_argument("--lift", type=float, default=0.01, help="lift with --hold [m] (0.01)")
-    parser.add_argument("--check-refusals", action="store_true", help="search refusals again")
-    parser.add_argument(
-        "--mujoco", action="store_true", help="with --hold: MuJoCo runs them too (verdicts)"
-    )
-    args = parser.parse_args()
+def legacy(args) -> int:
     print(
         f"{'hand':10} {'found':>5} {'refused':>7} {'p50 [s]':>8} {'p90 [s]':>8}"
         + (f" {'held':>5}" if args.hold else "")
@@ -98,21 +478,21 @@ def main() -> None:
         + (f" {'agree':>5}" if args.mujoco else "")
         + "  refusals"
     )
-    for name in args.hands:
-        orientation, _, _, ground = HANDS[name]
-        hand = resolve_hand(name, orientation=orientation)
+    for name in args.hand:
+        case = HANDS[name]
+        ground = case.ground
+        hand = resolve_hand(case.hand, orientation=case.orientation)
         rng = np.random.default_rng(args.seed)
         times, found, refused, held, confirmed, agree = [], 0, Counter(), 0, 0, 0
-        # a first call pays the imports and the geometry loading once
-        body, p = objects(name, 1, np.random.default_rng(99))[0]
-        try:
+        body, p = legacy_objects(name, 1, np.random.default_rng(99))[0]
+        try:  # a first call pays the imports and the geometry loading once
             synthesize(hand, body, position=p, friction=0.6, ground=ground)
         except GraspNotFoundError:
             pass
-        for body, p in objects(name, args.objects, rng):
+        for body, p in legacy_objects(name, args.objects, rng):
             t0 = time.perf_counter()
             lift = args.lift * -hand.gravity_vector / np.linalg.norm(hand.gravity_vector)
-            follow = [lift] if args.hold else None  # the grasp must be able to lift it
+            follow = [lift] if args.hold else None
             try:
                 grasp = synthesize(
                     hand, body, position=p, friction=0.6, ground=ground, displacements=follow
@@ -139,6 +519,7 @@ def main() -> None:
             + (f" {agree:5d}" if args.mujoco else "")
             + f"  {dict(refused) or ''}"
         )
+    return 0
 
 
 def _refused(hand, body, p, ground, seed: int, follow) -> bool:
@@ -171,9 +552,9 @@ def _holds(
             fields[key] = getattr(body, key)
     radius = float(grasp.tip_radii[0]) if not np.any(hand.tip_radii > 0) else None
     doc = grasp_scenario(
-        grasp, hand=name, obj=ObjectSpec(**fields), min_normal_force=0.5, max_normal_force=5.0,
-        orientation=hand.orientation, ground=ground, plant_friction=0.8, tip_radius=radius,
-        duration=3.0, lift=lift, gravity_vector=hand.gravity_vector,
+        grasp, hand=HANDS[name].hand, obj=ObjectSpec(**fields), min_normal_force=0.5,
+        max_normal_force=5.0, orientation=hand.orientation, ground=ground, plant_friction=0.8,
+        tip_radius=radius, duration=3.0, lift=lift, gravity_vector=hand.gravity_vector,
         links=hand.urdf_text is None,
     )  # fmt: skip
     sc = scenario_from_dict(doc)
@@ -194,5 +575,26 @@ def _holds(
     return held, ours == theirs
 
 
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--objects", type=int, default=10, help="objects per hand (10)")
+    parser.add_argument(
+        "--hand", "--hands", nargs="+", default=list(HANDS), choices=list(HANDS), dest="hand"
+    )
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default="results/bench_synthesis", help="JSON lines folder")
+    parser.add_argument("--table", action="store_true", help="print the table from --out only")
+    parser.add_argument("--verbose", action="store_true", help="print each record")
+    parser.add_argument("--legacy", action="store_true", help="the earlier benchmark")
+    parser.add_argument("--hold", action="store_true", help="--legacy: simulate each grasp")
+    parser.add_argument("--lift", type=float, default=0.01, help="--legacy --hold: lift [m]")
+    parser.add_argument("--check-refusals", action="store_true", help="--legacy: search again")
+    parser.add_argument("--mujoco", action="store_true", help="--legacy --hold: MuJoCo too")
+    args = parser.parse_args(argv)
+    if args.objects < 1:
+        parser.error(f"--objects = {args.objects} is invalid: must be >= 1")
+    return legacy(args) if args.legacy else goals(args)
+
+
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())
