@@ -15,6 +15,7 @@ and tests/test_crosscheck_mujoco.py (allegro-hold, tripod-hold).
 
 from __future__ import annotations
 
+import json
 import tomllib
 from importlib import resources
 
@@ -129,8 +130,43 @@ def test_a_loaded_grasp_is_kept_for_the_process() -> None:
     again = scenario("tripod-hold", {"object.mass": 0.07})
     assert len(scenario_grasp._SYNTHESIZED) == count
     assert again.q0 == first.q0 and again.object.mass == 0.07
-    # the same document under another name is another key: synthesized once more
+    # the same document under another name is another key (and not committed): synthesized
     text = (resources.files("multifinger.scenarios") / "data" / "tripod-hold.toml").read_text()
     other = loads_scenario(text.replace('name = "tripod-hold"', 'name = "tripod-copy"'))
     assert len(scenario_grasp._SYNTHESIZED) == count + 1
-    np.testing.assert_array_equal(other.q0, first.q0)  # same process, same seed: bit for bit
+    np.testing.assert_allclose(other.q0, first.q0, rtol=0, atol=1e-6)  # as committed
+
+
+def test_a_built_in_loads_its_committed_grasp_without_a_search(monkeypatch) -> None:
+    """The committed grasp of a built-in document is used as it is: no synthesis runs."""
+
+    def no_search(*args, **kwargs):
+        raise AssertionError("synthesized although the grasp is committed")
+
+    monkeypatch.setattr(scenario_grasp, "_SYNTHESIZED", {})
+    monkeypatch.setattr(scenario_grasp, "_synthesized_start", no_search)
+    committed = json.loads(scenario_grasp.BUILTIN_GRASPS.read_text(encoding="utf-8"))
+    assert sorted(e["scenario"] for e in committed.values()) == sorted(SYNTHESIZED)
+    for name in SYNTHESIZED:
+        entry = committed[scenario_grasp.document_hash(_document(name))]
+        sc = scenario(name)
+        assert (
+            list(sc.q0) == entry["q0"] and list(sc.reference.final) == entry["reference"]["final"]
+        )
+    # a changed document is not the committed one: it is searched
+    doc = _document("tripod-hold")
+    doc["object"]["mass"] = 0.06
+    with pytest.raises(AssertionError, match="synthesized although"):
+        scenario_grasp.synthesized_scenario(doc)
+
+
+@pytest.mark.slow
+def test_the_committed_grasps_are_what_the_synthesis_finds_now() -> None:
+    """Generated and checked fresh (python -m multifinger.synthesis.scenario_grasp): 1e-6 rad."""
+    committed = json.loads(scenario_grasp.BUILTIN_GRASPS.read_text(encoding="utf-8"))
+    stale = scenario_grasp.grasp_differences(committed, scenario_grasp.builtin_grasps())
+    assert stale == [], "stale: python -m multifinger.synthesis.scenario_grasp\n" + "\n".join(stale)
+    changed = json.loads(json.dumps(committed))
+    entry = next(iter(changed.values()))
+    entry["q0"][0] += 1e-5
+    assert scenario_grasp.grasp_differences(committed, changed)[0].endswith("rad")
