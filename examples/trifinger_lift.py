@@ -4,9 +4,10 @@ The TriFinger platform (``multifinger.model.trifinger()``: three finger_edu
 fingers of example-robot-data at 0, 120 and 240 degrees, every joint limited
 to 0.396 N m) runs the built-in scenario ``trifinger-lift``: the fingers close
 from the pre-grasp of the grasp the scenario synthesizes (docs/synthesis.md)
-onto three faces of the 65 mm, 94 g cube resting on the floor; the object-level controller with QP force allocation
-lifts it to the RRC 2020 level-2 goal (0, 0, 0.0825) m, holds it for 2 s and
-follows three goal positions. The same run is made with the pseudo-inverse
+onto three faces of the 65 mm, 94 g cube resting on the floor; the
+object-level controller with QP force allocation lifts it to the RRC 2020
+level-2 goal (0, 0, 0.0825) m, holds it for 2 s and follows three goal
+positions. The same run is made with the pseudo-inverse
 allocator for comparison.
 
 Printed: the lift height, the final position error (the Real Robot Challenge's
