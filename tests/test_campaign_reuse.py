@@ -23,8 +23,9 @@ from multifinger.robustness.campaign import run_chunk
 from multifinger.scenarios import scenario
 
 VARY = ("contact.friction=0.2:0.9", "object.mass=0.02:0.2")
-#: Seed-0 trials of the docs' campaign: held (0), dropped without an allocation
-#: failure (2), dropped after failures (5), refused by its checks is not among them.
+#: Seed-0 trials of the docs' campaign: held (0), dropped after allocation failures
+#: (2, 5; with tripod-hold's synthesized grasp no drop of the first 48 trials at
+#: 0.25 s comes without failures), refused by its checks is not among them.
 CASES = (0, 2, 5)
 
 
@@ -44,8 +45,7 @@ def test_chunk_equals_cases_run_alone(campaign):
     assert [_numbers(e) for e in chunk] == [_numbers(e) for e in alone]
     # the cases cover what the contexts change: a held run, a drop, allocation failures
     assert any(e["status"] == "ok" and not e["dropped"] for e in alone)
-    assert any(e["dropped"] and e["allocation_failures"] == 0 for e in alone)
-    assert any(e["allocation_failures"] > 0 for e in alone)
+    assert any(e["dropped"] and e["allocation_failures"] > 0 for e in alone)
     assert not reusing()  # the chunk's cache is gone with it
 
 
