@@ -137,3 +137,67 @@ def test_push_targets_and_bad_replay():
     )
     with pytest.raises(ValueError, match="at least one stage"):
         execute.replay([])
+
+
+def test_tilt_by_hand():
+    for axis, angle, want in (
+        ("x", 10.0, 10.0),
+        ("y", -30.0, 30.0),
+        ("x", 90.0, 0.0),
+        ("x", 45.0, 45.0),
+    ):
+        q = Rotation.from_euler(axis, angle, degrees=True).as_quat()
+        pose = Pose((0.0, 0.0, CUBE_EDGE / 2), tuple(float(c) for c in q))
+        assert math.degrees(execute.tilt(pose)) == pytest.approx(want, abs=1e-9)
+    # a face-up turn then a yaw: still on a face
+    assert execute.tilt(_pose(0.0, 0.0, 37.0)) == pytest.approx(0.0, abs=1e-7)
+
+
+def test_a_link_landing_on_the_cube_is_not_a_clear_path():
+    """The distal link's capsule (radius 16.9 mm) around a fingertip 2 mm above the top face."""
+    home = push.raised_configuration()
+    cube = _pose(0.0, 0.0)
+    centre, rotation = np.array(cube.position), cube.rotation.as_matrix()
+    # the raised hand clears a cube at the centre (tips 122 mm up, the top at 65 mm)
+    assert push._path_clear(home, home, rotation, centre, centre)
+    top = centre + np.array([0.0, 0.0, CUBE_EDGE / 2 + 0.0095 + 0.002])
+    q, miss = push._seek(home, 1, top)
+    assert miss < push.REACH_TOLERANCE
+    assert not push._path_clear(home, q, rotation, centre, centre)
+    # the fingertip sphere itself is 2 mm clear: what the check sees is the link's capsule
+    assert np.linalg.norm(push.fingertip_centers(q)[1] - top) < push.REACH_TOLERANCE
+    depth = push._link_contacts(q, centre, rotation)[0]
+    assert depth[3 * 1 + 2] > push.LINK_CLEARANCE
+    # and with the cube moved 10 cm away the same move is clear
+    away = centre + np.array([0.1, -0.1, 0.0])
+    assert push._path_clear(home, home, rotation, away, away)
+
+
+def test_a_push_along_the_face_normal_when_the_direct_push_falls_short():
+    """Level 1, seed 0, trial 7: the cube 95 mm out on -x, its goal 209 mm away.
+
+    Only finger 0 reaches the face most opposite the goal, and pushing along
+    the goal's direction (6 deg off the face's normal) it stops after 54 mm of
+    the 209 (its joint limits); straight along the face's normal it strokes
+    73 mm, which brings the cube closer: the planner takes that one (the old
+    planner found no push at all here).
+    """
+    cube = Pose((-0.09480248, -0.006771783, 0.0325), (-0.1363386, 0.6938384, 0.1363386, 0.6938384))
+    target = np.array([0.08834414, 0.09310377])
+    p = np.array(cube.position)
+    n0, d0, _ = push.push_direction(cube, target - p[:2])
+    assert math.degrees(math.acos(-n0 @ d0)) == pytest.approx(6.0, abs=1.0)
+    plan = push.plan_push(cube, target)
+    assert plan is not None and not np.allclose(plan.direction, d0, atol=1e-6)
+    n, d = np.array(plan.normal), np.array(plan.direction)
+    # a vertical face of the cube, pushed within PUSH_CONE of its inward normal
+    assert any(np.allclose(n, m, atol=1e-6) for m in push.side_normals(cube))
+    assert np.allclose(d, -n, atol=1e-6) and np.allclose(n, n0, atol=1e-6)
+    before = np.linalg.norm(target - p[:2])
+    after = np.linalg.norm(target - (p[:2] + plan.stroke * d[:2]))
+    assert before - after >= push.MIN_PROGRESS
+    # the fingertip touches that face (2 mm pressed in) at the planned contact
+    touch = plan.knots[plan.phases.index("touch")]
+    tip = push.fingertip_centers(np.array(touch))[plan.finger]
+    assert np.linalg.norm(tip - (np.array(plan.contact) - push.PRESS_DEPTH * n)) < 2e-3
+    assert (np.array(plan.contact) - p) @ n == pytest.approx(CUBE_EDGE / 2 + 0.0095, abs=1e-6)

@@ -52,6 +52,7 @@ FORMAT = "multifinger-rrc/1"
 #: Why a trial failed (``failure`` of an entry; None for a success).
 FAILURES = (
     "push fell short",  # level 1: the pushes end > 2 cm from the goal, and no grasp moves it
+    "push tipped the cube",  # a push left the cube off its face (a link landed on it)
     "no grasp",  # no grasp of the cube where it lies, even for the lift
     "goal out of reach",  # no grasp follows the whole move; the cube ends short
     "rotation beyond the grasp",  # level 4: the turn needs a regrasp
@@ -184,11 +185,15 @@ class RRCCampaign:
             "max_pushes": execute.MAX_PUSHES,
             "push_tolerance_m": execute.PUSH_TOLERANCE,
             "grasp_radius_m": execute.GRASP_RADIUS,
+            "max_tilt_rad": execute.MAX_TILT,
             "push": {
                 "cone_rad": push.PUSH_CONE,
                 "height_m": push.PUSH_HEIGHT,
                 "lead_m": push.PUSH_LEAD,
                 "stroke_step_m": push.STROKE_STEP,
+                "min_progress_m": push.MIN_PROGRESS,
+                "link_clearance_m": push.LINK_CLEARANCE,
+                "distal_overlap_m": push.DISTAL_OVERLAP,
                 "gains": dict(push.PUSH_GAINS),
                 "timing_s": dict(push.TIMING),
             },
@@ -234,10 +239,14 @@ class RRCCampaign:
         return None
 
 
-def _failure(campaign: RRCCampaign, plan: Any, goal: Goal, actual: Pose) -> str | None:
+def _failure(
+    campaign: RRCCampaign, plan: Any, goal: Goal, actual: Pose, tipped: bool = False
+) -> str | None:
     score = goal.evaluate(actual)
     if score.success:
         return None
+    if tipped:
+        return "push tipped the cube"
     if plan is None:
         return "push fell short"
     if plan.scenario is None:
@@ -334,7 +343,9 @@ def run_rrc_trial(campaign: RRCCampaign, case: int) -> dict[str, Any]:
     if entry["status"] in ("diverged", "error"):
         entry["failure"] = entry["status"]
     elif ex is not None:
-        entry["failure"] = None if entry["success"] else _failure(campaign, plan, goal, actual)
+        entry["failure"] = (
+            None if entry["success"] else _failure(campaign, plan, goal, actual, ex.tipped)
+        )
     entry["wall_s"] = time.perf_counter() - start
     entry["cpu_s"] = time.thread_time() - cpu
     return rounded(entry)

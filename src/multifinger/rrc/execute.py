@@ -32,6 +32,7 @@ rest, so they carry only its static load). The stages are the plan as data:
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -43,7 +44,7 @@ from multifinger.rrc.task import SUCCESS_POSITION, Goal, Pose
 log = logging.getLogger(__name__)
 
 #: Most pushes per trial.
-MAX_PUSHES = 3
+MAX_PUSHES = 4
 #: A cube this close to its push target is not pushed again [m].
 PUSH_TOLERANCE = 0.01
 #: Radius around the arena's centre where the grasp stage starts [m] (the
@@ -51,6 +52,15 @@ PUSH_TOLERANCE = 0.01
 GRASP_RADIUS = 0.03
 #: Slowest cube at the end of a push stage [m/s] (faster is logged).
 REST_SPEED = 1e-3
+#: Largest tilt of a pushed cube off the face it rests on [rad] (5 deg); beyond it the
+#: push has tipped the cube (a link landed on it) and the trial stops.
+MAX_TILT = math.radians(5.0)
+
+
+def tilt(pose: Pose) -> float:
+    """Angle between the vertical and the cube's axis nearest to it [rad] (0: on a face)."""
+    up = np.abs(pose.rotation.as_matrix()[2, :])  # the cube's axes' vertical components
+    return math.acos(min(1.0, float(up.max())))
 
 
 def push_target(level: int, pose: Pose, goal: Goal) -> np.ndarray:
@@ -116,6 +126,7 @@ class Execution:
         note: Why the trial stops short (pushes; the grasp stage's own note is
             ``plan.note``).
         simulated: Simulated time over all stages [s].
+        tipped: A push left the cube more than :data:`MAX_TILT` off a face.
     """
 
     stages: list[dict[str, Any]] = field(default_factory=list)
@@ -124,6 +135,7 @@ class Execution:
     pushes: int = 0
     note: str = ""
     simulated: float = 0.0
+    tipped: bool = False
 
     def torque(self) -> dict[str, float | None]:
         """Largest applied and commanded torque, and the saturated fraction over the stages."""
@@ -206,6 +218,11 @@ def execute_trial(
         t += record["duration_s"]
         last = final_pose(result)
         pose = _rounded_pose(last)
+        if tilt(last) > MAX_TILT:
+            ex.tipped = True
+            ex.note = f"push {ex.pushes} left the cube tilted {math.degrees(tilt(last)):.0f} deg"
+            ex.final, ex.simulated = last, t
+            return ex
     else:
         gap = float(np.linalg.norm(np.array(pose.position[:2]) - target))
         if gap > PUSH_TOLERANCE:
@@ -249,6 +266,7 @@ def replay(stages: list[dict[str, Any]]) -> Pose:
 __all__ = [
     "GRASP_RADIUS",
     "MAX_PUSHES",
+    "MAX_TILT",
     "PUSH_TOLERANCE",
     "Execution",
     "execute_trial",
@@ -256,4 +274,5 @@ __all__ = [
     "push_target",
     "replay",
     "run_stage",
+    "tilt",
 ]

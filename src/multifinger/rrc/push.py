@@ -8,14 +8,21 @@ towards the centre (the diagnosis in docs/manipulation.md). :func:`plan_push`
 plans such a push from the cube's current pose towards a target on the floor:
 
 * **Direction.** The cube rests on a face, so four of its faces are vertical
-  with horizontal normals :math:`n_i`. The pushed face is the one most opposite
-  the wanted displacement :math:`\hat u`; the push direction :math:`d` is
-  :math:`\hat u` if the angle between :math:`\hat u` and :math:`-n` is at
-  most :data:`PUSH_CONE`, else :math:`-n` turned towards :math:`\hat u` by
-  :data:`PUSH_CONE` (the rest is left to the next push). :data:`PUSH_CONE`
-  (0.35 rad) is well inside the fingertip's friction cone
-  (:math:`\arctan 0.6` = 0.54 rad for the controller's μ, 0.67 rad for the
-  plant's 0.8), so the fingertip sticks on the face.
+  with horizontal normals :math:`n_i`. The first candidate pushes the face
+  most opposite the wanted displacement :math:`\hat u`, along :math:`\hat u`
+  if the angle between :math:`\hat u` and :math:`-n` is at most
+  :data:`PUSH_CONE`, else along :math:`-n` turned towards :math:`\hat u` by
+  :data:`PUSH_CONE` (:func:`push_direction`). :data:`PUSH_CONE` (0.35 rad) is
+  well inside the fingertip's friction cone (:math:`\arctan 0.6` = 0.54 rad
+  for the controller's μ, 0.67 rad for the plant's 0.8), so the fingertip
+  sticks on the face. Where no finger can make that push (its contact, its
+  pre-push point or its stroke out of the finger's reach: with the platform's
+  limits each finger reaches one side of the arena), the others are tried:
+  every face whose inward normal is less than 90° from :math:`\hat u`,
+  pushed straight along its normal or turned by :data:`PUSH_CONE`; the push
+  that brings the cube closest to its target is taken, and the next push
+  (planned where this one leaves the cube) does the rest, e.g. the second
+  leg of an L.
 * **Contact.** Where the line through the cube's centre along :math:`-d`
   leaves the pushed face, at :data:`PUSH_HEIGHT` above the floor: the push
   then passes through the centre of the floor's friction (uniform pressure),
@@ -27,8 +34,8 @@ plans such a push from the cube's current pose towards a target on the floor:
   push stage's stiffer joint gains), in :data:`STROKE_STEP` steps, each a
   minimum-jerk move ending at rest (a quasi-static push: on the floor's
   friction the cube stops with the finger). If the finger cannot reach the
-  whole stroke within its limits, the longest reachable part (at least
-  :data:`MIN_STROKE`) is planned.
+  whole stroke within its limits, or cannot back off and rise after it, the
+  longest part it can (at least :data:`MIN_STROKE`) is planned.
 * **Path.** From the raised hand (:func:`raised_configuration`) the pushing
   finger goes above its pre-push point (20 mm behind the face, at
   :data:`TRANSIT_HEIGHT`), down, onto the face, along the stroke, back
@@ -68,8 +75,21 @@ PRESS_DEPTH = 0.002
 STROKE_STEP = 0.02
 #: Shortest stroke worth a push [m].
 MIN_STROKE = 0.01
+#: A push must bring the cube's centre at least this much closer to its target [m].
+MIN_PROGRESS = 0.005
 #: A knot is reachable when the fingertip IK ends this close to its target [m].
 REACH_TOLERANCE = 1.5e-3
+#: Closest a finger link's capsule may come to the cube on a push's path [m] (the
+#: plant simulates the links' contacts: a link landing on the cube tips it).
+LINK_CLEARANCE = 0.001
+#: How far the pushing finger's distal capsule may reach into the cube on the way down
+#: to the pre-push point and up after the back-off [m] (its capsule is fatter than the
+#: link's mesh; on the touch, the stroke and the back-off it may touch freely). Pushes
+#: whose capsule reached 6-9 mm in slid the cube as planned (level 1 and 2, seed 0);
+#: one at 24 mm (level 1, trial 5) landed on the cube and tipped it by 20 deg.
+DISTAL_OVERLAP = 0.01
+#: Configurations checked per joint move for the links' clearance.
+PATH_SAMPLES = 6
 #: Raise of each fingertip above the platform's initial pose [m] (the raised hand).
 RAISE = 0.05
 #: Joint gains of a push stage [1/s^2, 1/s]: critically damped at 50 rad/s, so the
@@ -103,6 +123,86 @@ def _tools() -> tuple[Any, Any]:
     sc = scenario_from_dict({**doc, "q0": [0.0] * 9, "reference": {"type": "step", "final": 0}})
     hand = sc.plant()
     return hand, TipIK(hand)
+
+
+@functools.lru_cache(maxsize=1)
+def _cube_and_links() -> tuple[Any, Any]:
+    """The cube's body and the hand's link capsules (those the push stages simulate)."""
+    from multifinger.rrc.plan import _scenario_document
+    from multifinger.scenarios.toml_io import scenario_from_dict
+    from multifinger.simulation.link_contacts import LinkContacts
+
+    hand, _ = _tools()
+    doc = _scenario_document(Pose((0.0, 0.0, CUBE_EDGE / 2), (0.0, 0.0, 0.0, 1.0)), 8.0)
+    sc = scenario_from_dict({**doc, "q0": [0.0] * 9, "reference": {"type": "step", "final": 0}})
+    assert sc.object is not None
+    return sc.object.body(), LinkContacts.of(hand)
+
+
+def _link_contacts(
+    q: np.ndarray, centre: np.ndarray, rotation: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each link capsule's penetration into the cube [m] and the cube's outward normal there."""
+    from multifinger.objects import kernels
+    from multifinger.objects.link_kernels import capsule_contacts
+
+    hand, _ = _tools()
+    body, links = _cube_and_links()
+    starts, ends = links.segments(hand, q)
+    n = links.n_links
+    depth, out = np.zeros(n), np.zeros((3, n, 3))
+    capsule_contacts(
+        kernels.shape_parameters(body),
+        np.asarray(centre, dtype=float),
+        np.asarray(rotation, dtype=float),
+        starts,
+        ends,
+        np.ascontiguousarray(links.table[:, 7]),
+        depth,
+        out[0],
+        out[1],
+        out[2],
+    )
+    return depth, out[1]
+
+
+def _path_clear(
+    q_from: np.ndarray,
+    q_to: np.ndarray,
+    rotation: np.ndarray,
+    centre_from: np.ndarray,
+    centre_to: np.ndarray,
+    pushing_link: int | None = None,
+    overlap: float = math.inf,
+) -> bool:
+    """True if no link capsule comes within :data:`LINK_CLEARANCE` of the cube on a move.
+
+    The move is the joint-space segment ``q_from`` -> ``q_to`` (a minimum-jerk
+    joint move follows it), sampled at :data:`PATH_SAMPLES` points; the cube
+    (orientation ``rotation``) goes from ``centre_from`` to ``centre_to`` along
+    it. ``pushing_link`` (an index of the capsules; the pushing finger's
+    distal link, whose capsule is fatter than the link: it meets the face a
+    few mm before the fingertip does) may reach ``overlap`` into the cube [m]
+    (default: touch freely, as it does when it pushes).
+    """
+    hand, _ = _tools()
+    body, links = _cube_and_links()
+    for j in range(1, PATH_SAMPLES + 1):
+        f = j / PATH_SAMPLES
+        depth = links.penetration(
+            hand,
+            q_from + f * (q_to - q_from),
+            body,
+            centre_from + f * (centre_to - centre_from),
+            rotation,
+        )
+        if pushing_link is not None:
+            if depth[pushing_link] > overlap:
+                return False
+            depth[pushing_link] = -np.inf
+        if depth.max() > -LINK_CLEARANCE:
+            return False
+    return True
 
 
 def _seek(q: np.ndarray, finger: int, target: np.ndarray) -> tuple[np.ndarray, float]:
@@ -227,10 +327,141 @@ def push_direction(pose: Pose, displacement: np.ndarray) -> tuple[np.ndarray, np
     return n, d, dist * float(d @ u)
 
 
+def _directions(pose: Pose, displacement: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """Candidate pushes ``(normal, direction, stroke)`` towards ``displacement``, best guess first.
+
+    First :func:`push_direction`'s (the face most opposite the displacement,
+    within :data:`PUSH_CONE`); then, for every vertical face whose inward
+    normal makes less than 90 deg with the displacement, most opposite
+    first: the push straight along its inward normal, and (if that is more
+    than :data:`PUSH_CONE` off) the normal turned towards the displacement
+    by :data:`PUSH_CONE`. Each stroke is the displacement's projection on
+    the direction [m].
+    """
+    u = np.array([displacement[0], displacement[1], 0.0])
+    dist = float(np.linalg.norm(u))
+    u /= dist
+    out = [push_direction(pose, displacement)]
+    normals = side_normals(pose)
+    for i in np.argsort(normals @ u, kind="stable"):
+        n = normals[i]
+        inward = -n
+        c = float(inward @ u)
+        if c <= 1e-9:
+            continue
+        dirs = [inward]
+        if math.acos(min(1.0, c)) > PUSH_CONE:
+            sign = 1.0 if float(np.cross(inward, u)[2]) >= 0.0 else -1.0
+            cs, sn = math.cos(sign * PUSH_CONE), math.sin(sign * PUSH_CONE)
+            dirs.append(
+                np.array([cs * inward[0] - sn * inward[1], sn * inward[0] + cs * inward[1], 0.0])
+            )
+        for d in dirs:
+            if not any(np.allclose(n, m) and np.allclose(d, e) for m, e, _ in out):
+                out.append((n, d, dist * float(d @ u)))
+    return out
+
+
+def _finger_push(
+    k: int,
+    pose: Pose,
+    contact: np.ndarray,
+    n: np.ndarray,
+    d: np.ndarray,
+    along: list[float],
+) -> tuple[float, list[np.ndarray], list[str]] | None:
+    """Finger ``k``'s knots for a push from ``contact`` along ``d``: (stroke, knots, names).
+
+    The longest stroke of ``along`` (less the lead) whose knots, and whose
+    back-off and rise after it, are reachable, and whose moves keep every
+    link capsule clear of the cube (:func:`_path_clear`; the pushing
+    finger's distal link may reach :data:`DISTAL_OVERLAP` into it on the
+    descent and the rise, and touch it from the touch to the back-off); None
+    if none reaches :data:`MIN_STROKE`.
+    """
+    rotation = pose.rotation.as_matrix()
+    centre = np.array(pose.position, dtype=float)
+    distal = 3 * k + 2  # the capsules: upper, middle, lower link of each finger
+    pre = contact + BACKOFF * n
+    above = np.array([pre[0], pre[1], TRANSIT_HEIGHT])
+    home = raised_configuration()
+    q, knots, names = home, [], []
+    start = contact - PRESS_DEPTH * n
+    for name, target in (("transit", above), ("descend", pre), ("touch", start)):
+        q1, miss = _seek(q, k, target)
+        if miss > REACH_TOLERANCE or not _path_clear(
+            q,
+            q1,
+            rotation,
+            centre,
+            centre,
+            None if name == "transit" else distal,
+            DISTAL_OVERLAP if name == "descend" else math.inf,
+        ):
+            return None
+        q = q1
+        knots.append(q)
+        names.append(name)
+    strokes: list[tuple[float, np.ndarray]] = []
+    moved = lambda s: centre + max(0.0, s - PUSH_LEAD) * d  # noqa: E731 - the cube, pushed by s
+    previous = 0.0
+    for s in along:
+        q1, miss = _seek(q, k, start + s * d)
+        if miss > REACH_TOLERANCE or not _path_clear(
+            q, q1, rotation, moved(previous), moved(s), distal
+        ):
+            break
+        q, previous = q1, s
+        strokes.append((s, q))
+    # the longest stroke whose back-off, rise and way home are clear and reachable
+    for j in range(len(strokes), 0, -1):
+        reached, q = strokes[j - 1]
+        if reached - PUSH_LEAD < MIN_STROKE:
+            return None
+        end = start + reached * d
+        cube = moved(reached)
+        tail, tail_names = [], []
+        for name, target in (
+            ("backoff", end + BACKOFF * n - 0.002 * d),
+            ("rise", np.array([end[0] + BACKOFF * n[0], end[1] + BACKOFF * n[1], TRANSIT_HEIGHT])),
+        ):
+            q1, miss = _seek(q, k, target)
+            if miss > REACH_TOLERANCE or not _path_clear(
+                q,
+                q1,
+                rotation,
+                cube,
+                cube,
+                distal,
+                math.inf if name == "backoff" else DISTAL_OVERLAP,
+            ):
+                break
+            q = q1
+            tail.append(q)
+            tail_names.append(name)
+        else:
+            if not _path_clear(q, home, rotation, cube, cube):
+                continue
+            return (
+                reached - PUSH_LEAD,
+                [*knots, *(qs for _, qs in strokes[:j]), *tail, home],
+                [*names, *["stroke"] * j, *tail_names, "home"],
+            )
+    return None
+
+
 def plan_push(
     pose: Pose, target_xy: np.ndarray, tip_radius: float = 0.0095, time_scale: float = 1.0
 ) -> Push | None:
     """A push of the cube at ``pose`` towards ``target_xy``, or None if no finger can.
+
+    The candidates of :func:`_directions` are tried in order, each with every
+    finger (:func:`_finger_push`: the longest reachable stroke, a shorter
+    one if the finger cannot back off and rise after the longest). The first
+    candidate's push is taken when a finger strokes its whole length;
+    otherwise the push that brings the cube's centre closest to the target
+    (the lowest finger index, then the earliest candidate, among equals),
+    if it gets at least :data:`MIN_PROGRESS` closer.
 
     Args:
         pose: The cube's pose (on the floor).
@@ -239,72 +470,38 @@ def plan_push(
         time_scale: Factor on every duration of :data:`TIMING` (> 0).
 
     Returns:
-        The push with the longest reachable stroke (the lowest finger index
-        among equals), or None if none reaches :data:`MIN_STROKE`.
+        The push, or None if no candidate gets the cube :data:`MIN_PROGRESS` closer.
     """
     p = np.array(pose.position, dtype=float)
-    n, d, stroke = push_direction(pose, np.asarray(target_xy, dtype=float) - p[:2])
-    # the line through the centre along -d leaves the pushed face (plane n.x = a/2) here
-    face = p + (CUBE_EDGE / 2) / float(-(n @ d)) * (-d)
-    contact = np.array([face[0], face[1], PUSH_HEIGHT]) + tip_radius * n
-    pre = contact + BACKOFF * n
-    above = np.array([pre[0], pre[1], TRANSIT_HEIGHT])
-    steps = max(1, math.ceil((stroke + PUSH_LEAD) / STROKE_STEP))
-    along = [(stroke + PUSH_LEAD) * (j + 1) / steps for j in range(steps)]
-    home = raised_configuration()
-    best: tuple[float, int, list[np.ndarray], list[str], list[float]] | None = None
-    for k in range(3):
-        q, knots, names = home, [], []
-        ok = True
-        for name, target in (
-            ("transit", above),
-            ("descend", pre),
-            ("touch", contact - PRESS_DEPTH * n),
-        ):
-            q, miss = _seek(q, k, target)
-            if miss > REACH_TOLERANCE:
-                ok = False
+    target = np.asarray(target_xy, dtype=float)
+    gap = float(np.linalg.norm(target - p[:2]))
+    best: tuple[float, int, np.ndarray, np.ndarray, np.ndarray, float, float, list, list] | None
+    best = None
+    for ci, (n, d, stroke) in enumerate(_directions(pose, target - p[:2])):
+        # the line through the centre along -d leaves the pushed face (plane n.x = a/2) here
+        face = p + (CUBE_EDGE / 2) / float(-(n @ d)) * (-d)
+        contact = np.array([face[0], face[1], PUSH_HEIGHT]) + tip_radius * n
+        steps = max(1, math.ceil((stroke + PUSH_LEAD) / STROKE_STEP))
+        along = [(stroke + PUSH_LEAD) * (j + 1) / steps for j in range(steps)]
+        full = False
+        for k in range(3):
+            found = _finger_push(k, pose, contact, n, d, along)
+            if found is None:
+                continue
+            stroke_k, knots, names = found
+            progress = gap - float(np.linalg.norm(target - (p[:2] + stroke_k * d[:2])))
+            if best is None or progress > best[0] + 1e-9:
+                best = (progress, k, n, d, contact, stroke_k, stroke, knots, names)
+            if ci == 0 and stroke_k >= stroke - 1e-9:
+                full = True
                 break
-            knots.append(q)
-            names.append(name)
-        if not ok:
-            continue
-        reached = 0.0
-        start = contact - PRESS_DEPTH * n
-        for s in along:
-            q, miss = _seek(q, k, start + s * d)
-            if miss > REACH_TOLERANCE:
-                break
-            knots.append(q)
-            names.append("stroke")
-            reached = s
-        stroke_k = max(0.0, reached - PUSH_LEAD)
-        if stroke_k < MIN_STROKE:
-            continue
-        end = start + reached * d
-        tail_ok = True
-        for name, target in (
-            ("backoff", end + BACKOFF * n - 0.002 * d),
-            ("rise", np.array([end[0] + BACKOFF * n[0], end[1] + BACKOFF * n[1], TRANSIT_HEIGHT])),
-        ):
-            q, miss = _seek(q, k, target)
-            if miss > REACH_TOLERANCE:
-                tail_ok = False
-                break
-            knots.append(q)
-            names.append(name)
-        if not tail_ok:
-            continue
-        knots.append(home)
-        names.append("home")
-        if best is None or stroke_k > best[0] + 1e-9:
-            durations = [TIMING["step" if nm == "stroke" else nm] * time_scale for nm in names]
-            best = (stroke_k, k, knots, names, list(np.cumsum(durations)))
-        if stroke_k >= stroke - 1e-9:
+        if full:
             break
-    if best is None:
+    if best is None or best[0] < MIN_PROGRESS:
         return None
-    stroke_k, k, knots, names, times = best
+    progress, k, n, d, contact, stroke_k, wanted, knots, names = best
+    durations = [TIMING["step" if nm == "stroke" else nm] * time_scale for nm in names]
+    times = list(np.cumsum(durations))
     r7 = lambda xs: tuple(float(f"{x:.7g}") for x in xs)  # noqa: E731 - the plan file's digits
     return Push(
         finger=k,
@@ -312,7 +509,7 @@ def plan_push(
         direction=r7(d),
         contact=r7(contact),
         stroke=float(f"{stroke_k:.7g}"),
-        wanted=float(f"{stroke:.7g}"),
+        wanted=float(f"{wanted:.7g}"),
         times=r7(times),
         knots=tuple(r7(q) for q in knots),
         phases=tuple(names),
