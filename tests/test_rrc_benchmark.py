@@ -87,8 +87,9 @@ def test_rounding_keeps_types_and_drops_negative_zero():
     assert math.copysign(1.0, x["a"][1]) == 1.0 and type(x["a"][2]) is int
 
 
-def _check_document(doc: dict, level: int, trials: int, episode: float) -> None:
+def _check_document(doc: dict, level: int, trials: int, episode: float, seed: int = 0) -> None:
     assert doc["config"]["level"] == level and doc["config"]["episode_s"] == episode
+    assert doc["config"]["seed"] == seed
     assert len(doc["trials"]) == trials
     for i, e in enumerate(doc["trials"]):
         assert e["trial"] == i and e["level"] == level
@@ -100,7 +101,7 @@ def _check_document(doc: dict, level: int, trials: int, episode: float) -> None:
         for name in POSE_FIELDS:
             assert len(e[name]) == (3 if name.endswith("position") else 4)
             assert all(isinstance(x, float) for x in e[name])
-        initial, goal = draw_trial(0, level, i)
+        initial, goal = draw_trial(seed, level, i)
         assert np.allclose(e["initial_position"], initial.position, atol=1e-6)
         assert np.allclose(e["goal_position"], goal.pose.position, atol=1e-6)
         task.check_goal_pose(goal.pose)
@@ -125,11 +126,25 @@ def _check_document(doc: dict, level: int, trials: int, episode: float) -> None:
     assert s["median_cost"] == pytest.approx(np.median([e["cost"] for e in doc["trials"]]))
 
 
+#: One trial per level, each the seed's trial 0 with a short plan that still takes its
+#: level's path: (level, seed, episode [s], the stages it runs). Level 1: a 30-60 mm
+#: push delivers the cube to its floor goal; level 2: a push to within reach, then the
+#: grasp that lifts it to (0, 0, 0.0825); level 3: a cube near the centre carried to
+#: a raised goal; level 4: the same with the turn (50 of 85 deg: the grasp's range).
+#: The other paths are timed in the campaigns (docs/manipulation.md).
+LEVEL_TRIALS = (
+    (1, 5, min_episode(1), ["push"]),
+    (2, 104, 7.5, ["push", "grasp"]),
+    (3, 2197, min_episode(3), ["grasp"]),
+    (4, 1420, min_episode(4), ["grasp"]),
+)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("level", task.LEVELS)
-def test_a_trial_per_level(tmp_path, capsys, level):
-    """One trial of each level end to end (level 2's three more in the determinism test)."""
-    episode = min_episode(level)
+@pytest.mark.parametrize(("level", "seed", "episode", "kinds"), LEVEL_TRIALS)
+def test_a_trial_per_level(tmp_path, capsys, level, seed, episode, kinds):
+    """One trial of each level end to end, on its level's path (level 1's two more in the
+    determinism test)."""
     out = tmp_path / "out"
     rc = _run(
         tmp_path,
@@ -137,6 +152,8 @@ def test_a_trial_per_level(tmp_path, capsys, level):
         str(level),
         "--trials",
         "1",
+        "--seed",
+        str(seed),
         "--episode",
         str(episode),
         "--workers",
@@ -149,15 +166,26 @@ def test_a_trial_per_level(tmp_path, capsys, level):
     assert line.startswith(f"rrc level {level}: ") and "median cost" in line
     assert sorted(p.name for p in out.iterdir()) == sorted(output_names(level))
     doc = json.loads((out / f"rrc-level{level}.json").read_text())
-    _check_document(doc, level, 1, episode)
+    _check_document(doc, level, 1, episode, seed)
+    e = doc["trials"][0]
+    assert [s["kind"] for s in e["stages"]] == kinds
+    if level == 4:  # the turn was planned and made: the cube ends nearer the goal's orientation
+        assert e["rotation_planned"] > 0.5
+        assert e["rotation_error"] < e["rotation_needed"] - 0.5
+    else:  # each of these plans reaches its goal
+        assert e["success"], e
     execution = json.loads((out / f"rrc-level{level}-execution.json").read_text())
     assert execution["runner"]["kind"] == "serial" and execution["wall_s"] > 0
 
 
 @pytest.mark.slow
 def test_serial_workers_and_resumed_runs_write_the_same_bytes(tmp_path):
-    args = ["--level", "2", "--trials", "2", "--episode", str(min_episode(2)), "--chunk-size", "1"]
-    name = "rrc-level2.json"
+    # level 1, seed 27: both trials are one 30-70 mm push each (no grasp search), the
+    # cheapest trials that simulate (0.3 s of CPU each)
+    episode = min_episode(1)
+    args = ["--level", "1", "--trials", "2", "--seed", "27", "--episode", str(episode)]
+    args += ["--chunk-size", "1"]
+    name = "rrc-level1.json"
     ck = tmp_path / "ck"
     assert (
         _run(
@@ -174,7 +202,9 @@ def test_serial_workers_and_resumed_runs_write_the_same_bytes(tmp_path):
     )
     assert _run(tmp_path, *args, "--workers", "2", "--out", str(tmp_path / "pool")) == 0
     serial = (tmp_path / "serial" / name).read_bytes()
-    _check_document(json.loads(serial), 2, 2, min_episode(2))
+    doc = json.loads(serial)
+    _check_document(doc, 1, 2, episode, 27)
+    assert [e["pushes"] for e in doc["trials"]] == [1, 1]
     assert (tmp_path / "pool" / name).read_bytes() == serial
     # a campaign cut after its first trial, resumed: the same file
     path = ck / CHECKPOINT_NAME
@@ -196,11 +226,11 @@ def test_serial_workers_and_resumed_runs_write_the_same_bytes(tmp_path):
         == 0
     )
     assert (tmp_path / "resumed" / name).read_bytes() == serial
-    resumed = json.loads((tmp_path / "resumed" / "rrc-level2-execution.json").read_text())
+    resumed = json.loads((tmp_path / "resumed" / "rrc-level1-execution.json").read_text())
     assert resumed["resumed_trials"] == 1
     # a checkpoint whose entry is not the campaign's trial is refused, naming the field
     state = json.loads(path.read_text())
     state["entries"]["1"]["goal_position"] = [0.0, 0.0, 0.05]
     path.write_text(json.dumps(state))
     with pytest.raises(DamagedFileError, match="entry 1: goal_position"):
-        _read_checkpoint(path, RRCCampaign(2, 2, 0, min_episode(2)))
+        _read_checkpoint(path, RRCCampaign(1, 2, 27, episode))
