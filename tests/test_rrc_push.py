@@ -201,3 +201,23 @@ def test_a_push_along_the_face_normal_when_the_direct_push_falls_short():
     tip = push.fingertip_centers(np.array(touch))[plan.finger]
     assert np.linalg.norm(tip - (np.array(plan.contact) - push.PRESS_DEPTH * n)) < 2e-3
     assert (np.array(plan.contact) - p) @ n == pytest.approx(CUBE_EDGE / 2 + 0.0095, abs=1e-6)
+
+
+@pytest.mark.slow
+def test_a_detour_by_the_centre_where_no_push_gets_closer():
+    """Level 1, seed 0, trial 39 after its first push: the cube on the rim (154 mm out),
+    its goal 32 mm away along the rim, where no finger reaches a face to push.
+
+    The trial pushes it towards the arena's centre instead (one detour), which a
+    finger can (along a face's normal, mostly along the rim: 79 mm, 14 mm
+    inwards); from where the simulated push leaves it, a push to the goal exists.
+    """
+    cube = Pose((0.1247657, 0.08992883, 0.03226946), (-0.2688267, 0.6540124, -0.6540124, 0.2688267))
+    goal = Goal(1, Pose((0.1189524, 0.05884495, CUBE_EDGE / 2), (0.0, 0.0, 0.0, 1.0)))
+    assert push.plan_push(cube, np.array(goal.pose.position[:2])) is None
+    ex = execute.execute_trial(1, cube, goal, 3.75)  # room for one push only
+    assert ex.pushes == 1 and ex.stages[0]["push"]["target"] == [0.0, 0.0]
+    start, end = np.array(cube.position[:2]), np.array(ex.final.position[:2])
+    assert np.linalg.norm(end) < np.linalg.norm(start) - push.MIN_PROGRESS
+    assert push.plan_push(ex.final, np.array(goal.pose.position[:2])) is not None
+    assert execute.tilt(ex.final) < math.radians(1.0) and not ex.tipped

@@ -183,6 +183,7 @@ class RRCCampaign:
             "path_fractions": list(plan.PATH_FRACTIONS),
             "transit_s": dict(plan.TRANSIT),
             "max_pushes": execute.MAX_PUSHES,
+            "max_detours": execute.MAX_DETOURS,
             "push_tolerance_m": execute.PUSH_TOLERANCE,
             "grasp_radius_m": execute.GRASP_RADIUS,
             "max_tilt_rad": execute.MAX_TILT,

@@ -10,7 +10,10 @@ loop within one):
    shortest grasp stage after it). The push target is the goal's position on
    the floor at level 1 (a push delivers the cube there), and at levels 2–4
    the point nearest the goal within :data:`GRASP_RADIUS` of the arena's centre,
-   where the three fingers overlap.
+   where the three fingers overlap. Where no finger can push the cube closer
+   to its push target (on the arena's rim each finger reaches one side only),
+   :data:`MAX_DETOURS` push per trial may aim at the arena's centre instead (a detour: from
+   there every finger reaches), and the next push aims at the target again.
 2. **The grasp stage** (levels 2–4; at level 1 only if the pushes left the
    cube more than the task's 2 cm from the goal):
    :func:`~multifinger.rrc.plan.plan_trial` on the cube's pose after the
@@ -45,6 +48,8 @@ log = logging.getLogger(__name__)
 
 #: Most pushes per trial.
 MAX_PUSHES = 4
+#: Pushes per trial that may aim at the arena's centre instead of the push target.
+MAX_DETOURS = 1
 #: A cube this close to its push target is not pushed again [m].
 PUSH_TOLERANCE = 0.01
 #: Radius around the arena's centre where the grasp stage starts [m] (the
@@ -196,11 +201,18 @@ def execute_trial(
     last = initial  # the cube's pose at the end of the last stage run, unrounded
     reserve = 0.0 if level == 1 else min_episode(level)
     target = push_target(level, initial, goal)
+    detours = 0
     for _ in range(MAX_PUSHES):
         gap = float(np.linalg.norm(np.array(pose.position[:2]) - target))
         if gap <= PUSH_TOLERANCE:
             break
+        aim = target
         push = plan_push(pose, target)
+        if push is None and detours < MAX_DETOURS and float(np.linalg.norm(target)) > GRASP_RADIUS:
+            # a detour by the centre, where every finger reaches: the next push starts there
+            aim = np.zeros(2)
+            push = plan_push(pose, aim)
+            detours += push is not None
         if push is None:
             ex.note = f"no finger can push the cube {gap * 1e3:.0f} mm to its push target"
             break
@@ -210,7 +222,7 @@ def execute_trial(
         document = push_document(pose, push)
         sc, result = run_stage(document)
         record = _record("push", t, document, sc, result, pose)
-        record["push"] = push.as_dict()
+        record["push"] = {**push.as_dict(), "target": [float(x) for x in aim]}
         if record["end_speed_m_s"] > REST_SPEED:
             log.info("push %d ends with the cube at %.2g m/s", ex.pushes, record["end_speed_m_s"])
         ex.stages.append(record)
@@ -265,6 +277,7 @@ def replay(stages: list[dict[str, Any]]) -> Pose:
 
 __all__ = [
     "GRASP_RADIUS",
+    "MAX_DETOURS",
     "MAX_PUSHES",
     "MAX_TILT",
     "PUSH_TOLERANCE",
