@@ -221,3 +221,18 @@ def test_a_detour_by_the_centre_where_no_push_gets_closer():
     assert np.linalg.norm(end) < np.linalg.norm(start) - push.MIN_PROGRESS
     assert push.plan_push(ex.final, np.array(goal.pose.position[:2])) is not None
     assert execute.tilt(ex.final) < math.radians(1.0) and not ex.tipped
+
+
+def test_no_detour_for_a_cube_already_within_the_task_tolerance():
+    """Level 1, seed 0, trial 49 after three pushes: 10.1 mm from its goal on the rim.
+
+    No finger can push it closer; a detour would take it away from a goal it
+    already meets (2 cm), so the trial stops there, a success, with no stage.
+    """
+    cube = Pose((0.1409321, 0.03575213, 0.03226946), (-0.2637691, 0.9645859, 0.0, 0.0))
+    goal = Goal(1, Pose((0.1331578, 0.02923209, CUBE_EDGE / 2), (0.0, 0.0, 0.0, 1.0)))
+    gap = np.linalg.norm(np.subtract(cube.position[:2], goal.pose.position[:2]))
+    assert execute.PUSH_TOLERANCE < gap < 0.02
+    assert push.plan_push(cube, np.array(goal.pose.position[:2])) is None
+    ex = execute.execute_trial(1, cube, goal, 15.0)
+    assert ex.pushes == 0 and ex.stages == [] and goal.evaluate(ex.final).success

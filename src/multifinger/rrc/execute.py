@@ -13,7 +13,8 @@ loop within one):
    where the three fingers overlap. Where no finger can push the cube closer
    to its push target (on the arena's rim each finger reaches one side only),
    :data:`MAX_DETOURS` push per trial may aim at the arena's centre instead (a detour: from
-   there every finger reaches), and the next push aims at the target again.
+   there every finger reaches), and the next push aims at the target again;
+   not when the cube lies within the task's 2 cm of it already.
 2. **The grasp stage** (levels 2–4; at level 1 only if the pushes left the
    cube more than the task's 2 cm from the goal):
    :func:`~multifinger.rrc.plan.plan_trial` on the cube's pose after the
@@ -208,7 +209,12 @@ def execute_trial(
             break
         aim = target
         push = plan_push(pose, target)
-        if push is None and detours < MAX_DETOURS and float(np.linalg.norm(target)) > GRASP_RADIUS:
+        if (
+            push is None
+            and detours < MAX_DETOURS
+            and float(np.linalg.norm(target)) > GRASP_RADIUS
+            and gap > SUCCESS_POSITION  # a cube already within the task's 2 cm stays
+        ):
             # a detour by the centre, where every finger reaches: the next push starts there
             aim = np.zeros(2)
             push = plan_push(pose, aim)
