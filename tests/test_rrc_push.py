@@ -135,6 +135,14 @@ def test_push_targets_and_bad_replay():
     assert np.allclose(
         execute.push_target(1, _pose(0.1, 0.0), Goal(1, _pose(0.1, 0.05))), [0.1, 0.05]
     )
+    # a level-3 goal out of the grasp's reach but 10 mm up: pushed to on the floor, where
+    # the cube within PUSH_TOLERANCE under it is sqrt(10^2 + 10^2) = 14 mm off (< 2 cm)
+    low = Goal(3, Pose((0.1, 0.0, CUBE_EDGE / 2 + 0.01), (0.0, 0.0, 0.0, 1.0)))
+    assert execute.floor_goal(3, low) and not execute.floor_goal(2, Goal(2, low.pose))
+    assert np.allclose(execute.push_target(3, _pose(0.0, 0.1), low), [0.1, 0.0])
+    assert math.hypot(execute.PUSH_TOLERANCE, execute.FLOOR_GOAL_HEIGHT) == pytest.approx(0.02)
+    near = Goal(3, Pose((0.05, 0.0, CUBE_EDGE / 2 + 0.01), (0.0, 0.0, 0.0, 1.0)))
+    assert not execute.floor_goal(3, near) and not execute.floor_goal(3, far)  # grasped
     with pytest.raises(ValueError, match="at least one stage"):
         execute.replay([])
 

@@ -51,7 +51,7 @@ DIGITS = 7
 FORMAT = "multifinger-rrc/1"
 #: Why a trial failed (``failure`` of an entry; None for a success).
 FAILURES = (
-    "push fell short",  # level 1: the pushes end > 2 cm from the goal, and no grasp moves it
+    "push fell short",  # a floor goal: the pushes end > 2 cm from it, and no grasp moves it
     "push tipped the cube",  # a push left the cube off its face (a link landed on it)
     "no grasp",  # no grasp of the cube where it lies, even for the lift
     "goal out of reach",  # no grasp follows the whole move; the cube ends short
@@ -184,6 +184,8 @@ class RRCCampaign:
             "transit_s": dict(plan.TRANSIT),
             "max_pushes": execute.MAX_PUSHES,
             "max_detours": execute.MAX_DETOURS,
+            "floor_goal_radius_m": execute.FLOOR_GOAL_RADIUS,
+            "floor_goal_height_m": execute.FLOOR_GOAL_HEIGHT,
             "push_tolerance_m": execute.PUSH_TOLERANCE,
             "grasp_radius_m": execute.GRASP_RADIUS,
             "max_tilt_rad": execute.MAX_TILT,

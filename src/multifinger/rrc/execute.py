@@ -10,13 +10,15 @@ loop within one):
    shortest grasp stage after it). The push target is the goal's position on
    the floor at level 1 (a push delivers the cube there), and at levels 2–4
    the point nearest the goal within :data:`GRASP_RADIUS` of the arena's centre,
-   where the three fingers overlap. Where no finger can push the cube closer
+   where the three fingers overlap; a level-3 goal beyond the grasp's reach
+   but low enough that the cube on the floor under it meets the task's 2 cm
+   (:func:`floor_goal`) is pushed to as at level 1. Where no finger can push the cube closer
    to its push target (on the arena's rim each finger reaches one side only),
    :data:`MAX_DETOURS` push per trial may aim at the arena's centre instead (a detour: from
    there every finger reaches), and the next push aims at the target again;
    not when the cube lies within the task's 2 cm of it already.
-2. **The grasp stage** (levels 2–4; at level 1 only if the pushes left the
-   cube more than the task's 2 cm from the goal):
+2. **The grasp stage** (levels 2–4; at level 1 and for a level-3 floor goal
+   only if the pushes left the cube more than the task's 2 cm from the goal):
    :func:`~multifinger.rrc.plan.plan_trial` on the cube's pose after the
    pushes, with the time that is left.
 
@@ -43,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from multifinger.rrc.plan import TrialPlan, final_pose, min_episode, plan_trial
-from multifinger.rrc.task import SUCCESS_POSITION, Goal, Pose
+from multifinger.rrc.task import CUBE_EDGE, SUCCESS_POSITION, Goal, Pose
 
 log = logging.getLogger(__name__)
 
@@ -56,6 +58,12 @@ PUSH_TOLERANCE = 0.01
 #: Radius around the arena's centre where the grasp stage starts [m] (the
 #: synthesis finds three-finger grasps at 30 mm in 11 of 12 directions).
 GRASP_RADIUS = 0.03
+#: Level-3 goals farther than this from the centre are beyond a three-fingered grasp
+#: (the synthesis found grasps at 60 mm in 6 of 12 directions, at 90 mm in 1) [m].
+FLOOR_GOAL_RADIUS = 0.06
+#: Highest level-3 goal above the cube's resting height that the pushes deliver on the
+#: floor [m]: a cube within PUSH_TOLERANCE under it is within the task's 2 cm (17.3 mm).
+FLOOR_GOAL_HEIGHT = math.sqrt(SUCCESS_POSITION**2 - PUSH_TOLERANCE**2)
 #: Slowest cube at the end of a push stage [m/s] (faster is logged).
 REST_SPEED = 1e-3
 #: Largest tilt of a pushed cube off the face it rests on [rad] (5 deg); beyond it the
@@ -69,10 +77,28 @@ def tilt(pose: Pose) -> float:
     return math.acos(min(1.0, float(up.max())))
 
 
+def floor_goal(level: int, goal: Goal) -> bool:
+    """True if the pushes alone should deliver the cube to ``goal`` (on the floor).
+
+    Level 1; and at level 3 a goal out of the grasp's reach
+    (:data:`FLOOR_GOAL_RADIUS` from the centre) but low enough
+    (:data:`FLOOR_GOAL_HEIGHT`) that the cube resting on the floor under it,
+    within :data:`PUSH_TOLERANCE`, is within the task's 2 cm.
+    """
+    if level == 1:
+        return True
+    x, y, z = goal.pose.position
+    return (
+        level == 3
+        and math.hypot(x, y) > FLOOR_GOAL_RADIUS
+        and z - CUBE_EDGE / 2 <= FLOOR_GOAL_HEIGHT
+    )
+
+
 def push_target(level: int, pose: Pose, goal: Goal) -> np.ndarray:
     """Where the pushes should bring the cube's centre (x, y) [m]."""
     g = np.array(goal.pose.position[:2], dtype=float)
-    if level == 1:
+    if floor_goal(level, goal):
         return g
     r = float(np.linalg.norm(g))
     return g if r <= GRASP_RADIUS else g * (GRASP_RADIUS / r)
@@ -200,7 +226,8 @@ def execute_trial(
     ex = Execution(final=initial)
     pose, t = initial, 0.0
     last = initial  # the cube's pose at the end of the last stage run, unrounded
-    reserve = 0.0 if level == 1 else min_episode(level)
+    on_floor = floor_goal(level, goal)
+    reserve = 0.0 if on_floor else min_episode(level)
     target = push_target(level, initial, goal)
     detours = 0
     for _ in range(MAX_PUSHES):
@@ -247,7 +274,7 @@ def execute_trial(
             ex.note = f"{MAX_PUSHES} pushes leave the cube {gap * 1e3:.0f} mm from its push target"
     ex.final = last
     off = float(np.linalg.norm(np.array(last.position) - np.array(goal.pose.position)))
-    if level == 1 and off <= SUCCESS_POSITION:
+    if on_floor and off <= SUCCESS_POSITION:
         ex.simulated = t
         return ex
     if episode - t < min_episode(level):
@@ -289,6 +316,7 @@ __all__ = [
     "PUSH_TOLERANCE",
     "Execution",
     "execute_trial",
+    "floor_goal",
     "push_document",
     "push_target",
     "replay",
