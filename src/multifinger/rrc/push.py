@@ -460,7 +460,7 @@ def plan_push(
     one if the finger cannot back off and rise after the longest). The first
     candidate's push is taken when a finger strokes its whole length;
     otherwise the push that brings the cube's centre closest to the target
-    (the lowest finger index, then the earliest candidate, among equals),
+    (among equals the earliest candidate, then the lowest finger index),
     if it gets at least :data:`MIN_PROGRESS` closer.
 
     Args:
