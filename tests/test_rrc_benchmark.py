@@ -17,6 +17,7 @@ from multifinger.rrc.benchmark import (
     ENTRY_TYPES,
     FAILURES,
     RRCCampaign,
+    _failure,
     draw_trial,
     output_names,
     rounded,
@@ -85,6 +86,16 @@ def test_rounding_keeps_types_and_drops_negative_zero():
     x = rounded({"a": [1.234567891234, -1e-30 * 0.0, 3], "b": True, "c": None, "d": "s"})
     assert x == {"a": [1.234568, 0.0, 3], "b": True, "c": None, "d": "s"}
     assert math.copysign(1.0, x["a"][1]) == 1.0 and type(x["a"][2]) is int
+
+
+def test_failure_categories_of_a_floor_goal_missed():
+    goal = task.Goal(1, task.Pose((0.05, 0.0, 0.0325), (0.0, 0.0, 0.0, 1.0)))
+    far = task.Pose((-0.05, 0.0, 0.0325), (0.0, 0.0, 0.0, 1.0))
+    campaign = RRCCampaign(1, 1)
+    assert _failure(campaign, None, goal, far) == "push fell short"
+    assert _failure(campaign, None, goal, far, tipped=True) == "push tipped the cube"
+    assert _failure(campaign, None, goal, goal.pose, tipped=True) is None  # there anyway
+    assert "push tipped the cube" in FAILURES
 
 
 def _check_document(doc: dict, level: int, trials: int, episode: float, seed: int = 0) -> None:
