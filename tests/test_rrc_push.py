@@ -135,5 +135,112 @@ def test_push_targets_and_bad_replay():
     assert np.allclose(
         execute.push_target(1, _pose(0.1, 0.0), Goal(1, _pose(0.1, 0.05))), [0.1, 0.05]
     )
+    # a level-3 goal out of the grasp's reach but 10 mm up: pushed to on the floor, where
+    # the cube within PUSH_TOLERANCE under it is sqrt(10^2 + 10^2) = 14 mm off (< 2 cm)
+    low = Goal(3, Pose((0.1, 0.0, CUBE_EDGE / 2 + 0.01), (0.0, 0.0, 0.0, 1.0)))
+    assert execute.floor_goal(3, low) and not execute.floor_goal(2, Goal(2, low.pose))
+    assert np.allclose(execute.push_target(3, _pose(0.0, 0.1), low), [0.1, 0.0])
+    assert math.hypot(execute.PUSH_TOLERANCE, execute.FLOOR_GOAL_HEIGHT) == pytest.approx(0.02)
+    near = Goal(3, Pose((0.05, 0.0, CUBE_EDGE / 2 + 0.01), (0.0, 0.0, 0.0, 1.0)))
+    assert not execute.floor_goal(3, near) and not execute.floor_goal(3, far)  # grasped
     with pytest.raises(ValueError, match="at least one stage"):
         execute.replay([])
+
+
+def test_tilt_by_hand():
+    for axis, angle, want in (
+        ("x", 10.0, 10.0),
+        ("y", -30.0, 30.0),
+        ("x", 90.0, 0.0),
+        ("x", 45.0, 45.0),
+    ):
+        q = Rotation.from_euler(axis, angle, degrees=True).as_quat()
+        pose = Pose((0.0, 0.0, CUBE_EDGE / 2), tuple(float(c) for c in q))
+        assert math.degrees(execute.tilt(pose)) == pytest.approx(want, abs=1e-9)
+    # a face-up turn then a yaw: still on a face
+    assert execute.tilt(_pose(0.0, 0.0, 37.0)) == pytest.approx(0.0, abs=1e-7)
+
+
+def test_a_link_landing_on_the_cube_is_not_a_clear_path():
+    """The distal link's capsule (radius 16.9 mm) around a fingertip 2 mm above the top face."""
+    home = push.raised_configuration()
+    cube = _pose(0.0, 0.0)
+    centre, rotation = np.array(cube.position), cube.rotation.as_matrix()
+    # the raised hand clears a cube at the centre (tips 122 mm up, the top at 65 mm)
+    assert push._path_clear(home, home, rotation, centre, centre)
+    top = centre + np.array([0.0, 0.0, CUBE_EDGE / 2 + 0.0095 + 0.002])
+    q, miss = push._seek(home, 1, top)
+    assert miss < push.REACH_TOLERANCE
+    assert not push._path_clear(home, q, rotation, centre, centre)
+    # the fingertip sphere itself is 2 mm clear: what the check sees is the link's capsule
+    assert np.linalg.norm(push.fingertip_centers(q)[1] - top) < push.REACH_TOLERANCE
+    depth = push._link_contacts(q, centre, rotation)[0]
+    assert depth[3 * 1 + 2] > push.LINK_CLEARANCE
+    # and with the cube moved 10 cm away the same move is clear
+    away = centre + np.array([0.1, -0.1, 0.0])
+    assert push._path_clear(home, home, rotation, away, away)
+
+
+def test_a_push_along_the_face_normal_when_the_direct_push_falls_short():
+    """Level 1, seed 0, trial 7: the cube 95 mm out on -x, its goal 209 mm away.
+
+    Only finger 0 reaches the face most opposite the goal, and pushing along
+    the goal's direction (6 deg off the face's normal) it stops after 54 mm of
+    the 209 (its joint limits); straight along the face's normal it strokes
+    73 mm, which brings the cube closer: the planner takes that one (the old
+    planner found no push at all here).
+    """
+    cube = Pose((-0.09480248, -0.006771783, 0.0325), (-0.1363386, 0.6938384, 0.1363386, 0.6938384))
+    target = np.array([0.08834414, 0.09310377])
+    p = np.array(cube.position)
+    n0, d0, _ = push.push_direction(cube, target - p[:2])
+    assert math.degrees(math.acos(-n0 @ d0)) == pytest.approx(6.0, abs=1.0)
+    plan = push.plan_push(cube, target)
+    assert plan is not None and not np.allclose(plan.direction, d0, atol=1e-6)
+    n, d = np.array(plan.normal), np.array(plan.direction)
+    # a vertical face of the cube, pushed within PUSH_CONE of its inward normal
+    assert any(np.allclose(n, m, atol=1e-6) for m in push.side_normals(cube))
+    assert np.allclose(d, -n, atol=1e-6) and np.allclose(n, n0, atol=1e-6)
+    before = np.linalg.norm(target - p[:2])
+    after = np.linalg.norm(target - (p[:2] + plan.stroke * d[:2]))
+    assert before - after >= push.MIN_PROGRESS
+    # the fingertip touches that face (2 mm pressed in) at the planned contact
+    touch = plan.knots[plan.phases.index("touch")]
+    tip = push.fingertip_centers(np.array(touch))[plan.finger]
+    assert np.linalg.norm(tip - (np.array(plan.contact) - push.PRESS_DEPTH * n)) < 2e-3
+    assert (np.array(plan.contact) - p) @ n == pytest.approx(CUBE_EDGE / 2 + 0.0095, abs=1e-6)
+
+
+@pytest.mark.slow
+def test_a_detour_by_the_centre_where_no_push_gets_closer():
+    """Level 1, seed 0, trial 39 after its first push: the cube on the rim (154 mm out),
+    its goal 32 mm away along the rim, where no finger reaches a face to push.
+
+    The trial pushes it towards the arena's centre instead (one detour), which a
+    finger can (along a face's normal, mostly along the rim: 79 mm, 14 mm
+    inwards); from where the simulated push leaves it, a push to the goal exists.
+    """
+    cube = Pose((0.1247657, 0.08992883, 0.03226946), (-0.2688267, 0.6540124, -0.6540124, 0.2688267))
+    goal = Goal(1, Pose((0.1189524, 0.05884495, CUBE_EDGE / 2), (0.0, 0.0, 0.0, 1.0)))
+    assert push.plan_push(cube, np.array(goal.pose.position[:2])) is None
+    ex = execute.execute_trial(1, cube, goal, 3.75)  # room for one push only
+    assert ex.pushes == 1 and ex.stages[0]["push"]["target"] == [0.0, 0.0]
+    start, end = np.array(cube.position[:2]), np.array(ex.final.position[:2])
+    assert np.linalg.norm(end) < np.linalg.norm(start) - push.MIN_PROGRESS
+    assert push.plan_push(ex.final, np.array(goal.pose.position[:2])) is not None
+    assert execute.tilt(ex.final) < math.radians(1.0) and not ex.tipped
+
+
+def test_no_detour_for_a_cube_already_within_the_task_tolerance():
+    """Level 1, seed 0, trial 49 after three pushes: 10.1 mm from its goal on the rim.
+
+    No finger can push it closer; a detour would take it away from a goal it
+    already meets (2 cm), so the trial stops there, a success, with no stage.
+    """
+    cube = Pose((0.1409321, 0.03575213, 0.03226946), (-0.2637691, 0.9645859, 0.0, 0.0))
+    goal = Goal(1, Pose((0.1331578, 0.02923209, CUBE_EDGE / 2), (0.0, 0.0, 0.0, 1.0)))
+    gap = np.linalg.norm(np.subtract(cube.position[:2], goal.pose.position[:2]))
+    assert execute.PUSH_TOLERANCE < gap < 0.02
+    assert push.plan_push(cube, np.array(goal.pose.position[:2])) is None
+    ex = execute.execute_trial(1, cube, goal, 15.0)
+    assert ex.pushes == 0 and ex.stages == [] and goal.evaluate(ex.final).success

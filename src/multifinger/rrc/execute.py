@@ -10,9 +10,15 @@ loop within one):
    shortest grasp stage after it). The push target is the goal's position on
    the floor at level 1 (a push delivers the cube there), and at levels 2–4
    the point nearest the goal within :data:`GRASP_RADIUS` of the arena's centre,
-   where the three fingers overlap.
-2. **The grasp stage** (levels 2–4; at level 1 only if the pushes left the
-   cube more than the task's 2 cm from the goal):
+   where the three fingers overlap; a level-3 goal beyond the grasp's reach
+   but low enough that the cube on the floor under it meets the task's 2 cm
+   (:func:`floor_goal`) is pushed to as at level 1. Where no finger can push the cube closer
+   to its push target (on the arena's rim each finger reaches one side only),
+   :data:`MAX_DETOURS` push per trial may aim at the arena's centre instead (a detour: from
+   there every finger reaches), and the next push aims at the target again;
+   not when the cube lies within the task's 2 cm of it already.
+2. **The grasp stage** (levels 2–4; at level 1 and for a level-3 floor goal
+   only if the pushes left the cube more than the task's 2 cm from the goal):
    :func:`~multifinger.rrc.plan.plan_trial` on the cube's pose after the
    pushes, with the time that is left.
 
@@ -32,31 +38,67 @@ rest, so they carry only its static load). The stages are the plan as data:
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from multifinger.rrc.plan import TrialPlan, final_pose, min_episode, plan_trial
-from multifinger.rrc.task import SUCCESS_POSITION, Goal, Pose
+from multifinger.rrc.task import CUBE_EDGE, SUCCESS_POSITION, Goal, Pose
 
 log = logging.getLogger(__name__)
 
 #: Most pushes per trial.
-MAX_PUSHES = 3
+MAX_PUSHES = 4
+#: Pushes per trial that may aim at the arena's centre instead of the push target.
+MAX_DETOURS = 1
 #: A cube this close to its push target is not pushed again [m].
 PUSH_TOLERANCE = 0.01
 #: Radius around the arena's centre where the grasp stage starts [m] (the
 #: synthesis finds three-finger grasps at 30 mm in 11 of 12 directions).
 GRASP_RADIUS = 0.03
+#: Level-3 goals farther than this from the centre are beyond a three-fingered grasp
+#: (the synthesis found grasps at 60 mm in 6 of 12 directions, at 90 mm in 1) [m].
+FLOOR_GOAL_RADIUS = 0.06
+#: Highest level-3 goal above the cube's resting height that the pushes deliver on the
+#: floor [m]: a cube within PUSH_TOLERANCE under it is within the task's 2 cm (17.3 mm).
+FLOOR_GOAL_HEIGHT = math.sqrt(SUCCESS_POSITION**2 - PUSH_TOLERANCE**2)
 #: Slowest cube at the end of a push stage [m/s] (faster is logged).
 REST_SPEED = 1e-3
+#: Largest tilt of a pushed cube off the face it rests on [rad] (5 deg); beyond it the
+#: push has tipped the cube (a link landed on it) and the trial stops.
+MAX_TILT = math.radians(5.0)
+
+
+def tilt(pose: Pose) -> float:
+    """Angle between the vertical and the cube's axis nearest to it [rad] (0: on a face)."""
+    up = np.abs(pose.rotation.as_matrix()[2, :])  # the cube's axes' vertical components
+    return math.acos(min(1.0, float(up.max())))
+
+
+def floor_goal(level: int, goal: Goal) -> bool:
+    """True if the pushes alone should deliver the cube to ``goal`` (on the floor).
+
+    Level 1; and at level 3 a goal out of the grasp's reach
+    (:data:`FLOOR_GOAL_RADIUS` from the centre) but low enough
+    (:data:`FLOOR_GOAL_HEIGHT`) that the cube resting on the floor under it,
+    within :data:`PUSH_TOLERANCE`, is within the task's 2 cm.
+    """
+    if level == 1:
+        return True
+    x, y, z = goal.pose.position
+    return (
+        level == 3
+        and math.hypot(x, y) > FLOOR_GOAL_RADIUS
+        and z - CUBE_EDGE / 2 <= FLOOR_GOAL_HEIGHT
+    )
 
 
 def push_target(level: int, pose: Pose, goal: Goal) -> np.ndarray:
     """Where the pushes should bring the cube's centre (x, y) [m]."""
     g = np.array(goal.pose.position[:2], dtype=float)
-    if level == 1:
+    if floor_goal(level, goal):
         return g
     r = float(np.linalg.norm(g))
     return g if r <= GRASP_RADIUS else g * (GRASP_RADIUS / r)
@@ -116,6 +158,7 @@ class Execution:
         note: Why the trial stops short (pushes; the grasp stage's own note is
             ``plan.note``).
         simulated: Simulated time over all stages [s].
+        tipped: A push left the cube more than :data:`MAX_TILT` off a face.
     """
 
     stages: list[dict[str, Any]] = field(default_factory=list)
@@ -124,6 +167,7 @@ class Execution:
     pushes: int = 0
     note: str = ""
     simulated: float = 0.0
+    tipped: bool = False
 
     def torque(self) -> dict[str, float | None]:
         """Largest applied and commanded torque, and the saturated fraction over the stages."""
@@ -182,13 +226,26 @@ def execute_trial(
     ex = Execution(final=initial)
     pose, t = initial, 0.0
     last = initial  # the cube's pose at the end of the last stage run, unrounded
-    reserve = 0.0 if level == 1 else min_episode(level)
+    on_floor = floor_goal(level, goal)
+    reserve = 0.0 if on_floor else min_episode(level)
     target = push_target(level, initial, goal)
+    detours = 0
     for _ in range(MAX_PUSHES):
         gap = float(np.linalg.norm(np.array(pose.position[:2]) - target))
         if gap <= PUSH_TOLERANCE:
             break
+        aim = target
         push = plan_push(pose, target)
+        if (
+            push is None
+            and detours < MAX_DETOURS
+            and float(np.linalg.norm(target)) > GRASP_RADIUS
+            and gap > SUCCESS_POSITION  # a cube already within the task's 2 cm stays
+        ):
+            # a detour by the centre, where every finger reaches: the next push starts there
+            aim = np.zeros(2)
+            push = plan_push(pose, aim)
+            detours += push is not None
         if push is None:
             ex.note = f"no finger can push the cube {gap * 1e3:.0f} mm to its push target"
             break
@@ -198,7 +255,7 @@ def execute_trial(
         document = push_document(pose, push)
         sc, result = run_stage(document)
         record = _record("push", t, document, sc, result, pose)
-        record["push"] = push.as_dict()
+        record["push"] = {**push.as_dict(), "target": [float(x) for x in aim]}
         if record["end_speed_m_s"] > REST_SPEED:
             log.info("push %d ends with the cube at %.2g m/s", ex.pushes, record["end_speed_m_s"])
         ex.stages.append(record)
@@ -206,13 +263,18 @@ def execute_trial(
         t += record["duration_s"]
         last = final_pose(result)
         pose = _rounded_pose(last)
+        if tilt(last) > MAX_TILT:
+            ex.tipped = True
+            ex.note = f"push {ex.pushes} left the cube tilted {math.degrees(tilt(last)):.0f} deg"
+            ex.final, ex.simulated = last, t
+            return ex
     else:
         gap = float(np.linalg.norm(np.array(pose.position[:2]) - target))
         if gap > PUSH_TOLERANCE:
             ex.note = f"{MAX_PUSHES} pushes leave the cube {gap * 1e3:.0f} mm from its push target"
     ex.final = last
     off = float(np.linalg.norm(np.array(last.position) - np.array(goal.pose.position)))
-    if level == 1 and off <= SUCCESS_POSITION:
+    if on_floor and off <= SUCCESS_POSITION:
         ex.simulated = t
         return ex
     if episode - t < min_episode(level):
@@ -248,12 +310,16 @@ def replay(stages: list[dict[str, Any]]) -> Pose:
 
 __all__ = [
     "GRASP_RADIUS",
+    "MAX_DETOURS",
     "MAX_PUSHES",
+    "MAX_TILT",
     "PUSH_TOLERANCE",
     "Execution",
     "execute_trial",
+    "floor_goal",
     "push_document",
     "push_target",
     "replay",
     "run_stage",
+    "tilt",
 ]
