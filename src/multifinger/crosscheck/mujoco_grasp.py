@@ -14,7 +14,7 @@ loop around MuJoCo instead of our simulator:
   dropped, and a URDF hand's moving bodies take Pinocchio's inertias (each
   joint's links merged): the same mass matrix in both engines. MuJoCo's hard
   limits are replaced by our plant's own stages, the torque saturation and
-joint-stop springs of the scenario's
+  joint-stop springs of the scenario's
   :class:`~multifinger.simulation.PlantLimits`
   (:class:`~multifinger.simulation.stages.LimitStage`, once per control
   period as in our simulator), and the scenario's sensor faults and encoder
