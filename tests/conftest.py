@@ -211,7 +211,12 @@ def pytest_configure(config: pytest.Config) -> None:
         "own_process: signals itself (SIGINT/SIGTERM); under pytest-xdist it runs in a forked "
         "child of the worker, since a signal to a worker would end the worker",
     )
-    if not hasattr(config, "workerinput") and _runs_on_workers(config) and _kernel_cache_is_cold():
+    if (
+        not hasattr(config, "workerinput")
+        and os.environ.get("MULTIFINGER_WARM_KERNELS", "1") != "0"
+        and _runs_on_workers(config)
+        and _kernel_cache_is_cold()
+    ):
         _warm_kernel_cache(config)
 
 
