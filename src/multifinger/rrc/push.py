@@ -143,27 +143,9 @@ def _link_contacts(
     q: np.ndarray, centre: np.ndarray, rotation: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Each link capsule's penetration into the cube [m] and the cube's outward normal there."""
-    from multifinger.objects import kernels
-    from multifinger.objects.link_kernels import capsule_contacts
-
     hand, _ = _tools()
     body, links = _cube_and_links()
-    starts, ends = links.segments(hand, q)
-    n = links.n_links
-    depth, out = np.zeros(n), np.zeros((3, n, 3))
-    capsule_contacts(
-        kernels.shape_parameters(body),
-        np.asarray(centre, dtype=float),
-        np.asarray(rotation, dtype=float),
-        starts,
-        ends,
-        np.ascontiguousarray(links.table[:, 7]),
-        depth,
-        out[0],
-        out[1],
-        out[2],
-    )
-    return depth, out[1]
+    return links.contacts(hand, q, body, centre, rotation)
 
 
 def _path_clear(

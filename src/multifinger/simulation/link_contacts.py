@@ -235,6 +235,12 @@ class LinkContacts:
         self, hand: HandModel, q: np.ndarray, obj: Any, position: Any, rotation: Any
     ) -> np.ndarray:
         """Each capsule's penetration into the object at a pose, (L,) [m] (> 0: touching)."""
+        return self.contacts(hand, q, obj, position, rotation)[0]
+
+    def contacts(
+        self, hand: HandModel, q: np.ndarray, obj: Any, position: Any, rotation: Any
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Each capsule's penetration (L,) [m] and the object's outward normal there (L, 3)."""
         from multifinger.objects import kernels
 
         starts, ends = self.segments(hand, q)
@@ -252,7 +258,7 @@ class LinkContacts:
             out[1],
             out[2],
         )
-        return depth
+        return depth, out[1]
 
     def check_start(
         self, hand: HandModel, q: np.ndarray, obj: Any, position: Any, rotation: Any, field: str
