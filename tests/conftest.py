@@ -221,9 +221,14 @@ def pytest_configure(config: pytest.Config) -> None:
 
 
 def _runs_on_workers(config: pytest.Config) -> bool:
-    """Whether pytest-xdist will start workers (``-n auto`` or ``-n N`` with N >= 1)."""
+    """Whether this is the whole suite on pytest-xdist workers (``-n auto`` or ``-n N``).
+
+    Not when test files are named (``python -m pytest tests/test_x.py``): those
+    compile only their own kernels.
+    """
     n = getattr(config.option, "numprocesses", None)
-    return n not in (None, 0, "0") and getattr(config.option, "dist", "no") != "no"
+    whole = getattr(config, "args_source", None) is pytest.Config.ArgsSource.TESTPATHS
+    return whole and n not in (None, 0, "0") and getattr(config.option, "dist", "no") != "no"
 
 
 def _kernel_cache_is_cold() -> bool:

@@ -28,6 +28,9 @@ def test_the_warm_up_runs_only_before_workers(numprocesses, dist, warm) -> None:
 
     class Config:
         option = Option()
+        args_source = pytest.Config.ArgsSource.TESTPATHS
 
     Config.option.numprocesses, Config.option.dist = numprocesses, dist
     assert conftest._runs_on_workers(Config()) is warm
+    Config.args_source = pytest.Config.ArgsSource.ARGS  # files named: no warm-up
+    assert conftest._runs_on_workers(Config()) is False
