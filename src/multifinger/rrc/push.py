@@ -369,17 +369,19 @@ def _finger_push(
     home = raised_configuration()
     q, knots, names = home, [], []
     start = contact - PRESS_DEPTH * n
-    for name, target in (("transit", above), ("descend", pre), ("touch", start)):
+
+    def leg(q, target, cube_from, cube_to, link=None, overlap=math.inf):
+        """The move to ``target`` [m] if reachable and clear of the cube, else None."""
         q1, miss = _seek(q, k, target)
-        if miss > REACH_TOLERANCE or not _path_clear(
-            q,
-            q1,
-            rotation,
-            centre,
-            centre,
-            None if name == "transit" else distal,
-            DISTAL_OVERLAP if name == "descend" else math.inf,
-        ):
+        clear = miss <= REACH_TOLERANCE and _path_clear(
+            q, q1, rotation, cube_from, cube_to, link, overlap
+        )
+        return q1 if clear else None
+
+    for name, target in (("transit", above), ("descend", pre), ("touch", start)):
+        link = None if name == "transit" else distal
+        q1 = leg(q, target, centre, centre, link, DISTAL_OVERLAP if name == "descend" else math.inf)
+        if q1 is None:
             return None
         q = q1
         knots.append(q)
@@ -388,10 +390,8 @@ def _finger_push(
     moved = lambda s: centre + max(0.0, s - PUSH_LEAD) * d  # noqa: E731 - the cube, pushed by s
     previous = 0.0
     for s in along:
-        q1, miss = _seek(q, k, start + s * d)
-        if miss > REACH_TOLERANCE or not _path_clear(
-            q, q1, rotation, moved(previous), moved(s), distal
-        ):
+        q1 = leg(q, start + s * d, moved(previous), moved(s), distal)
+        if q1 is None:
             break
         q, previous = q1, s
         strokes.append((s, q))
@@ -407,16 +407,10 @@ def _finger_push(
             ("backoff", end + BACKOFF * n - 0.002 * d),
             ("rise", np.array([end[0] + BACKOFF * n[0], end[1] + BACKOFF * n[1], TRANSIT_HEIGHT])),
         ):
-            q1, miss = _seek(q, k, target)
-            if miss > REACH_TOLERANCE or not _path_clear(
-                q,
-                q1,
-                rotation,
-                cube,
-                cube,
-                distal,
-                math.inf if name == "backoff" else DISTAL_OVERLAP,
-            ):
+            q1 = leg(
+                q, target, cube, cube, distal, math.inf if name == "backoff" else DISTAL_OVERLAP
+            )
+            if q1 is None:
                 break
             q = q1
             tail.append(q)
