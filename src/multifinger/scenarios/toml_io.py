@@ -188,7 +188,7 @@ def _urdf_hand(table: dict[str, Any]) -> str:
 
 
 #: ``[grasp]`` keys that pin a synthesized grasp (multifinger.synthesis.scenario_grasp).
-_GRASP_PINS = ("fingers", "clearance", "approach_time", "seed")
+_GRASP_PINS = ("fingers", "contacts", "clearance", "approach_time", "seed")
 
 
 def apply_overrides(sc: Scenario, overrides: dict[str, Any]) -> Scenario:

@@ -9,7 +9,10 @@ is sent towards first (:func:`seed_points`).
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -170,4 +173,138 @@ def seed_points(
     return obj.surface_along(directions)
 
 
-__all__ = ["PosedObject", "seed_points"]
+#: A pinned contact point may lie this far off the object's surface [m].
+CONTACT_PIN_TOLERANCE = 1e-3
+#: A pinned contact is met when the contact found is this close to the pinned point [m].
+CONTACT_PIN_REACH = 1e-3
+#: A contact is on a pinned face when its normal is within this angle of the face's [rad].
+FACE_ANGLE = 1e-3
+#: The faces of a box, as ``[grasp] contacts`` names them: body axis and side.
+FACES = {"+x": (0, 1.0), "-x": (0, -1.0), "+y": (1, 1.0), "-y": (1, -1.0),
+         "+z": (2, 1.0), "-z": (2, -1.0)}  # fmt: skip
+#: Seeds on a pinned face stay within this fraction of its half edges from its centre.
+FACE_SEED_SPREAD = 0.6
+
+
+@dataclass(frozen=True, eq=False)
+class ContactPin:
+    """One finger's pinned contact: a point on the object, or a face of a box.
+
+    Args:
+        point: The contact point (a point pin) or the face centre (a face
+            pin), on the surface, in the hand base frame [m].
+        normal: The outward surface normal there (world axes).
+        face: The face's name (``"+x"``, ...), or None for a point pin.
+        axes: A face pin's two in-face unit axes (world) and their half
+            extents [m] (``(2, 3)`` and ``(2,)``), else None.
+    """
+
+    point: NDArray
+    normal: NDArray
+    face: str | None = None
+    axes: tuple[NDArray, NDArray] | None = None
+
+    def seeds(self, count: int, rng: np.random.Generator) -> tuple[NDArray, NDArray]:
+        """``count`` seed points and normals: the point, or the face centre then points on it.
+
+        A face's seeds after its centre are uniform over the middle
+        :data:`FACE_SEED_SPREAD` of its half edges: the search chooses where.
+        """
+        points = np.repeat(self.point[None], count, axis=0)
+        if self.axes is not None and count > 1:
+            axes, half = self.axes
+            u = rng.uniform(-FACE_SEED_SPREAD, FACE_SEED_SPREAD, size=(count - 1, 2)) * half
+            points[1:] += u @ axes
+        return points, np.repeat(self.normal[None], count, axis=0)
+
+    def met(self, point: NDArray, normal: NDArray) -> bool:
+        """Whether a contact at ``point`` [m] with outward ``normal`` meets the pin."""
+        if self.face is not None:
+            return float(normal @ self.normal) >= math.cos(FACE_ANGLE)
+        return float(np.linalg.norm(point - self.point)) <= CONTACT_PIN_REACH
+
+
+def contact_pins(obj: PosedObject, contacts: Sequence[Any], count: int) -> list[ContactPin]:
+    """The pinned contacts, one per used finger, checked against the object.
+
+    Args:
+        obj: The posed object.
+        contacts: One entry per used finger: an object-frame point ``[x, y,
+            z]`` [m] on the surface (within :data:`CONTACT_PIN_TOLERANCE`), or
+            a box's face ``"+x"``, ``"-x"``, ``"+y"``, ``"-y"``, ``"+z"``,
+            ``"-z"`` (the search chooses the point on it, its centre first).
+        count: The number of fingers used.
+
+    Raises:
+        ArgumentError: Naming ``contacts``: another count, a point off the
+            surface, a face of a shape without faces or an unknown face, or
+            two fingers pinned to one point or face centre.
+    """
+    if isinstance(contacts, (str, bytes)) or not isinstance(contacts, (list, tuple)):
+        raise ArgumentError(
+            "contacts", contacts, "a list: one object-frame point [x, y, z] [m] or face per finger"
+        )
+    if len(contacts) != count:
+        raise ArgumentError(
+            "contacts",
+            contacts,
+            f"one contact per finger used: {count} (in the order of fingers), not {len(contacts)}",
+        )
+    body, rot = obj.body, obj.rotation
+    pins = []
+    for c in contacts:
+        if isinstance(c, str):
+            if body.kind != "box":
+                raise ArgumentError(
+                    "contacts", c, f"a point [x, y, z] [m]: a {body.kind} has no named faces "
+                    "(faces \"+x\" ... \"-z\" are a box's)"
+                )  # fmt: skip
+            if c not in FACES:
+                raise ArgumentError("contacts", c, f"a face of the box: {', '.join(FACES)}")
+            axis, side = FACES[c]
+            half = 0.5 * np.asarray(body.size, dtype=float)  # type: ignore[attr-defined]
+            local = np.zeros(3)
+            local[axis] = side * half[axis]
+            others = [i for i in range(3) if i != axis]
+            axes = rot[:, others].T.copy()
+            point = obj.position + rot @ local
+            pins.append(ContactPin(point, rot[:, axis] * side, c, (axes, half[others])))
+            continue
+        if (
+            not isinstance(c, (list, tuple, np.ndarray))
+            or len(c) != 3
+            or not all(
+                isinstance(x, (int, float, np.floating, np.integer)) and not isinstance(x, bool)
+                for x in c
+            )
+            or not np.all(np.isfinite(np.asarray(c, dtype=float)))
+        ):
+            raise ArgumentError(
+                "contacts", c, 'an object-frame point [x, y, z] [m] or a box\'s face ("+x", ...)'
+            )
+        world = obj.position + rot @ np.asarray(c, dtype=float)
+        distance, point, normal = obj.surface(world[None])
+        if abs(float(distance[0])) > CONTACT_PIN_TOLERANCE:
+            raise ArgumentError(
+                "contacts",
+                list(c),
+                f"a point on the {body.kind}'s surface (within {CONTACT_PIN_TOLERANCE * 1e3:g} mm; "
+                f"it is {float(distance[0]) * 1e3:+.3g} mm off it)",
+            )
+        pins.append(ContactPin(point[0].copy(), normal[0].copy()))
+    for i in range(len(pins)):
+        for j in range(i):
+            same_face = pins[i].face is not None and pins[i].face == pins[j].face
+            if same_face or np.linalg.norm(pins[i].point - pins[j].point) < CONTACT_PIN_REACH:
+                raise ArgumentError(
+                    "contacts",
+                    contacts,
+                    f"conflicting: contacts {j} and {i} pin two fingers to one "
+                    + ("face (pin them as points on it)" if same_face else "point")
+                    + f" (at least {CONTACT_PIN_REACH * 1e3:g} mm apart)",
+                )
+    return pins
+
+
+__all__ = ["CONTACT_PIN_TOLERANCE", "FACES", "ContactPin", "PosedObject", "contact_pins",
+           "seed_points"]  # fmt: skip

@@ -11,7 +11,9 @@ read (``docs/synthesis.md``, "Scenarios without joint angles"):
   of mass) are the wrench set the grasp must resist besides the weight, and
   its ``[[grasp.waypoints]]`` the displacements the tips must follow;
 * ``[grasp]`` may pin the search: ``fingers`` (fingertip frames that must
-  touch), ``clearance`` (pre-grasp stand-off [m]), ``approach_time`` [s],
+  touch), ``contacts`` (one per finger used, in the order of ``fingers``: an
+  object-frame point [m] on the surface, or a box's face ``"+x"`` ...
+  ``"-z"``), ``clearance`` (pre-grasp stand-off [m]), ``approach_time`` [s],
   ``seed``.
 
 Without a ground the object floats where the file puts it, so the hand starts
@@ -60,7 +62,7 @@ _SYNTHESIZED: dict[str, tuple[tuple[float, ...], Any]] = {}
 BUILTIN_GRASPS = Path(__file__).resolve().parent / "data" / "builtin_grasps.json"
 
 #: ``[grasp]`` keys that pin the synthesis (they mean nothing with ``q0`` or a ``[reference]``).
-PIN_KEYS = ("fingers", "clearance", "approach_time", "seed")
+PIN_KEYS = ("fingers", "contacts", "clearance", "approach_time", "seed")
 
 
 def _pins(table: dict[str, Any]) -> dict[str, Any]:
@@ -70,6 +72,14 @@ def _pins(table: dict[str, Any]) -> dict[str, Any]:
         not isinstance(fingers, list) or not all(isinstance(f, str) for f in fingers)
     ):
         raise SpecError("grasp.fingers", fingers, "must be a list of fingertip frame names")
+    contacts = pins.get("contacts")
+    if contacts is not None and not isinstance(contacts, list):
+        raise SpecError(
+            "grasp.contacts",
+            contacts,
+            'must be a list: one object-frame point [x, y, z] [m] or box face ("+x" ... '
+            '"-z") per finger used, in the order of grasp.fingers',
+        )
     for key in ("clearance", "approach_time"):
         value = pins.get(key)
         if value is not None and (
@@ -265,6 +275,7 @@ def _synthesized_start(sc: Any, pins: dict[str, Any]) -> tuple[tuple[float, ...]
             max_normal_force=sc.grasp.max_force,
             facets=sc.grasp.facets,
             fingers=pins.get("fingers"),
+            contacts=pins.get("contacts"),
             wrenches=np.array(wrenches) if wrenches else None,
             seed=pins.get("seed", 0),
             clearance=pins.get("clearance", 0.015),

@@ -5,7 +5,10 @@ The search (``docs/synthesis.md`` has the measured numbers):
 1. **Seeds.** For each finger, ``samples`` points on the object's surface
    (:func:`~multifinger.synthesis.candidates.seed_points`: half around the
    direction of the finger's base, half anywhere), from one seeded random
-   stream: the result is a function of ``seed``.
+   stream: the result is a function of ``seed``. A finger whose contact is
+   pinned (``contacts``) is seeded at its point, or at its face's centre and
+   over that face (:class:`~multifinger.synthesis.candidates.ContactPin`), and
+   keeps only candidates that meet the pin.
 2. **Reach (IK within the joint limits).** Seed set ``s`` sends every finger
    to its ``s``-th seed at once (:class:`~multifinger.synthesis.ik.TipIK`,
    pink: ``seek``), then slides each tip onto the surface at signed
@@ -64,7 +67,7 @@ from multifinger.exceptions import (
 from multifinger.grasp import min_singular_value
 from multifinger.model.hand_model import HandModel
 from multifinger.objects import Ground, RigidObject
-from multifinger.synthesis.candidates import PosedObject, seed_points
+from multifinger.synthesis.candidates import ContactPin, PosedObject, contact_pins, seed_points
 from multifinger.synthesis.collision import CollisionScene, HandCollision
 from multifinger.synthesis.grasp import Grasp
 from multifinger.synthesis.ik import TipIK, inside_limits
@@ -184,6 +187,11 @@ def _integer(value: object, name: str, low: int, high: int) -> int:
 
 
 def _fingers(hand: HandModel, fingers: Sequence[int | str] | None) -> tuple[int, ...]:
+    return tuple(sorted(_finger_order(hand, fingers)))
+
+
+def _finger_order(hand: HandModel, fingers: Sequence[int | str] | None) -> tuple[int, ...]:
+    """The finger indices of ``fingers`` in the order given (None: all, in the hand's order)."""
     if fingers is None:
         return tuple(range(hand.n_fingers))
     valid = (
@@ -204,7 +212,7 @@ def _fingers(hand: HandModel, fingers: Sequence[int | str] | None) -> tuple[int,
             raise ArgumentError("fingers", fingers, valid)
     if len(set(out)) != len(out) or len(out) < 2:
         raise ArgumentError("fingers", fingers, valid)
-    return tuple(sorted(out))
+    return tuple(out)
 
 
 def _wrenches(wrenches: ArrayLike | None) -> NDArray:
@@ -315,8 +323,10 @@ class _Search:
         q_start: NDArray,
         top: int,
         displacements: NDArray,
+        pins: dict[int, ContactPin] | None = None,
     ) -> None:
         self.hand, self.obj = hand, obj
+        self.pins = pins or {}
         self.top = top
         self.displacements = displacements
         self.unfollowed = 0  # feasible grasps whose tips cannot follow the displacements
@@ -366,7 +376,13 @@ class _Search:
         for _round in range(1 + EXTRA_ROUNDS):
             self._round(out, [fingers[i] for i in active], [anchors[i] for i in active],
                         offsets[active])  # fmt: skip
-            active = [i for i in active if len(out[fingers[i]]) < MIN_CANDIDATES]
+            active = [  # a pinned point has one candidate
+                i
+                for i in active
+                if len(out[fingers[i]]) < MIN_CANDIDATES
+                and not (fingers[i] in self.pins and self.pins[fingers[i]].face is None
+                         and out[fingers[i]])
+            ]  # fmt: skip
             if not active:
                 break
         return out
@@ -380,7 +396,12 @@ class _Search:
     ) -> None:
         """One round of ``samples`` seed sets for ``fingers``; new candidates go to ``out``."""
         hand, obj = self.hand, self.obj
-        seeds = [seed_points(obj, a, self.samples, self.rng, hand.gravity_vector) for a in anchors]
+        seeds = [
+            self.pins[k].seeds(self.samples, self.rng)
+            if k in self.pins
+            else seed_points(obj, a, self.samples, self.rng, hand.gravity_vector)
+            for k, a in zip(fingers, anchors)
+        ]
         lo, hi = hand.model.lowerPositionLimit, hand.model.upperPositionLimit
         for s in range(self.samples):
             targets = np.array([p[s] + o * n[s] for (p, n), o in zip(seeds, offsets)])
@@ -397,6 +418,9 @@ class _Search:
                 if not error[i] <= REACH_TOLERANCE:
                     self.counts["reach"] += 1
                     self.closest = min(self.closest, float(error[i]))
+                    continue
+                if k in self.pins and not self.pins[k].met(points[k], normals[k]):
+                    self.counts["reach"] += 1  # a contact, but not the pinned one
                     continue
                 if penetration[k].max() > COLLISION_TOLERANCE:
                     self.counts["collision"] += 1
@@ -418,6 +442,15 @@ class _Search:
             reached = self.counts["collision"] > 0
             which = ", ".join(names[k] for k in empty)
             tries = self.counts["collision"] + self.counts["reach"]
+            pinned = [names[k] for k in empty if k in self.pins]
+            if pinned and not reached:
+                raise self._fail(
+                    "reach",
+                    f"unreachable within the joint limits: no fingertip of {', '.join(pinned)} "
+                    f"reaches its pinned contact (grasp.contacts) from "
+                    f"{(1 + EXTRA_ROUNDS) * self.samples} seeds; pin another contact or move "
+                    "the object",
+                )
             if not reached:
                 raise self._fail(
                     "reach",
@@ -787,6 +820,7 @@ def synthesize_ranked(
     displacements: ArrayLike | None = None,
     urdf: str | Path | None = None,
     package_dirs: Sequence[str | Path] = (),
+    contacts: Sequence[Any] | None = None,
 ) -> list[Grasp]:
     """The best ``top`` grasps of ``hand`` on ``obj``, best first (see :func:`synthesize`)."""
     t0 = time.perf_counter()
@@ -820,6 +854,10 @@ def synthesize_ranked(
         f"a force >= min_normal_force = {fmin:g} N",
     )
     used = _fingers(hand, fingers)
+    pins: dict[int, ContactPin] = {}
+    if contacts is not None:  # in the order of `fingers`
+        order = _finger_order(hand, fingers)
+        pins = dict(zip(order, contact_pins(posed, contacts, len(order))))
     w = _wrenches(wrenches)
     seed_ = _integer(seed, "seed", 0, 2**63 - 1)
     top_ = _integer(top, "top", 1, MAX_TOP)
@@ -849,7 +887,7 @@ def synthesize_ranked(
         min_normal_force=fmin,
         max_normal_force=fmax,
         fingers=used,
-        explicit_fingers=fingers is not None,
+        explicit_fingers=fingers is not None or contacts is not None,
         wrenches=w,
         seed=seed_,
         facets=facets_,
@@ -861,6 +899,7 @@ def synthesize_ranked(
         q_start=start,
         top=top_,
         displacements=moves,
+        pins=pins,
     )
     found = search.candidates()
     usable = search._usable(found)
@@ -974,7 +1013,13 @@ def synthesize(
             ((K, 3) object displacements from its start [m], e.g. a lift, that
             the tips must be able to follow within the limits: the path
             through them is checked by IK), ``urdf`` and ``package_dirs`` (a
-            URDF hand's collision geometry).
+            URDF hand's collision geometry), ``contacts`` (one pinned
+            contact per used finger, in the order of ``fingers``: an
+            object-frame point [m] on the surface within
+            :data:`~multifinger.synthesis.candidates.CONTACT_PIN_TOLERANCE`,
+            met within ``CONTACT_PIN_REACH``, or a box's face ``"+x"`` ...
+            ``"-z"``, the point on it chosen by the search; every finger
+            pinned must touch).
 
     Returns:
         The best :class:`~multifinger.synthesis.Grasp`.
