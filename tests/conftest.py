@@ -79,6 +79,29 @@ def symmetric_tripod(overrides: dict | None = None):
     )
 
 
+#: pinch-hold's hand-computed grasp (the tips on the box's +-x face centres, both fingers
+#: in the same posture: mirror images). pinch-hold synthesizes its grasp with the
+#: contacts pinned on those faces: the same contact points, other postures.
+PINCH_SYMMETRIC_Q0 = (1.051862, 1.054631, 0.995830) * 2
+
+
+def symmetric_pinch(overrides: dict | None = None):
+    """``pinch-hold`` (with ``overrides``) holding the box by :data:`PINCH_SYMMETRIC_Q0`.
+
+    For tests whose truth needs the mirror symmetry (no net twist from the
+    fingers' postures): the synthesized grasp's two fingers stand differently.
+    """
+    import dataclasses
+
+    from multifinger.scenarios import scenario
+    from multifinger.scenarios.references import StepReference
+
+    sc = scenario("pinch-hold", overrides)
+    return dataclasses.replace(
+        sc, q0=PINCH_SYMMETRIC_Q0, reference=StepReference(final=PINCH_SYMMETRIC_Q0)
+    )
+
+
 def cli_error_line(args: list[str], cwd) -> str:
     """Run ``python -m multifinger ARGS`` for real; assert it failed cleanly; its one line.
 

@@ -13,13 +13,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from conftest import symmetric_pinch
 from multifinger.exceptions import ContactStiffnessError
 from multifinger.scenarios import scenario
 from multifinger.simulation.plants.coupled import coupled_step
 
 
-def _build(name: str, overrides: dict, *, coupled: bool = True, check: bool = True):
-    sc = scenario(name, overrides)
+def _build(
+    name: str, overrides: dict, *, coupled: bool = True, check: bool = True, symmetric=False
+):
+    sc = symmetric_pinch(overrides) if symmetric else scenario(name, overrides)
     if not coupled:
         sc_sim, q0 = sc.build()  # scenarios build coupled worlds; rebuild the plant uncoupled
         world = sc_sim.world
@@ -104,14 +107,20 @@ def test_the_coupled_step_converges_to_the_hand_only_step():
 
 
 def test_a_light_box_at_the_default_stiffness_needs_no_substeps():
-    """2 g held by a 1000 N/m pinch at one substep: the explicit object spins up, coupled holds."""
+    """2 g held by a 1000 N/m pinch at one substep: the explicit object spins up, coupled holds.
+
+    The mirror-symmetric hand-computed pinch (conftest.symmetric_pinch): its fingers
+    exert no net twist, so a held box does not turn at all (the synthesized pinch's
+    postures differ: the coupled step holds it too, its angular velocity
+    reaching 5.7e-4 rad/s in 0.8 s).
+    """
     base = {"duration": 0.8, "substeps": 1, "grasp.waypoints": [], "disturbance": []}
     light = {**base, "object.mass": 0.002}
-    _, sim, q0 = _build("pinch-hold", light)
+    _, sim, q0 = _build("pinch-hold", light, symmetric=True)
     run = sim.run(0.8, q0)
     assert np.linalg.norm(run.objects.position[-1] - run.objects.position[0]) < 1e-4
     assert np.abs(run.objects.angular_velocity).max() < 1e-6
-    _, explicit, q0 = _build("pinch-hold", light, coupled=False, check=False)
+    _, explicit, q0 = _build("pinch-hold", light, coupled=False, check=False, symmetric=True)
     spun = explicit.run(0.8, q0)
     assert np.abs(spun.objects.angular_velocity).max() > 1.0  # the explicit step is unstable
     with pytest.raises(ContactStiffnessError):  # which is why its check refuses even 10 g

@@ -10,6 +10,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from conftest import symmetric_pinch
 from multifinger.crosscheck import (
     MujocoContact,
     MujocoGrasp,
@@ -280,7 +281,7 @@ def test_soft_fingers_are_torsional_friction_in_mujoco_too():
     from multifinger.objects.disturbance import Disturbance
     from multifinger.scenarios.scenario import ObjectSpec
 
-    base = scenario("pinch-hold")
+    base = symmetric_pinch()  # as tests/test_soft_finger.py: the mirror-symmetric pinch
     sphere = ObjectSpec(shape="sphere", radius=0.02, mass=0.15, position=base.object.position)
     twist = Disturbance(start=0.1, duration=0.25, force=(0, 0, 0), torque=(0.0018, 0, 0))
     spins = {}

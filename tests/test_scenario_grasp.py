@@ -7,7 +7,9 @@ are kept here only as the regression comparison: the synthesized grasp
 touches with as many fingertips, each on the object's surface at the
 contact depth (closed-form geometry), inside the joint limits, and its
 Ferrari-Canny epsilon (multifinger.grasp, from the contact geometry alone)
-is close to the hand-computed grasp's. The verdicts (held, lifted) are
+is close to the hand-computed grasp's (pinch-hold, two fingers: epsilon is 0
+for both, and its contacts, pinned on the +-x faces, are the hand-computed
+grasp's face centres). The verdicts (held, lifted) are
 asserted where the scenarios are run: tests/test_grasp_loop.py (tripod,
 five-finger, pinch), tests/test_trifinger_lift.py, tests/test_soft_finger.py
 and tests/test_crosscheck_mujoco.py (allegro-hold, tripod-hold).
@@ -43,6 +45,7 @@ HAND_COMPUTED = {
                      0.614886, 0.606389),
     "trifinger-lift": (-0.07215, 0.486762, -1.338067, -0.156132, 0.662505, -1.403258,
                        -0.094635, 0.587625, -1.375809),
+    "pinch-hold": (1.051862, 1.054631, 0.995830, 1.051862, 1.054631, 0.995830),
 }  # fmt: skip
 SYNTHESIZED = tuple(HAND_COMPUTED)
 #: The synthesized grasp's epsilon at least this fraction of the hand-computed one's
@@ -50,6 +53,9 @@ SYNTHESIZED = tuple(HAND_COMPUTED)
 #: follow all four goals, has the larger sigma_min, 0.97 against 0.77).
 EPSILON_RATIO = {"tripod-hold": 0.95, "five-finger-hold": 0.85, "allegro-hold": 0.9,
                  "trifinger-lift": 0.75}  # fmt: skip
+#: Two-finger grasps have no force closure (epsilon = 0 for both): their contacts,
+#: pinned on the faces the hand-computed grasp touches, are compared instead [m].
+PINNED_POINTS = {"pinch-hold": 1e-4}
 
 
 def _document(name: str) -> dict:
@@ -91,17 +97,18 @@ def test_the_file_gives_no_joint_angles(name: str) -> None:
     assert "object" in doc and "grasp" in doc
 
 
-def test_pinch_hold_keeps_its_angles_because_the_synthesis_refuses_it() -> None:
-    """Why pinch-hold still carries q0 (docs/synthesis.md): no synthesized pinch follows the lift.
+def test_pinch_hold_needs_its_contacts_pinned() -> None:
+    """Why pinch-hold pins contacts = ["+x", "-x"] (docs/synthesis.md): unpinned, no synthesized
+    pinch follows the lift.
 
     Seed 0 finds one grasp that resists the weight and the push; its tips cannot follow
     the 2 cm lift within the joint limits (reach).
     """
     doc = _document("pinch-hold")
-    assert "q0" in doc
-    doc = {k: v for k, v in doc.items() if k not in ("q0", "reference")}
+    assert doc["grasp"]["contacts"] == ["+x", "-x"]
+    grasp = {k: v for k, v in doc["grasp"].items() if k not in ("fingers", "contacts")}
     with pytest.raises(GraspNotFoundError, match="reach"):
-        scenario_grasp.synthesized_scenario(doc)
+        scenario_grasp.synthesized_scenario({**doc, "grasp": grasp})
 
 
 @pytest.mark.parametrize("name", SYNTHESIZED)
@@ -115,6 +122,9 @@ def test_the_synthesized_grasp_against_the_hand_computed_one(name: str) -> None:
     old_points, old_inward, _ = _contacts(sc, HAND_COMPUTED[name])
     assert len(points) == len(old_points)  # the same grasp type: as many fingertips touch
     center = np.asarray(sc.object.position)
+    if name in PINNED_POINTS:  # the hand-computed grasp's face centres, pinned as faces
+        np.testing.assert_allclose(points, old_points, rtol=0, atol=PINNED_POINTS[name])
+        return
     eps = ferrari_canny(points, inward, MU, center=center)
     eps_old = ferrari_canny(old_points, old_inward, MU, center=center)
     assert eps >= EPSILON_RATIO[name] * eps_old > 0.0

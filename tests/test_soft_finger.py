@@ -32,6 +32,7 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import minimize
 
+from conftest import symmetric_pinch
 from multifinger.contact import CoulombContact
 from multifinger.exceptions import ArgumentError, InfeasibleGraspError, SpecError
 from multifinger.grasp import (
@@ -46,7 +47,7 @@ from multifinger.objects import BodyState, Cylinder, ObjectScene
 from multifinger.objects.body_state import quaternion_to_rotation
 from multifinger.objects.disturbance import Disturbance
 from multifinger.objects.torsional_patch import PRESSURE_CONSTANTS, TorsionalPatch
-from multifinger.scenarios import loads_scenario, scenario
+from multifinger.scenarios import loads_scenario
 from multifinger.scenarios.grasp_sections import ObjectSpec
 from multifinger.simulation.object_world import ObjectWorld
 
@@ -239,9 +240,12 @@ def twisted_pinch(soft: bool):
 
     Point contacts cannot resist it (the controller drops that torque); soft
     fingers (3 mm Hertzian patches in the plant, the soft-finger cone in the
-    allocator) carry it by torsional friction.
+    allocator) carry it by torsional friction. The mirror-symmetric
+    hand-computed pinch (conftest.symmetric_pinch): the synthesized one's
+    fingers stand differently, twist the sphere by their postures too, and its
+    patches slip at times.
     """
-    sc = scenario("pinch-hold")
+    sc = symmetric_pinch()
     sphere = ObjectSpec(shape="sphere", radius=0.02, mass=0.15, position=sc.object.position)
     contact = dataclasses.replace(sc.contact, patch_radius=0.003 if soft else 0.0)
     grasp = dataclasses.replace(sc.grasp, contact_type="soft" if soft else "point", waypoints=())
