@@ -11,7 +11,8 @@ is close to the hand-computed grasp's (pinch-hold, two fingers: epsilon is 0
 for both, and its contacts, pinned on the +-x faces, are the hand-computed
 grasp's face centres). The verdicts (held, lifted) are
 asserted where the scenarios are run: tests/test_grasp_loop.py (tripod,
-five-finger, pinch), tests/test_trifinger_lift.py, tests/test_soft_finger.py
+five-finger, pinch), tests/test_trifinger_lift.py, tests/test_object_trajectory.py
+(trifinger-yaw), tests/test_soft_finger.py
 and tests/test_crosscheck_mujoco.py (allegro-hold, tripod-hold).
 """
 
@@ -46,13 +47,16 @@ HAND_COMPUTED = {
     "trifinger-lift": (-0.07215, 0.486762, -1.338067, -0.156132, 0.662505, -1.403258,
                        -0.094635, 0.587625, -1.375809),
     "pinch-hold": (1.051862, 1.054631, 0.995830, 1.051862, 1.054631, 0.995830),
+    "trifinger-yaw": (-0.07215, 0.486762, -1.338067, -0.156132, 0.662505, -1.403258,
+                      -0.094635, 0.587625, -1.375809),
 }  # fmt: skip
 SYNTHESIZED = tuple(HAND_COMPUTED)
 #: The synthesized grasp's epsilon at least this fraction of the hand-computed one's
-#: (measured: 0.99, 0.88, 0.92, 0.77; trifinger-lift's seed 3, the first whose tips can
+#: (measured: 0.99, 0.88, 0.92, 0.77, and trifinger-yaw's 1.00: its contacts pinned at
+#: the hand-computed grasp's face centres; trifinger-lift's seed 3, the first whose tips can
 #: follow all four goals, has the larger sigma_min, 0.97 against 0.77).
 EPSILON_RATIO = {"tripod-hold": 0.95, "five-finger-hold": 0.85, "allegro-hold": 0.9,
-                 "trifinger-lift": 0.75}  # fmt: skip
+                 "trifinger-lift": 0.75, "trifinger-yaw": 0.99}  # fmt: skip
 #: Two-finger grasps have no force closure (epsilon = 0 for both): their contacts,
 #: pinned on the faces the hand-computed grasp touches, are compared instead [m].
 PINNED_POINTS = {"pinch-hold": 1e-4}
