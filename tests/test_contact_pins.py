@@ -175,3 +175,26 @@ def test_cli_refuses_a_bad_pin_in_one_line_and_writes_nothing(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "grasp.contacts" in err and "1 mm" in err, err
     assert not out.exists()
+
+
+BOX_ARG = "box size=0.04,0.03,0.03 mass=0.03 position=0,0.17,-0.025"
+
+
+def test_the_grasp_cli_pins_contacts(paper, tmp_path, capsys):
+    """`multifinger grasp --contacts "+x;-x"` writes a scenario whose tips sit on those faces."""
+    import tomllib
+
+    from multifinger.cli import main
+
+    out = tmp_path / "out"
+    argv = ["grasp", "--hand", "paper", "--object", BOX_ARG, "--friction", "0.6"]
+    assert main([*argv, "--contacts", "+x;-x", "--top", "1", "--out", str(out)]) == 0
+    doc = tomllib.loads((out / "grasp.toml").read_text())
+    local = _tips(paper, doc["q0"]) - CENTER
+    np.testing.assert_allclose(local[:, 0], [0.02 + TIP - DEPTH, -(0.02 + TIP - DEPTH)], atol=5e-5)
+    capsys.readouterr()
+    bad = tmp_path / "bad"
+    assert main([*argv, "--contacts", "+x;0.03,0,0", "--out", str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "contacts" in err and "+10 mm off" in err, err
+    assert not bad.exists()

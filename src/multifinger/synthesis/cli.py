@@ -89,6 +89,19 @@ def _names(text: str) -> list[str]:
     return names
 
 
+def _contacts(text: str) -> list[Any]:
+    """``--contacts``: ``;``-separated items, each a box face (``+x``) or ``x,y,z`` [m]."""
+    out: list[Any] = []
+    for item in (x.strip() for x in text.split(";")):
+        if "," in item:
+            out.append(list(_numbers(3, "a --contacts point")(item)))
+        elif item:
+            out.append(item)  # a face name, checked against the object by the synthesis
+    if not out:
+        raise argparse.ArgumentTypeError(f"{text!r}: --contacts needs one contact per finger")
+    return out
+
+
 def add_parser(subparsers: Any) -> None:
     """Add the ``grasp`` subcommand (``set_defaults(handler=run_cli)``) to ``subparsers``."""
     p = subparsers.add_parser(
@@ -129,6 +142,12 @@ def add_parser(subparsers: Any) -> None:
                    help="largest normal force per contact [N] (5)")  # fmt: skip
     p.add_argument("--fingers", type=_names, metavar="T1,T2,...",
                    help="fingertip frames that must touch (default: any that reach)")  # fmt: skip
+    p.add_argument(
+        "--contacts", type=_contacts, metavar="C1;C2;...",
+        help="pin the contacts, one per finger in the order of --fingers (default: every "
+        "finger): an object-frame point x,y,z [m] on the surface or a box face +x, -x, +y, "
+        "-y, +z, -z (the point on it chosen by the search), separated by ';'",
+    )  # fmt: skip
     p.add_argument(
         "--wrench", type=_numbers(6, "--wrench"), action="append", default=[],
         metavar="FX,FY,FZ,TX,TY,TZ",
@@ -222,6 +241,7 @@ def run_cli(args: argparse.Namespace) -> int:
         min_normal_force=args.min_force,
         max_normal_force=args.max_force,
         fingers=args.fingers,
+        contacts=args.contacts,
         wrenches=np.array(args.wrench) if args.wrench else None,
         seed=args.seed,
         top=args.top,
