@@ -70,17 +70,22 @@ def test_pinned_points_are_where_the_tips_touch(paper, quaternion, pinned):
     assert np.all(grasp.q <= paper.model.upperPositionLimit)
 
 
-def test_pinned_faces_put_each_tip_on_its_face(paper):
+@pytest.mark.parametrize(
+    ("quaternion", "faces"),
+    [((0.0, 0.0, 0.0, 1.0), ["+x", "-x"]),
+     ((0.0, 0.0, 1.0, 0.0), ["-x", "+x"])],  # turned 180 deg about z: body -x is world +x
+)  # fmt: skip
+def test_pinned_faces_put_each_tip_on_its_face(paper, quaternion, faces):
     grasp = synthesize(
-        paper, BOX, position=CENTER, friction=MU, fingers=["f1_tip", "f2_tip"],
-        contacts=["+x", "-x"],
+        paper, BOX, position=CENTER, quaternion=quaternion, friction=MU,
+        fingers=["f1_tip", "f2_tip"], contacts=faces,
     )  # fmt: skip
-    local = _tips(paper, grasp.q) - CENTER  # body axes (no rotation)
+    local = (_tips(paper, grasp.q) - CENTER) @ _rotation(quaternion)  # body axes
     half = 0.5 * np.asarray(BOX.size)
-    np.testing.assert_allclose(local[:, 0], [half[0] + TIP - DEPTH, -(half[0] + TIP - DEPTH)],
-                               atol=5e-5)  # fmt: skip
+    sides = np.array([1.0 if f == "+x" else -1.0 for f in faces])
+    np.testing.assert_allclose(local[:, 0], sides * (half[0] + TIP - DEPTH), atol=5e-5)
     assert np.all(np.abs(local[:, 1:]) < half[1:])  # inside the face, not over an edge
-    np.testing.assert_allclose(grasp.normals, [[-1, 0, 0], [1, 0, 0]], atol=1e-6)
+    np.testing.assert_allclose(grasp.normals, [[-1, 0, 0], [1, 0, 0]], atol=1e-6)  # world
 
 
 def test_contacts_follow_the_order_of_fingers(paper):
