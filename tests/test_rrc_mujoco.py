@@ -1,0 +1,100 @@
+"""A move-cube trial's stages with MuJoCo as the plant: a push moves MuJoCo's cube as planned."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from multifinger.rrc import execute, push
+from multifinger.rrc.mujoco_replay import compare_trial, mujoco_replay, run_mujoco_stage
+from multifinger.rrc.task import CUBE_EDGE, Goal, Pose
+
+pytest.importorskip("mujoco")
+
+
+def _pose(x: float, y: float, yaw_deg: float = 0.0) -> Pose:
+    q = Rotation.from_euler("z", yaw_deg, degrees=True).as_quat()
+    return Pose((x, y, CUBE_EDGE / 2), tuple(float(c) for c in q))
+
+
+@pytest.fixture(scope="module")
+def one_push():
+    """A 50 mm push of a cube 110 mm out, towards the centre: (pose, push, document)."""
+    pose = _pose(0.11, 0.0, 5.0)
+    planned = push.plan_push(pose, np.array([0.06, 0.0]))
+    assert planned is not None
+    return pose, planned, execute.push_document(pose, planned)
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    c = a @ b / (np.linalg.norm(a) * np.linalg.norm(b))
+    return math.degrees(math.acos(min(1.0, max(-1.0, float(c)))))
+
+
+def test_a_push_moves_mujocos_cube_as_planned_and_as_ours(one_push):
+    pose, planned, document = one_push
+    plan = planned.as_dict()
+    d = np.array(plan["direction"])
+    stage = run_mujoco_stage(document)
+    assert stage.kind == "push" and stage.diverged_at is None
+    assert np.allclose(stage.start.position, pose.position, atol=1e-4)  # the document's cube
+    moved = np.array(stage.end.position) - np.array(stage.start.position)
+    # against the plan: along its direction (within 10 deg), by about its stroke (the
+    # capsule meets the face a few mm before the fingertip: a little more, not less)
+    assert _angle_deg(moved[:2], d[:2]) < 10.0
+    assert 0.8 * plan["stroke_m"] < np.linalg.norm(moved[:2]) < 1.3 * plan["stroke_m"]
+    # on the floor, untipped, at rest
+    assert abs(stage.end.position[2] - CUBE_EDGE / 2) < 1e-3
+    assert math.degrees(execute.tilt(stage.end)) < 2.0
+    assert stage.end_speed < execute.REST_SPEED
+    # against our simulator's run of the same document: the same move within 10 mm
+    _, result = execute.run_stage(document)
+    ours = result.objects.position[-1] - result.objects.position[0]
+    assert np.linalg.norm(moved - ours) < 0.01
+    assert _angle_deg(moved[:2], ours[:2]) < 10.0
+
+
+@pytest.mark.slow
+def test_the_replay_carries_mujocos_cube_and_compares_verdicts(one_push):
+    pose, _, document = one_push
+    # the same push twice: the second stage's cube starts where MuJoCo's first left it
+    # (rounded to 7 digits), not at the document's pose
+    stages = json.loads(json.dumps([{"scenario": document}, {"scenario": document}]))
+    rep = mujoco_replay(stages)
+    first, second = rep.stages
+    assert np.allclose(second.start.position, first.end.position, atol=1e-6)
+    apart = mujoco_replay(stages, carry=False)  # each stage from its document: both the same
+    assert np.allclose(apart.stages[1].end.position, first.end.position, atol=1e-9)
+    # a one-push trial judged by the task's rule in both engines: a goal where our cube ended
+    # (on the floor: the cube sinks 0.2 mm into it)
+    _, result = execute.run_stage(document)
+    end = result.objects.position[-1]
+    goal = Goal(1, Pose((float(end[0]), float(end[1]), CUBE_EDGE / 2), (0.0, 0.0, 0.0, 1.0)))
+    trial = {
+        "trial": 0,
+        "goal_position": list(goal.pose.position),
+        "goal_quaternion": [0.0, 0.0, 0.0, 1.0],
+        "final_position": [float(x) for x in end],
+        "final_quaternion": [float(x) for x in result.objects.quaternion[-1]],
+        "stages": [
+            {
+                "scenario": document,
+                "cube_start": {"position": list(pose.position)},
+                "cube_end": {"position": [float(x) for x in end]},
+            }
+        ],
+    }
+    row = compare_trial(trial, 1)
+    assert row["ours"]["success"] and row["ours"]["position_error"] < 1e-3
+    assert row["mujoco"]["success"] == (row["mujoco"]["position_error"] <= 0.02)
+    assert row["agree"] and row["final_distance"] < 0.01
+    assert row["final_distance"] == pytest.approx(
+        np.linalg.norm(np.array(first.end.position) - end), abs=1e-12
+    )
+    with pytest.raises(ValueError, match="at least one stage"):
+        mujoco_replay([])
+    assert row["mujoco"]["success"] == goal.evaluate(first.end).success
