@@ -12,7 +12,11 @@ The results are deterministic (no timings in the JSON); trials run in
 
 Run:
     python benchmarks/bench_rrc_mujoco.py DIR/rrc-level1.json [--sample N] [--workers W]
-        [--json OUT]
+        [--no-carry] [--json OUT]
+
+``--no-carry`` starts every stage from its document's cube (our simulator's
+pose): each stage alone, so the engines' differences do not add up over a
+trial and the verdict is the last stage's.
 """
 
 from __future__ import annotations
@@ -29,9 +33,9 @@ import numpy as np
 from multifinger.rrc.mujoco_replay import compare_trial
 
 
-def _one(args: tuple[dict[str, Any], int]) -> dict[str, Any]:
-    trial, level = args
-    return compare_trial(trial, level)
+def _one(args: tuple[dict[str, Any], int, bool]) -> dict[str, Any]:
+    trial, level, carry = args
+    return compare_trial(trial, level, carry=carry)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -40,6 +44,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("campaign", help="a campaign's rrc-levelL.json")
     p.add_argument("--sample", type=int, default=30, help="the first N trials (default 30)")
     p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    p.add_argument(
+        "--no-carry",
+        action="store_true",
+        help="start each stage's cube where the document says (our pose), not MuJoCo's",
+    )
     p.add_argument("--json", metavar="OUT", help="write the comparisons here")
     a = p.parse_args(argv)
     with open(a.campaign) as f:
@@ -48,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     trials = data["trials"][: a.sample]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(a.workers) as pool:
-        rows = list(pool.map(_one, [(t, level) for t in trials]))
+        rows = list(pool.map(_one, [(t, level, not a.no_carry) for t in trials]))
     wall = time.perf_counter() - t0
     for r in rows:
         o, m = r["ours"], r["mujoco"]
@@ -73,7 +82,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     if a.json:
         with open(a.json, "w") as f:
-            json.dump({"level": level, "campaign": a.campaign, "trials": rows}, f, indent=1)
+            json.dump(
+                {"level": level, "campaign": a.campaign, "carry": not a.no_carry, "trials": rows},
+                f,
+                indent=1,
+            )
     return 0
 
 

@@ -148,12 +148,15 @@ def _displacement(start: Any, end: Any) -> list[float]:
     return [float(b - a) for a, b in zip(start, end)]
 
 
-def compare_trial(trial: dict[str, Any], level: int, contact: Any = None) -> dict[str, Any]:
+def compare_trial(
+    trial: dict[str, Any], level: int, *, carry: bool = True, contact: Any = None
+) -> dict[str, Any]:
     """One trial of a campaign's JSON, judged by the task's rule in both engines.
 
     Args:
         trial: An entry of ``rrc-levelL.json``'s ``trials`` (with ``stages``).
         level: The campaign's level.
+        carry: As :func:`mujoco_replay`'s.
         contact: MuJoCo's contact settings.
 
     Returns:
@@ -161,8 +164,9 @@ def compare_trial(trial: dict[str, Any], level: int, contact: Any = None) -> dic
         ``rotation_error`` [rad], ``final_position``, ``final_quaternion``),
         ``agree``, ``final_distance`` (between the engines' final positions
         [m]), and per stage ``kind``, ``ours_displacement`` and
-        ``mujoco_displacement`` (of the cube's centre over the stage [m]) and
-        MuJoCo's ``tilt_deg`` at the stage's end. A trial without stages
+        ``mujoco_displacement`` (of the cube's centre over the stage [m]),
+        MuJoCo's cube at the stage's start and end (``mujoco_start``,
+        ``mujoco_end``: ``Pose.as_dict()``) and its ``tilt_deg`` at the end. A trial without stages
         (nothing was run) agrees trivially and says so (``stages`` empty).
     """
     from multifinger.rrc.execute import tilt
@@ -172,7 +176,7 @@ def compare_trial(trial: dict[str, Any], level: int, contact: Any = None) -> dic
     ours = goal.evaluate(ours_pose)
     stages = trial.get("stages") or []
     if stages:
-        rep = mujoco_replay(stages, contact=contact)
+        rep = mujoco_replay(stages, carry=carry, contact=contact)
         theirs_pose = rep.final
         rows = [
             {
@@ -181,6 +185,8 @@ def compare_trial(trial: dict[str, Any], level: int, contact: Any = None) -> dic
                     r["cube_start"]["position"], r["cube_end"]["position"]
                 ),
                 "mujoco_displacement": _displacement(s.start.position, s.end.position),
+                "mujoco_start": s.start.as_dict(),
+                "mujoco_end": s.end.as_dict(),
                 "tilt_deg": math.degrees(tilt(s.end)),
                 "diverged_at": s.diverged_at,
             }
