@@ -12,11 +12,13 @@ The results are deterministic (no timings in the JSON); trials run in
 
 Run:
     python benchmarks/bench_rrc_mujoco.py DIR/rrc-level1.json [--sample N] [--workers W]
-        [--no-carry] [--json OUT]
+        [--no-carry | --replan] [--json OUT]
 
 ``--no-carry`` starts every stage from its document's cube (our simulator's
 pose): each stage alone, so the engines' differences do not add up over a
-trial and the verdict is the last stage's.
+trial and the verdict is the last stage's. ``--replan`` plans every stage
+again on MuJoCo's cube (``execute_trial(..., engine="mujoco")``: the closed
+loop over stages, on MuJoCo).
 """
 
 from __future__ import annotations
@@ -30,12 +32,14 @@ from typing import Any
 
 import numpy as np
 
-from multifinger.rrc.mujoco_replay import compare_trial
+from multifinger.rrc.mujoco_replay import compare_trial, replan_trial
 
 
-def _one(args: tuple[dict[str, Any], int, bool]) -> dict[str, Any]:
-    trial, level, carry = args
-    return compare_trial(trial, level, carry=carry)
+def _one(args: tuple[dict[str, Any], int, str, float]) -> dict[str, Any]:
+    trial, level, mode, episode = args
+    if mode == "replan":
+        return replan_trial(trial, level, episode)
+    return compare_trial(trial, level, carry=mode == "carry")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -49,21 +53,30 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="start each stage's cube where the document says (our pose), not MuJoCo's",
     )
+    p.add_argument(
+        "--replan",
+        action="store_true",
+        help="plan every stage again on MuJoCo's cube (execute_trial on MuJoCo)",
+    )
     p.add_argument("--json", metavar="OUT", help="write the comparisons here")
     a = p.parse_args(argv)
     with open(a.campaign) as f:
         data = json.load(f)
     level = int(data["config"]["level"])
+    episode = float(data["config"]["episode_s"])
+    mode = "replan" if a.replan else "stage" if a.no_carry else "carry"
     trials = data["trials"][: a.sample]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(a.workers) as pool:
-        rows = list(pool.map(_one, [(t, level, not a.no_carry) for t in trials]))
+        rows = list(pool.map(_one, [(t, level, mode, episode) for t in trials]))
     wall = time.perf_counter() - t0
     for r in rows:
         o, m = r["ours"], r["mujoco"]
         moves = " ".join(
             f"{s['kind']}:{np.linalg.norm(s['ours_displacement'][:2]) * 1e3:.1f}/"
             f"{np.linalg.norm(s['mujoco_displacement'][:2]) * 1e3:.1f}mm"
+            if s["ours_displacement"] is not None
+            else f"{s['kind']}:-/{np.linalg.norm(s['mujoco_displacement'][:2]) * 1e3:.1f}mm"
             for s in r["stages"]
         )
         print(
@@ -83,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.json:
         with open(a.json, "w") as f:
             json.dump(
-                {"level": level, "campaign": a.campaign, "carry": not a.no_carry, "trials": rows},
+                {"level": level, "campaign": a.campaign, "mode": mode, "trials": rows},
                 f,
                 indent=1,
             )

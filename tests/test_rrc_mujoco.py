@@ -98,3 +98,26 @@ def test_the_replay_carries_mujocos_cube_and_compares_verdicts(one_push):
     with pytest.raises(ValueError, match="at least one stage"):
         mujoco_replay([])
     assert row["mujoco"]["success"] == goal.evaluate(first.end).success
+
+
+def test_a_stage_runs_on_a_named_engine_only(one_push):
+    from multifinger.exceptions import SpecError
+
+    _, _, document = one_push
+    with pytest.raises(SpecError, match="engine"):
+        execute.run_stage(document, engine="bullet")
+    assert execute.ENGINES == ("multifinger", "mujoco")
+
+
+def test_a_trial_planned_stage_by_stage_on_mujoco_reaches_a_floor_goal():
+    # the level-1 trial of test_rrc_push.py (goal 80 mm inwards), every stage run and
+    # planned again on MuJoCo's cube: the closed loop over stages on the second engine
+    initial = _pose(0.11, 0.0, 5.0)
+    goal = Goal(1, Pose((0.03, 0.0, CUBE_EDGE / 2), (0.0, 0.0, 0.0, 1.0)))
+    ex = execute.execute_trial(1, initial, goal, 15.0, engine="mujoco")
+    assert ex.pushes >= 1 and goal.evaluate(ex.final).success, ex.final
+    for a, b in zip(ex.stages, ex.stages[1:]):  # each planned where MuJoCo left the cube
+        assert np.allclose(
+            b["scenario"]["object"]["position"], a["cube_end"]["position"], atol=1e-6
+        )
+    assert all(s["max_torque_Nm"] <= 0.396 + 1e-12 for s in ex.stages)

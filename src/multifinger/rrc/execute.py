@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from multifinger.exceptions import SpecError
 from multifinger.rrc.plan import TrialPlan, final_pose, min_episode, plan_trial
 from multifinger.rrc.task import CUBE_EDGE, SUCCESS_POSITION, Goal, Pose
 
@@ -135,12 +136,44 @@ def _rounded_pose(pose: Pose) -> Pose:
     return Pose(tuple(rounded(list(pose.position))), tuple(rounded(list(pose.quaternion))))
 
 
-def run_stage(document: dict[str, Any]) -> tuple[Any, Any]:
-    """Build and run one stage's scenario: ``(scenario, result)``."""
+#: The plants a stage can run on (:func:`run_scenario`).
+ENGINES = ("multifinger", "mujoco")
+
+
+def run_scenario(sc: Any, engine: str = "multifinger") -> Any:
+    """Run a stage's scenario on ``engine``: its :class:`~multifinger.simulation.SimulationResult`.
+
+    Args:
+        sc: The stage's scenario.
+        engine: ``"multifinger"`` (our simulator, ``sc.run()``) or ``"mujoco"``
+            (MuJoCo as the plant of the same driver, controller and stages:
+            :class:`~multifinger.crosscheck.MujocoGrasp`, the same number of samples).
+
+    Raises:
+        SpecError: If ``engine`` is neither.
+    """
+    if engine == "multifinger":
+        return sc.run()
+    if engine == "mujoco":
+        from multifinger.crosscheck import MujocoGrasp
+
+        grasp = MujocoGrasp(sc)
+        sim = grasp.simulator()
+        sim.reset(grasp.q0)
+        return sim.record(round(sc.duration / sc.dt) + 1)
+    raise SpecError("engine", engine, f"must be one of {', '.join(ENGINES)}")
+
+
+def run_stage(document: dict[str, Any], engine: str = "multifinger") -> tuple[Any, Any]:
+    """Build and run one stage's scenario on ``engine`` (:func:`run_scenario`).
+
+    Returns:
+        ``(scenario, result)``.
+    """
     from multifinger.scenarios.toml_io import scenario_from_dict
 
     sc = scenario_from_dict(document)
-    return sc, sc.run()
+    return sc, run_scenario(sc, engine)
 
 
 @dataclass
@@ -207,7 +240,13 @@ def _record(
 
 
 def execute_trial(
-    level: int, initial: Pose, goal: Goal, episode: float, seed: int = 0
+    level: int,
+    initial: Pose,
+    goal: Goal,
+    episode: float,
+    seed: int = 0,
+    *,
+    engine: str = "multifinger",
 ) -> Execution:
     """Plan and run one trial stage by stage (see the module docstring).
 
@@ -217,6 +256,9 @@ def execute_trial(
         goal: The goal.
         episode: Simulated time of the trial [s] (:func:`~multifinger.rrc.plan.check_episode`).
         seed: Seed of the grasp synthesis.
+        engine: The plant every stage runs on (:func:`run_scenario`): each
+            stage is planned on the cube where this engine's previous stage
+            left it (``"mujoco"``: the closed loop over stages on MuJoCo).
 
     Returns:
         The stages as run, the final pose and the grasp stage's plan.
@@ -253,7 +295,7 @@ def execute_trial(
             ex.note = f"no time left for a push of {gap * 1e3:.0f} mm"
             break
         document = push_document(pose, push)
-        sc, result = run_stage(document)
+        sc, result = run_stage(document, engine)
         record = _record("push", t, document, sc, result, pose)
         record["push"] = {**push.as_dict(), "target": [float(x) for x in aim]}
         if record["end_speed_m_s"] > REST_SPEED:
@@ -285,7 +327,7 @@ def execute_trial(
     ex.plan = plan
     if plan.scenario is not None:
         assert plan.document is not None
-        result = plan.scenario.run()
+        result = run_scenario(plan.scenario, engine)
         ex.stages.append(_record("grasp", t, plan.document, plan.scenario, result, pose))
         t += float(result.t[-1])
         ex.final = final_pose(result)
@@ -309,6 +351,7 @@ def replay(stages: list[dict[str, Any]]) -> Pose:
 
 
 __all__ = [
+    "ENGINES",
     "GRASP_RADIUS",
     "MAX_DETOURS",
     "MAX_PUSHES",
@@ -320,6 +363,7 @@ __all__ = [
     "push_document",
     "push_target",
     "replay",
+    "run_scenario",
     "run_stage",
     "tilt",
 ]

@@ -217,10 +217,78 @@ def compare_trial(
     }
 
 
+def replan_trial(trial: dict[str, Any], level: int, episode: float) -> dict[str, Any]:
+    """One trial planned and run again with MuJoCo as the plant of every stage.
+
+    The closed loop over stages on MuJoCo: :func:`~multifinger.rrc.execute.execute_trial`
+    with ``engine="mujoco"``, each stage planned on the cube where MuJoCo's
+    previous stage left it (the same planner, controller and seed as the
+    campaign's trial).
+
+    Args:
+        trial: An entry of ``rrc-levelL.json``'s ``trials``.
+        level: The campaign's level.
+        episode: The campaign's episode [s] (its ``config``).
+
+    Returns:
+        As :func:`compare_trial` (``stages``: MuJoCo's stages, each with its
+        kind, its displacement and ours, None where our k-th stage is
+        missing or of another kind), plus each
+        engine's number of ``pushes`` and ``failure`` notes.
+    """
+    from multifinger.rrc.execute import execute_trial
+
+    initial = Pose(tuple(trial["initial_position"]), tuple(trial["initial_quaternion"]))
+    goal = Goal(level, Pose(tuple(trial["goal_position"]), tuple(trial["goal_quaternion"])))
+    ours_pose = Pose(tuple(trial["final_position"]), tuple(trial["final_quaternion"]))
+    ex = execute_trial(level, initial, goal, episode, seed=0, engine="mujoco")
+    theirs_pose = ex.final if ex.final is not None else initial
+    ours, theirs = goal.evaluate(ours_pose), goal.evaluate(theirs_pose)
+    stages = trial.get("stages") or []
+    rows = [
+        {
+            "kind": b["kind"],
+            "ours_displacement": None
+            if a is None or a["kind"] != b["kind"]
+            else _displacement(a["cube_start"]["position"], a["cube_end"]["position"]),
+            "mujoco_displacement": _displacement(
+                b["cube_start"]["position"], b["cube_end"]["position"]
+            ),
+        }
+        for a, b in zip(stages + [None] * len(ex.stages), ex.stages)
+    ]
+
+    def side(pose: Pose, score: Any) -> dict[str, Any]:
+        return {
+            "success": bool(score.success),
+            "position_error": float(score.position_error),
+            "rotation_error": float(score.rotation_error),
+            "final_position": list(pose.position),
+            "final_quaternion": list(pose.quaternion),
+        }
+
+    note = ex.note or (ex.plan.note if ex.plan is not None else "")
+    return {
+        "trial": trial.get("trial"),
+        "ours": {
+            **side(ours_pose, ours),
+            "pushes": trial.get("pushes"),
+            "failure": trial.get("failure"),
+        },
+        "mujoco": {**side(theirs_pose, theirs), "pushes": ex.pushes, "failure": note},
+        "agree": bool(ours.success) == bool(theirs.success),
+        "final_distance": float(
+            np.linalg.norm(np.array(ours_pose.position) - np.array(theirs_pose.position))
+        ),
+        "stages": rows,
+    }
+
+
 __all__ = [
     "MujocoReplay",
     "MujocoStage",
     "compare_trial",
     "mujoco_replay",
+    "replan_trial",
     "run_mujoco_stage",
 ]
