@@ -217,7 +217,9 @@ def compare_trial(
     }
 
 
-def replan_trial(trial: dict[str, Any], level: int, episode: float) -> dict[str, Any]:
+def replan_trial(
+    trial: dict[str, Any], level: int, episode: float, seed: int | None = None
+) -> dict[str, Any]:
     """One trial planned and run again with MuJoCo as the plant of every stage.
 
     The closed loop over stages on MuJoCo: :func:`~multifinger.rrc.execute.execute_trial`
@@ -229,6 +231,10 @@ def replan_trial(trial: dict[str, Any], level: int, episode: float) -> dict[str,
         trial: An entry of ``rrc-levelL.json``'s ``trials``.
         level: The campaign's level.
         episode: The campaign's episode [s] (its ``config``).
+        seed: The campaign's seed: the initial pose and goal are drawn again
+            exactly (:func:`~multifinger.rrc.benchmark.draw_trial`), as our
+            trial ran; None: the entry's, rounded to 7 digits (a rim push can
+            turn on less: level 1's trial 21 took another 4th push in MuJoCo).
 
     Returns:
         As :func:`compare_trial` (``stages``: MuJoCo's stages, each with its
@@ -238,8 +244,13 @@ def replan_trial(trial: dict[str, Any], level: int, episode: float) -> dict[str,
     """
     from multifinger.rrc.execute import execute_trial
 
-    initial = Pose(tuple(trial["initial_position"]), tuple(trial["initial_quaternion"]))
-    goal = Goal(level, Pose(tuple(trial["goal_position"]), tuple(trial["goal_quaternion"])))
+    if seed is None:
+        initial = Pose(tuple(trial["initial_position"]), tuple(trial["initial_quaternion"]))
+        goal = Goal(level, Pose(tuple(trial["goal_position"]), tuple(trial["goal_quaternion"])))
+    else:
+        from multifinger.rrc.benchmark import draw_trial
+
+        initial, goal = draw_trial(seed, level, int(trial["trial"]))
     ours_pose = Pose(tuple(trial["final_position"]), tuple(trial["final_quaternion"]))
     ex = execute_trial(level, initial, goal, episode, seed=0, engine="mujoco")
     theirs_pose = ex.final if ex.final is not None else initial
