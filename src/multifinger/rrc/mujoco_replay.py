@@ -196,19 +196,10 @@ def compare_trial(
         theirs_pose, rows = ours_pose, []
     theirs = goal.evaluate(theirs_pose)
 
-    def side(pose: Pose, score: Any) -> dict[str, Any]:
-        return {
-            "success": bool(score.success),
-            "position_error": float(score.position_error),
-            "rotation_error": float(score.rotation_error),
-            "final_position": list(pose.position),
-            "final_quaternion": list(pose.quaternion),
-        }
-
     return {
         "trial": trial.get("trial"),
-        "ours": side(ours_pose, ours),
-        "mujoco": side(theirs_pose, theirs),
+        "ours": _side(ours_pose, ours),
+        "mujoco": _side(theirs_pose, theirs),
         "agree": bool(ours.success) == bool(theirs.success),
         "final_distance": float(
             np.linalg.norm(np.array(ours_pose.position) - np.array(theirs_pose.position))
@@ -269,24 +260,15 @@ def replan_trial(
         for a, b in zip(stages + [None] * len(ex.stages), ex.stages)
     ]
 
-    def side(pose: Pose, score: Any) -> dict[str, Any]:
-        return {
-            "success": bool(score.success),
-            "position_error": float(score.position_error),
-            "rotation_error": float(score.rotation_error),
-            "final_position": list(pose.position),
-            "final_quaternion": list(pose.quaternion),
-        }
-
     note = ex.note or (ex.plan.note if ex.plan is not None else "")
     return {
         "trial": trial.get("trial"),
         "ours": {
-            **side(ours_pose, ours),
+            **_side(ours_pose, ours),
             "pushes": trial.get("pushes"),
             "failure": trial.get("failure"),
         },
-        "mujoco": {**side(theirs_pose, theirs), "pushes": ex.pushes, "failure": note},
+        "mujoco": {**_side(theirs_pose, theirs), "pushes": ex.pushes, "failure": note},
         "agree": bool(ours.success) == bool(theirs.success),
         "final_distance": float(
             np.linalg.norm(np.array(ours_pose.position) - np.array(theirs_pose.position))
@@ -303,3 +285,14 @@ __all__ = [
     "replan_trial",
     "run_mujoco_stage",
 ]
+
+
+def _side(pose: Pose, score: Any) -> dict[str, Any]:
+    """One engine's verdict and final pose, as the comparison records them."""
+    return {
+        "success": bool(score.success),
+        "position_error": float(score.position_error),
+        "rotation_error": float(score.rotation_error),
+        "final_position": list(pose.position),
+        "final_quaternion": list(pose.quaternion),
+    }
