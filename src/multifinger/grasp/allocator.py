@@ -33,6 +33,16 @@ from multifinger.registry import Registry
 
 _ORIGIN = np.zeros(3)
 
+
+def kernel_point(point: NDArray) -> NDArray:
+    """A checked (3,) float point as the compiled kernels take it: a read-only one copied.
+
+    numba types a read-only array apart from a writable one: passing both
+    would compile every kernel twice.
+    """
+    return point if point.flags.writeable else point.copy()
+
+
 #: Allocator classes by name (filled as the subclasses are defined).
 ALLOCATORS: Registry[type[ForceAllocator]] = Registry("force allocator", key="allocation")
 
@@ -417,8 +427,7 @@ class ForceAllocator(ABC):
             c = check.point(center)
         if c.shape != (3,):
             check.point(center)
-        if not c.flags.writeable:  # a read-only view: the kernels compile one variant
-            c = c.copy()
+        c = kernel_point(c)
         mask = None if active is None else check.active_mask(active, n)
         soft = self._torsion is not None
         e = np.empty((6, (4 if soft else 3) * n))

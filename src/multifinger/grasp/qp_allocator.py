@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from multifinger.exceptions import ArgumentError, InfeasibleGraspError
 from multifinger.grasp._diagnosis import diagnose as explain
 from multifinger.grasp._qp_backends import make_backend
-from multifinger.grasp.allocator import _ORIGIN, ForceAllocator
+from multifinger.grasp.allocator import _ORIGIN, ForceAllocator, kernel_point
 from multifinger.grasp.force_check import DEFAULT_TOLERANCE
 from multifinger.grasp.kernels import answer_ok, frame_forces, line_direction, line_null_row
 
@@ -209,7 +209,7 @@ class QPAllocator(ForceAllocator):
             if np.abs(w).max() > self._tolerance:
                 raise InfeasibleGraspError("wrench", "no contact is active, the wrench is not zero")
             return forces
-        er, wr = self._reduce(ea, w, pa, None if center is None else np.array(center, float))
+        er, wr = self._reduce(ea, w, pa, center)
         x = self._backend.solve(er, wr, idx)
         if x is None or not self._valid(x, ea, w, idx):
             status = self._backend.last_status if x is None else "answer failed the checks"
@@ -246,7 +246,7 @@ class QPAllocator(ForceAllocator):
         return found
 
     def _reduce(
-        self, e: NDArray, w: NDArray, points: NDArray, center: NDArray | None
+        self, e: NDArray, w: NDArray, points: NDArray, center: ArrayLike | None
     ) -> tuple[NDArray, NDArray]:
         """Independent rows of ``E x = w`` when the active points are collinear.
 
@@ -274,7 +274,8 @@ class QPAllocator(ForceAllocator):
                 raise self._out_of_range(w, float(np.abs(null @ w).max()), kind)
             return keep @ e, keep @ w
         dx, dy, dz = line
-        drop, off = line_null_row(points, _ORIGIN if center is None else center, dx, dy, dz, w)
+        c = _ORIGIN if center is None else kernel_point(np.asarray(center, dtype=float))
+        drop, off = line_null_row(points, c, dx, dy, dz, w)
         if off > scale:
             raise self._out_of_range(w, off, "the line through them")
         rows = _ROWS_WITHOUT[drop]
