@@ -209,13 +209,19 @@ def test_the_time_overlay_follows_the_animation_in_a_browser(tmp_path: Path, chr
         viewer.add_object(sc.contact)
         viewer.play(run, fps=10, at=at)
         dom = page_dom(viewer.save_html(tmp_path / f"{name}.html"), browser=browser)
-        found[name] = re.search(r'<div id="mf-time" data-source="(\w+)">([^<]*)</div>', dom)
-    # the script ran (only it sets data-source); the still page keeps its frame's time,
-    # the played one follows the animation to its end: its last frame, or the one before
-    # (t = 0.4 s in about 1 run of 4, in the shared browser and in one of its own alike;
-    # why the page's last update stops a frame short is not established)
-    assert found["still"].groups() == ("still", "t = 0.200 s")
-    assert found["played"].groups() in (("animation", "t = 0.500 s"), ("animation", "t = 0.400 s"))
+        found[name] = re.search(
+            r'<div id="mf-time" data-source="(\w+)" data-animator-time="([^"]*)">([^<]*)</div>', dom
+        )
+    # the script ran (only it sets data-source); the still page keeps its frame's time
+    assert found["still"].group(1, 3) == ("still", "t = 0.200 s")
+    # the played one shows the frame of the animator's clock at the moment the DOM was
+    # read: headless Chromium reads it at a virtual time that varies from run to run
+    # (performance.now() measured 1.0-10 s, the animation still playing in about 1 run
+    # of 4), so the test checks the mapping, not the instant
+    source, clock, text = found["played"].groups()
+    assert source == "animation" and 0.0 < float(clock) <= 0.5 + 1e-9
+    frame = min(5, max(0, math.floor(float(clock) * 10 + 0.5)))  # as Math.round
+    assert text == time_text(viewer.frame_times[frame])
 
 
 def test_object_from_result_metadata() -> None:

@@ -1562,6 +1562,7 @@ _TIME_JS = """
     }}
     box.textContent = "t = " + t.toFixed(3) + " s";
     box.dataset.source = started ? "animation" : "still";  // set by this script only
+    box.dataset.animatorTime = String(animator.time);  // the animator's clock [s] it read
     window.requestAnimationFrame(tick);
   }}
   tick();
