@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from multifinger.exceptions import InfeasibleGraspError
 from multifinger.grasp import QPAllocator
 from multifinger.grasp._validation import MIN_NORMAL_LENGTH
 from multifinger.grasp.grasp_matrix import grasp_matrix_in_frames
@@ -123,3 +124,51 @@ def test_an_allocation_through_the_kernels_is_the_minimum_norm_answer():
     pressing = -np.einsum("ij,ij->i", forces, normals)
     assert np.allclose(pressing, 0.5, atol=1e-9)  # the min normal force binds on each
     assert np.allclose(forces[:, 1], 0.49 / 3, atol=1e-9)  # friction shares the weight
+
+
+def _ring(n, radius, rng):
+    """Contact points on a circle about a random centre and their outward normals."""
+    angles = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False) + rng.uniform(0, 0.3, n)
+    outward = np.stack([np.cos(angles), np.sin(angles), rng.uniform(-0.3, 0.3, n)], axis=1)
+    center = rng.uniform(-0.01, 0.01, 3)
+    return center + radius * outward, outward, center
+
+
+@pytest.mark.parametrize("n", [3, 5])
+def test_solve_every_is_solve_bit_for_bit_along_a_run(n):
+    """The compiled path (qp_rows, DAQP in place, qp_answer) against ``solve``, step by step.
+
+    Two allocators take the same slowly varying problems, so their warm starts
+    stay the same; some wrenches are out of reach (the same undiagnosed error,
+    the forces untouched), one step has collinear contacts (the checked path).
+    """
+    rng = np.random.default_rng(n)
+    plain = QPAllocator(n, friction=0.5, min_normal_force=0.2, max_normal_force=5.0)
+    fast = QPAllocator(n, friction=0.5, min_normal_force=0.2, max_normal_force=5.0)
+    points, outward, center = _ring(n, 0.03, rng)
+    out = np.full((n, 3), 7.0)
+    solved = failed = 0
+    for k in range(300):
+        points = points + rng.normal(0.0, 2e-4, points.shape)
+        wrench = np.concatenate([rng.normal(0.0, 1.0, 3), rng.normal(0.0, 0.01, 3)])
+        if k % 50 == 49:
+            wrench[2] = 40.0  # more than the normal forces allow
+        if k == 120:  # collinear contacts: the checked path reduces the rows
+            line = np.outer(np.linspace(-0.02, 0.02, n), [1.0, 0.0, 0.0])
+            args = (line, np.tile([0.0, 1.0, 0.0], (n, 1)), np.zeros(6), np.zeros(3))
+        else:
+            args = (points, outward, wrench, center.copy())
+        try:
+            expect = plain.solve(args[0], -args[1], args[2], center=args[3], diagnose=False)
+        except InfeasibleGraspError:
+            before = out.copy()
+            with pytest.raises(InfeasibleGraspError, match="found no admissible forces"):
+                fast.solve_every(*args, out, diagnose=False)
+            assert np.array_equal(out, before)
+            failed += 1
+            continue
+        fast.solve_every(*args, out, diagnose=False)
+        assert np.array_equal(out, expect), k
+        solved += 1
+    assert solved > 250 and failed >= 5
+    assert fast.state() == plain.state()  # the same warm starts

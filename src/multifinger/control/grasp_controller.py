@@ -61,7 +61,14 @@ import pinocchio as pin
 from multifinger import validation as v
 from multifinger.control.contact_phases import ContactPhase, ContactSchedule
 from multifinger.control.controller import ControlIO, ControlKernel, Controller, ControlPlan
-from multifinger.control.kernels import drop_line_torque, object_wrench
+from multifinger.control.kernels import (
+    ALLOCATE_DROPPED,
+    LEFT,
+    TOO_FEW,
+    drop_line_torque,
+    grasp_command,
+    object_wrench,
+)
 from multifinger.control.object_trajectory import DROP_DISTANCE, ObjectTrajectory
 from multifinger.exceptions import InfeasibleGraspError, SpecError
 from multifinger.grasp import ForceAllocator
@@ -421,19 +428,95 @@ class GraspController(Controller):
         closest, soft = self.on_infeasible == "closest", allocator.soft
         lever = closest_weights
         min_contacts, release_sq = self.min_contacts, self.release_distance**2
-        kp_m, kv_m, kr, kw = m * g.kp, m * g.kv, g.kr, g.kw
-        wrench, still = np.zeros(6), np.zeros(3)
+        # the object level's constants and per-step references, as grasp_command reads them
+        gains = np.array([m * g.kp, m * g.kv, g.kr, g.kw])
+        p_d, feed_force = np.ascontiguousarray(p_d), np.ascontiguousarray(feed_force)
+        known_torque = np.ascontiguousarray(known_torque)
+        if turning:
+            alpha_d, omega_d = np.ascontiguousarray(alpha_d), np.ascontiguousarray(omega_d)
+        else:  # hold the start orientation: no desired rates
+            alpha_d = omega_d = np.zeros((len(plan.t), 3))
+        wrench = np.zeros(6)
         log3, clock = pin.log3, time.perf_counter_ns
         phases, times = self.phases, plan.t
         diagnosing = _DIAGNOSE_FIRST.get()  # False in a campaign: count only
         n_tips = allocator.n_contacts
         inward = np.empty_like(normals)  # -normals, the allocator's convention
+        release_distance = self.release_distance
+
+        def failed(e: InfeasibleGraspError, active: np.ndarray) -> None:
+            """Count a failed allocation and answer it (the closest feasible or the last forces)."""
+            stats.failures += 1
+            fallback = "keeping the last forces"
+            if closest:
+                weight = lever(_lever_length(points[active], pos))
+                forces[~active] = 0.0
+                kept = allocator.check(
+                    points, -normals, forces, wrench, center=pos, active=active
+                ).wrench_residual
+                try:
+                    forces[:] = allocator.closest_feasible(
+                        points, -normals, wrench, center=pos, active=active
+                    )
+                except InfeasibleGraspError:
+                    pass  # DAQP failed (not seen): keep the last forces
+                else:
+                    stats.fallbacks += 1
+                    fallback = "applying the closest feasible forces"
+                    size = float(np.linalg.norm(allocator.last_residual * weight))
+                    stats.fallback_residual_max = max(stats.fallback_residual_max, size)
+                    size = float(np.linalg.norm(kept * weight))
+                    stats.kept_residual_max = max(stats.kept_residual_max, size)
+            forces[~active] = 0.0  # forces only where there is contact
+            if stats.failures == 1:
+                log.warning("force allocation failed (%s): %s", fallback, e)
+                stats.first_error = str(e)
+            stats.last_error = str(e)
 
         def kernel(i: int, out: np.ndarray) -> np.ndarray:
+            """Every fingertip a contact of its own (no contact switching)."""
             tau = inner(i, out)
-            active = depth > 0.0
-            if phases is not None:  # contact switching: only the fingers in the grasp
-                touching, active = active, phases.mask(active)
+            error = log3((rot_d[i] if turning else r_d) @ rot.T)
+            outcome, touching = grasp_command(
+                i, depth, min_contacts, stats.released, pos, vel, rot, omega, p_d, release_sq,
+                feed_force, inertia, gains, error, alpha_d, omega_d, known_torque, soft, points,
+                wrench,
+            )  # fmt: skip
+            if outcome >= TOO_FEW:
+                forces[:] = 0.0
+                if outcome == LEFT:  # the object is gone (dropped): let go
+                    stats.released = True
+                    log.warning(
+                        "the object left its target by more than %g m: the grasp lets go",
+                        release_distance,
+                    )
+                return tau
+            if outcome == ALLOCATE_DROPPED:
+                stats.dropped_torque += 1
+            t0 = clock()
+            try:
+                if touching == n_tips:  # every tip touching: no mask (the same solve, faster)
+                    allocator.solve_every(
+                        points, normals, wrench, pos, forces,
+                        diagnose=diagnosing and not stats.failures,
+                    )  # fmt: skip
+                else:
+                    forces[:] = allocator.solve(
+                        points, np.negative(normals, out=inward), wrench, center=pos,
+                        active=depth > 0.0, diagnose=diagnosing and not stats.failures,
+                    )  # fmt: skip
+            except InfeasibleGraspError as e:
+                failed(e, depth > 0.0)
+            stats.solve_ns.append(clock() - t0)
+            stats.solves += 1
+            tau += jac_t @ forces.reshape(-1)
+            return tau
+
+        def switching(i: int, out: np.ndarray) -> np.ndarray:
+            """The contact set and bounds of the hand-over phases (:attr:`phases`)."""
+            tau = inner(i, out)
+            touching = depth > 0.0
+            active = phases.mask(touching)  # type: ignore[union-attr]
             n_active = int(np.count_nonzero(active))
             if n_active < min_contacts or stats.released:
                 forces[:] = 0.0
@@ -444,69 +527,31 @@ class GraspController(Controller):
                 forces[:] = 0.0
                 log.warning(
                     "the object left its target by more than %g m: the grasp lets go",
-                    self.release_distance,
+                    release_distance,
                 )
                 return tau
-            if turning:  # track R_d(t), omega_d(t) with the feed-forward I alpha_d
-                error = log3(rot_d[i] @ rot.T)
-                object_wrench(
-                    feed_force[i], pos, vel, rot, omega, inertia, kp_m, kv_m, kr, kw,
-                    error, alpha_d[i], omega_d[i], known_torque[i], wrench,
-                )  # fmt: skip
-            else:  # hold the start orientation
-                object_wrench(
-                    feed_force[i], pos, vel, rot, omega, inertia, kp_m, kv_m, kr, kw,
-                    log3(r_d @ rot.T), still, still, known_torque[i], wrench,
-                )  # fmt: skip
+            error = log3((rot_d[i] if turning else r_d) @ rot.T)
+            object_wrench(
+                feed_force[i], pos, vel, rot, omega, inertia, gains[0], gains[1], gains[2],
+                gains[3], error, alpha_d[i], omega_d[i], known_torque[i], wrench,
+            )  # fmt: skip
             if n_active == 2 and not soft:  # two point contacts: no moment about their line
                 if abs(drop_line_torque(points, depth, pos, wrench)) > 1e-9:  # [N m]
                     stats.dropped_torque += 1
             t0 = clock()
-            try:
-                if phases is None:  # every tip touching: no mask (the same solve, ~4 µs less)
-                    forces[:] = allocator.solve(
-                        points, np.negative(normals, out=inward), wrench, center=pos,
-                        active=None if n_active == n_tips else active,
-                        diagnose=diagnosing and not stats.failures,
-                    )  # fmt: skip
-                else:  # the hand-over's bounds and contact set (may update active)
-                    forces[:] = phases.solve(
-                        float(times[i]), allocator, points, -normals, wrench, pos, touching,
-                        active, forces, diagnosing and not stats.failures,
-                    )  # fmt: skip
+            try:  # the hand-over's bounds and contact set (may update active)
+                forces[:] = phases.solve(  # type: ignore[union-attr]
+                    float(times[i]), allocator, points, -normals, wrench, pos, touching,
+                    active, forces, diagnosing and not stats.failures,
+                )  # fmt: skip
             except InfeasibleGraspError as e:
-                stats.failures += 1
-                fallback = "keeping the last forces"
-                if closest:
-                    weight = lever(_lever_length(points[active], pos))
-                    forces[~active] = 0.0
-                    kept = allocator.check(
-                        points, -normals, forces, wrench, center=pos, active=active
-                    ).wrench_residual
-                    try:
-                        forces[:] = allocator.closest_feasible(
-                            points, -normals, wrench, center=pos, active=active
-                        )
-                    except InfeasibleGraspError:
-                        pass  # DAQP failed (not seen): keep the last forces
-                    else:
-                        stats.fallbacks += 1
-                        fallback = "applying the closest feasible forces"
-                        size = float(np.linalg.norm(allocator.last_residual * weight))
-                        stats.fallback_residual_max = max(stats.fallback_residual_max, size)
-                        size = float(np.linalg.norm(kept * weight))
-                        stats.kept_residual_max = max(stats.kept_residual_max, size)
-                forces[~active] = 0.0  # forces only where there is contact
-                if stats.failures == 1:
-                    log.warning("force allocation failed (%s): %s", fallback, e)
-                    stats.first_error = str(e)
-                stats.last_error = str(e)
+                failed(e, active)
             stats.solve_ns.append(clock() - t0)
             stats.solves += 1
             tau += jac_t @ forces.reshape(-1)
             return tau
 
-        return kernel
+        return kernel if phases is None else switching
 
     def tracked(self, plan: ControlPlan) -> ControlPlan:
         """The hand reference actually tracked for ``plan``: moved with the object's target."""

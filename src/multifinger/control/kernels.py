@@ -102,4 +102,78 @@ def drop_line_torque(points, depth, pos, wrench):  # pragma: no cover - compiled
     return along
 
 
-__all__ = ["drop_line_torque", "object_wrench"]
+#: :func:`grasp_command`'s outcomes: the wrench is to be allocated (and, for the
+#: second, its torque about two contacts' line was dropped), too few contacts
+#: touch (or the grasp let go before), the object just left its target.
+ALLOCATE, ALLOCATE_DROPPED, TOO_FEW, LEFT = 0, 1, 2, 3
+
+
+@jit
+def grasp_command(
+    i, depth, min_contacts, released, pos, vel, rot, omega, p_d, release_sq, feed, inertia, gains,
+    rot_error, alpha_d, omega_d, known_torque, soft, points, wrench,
+):  # fmt: skip  # pragma: no cover - compiled
+    r"""One step of the grasp controller's object level up to the allocation, in one call.
+
+    The rules of :class:`~multifinger.control.grasp_controller.GraspController`
+    in their order: fewer than ``min_contacts`` touching (``depth > 0``) or a
+    grasp ``released`` earlier allocates nothing; an object farther than
+    :math:`\sqrt{release\_sq}` from its target ``p_d[i]`` is let go; else the
+    wrench (:func:`object_wrench` with row ``i`` of the references) and, for
+    exactly two point contacts, :func:`drop_line_torque`.
+
+    Args:
+        i: The step's row in the references.
+        depth: Penetration per fingertip (N,) [m].
+        min_contacts: Contacts needed to allocate.
+        released: Whether the grasp let go at an earlier step.
+        pos: Object position (3,) [m].
+        vel: Its velocity (3,) [m/s].
+        rot: Its rotation (3, 3).
+        omega: Its angular velocity (3,) [rad/s].
+        p_d: Desired positions (K, 3) [m].
+        release_sq: Squared release distance [m^2].
+        feed: :func:`object_wrench`'s feed-forward force per step (K, 3) [N].
+        inertia: Body-axes inertia (3, 3) [kg m^2].
+        gains: :math:`(m k_p, m k_v, k_r, k_w)` (4,).
+        rot_error: :math:`\log(R_d R^T)` of this step (3,) [rad].
+        alpha_d: Desired angular accelerations (K, 3) [rad/s^2].
+        omega_d: Desired angular velocities (K, 3) [rad/s].
+        known_torque: Known external torque per step (K, 3) [N m].
+        soft: Soft-finger contacts (no torque is dropped).
+        points: Contact points (N, 3) [m].
+        wrench: Output (6,) [N, N m], written when the outcome is an allocation.
+
+    Returns:
+        ``(outcome, touching)``: one of :data:`ALLOCATE`,
+        :data:`ALLOCATE_DROPPED`, :data:`TOO_FEW`, :data:`LEFT`, and the
+        number of touching contacts.
+    """
+    touching = 0
+    for k in range(depth.shape[0]):
+        if depth[k] > 0.0:
+            touching += 1
+    if touching < min_contacts or released:
+        return TOO_FEW, touching
+    o0, o1, o2 = pos[0] - p_d[i, 0], pos[1] - p_d[i, 1], pos[2] - p_d[i, 2]
+    if o0 * o0 + o1 * o1 + o2 * o2 > release_sq:
+        return LEFT, touching
+    object_wrench(
+        feed[i], pos, vel, rot, omega, inertia, gains[0], gains[1], gains[2], gains[3], rot_error,
+        alpha_d[i], omega_d[i], known_torque[i], wrench,
+    )  # fmt: skip
+    if touching == 2 and not soft:  # two point contacts: no moment about their line
+        if abs(drop_line_torque(points, depth, pos, wrench)) > 1e-9:  # [N m]
+            return ALLOCATE_DROPPED, touching
+    return ALLOCATE, touching
+
+
+__all__ = [
+    "ALLOCATE",
+    "ALLOCATE_DROPPED",
+    "LEFT",
+    "TOO_FEW",
+    "drop_line_torque",
+    "grasp_command",
+    "object_wrench",
+]

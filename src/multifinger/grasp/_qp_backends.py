@@ -147,6 +147,23 @@ class DAQPBackend(Backend):
             upper[2:nv:wd] = np.minimum(self.hi_n[sel], BIG)
             lower[2:nv:wd] = self.lo_n[sel]
 
+    def persistent(self, idx: tuple[int, ...], m: int) -> tuple | None:
+        """The set-up workspace of a problem shape and its warm start, to update in place.
+
+        ``(model, a, upper, lower, sense, flags)``: DAQP's model, the
+        constraint matrix and bounds it was set up with (the first ``m`` rows
+        of ``a`` and the entries ``nv .. nv + m - 1`` of the bounds are the
+        equality rows), the constraints' kinds and the flags the next solve
+        starts from (:func:`~multifinger.grasp.kernels.qp_answer` writes them).
+        None until :meth:`solve` has solved this shape once.
+        """
+        key = (idx, m)
+        entry = self._models.get(key)
+        flags = self._flags.get(key)
+        if entry is None or not entry[5] or flags is None or flags is entry[4]:
+            return None
+        return entry[0], entry[1], entry[2], entry[3], entry[4], flags
+
     def solve(self, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> NDArray | None:
         m, nv = e.shape
         key = (idx, m)

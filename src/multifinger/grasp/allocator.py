@@ -278,6 +278,37 @@ class ForceAllocator(ABC):
                 ``.constraint`` says which constraint binds.
         """
 
+    def solve_every(
+        self,
+        points: NDArray,
+        outward: NDArray,
+        wrench: NDArray,
+        center: NDArray,
+        out: NDArray,
+        *,
+        diagnose: bool = True,
+    ) -> None:
+        """:meth:`solve` with every contact active, for a control loop: the forces into ``out``.
+
+        The same forces and errors as ``out[:] = solve(points, -outward,
+        wrench, center=center, diagnose=diagnose)`` (``out`` is left as it was
+        when that raises); an allocator may do it with fewer checks and
+        copies (:class:`~multifinger.grasp.qp_allocator.QPAllocator`).
+
+        Args:
+            points: (N, 3) contact points, hand base frame [m] (float, C order).
+            outward: (N, 3) contact normals pointing **out of** the object.
+            wrench: (6,) the wrench on the object [N, N m].
+            center: (3,) the torque reference point [m] (writable).
+            out: (N, 3) the forces on the object [N].
+            diagnose: As :meth:`solve`.
+
+        Raises:
+            ArgumentError: As :meth:`solve`.
+            InfeasibleGraspError: As :meth:`solve`.
+        """
+        out[:] = self.solve(points, -outward, wrench, center=center, diagnose=diagnose)
+
     def closest_feasible(
         self,
         points: ArrayLike,

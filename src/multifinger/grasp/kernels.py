@@ -169,4 +169,77 @@ def frame_forces(e, x, idx, out):  # pragma: no cover - compiled
             out[i, k] = e[k, c] * x[c] + e[k, c + 1] * x[c + 1] + e[k, c + 2] * x[c + 2]
 
 
-__all__ = ["answer_ok", "frame_forces", "frames_matrix", "line_direction", "working_set"]
+@jit
+def qp_rows(points, outward, center, wrench, min_length, inward, e, a, upper, lower):
+    """Every contact's QP rows for DAQP, in place: ``E`` into ``e`` and ``a[:6]``, ``w`` as bounds.
+
+    The arithmetic of :meth:`~multifinger.grasp.qp_allocator.QPAllocator.solve`
+    with every contact active (point contacts): the inward normals
+    ``-outward``, :func:`frames_matrix`, and the equality rows of DAQP's
+    problem (``a[:6] = E``, ``upper[nv:nv + 6] = lower[nv:nv + 6] = w``, nv =
+    3 N). Nothing of DAQP's problem is written unless every check passes.
+
+    Args:
+        points: Contact points (N, 3) [m].
+        outward: Outward normals (N, 3) (object to fingertip), any nonzero length.
+        center: Torque reference point (3,) [m].
+        wrench: The wrench (6,) [N, N m].
+        min_length: The shortest normal accepted.
+        inward: Scratch (N, 3): ``-outward``.
+        e: Output ``G blockdiag(R_i)`` (6, 3 N).
+        a: DAQP's constraint matrix (6 + rows, 3 N): rows 0-5 written.
+        upper: DAQP's upper bounds: entries nv .. nv + 5 written.
+        lower: DAQP's lower bounds: the same entries.
+
+    Returns:
+        0: written; 1: a normal too short or a value not finite; 2: the
+        points are collinear (the rows need the allocator's reduction). The
+        caller takes the allocator's checked path for 1 and 2.
+    """
+    n = points.shape[0]
+    for i in range(n):
+        for k in range(3):
+            inward[i, k] = -outward[i, k]
+    total, bad = frames_matrix(points, inward, center, False, min_length, e)
+    for r in range(6):
+        total += wrench[r]
+    if bad >= 0 or not math.isfinite(total):
+        return 1
+    kind, _, _, _ = line_direction(points)
+    if kind != 0:
+        return 2
+    nv = 3 * n
+    for r in range(6):
+        for c in range(nv):
+            a[r, c] = e[r, c]
+        upper[nv + r] = wrench[r]
+        lower[nv + r] = wrench[r]
+    return 0
+
+
+@jit
+def qp_answer(x, e, w, rows, bounds, tol, sense, lam, active, lower, flags, idx, out):
+    """DAQP's answer taken: the warm start, the checks and the forces, in one call.
+
+    :func:`working_set` into ``flags``, then :func:`answer_ok`; only if the
+    answer passes, :func:`frame_forces` into ``out``.
+
+    Returns:
+        Whether the answer passed the checks.
+    """
+    working_set(sense, lam, active, lower, flags)
+    if not answer_ok(x, e, w, rows, bounds, tol):
+        return False
+    frame_forces(e, x, idx, out)
+    return True
+
+
+__all__ = [
+    "answer_ok",
+    "frame_forces",
+    "frames_matrix",
+    "line_direction",
+    "qp_answer",
+    "qp_rows",
+    "working_set",
+]

@@ -29,10 +29,18 @@ from numpy.typing import ArrayLike, NDArray
 
 from multifinger.exceptions import ArgumentError, InfeasibleGraspError
 from multifinger.grasp._diagnosis import diagnose as explain
-from multifinger.grasp._qp_backends import make_backend
+from multifinger.grasp._qp_backends import DAQPBackend, make_backend
+from multifinger.grasp._validation import MIN_NORMAL_LENGTH
 from multifinger.grasp.allocator import _ORIGIN, ForceAllocator, kernel_point
 from multifinger.grasp.force_check import DEFAULT_TOLERANCE
-from multifinger.grasp.kernels import answer_ok, frame_forces, line_direction, line_null_row
+from multifinger.grasp.kernels import (
+    answer_ok,
+    frame_forces,
+    line_direction,
+    line_null_row,
+    qp_answer,
+    qp_rows,
+)
 
 log = logging.getLogger(__name__)
 
@@ -125,6 +133,7 @@ class QPAllocator(ForceAllocator):
         self._all = tuple(range(self._n))
         self._rows: dict[tuple[int, ...], tuple[NDArray, NDArray]] = {}
         self._index_cache: dict[tuple[int, ...], NDArray] = {}
+        self._every = self._every_scratch()
 
     @property
     def solver(self) -> str:
@@ -166,6 +175,7 @@ class QPAllocator(ForceAllocator):
     def __setstate__(self, state: dict[str, object]) -> None:
         self.__dict__.update(state)
         self.__dict__.setdefault("_index_cache", {})
+        self.__dict__.setdefault("_every", self._every_scratch())
         self._backend = make_backend(
             str(state["_backend"]),
             self._friction,
@@ -212,32 +222,91 @@ class QPAllocator(ForceAllocator):
         er, wr = self._reduce(ea, w, pa, center)
         x = self._backend.solve(er, wr, idx)
         if x is None or not self._valid(x, ea, w, idx):
-            status = self._backend.last_status if x is None else "answer failed the checks"
-            if not diagnose:
-                raise InfeasibleGraspError(
-                    "undiagnosed",
-                    f"backend {self.solver!r} found no admissible forces ({status}); which "
-                    "constraint binds was not diagnosed (diagnose=False)",
-                )
-            lo, hi = self._bounds(idx)
-            raise explain(
-                ea,
-                w,
-                self._backend.pyramid_matrix(idx),
-                lo,
-                hi,
-                self._friction[list(idx)],
-                self._facets,
-                self.solver,
-                status,
-                self._tolerance,
-                width,
-            )
+            raise self._failure(x is None, ea, w, idx, diagnose)
         if width == 4:
             self._store(x, ea, idx, forces)
             return forces
         frame_forces(ea, x, self._index_arrays(idx), forces)
         return forces
+
+    def solve_every(
+        self,
+        points: NDArray,
+        outward: NDArray,
+        wrench: NDArray,
+        center: NDArray,
+        out: NDArray,
+        *,
+        diagnose: bool = True,
+    ) -> None:
+        """:meth:`ForceAllocator.solve_every`: with DAQP, two compiled calls around its solve.
+
+        Point contacts on DAQP, once this problem shape has been solved by
+        :meth:`solve` (its workspace set up, its warm start kept): the rows
+        are written into DAQP's problem in place
+        (:func:`~multifinger.grasp.kernels.qp_rows`) and the answer is taken
+        by :func:`~multifinger.grasp.kernels.qp_answer`: the same arithmetic
+        as :meth:`solve`, so the same forces bit for bit, in about a third of
+        its time. Anything else (soft fingers, another backend, collinear
+        contacts, invalid input, the first solve) goes through :meth:`solve`.
+        """
+        backend = self._backend
+        ready = None
+        if self._width == 3 and isinstance(backend, DAQPBackend):
+            ready = backend.persistent(self._all, 6)
+        if ready is not None:
+            model, a, upper, lower, sense, flags = ready
+            e, inward = self._every
+            if not qp_rows(
+                points, outward, center, wrench, MIN_NORMAL_LENGTH, inward, e, a, upper, lower
+            ):
+                model.update(A=a, bupper=upper, blower=lower, sense=flags)
+                x, _, exitflag, info = model.solve()
+                if exitflag != 1:
+                    backend.last_status = f"daqp exitflag {exitflag}"
+                    raise self._failure(True, e, wrench, self._all, diagnose)
+                rows, bounds = self._inequalities(self._all)
+                if not qp_answer(
+                    x, e, wrench, rows, bounds, self._tolerance, sense, info["lam"],
+                    backend.ACTIVE, backend.LOWER, flags, self._index_arrays(self._all), out,
+                ):  # fmt: skip
+                    raise self._failure(False, e, wrench, self._all, diagnose)
+                return
+        out[:] = self.solve(points, -outward, wrench, center=center, diagnose=diagnose)
+
+    def _every_scratch(self) -> tuple[NDArray, NDArray]:
+        """Scratch of :meth:`solve_every`: E (6, 3 N) and the inward normals (N, 3)."""
+        return np.empty((6, 3 * self._n)), np.empty((self._n, 3))
+
+    def _failure(
+        self, unsolved: bool, ea: NDArray, w: NDArray, idx: tuple[int, ...], diagnose: bool
+    ) -> InfeasibleGraspError:
+        """The error of a failed solve: the backend's (``unsolved``) or the checks' failure.
+
+        Diagnosed by linear programming (which constraint binds) unless
+        ``diagnose`` is False.
+        """
+        status = self._backend.last_status if unsolved else "answer failed the checks"
+        if not diagnose:
+            return InfeasibleGraspError(
+                "undiagnosed",
+                f"backend {self.solver!r} found no admissible forces ({status}); which "
+                "constraint binds was not diagnosed (diagnose=False)",
+            )
+        lo, hi = self._bounds(idx)
+        return explain(
+            ea,
+            w,
+            self._backend.pyramid_matrix(idx),
+            lo,
+            hi,
+            self._friction[list(idx)],
+            self._facets,
+            self.solver,
+            status,
+            self._tolerance,
+            self._width,
+        )
 
     def _index_arrays(self, idx: tuple[int, ...]) -> NDArray:
         found = self._index_cache.get(idx)
