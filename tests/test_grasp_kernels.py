@@ -172,3 +172,31 @@ def test_solve_every_is_solve_bit_for_bit_along_a_run(n):
         solved += 1
     assert solved > 250 and failed >= 5
     assert fast.state() == plain.state()  # the same warm starts
+
+
+def test_solve_every_reaches_daqps_c_solve_and_survives_a_restored_warm_start():
+    """The kernel calls DAQP's C solve on the model's workspace (daqp 0.11); after a
+    restored warm start (new flag arrays) it goes through the wrapper once, then again
+    through the kernel, and every answer stays ``solve``'s."""
+    from importlib.metadata import version
+
+    from multifinger.grasp._daqp_direct import CHECKED_VERSION
+
+    rng = np.random.default_rng(7)
+    plain = QPAllocator(3, friction=0.6, min_normal_force=0.1, max_normal_force=8.0)
+    fast = QPAllocator(3, friction=0.6, min_normal_force=0.1, max_normal_force=8.0)
+    points, outward, center = _ring(3, 0.04, rng)
+    out = np.zeros((3, 3))
+    for k in range(40):
+        if k == 20:  # both continue from the same saved warm start
+            saved = plain.state()
+            plain.restore({})
+            fast.restore({})
+            plain.restore(saved)
+            fast.restore(saved)
+        wrench = np.concatenate([rng.normal(0.0, 0.5, 3), rng.normal(0.0, 0.005, 3)])
+        expect = plain.solve(points, -outward, wrench, center=center)
+        fast.solve_every(points, outward, wrench, center, out)
+        assert np.array_equal(out, expect), k
+    if version("daqp") == CHECKED_VERSION:
+        assert fast._backend.direct(fast._all, 6) is not None

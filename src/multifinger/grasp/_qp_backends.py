@@ -24,6 +24,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.linalg import block_diag
 
+from multifinger.grasp._daqp_direct import RESULT_WORDS, handle
 from multifinger.grasp.friction_pyramid import cone_facets
 from multifinger.grasp.kernels import working_set
 
@@ -107,6 +108,7 @@ class DAQPBackend(Backend):
         self._daqp = daqp
         self._models: dict[tuple[tuple[int, ...], int], tuple] = {}
         self._flags: dict[tuple[tuple[int, ...], int], NDArray] = {}
+        self._direct: dict[tuple[tuple[int, ...], int], tuple] = {}
 
     def warm_start(self) -> list:
         """The working set of every problem shape: ``[[contacts], rows, [flags]]`` each."""
@@ -163,6 +165,29 @@ class DAQPBackend(Backend):
         if entry is None or not entry[5] or flags is None or flags is entry[4]:
             return None
         return entry[0], entry[1], entry[2], entry[3], entry[4], flags
+
+    def direct(self, idx: tuple[int, ...], m: int) -> tuple | None:
+        """What :func:`~multifinger.grasp.kernels.qp_solve_every` needs to call DAQP's C solve.
+
+        ``(problem, calls, result, result_ints, x, lam)``
+        (:func:`~multifinger.grasp._daqp_direct.handle` and the result
+        buffers), once :meth:`bind_direct` found the model's layout; else None.
+        """
+        return self._direct.get((idx, m)) or None
+
+    def bind_direct(self, idx: tuple[int, ...], m: int) -> None:
+        """After a Python ``update`` with this shape's buffers: find its C workspace (once)."""
+        key = (idx, m)
+        if key in self._direct:
+            return
+        ready = self.persistent(idx, m)
+        found = None if ready is None else handle(ready[0], *ready[1:4], ready[5])
+        if found is None:
+            self._direct[key] = ()  # not this daqp, or not set up yet: the wrapper's path
+            return
+        result = np.zeros(RESULT_WORDS, dtype=np.uint64)
+        x, lam = np.zeros(ready[1].shape[1]), np.zeros(ready[2].size)
+        self._direct[key] = (*found, result, result.view(np.int32), x, lam)
 
     def solve(self, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> NDArray | None:
         m, nv = e.shape

@@ -13,6 +13,16 @@ import math
 
 import numpy as np
 
+from multifinger.grasp._daqp_direct import (
+    A_WORD,
+    EXITFLAG_INT,
+    LOWER_WORD,
+    SENSE_WORD,
+    UPDATE_A_BOUNDS_SENSE,
+    UPPER_WORD,
+    call_solve,
+    call_update,
+)
 from multifinger.grasp.contact_frame import POLE_S
 from multifinger.jit import jit
 
@@ -234,6 +244,81 @@ def qp_answer(x, e, w, rows, bounds, tol, sense, lam, active, lower, flags, idx,
     return True
 
 
+#: :func:`qp_solve_every`'s outcomes besides :func:`qp_rows`' 1 and 2 (the
+#: checked path): solved, DAQP's problem no longer holds these buffers (a
+#: Python ``update`` with other arrays: the wrapper's path), DAQP found no
+#: answer, the answer failed the checks.
+SOLVED, UNBOUND, NOT_SOLVED, CHECKS_FAILED = 0, 3, 4, 5
+
+
+@jit
+def qp_solve_every(
+    points, outward, center, wrench, min_length, inward, e, a, upper, lower, sense, flags,
+    problem, calls, result, result_ints, x, lam, rows, bounds, tol, idx, out,
+):  # fmt: skip  # pragma: no cover - compiled
+    """:func:`qp_rows`, DAQP's update and solve, :func:`qp_answer`: one allocation in one call.
+
+    The C calls are those of ``daqp.Model.update(A=a, bupper=upper,
+    blower=lower, sense=flags)`` and ``Model.solve()``, on the model's own
+    workspace (:mod:`multifinger.grasp._daqp_direct`), so the answer is the
+    wrapper's bit for bit.
+
+    Args:
+        points: As :func:`qp_rows`.
+        outward: As :func:`qp_rows`.
+        center: As :func:`qp_rows`.
+        wrench: As :func:`qp_rows`.
+        min_length: As :func:`qp_rows`.
+        inward: As :func:`qp_rows`.
+        e: As :func:`qp_rows`.
+        a: As :func:`qp_rows`.
+        upper: As :func:`qp_rows`.
+        lower: As :func:`qp_rows`.
+        sense: The constraints' kinds (C int).
+        flags: The working set the solve starts from; the next one on return.
+        problem: The model's ``DAQPProblem`` struct as uint64 words.
+        calls: ``(workspace, problem address, daqp_update_ldp, daqp_solve)``.
+        result: A ``DAQPResult`` buffer (8,) uint64.
+        result_ints: Its int32 view.
+        x: The answer's buffer (3 N,).
+        lam: The multipliers' buffer (rows of the problem,).
+        rows: As :func:`answer_ok`.
+        bounds: As :func:`answer_ok`.
+        tol: As :func:`answer_ok`.
+        idx: The contacts (all of them).
+        out: The forces (N, 3) [N], written only when solved.
+
+    Returns:
+        ``(outcome, exitflag)``: :data:`SOLVED`, 1 or 2 (:func:`qp_rows`),
+        :data:`UNBOUND`, :data:`NOT_SOLVED` or :data:`CHECKS_FAILED`, and
+        DAQP's exit flag (0 if it was not called).
+    """
+    if (
+        problem[A_WORD] != a.ctypes.data
+        or problem[UPPER_WORD] != upper.ctypes.data
+        or problem[LOWER_WORD] != lower.ctypes.data
+        or problem[SENSE_WORD] != flags.ctypes.data
+    ):
+        return UNBOUND, 0
+    status = qp_rows(points, outward, center, wrench, min_length, inward, e, a, upper, lower)
+    if status != 0:
+        return status, 0
+    call_update(calls[2], UPDATE_A_BOUNDS_SENSE, calls[0], calls[1])
+    for k in range(result.shape[0]):
+        result[k] = 0
+    result[0] = x.ctypes.data
+    result[1] = lam.ctypes.data
+    call_solve(calls[3], result.ctypes.data, calls[0])
+    exitflag = result_ints[EXITFLAG_INT]
+    if exitflag != 1:
+        return NOT_SOLVED, exitflag
+    working_set(sense, lam, 1, 2, flags)  # DAQPBackend.ACTIVE, LOWER
+    if not answer_ok(x, e, wrench, rows, bounds, tol):
+        return CHECKS_FAILED, exitflag
+    frame_forces(e, x, idx, out)
+    return SOLVED, exitflag
+
+
 __all__ = [
     "answer_ok",
     "frame_forces",
@@ -241,5 +326,6 @@ __all__ = [
     "line_direction",
     "qp_answer",
     "qp_rows",
+    "qp_solve_every",
     "working_set",
 ]

@@ -34,12 +34,17 @@ from multifinger.grasp._validation import MIN_NORMAL_LENGTH
 from multifinger.grasp.allocator import _ORIGIN, ForceAllocator, kernel_point
 from multifinger.grasp.force_check import DEFAULT_TOLERANCE
 from multifinger.grasp.kernels import (
+    CHECKS_FAILED,
+    NOT_SOLVED,
+    SOLVED,
+    UNBOUND,
     answer_ok,
     frame_forces,
     line_direction,
     line_null_row,
     qp_answer,
     qp_rows,
+    qp_solve_every,
 )
 
 log = logging.getLogger(__name__)
@@ -239,16 +244,21 @@ class QPAllocator(ForceAllocator):
         *,
         diagnose: bool = True,
     ) -> None:
-        """:meth:`ForceAllocator.solve_every`: with DAQP, two compiled calls around its solve.
+        """:meth:`ForceAllocator.solve_every`: with DAQP, one compiled call.
 
         Point contacts on DAQP, once this problem shape has been solved by
         :meth:`solve` (its workspace set up, its warm start kept): the rows
-        are written into DAQP's problem in place
-        (:func:`~multifinger.grasp.kernels.qp_rows`) and the answer is taken
-        by :func:`~multifinger.grasp.kernels.qp_answer`: the same arithmetic
-        as :meth:`solve`, so the same forces bit for bit, in about a third of
-        its time. Anything else (soft fingers, another backend, collinear
-        contacts, invalid input, the first solve) goes through :meth:`solve`.
+        are written into DAQP's problem in place, DAQP's C update and solve
+        are called on the model's workspace and the answer is checked and
+        taken, all in :func:`~multifinger.grasp.kernels.qp_solve_every`
+        (:mod:`multifinger.grasp._daqp_direct`). Until that kernel has the
+        workspace (the next step), or with another daqp version, the same
+        through daqp's Python wrapper (:func:`~multifinger.grasp.kernels.qp_rows`,
+        ``Model.update``/``solve``, :func:`~multifinger.grasp.kernels.qp_answer`).
+        The arithmetic and the C calls are :meth:`solve`'s, so the forces,
+        the warm starts and the errors are the same bit for bit. Anything else
+        (soft fingers, another backend, collinear contacts, invalid input,
+        the first solve) goes through :meth:`solve`.
         """
         backend = self._backend
         ready = None
@@ -257,18 +267,34 @@ class QPAllocator(ForceAllocator):
         if ready is not None:
             model, a, upper, lower, sense, flags = ready
             e, inward = self._every
-            if not qp_rows(
+            rows, bounds = self._inequalities(self._all)
+            idx = self._index_arrays(self._all)
+            direct = backend.direct(self._all, 6)
+            outcome = UNBOUND
+            if direct is not None:  # DAQP's C update and solve from the kernel
+                outcome, exitflag = qp_solve_every(
+                    points, outward, center, wrench, MIN_NORMAL_LENGTH, inward, e, a, upper,
+                    lower, sense, flags, *direct, rows, bounds, self._tolerance, idx, out,
+                )  # fmt: skip
+                if outcome == SOLVED:
+                    return
+                if outcome == NOT_SOLVED:
+                    backend.last_status = f"daqp exitflag {exitflag}"
+                    raise self._failure(True, e, wrench, self._all, diagnose)
+                if outcome == CHECKS_FAILED:
+                    raise self._failure(False, e, wrench, self._all, diagnose)
+            if outcome == UNBOUND and not qp_rows(
                 points, outward, center, wrench, MIN_NORMAL_LENGTH, inward, e, a, upper, lower
-            ):
+            ):  # through daqp's Python wrapper, which points its problem at these buffers
                 model.update(A=a, bupper=upper, blower=lower, sense=flags)
                 x, _, exitflag, info = model.solve()
+                backend.bind_direct(self._all, 6)
                 if exitflag != 1:
                     backend.last_status = f"daqp exitflag {exitflag}"
                     raise self._failure(True, e, wrench, self._all, diagnose)
-                rows, bounds = self._inequalities(self._all)
                 if not qp_answer(
                     x, e, wrench, rows, bounds, self._tolerance, sense, info["lam"],
-                    backend.ACTIVE, backend.LOWER, flags, self._index_arrays(self._all), out,
+                    backend.ACTIVE, backend.LOWER, flags, idx, out,
                 ):  # fmt: skip
                     raise self._failure(False, e, wrench, self._all, diagnose)
                 return
