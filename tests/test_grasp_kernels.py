@@ -200,3 +200,24 @@ def test_solve_every_reaches_daqps_c_solve_and_survives_a_restored_warm_start():
         assert np.array_equal(out, expect), k
     if version("daqp") == CHECKED_VERSION:
         assert fast._backend.direct(fast._all, 6) is not None
+
+
+def test_a_pickled_allocator_binds_its_compiled_solve_again():
+    """The kernel's arguments hold this process's solver addresses: not pickled."""
+    import pickle
+
+    rng = np.random.default_rng(3)
+    alloc = QPAllocator(3, friction=0.5, min_normal_force=0.1)
+    points, outward, center = _ring(3, 0.03, rng)
+    wrench = np.array([0.0, 0.0, 0.5, 0.0, 0.0, 0.0])
+    out, again = np.zeros((3, 3)), np.zeros((3, 3))
+    for _ in range(3):
+        alloc.solve_every(points, outward, wrench, center, out)
+    copy = pickle.loads(pickle.dumps(alloc))
+    assert copy._every_bound is None
+    for _ in range(3):
+        copy.solve_every(points, outward, wrench, center, again)
+    fresh = QPAllocator(3, friction=0.5, min_normal_force=0.1)  # cold, as the copy's solver
+    for _ in range(3):
+        expect = fresh.solve(points, -outward, wrench, center=center)
+    assert np.array_equal(again, expect)

@@ -253,8 +253,8 @@ SOLVED, UNBOUND, NOT_SOLVED, CHECKS_FAILED = 0, 3, 4, 5
 
 @jit
 def qp_solve_every(
-    points, outward, center, wrench, min_length, inward, e, a, upper, lower, sense, flags,
-    problem, calls, result, result_ints, x, lam, rows, bounds, tol, idx, out,
+    points, outward, center, wrench, out, min_length, inward, e, a, upper, lower, sense, flags,
+    problem, calls, result, result_ints, x, lam, rows, bounds, tol, idx,
 ):  # fmt: skip  # pragma: no cover - compiled
     """:func:`qp_rows`, DAQP's update and solve, :func:`qp_answer`: one allocation in one call.
 
@@ -268,6 +268,7 @@ def qp_solve_every(
         outward: As :func:`qp_rows`.
         center: As :func:`qp_rows`.
         wrench: As :func:`qp_rows`.
+        out: The forces (N, 3) [N], written only when solved.
         min_length: As :func:`qp_rows`.
         inward: As :func:`qp_rows`.
         e: As :func:`qp_rows`.
@@ -286,7 +287,6 @@ def qp_solve_every(
         bounds: As :func:`answer_ok`.
         tol: As :func:`answer_ok`.
         idx: The contacts (all of them).
-        out: The forces (N, 3) [N], written only when solved.
 
     Returns:
         ``(outcome, exitflag)``: :data:`SOLVED`, 1 or 2 (:func:`qp_rows`),

@@ -139,6 +139,8 @@ class QPAllocator(ForceAllocator):
         self._rows: dict[tuple[int, ...], tuple[NDArray, NDArray]] = {}
         self._index_cache: dict[tuple[int, ...], NDArray] = {}
         self._every = self._every_scratch()
+        #: qp_solve_every's fixed arguments (_bind_every), None until bound
+        self._every_bound: tuple | None = None
 
     @property
     def solver(self) -> str:
@@ -152,12 +154,14 @@ class QPAllocator(ForceAllocator):
         )
         if self._lower is not None:
             self._backend.set_bounds(self._lower, self._upper)  # type: ignore[arg-type]
+        self._every_bound = None
 
     def _bounds_changed(self) -> None:
         """Hand the per-contact bounds to the backend; the answer checks' rows are rebuilt."""
         lower, upper = self.normal_bounds
         self._backend.set_bounds(lower, upper)
         self._rows.clear()
+        self._every_bound = None
 
     def state(self) -> dict[str, object]:
         """The backend's warm start as data (DAQP's working sets; {} for the others)."""
@@ -175,12 +179,14 @@ class QPAllocator(ForceAllocator):
         """Pickle the problem, not the solver handle (it is set up again on load)."""
         state = dict(self.__dict__)
         state["_backend"] = self._backend.name
+        state["_every_bound"] = None  # addresses in this process's solver
         return state
 
     def __setstate__(self, state: dict[str, object]) -> None:
         self.__dict__.update(state)
         self.__dict__.setdefault("_index_cache", {})
         self.__dict__.setdefault("_every", self._every_scratch())
+        self._every_bound = None
         self._backend = make_backend(
             str(state["_backend"]),
             self._friction,
@@ -260,45 +266,85 @@ class QPAllocator(ForceAllocator):
         (soft fingers, another backend, collinear contacts, invalid input,
         the first solve) goes through :meth:`solve`.
         """
+        fixed = self._every_bound if self._every_bound is not None else self._bind_every()
+        if fixed is not None:  # DAQP's C update and solve from the kernel
+            outcome, exitflag = qp_solve_every(points, outward, center, wrench, out, *fixed)
+            if outcome == SOLVED:
+                return
+            if outcome == NOT_SOLVED:
+                self._backend.last_status = f"daqp exitflag {exitflag}"
+                raise self._failure(True, self._every[0], wrench, self._all, diagnose)
+            if outcome == CHECKS_FAILED:
+                raise self._failure(False, self._every[0], wrench, self._all, diagnose)
+            if outcome == UNBOUND:  # the problem moved to other buffers: bind again
+                self._every_bound = fixed = None
+            else:  # collinear contacts or invalid input: the checked path
+                fixed = ()
+        if fixed is None and self._wrapper_every(points, outward, wrench, center, out, diagnose):
+            return
+        out[:] = self.solve(points, -outward, wrench, center=center, diagnose=diagnose)
+
+    def _bind_every(self) -> tuple | None:
+        """:func:`~multifinger.grasp.kernels.qp_solve_every`'s arguments after ``out``, or None.
+
+        None until the backend is DAQP with point contacts, this shape's
+        workspace is set up and its C workspace found (the wrapper's path
+        does both). Kept until :meth:`reset` or new bounds.
+        """
+        backend = self._backend
+        if self._width != 3 or not isinstance(backend, DAQPBackend):
+            return None
+        ready, direct = backend.persistent(self._all, 6), backend.direct(self._all, 6)
+        if ready is None or direct is None:
+            return None
+        _, a, upper, lower, sense, flags = ready
+        e, inward = self._every
+        rows, bounds = self._inequalities(self._all)
+        self._every_bound = (
+            MIN_NORMAL_LENGTH, inward, e, a, upper, lower, sense, flags, *direct, rows, bounds,
+            self._tolerance, self._index_arrays(self._all),
+        )  # fmt: skip
+        return self._every_bound
+
+    def _wrapper_every(
+        self,
+        points: NDArray,
+        outward: NDArray,
+        wrench: NDArray,
+        center: NDArray,
+        out: NDArray,
+        diagnose: bool,
+    ) -> bool:
+        """:meth:`solve_every` through daqp's Python wrapper (False: take the checked path).
+
+        The rows written in place (:func:`~multifinger.grasp.kernels.qp_rows`),
+        ``Model.update``/``solve`` (which points DAQP's problem at these
+        buffers: the C workspace can then be found), the answer taken by
+        :func:`~multifinger.grasp.kernels.qp_answer`.
+        """
         backend = self._backend
         ready = None
         if self._width == 3 and isinstance(backend, DAQPBackend):
             ready = backend.persistent(self._all, 6)
-        if ready is not None:
-            model, a, upper, lower, sense, flags = ready
-            e, inward = self._every
-            rows, bounds = self._inequalities(self._all)
-            idx = self._index_arrays(self._all)
-            direct = backend.direct(self._all, 6)
-            outcome = UNBOUND
-            if direct is not None:  # DAQP's C update and solve from the kernel
-                outcome, exitflag = qp_solve_every(
-                    points, outward, center, wrench, MIN_NORMAL_LENGTH, inward, e, a, upper,
-                    lower, sense, flags, *direct, rows, bounds, self._tolerance, idx, out,
-                )  # fmt: skip
-                if outcome == SOLVED:
-                    return
-                if outcome == NOT_SOLVED:
-                    backend.last_status = f"daqp exitflag {exitflag}"
-                    raise self._failure(True, e, wrench, self._all, diagnose)
-                if outcome == CHECKS_FAILED:
-                    raise self._failure(False, e, wrench, self._all, diagnose)
-            if outcome == UNBOUND and not qp_rows(
-                points, outward, center, wrench, MIN_NORMAL_LENGTH, inward, e, a, upper, lower
-            ):  # through daqp's Python wrapper, which points its problem at these buffers
-                model.update(A=a, bupper=upper, blower=lower, sense=flags)
-                x, _, exitflag, info = model.solve()
-                backend.bind_direct(self._all, 6)
-                if exitflag != 1:
-                    backend.last_status = f"daqp exitflag {exitflag}"
-                    raise self._failure(True, e, wrench, self._all, diagnose)
-                if not qp_answer(
-                    x, e, wrench, rows, bounds, self._tolerance, sense, info["lam"],
-                    backend.ACTIVE, backend.LOWER, flags, idx, out,
-                ):  # fmt: skip
-                    raise self._failure(False, e, wrench, self._all, diagnose)
-                return
-        out[:] = self.solve(points, -outward, wrench, center=center, diagnose=diagnose)
+        if ready is None:
+            return False
+        model, a, upper, lower, sense, flags = ready
+        e, inward = self._every
+        if qp_rows(points, outward, center, wrench, MIN_NORMAL_LENGTH, inward, e, a, upper, lower):
+            return False
+        model.update(A=a, bupper=upper, blower=lower, sense=flags)
+        x, _, exitflag, info = model.solve()
+        backend.bind_direct(self._all, 6)
+        if exitflag != 1:
+            backend.last_status = f"daqp exitflag {exitflag}"
+            raise self._failure(True, e, wrench, self._all, diagnose)
+        rows, bounds = self._inequalities(self._all)
+        if not qp_answer(
+            x, e, wrench, rows, bounds, self._tolerance, sense, info["lam"], backend.ACTIVE,
+            backend.LOWER, flags, self._index_arrays(self._all), out,
+        ):  # fmt: skip
+            raise self._failure(False, e, wrench, self._all, diagnose)
+        return True
 
     def _every_scratch(self) -> tuple[NDArray, NDArray]:
         """Scratch of :meth:`solve_every`: E (6, 3 N) and the inward normals (N, 3)."""
