@@ -22,12 +22,16 @@ class PushStage:
 
     def __init__(self, pushes: Sequence[Disturbance]) -> None:
         self.pushes = tuple(pushes)
-        self._windows = [(d.start, d.start + d.duration) for d in self.pushes]
+        # each window's edges with the tolerance, computed once (the same numbers)
+        self._edges = tuple((d.start - 1e-12, (d.start + d.duration) - 1e-12) for d in self.pushes)
         self.wrench = np.zeros(6)
 
     def __call__(self, t: float) -> bool:
         """Fill :attr:`wrench` (force, torque) [N, N m] at time ``t`` [s]; False if none acts."""
-        if not self._windows or not any(a - 1e-12 <= t < b - 1e-12 for a, b in self._windows):
+        for low, high in self._edges:  # called every plant step: a plain loop
+            if low <= t < high:
+                break
+        else:
             return False
         force, torque = disturbance_wrench(self.pushes, np.array([t]))
         self.wrench[:3], self.wrench[3:] = force[0], torque[0]
