@@ -443,6 +443,7 @@ class GraspController(Controller):
         n_tips = allocator.n_contacts
         inward = np.empty_like(normals)  # -normals, the allocator's convention
         release_distance = self.release_distance
+        forces_flat = forces.reshape(-1)  # a view of the forces (written in place)
 
         def failed(e: InfeasibleGraspError, active: np.ndarray) -> None:
             """Count a failed allocation and answer it (the closest feasible or the last forces)."""
@@ -509,7 +510,7 @@ class GraspController(Controller):
                 failed(e, depth > 0.0)
             stats.solve_ns.append(clock() - t0)
             stats.solves += 1
-            tau += jac_t @ forces.reshape(-1)
+            tau += jac_t @ forces_flat
             return tau
 
         def switching(i: int, out: np.ndarray) -> np.ndarray:
@@ -548,7 +549,7 @@ class GraspController(Controller):
                 failed(e, active)
             stats.solve_ns.append(clock() - t0)
             stats.solves += 1
-            tau += jac_t @ forces.reshape(-1)
+            tau += jac_t @ forces_flat
             return tau
 
         return kernel if phases is None else switching

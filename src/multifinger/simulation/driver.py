@@ -263,6 +263,7 @@ class ClosedLoop:
         sense = self.sense
         substeps = sim.substeps
         rows = np.zeros((m + 1, len(row)))
+        force_log = rows[:, force_cols]  # a view: a step writes one of its rows
         tau_log = np.empty((m, n))
         limits = sim.limits
         has_limits = limits is not None
@@ -304,7 +305,7 @@ class ClosedLoop:
                 for _ in range(substeps - 1):
                     plant_step(tau)
                 if applied_force:
-                    rows[j, force_cols] = force  # the force applied over the step
+                    force_log[j] = force  # the force applied over the step
                 if j - check_from >= CHECK_EVERY or j == m - 1:
                     rows[j + 1, : 2 * n] = x  # the new state, checked with its block
                     self._check(rows, check_from, j + 2, k0)
