@@ -62,8 +62,11 @@ def _functions() -> tuple[int, int] | None:
         update, solve = lib.daqp_update_ldp, lib.daqp_solve
     except (PackageNotFoundError, ImportError, OSError, AttributeError):
         return None
-    address = ctypes.cast(update, ctypes.c_void_p).value, ctypes.cast(solve, ctypes.c_void_p).value
-    return (int(address[0]), int(address[1])) if all(address) else None
+    update_at = ctypes.cast(update, ctypes.c_void_p).value
+    solve_at = ctypes.cast(solve, ctypes.c_void_p).value
+    if not update_at or not solve_at:
+        return None
+    return int(update_at), int(solve_at)
 
 
 _FUNCTIONS = _functions()
