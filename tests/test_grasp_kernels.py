@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from multifinger.exceptions import InfeasibleGraspError
 from multifinger.grasp import QPAllocator
 from multifinger.grasp._validation import MIN_NORMAL_LENGTH
 from multifinger.grasp.grasp_matrix import grasp_matrix_in_frames
@@ -123,3 +124,100 @@ def test_an_allocation_through_the_kernels_is_the_minimum_norm_answer():
     pressing = -np.einsum("ij,ij->i", forces, normals)
     assert np.allclose(pressing, 0.5, atol=1e-9)  # the min normal force binds on each
     assert np.allclose(forces[:, 1], 0.49 / 3, atol=1e-9)  # friction shares the weight
+
+
+def _ring(n, radius, rng):
+    """Contact points on a circle about a random centre and their outward normals."""
+    angles = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False) + rng.uniform(0, 0.3, n)
+    outward = np.stack([np.cos(angles), np.sin(angles), rng.uniform(-0.3, 0.3, n)], axis=1)
+    center = rng.uniform(-0.01, 0.01, 3)
+    return center + radius * outward, outward, center
+
+
+@pytest.mark.parametrize("n", [3, 5])
+def test_solve_every_is_solve_bit_for_bit_along_a_run(n):
+    """The compiled path (qp_rows, DAQP in place, qp_answer) against ``solve``, step by step.
+
+    Two allocators take the same slowly varying problems, so their warm starts
+    stay the same; some wrenches are out of reach (the same undiagnosed error,
+    the forces untouched), one step has collinear contacts (the checked path).
+    """
+    rng = np.random.default_rng(n)
+    plain = QPAllocator(n, friction=0.5, min_normal_force=0.2, max_normal_force=5.0)
+    fast = QPAllocator(n, friction=0.5, min_normal_force=0.2, max_normal_force=5.0)
+    points, outward, center = _ring(n, 0.03, rng)
+    out = np.full((n, 3), 7.0)
+    solved = failed = 0
+    for k in range(300):
+        points = points + rng.normal(0.0, 2e-4, points.shape)
+        wrench = np.concatenate([rng.normal(0.0, 1.0, 3), rng.normal(0.0, 0.01, 3)])
+        if k % 50 == 49:
+            wrench[2] = 40.0  # more than the normal forces allow
+        if k == 120:  # collinear contacts: the checked path reduces the rows
+            line = np.outer(np.linspace(-0.02, 0.02, n), [1.0, 0.0, 0.0])
+            args = (line, np.tile([0.0, 1.0, 0.0], (n, 1)), np.zeros(6), np.zeros(3))
+        else:
+            args = (points, outward, wrench, center.copy())
+        try:
+            expect = plain.solve(args[0], -args[1], args[2], center=args[3], diagnose=False)
+        except InfeasibleGraspError:
+            before = out.copy()
+            with pytest.raises(InfeasibleGraspError, match="found no admissible forces"):
+                fast.solve_every(*args, out, diagnose=False)
+            assert np.array_equal(out, before)
+            failed += 1
+            continue
+        fast.solve_every(*args, out, diagnose=False)
+        assert np.array_equal(out, expect), k
+        solved += 1
+    assert solved > 250 and failed >= 5
+    assert fast.state() == plain.state()  # the same warm starts
+
+
+def test_solve_every_reaches_daqps_c_solve_and_survives_a_restored_warm_start():
+    """The kernel calls DAQP's C solve on the model's workspace (daqp 0.11); after a
+    restored warm start (new flag arrays) it goes through the wrapper once, then again
+    through the kernel, and every answer stays ``solve``'s."""
+    from importlib.metadata import version
+
+    from multifinger.grasp._daqp_direct import CHECKED_VERSION
+
+    rng = np.random.default_rng(7)
+    plain = QPAllocator(3, friction=0.6, min_normal_force=0.1, max_normal_force=8.0)
+    fast = QPAllocator(3, friction=0.6, min_normal_force=0.1, max_normal_force=8.0)
+    points, outward, center = _ring(3, 0.04, rng)
+    out = np.zeros((3, 3))
+    for k in range(40):
+        if k == 20:  # both continue from the same saved warm start
+            saved = plain.state()
+            plain.restore({})
+            fast.restore({})
+            plain.restore(saved)
+            fast.restore(saved)
+        wrench = np.concatenate([rng.normal(0.0, 0.5, 3), rng.normal(0.0, 0.005, 3)])
+        expect = plain.solve(points, -outward, wrench, center=center)
+        fast.solve_every(points, outward, wrench, center, out)
+        assert np.array_equal(out, expect), k
+    if version("daqp") == CHECKED_VERSION:
+        assert fast._backend.direct(fast._all, 6) is not None
+
+
+def test_a_pickled_allocator_binds_its_compiled_solve_again():
+    """The kernel's arguments hold this process's solver addresses: not pickled."""
+    import pickle
+
+    rng = np.random.default_rng(3)
+    alloc = QPAllocator(3, friction=0.5, min_normal_force=0.1)
+    points, outward, center = _ring(3, 0.03, rng)
+    wrench = np.array([0.0, 0.0, 0.5, 0.0, 0.0, 0.0])
+    out, again = np.zeros((3, 3)), np.zeros((3, 3))
+    for _ in range(3):
+        alloc.solve_every(points, outward, wrench, center, out)
+    copy = pickle.loads(pickle.dumps(alloc))
+    assert copy._every_bound is None
+    for _ in range(3):
+        copy.solve_every(points, outward, wrench, center, again)
+    fresh = QPAllocator(3, friction=0.5, min_normal_force=0.1)  # cold, as the copy's solver
+    for _ in range(3):
+        expect = fresh.solve(points, -outward, wrench, center=center)
+    assert np.array_equal(again, expect)

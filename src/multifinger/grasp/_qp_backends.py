@@ -24,6 +24,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.linalg import block_diag
 
+from multifinger.grasp._daqp_direct import RESULT_WORDS, handle
 from multifinger.grasp.friction_pyramid import cone_facets
 from multifinger.grasp.kernels import working_set
 
@@ -107,6 +108,7 @@ class DAQPBackend(Backend):
         self._daqp = daqp
         self._models: dict[tuple[tuple[int, ...], int], tuple] = {}
         self._flags: dict[tuple[tuple[int, ...], int], NDArray] = {}
+        self._direct: dict[tuple[tuple[int, ...], int], tuple] = {}
 
     def warm_start(self) -> list:
         """The working set of every problem shape: ``[[contacts], rows, [flags]]`` each."""
@@ -146,6 +148,46 @@ class DAQPBackend(Backend):
             nv, wd, sel = self.width * len(idx), self.width, list(idx)
             upper[2:nv:wd] = np.minimum(self.hi_n[sel], BIG)
             lower[2:nv:wd] = self.lo_n[sel]
+
+    def persistent(self, idx: tuple[int, ...], m: int) -> tuple | None:
+        """The set-up workspace of a problem shape and its warm start, to update in place.
+
+        ``(model, a, upper, lower, sense, flags)``: DAQP's model, the
+        constraint matrix and bounds it was set up with (the first ``m`` rows
+        of ``a`` and the entries ``nv .. nv + m - 1`` of the bounds are the
+        equality rows), the constraints' kinds and the flags the next solve
+        starts from (:func:`~multifinger.grasp.kernels.qp_answer` writes them).
+        None until :meth:`solve` has solved this shape once.
+        """
+        key = (idx, m)
+        entry = self._models.get(key)
+        flags = self._flags.get(key)
+        if entry is None or not entry[5] or flags is None or flags is entry[4]:
+            return None
+        return entry[0], entry[1], entry[2], entry[3], entry[4], flags
+
+    def direct(self, idx: tuple[int, ...], m: int) -> tuple | None:
+        """What :func:`~multifinger.grasp.kernels.qp_solve_every` needs to call DAQP's C solve.
+
+        ``(problem, calls, result, result_ints, x, lam)``
+        (:func:`~multifinger.grasp._daqp_direct.handle` and the result
+        buffers), once :meth:`bind_direct` found the model's layout; else None.
+        """
+        return self._direct.get((idx, m)) or None
+
+    def bind_direct(self, idx: tuple[int, ...], m: int) -> None:
+        """After a Python ``update`` with this shape's buffers: find its C workspace (once)."""
+        key = (idx, m)
+        if key in self._direct:
+            return
+        ready = self.persistent(idx, m)
+        found = None if ready is None else handle(ready[0], *ready[1:4], ready[5])
+        if found is None:
+            self._direct[key] = ()  # not this daqp, or not set up yet: the wrapper's path
+            return
+        result = np.zeros(RESULT_WORDS, dtype=np.uint64)
+        x, lam = np.zeros(ready[1].shape[1]), np.zeros(ready[2].size)
+        self._direct[key] = (*found, result, result.view(np.int32), x, lam)
 
     def solve(self, e: NDArray, w: NDArray, idx: tuple[int, ...]) -> NDArray | None:
         m, nv = e.shape

@@ -13,6 +13,16 @@ import math
 
 import numpy as np
 
+from multifinger.grasp._daqp_direct import (
+    A_WORD,
+    EXITFLAG_INT,
+    LOWER_WORD,
+    SENSE_WORD,
+    UPDATE_A_BOUNDS_SENSE,
+    UPPER_WORD,
+    call_solve,
+    call_update,
+)
 from multifinger.grasp.contact_frame import POLE_S
 from multifinger.jit import jit
 
@@ -169,4 +179,153 @@ def frame_forces(e, x, idx, out):  # pragma: no cover - compiled
             out[i, k] = e[k, c] * x[c] + e[k, c + 1] * x[c + 1] + e[k, c + 2] * x[c + 2]
 
 
-__all__ = ["answer_ok", "frame_forces", "frames_matrix", "line_direction", "working_set"]
+@jit
+def qp_rows(points, outward, center, wrench, min_length, inward, e, a, upper, lower):
+    """Every contact's QP rows for DAQP, in place: ``E`` into ``e`` and ``a[:6]``, ``w`` as bounds.
+
+    The arithmetic of :meth:`~multifinger.grasp.qp_allocator.QPAllocator.solve`
+    with every contact active (point contacts): the inward normals
+    ``-outward``, :func:`frames_matrix`, and the equality rows of DAQP's
+    problem (``a[:6] = E``, ``upper[nv:nv + 6] = lower[nv:nv + 6] = w``, nv =
+    3 N). Nothing of DAQP's problem is written unless every check passes.
+
+    Args:
+        points: Contact points (N, 3) [m].
+        outward: Outward normals (N, 3) (object to fingertip), any nonzero length.
+        center: Torque reference point (3,) [m].
+        wrench: The wrench (6,) [N, N m].
+        min_length: The shortest normal accepted.
+        inward: Scratch (N, 3): ``-outward``.
+        e: Output ``G blockdiag(R_i)`` (6, 3 N).
+        a: DAQP's constraint matrix (6 + rows, 3 N): rows 0-5 written.
+        upper: DAQP's upper bounds: entries nv .. nv + 5 written.
+        lower: DAQP's lower bounds: the same entries.
+
+    Returns:
+        0: written; 1: a normal too short or a value not finite; 2: the
+        points are collinear (the rows need the allocator's reduction). The
+        caller takes the allocator's checked path for 1 and 2.
+    """
+    n = points.shape[0]
+    for i in range(n):
+        for k in range(3):
+            inward[i, k] = -outward[i, k]
+    total, bad = frames_matrix(points, inward, center, False, min_length, e)
+    for r in range(6):
+        total += wrench[r]
+    if bad >= 0 or not math.isfinite(total):
+        return 1
+    kind, _, _, _ = line_direction(points)
+    if kind != 0:
+        return 2
+    nv = 3 * n
+    for r in range(6):
+        for c in range(nv):
+            a[r, c] = e[r, c]
+        upper[nv + r] = wrench[r]
+        lower[nv + r] = wrench[r]
+    return 0
+
+
+@jit
+def qp_answer(x, e, w, rows, bounds, tol, sense, lam, active, lower, flags, idx, out):
+    """DAQP's answer taken: the warm start, the checks and the forces, in one call.
+
+    :func:`working_set` into ``flags``, then :func:`answer_ok`; only if the
+    answer passes, :func:`frame_forces` into ``out``.
+
+    Returns:
+        Whether the answer passed the checks.
+    """
+    working_set(sense, lam, active, lower, flags)
+    if not answer_ok(x, e, w, rows, bounds, tol):
+        return False
+    frame_forces(e, x, idx, out)
+    return True
+
+
+#: :func:`qp_solve_every`'s outcomes besides :func:`qp_rows`' 1 and 2 (the
+#: checked path): solved, DAQP's problem no longer holds these buffers (a
+#: Python ``update`` with other arrays: the wrapper's path), DAQP found no
+#: answer, the answer failed the checks.
+SOLVED, UNBOUND, NOT_SOLVED, CHECKS_FAILED = 0, 3, 4, 5
+
+
+@jit
+def qp_solve_every(
+    points, outward, center, wrench, out, min_length, inward, e, a, upper, lower, sense, flags,
+    problem, calls, result, result_ints, x, lam, rows, bounds, tol, idx,
+):  # fmt: skip  # pragma: no cover - compiled
+    """:func:`qp_rows`, DAQP's update and solve, :func:`qp_answer`: one allocation in one call.
+
+    The C calls are those of ``daqp.Model.update(A=a, bupper=upper,
+    blower=lower, sense=flags)`` and ``Model.solve()``, on the model's own
+    workspace (:mod:`multifinger.grasp._daqp_direct`), so the answer is the
+    wrapper's bit for bit.
+
+    Args:
+        points: As :func:`qp_rows`.
+        outward: As :func:`qp_rows`.
+        center: As :func:`qp_rows`.
+        wrench: As :func:`qp_rows`.
+        out: The forces (N, 3) [N], written only when solved.
+        min_length: As :func:`qp_rows`.
+        inward: As :func:`qp_rows`.
+        e: As :func:`qp_rows`.
+        a: As :func:`qp_rows`.
+        upper: As :func:`qp_rows`.
+        lower: As :func:`qp_rows`.
+        sense: The constraints' kinds (C int).
+        flags: The working set the solve starts from; the next one on return.
+        problem: The model's ``DAQPProblem`` struct as uint64 words.
+        calls: ``(workspace, problem address, daqp_update_ldp, daqp_solve)``.
+        result: A ``DAQPResult`` buffer (8,) uint64.
+        result_ints: Its int32 view.
+        x: The answer's buffer (3 N,).
+        lam: The multipliers' buffer (rows of the problem,).
+        rows: As :func:`answer_ok`.
+        bounds: As :func:`answer_ok`.
+        tol: As :func:`answer_ok`.
+        idx: The contacts (all of them).
+
+    Returns:
+        ``(outcome, exitflag)``: :data:`SOLVED`, 1 or 2 (:func:`qp_rows`),
+        :data:`UNBOUND`, :data:`NOT_SOLVED` or :data:`CHECKS_FAILED`, and
+        DAQP's exit flag (0 if it was not called).
+    """
+    if (
+        problem[A_WORD] != a.ctypes.data
+        or problem[UPPER_WORD] != upper.ctypes.data
+        or problem[LOWER_WORD] != lower.ctypes.data
+        or problem[SENSE_WORD] != flags.ctypes.data
+    ):
+        return UNBOUND, 0
+    status = qp_rows(points, outward, center, wrench, min_length, inward, e, a, upper, lower)
+    if status != 0:
+        return status, 0
+    call_update(calls[2], UPDATE_A_BOUNDS_SENSE, calls[0], calls[1])
+    for k in range(result.shape[0]):
+        result[k] = 0
+    result[0] = x.ctypes.data
+    result[1] = lam.ctypes.data
+    call_solve(calls[3], result.ctypes.data, calls[0])
+    exitflag = result_ints[EXITFLAG_INT]
+    if exitflag != 1:
+        return NOT_SOLVED, exitflag
+    working_set(sense, lam, 1, 2, flags)  # DAQPBackend.ACTIVE, LOWER
+    if not answer_ok(x, e, wrench, rows, bounds, tol):
+        return CHECKS_FAILED, exitflag
+    frame_forces(e, x, idx, out)
+    return SOLVED, exitflag
+
+
+__all__ = [
+    "answer_ok",
+    "frame_forces",
+    "frames_matrix",
+    "line_direction",
+    "qp_answer",
+    "qp_rows",
+    "qp_solve_every",
+    "working_set",
+]
