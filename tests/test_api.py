@@ -48,6 +48,8 @@ NOT_REPOSITORY_FILES = (
     "finger_edu_description/",
     ".../share/",
     "xacro/",  # a file of the robot_properties_fingers repository, cited as the source
+    "pro/",  # robot_properties_fingers' urdf/pro/ (the installed package's TriFingerPro)
+    "urdf/pro/",
 )
 
 

@@ -85,6 +85,10 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
         from multifinger.model.trifinger import trifinger_urdf_string
 
         text = trifinger_urdf_string()
+    elif args.spec == "trifingerpro":
+        from multifinger.model.trifinger import trifingerpro_urdf_string
+
+        text = trifingerpro_urdf_string()
     else:
         text = urdf_string(resolve_spec(args.spec))
     if to_file:
@@ -214,7 +218,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 #: Subcommand name -> (handler, one-line help).
 COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
-    "urdf": (_cmd_urdf, "write the URDF of a preset, trifinger or a TOML hand specification"),
+    "urdf": (
+        _cmd_urdf,
+        "write the URDF of a preset, trifinger, trifingerpro or a TOML hand specification",
+    ),
     "info": (_cmd_info, "print a summary of a hand model (masses, tips, M, G at q = 0)"),
     "simulate": (_cmd_simulate, "simulate a scenario (built-in name or TOML file)"),
     "paper": (_cmd_paper, "reproduce the paper's Tests 1-3: table, figures, results.json"),
@@ -229,7 +236,10 @@ def get_argument_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     spec_help = f"a preset ({', '.join(PRESETS)}) or a TOML specification file"
-    hand_help = f"a preset ({', '.join(PRESETS)}), a named hand (allegro, trifinger) or a TOML file"
+    hand_help = (
+        f"a preset ({', '.join(PRESETS)}), a named hand (allegro, trifinger, trifingerpro) "
+        "or a TOML file"
+    )
     p = sub.add_parser("urdf", help=COMMANDS["urdf"][1])
     p.add_argument("spec", metavar="SPEC", help=spec_help)
     p.add_argument("-o", "--output", metavar="OUT.urdf", help="output file (default stdout)")

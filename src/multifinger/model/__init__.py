@@ -7,13 +7,17 @@ from multifinger.model.resolve import URDF_HANDS, NamedHand, hand_names, resolve
 from multifinger.model.trifinger import (
     TRIFINGER_TIP_FRAMES,
     TRIFINGER_UPRIGHT,
+    TRIFINGERPRO_TIP_FRAMES,
     trifinger,
     trifinger_urdf_string,
+    trifingerpro,
+    trifingerpro_urdf_string,
 )
 
 __all__ = [
     "ALLEGRO_TIP_FRAMES",
     "STANDARD_GRAVITY",
+    "TRIFINGERPRO_TIP_FRAMES",
     "TRIFINGER_TIP_FRAMES",
     "TRIFINGER_UPRIGHT",
     "URDF_HANDS",
@@ -26,4 +30,6 @@ __all__ = [
     "resolve_hand",
     "trifinger",
     "trifinger_urdf_string",
+    "trifingerpro",
+    "trifingerpro_urdf_string",
 ]

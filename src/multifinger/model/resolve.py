@@ -22,7 +22,7 @@ from multifinger.model.allegro import allegro_hand, example_robot_data_file
 from multifinger.model.hand_model import HandModel
 from multifinger.model.orientation import STANDARD_GRAVITY, Orientation
 from multifinger.model.reuse import reused, reusing
-from multifinger.model.trifinger import trifinger
+from multifinger.model.trifinger import trifinger, trifingerpro
 from multifinger.registry import Registry
 from multifinger.spec import PRESETS, HandSpec, load_spec, preset
 
@@ -50,6 +50,7 @@ def allegro_urdf(side: str = "right") -> Path:
 URDF_HANDS: Registry[NamedHand] = Registry("named URDF hand", key="hand")
 URDF_HANDS.register("allegro")(NamedHand(allegro_hand, allegro_urdf))
 URDF_HANDS.register("trifinger")(NamedHand(trifinger, lambda: None))
+URDF_HANDS.register("trifingerpro")(NamedHand(trifingerpro, lambda: None))
 
 
 #: Prefix of a hand given by its URDF file (a scenario's ``hand = { urdf = ..., tips = [...] }``):

@@ -39,7 +39,7 @@ import math
 import tempfile
 from functools import lru_cache
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import yourdfpy
@@ -298,4 +298,235 @@ def trifinger(
             gravity=gravity,
             implausible_inertia="error",
             tip_radii=[float(radius)] * len(TRIFINGER_TIP_FRAMES),
+        )
+
+
+# ---------------------------------------------------------------------- TriFingerPro
+#: The TriFingerPro in robot_properties_fingers (below its ``urdf/`` folder).
+TRIFINGERPRO_URDF = "pro/trifingerpro.urdf"
+#: Name of the TriFingerPro model (the URDF's robot name).
+PRO_ROBOT_NAME = "trifingerpro"
+#: The TriFingerPro's fingertip frames, one per finger, in q order (the URDF's tip links).
+TRIFINGERPRO_TIP_FRAMES = tuple(f"finger_tip_link_{a}" for a in FINGER_ANGLES_DEG)
+#: Height of the TriFingerPro's upper holder (the fingers' upper joints) above the floor
+#: [m] (the URDF's ``base_to_upper_holder_joint``).
+PRO_HOLDER_HEIGHT = 0.29
+#: Vertices of the tip's collision mesh below the tip frame must lie this close to one
+#: sphere about it for :func:`trifingerpro_tip_radius` to call it one [m].
+TIP_SPHERE_TOLERANCE = 1e-4
+
+
+def _rpf() -> Any:
+    """The ``robot_properties_fingers`` module, or a :class:`ModelError` saying how to get it."""
+    try:
+        import robot_properties_fingers
+    except ImportError:
+        raise ModelError(
+            "robot-properties-fingers is not installed: pip install robot-properties-fingers "
+            "(a dependency of multifinger: the TriFinger maintainers' official models)"
+        ) from None
+    return robot_properties_fingers
+
+
+def trifingerpro_urdf_path() -> Path:
+    """robot_properties_fingers' ``urdf/pro/trifingerpro.urdf`` (installed with the package).
+
+    Raises:
+        ModelError: If robot-properties-fingers is missing or has no such file.
+    """
+    path = Path(_rpf().get_urdf_base_path("pro")) / Path(TRIFINGERPRO_URDF).name
+    if not path.is_file():
+        raise ModelError(f"robot-properties-fingers has no file {TRIFINGERPRO_URDF!r} ({path})")
+    return path
+
+
+def pro_mesh_package_dirs() -> list[str]:
+    """Folders that resolve the Pro URDF's ``package://robot_properties_fingers/...`` mesh paths.
+
+    Pass them as ``package_dirs`` to Pinocchio's geometry loaders: the folder
+    that holds the installed ``robot_properties_fingers`` package.
+    """
+    return [str(Path(_rpf().__file__).resolve().parents[1])]
+
+
+def _package_file(filename: str) -> Path:
+    """The file of a ``package://robot_properties_fingers/...`` name."""
+    prefix = "package://"
+    if not filename.startswith(prefix):
+        return Path(filename)
+    return Path(pro_mesh_package_dirs()[0]) / filename.removeprefix(prefix)
+
+
+@lru_cache(maxsize=1)
+def _finger_pro() -> yourdfpy.Robot:
+    path = trifingerpro_urdf_path()
+    try:
+        urdf = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False)
+    except Exception as e:  # yourdfpy raises assorted types on malformed files
+        raise ModelError(f"{path}: yourdfpy cannot read trifingerpro.urdf: {e}") from e
+    return urdf.robot
+
+
+@lru_cache(maxsize=1)
+def trifingerpro_tip_radius() -> float:
+    r"""The TriFingerPro's fingertip radius [m], read from the URDF's tip collision mesh.
+
+    The URDF gives the tip link ``finger_tip_link_0`` one collision mesh,
+    ``meshes/pro/tip_sim.stl`` (a hemisphere on a short stem), at the tip
+    frame. Its vertices at or below the frame's origin (z <= 0 in the tip
+    frame) all lie at one distance from it, within
+    :data:`TIP_SPHERE_TOLERANCE`: that distance, rounded to a micrometre
+    (10.0 mm), is the radius of a sphere centred on the tip frame.
+
+    Raises:
+        ModelError: If the mesh is missing, cannot be read, or is no sphere about the frame.
+    """
+    import trimesh
+
+    link = next(lk for lk in _finger_pro().links if lk.name == TRIFINGERPRO_TIP_FRAMES[0])
+    meshes = [c for c in link.collisions if c.geometry.mesh is not None]
+    if len(meshes) != 1:
+        raise ModelError(f"{TRIFINGERPRO_TIP_FRAMES[0]}: expected one collision mesh")
+    collision = meshes[0]
+    file = _package_file(collision.geometry.mesh.filename)
+    try:
+        mesh = trimesh.load(str(file), force="mesh")
+    except Exception as e:  # trimesh raises assorted types on unreadable files
+        raise ModelError(f"{file}: trimesh cannot read the fingertip mesh: {e}") from e
+    scale = 1.0 if collision.geometry.mesh.scale is None else collision.geometry.mesh.scale
+    origin = np.eye(4) if collision.origin is None else collision.origin
+    vertices = np.asarray(mesh.vertices) * scale @ origin[:3, :3].T + origin[:3, 3]
+    distance = np.linalg.norm(vertices[vertices[:, 2] <= 0.0], axis=1)
+    if len(distance) == 0 or np.ptp(distance) > TIP_SPHERE_TOLERANCE:
+        raise ModelError(
+            f"{file}: the fingertip mesh below the tip frame is no sphere about it "
+            f"(distances {distance.min(initial=0):.4g} to {distance.max(initial=0):.4g} m)"
+        )
+    return round(float(np.median(distance)), 6)
+
+
+def trifingerpro_joint_names() -> list[str]:
+    """The TriFingerPro's nine revolute joints in q order (the URDF's names)."""
+    return [f"{j}_{a}" for a in FINGER_ANGLES_DEG for j in _REVOLUTE]
+
+
+def trifingerpro_to_urdf(*, torque_limit: float = TORQUE_LIMIT) -> yourdfpy.URDF:
+    """The TriFingerPro URDF of robot_properties_fingers, ready for Pinocchio.
+
+    The file is taken as it is (links, joints, the URDF's joint limits, which
+    are the robot's software limits, meshes as ``package://`` names) with two
+    changes: every revolute joint's effort limit is ``torque_limit`` and its
+    velocity limit :data:`VELOCITY_LIMIT` (the file says 1000 and 1000), and
+    the ``<inertial>`` of a link of mass 0 (the base, the finger holders and
+    the visual-only links) is removed, which makes it massless (the project's
+    URDF check refuses a mass of 0).
+
+    Args:
+        torque_limit: Effort limit of every joint [N m], > 0.
+
+    Raises:
+        SpecError: If ``torque_limit`` is not a finite number > 0.
+        ModelError: If robot-properties-fingers or its URDF is missing.
+    """
+    if (
+        isinstance(torque_limit, bool)
+        or not isinstance(torque_limit, (int, float))
+        or not math.isfinite(torque_limit)
+        or torque_limit <= 0.0
+    ):
+        raise SpecError("torque_limit", torque_limit, "must be a finite number > 0 [N m]")
+    robot = copy.deepcopy(_finger_pro())
+    for link in robot.links:
+        if link.inertial is not None and link.inertial.mass == 0.0:
+            link.inertial = None
+    for joint in robot.joints:
+        if joint.type == "revolute":
+            joint.limit = yourdfpy.Limit(
+                effort=float(torque_limit),
+                velocity=VELOCITY_LIMIT,
+                lower=float(joint.limit.lower),
+                upper=float(joint.limit.upper),
+            )
+    return yourdfpy.URDF(
+        robot=robot,
+        build_scene_graph=False,
+        load_meshes=False,
+        filename_handler=yourdfpy.filename_handler_null,
+    )
+
+
+def _trifingerpro_tree(torque_limit: float) -> etree._ElementTree:
+    tree = trifingerpro_to_urdf(torque_limit=torque_limit).write_xml()
+    comment = etree.Comment(
+        " Generated by multifinger (multifinger urdf trifingerpro): robot_properties_fingers' "
+        "pro/trifingerpro.urdf with every joint's effort limit the platform's torque limit, "
+        "its velocity limit 10 rad/s and the links of mass 0 massless; see docs/hands.md. "
+    )
+    tree.getroot().insert(0, comment)
+    return tree
+
+
+def trifingerpro_urdf_string(*, torque_limit: float = TORQUE_LIMIT) -> str:
+    """The TriFingerPro URDF text (:func:`trifingerpro_to_urdf`), the same bytes on every machine.
+
+    Numbers are written with 12 significant digits
+    (:mod:`multifinger.urdf.canonical`); :func:`trifingerpro` builds its model
+    from the same document in full precision.
+
+    Args:
+        torque_limit: Effort limit of every joint [N m], > 0.
+    """
+    return canonical_text(_trifingerpro_tree(torque_limit))
+
+
+def trifingerpro(
+    *,
+    orientation: Orientation | None = None,
+    gravity: float = STANDARD_GRAVITY,
+    torque_limit: float = TORQUE_LIMIT,
+    tip_radius: float | None = None,
+) -> HandModel:
+    r"""The TriFingerPro, the robot of the Real Robot Challenge 2020: 9 joints.
+
+    robot_properties_fingers' ``trifingerpro.urdf``
+    (:func:`trifingerpro_to_urdf`) loaded with :meth:`HandModel.from_urdf`.
+    Its root link ``base_link`` is the platform frame (z up, the origin at the
+    arena's centre on the floor): trifinger_simulation loads the same file
+    with its base at the world origin, unturned, and its table's top at
+    z = 0. The three fingers hang from the upper holder
+    :data:`PRO_HOLDER_HEIGHT` (0.29 m) above the floor at 0, 120 and 240 deg
+    (turned by minus the angle), each with links of 0.16 m from the upper to
+    the middle and from the middle to the lower joint and 0.16 m from the
+    lower joint to the tip. The joints are in the order of
+    :func:`trifingerpro_joint_names`; the fingertip frames are
+    :data:`TRIFINGERPRO_TIP_FRAMES` and the tip a sphere of radius
+    :func:`trifingerpro_tip_radius` (10 mm) on them.
+
+    Args:
+        orientation: Platform orientation with respect to the earth; default
+            :data:`TRIFINGER_UPRIGHT` (gravity along -z of the platform frame).
+        gravity: Gravity magnitude [m/s^2].
+        torque_limit: Effort limit of every joint [N m] (the platform's 0.396).
+        tip_radius: Fingertip sphere radius [m]; default the URDF's
+            (:func:`trifingerpro_tip_radius`).
+
+    Raises:
+        SpecError: If an argument is out of range.
+        ModelError: If robot-properties-fingers is missing.
+    """
+    radius = trifingerpro_tip_radius() if tip_radius is None else tip_radius
+    if not (isinstance(radius, (int, float)) and math.isfinite(radius) and 0.0 <= radius <= 0.1):
+        raise SpecError("tip_radius", tip_radius, "must be a finite number in [0, 0.1] [m]")
+    tree = _trifingerpro_tree(torque_limit)
+    text = etree.tostring(tree, xml_declaration=True, encoding="utf-8").decode("utf-8")
+    with tempfile.TemporaryDirectory(prefix="multifinger-trifingerpro-") as tmp:
+        path = Path(tmp) / "trifingerpro.urdf"
+        path.write_text(text, encoding="utf-8")
+        return HandModel.from_urdf(
+            path,
+            TRIFINGERPRO_TIP_FRAMES,
+            orientation=orientation or TRIFINGER_UPRIGHT,
+            gravity=gravity,
+            implausible_inertia="error",
+            tip_radii=[float(radius)] * len(TRIFINGERPRO_TIP_FRAMES),
         )

@@ -272,7 +272,7 @@ def collision_for(
     Args:
         hand: The hand.
         urdf: The URDF it was loaded from (None: known for generated hands,
-            TriFinger and Allegro; other hands get inferred capsules, with a
+            TriFinger, the TriFingerPro and Allegro; other hands get inferred capsules, with a
             logged warning).
         package_dirs: Folders resolving ``package://`` mesh paths of ``urdf``.
     """
@@ -282,15 +282,23 @@ def collision_for(
         return HandCollision.of(hand)
     from multifinger.model.allegro import ALLEGRO_TIP_FRAMES
     from multifinger.model.trifinger import (
+        PRO_ROBOT_NAME,
         TRIFINGER_TIP_FRAMES,
+        TRIFINGERPRO_TIP_FRAMES,
         mesh_package_dirs,
+        pro_mesh_package_dirs,
         trifinger_urdf_string,
+        trifingerpro_urdf_string,
     )
 
     name = hand.model.name
     if name == "trifinger" and hand.tip_frames == TRIFINGER_TIP_FRAMES:
         return HandCollision.of(
             hand, urdf_text=trifinger_urdf_string(), package_dirs=mesh_package_dirs()
+        )
+    if name == PRO_ROBOT_NAME and hand.tip_frames == TRIFINGERPRO_TIP_FRAMES:
+        return HandCollision.of(
+            hand, urdf_text=trifingerpro_urdf_string(), package_dirs=pro_mesh_package_dirs()
         )
     if name.startswith("allegro") and hand.tip_frames == ALLEGRO_TIP_FRAMES:
         from multifinger.model.resolve import allegro_urdf

@@ -60,8 +60,14 @@ from multifinger.contact import LinearSpring, SpringDamper
 from multifinger.exceptions import ModelError, SpecError
 from multifinger.model import URDF_HANDS, HandModel, Orientation, resolve_hand
 from multifinger.model.resolve import allegro_urdf
+from multifinger.model.trifinger import (
+    PRO_ROBOT_NAME,
+    mesh_package_dirs,
+    pro_mesh_package_dirs,
+    trifinger_urdf_string,
+    trifingerpro_urdf_string,
+)
 from multifinger.model.trifinger import ROBOT_NAME as TRIFINGER_NAME
-from multifinger.model.trifinger import mesh_package_dirs, trifinger_urdf_string
 from multifinger.simulation import SimulationResult
 from multifinger.urdf import urdf_string
 from multifinger.viz._errors import ViewerError
@@ -551,6 +557,13 @@ def visual_model(
                 trifinger_urdf_string(),
                 pin.GeometryType.VISUAL,
                 package_dirs=[*(package_dirs or ()), *mesh_package_dirs()],
+            )
+        if urdf is None and hand.model.name == PRO_ROBOT_NAME:
+            return pin.buildGeomFromUrdfString(
+                hand.model,
+                trifingerpro_urdf_string(),
+                pin.GeometryType.VISUAL,
+                package_dirs=[*(package_dirs or ()), *pro_mesh_package_dirs()],
             )
         if urdf is None and hand.model.name.startswith("allegro_hand_"):
             urdf = allegro_urdf(hand.model.name.removeprefix("allegro_hand_"))
