@@ -35,10 +35,10 @@ import numpy as np
 from multifinger.rrc.mujoco_replay import compare_trial, replan_trial
 
 
-def _one(args: tuple[dict[str, Any], int, str, float, int]) -> dict[str, Any]:
-    trial, level, mode, episode, seed = args
+def _one(args: tuple[dict[str, Any], int, str, float, int, str]) -> dict[str, Any]:
+    trial, level, mode, episode, seed, robot = args
     if mode == "replan":
-        return replan_trial(trial, level, episode, seed)
+        return replan_trial(trial, level, episode, seed, robot)
     return compare_trial(trial, level, carry=mode == "carry")
 
 
@@ -65,11 +65,12 @@ def main(argv: list[str] | None = None) -> int:
     level = int(data["config"]["level"])
     episode = float(data["config"]["episode_s"])
     seed = int(data["config"]["seed"])
+    robot = str(data["config"].get("robot", "edu"))  # files written before --robot: the Edu
     mode = "replan" if a.replan else "stage" if a.no_carry else "carry"
     trials = data["trials"][: a.sample]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(a.workers) as pool:
-        rows = list(pool.map(_one, [(t, level, mode, episode, seed) for t in trials]))
+        rows = list(pool.map(_one, [(t, level, mode, episode, seed, robot) for t in trials]))
     wall = time.perf_counter() - t0
     for r in rows:
         o, m = r["ours"], r["mujoco"]

@@ -53,6 +53,8 @@ def _run(tmp_path: Path, *args: str) -> int:
         (["--level", "1", "--trials", "2", "--episode", "nan"], "--episode"),
         (["--level", "1", "--trials", "0"], "--trials"),
         (["--level", "1", "--trials", "2", "--resume"], "--resume"),
+        (["--level", "1", "--trials", "2", "--robot", "xyz"], "--robot"),
+        (["--level", "1", "--trials", "2", "--robot", "Pro"], "--robot"),
     ],
 )
 def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, args, field):
@@ -126,7 +128,8 @@ def _check_document(doc: dict, level: int, trials: int, episode: float, seed: in
             assert e["final_position"] == e["initial_position"]
         assert e["pushes"] == sum(s["kind"] == "push" for s in e["stages"])
         for s in e["stages"]:  # each stage is a scenario document: the plan as data
-            assert s["kind"] in ("push", "grasp") and s["scenario"]["hand"] == "trifinger"
+            assert s["kind"] in ("push", "grasp")
+            assert s["scenario"]["hand"] == doc["config"]["hand"]
             assert s["max_torque_Nm"] <= task.TORQUE_LIMIT + 1e-9
         if e["max_torque_Nm"] is not None:  # the plant's limit stage: never above 0.396 N m
             assert e["max_torque_Nm"] <= task.TORQUE_LIMIT + 1e-9
@@ -167,6 +170,8 @@ def test_a_trial_per_level(tmp_path, capsys, level, seed, episode, kinds):
         str(seed),
         "--episode",
         str(episode),
+        "--robot",
+        "edu",  # the trials were chosen on the Edu
         "--workers",
         "1",
         "--out",
@@ -174,7 +179,7 @@ def test_a_trial_per_level(tmp_path, capsys, level, seed, episode, kinds):
     )
     assert rc == 0
     line = capsys.readouterr().out.strip()
-    assert line.startswith(f"rrc level {level}: ") and "median cost" in line
+    assert line.startswith(f"rrc level {level} (edu): ") and "median cost" in line
     assert sorted(p.name for p in out.iterdir()) == sorted(output_names(level))
     doc = json.loads((out / f"rrc-level{level}.json").read_text())
     _check_document(doc, level, 1, episode, seed)
@@ -195,6 +200,7 @@ def test_serial_workers_and_resumed_runs_write_the_same_bytes(tmp_path):
     # cheapest trials that simulate (0.3 s of CPU each)
     episode = min_episode(1)
     args = ["--level", "1", "--trials", "2", "--seed", "27", "--episode", str(episode)]
+    args += ["--robot", "edu"]  # chosen on the Edu
     args += ["--chunk-size", "1"]
     name = "rrc-level1.json"
     ck = tmp_path / "ck"
@@ -244,4 +250,4 @@ def test_serial_workers_and_resumed_runs_write_the_same_bytes(tmp_path):
     state["entries"]["1"]["goal_position"] = [0.0, 0.0, 0.05]
     path.write_text(json.dumps(state))
     with pytest.raises(DamagedFileError, match="entry 1: goal_position"):
-        _read_checkpoint(path, RRCCampaign(1, 2, 27, episode))
+        _read_checkpoint(path, RRCCampaign(1, 2, 27, episode, "edu"))

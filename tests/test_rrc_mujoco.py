@@ -25,9 +25,9 @@ def _pose(x: float, y: float, yaw_deg: float = 0.0) -> Pose:
 def one_push():
     """A 50 mm push of a cube 110 mm out, towards the centre: (pose, push, document)."""
     pose = _pose(0.11, 0.0, 5.0)
-    planned = push.plan_push(pose, np.array([0.06, 0.0]))
+    planned = push.plan_push(pose, np.array([0.06, 0.0]), robot="edu")
     assert planned is not None
-    return pose, planned, execute.push_document(pose, planned)
+    return pose, planned, execute.push_document(pose, planned, "edu")
 
 
 def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
@@ -114,7 +114,7 @@ def test_a_trial_planned_stage_by_stage_on_mujoco_reaches_a_floor_goal():
     # planned again on MuJoCo's cube: the closed loop over stages on the second engine
     initial = _pose(0.11, 0.0, 5.0)
     goal = Goal(1, Pose((0.03, 0.0, CUBE_EDGE / 2), (0.0, 0.0, 0.0, 1.0)))
-    ex = execute.execute_trial(1, initial, goal, 15.0, engine="mujoco")
+    ex = execute.execute_trial(1, initial, goal, 15.0, engine="mujoco", robot="edu")
     assert ex.pushes >= 1 and goal.evaluate(ex.final).success, ex.final
     for a, b in zip(ex.stages, ex.stages[1:]):  # each planned where MuJoCo left the cube
         assert np.allclose(

@@ -13,6 +13,10 @@ from multifinger.rrc import execute, push
 from multifinger.rrc.task import CUBE_EDGE, CUBE_MASS, TORQUE_LIMIT, Goal, Pose
 from multifinger.trajectory import JointWaypoints
 
+#: The robot these trials were chosen on (the Edu, where a rim cube is out of most
+#: fingers' reach; tests/test_rrc_pro.py has the TriFingerPro's).
+EDU = "edu"
+
 
 def _pose(x: float, y: float, yaw_deg: float = 0.0) -> Pose:
     q = Rotation.from_euler("z", yaw_deg, degrees=True).as_quat()
@@ -67,7 +71,7 @@ def pushed():
     """A level-1 trial whose goal is 80 mm inwards: one push, run once for the file."""
     initial = _pose(0.11, 0.0, 5.0)
     goal = Goal(1, Pose((0.03, 0.0, CUBE_EDGE / 2), (0.0, 0.0, 0.0, 1.0)))
-    ex = execute.execute_trial(1, initial, goal, 15.0)
+    ex = execute.execute_trial(1, initial, goal, 15.0, robot=EDU)
     return initial, goal, ex
 
 
@@ -129,20 +133,25 @@ def test_pushes_bring_the_cube_to_a_floor_goal_and_a_replay_equals_the_run(pushe
 
 def test_push_targets_and_bad_replay():
     goal = Goal(2, Pose((0.0, 0.0, 0.0825), (0.0, 0.0, 0.0, 1.0)))
-    assert np.allclose(execute.push_target(2, _pose(0.1, 0.0), goal), [0, 0])
+    assert np.allclose(execute.push_target(2, _pose(0.1, 0.0), goal, EDU), [0, 0])
     far = Goal(3, Pose((0.1, 0.0, 0.05), (0.0, 0.0, 0.0, 1.0)))
-    assert np.allclose(execute.push_target(3, _pose(0.1, 0.0), far), [execute.GRASP_RADIUS, 0])
+    reach = execute.GRASP_RADIUS[EDU]
+    assert np.allclose(execute.push_target(3, _pose(0.1, 0.0), far, EDU), [reach, 0])
     assert np.allclose(
-        execute.push_target(1, _pose(0.1, 0.0), Goal(1, _pose(0.1, 0.05))), [0.1, 0.05]
+        execute.push_target(1, _pose(0.1, 0.0), Goal(1, _pose(0.1, 0.05)), EDU), [0.1, 0.05]
     )
+    # the Pro grasps farther out: the same goal is pushed to 90 mm, the goal at 100 mm
+    # (out of its grasp's 90 mm) is grasped, not pushed to on the floor
+    assert np.allclose(execute.push_target(3, _pose(0.1, 0.0), far, "pro"), [0.09, 0])
+    assert not execute.floor_goal(3, far, "pro")
     # a level-3 goal out of the grasp's reach but 10 mm up: pushed to on the floor, where
     # the cube within PUSH_TOLERANCE under it is sqrt(10^2 + 10^2) = 14 mm off (< 2 cm)
     low = Goal(3, Pose((0.1, 0.0, CUBE_EDGE / 2 + 0.01), (0.0, 0.0, 0.0, 1.0)))
-    assert execute.floor_goal(3, low) and not execute.floor_goal(2, Goal(2, low.pose))
-    assert np.allclose(execute.push_target(3, _pose(0.0, 0.1), low), [0.1, 0.0])
+    assert execute.floor_goal(3, low, EDU) and not execute.floor_goal(2, Goal(2, low.pose), EDU)
+    assert np.allclose(execute.push_target(3, _pose(0.0, 0.1), low, EDU), [0.1, 0.0])
     assert math.hypot(execute.PUSH_TOLERANCE, execute.FLOOR_GOAL_HEIGHT) == pytest.approx(0.02)
     near = Goal(3, Pose((0.05, 0.0, CUBE_EDGE / 2 + 0.01), (0.0, 0.0, 0.0, 1.0)))
-    assert not execute.floor_goal(3, near) and not execute.floor_goal(3, far)  # grasped
+    assert not execute.floor_goal(3, near, EDU) and not execute.floor_goal(3, far, EDU)  # grasped
     with pytest.raises(ValueError, match="at least one stage"):
         execute.replay([])
 
@@ -163,22 +172,22 @@ def test_tilt_by_hand():
 
 def test_a_link_landing_on_the_cube_is_not_a_clear_path():
     """The distal link's capsule (radius 16.9 mm) around a fingertip 2 mm above the top face."""
-    home = push.raised_configuration()
+    home = push.raised_configuration(EDU)
     cube = _pose(0.0, 0.0)
     centre, rotation = np.array(cube.position), cube.rotation.as_matrix()
     # the raised hand clears a cube at the centre (tips 122 mm up, the top at 65 mm)
-    assert push._path_clear(home, home, rotation, centre, centre)
+    assert push._path_clear(home, home, rotation, centre, centre, robot=EDU)
     top = centre + np.array([0.0, 0.0, CUBE_EDGE / 2 + 0.0095 + 0.002])
-    q, miss = push._seek(home, 1, top)
+    q, miss = push._seek(home, 1, top, EDU)
     assert miss < push.REACH_TOLERANCE
-    assert not push._path_clear(home, q, rotation, centre, centre)
+    assert not push._path_clear(home, q, rotation, centre, centre, robot=EDU)
     # the fingertip sphere itself is 2 mm clear: what the check sees is the link's capsule
-    assert np.linalg.norm(push.fingertip_centers(q)[1] - top) < push.REACH_TOLERANCE
-    depth = push._link_contacts(q, centre, rotation)[0]
+    assert np.linalg.norm(push.fingertip_centers(q, EDU)[1] - top) < push.REACH_TOLERANCE
+    depth = push._link_contacts(q, centre, rotation, EDU)[0]
     assert depth[3 * 1 + 2] > push.LINK_CLEARANCE
     # and with the cube moved 10 cm away the same move is clear
     away = centre + np.array([0.1, -0.1, 0.0])
-    assert push._path_clear(home, home, rotation, away, away)
+    assert push._path_clear(home, home, rotation, away, away, robot=EDU)
 
 
 def test_a_push_along_the_face_normal_when_the_direct_push_falls_short():
@@ -195,7 +204,7 @@ def test_a_push_along_the_face_normal_when_the_direct_push_falls_short():
     p = np.array(cube.position)
     n0, d0, _ = push.push_direction(cube, target - p[:2])
     assert math.degrees(math.acos(-n0 @ d0)) == pytest.approx(6.0, abs=1.0)
-    plan = push.plan_push(cube, target)
+    plan = push.plan_push(cube, target, robot=EDU)
     assert plan is not None and not np.allclose(plan.direction, d0, atol=1e-6)
     n, d = np.array(plan.normal), np.array(plan.direction)
     # a vertical face of the cube, pushed within PUSH_CONE of its inward normal
@@ -206,7 +215,7 @@ def test_a_push_along_the_face_normal_when_the_direct_push_falls_short():
     assert before - after >= push.MIN_PROGRESS
     # the fingertip touches that face (2 mm pressed in) at the planned contact
     touch = plan.knots[plan.phases.index("touch")]
-    tip = push.fingertip_centers(np.array(touch))[plan.finger]
+    tip = push.fingertip_centers(np.array(touch), EDU)[plan.finger]
     assert np.linalg.norm(tip - (np.array(plan.contact) - push.PRESS_DEPTH * n)) < 2e-3
     assert (np.array(plan.contact) - p) @ n == pytest.approx(CUBE_EDGE / 2 + 0.0095, abs=1e-6)
 
@@ -222,12 +231,12 @@ def test_a_detour_by_the_centre_where_no_push_gets_closer():
     """
     cube = Pose((0.1247657, 0.08992883, 0.03226946), (-0.2688267, 0.6540124, -0.6540124, 0.2688267))
     goal = Goal(1, Pose((0.1189524, 0.05884495, CUBE_EDGE / 2), (0.0, 0.0, 0.0, 1.0)))
-    assert push.plan_push(cube, np.array(goal.pose.position[:2])) is None
-    ex = execute.execute_trial(1, cube, goal, 3.75)  # room for one push only
+    assert push.plan_push(cube, np.array(goal.pose.position[:2]), robot=EDU) is None
+    ex = execute.execute_trial(1, cube, goal, 3.75, robot=EDU)  # room for one push only
     assert ex.pushes == 1 and ex.stages[0]["push"]["target"] == [0.0, 0.0]
     start, end = np.array(cube.position[:2]), np.array(ex.final.position[:2])
     assert np.linalg.norm(end) < np.linalg.norm(start) - push.MIN_PROGRESS
-    assert push.plan_push(ex.final, np.array(goal.pose.position[:2])) is not None
+    assert push.plan_push(ex.final, np.array(goal.pose.position[:2]), robot=EDU) is not None
     assert execute.tilt(ex.final) < math.radians(1.0) and not ex.tipped
 
 
@@ -241,6 +250,6 @@ def test_no_detour_for_a_cube_already_within_the_task_tolerance():
     goal = Goal(1, Pose((0.1331578, 0.02923209, CUBE_EDGE / 2), (0.0, 0.0, 0.0, 1.0)))
     gap = np.linalg.norm(np.subtract(cube.position[:2], goal.pose.position[:2]))
     assert execute.PUSH_TOLERANCE < gap < 0.02
-    assert push.plan_push(cube, np.array(goal.pose.position[:2])) is None
-    ex = execute.execute_trial(1, cube, goal, 15.0)
+    assert push.plan_push(cube, np.array(goal.pose.position[:2]), robot=EDU) is None
+    ex = execute.execute_trial(1, cube, goal, 15.0, robot=EDU)
     assert ex.pushes == 0 and ex.stages == [] and goal.evaluate(ex.final).success

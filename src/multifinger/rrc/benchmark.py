@@ -11,8 +11,8 @@ and goal from ``numpy.random.default_rng([S, L, i])``
 poses, the task's cost at the end of the episode and the success verdict.
 Every number of an entry is rounded to :data:`DIGITS` significant digits when
 it is made, so the checkpoint, a resumed run and the output file hold the same
-text; the entries depend only on (level, seed, trial, episode), not on the
-runner.
+text; the entries depend only on (robot, level, seed, trial, episode), not on
+the runner.
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ import numpy as np
 
 from multifinger.exceptions import MultifingerError, SimulationDivergedError, SpecError
 from multifinger.rrc.plan import DEFAULT_EPISODE, check_episode
+from multifinger.rrc.robot import DEFAULT_ROBOT, check_robot, hand_name
 from multifinger.rrc.task import (
     SUCCESS_POSITION,
     SUCCESS_ROTATION,
@@ -138,15 +139,18 @@ class RRCCampaign:
         seed: Campaign seed, >= 0.
         episode: Simulated time per trial [s]
             (:func:`~multifinger.rrc.plan.check_episode`).
+        robot: ``"pro"`` (the TriFingerPro, the task's robot) or ``"edu"``
+            (:mod:`multifinger.rrc.robot`).
 
     Raises:
-        SpecError: Naming ``level``, ``--trials``, ``--seed`` or ``--episode``.
+        SpecError: Naming ``level``, ``--trials``, ``--seed``, ``--episode`` or ``--robot``.
     """
 
     level: int
     trials: int
     seed: int = 0
     episode: float = DEFAULT_EPISODE
+    robot: str = DEFAULT_ROBOT
 
     def __post_init__(self) -> None:
         from multifinger.resource_limits import MAX_TRIALS
@@ -159,6 +163,7 @@ class RRCCampaign:
         if isinstance(s, bool) or not isinstance(s, int) or s < 0:
             raise SpecError("--seed", s, "must be an integer >= 0")
         object.__setattr__(self, "episode", check_episode(self.episode, self.level))
+        object.__setattr__(self, "robot", check_robot(self.robot, "--robot"))
 
     @property
     def n_cases(self) -> int:
@@ -168,7 +173,7 @@ class RRCCampaign:
     @property
     def label(self) -> str:
         """The progress bar's name."""
-        return f"rrc level {self.level}"
+        return f"rrc level {self.level} ({self.robot})"
 
     def config(self) -> dict[str, Any]:
         """What identifies the results (checkpoint and output)."""
@@ -184,10 +189,10 @@ class RRCCampaign:
             "transit_s": dict(plan.TRANSIT),
             "max_pushes": execute.MAX_PUSHES,
             "max_detours": execute.MAX_DETOURS,
-            "floor_goal_radius_m": execute.FLOOR_GOAL_RADIUS,
+            "floor_goal_radius_m": execute.FLOOR_GOAL_RADIUS[self.robot],
             "floor_goal_height_m": execute.FLOOR_GOAL_HEIGHT,
             "push_tolerance_m": execute.PUSH_TOLERANCE,
-            "grasp_radius_m": execute.GRASP_RADIUS,
+            "grasp_radius_m": execute.GRASP_RADIUS[self.robot],
             "max_tilt_rad": execute.MAX_TILT,
             "push": {
                 "cone_rad": push.PUSH_CONE,
@@ -207,7 +212,8 @@ class RRCCampaign:
             "trials": self.trials,
             "seed": self.seed,
             "episode_s": self.episode,
-            "hand": "trifinger",
+            "robot": self.robot,
+            "hand": hand_name(self.robot),
             "torque_limit_Nm": TORQUE_LIMIT,
             "success": {"position_m": SUCCESS_POSITION, "rotation_rad": SUCCESS_ROTATION},
             "planning": planning,
@@ -300,7 +306,9 @@ def run_rrc_trial(campaign: RRCCampaign, case: int) -> dict[str, Any]:
     ex = None
     try:
         with _quiet_library_warnings():
-            ex = execute_trial(campaign.level, initial, goal, campaign.episode, seed=0)
+            ex = execute_trial(
+                campaign.level, initial, goal, campaign.episode, seed=0, robot=campaign.robot
+            )
             plan = ex.plan
             actual = ex.final if ex.final is not None else initial
             torque = ex.torque()

@@ -2,9 +2,9 @@
 
 Usage::
 
-    multifinger rrc --level {1,2,3,4} --trials N [--seed S] [--episode SECONDS]
-        [--workers W | --scheduler tcp://HOST:PORT] [--checkpoint DIR [--resume]]
-        [--chunk-size C] [--quiet] --out DIR
+    multifinger rrc --level {1,2,3,4} --trials N [--robot {pro,edu}] [--seed S]
+        [--episode SECONDS] [--workers W | --scheduler tcp://HOST:PORT]
+        [--checkpoint DIR [--resume]] [--chunk-size C] [--quiet] --out DIR
 
 Writes ``DIR/rrc-levelL.json`` (config, summary with the Wilson interval of
 the success rate and the median cost, one entry per trial), ``DIR/rrc-levelL.png``
@@ -25,7 +25,7 @@ from multifinger.io_utils import check_output_file, locks_folders
 from multifinger.resource_limits import MAX_TRIALS
 from multifinger.robustness.cli import add_runner_options, check_runner_folders, run_interruptibly
 
-HELP = "run the Real Robot Challenge 2020 move-cube benchmark (levels 1-4) on TriFinger"
+HELP = "run the Real Robot Challenge 2020 move-cube benchmark (levels 1-4) on a TriFinger"
 
 log = logging.getLogger(__name__)
 
@@ -40,6 +40,7 @@ def _number(text: str) -> float:
 def add_parser(subparsers: Any) -> None:
     """Add the ``rrc`` parser to ``subparsers`` (``handler``: :func:`run_cli`)."""
     from multifinger.rrc.plan import DEFAULT_EPISODE, MAX_EPISODE
+    from multifinger.rrc.robot import DEFAULT_ROBOT
 
     p = subparsers.add_parser("rrc", help=HELP, description=HELP)
     p.add_argument("--level", type=int, required=True, metavar="{1,2,3,4}", help="difficulty level")
@@ -49,6 +50,15 @@ def add_parser(subparsers: Any) -> None:
         required=True,
         metavar="N",
         help="number of trials",
+    )
+    p.add_argument(
+        "--robot",
+        default=DEFAULT_ROBOT,
+        metavar="{pro,edu}",
+        help=(
+            f"the robot (default {DEFAULT_ROBOT}): pro, the TriFingerPro, the task's own robot; "
+            "edu, three FingerEdu fingers with the Pro's joint limits (the earlier runs)"
+        ),
     )
     p.add_argument("--seed", type=count(0), default=0, metavar="S", help="campaign seed (0)")
     p.add_argument(
@@ -74,7 +84,7 @@ def run_cli(args: argparse.Namespace) -> int:
         level = check_level(args.level)
     except SpecError as e:
         raise SpecError("--level", e.value, e.valid) from None
-    campaign = RRCCampaign(level, args.trials, args.seed, args.episode)
+    campaign = RRCCampaign(level, args.trials, args.seed, args.episode, args.robot)
     out = check_runner_folders(args)
     for name in output_names(level):
         check_output_file(out / name, "--out", create_dirs=True)
@@ -89,7 +99,7 @@ def run_cli(args: argparse.Namespace) -> int:
     lo, hi = s["success_ci95"]
     failures = ", ".join(f"{n} {k}" for k, n in s["failures"].items()) or "none"
     print(
-        f"rrc level {level}: {s['successes']}/{s['trials']} trials succeeded "
+        f"rrc level {level} ({campaign.robot}): {s['successes']}/{s['trials']} trials succeeded "
         f"({s['success_rate']:.1%}, 95 % CI {lo:.1%} - {hi:.1%}), median cost "
         f"{s['median_cost']:.4g}; failures: {failures}; {result.wall_s:.1f} s; wrote {paths[0]} "
         f"(+ {len(paths) - 1} files)"

@@ -9,8 +9,8 @@ loop within one):
    target and the episode has room for the push (and, at levels 2–4, for the
    shortest grasp stage after it). The push target is the goal's position on
    the floor at level 1 (a push delivers the cube there), and at levels 2–4
-   the point nearest the goal within :data:`GRASP_RADIUS` of the arena's centre,
-   where the three fingers overlap; a level-3 goal beyond the grasp's reach
+   the point nearest the goal within the robot's :data:`GRASP_RADIUS` of the
+   arena's centre, where the three fingers overlap; a level-3 goal beyond the grasp's reach
    but low enough that the cube on the floor under it meets the task's 2 cm
    (:func:`floor_goal`) is pushed to as at level 1. Where no finger can push the cube closer
    to its push target (on the arena's rim each finger reaches one side only),
@@ -46,6 +46,7 @@ import numpy as np
 
 from multifinger.exceptions import SpecError
 from multifinger.rrc.plan import TrialPlan, final_pose, min_episode, plan_trial
+from multifinger.rrc.robot import DEFAULT_ROBOT, check_robot
 from multifinger.rrc.task import CUBE_EDGE, SUCCESS_POSITION, Goal, Pose
 
 log = logging.getLogger(__name__)
@@ -56,12 +57,16 @@ MAX_PUSHES = 4
 MAX_DETOURS = 1
 #: A cube this close to its push target is not pushed again [m].
 PUSH_TOLERANCE = 0.01
-#: Radius around the arena's centre where the grasp stage starts [m] (the
-#: synthesis finds three-finger grasps at 30 mm in 11 of 12 directions).
-GRASP_RADIUS = 0.03
+#: Radius around the arena's centre where the grasp stage starts [m], per robot.
+#: The Edu: the synthesis finds three-finger grasps at 30 mm in 11 of 12 directions.
+#: The Pro: a grasp that lifts the cube 5 cm (benchmarks/bench_rrc_grasp_reach.py)
+#: at 90 mm in 12 of 12 directions for the cube at yaw 0 and 45 deg (at 120 mm in 11
+#: and 12, at the rim, 138.7 mm, in 10 of 12 at yaw 0).
+GRASP_RADIUS: dict[str, float] = {"pro": 0.09, "edu": 0.03}
 #: Level-3 goals farther than this from the centre are beyond a three-fingered grasp
-#: (the synthesis found grasps at 60 mm in 6 of 12 directions, at 90 mm in 1) [m].
-FLOOR_GOAL_RADIUS = 0.06
+#: [m], per robot. The Edu: the synthesis found grasps at 60 mm in 6 of 12
+#: directions, at 90 mm in 1. The Pro: at 120 mm in 11 and 12 of 12 (as above).
+FLOOR_GOAL_RADIUS: dict[str, float] = {"pro": 0.12, "edu": 0.06}
 #: Highest level-3 goal above the cube's resting height that the pushes deliver on the
 #: floor [m]: a cube within PUSH_TOLERANCE under it is within the task's 2 cm (17.3 mm).
 FLOOR_GOAL_HEIGHT = math.sqrt(SUCCESS_POSITION**2 - PUSH_TOLERANCE**2)
@@ -78,11 +83,11 @@ def tilt(pose: Pose) -> float:
     return math.acos(min(1.0, float(up.max())))
 
 
-def floor_goal(level: int, goal: Goal) -> bool:
+def floor_goal(level: int, goal: Goal, robot: str = DEFAULT_ROBOT) -> bool:
     """True if the pushes alone should deliver the cube to ``goal`` (on the floor).
 
     Level 1; and at level 3 a goal out of the grasp's reach
-    (:data:`FLOOR_GOAL_RADIUS` from the centre) but low enough
+    (the robot's :data:`FLOOR_GOAL_RADIUS` from the centre) but low enough
     (:data:`FLOOR_GOAL_HEIGHT`) that the cube resting on the floor under it,
     within :data:`PUSH_TOLERANCE`, is within the task's 2 cm.
     """
@@ -91,31 +96,31 @@ def floor_goal(level: int, goal: Goal) -> bool:
     x, y, z = goal.pose.position
     return (
         level == 3
-        and math.hypot(x, y) > FLOOR_GOAL_RADIUS
+        and math.hypot(x, y) > FLOOR_GOAL_RADIUS[check_robot(robot)]
         and z - CUBE_EDGE / 2 <= FLOOR_GOAL_HEIGHT
     )
 
 
-def push_target(level: int, pose: Pose, goal: Goal) -> np.ndarray:
+def push_target(level: int, pose: Pose, goal: Goal, robot: str = DEFAULT_ROBOT) -> np.ndarray:
     """Where the pushes should bring the cube's centre (x, y) [m]."""
     g = np.array(goal.pose.position[:2], dtype=float)
-    if floor_goal(level, goal):
+    if floor_goal(level, goal, robot):
         return g
-    r = float(np.linalg.norm(g))
-    return g if r <= GRASP_RADIUS else g * (GRASP_RADIUS / r)
+    r, reach = float(np.linalg.norm(g)), GRASP_RADIUS[check_robot(robot)]
+    return g if r <= reach else g * (reach / r)
 
 
-def push_document(pose: Pose, push: Any) -> dict[str, Any]:
+def push_document(pose: Pose, push: Any, robot: str = DEFAULT_ROBOT) -> dict[str, Any]:
     """The scenario document of a push stage (hand raised at start and end, no grasp)."""
     from multifinger.rrc.benchmark import rounded
     from multifinger.rrc.plan import _scenario_document
     from multifinger.rrc.push import PUSH_GAINS, raised_configuration
 
-    doc = _scenario_document(pose, push.duration)
+    doc = _scenario_document(pose, push.duration, robot)
     doc.pop("grasp")
     doc["description"] = "a TriFinger move-cube push stage (multifinger rrc)"
     doc.update(
-        q0=[float(x) for x in raised_configuration()],
+        q0=[float(x) for x in raised_configuration(robot)],
         reference={
             "type": "joint_waypoints",
             "times": list(push.times),
@@ -247,6 +252,7 @@ def execute_trial(
     seed: int = 0,
     *,
     engine: str = "multifinger",
+    robot: str = DEFAULT_ROBOT,
 ) -> Execution:
     """Plan and run one trial stage by stage (see the module docstring).
 
@@ -259,34 +265,36 @@ def execute_trial(
         engine: The plant every stage runs on (:func:`run_scenario`): each
             stage is planned on the cube where this engine's previous stage
             left it (``"mujoco"``: the closed loop over stages on MuJoCo).
+        robot: ``"pro"`` (the TriFingerPro) or ``"edu"`` (:mod:`multifinger.rrc.robot`).
 
     Returns:
         The stages as run, the final pose and the grasp stage's plan.
     """
     from multifinger.rrc.push import plan_push
 
+    robot = check_robot(robot)
     ex = Execution(final=initial)
     pose, t = initial, 0.0
     last = initial  # the cube's pose at the end of the last stage run, unrounded
-    on_floor = floor_goal(level, goal)
+    on_floor = floor_goal(level, goal, robot)
     reserve = 0.0 if on_floor else min_episode(level)
-    target = push_target(level, initial, goal)
+    target = push_target(level, initial, goal, robot)
     detours = 0
     for _ in range(MAX_PUSHES):
         gap = float(np.linalg.norm(np.array(pose.position[:2]) - target))
         if gap <= PUSH_TOLERANCE:
             break
         aim = target
-        push = plan_push(pose, target)
+        push = plan_push(pose, target, robot=robot)
         if (
             push is None
             and detours < MAX_DETOURS
-            and float(np.linalg.norm(target)) > GRASP_RADIUS
+            and float(np.linalg.norm(target)) > GRASP_RADIUS[robot]
             and gap > SUCCESS_POSITION  # a cube already within the task's 2 cm stays
         ):
             # a detour by the centre, where every finger reaches: the next push starts there
             aim = np.zeros(2)
-            push = plan_push(pose, aim)
+            push = plan_push(pose, aim, robot=robot)
             detours += push is not None
         if push is None:
             ex.note = f"no finger can push the cube {gap * 1e3:.0f} mm to its push target"
@@ -294,7 +302,7 @@ def execute_trial(
         if t + push.duration + reserve > episode:
             ex.note = f"no time left for a push of {gap * 1e3:.0f} mm"
             break
-        document = push_document(pose, push)
+        document = push_document(pose, push, robot)
         sc, result = run_stage(document, engine)
         record = _record("push", t, document, sc, result, pose)
         record["push"] = {**push.as_dict(), "target": [float(x) for x in aim]}
@@ -323,7 +331,7 @@ def execute_trial(
         ex.note = ex.note or "no time left for the grasp"
         ex.simulated = t
         return ex
-    plan = plan_trial(level, pose, goal, episode, seed=seed, duration=episode - t)
+    plan = plan_trial(level, pose, goal, episode, seed=seed, duration=episode - t, robot=robot)
     ex.plan = plan
     if plan.scenario is not None:
         assert plan.document is not None

@@ -209,7 +209,11 @@ def compare_trial(
 
 
 def replan_trial(
-    trial: dict[str, Any], level: int, episode: float, seed: int | None = None
+    trial: dict[str, Any],
+    level: int,
+    episode: float,
+    seed: int | None = None,
+    robot: str = "pro",
 ) -> dict[str, Any]:
     """One trial planned and run again with MuJoCo as the plant of every stage.
 
@@ -226,6 +230,7 @@ def replan_trial(
             exactly (:func:`~multifinger.rrc.benchmark.draw_trial`), as our
             trial ran; None: the entry's, rounded to 7 digits (a rim push can
             turn on less: level 1's trial 21 took another 4th push in MuJoCo).
+        robot: The campaign's robot (its ``config``; :mod:`multifinger.rrc.robot`).
 
     Returns:
         As :func:`compare_trial` (``stages``: MuJoCo's stages, each with its
@@ -243,7 +248,7 @@ def replan_trial(
 
         initial, goal = draw_trial(seed, level, int(trial["trial"]))
     ours_pose = Pose(tuple(trial["final_position"]), tuple(trial["final_quaternion"]))
-    ex = execute_trial(level, initial, goal, episode, seed=0, engine="mujoco")
+    ex = execute_trial(level, initial, goal, episode, seed=0, engine="mujoco", robot=robot)
     theirs_pose = ex.final if ex.final is not None else initial
     ours, theirs = goal.evaluate(ours_pose), goal.evaluate(theirs_pose)
     stages = trial.get("stages") or []

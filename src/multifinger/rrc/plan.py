@@ -5,8 +5,9 @@ A trial runs pushes first when the cube lies out of the three fingers' reach
 plans the stage that grasps it.
 
 :func:`plan_trial` turns an initial pose and a goal (:mod:`multifinger.rrc.task`)
-into a :class:`~multifinger.scenarios.Scenario` of the project's TriFinger
-(``hand = "trifinger"``: the platform's joint limits and its 0.396 N m torque
+into a :class:`~multifinger.scenarios.Scenario` of a TriFinger
+(:mod:`multifinger.rrc.robot`: ``hand = "trifingerpro"``, the task's robot, or
+``"trifinger"``, the Edu; the platform's joint limits and its 0.396 N m torque
 limit, enforced by the plant's limit stage), with one grasp and no regrasp:
 
 1. **Grasp.** :func:`~multifinger.synthesis.synthesize` finds a fingertip grasp
@@ -53,6 +54,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from multifinger.exceptions import GraspNotFoundError, SpecError
+from multifinger.rrc.robot import DEFAULT_ROBOT, hand_name
 from multifinger.rrc.task import (
     CUBE_EDGE,
     CUBE_MASS,
@@ -170,12 +172,12 @@ class TrialPlan:
     document: dict[str, Any] | None = None
 
 
-def _scenario_document(initial: Pose, episode: float) -> dict[str, Any]:
-    """The scenario of a trial before its grasp and waypoints (platform physics)."""
+def _scenario_document(initial: Pose, episode: float, robot: str = DEFAULT_ROBOT) -> dict[str, Any]:
+    """A trial's scenario before its grasp and waypoints (platform physics, ``robot``'s hand)."""
     return {
         "name": "rrc-trial",
         "description": "a TriFinger move-cube trial (multifinger rrc)",
-        "hand": "trifinger",
+        "hand": hand_name(robot),
         "duration": episode,
         "orientation": {"roll": PLATFORM_ROLL},
         "object": {
@@ -256,20 +258,24 @@ def _synthesize(sc: Any, displacements: list[np.ndarray], seed: int) -> Any:
     )
 
 
-def _above(q: np.ndarray) -> np.ndarray:
+def _above(q: np.ndarray, robot: str = DEFAULT_ROBOT) -> np.ndarray:
     """``q`` with every fingertip raised to the transit height (as far as its limits allow)."""
     from multifinger.rrc.push import TRANSIT_HEIGHT, _seek, fingertip_centers
 
-    tips = fingertip_centers(q)
+    tips = fingertip_centers(q, robot)
     out = np.array(q, dtype=float)
     for k in range(3):
         if tips[k][2] < TRANSIT_HEIGHT:
-            out, _ = _seek(out, k, np.array([tips[k][0], tips[k][1], TRANSIT_HEIGHT]))
+            out, _ = _seek(out, k, np.array([tips[k][0], tips[k][1], TRANSIT_HEIGHT]), robot)
     return out
 
 
 def _grasp_document(
-    doc: dict[str, Any], grasp: Any, times: dict[str, tuple[float, float]], waypoints: list
+    doc: dict[str, Any],
+    grasp: Any,
+    times: dict[str, tuple[float, float]],
+    waypoints: list,
+    robot: str = DEFAULT_ROBOT,
 ) -> dict[str, Any]:
     """The grasp stage's scenario document, every number at the plan file's 7 digits.
 
@@ -281,7 +287,7 @@ def _grasp_document(
     from multifinger.rrc.push import raised_configuration
 
     pre = np.asarray(grasp.q_pregrasp, dtype=float)
-    knots = [_above(pre), pre, np.asarray(grasp.q, dtype=float)]
+    knots = [_above(pre, robot), pre, np.asarray(grasp.q, dtype=float)]
     ends = [times["transit"][1], times["descend"][1], times["approach"][1]]
     return rounded(
         {
@@ -290,7 +296,7 @@ def _grasp_document(
             # meshes clear it (as in the built-in trifinger-lift; the synthesis checks the
             # meshes): the grasp stage's links stay out, the push stages' are simulated
             "contact": {**doc["contact"], "links": False},
-            "q0": [float(x) for x in raised_configuration()],
+            "q0": [float(x) for x in raised_configuration(robot)],
             "reference": {
                 "type": "joint_waypoints",
                 "times": ends,
@@ -309,6 +315,7 @@ def plan_trial(
     seed: int = 0,
     *,
     duration: float | None = None,
+    robot: str = DEFAULT_ROBOT,
 ) -> TrialPlan:
     """The grasp stage of one trial (see the module docstring).
 
@@ -321,20 +328,23 @@ def plan_trial(
         seed: Seed of the grasp synthesis.
         duration: Time left for this stage [s] (default: the whole episode);
             at least :func:`min_episode` (the caller's check).
+        robot: ``"pro"`` or ``"edu"`` (:mod:`multifinger.rrc.robot`).
 
     Raises:
-        SpecError: A level or episode out of range.
+        SpecError: A level, episode or robot out of range.
     """
+    from multifinger.rrc.robot import check_robot
     from multifinger.scenarios.grasp_range import grasp_rotation_range
     from multifinger.scenarios.toml_io import scenario_from_dict
 
     level = check_level(level)
     episode = check_episode(episode, level)
+    robot = check_robot(robot)
     stage = episode if duration is None else float(duration)
     nominal = sum(NOMINAL[p] for p in _phases(level)) + sum(TRANSIT.values())
     speed = max(MIN_SPEED_FACTOR, min(1.0, (stage - MIN_HOLD) / nominal))
     times = _timeline(level, speed)
-    doc = _scenario_document(initial, stage)
+    doc = _scenario_document(initial, stage, robot)
     bare = scenario_from_dict({**doc, "q0": [0.0] * 9, "reference": {"type": "step", "final": 0}})
     delta = goal.pose.rotation * initial.rotation.inv()  # world frame: R_goal R_0^T
     needed = float(delta.magnitude()) if level == 4 else 0.0
@@ -356,7 +366,11 @@ def plan_trial(
         axis = delta.as_rotvec() / needed
         lifted = scenario_from_dict(
             _grasp_document(
-                doc, grasp, times, _waypoints(level, initial, goal, times, fraction, None)[:1]
+                doc,
+                grasp,
+                times,
+                _waypoints(level, initial, goal, times, fraction, None)[:1],
+                robot,
             )
         )
         swept = grasp_rotation_range(lifted, axis, at=times["lift"][1], max_angle=needed)
@@ -368,7 +382,7 @@ def plan_trial(
             short += f" (its range ends at {math.degrees(reachable):.0f} deg: {limit})"
             note = f"{note}; {short}" if note else short
     wps = _waypoints(level, initial, goal, times, fraction, turn)
-    document = _grasp_document(doc, grasp, times, wps)
+    document = _grasp_document(doc, grasp, times, wps, robot)
     return TrialPlan(
         scenario_from_dict(document),
         fingers=tuple(int(f) for f in grasp.fingers),

@@ -57,6 +57,7 @@ from typing import Any
 
 import numpy as np
 
+from multifinger.rrc.robot import DEFAULT_ROBOT, check_robot
 from multifinger.rrc.task import CUBE_EDGE, Pose
 
 #: Largest angle between the push direction and the pushed face's inward normal [rad].
@@ -112,39 +113,40 @@ TIMING = {
 INITIAL_JOINTS = (0.0, 0.9, -1.7)
 
 
-@functools.lru_cache(maxsize=1)
-def _tools() -> tuple[Any, Any]:
-    """The TriFinger hand model and a fingertip IK (built once per process)."""
+@functools.lru_cache(maxsize=2)
+def _tools(robot: str = DEFAULT_ROBOT) -> tuple[Any, Any]:
+    """``robot``'s hand model and a fingertip IK (built once per process)."""
     from multifinger.rrc.plan import _scenario_document
     from multifinger.scenarios.toml_io import scenario_from_dict
     from multifinger.synthesis.ik import TipIK
 
-    doc = _scenario_document(Pose((0.0, 0.0, CUBE_EDGE / 2), (0.0, 0.0, 0.0, 1.0)), 8.0)
+    pose = Pose((0.0, 0.0, CUBE_EDGE / 2), (0.0, 0.0, 0.0, 1.0))
+    doc = _scenario_document(pose, 8.0, check_robot(robot))
     sc = scenario_from_dict({**doc, "q0": [0.0] * 9, "reference": {"type": "step", "final": 0}})
     hand = sc.plant()
     return hand, TipIK(hand)
 
 
-@functools.lru_cache(maxsize=1)
-def _cube_and_links() -> tuple[Any, Any]:
+@functools.lru_cache(maxsize=2)
+def _cube_and_links(robot: str = DEFAULT_ROBOT) -> tuple[Any, Any]:
     """The cube's body and the hand's link capsules (those the push stages simulate)."""
     from multifinger.rrc.plan import _scenario_document
     from multifinger.scenarios.toml_io import scenario_from_dict
     from multifinger.simulation.link_contacts import LinkContacts
 
-    hand, _ = _tools()
-    doc = _scenario_document(Pose((0.0, 0.0, CUBE_EDGE / 2), (0.0, 0.0, 0.0, 1.0)), 8.0)
+    hand, _ = _tools(robot)
+    doc = _scenario_document(Pose((0.0, 0.0, CUBE_EDGE / 2), (0.0, 0.0, 0.0, 1.0)), 8.0, robot)
     sc = scenario_from_dict({**doc, "q0": [0.0] * 9, "reference": {"type": "step", "final": 0}})
     assert sc.object is not None
     return sc.object.body(), LinkContacts.of(hand)
 
 
 def _link_contacts(
-    q: np.ndarray, centre: np.ndarray, rotation: np.ndarray
+    q: np.ndarray, centre: np.ndarray, rotation: np.ndarray, robot: str = DEFAULT_ROBOT
 ) -> tuple[np.ndarray, np.ndarray]:
     """Each link capsule's penetration into the cube [m] and the cube's outward normal there."""
-    hand, _ = _tools()
-    body, links = _cube_and_links()
+    hand, _ = _tools(robot)
+    body, links = _cube_and_links(robot)
     return links.contacts(hand, q, body, centre, rotation)
 
 
@@ -154,21 +156,23 @@ def _path_clear(
     rotation: np.ndarray,
     centre_from: np.ndarray,
     centre_to: np.ndarray,
-    pushing_link: int | None = None,
+    pushing_link: list[int] | None = None,
     overlap: float = math.inf,
+    robot: str = DEFAULT_ROBOT,
 ) -> bool:
     """True if no link capsule comes within :data:`LINK_CLEARANCE` of the cube on a move.
 
     The move is the joint-space segment ``q_from`` -> ``q_to`` (a minimum-jerk
     joint move follows it), sampled at :data:`PATH_SAMPLES` points; the cube
     (orientation ``rotation``) goes from ``centre_from`` to ``centre_to`` along
-    it. ``pushing_link`` (an index of the capsules; the pushing finger's
-    distal link, whose capsule is fatter than the link: it meets the face a
-    few mm before the fingertip does) may reach ``overlap`` into the cube [m]
-    (default: touch freely, as it does when it pushes).
+    it. ``pushing_link`` (indices of the capsules: the pushing finger's
+    distal link, :func:`_distal_links`, whose capsule is fatter than the link:
+    it meets the face a few mm before the fingertip does) may reach
+    ``overlap`` into the cube [m] (default: touch freely, as it does when it
+    pushes).
     """
-    hand, _ = _tools()
-    body, links = _cube_and_links()
+    hand, _ = _tools(robot)
+    body, links = _cube_and_links(robot)
     for j in range(1, PATH_SAMPLES + 1):
         f = j / PATH_SAMPLES
         depth = links.penetration(
@@ -179,7 +183,7 @@ def _path_clear(
             rotation,
         )
         if pushing_link is not None:
-            if depth[pushing_link] > overlap:
+            if depth[pushing_link].max() > overlap:
                 return False
             depth[pushing_link] = -np.inf
         if depth.max() > -LINK_CLEARANCE:
@@ -187,38 +191,64 @@ def _path_clear(
     return True
 
 
-def _seek(q: np.ndarray, finger: int, target: np.ndarray) -> tuple[np.ndarray, float]:
+@functools.lru_cache(maxsize=8)
+def _distal_links(finger: int, robot: str = DEFAULT_ROBOT) -> list[int]:
+    """Indices of the link capsules on ``finger``'s fingertip joint (its distal link).
+
+    The Edu has one there (the lower link), the Pro two (the lower link and
+    the stem of its tip, which the URDF gives a mesh of its own).
+    """
+    hand, _ = _tools(robot)
+    _, links = _cube_and_links(robot)
+    joint = hand.model.frames[hand.tip_frame_ids[finger]].parentJoint
+    return [i for i, j in enumerate(links.table[:, 0]) if int(j) == joint]
+
+
+def _seek(
+    q: np.ndarray, finger: int, target: np.ndarray, robot: str = DEFAULT_ROBOT
+) -> tuple[np.ndarray, float]:
     """IK of one fingertip to ``target`` from ``q``: (configuration, miss [m])."""
-    _, ik = _tools()
+    _, ik = _tools(robot)
     q1 = ik.seek(q, [finger], target[None, :], iterations=80, tolerance=2e-4)
     return q1, float(np.linalg.norm(ik.tip_centers(q1)[finger] - target))
 
 
-@functools.lru_cache(maxsize=1)
-def _raised() -> tuple[float, ...]:
+@functools.lru_cache(maxsize=2)
+def _raised(robot: str) -> tuple[float, ...]:
     q = np.array(INITIAL_JOINTS * 3)
-    _, ik = _tools()
+    _, ik = _tools(robot)
     tips = ik.tip_centers(q)
     for k in range(3):
-        q, miss = _seek(q, k, tips[k] + np.array([0.0, 0.0, RAISE]))
+        q, miss = _seek(q, k, tips[k] + np.array([0.0, 0.0, RAISE]), robot)
         if miss > REACH_TOLERANCE:  # pragma: no cover - a property of the platform's model
             raise RuntimeError(f"finger {k} cannot rise {RAISE} m above the initial pose")
     return tuple(float(f"{x:.7g}") for x in q)
 
 
-def raised_configuration() -> np.ndarray:
+def raised_configuration(robot: str = DEFAULT_ROBOT) -> np.ndarray:
     """The raised hand [rad]: each fingertip :data:`RAISE` above the platform's initial pose.
 
-    Its fingertips (centres 122 mm above the floor) clear the cube's top face
-    (65 mm) wherever the cube is; every stage of a plan starts and ends there.
+    Derived by the fingertip IK from the initial pose (0, 0.9, -1.7) rad per
+    finger. Its fingertips (centres 129 mm above the floor on the Pro, 122 mm
+    on the Edu) clear the cube's top face (65 mm) wherever the cube is; every
+    stage of a plan starts and ends there.
+
+    Args:
+        robot: ``"pro"`` or ``"edu"`` (:mod:`multifinger.rrc.robot`).
     """
-    return np.array(_raised())
+    return np.array(_raised(check_robot(robot)))
 
 
-def fingertip_centers(q: np.ndarray) -> np.ndarray:
-    """Fingertip centres at ``q`` in the platform frame, (3, 3) [m]."""
-    _, ik = _tools()
+def fingertip_centers(q: np.ndarray, robot: str = DEFAULT_ROBOT) -> np.ndarray:
+    """Fingertip centres of ``robot`` at ``q`` in the platform frame, (3, 3) [m]."""
+    _, ik = _tools(robot)
     return ik.tip_centers(np.asarray(q, dtype=float))
+
+
+def robot_tip_radius(robot: str = DEFAULT_ROBOT) -> float:
+    """``robot``'s fingertip radius [m] (the Pro's 10 mm, the Edu's 9.5 mm)."""
+    hand, _ = _tools(robot)
+    return float(hand.tip_radii[0])
 
 
 def side_normals(pose: Pose) -> np.ndarray:
@@ -351,6 +381,7 @@ def _finger_push(
     n: np.ndarray,
     d: np.ndarray,
     along: list[float],
+    robot: str = DEFAULT_ROBOT,
 ) -> tuple[float, list[np.ndarray], list[str]] | None:
     """Finger ``k``'s knots for a push from ``contact`` along ``d``: (stroke, knots, names).
 
@@ -363,18 +394,18 @@ def _finger_push(
     """
     rotation = pose.rotation.as_matrix()
     centre = np.array(pose.position, dtype=float)
-    distal = 3 * k + 2  # the capsules: upper, middle, lower link of each finger
+    distal = _distal_links(k, robot)
     pre = contact + BACKOFF * n
     above = np.array([pre[0], pre[1], TRANSIT_HEIGHT])
-    home = raised_configuration()
+    home = raised_configuration(robot)
     q, knots, names = home, [], []
     start = contact - PRESS_DEPTH * n
 
     def leg(q, target, cube_from, cube_to, link=None, overlap=math.inf):
         """The move to ``target`` [m] if reachable and clear of the cube, else None."""
-        q1, miss = _seek(q, k, target)
+        q1, miss = _seek(q, k, target, robot)
         clear = miss <= REACH_TOLERANCE and _path_clear(
-            q, q1, rotation, cube_from, cube_to, link, overlap
+            q, q1, rotation, cube_from, cube_to, link, overlap, robot
         )
         return q1 if clear else None
 
@@ -416,7 +447,7 @@ def _finger_push(
             tail.append(q)
             tail_names.append(name)
         else:
-            if not _path_clear(q, home, rotation, cube, cube):
+            if not _path_clear(q, home, rotation, cube, cube, robot=robot):
                 continue
             return (
                 reached - PUSH_LEAD,
@@ -427,7 +458,11 @@ def _finger_push(
 
 
 def plan_push(
-    pose: Pose, target_xy: np.ndarray, tip_radius: float = 0.0095, time_scale: float = 1.0
+    pose: Pose,
+    target_xy: np.ndarray,
+    tip_radius: float | None = None,
+    time_scale: float = 1.0,
+    robot: str = DEFAULT_ROBOT,
 ) -> Push | None:
     """A push of the cube at ``pose`` towards ``target_xy``, or None if no finger can.
 
@@ -442,12 +477,15 @@ def plan_push(
     Args:
         pose: The cube's pose (on the floor).
         target_xy: Where its centre should go [m] (x, y).
-        tip_radius: Fingertip radius [m].
+        tip_radius: Fingertip radius [m] (default the robot's, :func:`robot_tip_radius`).
         time_scale: Factor on every duration of :data:`TIMING` (> 0).
+        robot: ``"pro"`` or ``"edu"`` (:mod:`multifinger.rrc.robot`).
 
     Returns:
         The push, or None if no candidate gets the cube :data:`MIN_PROGRESS` closer.
     """
+    robot = check_robot(robot)
+    radius = robot_tip_radius(robot) if tip_radius is None else float(tip_radius)
     p = np.array(pose.position, dtype=float)
     target = np.asarray(target_xy, dtype=float)
     gap = float(np.linalg.norm(target - p[:2]))
@@ -456,12 +494,12 @@ def plan_push(
     for ci, (n, d, stroke) in enumerate(_directions(pose, target - p[:2])):
         # the line through the centre along -d leaves the pushed face (plane n.x = a/2) here
         face = p + (CUBE_EDGE / 2) / float(-(n @ d)) * (-d)
-        contact = np.array([face[0], face[1], PUSH_HEIGHT]) + tip_radius * n
+        contact = np.array([face[0], face[1], PUSH_HEIGHT]) + radius * n
         steps = max(1, math.ceil((stroke + PUSH_LEAD) / STROKE_STEP))
         along = [(stroke + PUSH_LEAD) * (j + 1) / steps for j in range(steps)]
         full = False
         for k in range(3):
-            found = _finger_push(k, pose, contact, n, d, along)
+            found = _finger_push(k, pose, contact, n, d, along, robot)
             if found is None:
                 continue
             stroke_k, knots, names = found
