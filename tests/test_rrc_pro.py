@@ -99,3 +99,25 @@ def test_the_pro_grasps_where_the_edu_pushes_first():
     assert np.allclose(execute.push_target(3, cube, goal, "edu"), [0.03, 0.0])
     far_low = Goal(3, Pose((0.1, 0.0, CUBE_EDGE / 2 + 0.01), (0.0, 0.0, 0.0, 1.0)))
     assert execute.floor_goal(3, far_low, "edu") and not execute.floor_goal(3, far_low, "pro")
+
+
+@pytest.mark.slow
+def test_level_4_takes_the_grasp_that_turns_farthest(monkeypatch):
+    """Level 4, seed 0, trial 2 where its push left the cube: the synthesis' best grasp turns
+    it 90 of the 128 deg the goal asks for; among its best 5 one turns
+    the whole way, and the plan takes that one."""
+    from multifinger.rrc import plan as rrc_plan
+    from multifinger.rrc.benchmark import draw_trial
+
+    _, goal = draw_trial(0, 4, 2)
+    cube = Pose(
+        (0.01749834, -0.09234981, 0.03226946),
+        (1.022524e-09, 5.635721e-10, -0.4830549, 0.8755901),
+    )
+    best = rrc_plan.plan_trial(4, cube, goal, 15.0, robot="pro")
+    assert best.rotation_limit == "end of sweep"
+    assert best.rotation_planned == pytest.approx(best.rotation_needed)
+    assert best.rotation_needed == pytest.approx(2.239, abs=1e-3)
+    monkeypatch.setitem(rrc_plan.LEVEL4_GRASPS, "pro", 1)
+    first = rrc_plan.plan_trial(4, cube, goal, 15.0, robot="pro")
+    assert first.rotation_reachable < best.rotation_needed - 0.4

@@ -185,6 +185,7 @@ class RRCCampaign:
             "carry_clearance_m": plan.CARRY_CLEARANCE,
             "level4_carry_height_m": plan.LEVEL4_CARRY_HEIGHT,
             "rotation_margin": plan.ROTATION_MARGIN,
+            "level4_grasps": plan.LEVEL4_GRASPS[self.robot],
             "path_fractions": list(plan.PATH_FRACTIONS),
             "transit_s": dict(plan.TRANSIT),
             "max_pushes": execute.MAX_PUSHES,

@@ -30,7 +30,9 @@ limit, enforced by the plant's limit stage), with one grasp and no regrasp:
    the angle :math:`\theta` of that rotation or as far as the grasp reaches,
    :data:`ROTATION_MARGIN` of its quasi-static rotation range about that axis
    (:func:`~multifinger.scenarios.grasp_rotation_range`: reach, contact,
-   joint limits, friction, torque). A goal beyond it needs a regrasp, which
+   joint limits, friction, torque); on the Pro the synthesis' best
+   :data:`LEVEL4_GRASPS` grasps are compared and the one that turns farthest
+   is taken. A goal beyond it needs a regrasp, which
    this benchmark does not plan (issue 19, part 3): the trial then ends
    :math:`\theta` minus the turn away from the goal's orientation.
 5. **Carry** to above the goal, then **place** down to its height (level 1:
@@ -84,6 +86,13 @@ CARRY_CLEARANCE = 0.025
 LEVEL4_CARRY_HEIGHT = 0.07
 #: Fraction of a grasp's quasi-static rotation range the plan uses.
 ROTATION_MARGIN = 0.9
+#: Grasps whose rotation ranges a level-4 plan compares, per robot: the one that turns
+#: the cube farthest towards the goal is taken (the synthesis ranks grasps by their
+#: quality, not their range). The Edu keeps the synthesis' best grasp (its runs stay
+#: reproducible). On the Pro (level 4, seed 0, 50 trials) the synthesis' best grasp
+#: brought 9 within 0.4 rad of the goal, the farthest-turning of its best 5 grasps 21
+#: (docs/manipulation.md).
+LEVEL4_GRASPS: dict[str, int] = {"pro": 5, "edu": 1}
 #: Transit of the grasp stage from the raised hand [s]: above the pre-grasp, then down to it.
 TRANSIT = {"transit": 0.6, "descend": 0.4}
 #: Fractions of the horizontal move tried when a grasp cannot follow the whole path.
@@ -239,11 +248,12 @@ def _waypoints(
     return out
 
 
-def _synthesize(sc: Any, displacements: list[np.ndarray], seed: int) -> Any:
-    from multifinger.synthesis import synthesize
+def _synthesize(sc: Any, displacements: list[np.ndarray], seed: int, top: int = 1) -> list[Any]:
+    """The synthesis' best ``top`` grasps of the cube (best first; ``top = 1``: its grasp)."""
+    from multifinger.synthesis import synthesize_ranked
 
     assert sc.object is not None and sc.grasp is not None and sc.ground is not None
-    return synthesize(
+    return synthesize_ranked(
         sc.plant(),
         sc.object.body(),
         position=sc.object.position,
@@ -255,6 +265,7 @@ def _synthesize(sc: Any, displacements: list[np.ndarray], seed: int) -> Any:
         ground=sc.ground.ground(),
         q_start=np.array(INITIAL_JOINTS * 3),
         displacements=displacements,
+        top=top,
     )
 
 
@@ -348,12 +359,14 @@ def plan_trial(
     bare = scenario_from_dict({**doc, "q0": [0.0] * 9, "reference": {"type": "step", "final": 0}})
     delta = goal.pose.rotation * initial.rotation.inv()  # world frame: R_goal R_0^T
     needed = float(delta.magnitude()) if level == 4 else 0.0
-    grasp, fraction, why = None, 0.0, ""
+    grasp, grasps, fraction, why = None, [], 0.0, ""
+    top = LEVEL4_GRASPS[robot] if level == 4 and needed > 0.0 else 1
     for fraction in PATH_FRACTIONS:
         wps = _waypoints(level, initial, goal, times, fraction, None)
         displacements = [np.asarray(w["position"]) - np.asarray(initial.position) for w in wps]
         try:
-            grasp = _synthesize(bare, displacements, seed)
+            grasps = _synthesize(bare, displacements, seed, top)
+            grasp = grasps[0]
             break
         except GraspNotFoundError as e:
             why = why or " ".join(str(e).split())
@@ -364,17 +377,16 @@ def plan_trial(
     turn, reachable, limit = None, None, ""
     if level == 4 and needed > 0.0:
         axis = delta.as_rotvec() / needed
-        lifted = scenario_from_dict(
-            _grasp_document(
-                doc,
-                grasp,
-                times,
-                _waypoints(level, initial, goal, times, fraction, None)[:1],
-                robot,
-            )
-        )
-        swept = grasp_rotation_range(lifted, axis, at=times["lift"][1], max_angle=needed)
-        reachable, limit = float(swept.positive.angle), swept.positive.reason
+        lift = _waypoints(level, initial, goal, times, fraction, None)[:1]
+        for candidate in grasps:  # the grasp that turns farthest (the first among equals)
+            lifted = scenario_from_dict(_grasp_document(doc, candidate, times, lift, robot))
+            swept = grasp_rotation_range(lifted, axis, at=times["lift"][1], max_angle=needed)
+            angle = float(swept.positive.angle)
+            if reachable is None or angle > reachable + 1e-9:
+                grasp, reachable, limit = candidate, angle, swept.positive.reason
+            if limit == "end of sweep":
+                break
+        assert reachable is not None
         planned = needed if limit == "end of sweep" else ROTATION_MARGIN * reachable
         turn = Rotation.from_rotvec(axis * planned)
         if planned < needed:
