@@ -196,7 +196,7 @@ class Scenario:
         name: Scenario name (used in file names and reports): 1-100 letters,
             digits, ``_``, ``-``, ``.`` (not first), no ``..``.
         hand: A name :func:`~multifinger.model.resolve_hand` knows (a preset, a
-            named URDF hand such as ``allegro`` or ``trifinger``, whose
+            named URDF hand such as ``allegro``, ``trifinger`` or ``trifingerpro``, whose
             platform is upright with ``orientation`` roll = -π/2) or a hand TOML path (relative
             paths are resolved against ``base_dir``).
         duration: Simulated time [s].

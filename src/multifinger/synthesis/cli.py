@@ -118,7 +118,10 @@ def add_parser(subparsers: Any) -> None:
         "--hand",
         required=True,
         metavar="HAND",
-        help="a preset (paper, three, five), a named hand (allegro, trifinger) or a hand TOML",
+        help=(
+            "a preset (paper, three, five), a named hand (allegro, trifinger, trifingerpro) "
+            "or a hand TOML"
+        ),
     )
     p.add_argument(
         "--object",
