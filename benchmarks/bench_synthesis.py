@@ -13,8 +13,9 @@ pre-grasp over 1 s first; plant mu 0.8, controller mu 0.6, normal forces
   range (:data:`HANDS`), 10-200 g, a uniformly random orientation (boxes and
   cylinders), the centre uniform within +-10 mm of the hand's nominal one
   (placed so that the middle of the lift is there: the start and the top
-  both within reach); TriFinger: the RRC cube (65 mm, 94 g) anywhere on the
-  arena floor at any yaw and face up (``multifinger.rrc.task.sample_initial_pose``);
+  both within reach); TriFinger and the TriFingerPro: the RRC cube (65 mm,
+  94 g) anywhere on the arena floor at any yaw and face up
+  (``multifinger.rrc.task.sample_initial_pose``; the same cubes for both);
 * held: the object's verdict is ``held`` (within 3 cm of its target to the end);
 * a refusal is **confirmed** when an independent search finds no grasp
   either, even ignoring collisions: each finger's inverse kinematics onto the
@@ -32,7 +33,7 @@ the file and goes on after them (resumable), and ``--table`` prints the
 Markdown table of docs/synthesis.md from the files alone.
 
     python benchmarks/bench_synthesis.py --hand three --objects 200
-    python benchmarks/bench_synthesis.py --table --hand three five four allegro trifinger
+    python benchmarks/bench_synthesis.py --table --hand three five allegro trifinger trifingerpro
     python benchmarks/bench_synthesis.py --legacy --hands three five --hold --check-refusals
 
 ``--legacy`` keeps the earlier benchmark (objects around the built-in
@@ -95,7 +96,11 @@ HANDS = {
     "paper": HandCase("paper", None, (0.0, 0.17, -0.025), (0.014, 0.02), (0, 1)),
     "allegro": HandCase("allegro", Orientation(yaw=-math.pi / 2), (0.1, 0.0, 0.02), (0.02, 0.032)),
     "trifinger": HandCase("trifinger", None, (0.0, 0.0, 0.0325), (0.0325, 0.0325), (), FLOOR),
+    "trifingerpro": HandCase("trifingerpro", None, (0.0, 0.0, 0.0325), (0.0325, 0.0325), (), FLOOR),
 }
+#: Hands that draw RRC cubes on the arena floor; the Pro draws the Edu's stream (the
+#: same cubes, a direct comparison).
+RRC_HANDS = ("trifinger", "trifingerpro")
 
 
 def _rotation_quaternion(rng: np.random.Generator) -> tuple[float, ...]:
@@ -121,7 +126,8 @@ def draw_objects(name: str, n: int, seed: int, hand) -> list[dict]:
 
     up = -hand.gravity_vector / np.linalg.norm(hand.gravity_vector)
     out = []
-    rng = np.random.default_rng([seed, sum(map(ord, name))])
+    stream = "trifinger" if name in RRC_HANDS else name
+    rng = np.random.default_rng([seed, sum(map(ord, stream))])
     while len(out) < n:
         obj = _draw(name, len(out), rng, up)
         rot = quaternion_to_rotation(np.asarray(obj["quaternion"]))
@@ -138,7 +144,7 @@ def _draw(name: str, i: int, rng: np.random.Generator, up: np.ndarray) -> dict:
     """Object ``i`` of hand ``name`` from ``rng``."""
     case = HANDS[name]
     lift = float(rng.uniform(0.01, 0.05))
-    if name == "trifinger":
+    if name in RRC_HANDS:
         from multifinger.rrc.task import CUBE_EDGE, CUBE_MASS, sample_initial_pose
 
         pose = sample_initial_pose(rng)
@@ -445,13 +451,13 @@ def legacy_objects(hand: str, n: int, rng: np.random.Generator) -> list[tuple[ob
     """``n`` objects around the hand's scenario object: (body, position)."""
     case = HANDS[hand]
     size = {"three": 0.025, "five": 0.025, "four": 0.025, "paper": 0.017, "allegro": 0.025,
-            "trifinger": 0.0325}[hand]  # fmt: skip
+            "trifinger": 0.0325, "trifingerpro": 0.0325}[hand]  # fmt: skip
     out = []
     for i in range(n):
         s = size * rng.uniform(0.8, 1.2)
         mass = float(rng.uniform(0.01, 0.2))
         shape = ("sphere", "box", "cylinder")[i % 3]
-        if hand == "trifinger":
+        if hand in RRC_HANDS:
             shape = "box"
         if shape == "sphere":
             body = Sphere(mass=mass, radius=s)
