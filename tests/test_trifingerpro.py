@@ -314,3 +314,32 @@ def test_missing_robot_properties_fingers_is_one_clear_error(monkeypatch) -> Non
         monkeypatch.undo()
         tf._finger_pro.cache_clear()
         tf.trifingerpro_tip_radius.cache_clear()
+
+
+def test_mujoco_agrees_on_m_and_bias(tmp_path, hand: HandModel, rng) -> None:
+    """M and C v + G of MuJoCo on the written URDF (meshes off) equal Pinocchio's."""
+    mujoco = pytest.importorskip("mujoco")
+    path = tmp_path / "trifingerpro.urdf"
+    path.write_text(trifingerpro_urdf_string(), encoding="utf-8")
+    spec = mujoco.MjSpec.from_file(str(path))
+    for geom in list(spec.geoms):
+        if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
+            spec.delete(geom)
+    for mesh in list(spec.meshes):
+        spec.delete(mesh)
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    m.opt.gravity[:] = hand.gravity_vector
+    assert [m.joint(j).name for j in range(m.njnt)] == hand.joint_names
+    for q in random_q(hand, rng, 10):
+        v = rng.uniform(-3.0, 3.0, 9)
+        d.qpos[:], d.qvel[:] = q, v
+        mujoco.mj_forward(m, d)
+        full = np.zeros((m.nv, m.nv))
+        try:
+            mujoco.mj_fullM(m, d, full)  # MuJoCo >= 4
+        except TypeError:
+            mujoco.mj_fullM(m, full, d.qM)  # MuJoCo 3
+        # the written file's 12 digits against the model's full precision
+        assert np.allclose(full, hand.mass_matrix(q), rtol=1e-8, atol=1e-12)
+        assert np.allclose(d.qfrc_bias, hand.nonlinear_effects(q, v), rtol=1e-8, atol=1e-10)

@@ -30,6 +30,12 @@ Choices, all documented in ``docs/hands.md``:
 * the fingertip is a sphere of radius :data:`TIP_RADIUS` = 9.5 mm centred on the
   tip frame: the vertices of ``lower_link.stl`` below the tip centre lie 9.4 to
   9.5 mm from it (the URDF's tip link has no collision geometry).
+
+The **TriFingerPro** (:func:`trifingerpro`), the robot of the Real Robot
+Challenge 2020, is not composed: robot_properties_fingers (PyPI
+``robot-properties-fingers``, the TriFinger maintainers' models) ships it
+whole as ``urdf/pro/trifingerpro.urdf``, which :func:`trifingerpro_to_urdf`
+takes with the platform's torque and velocity limits (see its docstring).
 """
 
 from __future__ import annotations
