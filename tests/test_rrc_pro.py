@@ -104,7 +104,7 @@ def test_the_pro_grasps_where_the_edu_pushes_first():
 @pytest.mark.slow
 def test_level_4_takes_the_grasp_that_turns_farthest(monkeypatch):
     """Level 4, seed 0, trial 2 where its push left the cube: the synthesis' best grasp turns
-    it 90 of the 128 deg the goal asks for; among its best 5 one turns
+    it 90 of the 128 deg the goal asks for; among its best 10 one turns
     the whole way, and the plan takes that one."""
     from multifinger.rrc import plan as rrc_plan
     from multifinger.rrc.benchmark import draw_trial

@@ -31,8 +31,8 @@ limit, enforced by the plant's limit stage), with one grasp and no regrasp:
    :data:`ROTATION_MARGIN` of its quasi-static rotation range about that axis
    (:func:`~multifinger.scenarios.grasp_rotation_range`: reach, contact,
    joint limits, friction, torque); on the Pro the synthesis' best
-   :data:`LEVEL4_GRASPS` grasps are compared and the one that turns farthest
-   is taken. A goal beyond it needs a regrasp, which
+   :data:`LEVEL4_GRASPS` (10) grasps are compared and the one that turns
+   farthest is taken. A goal beyond it needs a regrasp, which
    this benchmark does not plan (issue 19, part 3): the trial then ends
    :math:`\theta` minus the turn away from the goal's orientation.
 5. **Carry** to above the goal, then **place** down to its height (level 1:
@@ -90,9 +90,9 @@ ROTATION_MARGIN = 0.9
 #: the cube farthest towards the goal is taken (the synthesis ranks grasps by their
 #: quality, not their range). The Edu keeps the synthesis' best grasp (its runs stay
 #: reproducible). On the Pro (level 4, seed 0, 50 trials) the synthesis' best grasp
-#: brought 9 within 0.4 rad of the goal, the farthest-turning of its best 5 grasps 21
-#: (docs/manipulation.md).
-LEVEL4_GRASPS: dict[str, int] = {"pro": 5, "edu": 1}
+#: brought 9 within 0.4 rad of the goal, the farthest-turning of its best 5 grasps 21,
+#: of its best 10 26 (5.0 s CPU per trial instead of 2.6; docs/manipulation.md).
+LEVEL4_GRASPS: dict[str, int] = {"pro": 10, "edu": 1}
 #: Transit of the grasp stage from the raised hand [s]: above the pre-grasp, then down to it.
 TRANSIT = {"transit": 0.6, "descend": 0.4}
 #: Fractions of the horizontal move tried when a grasp cannot follow the whole path.
