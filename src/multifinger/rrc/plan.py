@@ -5,8 +5,9 @@ A trial runs pushes first when the cube lies out of the three fingers' reach
 plans the stage that grasps it.
 
 :func:`plan_trial` turns an initial pose and a goal (:mod:`multifinger.rrc.task`)
-into a :class:`~multifinger.scenarios.Scenario` of the project's TriFinger
-(``hand = "trifinger"``: the platform's joint limits and its 0.396 N m torque
+into a :class:`~multifinger.scenarios.Scenario` of a TriFinger
+(:mod:`multifinger.rrc.robot`: ``hand = "trifingerpro"``, the task's robot, or
+``"trifinger"``, the Edu; the platform's joint limits and its 0.396 N m torque
 limit, enforced by the plant's limit stage), with one grasp and no regrasp:
 
 1. **Grasp.** :func:`~multifinger.synthesis.synthesize` finds a fingertip grasp
@@ -29,7 +30,9 @@ limit, enforced by the plant's limit stage), with one grasp and no regrasp:
    the angle :math:`\theta` of that rotation or as far as the grasp reaches,
    :data:`ROTATION_MARGIN` of its quasi-static rotation range about that axis
    (:func:`~multifinger.scenarios.grasp_rotation_range`: reach, contact,
-   joint limits, friction, torque). A goal beyond it needs a regrasp, which
+   joint limits, friction, torque); on the Pro the synthesis' best
+   :data:`LEVEL4_GRASPS` (10) grasps are compared and the one that turns
+   farthest is taken. A goal beyond it needs a regrasp, which
    this benchmark does not plan (issue 19, part 3): the trial then ends
    :math:`\theta` minus the turn away from the goal's orientation.
 5. **Carry** to above the goal, then **place** down to its height (level 1:
@@ -53,6 +56,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from multifinger.exceptions import GraspNotFoundError, SpecError
+from multifinger.rrc.robot import DEFAULT_ROBOT, hand_name
 from multifinger.rrc.task import (
     CUBE_EDGE,
     CUBE_MASS,
@@ -82,6 +86,13 @@ CARRY_CLEARANCE = 0.025
 LEVEL4_CARRY_HEIGHT = 0.07
 #: Fraction of a grasp's quasi-static rotation range the plan uses.
 ROTATION_MARGIN = 0.9
+#: Grasps whose rotation ranges a level-4 plan compares, per robot: the one that turns
+#: the cube farthest towards the goal is taken (the synthesis ranks grasps by their
+#: quality, not their range). The Edu keeps the synthesis' best grasp (its runs stay
+#: reproducible). On the Pro (level 4, seed 0, 50 trials) the synthesis' best grasp
+#: brought 9 within 0.4 rad of the goal, the farthest-turning of its best 5 grasps 21,
+#: of its best 10 26 (5.0 s CPU per trial instead of 2.6; docs/manipulation.md).
+LEVEL4_GRASPS: dict[str, int] = {"pro": 10, "edu": 1}
 #: Transit of the grasp stage from the raised hand [s]: above the pre-grasp, then down to it.
 TRANSIT = {"transit": 0.6, "descend": 0.4}
 #: Fractions of the horizontal move tried when a grasp cannot follow the whole path.
@@ -170,12 +181,12 @@ class TrialPlan:
     document: dict[str, Any] | None = None
 
 
-def _scenario_document(initial: Pose, episode: float) -> dict[str, Any]:
-    """The scenario of a trial before its grasp and waypoints (platform physics)."""
+def _scenario_document(initial: Pose, episode: float, robot: str = DEFAULT_ROBOT) -> dict[str, Any]:
+    """A trial's scenario before its grasp and waypoints (platform physics, ``robot``'s hand)."""
     return {
         "name": "rrc-trial",
         "description": "a TriFinger move-cube trial (multifinger rrc)",
-        "hand": "trifinger",
+        "hand": hand_name(robot),
         "duration": episode,
         "orientation": {"roll": PLATFORM_ROLL},
         "object": {
@@ -237,11 +248,12 @@ def _waypoints(
     return out
 
 
-def _synthesize(sc: Any, displacements: list[np.ndarray], seed: int) -> Any:
-    from multifinger.synthesis import synthesize
+def _synthesize(sc: Any, displacements: list[np.ndarray], seed: int, top: int = 1) -> list[Any]:
+    """The synthesis' best ``top`` grasps of the cube (best first; ``top = 1``: its grasp)."""
+    from multifinger.synthesis import synthesize_ranked
 
     assert sc.object is not None and sc.grasp is not None and sc.ground is not None
-    return synthesize(
+    return synthesize_ranked(
         sc.plant(),
         sc.object.body(),
         position=sc.object.position,
@@ -253,23 +265,28 @@ def _synthesize(sc: Any, displacements: list[np.ndarray], seed: int) -> Any:
         ground=sc.ground.ground(),
         q_start=np.array(INITIAL_JOINTS * 3),
         displacements=displacements,
+        top=top,
     )
 
 
-def _above(q: np.ndarray) -> np.ndarray:
+def _above(q: np.ndarray, robot: str = DEFAULT_ROBOT) -> np.ndarray:
     """``q`` with every fingertip raised to the transit height (as far as its limits allow)."""
     from multifinger.rrc.push import TRANSIT_HEIGHT, _seek, fingertip_centers
 
-    tips = fingertip_centers(q)
+    tips = fingertip_centers(q, robot)
     out = np.array(q, dtype=float)
     for k in range(3):
         if tips[k][2] < TRANSIT_HEIGHT:
-            out, _ = _seek(out, k, np.array([tips[k][0], tips[k][1], TRANSIT_HEIGHT]))
+            out, _ = _seek(out, k, np.array([tips[k][0], tips[k][1], TRANSIT_HEIGHT]), robot)
     return out
 
 
 def _grasp_document(
-    doc: dict[str, Any], grasp: Any, times: dict[str, tuple[float, float]], waypoints: list
+    doc: dict[str, Any],
+    grasp: Any,
+    times: dict[str, tuple[float, float]],
+    waypoints: list,
+    robot: str = DEFAULT_ROBOT,
 ) -> dict[str, Any]:
     """The grasp stage's scenario document, every number at the plan file's 7 digits.
 
@@ -281,7 +298,7 @@ def _grasp_document(
     from multifinger.rrc.push import raised_configuration
 
     pre = np.asarray(grasp.q_pregrasp, dtype=float)
-    knots = [_above(pre), pre, np.asarray(grasp.q, dtype=float)]
+    knots = [_above(pre, robot), pre, np.asarray(grasp.q, dtype=float)]
     ends = [times["transit"][1], times["descend"][1], times["approach"][1]]
     return rounded(
         {
@@ -290,7 +307,7 @@ def _grasp_document(
             # meshes clear it (as in the built-in trifinger-lift; the synthesis checks the
             # meshes): the grasp stage's links stay out, the push stages' are simulated
             "contact": {**doc["contact"], "links": False},
-            "q0": [float(x) for x in raised_configuration()],
+            "q0": [float(x) for x in raised_configuration(robot)],
             "reference": {
                 "type": "joint_waypoints",
                 "times": ends,
@@ -309,6 +326,7 @@ def plan_trial(
     seed: int = 0,
     *,
     duration: float | None = None,
+    robot: str = DEFAULT_ROBOT,
 ) -> TrialPlan:
     """The grasp stage of one trial (see the module docstring).
 
@@ -321,29 +339,34 @@ def plan_trial(
         seed: Seed of the grasp synthesis.
         duration: Time left for this stage [s] (default: the whole episode);
             at least :func:`min_episode` (the caller's check).
+        robot: ``"pro"`` or ``"edu"`` (:mod:`multifinger.rrc.robot`).
 
     Raises:
-        SpecError: A level or episode out of range.
+        SpecError: A level, episode or robot out of range.
     """
+    from multifinger.rrc.robot import check_robot
     from multifinger.scenarios.grasp_range import grasp_rotation_range
     from multifinger.scenarios.toml_io import scenario_from_dict
 
     level = check_level(level)
     episode = check_episode(episode, level)
+    robot = check_robot(robot)
     stage = episode if duration is None else float(duration)
     nominal = sum(NOMINAL[p] for p in _phases(level)) + sum(TRANSIT.values())
     speed = max(MIN_SPEED_FACTOR, min(1.0, (stage - MIN_HOLD) / nominal))
     times = _timeline(level, speed)
-    doc = _scenario_document(initial, stage)
+    doc = _scenario_document(initial, stage, robot)
     bare = scenario_from_dict({**doc, "q0": [0.0] * 9, "reference": {"type": "step", "final": 0}})
     delta = goal.pose.rotation * initial.rotation.inv()  # world frame: R_goal R_0^T
     needed = float(delta.magnitude()) if level == 4 else 0.0
-    grasp, fraction, why = None, 0.0, ""
+    grasp, grasps, fraction, why = None, [], 0.0, ""
+    top = LEVEL4_GRASPS[robot] if level == 4 and needed > 0.0 else 1
     for fraction in PATH_FRACTIONS:
         wps = _waypoints(level, initial, goal, times, fraction, None)
         displacements = [np.asarray(w["position"]) - np.asarray(initial.position) for w in wps]
         try:
-            grasp = _synthesize(bare, displacements, seed)
+            grasps = _synthesize(bare, displacements, seed, top)
+            grasp = grasps[0]
             break
         except GraspNotFoundError as e:
             why = why or " ".join(str(e).split())
@@ -354,13 +377,16 @@ def plan_trial(
     turn, reachable, limit = None, None, ""
     if level == 4 and needed > 0.0:
         axis = delta.as_rotvec() / needed
-        lifted = scenario_from_dict(
-            _grasp_document(
-                doc, grasp, times, _waypoints(level, initial, goal, times, fraction, None)[:1]
-            )
-        )
-        swept = grasp_rotation_range(lifted, axis, at=times["lift"][1], max_angle=needed)
-        reachable, limit = float(swept.positive.angle), swept.positive.reason
+        lift = _waypoints(level, initial, goal, times, fraction, None)[:1]
+        for candidate in grasps:  # the grasp that turns farthest (the first among equals)
+            lifted = scenario_from_dict(_grasp_document(doc, candidate, times, lift, robot))
+            swept = grasp_rotation_range(lifted, axis, at=times["lift"][1], max_angle=needed)
+            angle = float(swept.positive.angle)
+            if reachable is None or angle > reachable + 1e-9:
+                grasp, reachable, limit = candidate, angle, swept.positive.reason
+            if limit == "end of sweep":
+                break
+        assert reachable is not None
         planned = needed if limit == "end of sweep" else ROTATION_MARGIN * reachable
         turn = Rotation.from_rotvec(axis * planned)
         if planned < needed:
@@ -368,7 +394,7 @@ def plan_trial(
             short += f" (its range ends at {math.degrees(reachable):.0f} deg: {limit})"
             note = f"{note}; {short}" if note else short
     wps = _waypoints(level, initial, goal, times, fraction, turn)
-    document = _grasp_document(doc, grasp, times, wps)
+    document = _grasp_document(doc, grasp, times, wps, robot)
     return TrialPlan(
         scenario_from_dict(document),
         fingers=tuple(int(f) for f in grasp.fingers),
