@@ -447,3 +447,15 @@ class GraspNotFoundError(MultifingerError):
 
 
 __all__ += ["GraspNotFoundError"]
+
+
+class GaitPlanningError(SpecError):
+    """A finger-gaiting goal the hand cannot reach, or a gait plan that does not fit it.
+
+    A :class:`SpecError` (``field``, ``value``, ``valid``): the field is the
+    planner's argument or the plan file's entry, e.g. ``target_yaw`` with the
+    angle the hand reached and the limit that stopped it.
+    """
+
+
+__all__ += ["GaitPlanningError"]
