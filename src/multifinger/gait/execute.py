@@ -107,6 +107,9 @@ class GaitRun:
         max_distance: The largest distance from the planned position [m].
         dropped: Whether the cube was dropped (:data:`DROP_HEIGHT`, :data:`DROP_DISTANCE`,
             or the grasp let go).
+        refused_steps: Steps at which a release or join was refused (its end
+            state infeasible), summed over the phases.
+        aborted: Ramps aborted (a step infeasible, a joining finger lost its contact).
         failure: ``""``, or why the gait failed.
         wall_s: Wall time [s].
         cpu_s: Process CPU time [s].
@@ -124,6 +127,8 @@ class GaitRun:
     drop: float = 0.0
     max_distance: float = 0.0
     dropped: bool = False
+    refused_steps: int = 0
+    aborted: int = 0
     failure: str = ""
     wall_s: float = 0.0
     cpu_s: float = 0.0
@@ -147,6 +152,8 @@ class GaitRun:
             "drop_m": self.drop,
             "max_distance_m": self.max_distance,
             "dropped": self.dropped,
+            "refused_steps": self.refused_steps,
+            "aborted": self.aborted,
             "failure": self.failure,
             "duration_s": float(self.t[-1]) if len(self.t) else 0.0,
         }
@@ -270,6 +277,7 @@ def run_plan(
     events: list[tuple[int, str, int, float, float, str]] = []
     state: SimState | None = None
     offset, failure = 0.0, ""
+    refused = aborted = 0
     start_height = float(np.asarray(plan.cube["position"]) @ axis)
     i = 0
     phases = plan.phases
@@ -328,6 +336,9 @@ def run_plan(
             events.append((i + 1, "join", ph.finger, offset, offset + k * dt, status))
         offset += k * dt
         state = sim.state
+        if schedule is not None:
+            refused += schedule.stats.refused
+            aborted += schedule.stats.aborted
         if inner.stats.released:
             failure = f"phases[{i}] ({ph.kind}): the grasp let go (the cube left its target)"
         elif status != "done":
@@ -351,6 +362,8 @@ def run_plan(
         depth=np.concatenate(pieces["d"]),
         forces=np.concatenate(pieces["f"]),
         events=events,
+        refused_steps=refused,
+        aborted=aborted,
         failure=failure,
     )
     _judge(run, plan)
