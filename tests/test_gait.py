@@ -164,3 +164,12 @@ def test_bad_inputs_name_the_field(one_step):
     data["phases"][0]["kind"] = "spin"
     with pytest.raises(GaitPlanningError, match=r"phases\[0\]\.kind = 'spin'"):
         plan_from_dict(data)
+
+
+def test_a_turn_beyond_one_grasp_without_regrips_is_refused_naming_the_limit():
+    """One grasp turns this cube +85 deg at most (finger 0's distal link meets it at 90)."""
+    with pytest.raises(GaitPlanningError, match=r"target_yaw = .*reached 0\.0 deg.*collision"):
+        plan_gait(
+            HAND, position=CENTER, target_yaw=math.pi / 2, max_step=math.pi / 2,
+            min_step=math.pi / 2, q_start=Q_START,
+        )  # fmt: skip

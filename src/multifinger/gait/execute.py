@@ -94,8 +94,8 @@ class GaitRun:
 
     Attributes:
         t: Sample times from the start of the gait (K,) [s].
-        phase: The plan phase each sample belongs to (K,) (a join's samples
-            carry the reposition's index + 1).
+        phase: The plan phase each sample belongs to (K,) (a reposition and
+            its join are one segment: their samples carry the reposition's index).
         position: The cube's centre (K, 3) [m].
         quaternion: Its orientation (K, 4), x y z w.
         depth: Each fingertip's contact depth (K, N) [m] (> 0: touching).
