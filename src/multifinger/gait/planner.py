@@ -32,7 +32,9 @@ r"""The in-air finger-gait planner: turn a held cube about the vertical, one fin
    ``standoff`` above the new contact (through a via point
    ``standoff`` beyond the cube's corners if the straight joint path would
    come within ``clearance`` of the cube), approaches along the new normal
-   and joins.
+   to ``press`` into the planned surface (a guarded move: the join starts
+   at the touch, so a cube that slipped by up to about ``press`` is still
+   met) and joins; the phases after it hold the grasp at ``depth``.
 4. Repeat 2–3 until the target yaw is reached.
 
 Everything is a function of the arguments (no randomness): the same call
@@ -142,6 +144,7 @@ class _Planner:
         max_normal_force: float,
         mass_margin: float,
         depth: float,
+        press: float,
         standoff: float,
         clearance: float,
         max_contact_angle: float,
@@ -154,6 +157,7 @@ class _Planner:
         self.radii = hand.tip_radii.copy()
         self.n = hand.n_fingers
         self.depth, self.standoff, self.clearance = depth, standoff, clearance
+        self.press = press
         self.max_contact_angle = max_contact_angle
         self.mass_check = body.mass * mass_margin
         self.alloc_options = dict(
@@ -404,7 +408,12 @@ class _Planner:
             q_new = q.copy()
             sl = hand.finger_slices[finger]
             q_new[sl] = q_touch[sl]
+            q_press, why = self.offset_ik(q_new, finger, point + (r - self.press) * normal)
+            if why:
+                reasons["press"] = reasons.get("press", 0) + 1
+                continue
             return {
+                "q_press": q_press,
                 "q_lift": q_lift,
                 "q_via": via,
                 "q_pre": q_pre,
@@ -449,6 +458,7 @@ def plan_gait(
     mass_margin: float = 1.2,
     q_start: Sequence[float] | None = None,
     depth: float = 5e-4,
+    press: float = 2e-3,
     standoff: float = 0.01,
     clearance: float = 1e-3,
     max_contact_angle: float = math.radians(20.0),
@@ -476,6 +486,10 @@ def plan_gait(
         q_start: Where the first grasp's IK starts (nq,) [rad] (default the
             hand's zero, clipped into its limits).
         depth: How far a planned fingertip presses into the cube [m].
+        press: How far into the planned surface a joining finger's ``touch``
+            knot reaches [m] (a guarded approach: it touches a cube that has
+            slipped by up to about this much; the join starts at the touch,
+            and the phases after it hold the grasp at ``depth``).
         standoff: How far a moving finger lifts off, and stands above its new contact [m].
         clearance: How close a moving finger may come to the cube [m].
         max_contact_angle: Largest angle between a new contact's ray and its
@@ -526,6 +540,7 @@ def plan_gait(
         max_normal_force=max_normal_force,
         mass_margin=mass_margin,
         depth=depth,
+        press=v.in_range(press, "press", 0.0, 0.01, "m", error=GaitPlanningError),
         standoff=standoff,
         clearance=clearance,
         max_contact_angle=max_contact_angle,
@@ -664,7 +679,7 @@ def plan_gait(
             t += timing.transfer
             knots.append({"name": "above", "time": t, "q": move["q_pre"].tolist()})
             t += timing.approach
-            knots.append({"name": "touch", "time": t, "q": move["q_touch"].tolist()})
+            knots.append({"name": "touch", "time": t, "q": move["q_press"].tolist()})
             phases.append(
                 GaitPhase(
                     kind="reposition",
@@ -720,6 +735,7 @@ def plan_gait(
             "min_step": min_step,
             "mass_margin": mass_margin,
             "depth": depth,
+            "press": press,
             "standoff": standoff,
             "clearance": clearance,
             "max_contact_angle": max_contact_angle,
