@@ -173,3 +173,17 @@ def test_a_turn_beyond_one_grasp_without_regrips_is_refused_naming_the_limit():
             HAND, position=CENTER, target_yaw=math.pi / 2, max_step=math.pi / 2,
             min_step=math.pi / 2, q_start=Q_START,
         )  # fmt: skip
+
+
+def test_the_committed_90_degree_plan_is_what_the_planner_makes():
+    """docs/data/gait-plan-90deg.json (the benchmark's plan) is checked fresh."""
+    committed = load_plan(ROOT / "docs" / "data" / "gait-plan-90deg.json")
+    assert Path(committed.hand) == Path(HAND).resolve()
+    fresh = plan_gait(HAND, position=CENTER, target_yaw=math.pi / 2, q_start=Q_START).rounded()
+    assert len(fresh.phases) == len(committed.phases) == 40
+    for a, b in zip(fresh.phases, committed.phases):
+        assert (a.kind, a.finger, a.contacts, a.exit) == (b.kind, b.finger, b.contacts, b.exit)
+        np.testing.assert_allclose(a.q, b.q, atol=1e-9)
+        for ka, kb in zip(a.knots, b.knots):
+            assert ka["name"] == kb["name"]
+            np.testing.assert_allclose(ka["q"], kb["q"], atol=1e-9)

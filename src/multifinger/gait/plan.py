@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -327,6 +327,10 @@ def save_plan(plan: GaitPlan, path: str | Path) -> Path:
 def load_plan(path: str | Path) -> GaitPlan:
     """Read a plan written by :func:`save_plan` (or by hand).
 
+    A relative ``hand`` path ending in ``.toml`` is resolved against the
+    plan file's folder (a plan and its hand can move together); a preset
+    name stays a name.
+
     Raises:
         GaitPlanningError: A field of the wrong format (naming it).
     """
@@ -337,7 +341,10 @@ def load_plan(path: str | Path) -> GaitPlan:
         raise GaitPlanningError(
             str(path), f"line {e.lineno}", f"a JSON document ({e.msg})"
         ) from None
-    return plan_from_dict(data)
+    plan = plan_from_dict(data)
+    if plan.hand.endswith(".toml") and not Path(plan.hand).is_absolute():
+        plan = replace(plan, hand=str((Path(path).parent / plan.hand).resolve()))
+    return plan
 
 
 __all__ = [
