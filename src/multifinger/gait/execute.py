@@ -302,6 +302,8 @@ def run_plan(
         n_max = round(latest / dt) + 1
         forces = np.zeros((n_max, sim.plant.n_fingers, 3))
         inner = sim.controller
+        if not isinstance(inner, GraspController):  # every phase document has a [grasp]
+            raise GaitPlanningError(f"phases[{i}]", ph.kind, "a phase with a grasp controller")
         sim.controller = _Recorded(inner, dt, forces)  # type: ignore[assignment]
         if state is None:
             sim.reset(q0)
@@ -324,7 +326,7 @@ def run_plan(
             steps += CHECK_EVERY
         k = steps
         t_seg = np.concatenate([r.t for r in results])
-        obj = [r.objects for r in results]
+        obj = [r.objects for r in results if r.objects is not None]
         pieces["t"].append(offset + t_seg)
         pieces["phase"].append(np.full(len(t_seg), i))
         pieces["p"].append(np.concatenate([o.position for o in obj]))

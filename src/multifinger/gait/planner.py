@@ -619,8 +619,7 @@ def plan_gait(
         while left:
             chosen, refusals = None, []
             for k in left:
-                others = [j for j in range(n) if j != k]
-                forces, why = planner.hold(rot, q, others)
+                forces, why = planner.hold(rot, q, [j for j in range(n) if j != k])
                 if why:
                     refusals.append(f"finger {k}: {why}")
                     continue
