@@ -23,6 +23,14 @@ reference may take it away. A **join** is the same ramp the other way, from
 normal force of the grasp when the ramp starts; after the ramp the finger
 has the ordinary bounds).
 
+A **placing** release (``place = true``) hands the object to its support (a
+cube set down on the floor) instead of to the other fingers: it may release
+every finger; over :math:`T` the wrench the fingers exert is scaled by
+:math:`1 - s` along with their bounds :math:`(1 - s)[f_{\min}, U]`, so each
+step of the ramp is the start problem scaled (feasible when the start is),
+and at :math:`s = 1` no finger carries anything. It is the caller's job to
+put the object where something holds it first.
+
 Before a phase starts, the allocation checks its end state (the contact set
 after it, with the end bounds) for the wrench the object needs now. Both
 bounds move linearly, so for a fixed wrench every intermediate problem is a
@@ -93,6 +101,12 @@ class ContactPhase:
         join: Fingers that enter the active set once they touch, their
             force ramped up from zero.
         ramp: Duration of the force ramps [s] (> 0).
+        place: The released fingers hand the object over to its support
+            (the floor) rather than to the other fingers: the phase may
+            release every finger, the wrench the fingers exert ramps to zero
+            with their bounds, and its start is not checked against
+            ``min_contacts`` or the end state's allocation (there is none). Only
+            with ``release`` and without ``join``.
 
     Raises:
         SpecError: Naming the field: a time outside [0, 1e5] s, a ramp
@@ -105,6 +119,7 @@ class ContactPhase:
     release: tuple[int, ...] = ()
     join: tuple[int, ...] = ()
     ramp: float = 0.3
+    place: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "time", v.in_range(self.time, "time", 0.0, 1e5, "s"))
@@ -119,6 +134,14 @@ class ContactPhase:
             raise SpecError("join", list(self.join), f"finger {both[0]} is also released")
         if not self.release and not self.join:
             raise SpecError("release", [], "a phase must release or join at least one finger")
+        if not isinstance(self.place, bool):
+            raise SpecError("place", self.place, "must be true or false")
+        if self.place and (self.join or not self.release):
+            raise SpecError(
+                "place",
+                self.place,
+                "a placing phase releases fingers onto the object's support and joins none",
+            )
 
 
 @dataclass
@@ -340,9 +363,14 @@ class ContactSchedule:
         s = 1.0 if elapsed >= ph.ramp - 1e-9 else min(max(elapsed / ph.ramp, 0.0), 1.0)
         lower, upper = self._ramp_bounds(s)
         allocator.set_normal_bounds(lower, upper)
+        if ph.place:  # the support takes over: the fingers' share of the wrench ramps down
+            wrench = (1.0 - s) * wrench
         try:
-            forces = allocator.solve(points, inward, wrench, center=center, active=active,
-                                     diagnose=False)  # fmt: skip
+            if ph.place and s >= 1.0:  # every placed finger at [0, 0]: nothing to allocate
+                forces = np.zeros_like(last_forces)
+            else:
+                forces = allocator.solve(points, inward, wrench, center=center, active=active,
+                                         diagnose=False)  # fmt: skip
         except InfeasibleGraspError as e:
             self._abort(t, ph, f"infeasible at s = {s:.3g}: {e}", touching, active, allocator)
             return allocator.solve(points, inward, wrench, center=center, active=active,
@@ -418,7 +446,9 @@ class ContactSchedule:
         for k in ph.join:
             upper[k] = big
         n_left = int(np.count_nonzero(end_active))
-        if n_left < self.min_contacts:
+        if ph.place:  # handed over to the support: no finger need stay, nothing to check
+            pass
+        elif n_left < self.min_contacts:
             reason = (
                 f"it would leave {n_left} touching finger(s), fewer than min_contacts = "
                 f"{self.min_contacts}"
@@ -447,7 +477,9 @@ class ContactSchedule:
         self.start = np.stack([np.full(self.n, self.f_min), np.full(self.n, self.f_max)])
         self.end = self.start.copy()
         for k in ph.release:
-            self.start[:, k] = (self.f_min, max(float(fn[k]), self.f_min))
+            # a placing finger keeps its ordinary cap while the wrench shrinks with it
+            cap = self.f_max if ph.place and math.isfinite(self.f_max) else float(fn[k])
+            self.start[:, k] = (self.f_min, max(cap, self.f_min))
             self.end[:, k] = 0.0
         for k in ph.join:
             self.start[:, k] = 0.0
