@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 import math
 
 import numpy as np
@@ -97,3 +98,67 @@ def test_a_placing_phase_releases_every_finger_onto_the_support_only():
         ContactPhase(1.0, release=(0,), join=(1,), place=True)
     with pytest.raises(SpecError, match="place"):
         ContactPhase(1.0, release=(0,), place="yes")
+
+
+@pytest.fixture(scope="module")
+def turned():
+    """A cube near the centre whose goal wants +x up and 60 deg of yaw: a tip, then yaws."""
+    start = Pose((0.01, -0.01, CUBE_EDGE / 2))
+    tip = turn.tip_rotation(start, 0)
+    goal = Pose(
+        (0.0, 0.0, 0.07), tuple((Rotation.from_euler("z", 60, degrees=True) * tip).as_quat())
+    )
+    stages = turn.turn_on_floor(start, goal, 0.0, 30.0, 0.0)
+    return start, goal, stages
+
+
+def _pose(record: dict, key: str) -> Pose:
+    return Pose.from_dict(record[key])
+
+
+@pytest.mark.slow
+def test_a_tip_stage_puts_the_wanted_face_up_at_rest(turned):
+    out = turned[2]
+    record = out.stages[0]
+    assert record["kind"] == "tip" and out.tips >= 1
+    before, after = _pose(record, "cube_start"), _pose(record, "cube_end")
+    # +x (body) points up within 2 deg, from the final quaternion alone
+    up = after.rotation.apply([1.0, 0.0, 0.0])
+    assert math.degrees(math.acos(min(1.0, up[2]))) < 2.0
+    # on a face, at rest, where it was (the turn is about its centre, in the air)
+    assert abs(after.position[2] - CUBE_EDGE / 2) < 1e-3
+    assert np.linalg.norm(np.subtract(after.position[:2], before.position[:2])) < 5e-3
+    assert record["end_speed_m_s"] < 1e-3
+    # the hand let go: no finger force at the end, torques within the platform's limit
+    assert record["max_torque_Nm"] <= 0.396 + 1e-9
+    assert record["regrasp"]["check"]["face_error_rad"] < math.radians(2.0)
+
+
+@pytest.mark.slow
+def test_a_floor_yaw_stage_turns_the_cube_by_its_planned_yaw(turned):
+    _, goal, out = turned
+    yaws = [r for r in out.stages if r["kind"] == "yaw"]
+    assert yaws and out.note == ""
+    for record in yaws:
+        before, after = _pose(record, "cube_start"), _pose(record, "cube_end")
+        turned_by = after.rotation * before.rotation.inv()
+        planned = record["regrasp"]["angle_rad"] * np.asarray(record["regrasp"]["axis"])
+        # about the vertical, by the planned angle within 2 deg; still on its face
+        assert np.degrees(np.abs(turned_by.as_rotvec() - planned)).max() < 2.0
+        assert turn.up_axis(after) == turn.up_axis(before)
+        assert abs(after.position[2] - CUBE_EDGE / 2) < 1e-3
+    # the goal's face up and its yaw within the tolerance: only the tilt is left (none here)
+    rest = goal.rotation * out.final.rotation.inv()
+    assert rest.magnitude() < turn.YAW_TOLERANCE + math.radians(2.0)
+
+
+@pytest.mark.slow
+def test_turn_stages_replayed_from_their_json_equal_the_run(turned):
+    from multifinger.rrc.benchmark import dumps
+    from multifinger.rrc.execute import replay
+
+    _, _, out = turned
+    stages = json.loads(dumps(out.stages))
+    final = replay(stages)
+    assert final.position == out.final.position
+    assert final.quaternion == out.final.quaternion

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from multifinger.exceptions import MultifingerError, SimulationDivergedError, SpecError
-from multifinger.rrc.plan import DEFAULT_EPISODE, check_episode
+from multifinger.rrc.plan import check_episode, default_episode
 from multifinger.rrc.task import (
     SUCCESS_POSITION,
     SUCCESS_ROTATION,
@@ -137,7 +137,9 @@ class RRCCampaign:
         trials: Number of trials, >= 1.
         seed: Campaign seed, >= 0.
         episode: Simulated time per trial [s]
-            (:func:`~multifinger.rrc.plan.check_episode`).
+            (:func:`~multifinger.rrc.plan.check_episode`); None: the level's
+            default (:func:`~multifinger.rrc.plan.default_episode`: 15 s, 30 s at
+            level 4).
 
     Raises:
         SpecError: Naming ``level``, ``--trials``, ``--seed`` or ``--episode``.
@@ -146,7 +148,7 @@ class RRCCampaign:
     level: int
     trials: int
     seed: int = 0
-    episode: float = DEFAULT_EPISODE
+    episode: float | None = None
 
     def __post_init__(self) -> None:
         from multifinger.resource_limits import MAX_TRIALS
@@ -158,7 +160,8 @@ class RRCCampaign:
         s = self.seed
         if isinstance(s, bool) or not isinstance(s, int) or s < 0:
             raise SpecError("--seed", s, "must be an integer >= 0")
-        object.__setattr__(self, "episode", check_episode(self.episode, self.level))
+        episode = default_episode(self.level) if self.episode is None else self.episode
+        object.__setattr__(self, "episode", check_episode(episode, self.level))
 
     @property
     def n_cases(self) -> int:
@@ -172,7 +175,7 @@ class RRCCampaign:
 
     def config(self) -> dict[str, Any]:
         """What identifies the results (checkpoint and output)."""
-        from multifinger.rrc import execute, plan, push
+        from multifinger.rrc import execute, plan, push, turn
 
         planning = {
             "nominal_s": dict(plan.NOMINAL),
@@ -189,6 +192,18 @@ class RRCCampaign:
             "push_tolerance_m": execute.PUSH_TOLERANCE,
             "grasp_radius_m": execute.GRASP_RADIUS,
             "max_tilt_rad": execute.MAX_TILT,
+            "turn": {
+                "yaw_lift_m": turn.YAW_LIFT,
+                "tip_clearance_m": turn.TIP_CLEARANCE,
+                "turn_margin": turn.TURN_MARGIN,
+                "min_yaw_step_rad": turn.MIN_YAW_STEP,
+                "yaw_tolerance_rad": turn.YAW_TOLERANCE,
+                "retreat_m": turn.RETREAT,
+                "max_regrasps": turn.MAX_REGRASPS,
+                "min_time_scale": turn.MIN_TIME_SCALE,
+                "pre_yaws_rad": list(turn.PRE_YAWS),
+                "timing_s": dict(turn.REGRASP_TIMING),
+            },
             "push": {
                 "cone_rad": push.PUSH_CONE,
                 "height_m": push.PUSH_HEIGHT,

@@ -39,7 +39,7 @@ def _number(text: str) -> float:
 
 def add_parser(subparsers: Any) -> None:
     """Add the ``rrc`` parser to ``subparsers`` (``handler``: :func:`run_cli`)."""
-    from multifinger.rrc.plan import DEFAULT_EPISODE, MAX_EPISODE
+    from multifinger.rrc.plan import DEFAULT_EPISODE, LEVEL4_DEFAULT_EPISODE, MAX_EPISODE
 
     p = subparsers.add_parser("rrc", help=HELP, description=HELP)
     p.add_argument("--level", type=int, required=True, metavar="{1,2,3,4}", help="difficulty level")
@@ -54,9 +54,12 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument(
         "--episode",
         type=_number,
-        default=DEFAULT_EPISODE,
+        default=None,
         metavar="SECONDS",
-        help=f"simulated time per trial [s] (default {DEFAULT_EPISODE:g}, at most {MAX_EPISODE:g})",
+        help=(
+            f"simulated time per trial [s] (default {DEFAULT_EPISODE:g}, at level 4 "
+            f"{LEVEL4_DEFAULT_EPISODE:g}; at most {MAX_EPISODE:g})"
+        ),
     )
     add_runner_options(p, "trials", " (default: about 8 tasks per worker)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -1,4 +1,4 @@
-r"""A move-cube trial as a sequence of stages: pushes on the floor, then a grasp.
+r"""A move-cube trial as a sequence of stages: pushes on the floor, turns (level 4), a grasp.
 
 :func:`execute_trial` plans and runs one stage at a time, each planned on the
 cube's pose where the previous stage left it (closed loop over stages, open
@@ -17,7 +17,11 @@ loop within one):
    :data:`MAX_DETOURS` push per trial may aim at the arena's centre instead (a detour: from
    there every finger reaches), and the next push aims at the target again;
    not when the cube lies within the task's 2 cm of it already.
-2. **The grasp stage** (levels 2–4; at level 1 and for a level-3 floor goal
+2. **The turn on the floor** (level 4, :func:`~multifinger.rrc.turn.turn_on_floor`):
+   regrasp stages that tip the cube until the goal's face is up and yaw it
+   until the rest is a small in-air turn, while the episode has room for
+   them and the shortest grasp stage after them.
+3. **The grasp stage** (levels 2–4; at level 1 and for a level-3 floor goal
    only if the pushes left the cube more than the task's 2 cm from the goal):
    :func:`~multifinger.rrc.plan.plan_trial` on the cube's pose after the
    pushes, with the time that is left.
@@ -192,6 +196,8 @@ class Execution:
             ``plan.note``).
         simulated: Simulated time over all stages [s].
         tipped: A push left the cube more than :data:`MAX_TILT` off a face.
+        tips: Tip-over stages run (level 4, :mod:`multifinger.rrc.turn`).
+        yaws: Floor-yaw stages run (level 4).
     """
 
     stages: list[dict[str, Any]] = field(default_factory=list)
@@ -201,6 +207,8 @@ class Execution:
     note: str = ""
     simulated: float = 0.0
     tipped: bool = False
+    tips: int = 0
+    yaws: int = 0
 
     def torque(self) -> dict[str, float | None]:
         """Largest applied and commanded torque, and the saturated fraction over the stages."""
@@ -314,6 +322,27 @@ def execute_trial(
         gap = float(np.linalg.norm(np.array(pose.position[:2]) - target))
         if gap > PUSH_TOLERANCE:
             ex.note = f"{MAX_PUSHES} pushes leave the cube {gap * 1e3:.0f} mm from its push target"
+    if level == 4 and not ex.tipped:  # the turn on the floor: tips and yaws by regrasps
+        from multifinger.rrc.plan import _scenario_document
+        from multifinger.rrc.turn import turn_on_floor
+
+        turns = turn_on_floor(
+            pose,
+            goal.pose,
+            t,
+            episode,
+            min_episode(level),
+            hand=_scenario_document(pose, episode)["hand"],
+            seed=seed,
+            engine=engine,
+        )
+        ex.stages += turns.stages
+        ex.tips, ex.yaws = turns.tips, turns.yaws
+        if turns.stages:
+            t, last = turns.time, turns.final
+            pose = _rounded_pose(last)
+        if turns.note:
+            ex.note = f"{ex.note}; {turns.note}" if ex.note else turns.note
     ex.final = last
     off = float(np.linalg.norm(np.array(last.position) - np.array(goal.pose.position)))
     if on_floor and off <= SUCCESS_POSITION:

@@ -29,9 +29,12 @@ limit, enforced by the plant's limit stage), with one grasp and no regrasp:
    the angle :math:`\theta` of that rotation or as far as the grasp reaches,
    :data:`ROTATION_MARGIN` of its quasi-static rotation range about that axis
    (:func:`~multifinger.scenarios.grasp_rotation_range`: reach, contact,
-   joint limits, friction, torque). A goal beyond it needs a regrasp, which
-   this benchmark does not plan (issue 19, part 3): the trial then ends
-   :math:`\theta` minus the turn away from the goal's orientation.
+   joint limits, friction, torque), of the one of the synthesis' best
+   :data:`LEVEL4_CANDIDATES` grasps that turns furthest. The regrasps on the
+   floor before this stage (:mod:`multifinger.rrc.turn`) leave it the
+   goal's tilt and a small yaw; what is beyond the grasp's range is left:
+   the trial then ends :math:`\theta` minus the turn away from the goal's
+   orientation.
 5. **Carry** to above the goal, then **place** down to its height (level 1:
    on the floor), then hold until the episode ends.
 
@@ -68,6 +71,9 @@ log = logging.getLogger(__name__)
 MAX_EPISODE = 30.0
 #: Default episode [s] (the 2020 simulation phase's length): room for two pushes and a grasp.
 DEFAULT_EPISODE = 15.0
+#: Default episode at level 4 [s] (the longest): room for pushes, a tip and yaws on the
+#: floor (regrasp stages of 5.6-7.1 s, :mod:`multifinger.rrc.turn`) and the grasp.
+LEVEL4_DEFAULT_EPISODE = MAX_EPISODE
 #: Nominal phase durations [s]: approach (pre-grasp to grasp), settle, lift, turn
 #: (level 4 only), carry, place.
 NOMINAL = {"approach": 1.0, "settle": 0.5, "lift": 1.0, "turn": 1.5, "carry": 2.0, "place": 1.0}
@@ -82,6 +88,8 @@ CARRY_CLEARANCE = 0.025
 LEVEL4_CARRY_HEIGHT = 0.07
 #: Fraction of a grasp's quasi-static rotation range the plan uses.
 ROTATION_MARGIN = 0.9
+#: Grasps the level-4 plan sweeps (the synthesis' best few) for the one that turns furthest.
+LEVEL4_CANDIDATES = 3
 #: Transit of the grasp stage from the raised hand [s]: above the pre-grasp, then down to it.
 TRANSIT = {"transit": 0.6, "descend": 0.4}
 #: Fractions of the horizontal move tried when a grasp cannot follow the whole path.
@@ -113,6 +121,11 @@ def min_episode(level: int) -> float:
     """The shortest episode of ``level`` that fits a plan at the fastest speed [s]."""
     nominal = sum(NOMINAL[p] for p in _phases(check_level(level)))
     return MIN_SPEED_FACTOR * (nominal + sum(TRANSIT.values())) + MIN_HOLD
+
+
+def default_episode(level: int) -> float:
+    """The episode a campaign of ``level`` runs without ``--episode`` [s]."""
+    return LEVEL4_DEFAULT_EPISODE if check_level(level) == 4 else DEFAULT_EPISODE
 
 
 def check_episode(episode: Any, level: int) -> float:
@@ -237,11 +250,12 @@ def _waypoints(
     return out
 
 
-def _synthesize(sc: Any, displacements: list[np.ndarray], seed: int) -> Any:
-    from multifinger.synthesis import synthesize
+def _synthesize(sc: Any, displacements: list[np.ndarray], seed: int, top: int = 1) -> Any:
+    """The best grasp (``top`` = 1) or the ``top`` best, best first."""
+    from multifinger.synthesis import synthesize_ranked
 
     assert sc.object is not None and sc.grasp is not None and sc.ground is not None
-    return synthesize(
+    grasps = synthesize_ranked(
         sc.plant(),
         sc.object.body(),
         position=sc.object.position,
@@ -253,7 +267,9 @@ def _synthesize(sc: Any, displacements: list[np.ndarray], seed: int) -> Any:
         ground=sc.ground.ground(),
         q_start=np.array(INITIAL_JOINTS * 3),
         displacements=displacements,
+        top=top,
     )
+    return grasps[0] if top == 1 else grasps
 
 
 def _above(q: np.ndarray) -> np.ndarray:
@@ -338,12 +354,16 @@ def plan_trial(
     bare = scenario_from_dict({**doc, "q0": [0.0] * 9, "reference": {"type": "step", "final": 0}})
     delta = goal.pose.rotation * initial.rotation.inv()  # world frame: R_goal R_0^T
     needed = float(delta.magnitude()) if level == 4 else 0.0
-    grasp, fraction, why = None, 0.0, ""
+    grasp, fraction, why, grasps = None, 0.0, "", []
     for fraction in PATH_FRACTIONS:
         wps = _waypoints(level, initial, goal, times, fraction, None)
         displacements = [np.asarray(w["position"]) - np.asarray(initial.position) for w in wps]
         try:
-            grasp = _synthesize(bare, displacements, seed)
+            if level == 4 and needed > 0.0:  # the grasp that turns furthest of the best few
+                grasps = _synthesize(bare, displacements, seed, top=LEVEL4_CANDIDATES)
+                grasp = grasps[0]
+            else:
+                grasp = _synthesize(bare, displacements, seed)
             break
         except GraspNotFoundError as e:
             why = why or " ".join(str(e).split())
@@ -354,12 +374,23 @@ def plan_trial(
     turn, reachable, limit = None, None, ""
     if level == 4 and needed > 0.0:
         axis = delta.as_rotvec() / needed
-        lifted = scenario_from_dict(
-            _grasp_document(
-                doc, grasp, times, _waypoints(level, initial, goal, times, fraction, None)[:1]
+        best = None
+        for candidate in grasps:
+            lifted = scenario_from_dict(
+                _grasp_document(
+                    doc,
+                    candidate,
+                    times,
+                    _waypoints(level, initial, goal, times, fraction, None)[:1],
+                )
             )
-        )
-        swept = grasp_rotation_range(lifted, axis, at=times["lift"][1], max_angle=needed)
+            swept = grasp_rotation_range(lifted, axis, at=times["lift"][1], max_angle=needed)
+            if best is None or swept.positive.angle > best[1].positive.angle:
+                best = (candidate, swept)
+            if swept.positive.reason == "end of sweep":
+                break
+        assert best is not None
+        grasp, swept = best
         reachable, limit = float(swept.positive.angle), swept.positive.reason
         planned = needed if limit == "end of sweep" else ROTATION_MARGIN * reachable
         turn = Rotation.from_rotvec(axis * planned)
@@ -391,10 +422,12 @@ def final_pose(result: Any) -> Pose:
 
 __all__ = [
     "DEFAULT_EPISODE",
+    "LEVEL4_DEFAULT_EPISODE",
     "MAX_EPISODE",
     "NOMINAL",
     "TrialPlan",
     "check_episode",
+    "default_episode",
     "final_pose",
     "min_episode",
     "plan_trial",

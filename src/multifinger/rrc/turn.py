@@ -689,6 +689,8 @@ MIN_TIME_SCALE = 0.6
 #: Yaws tried before a tip that no grasp can make from where the cube lies [rad]: the
 #: tip grasps exist only for some headings of the cube relative to the three fingers.
 PRE_YAWS = tuple(math.radians(a) for a in (30.0, -30.0, 60.0, -60.0, 45.0, -45.0, 15.0, -15.0))
+#: Most headings :func:`plan_pre_yaw` checks.
+MAX_PRE_YAWS = 8
 #: A tip ends with the wanted face this close to the vertical, else the turns stop [rad].
 FACE_TOLERANCE = math.radians(5.0)
 
@@ -734,11 +736,14 @@ def plan_pre_yaw(
 ) -> Regrasp | None:
     """A yaw that puts the cube where a tip grasp exists (:data:`PRE_YAWS`), or None.
 
-    Each candidate heading is checked with the tip's own planner on the cube
-    turned in place; the first whose tip can be planned and whose yaw a floor
-    grasp can make is taken.
+    The candidate headings, those that leave the least yaw after the tip
+    first (at most :data:`MAX_PRE_YAWS`), are checked with the tip's own
+    planner on the cube turned in place; the first whose tip can be planned
+    and whose yaw a floor grasp can make is taken.
     """
-    for delta in PRE_YAWS:
+    # the headings that leave the least yaw after the tip first
+    order = sorted(PRE_YAWS, key=lambda a: abs(decompose(_turned(pose, a), goal).yaw))
+    for delta in order[:MAX_PRE_YAWS]:
         if plan_tip(_turned(pose, delta), goal, hand=hand, seed=seed, time_scale=time_scale):
             rg = plan_regrasp(
                 pose,
