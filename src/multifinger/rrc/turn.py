@@ -251,25 +251,24 @@ MAX_GRASPS = 6
 #: floor, ``unturn`` the fingers' way back about the cube (the object target turned
 #: back with the fingers away), ``settle`` the rest at the end.
 REGRASP_TIMING = {
-    "transit": 0.5,
+    "transit": 0.4,
     "descend": 0.3,
-    "approach": 0.8,
-    "settle_grasp": 0.3,
-    "lift": 0.4,
-    "turn": 1.2,
-    "lower": 0.4,
+    "approach": 0.6,
+    "settle_grasp": 0.2,
+    "lift": 0.3,
+    "turn": 1.0,
+    "lower": 0.3,
     "release": 0.3,
-    "backoff": 0.3,
-    "away": 0.5,
-    "unturn": 0.8,
-    "rise": 0.5,
-    "home": 0.5,
-    "settle": 0.3,
+    "backoff": 0.25,
+    "away": 0.4,
+    "unturn": 0.6,
+    "rise": 0.4,
+    "home": 0.4,
+    "settle": 0.2,
 }
-#: Nominal turn durations per radian beyond 1 rad are not stretched: the turn's peak
-#: rate is 15 theta / (8 T), 1.9 rad/s at 120 deg in 1.2 s.
+#: The turn's peak rate is 15 theta / (8 T): 1.6 rad/s for a 90 deg tip in 1.0 s.
 
-#: Joint gains of the regrasp stages' hand loop [1/s^2, 1/s] (the grasp stage's).
+#: The kinds of regrasp stage.
 _KINDS = ("yaw", "tip")
 
 
@@ -689,6 +688,8 @@ MIN_TIME_SCALE = 0.6
 #: Yaws tried before a tip that no grasp can make from where the cube lies [rad]: the
 #: tip grasps exist only for some headings of the cube relative to the three fingers.
 PRE_YAWS = tuple(math.radians(a) for a in (30.0, -30.0, 60.0, -60.0, 45.0, -45.0, 15.0, -15.0))
+#: Time kept beyond the reserve for the stages after the turns [s].
+RESERVE_MARGIN = 0.01
 #: Most headings :func:`plan_pre_yaw` checks.
 MAX_PRE_YAWS = 8
 #: A tip ends with the wanted face this close to the vertical, else the turns stop [rad].
@@ -826,7 +827,8 @@ def turn_on_floor(
         if d.n_tips == 0 and abs(d.yaw) <= YAW_TOLERANCE:
             break
         kind = "tip" if d.n_tips else "yaw"
-        scale = min(1.0, (episode - t - reserve) / nominal_duration(kind))
+        # (a stage's recorded length may exceed its plan by a step's rounding)
+        scale = min(1.0, (episode - t - reserve - RESERVE_MARGIN) / nominal_duration(kind))
         if scale < MIN_TIME_SCALE:
             out.note = f"no time left for a {kind} stage"
             break
