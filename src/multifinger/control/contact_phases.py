@@ -29,7 +29,10 @@ every finger; over :math:`T` the wrench the fingers exert is scaled by
 :math:`1 - s` along with their bounds :math:`(1 - s)[f_{\min}, U]`, so each
 step of the ramp is the start problem scaled (feasible when the start is),
 and at :math:`s = 1` no finger carries anything. It is the caller's job to
-put the object where something holds it first.
+put the object where something holds it first; a step that is infeasible
+(the grasp has slipped while the cube sits on the floor) is not aborted:
+the closest admissible forces within the ramp's bounds are applied (an
+event ``"closest"``, logged once) and the ramp goes on.
 
 Before a phase starts, the allocation checks its end state (the contact set
 after it, with the end bounds) for the wrench the object needs now. Both
@@ -248,6 +251,7 @@ class ContactSchedule:
         self.start = np.zeros((2, self.n))  # [lower; upper] of the phase's fingers at s = 0
         self.end = np.zeros((2, self.n))
         self._refusing = False
+        self._placing_fallback = False
         self.stats = PhaseStats()
 
     def state(self) -> dict[str, object]:
@@ -261,6 +265,7 @@ class ContactSchedule:
             "start": self.start.tolist(),
             "end": self.end.tolist(),
             "refusing": self._refusing,
+            "placing_fallback": self._placing_fallback,
             "stats": {
                 "completed": s.completed,
                 "refused": s.refused,
@@ -279,6 +284,7 @@ class ContactSchedule:
         self.start = np.array(state["start"], dtype=float)
         self.end = np.array(state["end"], dtype=float)
         self._refusing = bool(state["refusing"])
+        self._placing_fallback = bool(state.get("placing_fallback", False))
         st = state["stats"]
         self.stats = PhaseStats(
             int(st["completed"]),
@@ -372,9 +378,22 @@ class ContactSchedule:
                 forces = allocator.solve(points, inward, wrench, center=center, active=active,
                                          diagnose=False)  # fmt: skip
         except InfeasibleGraspError as e:
-            self._abort(t, ph, f"infeasible at s = {s:.3g}: {e}", touching, active, allocator)
-            return allocator.solve(points, inward, wrench, center=center, active=active,
-                                   diagnose=diagnose)  # fmt: skip
+            if not ph.place:
+                self._abort(t, ph, f"infeasible at s = {s:.3g}: {e}", touching, active, allocator)
+                return allocator.solve(points, inward, wrench, center=center, active=active,
+                                       diagnose=diagnose)  # fmt: skip
+            # the support holds the object: the ramp goes on with the closest admissible
+            # forces (within the ramp's bounds), never back to the full grasp
+            if not self._placing_fallback:
+                self._placing_fallback = True
+                self.stats.note(t, self.phase, "closest")
+                log.warning("contact phase %d (placing) at s = %.3g: %s; the closest forces "
+                            "are applied", self.phase, s, e)  # fmt: skip
+            try:
+                forces = allocator.closest_feasible(points, inward, wrench, center=center,
+                                                    active=active)  # fmt: skip
+            except InfeasibleGraspError:
+                forces = np.zeros_like(last_forces)
         if s >= 1.0:
             for k in ph.release:
                 self.included[k] = False

@@ -339,11 +339,13 @@ def _bare_document(pose: Pose, hand: str, duration: float) -> dict[str, Any]:
 @functools.lru_cache(maxsize=4)
 def _hand_tools(hand: str) -> tuple[Any, Any]:
     """The hand model of ``hand`` and its fingertip IK (once per process)."""
+    from multifinger.model import resolve_hand
     from multifinger.scenarios.toml_io import scenario_from_dict
     from multifinger.synthesis.ik import TipIK
 
     doc = _bare_document(Pose((0.0, 0.0, CUBE_EDGE / 2)), hand, 8.0)
-    sc = scenario_from_dict({**doc, "q0": [0.0] * 9, "reference": {"type": "step", "final": 0}})
+    nq = resolve_hand(hand).nq
+    sc = scenario_from_dict({**doc, "q0": [0.0] * nq, "reference": {"type": "step", "final": 0}})
     model = sc.plant()
     return model, TipIK(model)
 
