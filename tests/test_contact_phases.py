@@ -230,3 +230,38 @@ def test_a_hand_over_run_in_chunks_equals_the_whole_run() -> None:
     rest = sim.record(len(whole.t) - 175)
     assert np.array_equal(rest.q, whole.q[175:])
     assert np.array_equal(rest.contact_force, whole.contact_force[175:])
+
+
+def test_a_placing_release_hands_the_whole_load_to_the_support() -> None:
+    """Every finger released onto the floor: the fingers' lift is (1 - s) of the weight.
+
+    Newton on the fingers' share: their forces along gravity sum to the wrench
+    scaled by the ramp, then to exactly nothing; a wrench the grasp cannot make
+    mid-ramp (the cube on the floor, the grasp slipped) is met with the closest
+    forces within the ramp's bounds, and the ramp goes on instead of aborting.
+    """
+    p, n, w = square_grasp(0.1)
+    for grow in (1.0, 5.0):  # 5 x the weight: beyond four fingers at 1 N with mu = 0.8
+        alloc = QPAllocator(4, friction=0.8, min_normal_force=F_MIN, max_normal_force=1.0)
+        phases = [ContactPhase(0.01, release=(0, 1, 2, 3), ramp=0.05, place=True)]
+        sched = ContactSchedule(phases, 4, min_normal_force=F_MIN, max_normal_force=1.0)
+        forces = alloc.solve(p, n, w)
+        touching = np.ones(4, dtype=bool)
+        for k in range(80):
+            t = k * 1e-3
+            wk = w * (grow if t >= 0.03 else 1.0)
+            active = sched.mask(touching)
+            if not active.any():  # as the grasp controller: no contact in the grasp, no solve
+                forces = np.zeros_like(forces)
+                continue
+            forces = sched.solve(t, alloc, p, n, wk, np.zeros(3), touching, active, forces, True)
+            s = min(max((t - 0.01) / 0.05, 0.0), 1.0)
+            lift = forces[:, 2].sum()
+            if grow == 1.0 or t < 0.03:
+                assert lift == pytest.approx((1.0 - s) * w[2], abs=1e-6), k
+            else:  # beyond the grasp: at most the scaled bounds' worth
+                fn = np.einsum("ij,ij->i", forces, n)
+                assert fn.max() <= (1.0 - s) * 1.0 + 1e-6, k
+        assert np.all(forces == 0.0) and not sched.mask(touching).any()
+        assert sched.stats.completed == 1 and sched.stats.aborted == 0
+        assert ("closest" in [e[2] for e in sched.stats.events]) == (grow > 1.0)
