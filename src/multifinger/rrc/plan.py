@@ -30,10 +30,11 @@ limit, enforced by the plant's limit stage), with one grasp and no regrasp:
    the angle :math:`\theta` of that rotation or as far as the grasp reaches,
    :data:`ROTATION_MARGIN` of its quasi-static rotation range about that axis
    (:func:`~multifinger.scenarios.grasp_rotation_range`: reach, contact,
-   joint limits, friction, torque); on the Pro the synthesis' best
-   :data:`LEVEL4_GRASPS` (10) grasps are compared and the one that turns
-   farthest is taken. A goal beyond it needs a regrasp, which
-   this benchmark does not plan (issue 19, part 3): the trial then ends
+   joint limits, friction, torque), of the one of the synthesis' best
+   :data:`LEVEL4_GRASPS` grasps (per robot: 10 on the Pro, 1 on the Edu) that
+   turns farthest. The regrasps on the floor before this stage
+   (:mod:`multifinger.rrc.turn`) leave it the goal's tilt and a small yaw;
+   what is beyond the grasp's range is left: the trial then ends
    :math:`\theta` minus the turn away from the goal's orientation.
 5. **Carry** to above the goal, then **place** down to its height (level 1:
    on the floor), then hold until the episode ends.
@@ -72,6 +73,9 @@ log = logging.getLogger(__name__)
 MAX_EPISODE = 30.0
 #: Default episode [s] (the 2020 simulation phase's length): room for two pushes and a grasp.
 DEFAULT_EPISODE = 15.0
+#: Default episode at level 4 [s] (the longest): room for pushes, a tip and yaws on the
+#: floor (regrasp stages of 5.6-7.1 s, :mod:`multifinger.rrc.turn`) and the grasp.
+LEVEL4_DEFAULT_EPISODE = MAX_EPISODE
 #: Nominal phase durations [s]: approach (pre-grasp to grasp), settle, lift, turn
 #: (level 4 only), carry, place.
 NOMINAL = {"approach": 1.0, "settle": 0.5, "lift": 1.0, "turn": 1.5, "carry": 2.0, "place": 1.0}
@@ -124,6 +128,11 @@ def min_episode(level: int) -> float:
     """The shortest episode of ``level`` that fits a plan at the fastest speed [s]."""
     nominal = sum(NOMINAL[p] for p in _phases(check_level(level)))
     return MIN_SPEED_FACTOR * (nominal + sum(TRANSIT.values())) + MIN_HOLD
+
+
+def default_episode(level: int) -> float:
+    """The episode a campaign of ``level`` runs without ``--episode`` [s]."""
+    return LEVEL4_DEFAULT_EPISODE if check_level(level) == 4 else DEFAULT_EPISODE
 
 
 def check_episode(episode: Any, level: int) -> float:
@@ -417,10 +426,12 @@ def final_pose(result: Any) -> Pose:
 
 __all__ = [
     "DEFAULT_EPISODE",
+    "LEVEL4_DEFAULT_EPISODE",
     "MAX_EPISODE",
     "NOMINAL",
     "TrialPlan",
     "check_episode",
+    "default_episode",
     "final_pose",
     "min_episode",
     "plan_trial",
