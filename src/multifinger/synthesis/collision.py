@@ -13,6 +13,10 @@ The hand's collision geometry is a :class:`pinocchio.GeometryModel`:
   0.6 ms for every pair instead of 72 ms as triangle soups, which coal
   reports only as "touching" once they overlap); the hull is conservative:
   it may see a collision in a concave pocket that the mesh does not have;
+  each ``<box>`` is cut to the extent of its link's visual meshes
+  (:func:`trim_boxes_to_visuals`: the Allegro hand's distal boxes reach
+  11 mm past the distal link, their corners 4.9 mm outside the fingertip
+  sphere, and refused 19 of 60 random objects for collisions);
 * a URDF without collision geometry on its fingers: capsules inferred from
   the kinematic chain (joint to joint, the last one to the fingertip frame,
   radius the tip radius or :data:`INFERRED_RADIUS`), with a logged warning.
@@ -121,10 +125,88 @@ def _urdf_geometry(
             if isinstance(g.geometry, coal.BVHModelBase):
                 g.geometry.buildConvexRepresentation(False)
                 g.geometry = g.geometry.convex
+        if any(isinstance(g.geometry, coal.Box) for g in geometry.geometryObjects):
+            visual = _visual_points(hand, source, is_text, package_dirs)
+            if visual:  # boxes no larger than their links (trim_boxes_to_visuals)
+                trim_boxes_to_visuals(geometry, visual)
         if len(_GEOMETRY_CACHE) >= 8:
             _GEOMETRY_CACHE.pop(next(iter(_GEOMETRY_CACHE)))
         _GEOMETRY_CACHE[key] = geometry
     return pin.GeometryModel(geometry)  # a copy: scenes add their object to it
+
+
+def _visual_points(
+    hand: HandModel, source: str, is_text: bool, package_dirs: Sequence[str]
+) -> dict[int, NDArray]:
+    """Each link's visual mesh vertices in its joint's frame [m]: body frame index -> (N, 3).
+
+    Empty when the URDF has no visual meshes or they cannot be loaded (then
+    nothing is trimmed; logged).
+    """
+    try:
+        with _quiet_stderr():
+            if is_text:
+                visual = pin.buildGeomFromUrdfString(
+                    hand.model, source, pin.VISUAL, package_dirs=list(package_dirs)
+                )
+            else:
+                visual = pin.buildGeomFromUrdf(
+                    hand.model, source, pin.VISUAL, package_dirs=list(package_dirs)
+                )
+    except (ValueError, RuntimeError, OSError) as e:
+        log.info("visual meshes not loaded (%s): collision boxes kept as written", e)
+        return {}
+    out: dict[int, list[NDArray]] = {}
+    for g in visual.geometryObjects:
+        if not isinstance(g.geometry, coal.BVHModelBase) or g.geometry.num_vertices == 0:
+            continue
+        local = np.asarray(g.geometry.vertices(), dtype=float) * np.asarray(g.meshScale)
+        rotation = np.asarray(g.placement.rotation)
+        points = local @ rotation.T + np.asarray(g.placement.translation)
+        out.setdefault(int(g.parentFrame), []).append(points)
+    return {frame: np.vstack(p) for frame, p in out.items()}
+
+
+def trim_boxes_to_visuals(geometry: pin.GeometryModel, visual: dict[int, NDArray]) -> list[str]:
+    r"""Cut each collision box down to the extent of its link's visual mesh, in the box's axes.
+
+    A URDF's collision box may reach past the link it stands for: the
+    Allegro hand's distal boxes run from the distal joint to the fingertip
+    centre, 26.7 mm, where the distal link's mesh ends at 15.7 mm and the
+    fingertip's 12 mm sphere takes over; the box's far corners stand
+    :math:`\sqrt{9.8^2 + 13.75^2} - 12 = 4.9` mm outside that sphere, a
+    part of no link. Each box becomes its intersection with the
+    axis-aligned bounding box (in the box's frame) of the vertices of the
+    visual meshes on the same link (frame): every point of a mesh the box
+    covered stays covered, and nothing is added.
+
+    Args:
+        geometry: The collision geometry, changed in place.
+        visual: Visual mesh vertices per link frame (:func:`_visual_points`) [m].
+
+    Returns:
+        ``"name: (x, y, z) mm -> (x, y, z) mm"`` per trimmed box (for the log).
+    """
+    trimmed = []
+    for g in geometry.geometryObjects:
+        points = visual.get(int(g.parentFrame))
+        if points is None or not isinstance(g.geometry, coal.Box):
+            continue
+        half = np.asarray(g.geometry.halfSide, dtype=float)
+        local = (points - np.asarray(g.placement.translation)) @ np.asarray(g.placement.rotation)
+        low = np.maximum(-half, local.min(axis=0))
+        high = np.minimum(half, local.max(axis=0))
+        misses = bool(np.any(high - low <= 1e-6))
+        fills = np.allclose(low, -half, atol=1e-7) and np.allclose(high, half, atol=1e-7)
+        if misses or fills:
+            continue
+        before, after = np.round(2e3 * half, 2).tolist(), np.round(1e3 * (high - low), 2).tolist()
+        g.geometry = coal.Box(*(high - low))
+        g.placement = g.placement * pin.SE3(np.eye(3), 0.5 * (low + high))
+        trimmed.append(f"{g.name}: {before} mm -> {after} mm")
+    if trimmed:
+        log.info("collision boxes trimmed to their links' visual meshes: %s", "; ".join(trimmed))
+    return trimmed
 
 
 def _rotation_z_to(direction: NDArray) -> NDArray:
@@ -436,4 +518,11 @@ class CollisionScene:
         return lines
 
 
-__all__ = ["INFERRED_RADIUS", "KINDS", "CollisionScene", "HandCollision", "inferred_capsules"]
+__all__ = [
+    "INFERRED_RADIUS",
+    "KINDS",
+    "CollisionScene",
+    "HandCollision",
+    "inferred_capsules",
+    "trim_boxes_to_visuals",
+]

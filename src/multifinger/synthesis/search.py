@@ -295,7 +295,11 @@ def collision_for(
     if name.startswith("allegro") and hand.tip_frames == ALLEGRO_TIP_FRAMES:
         from multifinger.model.resolve import allegro_urdf
 
-        return HandCollision.of(hand, urdf=allegro_urdf("left" if "left" in name else "right"))
+        return HandCollision.of(
+            hand,
+            urdf=allegro_urdf("left" if "left" in name else "right"),
+            package_dirs=mesh_package_dirs(),  # its visual meshes trim its boxes
+        )
     return HandCollision.of(hand)
 
 
