@@ -16,15 +16,20 @@ pre-grasp over 1 s first; plant mu 0.8, controller mu 0.6, normal forces
   both within reach); TriFinger: the RRC cube (65 mm, 94 g) anywhere on the
   arena floor at any yaw and face up (``multifinger.rrc.task.sample_initial_pose``);
 * held: the object's verdict is ``held`` (within 3 cm of its target to the end);
-* a refusal is **confirmed** when an independent search finds no grasp
-  either, even ignoring collisions: each finger's inverse kinematics onto the
-  object's surface by scipy's bounded least squares (not pink) from 40
-  random starts within the limits, each contact kept only if the tip can
-  follow the lift; then a linear programme (scipy ``linprog``) for forces in
-  the friction pyramids with normal forces in [0.5, 5] N that carry the
-  weight, over up to 400 choices of contacts for every set of two or more
-  fingers. A grasp found there means the synthesis missed one (or refused
-  it for a collision the check ignores): *unconfirmed*.
+* a refusal is **confirmed** when an independent search finds no
+  collision-free grasp: each finger's inverse kinematics onto the object's
+  surface by scipy's bounded least squares (not pink) from 40 random starts
+  within the limits, each contact kept only if the tip can follow the lift;
+  then a linear programme (scipy ``linprog``) for forces in the friction
+  pyramids with normal forces in [0.5, 5] N that carry the weight, over up
+  to 400 choices of contacts for every set of two or more fingers. Its
+  ``basis``: ``"no grasp"`` (none even with collisions ignored), or
+  ``"every grasp found collides"`` (the same search with each finger's
+  contacts clear of the object, palm and ground and the fingers of a choice
+  clear of each other, by coal on the hand's collision shapes in a
+  ``GeometryModel`` of its own, :class:`_Collisions`). A collision-free
+  grasp found means the synthesis missed one, or refused it for its
+  approach, which the check does not try: *unconfirmed*.
 
 One JSON line per object goes to ``--json`` (default
 ``results/bench_synthesis/HAND.jsonl``); a run finds the objects already in
@@ -183,7 +188,8 @@ def _finger_contacts(hand, posed, finger: int, radius: float, lift, ground, rng,
     """Contacts finger ``finger`` reaches within its limits (scipy least squares) and can follow.
 
     Returns:
-        (M, 2, 3): contact point and outward normal per reachable contact.
+        ``(contacts, angles)``: (M, 2, 3) contact point and outward normal per
+        reachable contact, and (M, n) the finger's joint angles there [rad].
     """
     from scipy.optimize import least_squares
 
@@ -209,7 +215,7 @@ def _finger_contacts(hand, posed, finger: int, radius: float, lift, ground, rng,
         _, _, normal = posed.surface(tip(x)[None])
         return normal[0][None] @ jac(x)
 
-    found = []
+    found, angles = [], []
     for _ in range(starts):
         x0 = rng.uniform(lo, hi)
         r = least_squares(on_surface, x0, jac=on_surface_jac, bounds=(lo, hi), xtol=1e-12,
@@ -228,7 +234,108 @@ def _finger_contacts(hand, posed, finger: int, radius: float, lift, ground, rng,
             continue  # cannot follow the lift from there
         if all(np.linalg.norm(point[0] - c[0]) > 2e-3 for c in found):
             found.append((point[0], normal[0]))
-    return np.array(found).reshape(-1, 2, 3)
+            angles.append(r.x.copy())
+    return np.array(found).reshape(-1, 2, 3), np.array(angles).reshape(len(found), len(lo))
+
+
+class _Collisions:
+    """Signed distances of the hand's own collision shapes, pair by pair (coal via Pinocchio).
+
+    Independent of the synthesis' :class:`~multifinger.synthesis.collision.CollisionScene`
+    (its pair bookkeeping, allowances and search): the same shapes (the
+    hand's collision geometry: a generated hand's capsules, a URDF's shapes),
+    a fresh ``GeometryModel`` with the object and the ground, and
+    ``pin.computeDistance`` per pair. Allowances are the synthesis' stated ones
+    (docs/synthesis.md, "Collision"): a finger's distal shapes may press into
+    the object by the contact depth plus 0.5 mm (generated) or 2 mm (URDF),
+    nothing else may touch; shapes on a finger's first joint are not checked
+    against the palm; pairs of hand shapes that already overlap at the start
+    configuration are not checked (more permissive than stricter, so that a
+    grasp this check finds collision-free is one the synthesis could have
+    returned).
+    """
+
+    def __init__(self, hand, posed, ground, depth: float = 5e-4) -> None:
+        import coal
+        import pinocchio as pin
+
+        from multifinger.synthesis.collision import _finger_of_joint, _object_shape
+        from multifinger.synthesis.search import collision_for
+
+        self.pin, self.hand = pin, hand
+        geometry = pin.GeometryModel(collision_for(hand).geometry)
+        joints = _finger_of_joint(hand)
+        roles = [joints.get(g.parentJoint, (-1, False, False)) for g in geometry.geometryObjects]
+        n = len(roles)
+        placement = pin.SE3(np.asarray(posed.rotation), np.asarray(posed.position))
+        obj = geometry.addGeometryObject(
+            pin.GeometryObject("object", 0, placement, _object_shape(posed))
+        )
+        floor = -1
+        if ground is not None:
+            normal = np.asarray(ground.normal, dtype=float)
+            shape = coal.Halfspace(normal, float(normal @ np.asarray(ground.point, dtype=float)))
+            floor = geometry.addGeometryObject(
+                pin.GeometryObject("ground", 0, pin.SE3.Identity(), shape)
+            )
+        allowance = depth + (5e-4 if hand.urdf_text is None else 2e-3)
+        self.alone: dict[int, list[tuple[int, float]]] = {}  # finger -> (pair, allowance)
+        self.between: dict[tuple[int, int], list[int]] = {}  # (finger a < b) -> pairs
+        pairs = []
+
+        def add(a: int, b: int) -> int:
+            geometry.addCollisionPair(pin.CollisionPair(a, b))
+            pairs.append((a, b))
+            return len(pairs) - 1
+
+        for a in range(n):
+            fa, distal, first = roles[a]
+            if fa < 0:
+                continue
+            self.alone.setdefault(fa, []).append((add(a, obj), allowance if distal else 0.0))
+            if floor >= 0:
+                self.alone[fa].append((add(a, floor), 0.0))
+            for b in range(n):
+                if roles[b][0] < 0 and not first:
+                    self.alone[fa].append((add(a, b), -1.0))  # -1: a hand pair
+            for b in range(n):
+                fb = roles[b][0]
+                if fb > fa:
+                    self.between.setdefault((fa, fb), []).append(add(a, b))
+        self.geometry, self.data = geometry, pin.GeometryData(geometry)
+        self.model, self.kin = hand.model, hand.model.createData()
+        # hand pairs overlapping at the start configuration are not checked
+        from multifinger.synthesis.ik import inside_limits
+
+        self.q_rest = inside_limits(hand, np.zeros(hand.nq))
+        self._place(self.q_rest)
+        rest = {k for k in range(len(pairs)) if self._distance(k) < 0.0}
+        for f, items in self.alone.items():
+            self.alone[f] = [(k, max(a, 0.0)) for k, a in items if not (a < 0 and k in rest)]
+        for key, items in self.between.items():
+            self.between[key] = [k for k in items if k not in rest]
+
+    def _place(self, q) -> None:
+        self.pin.updateGeometryPlacements(self.model, self.kin, self.geometry, self.data, q)
+
+    def _distance(self, pair: int) -> float:
+        return float(self.pin.computeDistance(self.geometry, self.data, pair).min_distance)
+
+    def finger_clear(self, finger: int, angles) -> bool:
+        """Whether the finger at ``angles`` [rad] clears the object, palm and ground."""
+        q = self.q_rest.copy()
+        q[self.hand.finger_slices[finger]] = angles
+        self._place(q)
+        return all(-self._distance(k) - a <= 1e-6 for k, a in self.alone.get(finger, []))
+
+    def pair_clear(self, a: int, qa, b: int, qb) -> bool:
+        """Whether fingers ``a`` and ``b`` at their angles [rad] clear each other."""
+        q = self.q_rest.copy()
+        q[self.hand.finger_slices[a]] = qa
+        q[self.hand.finger_slices[b]] = qb
+        self._place(q)
+        key = (min(a, b), max(a, b))
+        return all(self._distance(k) >= -1e-6 for k in self.between.get(key, []))
 
 
 def _carries_weight(points, normals, centre, weight, mu, fmin, fmax, facets=8) -> bool:
@@ -265,11 +372,80 @@ def _carries_weight(points, normals, centre, weight, mu, fmin, fmax, facets=8) -
     return res.status == 0
 
 
+def _picks(sizes, rng, compatible=None, limit=400, enumerate_up_to=20000):
+    """Up to ``limit`` choices (one contact index per finger), a seeded sample.
+
+    ``compatible``: {(a, b): bool matrix} over positions a < b of the fingers
+    (None: every choice fits). Every fitting choice is enumerated when there
+    are at most ``enumerate_up_to`` choices in all, else 50 ``limit`` random
+    ones are tried.
+    """
+
+    def fits(p) -> bool:
+        return compatible is None or all(m[p[a], p[b]] for (a, b), m in compatible.items())
+
+    total = math.prod(sizes)
+    if total <= enumerate_up_to:
+        picks = [p for p in itertools.product(*(range(n) for n in sizes)) if fits(p)]
+        if len(picks) > limit:
+            idx = rng.choice(len(picks), limit, replace=False)
+            picks = [picks[j] for j in idx]
+        return picks
+    seen, picks = set(), []
+    for _ in range(50 * limit):
+        p = tuple(int(rng.integers(n)) for n in sizes)
+        if p not in seen:
+            seen.add(p)
+            if fits(p):
+                picks.append(p)
+                if len(picks) >= limit:
+                    break
+    return picks
+
+
+def _search(hand, posed, contacts, weight, rng, pair_clear=None):
+    """The first finger set whose choice of contacts carries ``weight`` (LP), or None.
+
+    ``pair_clear(a, i, b, j)``: whether finger a's contact i and finger b's
+    contact j clear each other (None: collisions ignored).
+    """
+    usable = [i for i in range(hand.n_fingers) if len(contacts[i])]
+    matrices: dict[tuple[int, int], np.ndarray] = {}
+    for size in range(len(usable), 1, -1):
+        for fingers in itertools.combinations(usable, size):
+            compatible = None
+            if pair_clear is not None:
+                compatible = {}
+                for (x, a), (y, b) in itertools.combinations(enumerate(fingers), 2):
+                    if (a, b) not in matrices:
+                        matrices[(a, b)] = np.array(
+                            [[pair_clear(a, i, b, j) for j in range(len(contacts[b]))]
+                             for i in range(len(contacts[a]))]
+                        )  # fmt: skip
+                    compatible[(x, y)] = matrices[(a, b)]
+            for pick in _picks([len(contacts[i]) for i in fingers], rng, compatible):
+                pts = np.array([contacts[i][j][0] for i, j in zip(fingers, pick)])
+                nrm = np.array([contacts[i][j][1] for i, j in zip(fingers, pick)])
+                if _carries_weight(pts, nrm, posed.position, weight, MU_BELIEF, F_MIN, F_MAX):
+                    return [hand.tip_frames[i] for i in fingers]
+    return None
+
+
 def refusal_check(hand, obj: dict, radii, ground, seed: int = 0) -> dict:
-    """The independent check of a refusal: does any grasp exist, ignoring collisions?
+    """The independent check of a refusal: does any grasp exist, and any collision-free one?
+
+    First collisions ignored: no grasp at all confirms the refusal
+    (``basis`` ``"no grasp"``). Else the same contacts and choices with
+    :class:`_Collisions` (each finger's contacts clear of the object, palm
+    and ground; the fingers of a choice clear of each other): none
+    collision-free also confirms it (``"every grasp found collides"``); one
+    found leaves it unconfirmed (the synthesis missed it, or refused it for
+    its approach, which this check does not try).
 
     Returns:
-        ``{"confirmed": bool, "reachable": [contacts per finger], "exists": fingers or None}``.
+        ``{"confirmed": bool, "basis": str, "reachable": [contacts per finger],
+        "clear": [collision-free contacts per finger], "exists": fingers or None,
+        "exists_collision_free": fingers or None}``.
     """
     from multifinger.synthesis.candidates import PosedObject
 
@@ -277,25 +453,32 @@ def refusal_check(hand, obj: dict, radii, ground, seed: int = 0) -> dict:
     up = -hand.gravity_vector / np.linalg.norm(hand.gravity_vector)
     lift = obj["lift"] * up
     rng = np.random.default_rng(seed)
-    contacts = [
+    found = [
         _finger_contacts(hand, posed, i, float(radii[i]), lift, ground, rng)
         for i in range(hand.n_fingers)
     ]
+    contacts = [c for c, _ in found]
     weight = obj["mass"] * hand.gravity_vector
-    usable = [i for i in range(hand.n_fingers) if len(contacts[i])]
-    for size in range(len(usable), 1, -1):
-        for fingers in itertools.combinations(usable, size):
-            picks = list(itertools.product(*(range(len(contacts[i])) for i in fingers)))
-            if len(picks) > 400:
-                idx = rng.choice(len(picks), 400, replace=False)
-                picks = [picks[j] for j in idx]
-            for pick in picks:
-                pts = np.array([contacts[i][j][0] for i, j in zip(fingers, pick)])
-                nrm = np.array([contacts[i][j][1] for i, j in zip(fingers, pick)])
-                if _carries_weight(pts, nrm, posed.position, weight, MU_BELIEF, F_MIN, F_MAX):
-                    return {"confirmed": False, "reachable": [len(c) for c in contacts],
-                            "exists": [hand.tip_frames[i] for i in fingers]}  # fmt: skip
-    return {"confirmed": True, "reachable": [len(c) for c in contacts], "exists": None}
+    out = {"reachable": [len(c) for c in contacts], "clear": None, "exists": None,
+           "exists_collision_free": None}  # fmt: skip
+    out["exists"] = _search(hand, posed, contacts, weight, rng)
+    if out["exists"] is None:
+        return {"confirmed": True, "basis": "no grasp", **out}
+    check = _Collisions(hand, posed, ground)
+    keep = []  # per finger, its contacts clear of the object, the palm and the ground
+    for i, (_, angles_i) in enumerate(found):
+        keep.append([j for j, q in enumerate(angles_i) if check.finger_clear(i, q)])
+    clear = [contacts[i][keep[i]] for i in range(hand.n_fingers)]
+    angles = [found[i][1][keep[i]] for i in range(hand.n_fingers)]
+    out["clear"] = [len(c) for c in clear]
+
+    def pair_clear(a: int, i: int, b: int, j: int) -> bool:
+        return check.pair_clear(a, angles[a][i], b, angles[b][j])
+
+    out["exists_collision_free"] = _search(hand, posed, clear, weight, rng, pair_clear)
+    if out["exists_collision_free"] is None:
+        return {"confirmed": True, "basis": "every grasp found collides", **out}
+    return {"confirmed": False, "basis": "a collision-free grasp exists", **out}
 
 
 # ---------------------------------------------------------------- one object
@@ -401,7 +584,7 @@ def goals(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     files = {name: out / f"{name}.jsonl" for name in args.hand}
-    config = {"seed": args.seed, "version": 2}
+    config = {"seed": args.seed, "version": 3}
     if not args.table:
         for name in args.hand:
             case = HANDS[name]
