@@ -22,7 +22,9 @@ pre-grasp over 1 s first; plant mu 0.8, controller mu 0.6, normal forces
   within the limits, each contact kept only if the tip can follow the lift;
   then a linear programme (scipy ``linprog``) for forces in the friction
   pyramids with normal forces in [0.5, 5] N that carry the weight, over up
-  to 400 choices of contacts for every set of two or more fingers. Its
+  to 400 choices of contacts for every set of two or more fingers (with
+  ``--load-margin m``: mu (1 - m) and normal forces up to 5 (1 - m) N, the
+  synthesis' own requirement then). Its
   ``basis``: ``"no grasp"`` (none even with collisions ignored), or
   ``"every grasp found collides"`` (the same search with each finger's
   contacts clear of the object, palm and ground and the fingers of a choice
@@ -69,6 +71,8 @@ ROOT = Path(__file__).resolve().parent
 FOUR_FINGER = ROOT / "hands" / "four_finger.toml"
 FLOOR = Ground((0, 0, 0), (0, 0, 1), 0.5, 1000.0, 5.0)
 MU_BELIEF, MU_PLANT, F_MIN, F_MAX = 0.6, 0.8, 0.5, 5.0
+#: The synthesis' load margin (``synthesize(load_margin=)``): set by ``--load-margin``.
+LOAD_MARGIN = 0.0
 
 
 @dataclass(frozen=True)
@@ -426,7 +430,9 @@ def _search(hand, posed, contacts, weight, rng, pair_clear=None):
             for pick in _picks([len(contacts[i]) for i in fingers], rng, compatible):
                 pts = np.array([contacts[i][j][0] for i, j in zip(fingers, pick)])
                 nrm = np.array([contacts[i][j][1] for i, j in zip(fingers, pick)])
-                if _carries_weight(pts, nrm, posed.position, weight, MU_BELIEF, F_MIN, F_MAX):
+                keep = 1.0 - LOAD_MARGIN  # the synthesis' own requirement, its margin included
+                mu, f_max = MU_BELIEF * keep, max(F_MIN, F_MAX * keep)
+                if _carries_weight(pts, nrm, posed.position, weight, mu, F_MIN, f_max):
                     return [hand.tip_frames[i] for i in fingers]
     return None
 
@@ -513,7 +519,7 @@ def run_object(name: str, hand, obj: dict, index: int) -> dict:
         grasp = synthesize(
             hand, body_of(obj), position=obj["position"], quaternion=obj["quaternion"],
             friction=MU_BELIEF, min_normal_force=F_MIN, max_normal_force=F_MAX,
-            ground=case.ground, displacements=[obj["lift"] * up],
+            ground=case.ground, displacements=[obj["lift"] * up], load_margin=LOAD_MARGIN,
         )  # fmt: skip
     except GraspNotFoundError as e:
         record["synthesis_s"] = time.perf_counter() - t0
@@ -584,7 +590,7 @@ def goals(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     files = {name: out / f"{name}.jsonl" for name in args.hand}
-    config = {"seed": args.seed, "version": 3}
+    config = {"seed": args.seed, "version": 3, "load_margin": args.load_margin}
     if not args.table:
         for name in args.hand:
             case = HANDS[name]
@@ -768,6 +774,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="results/bench_synthesis", help="JSON lines folder")
     parser.add_argument("--table", action="store_true", help="print the table from --out only")
     parser.add_argument("--verbose", action="store_true", help="print each record")
+    parser.add_argument(
+        "--load-margin", type=float, default=0.0,
+        help="the synthesis' load_margin (0): the friction and force budget left unused",
+    )  # fmt: skip
     parser.add_argument("--legacy", action="store_true", help="the earlier benchmark")
     parser.add_argument("--hold", action="store_true", help="--legacy: simulate each grasp")
     parser.add_argument("--lift", type=float, default=0.01, help="--legacy --hold: lift [m]")
@@ -776,6 +786,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.objects < 1:
         parser.error(f"--objects = {args.objects} is invalid: must be >= 1")
+    if not 0.0 <= args.load_margin <= 0.5:
+        parser.error(f"--load-margin = {args.load_margin} is invalid: must be in [0, 0.5]")
+    global LOAD_MARGIN
+    LOAD_MARGIN = args.load_margin
     return legacy(args) if args.legacy else goals(args)
 
 

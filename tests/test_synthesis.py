@@ -204,6 +204,24 @@ def test_a_motion_the_fingers_cannot_follow_is_refused(three):
     assert info.value.requirement == "reach"
 
 
+def test_a_load_margin_leaves_friction_and_force_unused(three):
+    """With load_margin m the weight's forces fit the cone of mu (1 - m) and stay below
+    (1 - m) max_normal_force (checked on the true cone, not the synthesis' pyramid); a
+    margin beyond 0.5 is refused naming the field."""
+    heavy = Sphere(mass=0.2, radius=0.025)
+    grasp = synthesize(three, heavy, position=SPHERE_CENTER, friction=MU, load_margin=0.2,
+                       max_normal_force=2.0)  # fmt: skip
+    weight = np.concatenate([-heavy.mass * three.gravity_vector, np.zeros(3)])
+    check = check_forces(
+        grasp.points, grasp.normals, grasp.quality.forces, weight, friction=0.8 * MU,
+        min_normal_force=0.5, max_normal_force=0.8 * 2.0, center=SPHERE_CENTER,
+    )  # fmt: skip
+    assert check.ok, check.violations
+    assert grasp.friction == MU
+    with pytest.raises(ArgumentError, match="load_margin"):
+        synthesize(three, SPHERE, position=SPHERE_CENTER, friction=MU, load_margin=0.7)
+
+
 def test_bad_arguments_name_the_field(three):
     with pytest.raises(ArgumentError, match="friction"):
         synthesize(three, SPHERE, position=SPHERE_CENTER, friction=-1.0)

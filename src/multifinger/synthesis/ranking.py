@@ -83,7 +83,7 @@ def why_lost(best: GraspQuality, other: GraspQuality) -> str:
 
 
 class LoadCheck:
-    """Contact forces and joint torques for the load cases of one object.
+    r"""Contact forces and joint torques for the load cases of one object.
 
     Args:
         hand: The hand.
@@ -95,6 +95,13 @@ class LoadCheck:
         facets: Pyramid facets.
         min_normal_force: [N].
         max_normal_force: [N].
+        load_margin: Fraction in [0, 1) of the friction and force budget held
+            back: the load cases must be carried with
+            :math:`\mu (1 - m)` and normal forces in
+            :math:`[f_{min}, \max(f_{min}, f_{max} (1 - m))]`, so that the
+            controller (which allocates with :math:`\mu` and
+            :math:`f_{max}`) keeps slack when the contacts move; ε and the
+            friction margin are still those of :math:`\mu`.
     """
 
     def __init__(
@@ -108,6 +115,7 @@ class LoadCheck:
         facets: int,
         min_normal_force: float,
         max_normal_force: float,
+        load_margin: float = 0.0,
     ) -> None:
         self.hand = hand
         self.center = np.asarray(center, dtype=float)
@@ -119,6 +127,7 @@ class LoadCheck:
         self.facets = int(facets)
         self.min_normal_force = float(min_normal_force)
         self.max_normal_force = float(max_normal_force)
+        self.load_margin = float(load_margin)
         self._allocators: dict[int, QPAllocator] = {}
         self._data = hand.model.createData()
         self.effort = np.asarray(hand.model.effortLimit, dtype=float)
@@ -126,12 +135,13 @@ class LoadCheck:
     def _allocator(self, n: int) -> QPAllocator:
         allocator = self._allocators.get(n)
         if allocator is None:
+            keep = 1.0 - self.load_margin
             allocator = QPAllocator(
                 n,
-                friction=self.friction,
+                friction=self.friction * keep,
                 facets=self.facets,
                 min_normal_force=self.min_normal_force,
-                max_normal_force=self.max_normal_force,
+                max_normal_force=max(self.min_normal_force, self.max_normal_force * keep),
             )
             self._allocators[n] = allocator
         return allocator

@@ -328,6 +328,7 @@ class _Search:
         top: int,
         displacements: NDArray,
         pins: dict[int, ContactPin] | None = None,
+        load_margin: float = 0.0,
     ) -> None:
         self.hand, self.obj = hand, obj
         self.pins = pins or {}
@@ -354,6 +355,7 @@ class _Search:
             facets=facets,
             min_normal_force=min_normal_force,
             max_normal_force=max_normal_force,
+            load_margin=load_margin,
         )
         self.counts: Counter[str] = Counter()
         self._pairs: dict[tuple[int, int], NDArray] = {}  # finger pair -> compatible candidates
@@ -515,6 +517,13 @@ class _Search:
                     f"the normal-force bounds [{self.loads.min_normal_force:g}, "
                     f"{self.loads.max_normal_force:g}] N resist the weight"
                     + (" and the wrench set" if self.loads.cases.shape[0] > 1 else "")
+                    + (
+                        f" with a load margin of {self.loads.load_margin:g} (mu x "
+                        f"{1 - self.loads.load_margin:g}, forces up to "
+                        f"{self.loads.max_normal_force * (1 - self.loads.load_margin):g} N)"
+                        if self.loads.load_margin > 0.0
+                        else ""
+                    )
                 ),
                 "torque": "the joint torques g(q) + J^T f exceed the effort limits",
             }[stage]
@@ -825,6 +834,7 @@ def synthesize_ranked(
     urdf: str | Path | None = None,
     package_dirs: Sequence[str | Path] = (),
     contacts: Sequence[Any] | None = None,
+    load_margin: float = 0.0,
 ) -> list[Grasp]:
     """The best ``top`` grasps of ``hand`` on ``obj``, best first (see :func:`synthesize`)."""
     t0 = time.perf_counter()
@@ -871,6 +881,7 @@ def synthesize_ranked(
     collision = collision_for(hand, urdf=urdf, package_dirs=package_dirs)
     radii = _tip_radii(hand, collision, tip_radius)
     depth_ = _number(depth, "depth", 0.0, 5e-3, "a depth in [0, 5 mm] [m]")
+    margin_ = _number(load_margin, "load_margin", 0.0, 0.5, "a fraction in [0, 0.5]")
     start = np.zeros(hand.nq) if q_start is None else np.asarray(q_start, dtype=float)
     if start.shape != (hand.nq,) or not np.all(np.isfinite(start)):
         raise ArgumentError("q_start", q_start, f"{hand.nq} finite joint angles [rad]")
@@ -904,6 +915,7 @@ def synthesize_ranked(
         top=top_,
         displacements=moves,
         pins=pins,
+        load_margin=margin_,
     )
     found = search.candidates()
     usable = search._usable(found)
@@ -1023,7 +1035,11 @@ def synthesize(
             :data:`~multifinger.synthesis.candidates.CONTACT_PIN_TOLERANCE`,
             met within ``CONTACT_PIN_REACH``, or a box's face ``"+x"`` ...
             ``"-z"``, the point on it chosen by the search; every finger
-            pinned must touch).
+            pinned must touch), ``load_margin`` (0: the fraction of the
+            friction and force budget the load cases must leave unused: they
+            are allocated with ``friction * (1 - m)`` and normal forces up to
+            ``max_normal_force * (1 - m)``; ε and the friction margin are
+            still those of ``friction``).
 
     Returns:
         The best :class:`~multifinger.synthesis.Grasp`.
