@@ -13,8 +13,12 @@ pre-grasp over 1 s first; plant mu 0.8, controller mu 0.6, normal forces
   range (:data:`HANDS`), 10-200 g, a uniformly random orientation (boxes and
   cylinders), the centre uniform within +-10 mm of the hand's nominal one
   (placed so that the middle of the lift is there: the start and the top
-  both within reach); TriFinger: the RRC cube (65 mm, 94 g) anywhere on the
-  arena floor at any yaw and face up (``multifinger.rrc.task.sample_initial_pose``);
+  both within reach; the five-finger preset, whose joint ranges let its
+  fingertips follow about 1 cm at the nominal object, draws again until
+  every fingertip can reach the object and follow its lift, by a Monte
+  Carlo of its fingertips within the joint limits, :class:`Reach`);
+  TriFinger: the RRC cube (65 mm, 94 g) anywhere on the arena floor at any
+  yaw and face up (``multifinger.rrc.task.sample_initial_pose``);
 * held: the object's verdict is ``held`` (within 3 cm of its target to the end);
 * a refusal is **confirmed** when an independent search finds no
   collision-free grasp: each finger's inverse kinematics onto the object's
@@ -86,6 +90,9 @@ class HandCase:
         half_size: (low, high) of the object's half-size [m].
         jitter: Axes the centre is jittered along, by up to +-10 mm.
         ground: The floor the object rests on, or None.
+        within_reach: Draw only objects whose start and top every fingertip
+            can reach (:class:`Reach`, a Monte Carlo of the fingertips within
+            the joint limits); others are drawn again.
     """
 
     hand: str
@@ -94,11 +101,14 @@ class HandCase:
     half_size: tuple[float, float]
     jitter: tuple[int, ...] = (0, 1, 2)
     ground: Ground | None = None
+    within_reach: bool = False
 
 
 HANDS = {
     "three": HandCase("three", None, (0.0, 0.17, -0.035), (0.018, 0.032)),
-    "five": HandCase("five", None, (0.0, 0.16, -0.04), (0.018, 0.032)),
+    # its joint ranges let the fingertips follow about 1 cm at the nominal object: objects
+    # (and lifts) are drawn from what every fingertip reaches
+    "five": HandCase("five", None, (0.0, 0.16, -0.04), (0.018, 0.032), within_reach=True),
     "four": HandCase(str(FOUR_FINGER), None, (0.0, 0.15, -0.04), (0.018, 0.032)),
     # the paper hand's fingers move in one plane: no jitter out of it
     "paper": HandCase("paper", None, (0.0, 0.17, -0.025), (0.014, 0.02), (0, 1)),
@@ -119,18 +129,71 @@ def _rotation_quaternion(rng: np.random.Generator) -> tuple[float, ...]:
     )
 
 
+class Reach:
+    """Where each fingertip centre can be within the joint limits: a Monte Carlo per finger.
+
+    ``samples`` joint configurations uniform within the limits (seeded); each
+    finger's tip centres form a cloud (a k-d tree, scipy). About 1.7 mm between
+    neighbouring samples for a 3-joint finger at 100 000 samples.
+
+    Args:
+        hand: The hand.
+        samples: Configurations drawn.
+        seed: Their seed.
+    """
+
+    def __init__(self, hand, samples: int = 100_000, seed: int = 0) -> None:
+        from scipy.spatial import cKDTree
+
+        rng = np.random.default_rng(seed)
+        lo, hi = hand.model.lowerPositionLimit, hand.model.upperPositionLimit
+        tips = np.array(
+            [hand.fingertip_positions(q) for q in rng.uniform(lo, hi, (samples, hand.nq))]
+        )
+        self.clouds = [np.ascontiguousarray(tips[:, k]) for k in range(hand.n_fingers)]
+        self.trees = [cKDTree(c) for c in self.clouds]
+
+    def followers(self, posed, radii, lift, depth: float = 5e-4, tolerance: float = 2e-3) -> int:
+        """How many fingers have a tip centre on the object (within ``tolerance`` of the
+        offset surface at signed distance ``radius - depth``) whose point moved by
+        ``lift`` [m] they also reach (within ``tolerance``)."""
+        count = 0
+        reach = posed.body.bounding_radius + float(np.max(radii)) + tolerance
+        for k, (cloud, tree) in enumerate(zip(self.clouds, self.trees)):
+            near = cloud[tree.query_ball_point(np.asarray(posed.position), reach)]
+            if not len(near):
+                continue
+            d, _, _ = posed.surface(near)
+            on = near[np.abs(d - (radii[k] - depth)) < tolerance]
+            if not len(on):
+                continue
+            moved, _ = tree.query(on + lift, distance_upper_bound=tolerance)
+            count += bool(np.isfinite(moved).any())
+        return count
+
+
+_REACH: dict[str, Reach] = {}
+
+
 def draw_objects(name: str, n: int, seed: int, hand) -> list[dict]:
     """The first ``n`` objects of hand ``name``'s stream: shape, sizes, mass, pose, lift.
 
     An object that would start within 2 mm of a generated hand's palm is drawn
-    again (pose and all): it is not a graspable object there.
+    again (pose and all): it is not a graspable object there. With
+    ``within_reach`` (:class:`HandCase`) so is one that some fingertip cannot
+    reach at the start and follow through the lift (:class:`Reach`).
     """
     from multifinger.objects.body_state import quaternion_to_rotation
     from multifinger.scenarios.plausibility import palm_overlap
+    from multifinger.synthesis.candidates import PosedObject
 
+    case = HANDS[name]
     up = -hand.gravity_vector / np.linalg.norm(hand.gravity_vector)
     out = []
     rng = np.random.default_rng([seed, sum(map(ord, name))])
+    reach = None
+    if case.within_reach:
+        reach = _REACH.get(name) or _REACH.setdefault(name, Reach(hand))
     while len(out) < n:
         obj = _draw(name, len(out), rng, up)
         rot = quaternion_to_rotation(np.asarray(obj["quaternion"]))
@@ -139,6 +202,10 @@ def draw_objects(name: str, n: int, seed: int, hand) -> list[dict]:
         )
         if not clear:
             continue
+        if reach is not None:
+            posed = PosedObject.at(body_of(obj), obj["position"], obj["quaternion"])
+            if reach.followers(posed, hand.tip_radii, obj["lift"] * up) < hand.n_fingers:
+                continue
         out.append(obj)
     return out
 

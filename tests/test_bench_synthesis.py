@@ -55,3 +55,14 @@ def test_a_refusal_out_of_reach_is_confirmed_as_no_grasp(bench):
     verdict = bench.refusal_check(hand, obj, hand.tip_radii, None)
     assert verdict["confirmed"] and verdict["basis"] == "no grasp"
     assert verdict["reachable"] == [0, 0, 0]
+
+
+def test_the_reach_sampler_counts_the_fingers_that_follow(bench):
+    """The tripod's sphere: every fingertip reaches it (as the synthesis' grasp shows) and
+    can follow it 5 mm; none can follow a 30 cm lift (the fingers are 11 cm long)."""
+    hand = resolve_hand("three")
+    reach = bench.Reach(hand, samples=20_000)
+    posed = PosedObject.at(SPHERE, CENTER)
+    up = -hand.gravity_vector / np.linalg.norm(hand.gravity_vector)
+    assert reach.followers(posed, hand.tip_radii, 0.005 * up) == 3
+    assert reach.followers(posed, hand.tip_radii, 0.3 * up) == 0
