@@ -77,6 +77,8 @@ FLOOR = Ground((0, 0, 0), (0, 0, 1), 0.5, 1000.0, 5.0)
 MU_BELIEF, MU_PLANT, F_MIN, F_MAX = 0.6, 0.8, 0.5, 5.0
 #: The synthesis' load margin (``synthesize(load_margin=)``): set by ``--load-margin``.
 LOAD_MARGIN = 0.0
+#: The synthesis' retries (``synthesize(retries=)``): set by ``--retries``.
+RETRIES = 0
 
 
 @dataclass(frozen=True)
@@ -580,13 +582,14 @@ def run_object(name: str, hand, obj: dict, index: int) -> dict:
     """Synthesize, simulate or check the refusal of one object: its JSON record."""
     case = HANDS[name]
     up = -hand.gravity_vector / np.linalg.norm(hand.gravity_vector)
-    record = {"hand": name, "index": index, "object": obj}
+    record = {"hand": name, "index": index, "object": obj, "retries": RETRIES}
     t0 = time.perf_counter()
     try:
         grasp = synthesize(
             hand, body_of(obj), position=obj["position"], quaternion=obj["quaternion"],
             friction=MU_BELIEF, min_normal_force=F_MIN, max_normal_force=F_MAX,
             ground=case.ground, displacements=[obj["lift"] * up], load_margin=LOAD_MARGIN,
+            retries=RETRIES,
         )  # fmt: skip
     except GraspNotFoundError as e:
         record["synthesis_s"] = time.perf_counter() - t0
@@ -669,6 +672,10 @@ def goals(args) -> int:
                       "use another --out", file=sys.stderr)  # fmt: skip
                 return 2
             done = {json.loads(x)["index"] for x in lines[1:]}
+            if args.redo_refused:  # refused with fewer retries: run again (the last record counts)
+                latest = {r["index"]: r for r in map(json.loads, lines[1:])}
+                done -= {i for i, r in latest.items()
+                         if "refused" in r and r.get("retries", 0) < args.retries}  # fmt: skip
             todo = [
                 (i, o) for i, o in enumerate(draw_objects(name, args.objects, args.seed, hand))
                 if i not in done
@@ -845,6 +852,14 @@ def main(argv: list[str] | None = None) -> int:
         "--load-margin", type=float, default=0.0,
         help="the synthesis' load_margin (0): the friction and force budget left unused",
     )  # fmt: skip
+    parser.add_argument(
+        "--retries", type=int, default=0,
+        help="the synthesis' retries (0): searches again with the next seeds after a refusal",
+    )  # fmt: skip
+    parser.add_argument(
+        "--redo-refused", action="store_true",
+        help="run the objects refused with fewer --retries again (appended; the last counts)",
+    )  # fmt: skip
     parser.add_argument("--legacy", action="store_true", help="the earlier benchmark")
     parser.add_argument("--hold", action="store_true", help="--legacy: simulate each grasp")
     parser.add_argument("--lift", type=float, default=0.01, help="--legacy --hold: lift [m]")
@@ -855,8 +870,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--objects = {args.objects} is invalid: must be >= 1")
     if not 0.0 <= args.load_margin <= 0.5:
         parser.error(f"--load-margin = {args.load_margin} is invalid: must be in [0, 0.5]")
-    global LOAD_MARGIN
-    LOAD_MARGIN = args.load_margin
+    if not 0 <= args.retries <= 10:
+        parser.error(f"--retries = {args.retries} is invalid: must be in [0, 10]")
+    global LOAD_MARGIN, RETRIES
+    LOAD_MARGIN, RETRIES = args.load_margin, args.retries
     return legacy(args) if args.legacy else goals(args)
 
 

@@ -222,6 +222,37 @@ def test_a_load_margin_leaves_friction_and_force_unused(three):
         synthesize(three, SPHERE, position=SPHERE_CENTER, friction=MU, load_margin=0.7)
 
 
+def test_retries_search_again_with_the_next_seeds():
+    """A 107 g box under the palm-down Allegro hand (benchmarks/bench_synthesis.py's
+    object 1, lifted 1.9 cm against gravity, +x in the hand's frame): seed 0 finds no
+    grasp whose forces keep a 10 % load margin, seed 1 does;
+    with ``retries=1`` the search returns seed 1's grasp, the same joint angles."""
+    import math
+
+    from multifinger.model import Orientation
+
+    hand = resolve_hand("allegro", orientation=Orientation(yaw=-math.pi / 2))
+    box = Box(mass=0.10731507680853812, size=(0.04139707365119302, 0.040737975400322105,
+                                               0.04139707365119302))  # fmt: skip
+    pose = dict(
+        position=[0.11099856883761323, -0.002637312239314312, 0.012398877429871056],
+        quaternion=[0.10955635493366907, 0.7172878119889546, 0.635747425259328,
+                    -0.2632884561500579],
+        friction=MU, displacements=[[-0.018557644567197384, 0.0, 0.0]], load_margin=0.1,
+    )  # fmt: skip
+    with pytest.raises(GraspNotFoundError) as first:
+        synthesize(hand, box, seed=0, **pose)
+    second = synthesize(hand, box, seed=1, **pose)
+    retried = synthesize(hand, box, seed=0, retries=1, **pose)
+    np.testing.assert_array_equal(retried.q, second.q)
+    with pytest.raises(GraspNotFoundError, match="1 more search") as both:
+        synthesize(hand, box, seed=0, retries=1, **{**pose, "max_normal_force": 0.6})
+    assert first.value.requirement in ("quality", "reach", "collision")
+    assert both.value.requirement
+    with pytest.raises(ArgumentError, match="retries"):
+        synthesize(hand, box, seed=0, retries=-1, **pose)
+
+
 def test_bad_arguments_name_the_field(three):
     with pytest.raises(ArgumentError, match="friction"):
         synthesize(three, SPHERE, position=SPHERE_CENTER, friction=-1.0)

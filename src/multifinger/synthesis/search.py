@@ -116,6 +116,8 @@ SETTLE_ITERATIONS = 14
 PREGRASP_ITERATIONS = 12
 #: Order in which the requirements are checked (and named when nothing is left).
 REQUIREMENTS = ("reach", "collision", "quality", "torque")
+#: Most searches again (``retries``) after a search finds no grasp.
+MAX_RETRIES = 10
 
 
 @dataclass(frozen=True)
@@ -835,8 +837,72 @@ def synthesize_ranked(
     package_dirs: Sequence[str | Path] = (),
     contacts: Sequence[Any] | None = None,
     load_margin: float = 0.0,
+    retries: int = 0,
 ) -> list[Grasp]:
-    """The best ``top`` grasps of ``hand`` on ``obj``, best first (see :func:`synthesize`)."""
+    """The best ``top`` grasps of ``hand`` on ``obj``, best first (see :func:`synthesize`).
+
+    With ``retries`` k, a search that finds no grasp is run again with seeds
+    ``seed + 1`` … ``seed + k`` (other seed points, other random IK starts)
+    before the first search's :class:`GraspNotFoundError` is raised (its
+    message then says how many more searches refused); a grasp the first
+    search finds is returned as without retries.
+    """
+    options = dict(
+        friction=friction, position=position, quaternion=quaternion,
+        min_normal_force=min_normal_force, max_normal_force=max_normal_force, fingers=fingers,
+        wrenches=wrenches, top=top, facets=facets, depth=depth, clearance=clearance,
+        samples=samples, tip_radius=tip_radius, ground=ground, q_start=q_start,
+        displacements=displacements, urdf=urdf, package_dirs=package_dirs, contacts=contacts,
+        load_margin=load_margin,
+    )  # fmt: skip
+    more = _integer(retries, "retries", 0, MAX_RETRIES)
+    seed_ = _integer(seed, "seed", 0, 2**63 - 1 - more)
+    first: GraspNotFoundError | None = None
+    for k in range(more + 1):
+        try:
+            return _synthesize_once(hand, obj, seed=seed_ + k, **options)  # type: ignore[arg-type]
+        except GraspNotFoundError as e:
+            first = first or e
+            if k < more:
+                log.info("no grasp with seed %d (%s); searching again", seed_ + k, e.requirement)
+    assert first is not None
+    if not more:
+        raise first
+    raise GraspNotFoundError(
+        first.requirement,
+        f"{first.detail}; {more} more search(es) with seeds {seed_ + 1}-{seed_ + more} found "
+        "none either",
+        first.counts,
+    )
+
+
+def _synthesize_once(
+    hand: HandModel,
+    obj: RigidObject | PosedObject,
+    *,
+    friction: float,
+    position: ArrayLike | None,
+    quaternion: ArrayLike,
+    min_normal_force: float,
+    max_normal_force: float,
+    fingers: Sequence[int | str] | None,
+    wrenches: ArrayLike | None,
+    seed: int,
+    top: int,
+    facets: int,
+    depth: float,
+    clearance: float,
+    samples: int,
+    tip_radius: float | Sequence[float] | None,
+    ground: Ground | None,
+    q_start: ArrayLike | None,
+    displacements: ArrayLike | None,
+    urdf: str | Path | None,
+    package_dirs: Sequence[str | Path],
+    contacts: Sequence[Any] | None,
+    load_margin: float,
+) -> list[Grasp]:
+    """One search of :func:`synthesize_ranked` with one seed."""
     t0 = time.perf_counter()
     if not isinstance(hand, HandModel):
         raise ArgumentError("hand", hand, "a HandModel (multifinger.model.resolve_hand(name))")
@@ -1035,7 +1101,9 @@ def synthesize(
             :data:`~multifinger.synthesis.candidates.CONTACT_PIN_TOLERANCE`,
             met within ``CONTACT_PIN_REACH``, or a box's face ``"+x"`` ...
             ``"-z"``, the point on it chosen by the search; every finger
-            pinned must touch), ``load_margin`` (0: the fraction of the
+            pinned must touch), ``retries`` (0: searches again with seeds
+            ``seed + 1`` … ``seed + retries`` when a search finds no grasp),
+            ``load_margin`` (0: the fraction of the
             friction and force budget the load cases must leave unused: they
             are allocated with ``friction * (1 - m)`` and normal forces up to
             ``max_normal_force * (1 - m)``; ε and the friction margin are
