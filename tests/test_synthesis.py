@@ -204,6 +204,55 @@ def test_a_motion_the_fingers_cannot_follow_is_refused(three):
     assert info.value.requirement == "reach"
 
 
+def test_a_load_margin_leaves_friction_and_force_unused(three):
+    """With load_margin m the weight's forces fit the cone of mu (1 - m) and stay below
+    (1 - m) max_normal_force (checked on the true cone, not the synthesis' pyramid); a
+    margin beyond 0.5 is refused naming the field."""
+    heavy = Sphere(mass=0.2, radius=0.025)
+    grasp = synthesize(three, heavy, position=SPHERE_CENTER, friction=MU, load_margin=0.2,
+                       max_normal_force=2.0)  # fmt: skip
+    weight = np.concatenate([-heavy.mass * three.gravity_vector, np.zeros(3)])
+    check = check_forces(
+        grasp.points, grasp.normals, grasp.quality.forces, weight, friction=0.8 * MU,
+        min_normal_force=0.5, max_normal_force=0.8 * 2.0, center=SPHERE_CENTER,
+    )  # fmt: skip
+    assert check.ok, check.violations
+    assert grasp.friction == MU
+    with pytest.raises(ArgumentError, match="load_margin"):
+        synthesize(three, SPHERE, position=SPHERE_CENTER, friction=MU, load_margin=0.7)
+
+
+def test_retries_search_again_with_the_next_seeds():
+    """A 107 g box under the palm-down Allegro hand (benchmarks/bench_synthesis.py's
+    object 1, lifted 1.9 cm against gravity, +x in the hand's frame): seed 0 finds no
+    grasp whose forces keep a 10 % load margin, seed 1 does;
+    with ``retries=1`` the search returns seed 1's grasp, the same joint angles."""
+    import math
+
+    from multifinger.model import Orientation
+
+    hand = resolve_hand("allegro", orientation=Orientation(yaw=-math.pi / 2))
+    box = Box(mass=0.10731507680853812, size=(0.04139707365119302, 0.040737975400322105,
+                                               0.04139707365119302))  # fmt: skip
+    pose = dict(
+        position=[0.11099856883761323, -0.002637312239314312, 0.012398877429871056],
+        quaternion=[0.10955635493366907, 0.7172878119889546, 0.635747425259328,
+                    -0.2632884561500579],
+        friction=MU, displacements=[[-0.018557644567197384, 0.0, 0.0]], load_margin=0.1,
+    )  # fmt: skip
+    with pytest.raises(GraspNotFoundError) as first:
+        synthesize(hand, box, seed=0, **pose)
+    second = synthesize(hand, box, seed=1, **pose)
+    retried = synthesize(hand, box, seed=0, retries=1, **pose)
+    np.testing.assert_array_equal(retried.q, second.q)
+    with pytest.raises(GraspNotFoundError, match="1 more search") as both:
+        synthesize(hand, box, seed=0, retries=1, **{**pose, "max_normal_force": 0.6})
+    assert first.value.requirement in ("quality", "reach", "collision")
+    assert both.value.requirement
+    with pytest.raises(ArgumentError, match="retries"):
+        synthesize(hand, box, seed=0, retries=-1, **pose)
+
+
 def test_bad_arguments_name_the_field(three):
     with pytest.raises(ArgumentError, match="friction"):
         synthesize(three, SPHERE, position=SPHERE_CENTER, friction=-1.0)

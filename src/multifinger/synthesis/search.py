@@ -116,6 +116,8 @@ SETTLE_ITERATIONS = 14
 PREGRASP_ITERATIONS = 12
 #: Order in which the requirements are checked (and named when nothing is left).
 REQUIREMENTS = ("reach", "collision", "quality", "torque")
+#: Most searches again (``retries``) after a search finds no grasp.
+MAX_RETRIES = 10
 
 
 @dataclass(frozen=True)
@@ -303,7 +305,11 @@ def collision_for(
     if name.startswith("allegro") and hand.tip_frames == ALLEGRO_TIP_FRAMES:
         from multifinger.model.resolve import allegro_urdf
 
-        return HandCollision.of(hand, urdf=allegro_urdf("left" if "left" in name else "right"))
+        return HandCollision.of(
+            hand,
+            urdf=allegro_urdf("left" if "left" in name else "right"),
+            package_dirs=mesh_package_dirs(),  # its visual meshes trim its boxes
+        )
     return HandCollision.of(hand)
 
 
@@ -332,6 +338,7 @@ class _Search:
         top: int,
         displacements: NDArray,
         pins: dict[int, ContactPin] | None = None,
+        load_margin: float = 0.0,
     ) -> None:
         self.hand, self.obj = hand, obj
         self.pins = pins or {}
@@ -358,6 +365,7 @@ class _Search:
             facets=facets,
             min_normal_force=min_normal_force,
             max_normal_force=max_normal_force,
+            load_margin=load_margin,
         )
         self.counts: Counter[str] = Counter()
         self._pairs: dict[tuple[int, int], NDArray] = {}  # finger pair -> compatible candidates
@@ -519,6 +527,13 @@ class _Search:
                     f"the normal-force bounds [{self.loads.min_normal_force:g}, "
                     f"{self.loads.max_normal_force:g}] N resist the weight"
                     + (" and the wrench set" if self.loads.cases.shape[0] > 1 else "")
+                    + (
+                        f" with a load margin of {self.loads.load_margin:g} (mu x "
+                        f"{1 - self.loads.load_margin:g}, forces up to "
+                        f"{self.loads.max_normal_force * (1 - self.loads.load_margin):g} N)"
+                        if self.loads.load_margin > 0.0
+                        else ""
+                    )
                 ),
                 "torque": "the joint torques g(q) + J^T f exceed the effort limits",
             }[stage]
@@ -829,8 +844,73 @@ def synthesize_ranked(
     urdf: str | Path | None = None,
     package_dirs: Sequence[str | Path] = (),
     contacts: Sequence[Any] | None = None,
+    load_margin: float = 0.0,
+    retries: int = 0,
 ) -> list[Grasp]:
-    """The best ``top`` grasps of ``hand`` on ``obj``, best first (see :func:`synthesize`)."""
+    """The best ``top`` grasps of ``hand`` on ``obj``, best first (see :func:`synthesize`).
+
+    With ``retries`` k, a search that finds no grasp is run again with seeds
+    ``seed + 1`` … ``seed + k`` (other seed points, other random IK starts)
+    before the first search's :class:`GraspNotFoundError` is raised (its
+    message then says how many more searches refused); a grasp the first
+    search finds is returned as without retries.
+    """
+    options = dict(
+        friction=friction, position=position, quaternion=quaternion,
+        min_normal_force=min_normal_force, max_normal_force=max_normal_force, fingers=fingers,
+        wrenches=wrenches, top=top, facets=facets, depth=depth, clearance=clearance,
+        samples=samples, tip_radius=tip_radius, ground=ground, q_start=q_start,
+        displacements=displacements, urdf=urdf, package_dirs=package_dirs, contacts=contacts,
+        load_margin=load_margin,
+    )  # fmt: skip
+    more = _integer(retries, "retries", 0, MAX_RETRIES)
+    seed_ = _integer(seed, "seed", 0, 2**63 - 1 - more)
+    first: GraspNotFoundError | None = None
+    for k in range(more + 1):
+        try:
+            return _synthesize_once(hand, obj, seed=seed_ + k, **options)  # type: ignore[arg-type]
+        except GraspNotFoundError as e:
+            first = first or e
+            if k < more:
+                log.info("no grasp with seed %d (%s); searching again", seed_ + k, e.requirement)
+    assert first is not None
+    if not more:
+        raise first
+    raise GraspNotFoundError(
+        first.requirement,
+        f"{first.detail}; {more} more search(es) with seeds {seed_ + 1}-{seed_ + more} found "
+        "none either",
+        first.counts,
+    )
+
+
+def _synthesize_once(
+    hand: HandModel,
+    obj: RigidObject | PosedObject,
+    *,
+    friction: float,
+    position: ArrayLike | None,
+    quaternion: ArrayLike,
+    min_normal_force: float,
+    max_normal_force: float,
+    fingers: Sequence[int | str] | None,
+    wrenches: ArrayLike | None,
+    seed: int,
+    top: int,
+    facets: int,
+    depth: float,
+    clearance: float,
+    samples: int,
+    tip_radius: float | Sequence[float] | None,
+    ground: Ground | None,
+    q_start: ArrayLike | None,
+    displacements: ArrayLike | None,
+    urdf: str | Path | None,
+    package_dirs: Sequence[str | Path],
+    contacts: Sequence[Any] | None,
+    load_margin: float,
+) -> list[Grasp]:
+    """One search of :func:`synthesize_ranked` with one seed."""
     t0 = time.perf_counter()
     if not isinstance(hand, HandModel):
         raise ArgumentError("hand", hand, "a HandModel (multifinger.model.resolve_hand(name))")
@@ -875,6 +955,7 @@ def synthesize_ranked(
     collision = collision_for(hand, urdf=urdf, package_dirs=package_dirs)
     radii = _tip_radii(hand, collision, tip_radius)
     depth_ = _number(depth, "depth", 0.0, 5e-3, "a depth in [0, 5 mm] [m]")
+    margin_ = _number(load_margin, "load_margin", 0.0, 0.5, "a fraction in [0, 0.5]")
     start = np.zeros(hand.nq) if q_start is None else np.asarray(q_start, dtype=float)
     if start.shape != (hand.nq,) or not np.all(np.isfinite(start)):
         raise ArgumentError("q_start", q_start, f"{hand.nq} finite joint angles [rad]")
@@ -908,6 +989,7 @@ def synthesize_ranked(
         top=top_,
         displacements=moves,
         pins=pins,
+        load_margin=margin_,
     )
     found = search.candidates()
     usable = search._usable(found)
@@ -1027,7 +1109,13 @@ def synthesize(
             :data:`~multifinger.synthesis.candidates.CONTACT_PIN_TOLERANCE`,
             met within ``CONTACT_PIN_REACH``, or a box's face ``"+x"`` ...
             ``"-z"``, the point on it chosen by the search; every finger
-            pinned must touch).
+            pinned must touch), ``retries`` (0: searches again with seeds
+            ``seed + 1`` … ``seed + retries`` when a search finds no grasp),
+            ``load_margin`` (0: the fraction of the
+            friction and force budget the load cases must leave unused: they
+            are allocated with ``friction * (1 - m)`` and normal forces up to
+            ``max_normal_force * (1 - m)``; ε and the friction margin are
+            still those of ``friction``).
 
     Returns:
         The best :class:`~multifinger.synthesis.Grasp`.
