@@ -121,3 +121,53 @@ def test_a_trial_planned_stage_by_stage_on_mujoco_reaches_a_floor_goal():
             b["scenario"]["object"]["position"], a["cube_end"]["position"], atol=1e-6
         )
     assert all(s["max_torque_Nm"] <= 0.396 + 1e-12 for s in ex.stages)
+
+
+def test_the_pro_in_mujoco_is_our_plant_and_a_push_moves_its_cube_as_ours():
+    # the TriFingerPro (the benchmark's default robot): MuJoCo loads its URDF with
+    # Pinocchio's inertias (the same mass matrix), no joint damping, friction or hard
+    # limits (ours has none; our LimitStage clips at the platform's 0.396 N m and stops the
+    # joints), a 10 mm sphere at each fingertip frame (point tips: the cube grown by the
+    # radius) and our link capsules on the same bodies
+    import mujoco
+
+    from multifinger.crosscheck import MujocoGrasp
+    from multifinger.scenarios.toml_io import scenario_from_dict
+
+    pose = _pose(0.11, 0.0, 5.0)
+    planned = push.plan_push(pose, np.array([0.06, 0.0]), robot="pro")
+    assert planned is not None
+    document = execute.push_document(pose, planned, "pro")
+    assert document["hand"] == "trifingerpro"
+    grasp = MujocoGrasp(scenario_from_dict(json.loads(json.dumps(document))))
+    m, plant = grasp.model, grasp.plant
+    data = mujoco.MjData(m)
+    data.qpos[: plant.nq] = grasp.q0
+    mujoco.mj_forward(m, data)
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, data, full)
+    pin_data = plant.model.createData()
+    import pinocchio as pin
+
+    ours = pin.crba(plant.model, pin_data, np.asarray(grasp.q0, dtype=float))
+    ours = np.triu(ours) + np.triu(ours, 1).T
+    assert np.allclose(full[: plant.nq, : plant.nq], ours, atol=1e-12)
+    assert not m.dof_damping[: plant.nq].any() and not m.dof_frictionloss[: plant.nq].any()
+    assert not m.jnt_limited[: plant.nq].any()
+    assert np.allclose(grasp.limits.effort, 0.396)
+    pin.framesForwardKinematics(plant.model, pin_data, np.asarray(grasp.q0, dtype=float))
+    for k, fid in enumerate(plant.tip_frame_ids):
+        tip = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"multifinger_tip_{k}")
+        assert np.allclose(data.geom_xpos[tip], pin_data.oMf[fid].translation, atol=1e-12)
+    cube = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "multifinger_object")
+    # the contact distance is the 10 mm tip's: the cube grown by it less the point tip's size
+    assert np.allclose(m.geom_size[cube] + m.geom_size[tip][0], CUBE_EDGE / 2 + 0.010, atol=1e-9)
+    # the push in both engines: the same move within 10 mm (the Edu test's tolerance)
+    stage = run_mujoco_stage(document)
+    assert stage.diverged_at is None and math.degrees(execute.tilt(stage.end)) < 2.0
+    moved = np.array(stage.end.position) - np.array(stage.start.position)
+    _, result = execute.run_stage(document)
+    ours_moved = result.objects.position[-1] - result.objects.position[0]
+    assert np.linalg.norm(ours_moved[:2]) > 0.03  # it did push
+    assert np.linalg.norm(moved - ours_moved) < 0.01
+    assert _angle_deg(moved[:2], ours_moved[:2]) < 10.0
