@@ -80,6 +80,9 @@ MU_BELIEF, MU_PLANT, F_MIN, F_MAX = 0.6, 0.8, 0.5, 5.0
 LOAD_MARGIN = 0.0
 #: The synthesis' retries (``synthesize(retries=)``): set by ``--retries``.
 RETRIES = 0
+#: Without a ground, the support's hand-over of the object's weight to the grasp [s]
+#: (``grasp_scenario(handover=)``, docs/synthesis.md "The hand-over"): set by ``--handover``.
+DEFAULT_HANDOVER = HANDOVER = 0.3
 
 
 @dataclass(frozen=True)
@@ -580,6 +583,7 @@ def _scenario(name, hand, obj, grasp, ground, lift):
         max_normal_force=F_MAX, orientation=hand.orientation, ground=ground,
         plant_friction=MU_PLANT, tip_radius=radius, duration=approach + 4.0, lift=lift,
         gravity_vector=hand.gravity_vector, links=hand.urdf_text is None,
+        handover=HANDOVER if ground is None else 0.0,
     )  # fmt: skip
     return scenario_from_dict(doc), approach
 
@@ -666,7 +670,8 @@ def goals(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     files = {name: out / f"{name}.jsonl" for name in args.hand}
-    config = {"seed": args.seed, "version": 3, "load_margin": args.load_margin}
+    config = {"seed": args.seed, "version": 4, "load_margin": args.load_margin,
+              "handover_s": args.handover}  # fmt: skip
     if not args.table:
         for name in args.hand:
             case = HANDS[name]
@@ -686,6 +691,8 @@ def goals(args) -> int:
                 (i, o) for i, o in enumerate(draw_objects(name, args.objects, args.seed, hand))
                 if i not in done
             ]  # fmt: skip
+            reused = _refusals_of(args.reuse_refusals / f"{name}.jsonl", config, todo) if (
+                args.reuse_refusals is not None) else {}  # fmt: skip
             if todo:  # a first call pays the imports and the geometry loading, untimed
                 warm = draw_objects(name, 1, args.seed + 1, hand)[0]
                 try:
@@ -698,13 +705,39 @@ def goals(args) -> int:
                 if not lines:
                     f.write(json.dumps({"config": config}) + "\n")
                 for i, obj in todo:
-                    record = run_object(name, hand, obj, i)
+                    record = reused.get(i) or run_object(name, hand, obj, i)
                     f.write(json.dumps(record) + "\n")
                     f.flush()
                     if args.verbose:
                         print(json.dumps({k: v for k, v in record.items() if k != "object"}))
     print(table(args.hand, files))
     return 0
+
+
+def _refusals_of(path: Path, config: dict, todo: list[tuple[int, dict]]) -> dict[int, dict]:
+    """The refused objects' records of an earlier run (``--reuse-refusals``), by index.
+
+    A refusal depends only on the synthesis (the same objects, seed and load
+    margin), not on the scenario that simulates a returned grasp, so another
+    run's refusals (with their checks) stand for this run's. The earlier
+    run must have drawn the same objects (each is compared), with the same
+    seed and load margin; its record is kept as written, with
+    ``"reused_from"`` naming the file.
+    """
+    lines = path.read_text(encoding="utf-8").splitlines()
+    theirs = json.loads(lines[0]).get("config", {})
+    for key in ("seed", "load_margin"):
+        if theirs.get(key) != config[key]:
+            raise SystemExit(f"{path}: {key} = {theirs.get(key)} there, {config[key]} here")
+    latest = {r["index"]: r for r in map(json.loads, lines[1:])}
+    out = {}
+    for i, obj in todo:
+        r = latest.get(i)
+        if r is not None and "refused" in r:
+            if r["object"] != json.loads(json.dumps(obj)):
+                raise SystemExit(f"{path}: object {i} is another object there")
+            out[i] = {**r, "reused_from": str(path)}
+    return out
 
 
 # ---------------------------------------------------------------- the earlier benchmark
@@ -866,6 +899,14 @@ def main(argv: list[str] | None = None) -> int:
         "--redo-refused", action="store_true",
         help="run the objects refused with fewer --retries again (appended; the last counts)",
     )  # fmt: skip
+    parser.add_argument(
+        "--handover", type=float, default=DEFAULT_HANDOVER,
+        help=f"without a ground, the support's hand-over time [s] ({DEFAULT_HANDOVER:g}; 0: none)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--reuse-refusals", type=Path, default=None, metavar="DIR",
+        help="take the refused objects' records from DIR/HAND.jsonl (same seed and margin)",
+    )  # fmt: skip
     parser.add_argument("--legacy", action="store_true", help="the earlier benchmark")
     parser.add_argument("--hold", action="store_true", help="--legacy: simulate each grasp")
     parser.add_argument("--lift", type=float, default=0.01, help="--legacy --hold: lift [m]")
@@ -878,8 +919,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--load-margin = {args.load_margin} is invalid: must be in [0, 0.5]")
     if not 0 <= args.retries <= 10:
         parser.error(f"--retries = {args.retries} is invalid: must be in [0, 10]")
-    global LOAD_MARGIN, RETRIES
-    LOAD_MARGIN, RETRIES = args.load_margin, args.retries
+    if not 0.0 <= args.handover < 1.0:
+        parser.error(f"--handover = {args.handover} is invalid: must be in [0, 1) s")
+    global LOAD_MARGIN, RETRIES, HANDOVER
+    LOAD_MARGIN, RETRIES, HANDOVER = args.load_margin, args.retries, args.handover
     return legacy(args) if args.legacy else goals(args)
 
 

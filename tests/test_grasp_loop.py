@@ -394,3 +394,51 @@ def test_windows_of_random_pushes_and_of_a_move_down() -> None:
         EventWindow("push", t, t + 0.1) for t in drawn
     ]
     assert [w for w in windows if w.kind != "push"] == [EventWindow("move", 2.0, 3.0)]
+
+
+def test_a_fading_support_lets_the_object_fall_as_the_closed_form() -> None:
+    """A support of m g that fades to zero over T: y(t) = -g t^3 / (6 T), then free fall.
+
+    The object starts at rest, away from the fingers; the support's force
+    (m g against gravity, ``fade``) leaves the net force m g t / T downwards,
+    so v(t) = -g t^2 / (2 T) and y(t) - y(0) = -g t^3 / (6 T) for t <= T;
+    after T it falls freely from v(T) = -g T / 2.
+    """
+    from multifinger.objects.disturbance import Disturbance
+
+    base = scenario("tripod-hold")
+    m, g, T = base.object.mass, 9.81, 0.2
+    support = Disturbance(0.0, T, (0.0, m * g, 0.0), fade=True)
+    far = dataclasses.replace(base.object, position=(0.3, *base.object.position[1:]))
+    sc = _short("tripod-hold", 0.3, grasp=None, disturbance=(support,), object=far)
+    result = sc.run()
+    o, t = result.objects, result.t
+    assert (o.contact_depth <= 0).all()  # nothing touches it
+    y = o.position[:, 1] - o.position[0, 1]
+    ramp = (t > 0.02) & (t <= T)
+    assert y[ramp] == pytest.approx(-g * t[ramp] ** 3 / (6 * T), rel=2e-2)
+    after = t > T + 0.01
+    k = int(np.argmin(np.abs(t - T)))
+    expected = y[k] - g * T / 2 * (t[after] - t[k]) - 0.5 * g * (t[after] - t[k]) ** 2
+    assert y[after] == pytest.approx(expected, rel=2e-2)
+    # a constant window of the same force holds it still instead
+    held = _short("tripod-hold", 0.1, grasp=None, object=far,
+                  disturbance=(Disturbance(0.0, 1.0, (0.0, m * g, 0.0)),))  # fmt: skip
+    assert np.abs(held.run().objects.position[:, 1] - o.position[0, 1]).max() < 1e-9
+
+
+def test_fade_is_checked_and_scales_the_wrench_linearly() -> None:
+    from multifinger.objects.disturbance import Disturbance, disturbance_wrench
+
+    d = Disturbance(0.5, 0.2, (0.0, 2.0, 0.0), (0.1, 0.0, 0.0), known=True, fade=True)
+    t = np.array([0.4, 0.5, 0.55, 0.6, 0.69, 0.7, 0.8])
+    force, torque = disturbance_wrench([d], t)
+    share = np.array([0.0, 1.0, 0.75, 0.5, 0.05, 0.0, 0.0])
+    assert force[:, 1] == pytest.approx(2.0 * share, abs=1e-12)
+    assert torque[:, 0] == pytest.approx(0.1 * share, abs=1e-12)
+    assert disturbance_wrench([d], t, known_only=True)[0] == pytest.approx(force)
+    with pytest.raises(SpecError, match="fade"):
+        Disturbance(0.0, 1.0, fade="yes")  # type: ignore[arg-type]
+    # in a scenario file
+    sc = scenario("tripod-hold", {"disturbance": ({"start": 0.0, "duration": 0.3, "fade": True},)})
+    assert sc.disturbance[0].fade is True

@@ -9,11 +9,13 @@ the synthesis code's own intermediate values.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from multifinger.exceptions import ArgumentError, GraspNotFoundError
+from multifinger.exceptions import ArgumentError, GraspNotFoundError, SpecError
 from multifinger.grasp import (
     check_forces,
     ferrari_canny,
@@ -287,12 +289,19 @@ def test_cli_scenario_holds_the_object(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "#1: fingers f1_tip, f2_tip, f3_tip" in printed and "#2:" in printed
     assert sorted(p.name for p in out.iterdir()) == ["grasp.toml", "grasps.json"]
-    sc = scenario(out / "grasp.toml", {"duration": 0.3})
+    sc = scenario(out / "grasp.toml", {"duration": 0.5})
+    # a support hands the weight over in 0.3 s (the default; docs/synthesis.md)
+    (support,) = sc.disturbance
+    assert (support.start, support.duration, support.known, support.fade) == (0, 0.3, True, True)
+    np.testing.assert_allclose(support.force, [0.0, 0.05 * 9.81, 0.0], rtol=1e-12)
     result = sc.run()
     carried = result.contact_force[-1].sum(axis=0)  # the tips' forces on the object
     np.testing.assert_allclose(carried, [0.0, 0.05 * 9.81, 0.0], atol=0.02 * 0.05 * 9.81)
     moved = np.linalg.norm(result.objects.position[-1] - SPHERE_CENTER)
     assert moved < 1e-3
+    # --handover 0: the object is free from t = 0, no support written
+    assert main([*argv, "--top", "1", "--handover", "0", "--out", str(tmp_path / "free")]) == 0
+    assert scenario(tmp_path / "free" / "grasp.toml").disturbance == ()
 
 
 @pytest.mark.parametrize(
@@ -302,6 +311,9 @@ def test_cli_scenario_holds_the_object(tmp_path, capsys):
         (["--object", "sphere radius=0.025 mass=0.05 position=0,0.6,-0.035"], "(reach)"),
         (["--object", "cone radius=0.02 mass=0.05"], "shape"),
         (["--object", SPHERE_ARG, "--fingers", "f1_tip,f9_tip"], "f9_tip"),
+        (["--object", SPHERE_ARG, "--handover", "1.5"], "--handover = 1.5 is invalid: must be in"),
+        (["--object", SPHERE_ARG, "--ground", "--handover", "0.2"], "must be 0 with --ground"),
+        (["--object", SPHERE_ARG, "--handover", "-1"], "--handover"),
     ],
 )
 def test_cli_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, extra, message):
@@ -424,3 +436,27 @@ def test_a_synthesized_grasp_starts_within_the_plants_link_tolerance():
     assert world.links is not None and world.links.n_links == 15
     depth = world.links.penetration(sim.plant, q0, body, position, np.eye(3))
     assert depth.max() <= START_TOLERANCE
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"handover": -0.1}, "handover = -0.1 is invalid: must be in [0, 1) s"),
+        ({"handover": 1.0}, "handover = 1.0 is invalid"),
+        ({"handover": float("nan")}, "handover = nan is invalid"),
+        ({"handover": 0.2, "ground": "floor"}, "must be 0 with a ground"),
+        ({"handover": 0.2, "gravity_vector": None}, "gravity_vector = None is invalid"),
+    ],
+)
+def test_grasp_scenario_refuses_a_bad_handover(changes, message):
+    from multifinger.objects import Ground
+    from multifinger.scenarios.grasp_sections import ObjectSpec
+    from multifinger.synthesis.scenario_file import grasp_scenario
+
+    kwargs = {"gravity_vector": (0.0, -9.81, 0.0), **changes}
+    if kwargs.get("ground") == "floor":
+        kwargs["ground"] = Ground((0.0, 0.0, 0.0), (0.0, 1.0, 0.0), 0.5, 1000.0, 5.0)
+    spec = ObjectSpec(shape="sphere", mass=0.05, radius=0.025, position=(0.0, 0.17, -0.035))
+    with pytest.raises(SpecError, match=re.escape(message)):
+        grasp_scenario(None, hand="three", obj=spec, min_normal_force=0.5,  # type: ignore[arg-type]
+                       max_normal_force=5.0, **kwargs)  # fmt: skip

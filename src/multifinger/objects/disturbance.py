@@ -14,7 +14,12 @@ from multifinger.resource_limits import MAX_RANDOM_PUSHES
 
 @dataclass(frozen=True)
 class Disturbance:
-    """A constant external force and torque on the object during a time window.
+    """An external force and torque on the object during a time window.
+
+    Constant over the window, or (``fade``) falling linearly from its full
+    value at ``start`` to zero at ``start + duration``: a support that hands
+    the object over (``known`` then lets the grasp controller take the load
+    as the support lets go).
 
     Args:
         start: When it begins [s].
@@ -23,6 +28,8 @@ class Disturbance:
         torque: Torque about the centre of mass (3,) [N m].
         known: Whether the grasp controller knows it (feeds it forward) or
             must reject it by feedback.
+        fade: Whether it falls linearly to zero over the window (False:
+            constant).
     """
 
     start: float
@@ -30,6 +37,7 @@ class Disturbance:
     force: tuple[float, float, float] = (0.0, 0.0, 0.0)
     torque: tuple[float, float, float] = (0.0, 0.0, 0.0)
     known: bool = False
+    fade: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", v.in_range(self.start, "start", 0.0, 1e5, "s"))
@@ -38,11 +46,21 @@ class Disturbance:
         object.__setattr__(self, "torque", v.vector(self.torque, "torque", 3, "N m"))
         if not isinstance(self.known, bool):
             raise SpecError("known", self.known, "must be true or false")
+        if not isinstance(self.fade, bool):
+            raise SpecError("fade", self.fade, "must be true or false")
 
     def active(self, t: np.ndarray) -> np.ndarray:
         """Whether it acts at times ``t`` (window [start, start + duration))."""
         t = np.asarray(t, dtype=float)
         return (t >= self.start - 1e-12) & (t < self.start + self.duration - 1e-12)
+
+    def scale(self, t: np.ndarray) -> np.ndarray:
+        """The factor of its force and torque at times ``t``: 1 or 0, or the fade's ramp."""
+        t = np.asarray(t, dtype=float)
+        on = self.active(t).astype(float)
+        if not self.fade:
+            return on
+        return on * np.clip(1.0 - (t - self.start) / self.duration, 0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -129,7 +147,7 @@ def disturbance_wrench(
     for d in disturbances:
         if known_only and not d.known:
             continue
-        on = d.active(t)[:, None]
+        on = d.scale(t)[:, None]
         force += on * np.asarray(d.force)
         torque += on * np.asarray(d.torque)
     return force, torque

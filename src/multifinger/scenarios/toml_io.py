@@ -212,6 +212,8 @@ def apply_overrides(sc: Scenario, overrides: dict[str, Any]) -> Scenario:
             if not isinstance(key, str):
                 raise SpecError(str(key), value, "an override's key must be a field path string")
             builder = _override_builder(key)
+            if isinstance(value, tuple) and any(isinstance(x, dict) for x in value):
+                value = list(value)  # tables given as a tuple: built like a list of them
             if builder is not None and isinstance(value, (dict, list)):
                 value = builder(value, key)
             elif isinstance(value, dict) or (

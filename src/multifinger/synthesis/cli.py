@@ -33,6 +33,9 @@ log = logging.getLogger(__name__)
 
 HELP = "synthesize fingertip grasps of a hand on an object; write a scenario that holds it"
 
+#: The written scenario's support hand-over without ``--ground`` [s] (docs/synthesis.md).
+DEFAULT_HANDOVER = 0.3
+
 #: The keys of ``--object`` and how many numbers each takes (1: a scalar).
 OBJECT_KEYS = {"radius": 1, "length": 1, "mass": 1, "size": 3, "position": 3, "quaternion": 4}
 
@@ -177,6 +180,11 @@ def add_parser(subparsers: Any) -> None:
         "--lift", type=non_negative_float, default=0.0, metavar="M",
         help="the written scenario lifts the object this far [m] once grasped (0: holds it)",
     )  # fmt: skip
+    p.add_argument(
+        "--handover", type=non_negative_float, default=None, metavar="S",
+        help="without --ground, a support hands the object's weight to the grasp over S s in "
+        f"the written scenario ({DEFAULT_HANDOVER:g}; 0: the object is free from t = 0)",
+    )  # fmt: skip
     p.add_argument("--name", default="synthesized-grasp", metavar="NAME",
                    help="the written scenario's name")  # fmt: skip
     p.add_argument("--out", default="results/grasp", metavar="DIR", help="output folder")
@@ -231,6 +239,13 @@ def run_cli(args: argparse.Namespace) -> int:
                 f"{unknown[0]!r} is not a fingertip frame of {args.hand} "
                 f"({', '.join(hand.tip_frames)})",
             )  # fmt: skip
+    handover = args.handover
+    if handover is None:
+        handover = 0.0 if args.ground else DEFAULT_HANDOVER
+    elif args.ground and handover > 0.0:
+        raise SpecError("--handover", handover, "must be 0 with --ground: the object rests on it")
+    elif handover >= 1.0:
+        raise SpecError("--handover", handover, "must be in [0, 1) s (the hold before the lift)")
     if args.max_force < args.min_force:
         raise SpecError(
             "--max-force", args.max_force, f"must be >= --min-force = {args.min_force:g} N"
@@ -276,6 +291,7 @@ def run_cli(args: argparse.Namespace) -> int:
         gravity_vector=hand.gravity_vector,
         name=args.name,
         links=hand.urdf_text is None,  # a URDF hand's link capsules bound its meshes
+        handover=handover,
     )
     scenario_from_dict(
         doc, base_dir=out

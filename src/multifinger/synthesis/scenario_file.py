@@ -24,6 +24,7 @@ from typing import Any
 
 import tomli_w
 
+from multifinger.exceptions import SpecError
 from multifinger.model.orientation import Orientation
 from multifinger.objects import Ground
 from multifinger.scenarios.grasp_sections import ObjectSpec
@@ -53,6 +54,7 @@ def grasp_scenario(
     name: str = "synthesized-grasp",
     description: str = "",
     links: bool = True,
+    handover: float = 0.0,
 ) -> dict[str, Any]:
     """The scenario document (a dict that :func:`multifinger.scenarios.scenario_from_dict` reads).
 
@@ -81,8 +83,26 @@ def grasp_scenario(
         gravity_vector: The hand's gravity vector (which way ``lift`` is up).
         name: Scenario name.
         description: Free text.
+        handover: Without a ground, the time over which a support hands the
+            object's weight to the grasp [s] (0: none, the object is free
+            from t = 0): a known ``[[disturbance]]`` carrying m g against
+            gravity at t = 0 that fades linearly to zero (``fade``), so the
+            fingers build their forces while the support lets go, as they
+            would lifting the object off a table or a fixture
+            (docs/synthesis.md, "The hand-over").
+
+    Raises:
+        SpecError: If ``handover`` is negative, not finite, not shorter than
+            the hold before the lift (1 s), or given with a ground or without
+            ``gravity_vector``.
     """
     with_ground = ground is not None
+    if not (math.isfinite(handover) and 0.0 <= handover < 1.0):
+        raise SpecError("handover", handover, "must be in [0, 1) s (the hold before the lift)")
+    if with_ground and handover > 0.0:
+        raise SpecError("handover", handover, "must be 0 with a ground: the object rests on it")
+    if handover > 0.0 and gravity_vector is None:
+        raise SpecError("gravity_vector", None, "is needed with a handover (m g is carried)")
     q0 = grasp.q_pregrasp if with_ground else grasp.q
     reference: dict[str, Any] = (
         {"type": "point_to_point", "final": _floats(grasp.q), "duration": float(approach_time)}
@@ -159,6 +179,19 @@ def grasp_scenario(
         }
     doc["contact"] = contact
     doc["grasp"] = grasp_table
+    if handover > 0.0:
+        import numpy as np
+
+        support = -float(obj.mass) * np.asarray(gravity_vector, dtype=float)  # m g, upwards
+        doc["disturbance"] = [
+            {
+                "start": 0.0,
+                "duration": float(handover),
+                "force": _floats(support),
+                "known": True,
+                "fade": True,
+            }
+        ]
     return doc
 
 
