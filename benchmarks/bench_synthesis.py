@@ -721,8 +721,8 @@ def _refusals_of(path: Path, config: dict, todo: list[tuple[int, dict]]) -> dict
     margin), not on the scenario that simulates a returned grasp, so another
     run's refusals (with their checks) stand for this run's. The earlier
     run must have drawn the same objects (each is compared), with the same
-    seed and load margin; its record is kept as written, with
-    ``"reused_from"`` naming the file.
+    seed and load margin, and refused with at least this run's ``--retries``;
+    its record is kept as written, with ``"reused_from"`` naming the file.
     """
     lines = path.read_text(encoding="utf-8").splitlines()
     theirs = json.loads(lines[0]).get("config", {})
@@ -733,7 +733,7 @@ def _refusals_of(path: Path, config: dict, todo: list[tuple[int, dict]]) -> dict
     out = {}
     for i, obj in todo:
         r = latest.get(i)
-        if r is not None and "refused" in r:
+        if r is not None and "refused" in r and r.get("retries", 0) >= RETRIES:
             if r["object"] != json.loads(json.dumps(obj)):
                 raise SystemExit(f"{path}: object {i} is another object there")
             out[i] = {**r, "reused_from": str(path)}
