@@ -83,6 +83,9 @@ RETRIES = 0
 #: Without a ground, the support's hand-over of the object's weight to the grasp [s]
 #: (``grasp_scenario(handover=)``, docs/synthesis.md "The hand-over"): set by ``--handover``.
 DEFAULT_HANDOVER = HANDOVER = 0.3
+#: Whether an open finger that cannot follow the object may hold still instead
+#: (``synthesize(hold_open=)``; ``--follow-open`` clears it).
+HOLD_OPEN = True
 
 
 @dataclass(frozen=True)
@@ -593,13 +596,15 @@ def run_object(name: str, hand, obj: dict, index: int) -> dict:
     case = HANDS[name]
     up = -hand.gravity_vector / np.linalg.norm(hand.gravity_vector)
     record = {"hand": name, "index": index, "object": obj, "retries": RETRIES}
+    if HOLD_OPEN:
+        record["hold_open"] = True
     t0 = time.perf_counter()
     try:
         grasp = synthesize(
             hand, body_of(obj), position=obj["position"], quaternion=obj["quaternion"],
             friction=MU_BELIEF, min_normal_force=F_MIN, max_normal_force=F_MAX,
             ground=case.ground, displacements=[obj["lift"] * up], load_margin=LOAD_MARGIN,
-            retries=RETRIES,
+            retries=RETRIES, hold_open=HOLD_OPEN,
         )  # fmt: skip
     except GraspNotFoundError as e:
         record["synthesis_s"] = time.perf_counter() - t0
@@ -611,6 +616,8 @@ def run_object(name: str, hand, obj: dict, index: int) -> dict:
         return record
     record["synthesis_s"] = time.perf_counter() - t0
     record["fingers"] = list(grasp.tip_frames)
+    if grasp.parked:
+        record["parked"] = list(grasp.parked)
     record["epsilon"] = float(grasp.quality.epsilon)
     sc, approach = _scenario(name, hand, obj, grasp, case.ground, obj["lift"])
     try:
@@ -670,8 +677,8 @@ def goals(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     files = {name: out / f"{name}.jsonl" for name in args.hand}
-    config = {"seed": args.seed, "version": 4, "load_margin": args.load_margin,
-              "handover_s": args.handover}  # fmt: skip
+    config = {"seed": args.seed, "version": 5, "load_margin": args.load_margin,
+              "handover_s": args.handover, "hold_open": not args.follow_open}  # fmt: skip
     if not args.table:
         for name in args.hand:
             case = HANDS[name]
@@ -691,8 +698,8 @@ def goals(args) -> int:
                 (i, o) for i, o in enumerate(draw_objects(name, args.objects, args.seed, hand))
                 if i not in done
             ]  # fmt: skip
-            reused = _refusals_of(args.reuse_refusals / f"{name}.jsonl", config, todo) if (
-                args.reuse_refusals is not None) else {}  # fmt: skip
+            reused = _reused(args.reuse / f"{name}.jsonl", config, todo) if (
+                args.reuse is not None) else {}  # fmt: skip
             if todo:  # a first call pays the imports and the geometry loading, untimed
                 warm = draw_objects(name, 1, args.seed + 1, hand)[0]
                 try:
@@ -714,28 +721,42 @@ def goals(args) -> int:
     return 0
 
 
-def _refusals_of(path: Path, config: dict, todo: list[tuple[int, dict]]) -> dict[int, dict]:
-    """The refused objects' records of an earlier run (``--reuse-refusals``), by index.
+def _reused(path: Path, config: dict, todo: list[tuple[int, dict]]) -> dict[int, dict]:
+    """The records of an earlier run (``--reuse``) this run would reproduce, by index.
 
-    A refusal depends only on the synthesis (the same objects, seed and load
-    margin), not on the scenario that simulates a returned grasp, so another
-    run's refusals (with their checks) stand for this run's. The earlier
-    run must have drawn the same objects (each is compared), with the same
-    seed and load margin, and refused with at least this run's ``--retries``;
-    its record is kept as written, with ``"reused_from"`` naming the file.
+    A record stands for this run's when this run would compute the same one
+    (the same objects, seed and load margin; each object compared):
+
+    * a refusal depends only on the synthesis, not on the scenario that
+      simulates a returned grasp: it is reused if searched with at least
+      this run's ``--retries`` and with ``hold_open`` if this run has it
+      (holding open fingers still only adds options);
+    * a returned grasp is reused if simulated with this run's hand-over and
+      found with this run's ``hold_open``, or without it when this run has
+      it (a grasp whose open fingers follow is found first either way).
+
+    Each reused record is kept as written, with ``"reused_from"`` naming the file.
     """
     lines = path.read_text(encoding="utf-8").splitlines()
     theirs = json.loads(lines[0]).get("config", {})
     for key in ("seed", "load_margin"):
         if theirs.get(key) != config[key]:
             raise SystemExit(f"{path}: {key} = {theirs.get(key)} there, {config[key]} here")
+    their_hold, our_hold = theirs.get("hold_open", False), config["hold_open"]
+    same_handover = theirs.get("handover_s", 0.0) == config["handover_s"]
     latest = {r["index"]: r for r in map(json.loads, lines[1:])}
     out = {}
     for i, obj in todo:
         r = latest.get(i)
-        if r is not None and "refused" in r and r.get("retries", 0) >= RETRIES:
-            if r["object"] != json.loads(json.dumps(obj)):
-                raise SystemExit(f"{path}: object {i} is another object there")
+        if r is None:
+            continue
+        if r["object"] != json.loads(json.dumps(obj)):
+            raise SystemExit(f"{path}: object {i} is another object there")
+        if "refused" in r:
+            ok = r.get("retries", 0) >= RETRIES and their_hold >= our_hold
+        else:
+            ok = same_handover and (their_hold == our_hold or (our_hold and not their_hold))
+        if ok:
             out[i] = {**r, "reused_from": str(path)}
     return out
 
@@ -904,8 +925,12 @@ def main(argv: list[str] | None = None) -> int:
         help=f"without a ground, the support's hand-over time [s] ({DEFAULT_HANDOVER:g}; 0: none)",
     )  # fmt: skip
     parser.add_argument(
-        "--reuse-refusals", type=Path, default=None, metavar="DIR",
-        help="take the refused objects' records from DIR/HAND.jsonl (same seed and margin)",
+        "--reuse", type=Path, default=None, metavar="DIR",
+        help="take the records this run would reproduce from DIR/HAND.jsonl (see _reused)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--follow-open", action="store_true",
+        help="every open finger must follow the object (synthesize(hold_open=False))",
     )  # fmt: skip
     parser.add_argument("--legacy", action="store_true", help="the earlier benchmark")
     parser.add_argument("--hold", action="store_true", help="--legacy: simulate each grasp")
@@ -921,8 +946,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--retries = {args.retries} is invalid: must be in [0, 10]")
     if not 0.0 <= args.handover < 1.0:
         parser.error(f"--handover = {args.handover} is invalid: must be in [0, 1) s")
-    global LOAD_MARGIN, RETRIES, HANDOVER
+    global LOAD_MARGIN, RETRIES, HANDOVER, HOLD_OPEN
     LOAD_MARGIN, RETRIES, HANDOVER = args.load_margin, args.retries, args.handover
+    HOLD_OPEN = not args.follow_open
     return legacy(args) if args.legacy else goals(args)
 
 

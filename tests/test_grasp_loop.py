@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import pickle
+import re
 
 import numpy as np
 import pytest
@@ -442,3 +443,39 @@ def test_fade_is_checked_and_scales_the_wrench_linearly() -> None:
     # in a scenario file
     sc = scenario("tripod-hold", {"disturbance": ({"start": 0.0, "duration": 0.3, "fade": True},)})
     assert sc.disturbance[0].fade is True
+
+
+def test_a_parked_finger_holds_its_joints_while_the_others_follow_the_object() -> None:
+    """``[grasp] parked``: its joint reference stays the hand plan's; the others' move.
+
+    The tripod lifts its sphere 5 mm with f3 parked: f3's logged joint
+    reference is q0's to the last bit at every step, f1's and f2's fingertip
+    references rise by the lift (the target's minimum-jerk move).
+    """
+    base = scenario("tripod-hold")
+    lift = dataclasses.replace(
+        base.grasp.waypoints[0], time=0.3, position=(0.0, 0.175, -0.035), duration=0.2
+    )
+    grasp = dataclasses.replace(base.grasp, waypoints=(lift,), parked=("f3_tip",))
+    sc = _short("tripod-hold", 0.35, grasp=grasp, disturbance=())
+    result = sc.run()
+    f3 = sc.plant().finger_slices[2]
+    assert (result.q_ref[:, f3] == np.asarray(sc.q0)[f3]).all()
+    assert (result.v_ref[:, f3] == 0.0).all()
+    rise = result.tip_ref[-1, :, 1] - result.tip_ref[0, :, 1]
+    assert rise[:2] == pytest.approx([0.005, 0.005], abs=1e-6)  # f1, f2 follow the lift
+    assert rise[2] == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("parked", "message"),
+    [
+        (("f9_tip",), "grasp.parked = 'f9_tip' is invalid: must be a fingertip frame of the hand"),
+        (("f1_tip", "f2_tip", "f3_tip"), "must leave a finger to grasp with"),
+        (("f1_tip", "f1_tip"), "must be distinct fingertip frame names"),
+    ],
+)
+def test_bad_parked_fingers_are_refused_naming_the_field(parked, message) -> None:
+    base = scenario("tripod-hold")
+    with pytest.raises(SpecError, match=re.escape(message)):
+        dataclasses.replace(base, grasp=dataclasses.replace(base.grasp, parked=parked)).build()

@@ -460,3 +460,56 @@ def test_grasp_scenario_refuses_a_bad_handover(changes, message):
     with pytest.raises(SpecError, match=re.escape(message)):
         grasp_scenario(None, hand="three", obj=spec, min_normal_force=0.5,  # type: ignore[arg-type]
                        max_normal_force=5.0, **kwargs)  # fmt: skip
+
+
+@pytest.mark.slow
+def test_hold_open_parks_a_finger_that_cannot_follow_and_the_scenario_lifts() -> None:
+    """The five-finger hand lifting a 24 g sphere 2.5 cm: f4 cannot follow the lift.
+
+    With every open finger following (the default) the search refuses
+    (reach); with ``hold_open`` f4 holds still, clear of the sphere along the
+    lift, and the written scenario parks it (``[grasp] parked``). In the
+    plant (finger links on; mu 0.8, as bench_synthesis) the sphere is lifted
+    and held, f4's joints never move from the grasp, and none of f4's links
+    or its tip ever touches it.
+    """
+    from multifinger.objects import Sphere
+    from multifinger.scenarios.grasp_sections import ObjectSpec
+    from multifinger.scenarios.toml_io import scenario_from_dict
+    from multifinger.synthesis.scenario_file import grasp_scenario
+
+    hand = resolve_hand("five")
+    body = Sphere(mass=0.024342, radius=0.023879)
+    position = (0.007789, 0.139366, -0.041999)
+    up = -hand.gravity_vector / np.linalg.norm(hand.gravity_vector)
+    options = dict(position=position, friction=0.6, displacements=[0.025 * up], load_margin=0.1)
+    with pytest.raises(GraspNotFoundError) as refused:
+        synthesize(hand, body, **options)
+    assert refused.value.requirement == "reach"
+    grasp = synthesize(hand, body, hold_open=True, **options)
+    assert grasp.parked == ("f4_tip",) and "f4_tip" not in grasp.tip_frames
+    spec = ObjectSpec(shape="sphere", mass=body.mass, radius=body.radius, position=position)
+    doc = grasp_scenario(grasp, hand="five", obj=spec, min_normal_force=0.5, max_normal_force=5.0,
+                         lift=0.025, duration=2.3, gravity_vector=hand.gravity_vector,
+                         plant_friction=0.8,
+                         handover=0.3)  # fmt: skip
+    assert doc["grasp"]["parked"] == ["f4_tip"]
+    sc = scenario_from_dict(doc)
+    result = sc.run()
+    summary = sc.summary(result)["object"]
+    assert summary["verdict"] == "held"
+    rise = (result.objects.position[-1] - result.objects.position[0]) @ up
+    assert rise == pytest.approx(0.025, abs=2e-3)
+    f4 = hand.finger_slices[3]
+    assert np.abs(result.q[:, f4] - grasp.q[f4]).max() < 2e-3  # the joint loop holds it
+    assert (result.objects.contact_depth[:, 3] <= 0.0).all()  # its tip never touches
+    sim = sc.build()[0]
+    links, model = sim.world.links, sim.plant.model
+    assert links is not None
+    moved_by = [model.joints[model.frames[model.getFrameId(c.link)].parentJoint].idx_v
+                for c in links.capsules]  # fmt: skip
+    mine = [f4.start <= iv < f4.stop for iv in moved_by]
+    assert sum(mine) == 3  # f4's three phalanx capsules
+    for q, p in zip(result.q[::25], result.objects.position[::25]):
+        depth = links.penetration(sim.plant, q, body, p, np.eye(3))
+        assert depth[mine].max() <= 0.0

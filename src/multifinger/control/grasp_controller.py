@@ -282,6 +282,9 @@ class GraspController(Controller):
         phases: Contact switching: fingers released and joined with a force
             hand-over (:mod:`multifinger.control.contact_phases`); empty: the
             contact set is whoever touches.
+        parked: Indices of fingers that are not part of the grasp: they keep
+            the hand plan's joint reference while the object's target moves
+            (the others move with it, touching or not); empty: none.
     """
 
     def __init__(
@@ -301,6 +304,7 @@ class GraspController(Controller):
         tip_radii: Sequence[float] | np.ndarray | None = None,
         on_infeasible: Literal["closest", "keep"] = "closest",
         phases: Sequence[ContactPhase] = (),
+        parked: Sequence[int] = (),
     ) -> None:
         self.hand = hand
         self.model = hand.model
@@ -343,6 +347,13 @@ class GraspController(Controller):
             if phases
             else None
         )
+        nf = self.model.n_fingers
+        parked = tuple(parked)
+        if any(isinstance(k, bool) or not isinstance(k, (int, np.integer)) for k in parked) or (
+            len(set(parked)) != len(parked) or not all(0 <= k < nf for k in parked)
+        ):
+            raise SpecError("parked", list(parked), f"must be distinct finger indices in [0, {nf})")
+        self.parked = tuple(int(k) for k in parked)
         self.stats = AllocationStats()
         self.forces = np.zeros((self.model.n_fingers, 3))  # the last allocated forces [N]
 
@@ -609,8 +620,32 @@ class GraspController(Controller):
         x_d, xd_d = plan.x_d + shift[:, None], plan.xdot_d + v_d[:, None]
         tip_v = np.repeat(v_d[:, None, :], nf, axis=1)
         tip_a = np.repeat(a_d[:, None, :], nf, axis=1)
+        self._hold_parked(plan, x_d, xd_d, tip_v, tip_a)
         q_d, qd_d, qdd_d = self._ik_along(plan, moving, x_d, tip_v, tip_a, before)
-        return ControlPlan(plan.t, q_d, qd_d, qdd_d, x_d, xd_d)
+        return self._parked_plan(ControlPlan(plan.t, q_d, qd_d, qdd_d, x_d, xd_d), plan)
+
+    def _hold_parked(self, plan: ControlPlan, *tips: np.ndarray) -> None:
+        """The parked fingertips' targets back to the hand plan's; their rates to zero.
+
+        ``tips`` are the followed targets ``x_d``, ``xdot_d`` and the fingertip
+        velocity and acceleration terms (K, N, 3), changed in place.
+        """
+        if not self.parked:
+            return
+        idx = list(self.parked)
+        x_d, xd_d, tip_v, tip_a = tips
+        x_d[:, idx], xd_d[:, idx] = plan.x_d[:, idx], plan.xdot_d[:, idx]
+        tip_v[:, idx] = 0.0
+        tip_a[:, idx] = 0.0
+
+    def _parked_plan(self, moved: ControlPlan, plan: ControlPlan) -> ControlPlan:
+        """``moved`` with the parked fingers' joints exactly the hand plan's."""
+        for k in self.parked:
+            sl = self.model.finger_slices[k]
+            moved.q_d[:, sl] = plan.q_d[:, sl]
+            moved.v_d[:, sl] = plan.v_d[:, sl]
+            moved.a_d[:, sl] = plan.a_d[:, sl]
+        return moved
 
     def _ik_along(
         self,
@@ -696,8 +731,9 @@ class GraspController(Controller):
             np.einsum("kij,knj->kni", relative, plan.xdot_d) + tip_v,
             plan.xdot_d,
         )
+        self._hold_parked(plan, x_d, xd_d, tip_v, tip_a)
         q_d, qd_d, qdd_d = self._ik_along(plan, moving, x_d, tip_v, tip_a, before)
-        return ControlPlan(plan.t, q_d, qd_d, qdd_d, x_d, xd_d)
+        return self._parked_plan(ControlPlan(plan.t, q_d, qd_d, qdd_d, x_d, xd_d), plan)
 
     def describe(self) -> dict[str, object]:
         """The inner controller, the object gains and the allocator."""

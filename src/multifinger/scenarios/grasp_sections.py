@@ -205,6 +205,9 @@ class GraspSpec:
         phases: Contact switching, the ``[[grasp.phases]]`` tables: fingers
             released and joined with a force hand-over
             (:class:`~multifinger.control.contact_phases.ContactPhase`, docs/manipulation.md).
+        parked: Fingertip frames of fingers that are not part of the grasp
+            and hold their joint reference while the object moves (default:
+            none; every fingertip moves with the object, touching or not).
     """
 
     allocation: Literal["qp", "pinv"] = "qp"
@@ -225,8 +228,15 @@ class GraspSpec:
     contact_type: Literal["point", "soft"] = "point"
     torsional_friction: float | None = None
     phases: tuple[ContactPhase, ...] = field(default_factory=tuple)
+    parked: tuple[str, ...] = field(default_factory=tuple)
 
     def __post_init__(self) -> None:
+        parked = self.parked
+        if isinstance(parked, str) or not isinstance(parked, (list, tuple)):
+            raise SpecError("parked", parked, "must be a list of fingertip frame names")
+        if not all(isinstance(x, str) and x for x in parked) or len(set(parked)) != len(parked):
+            raise SpecError("parked", list(parked), "must be distinct fingertip frame names")
+        object.__setattr__(self, "parked", tuple(parked))
         if self.on_infeasible not in ("closest", "keep"):
             raise SpecError("on_infeasible", self.on_infeasible, "must be 'closest' or 'keep'")
         if self.contact_type not in ("point", "soft"):

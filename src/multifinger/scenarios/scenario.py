@@ -535,7 +535,20 @@ class Scenario:
                 tip_radii=self._tip_radii(plant),
                 on_infeasible=g.on_infeasible,
                 phases=g.phases,
+                parked=self._parked(plant, g),
             )
+
+    @staticmethod
+    def _parked(plant: HandModel, g: GraspSpec) -> tuple[int, ...]:
+        """The finger indices of ``[grasp] parked`` (each a fingertip frame of the hand)."""
+        frames = list(plant.tip_frames)
+        for name in g.parked:
+            if name not in frames:
+                valid = f"must be a fingertip frame of the hand ({', '.join(frames)})"
+                raise SpecError("grasp.parked", name, valid)
+        if len(g.parked) >= len(frames):
+            raise SpecError("grasp.parked", list(g.parked), "must leave a finger to grasp with")
+        return tuple(frames.index(name) for name in g.parked)
 
     def _tip_radii(self, plant: HandModel) -> np.ndarray:
         """The fingertip spheres' radii [m]: ``contact.tip_radius`` or the hand's own."""

@@ -185,6 +185,11 @@ def add_parser(subparsers: Any) -> None:
         help="without --ground, a support hands the object's weight to the grasp over S s in "
         f"the written scenario ({DEFAULT_HANDOVER:g}; 0: the object is free from t = 0)",
     )  # fmt: skip
+    p.add_argument(
+        "--follow-open", action="store_true",
+        help="with --lift, every open finger must follow the object (default: one that cannot "
+        "may hold still, clear of it; the scenario parks it)",
+    )  # fmt: skip
     p.add_argument("--name", default="synthesized-grasp", metavar="NAME",
                    help="the written scenario's name")  # fmt: skip
     p.add_argument("--out", default="results/grasp", metavar="DIR", help="output folder")
@@ -271,6 +276,7 @@ def run_cli(args: argparse.Namespace) -> int:
             if args.lift > 0.0
             else None
         ),
+        hold_open=not args.follow_open,
     )
     best = grasps[0]
     tip_radius = None

@@ -39,8 +39,9 @@ The object (a coal sphere, box or cylinder at its pose) and the ground
 
 from __future__ import annotations
 
+import contextlib
 import logging
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -456,6 +457,19 @@ class CollisionScene:
                 self.names[a],
                 self.names[b],
             )
+
+    @contextlib.contextmanager
+    def object_moved(self, offset: NDArray) -> Iterator[None]:
+        """The object translated by ``offset`` [m] inside the block (back afterwards)."""
+        geometry = self.geometry.geometryObjects[self._object]
+        saved = geometry.placement.copy()
+        moved = saved.copy()
+        moved.translation = saved.translation + np.asarray(offset, dtype=float)
+        geometry.placement = moved
+        try:
+            yield
+        finally:
+            geometry.placement = saved
 
     def set_distal_allowance(self, allowance: float) -> None:
         """Change how far the distal geometries may press into the object [m] (0: not at all)."""

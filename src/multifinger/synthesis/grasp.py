@@ -39,6 +39,9 @@ class Grasp:
         friction: μ the forces were allocated with.
         object_position: The object's centre of mass [m].
         elapsed_s: Wall time of the search [s].
+        parked: Fingertip frames of the open fingers that hold still while
+            the object moves instead of following it
+            (``synthesize(hold_open=True)``): the scenario's ``[grasp] parked``.
     """
 
     fingers: tuple[int, ...]
@@ -57,6 +60,7 @@ class Grasp:
     friction: float = 0.0
     object_position: NDArray = field(default_factory=lambda: np.zeros(3), repr=False)
     elapsed_s: float = 0.0
+    parked: tuple[str, ...] = ()
 
     @property
     def n_contacts(self) -> int:
@@ -92,6 +96,7 @@ class Grasp:
             "runner_up": self.runner_up,
             "rejected": dict(self.rejected),
             "elapsed_s": self.elapsed_s,
+            "parked": list(self.parked),
         }
 
 

@@ -136,6 +136,8 @@ def grasp_scenario(
         "max_normal_force": float(max_normal_force) if math.isfinite(max_normal_force) else "inf",
         "min_contacts": grasp.n_contacts,
     }
+    if grasp.parked:  # open fingers that hold still while the object moves
+        grasp_table["parked"] = list(grasp.parked)
     if lift > 0.0:
         import numpy as np
 

@@ -92,6 +92,9 @@ ENUMERATE_LIMIT = 20000
 SHORTLIST = 4
 #: How closely the tips must follow the object's displacements [m].
 FOLLOW_TOLERANCE = 2e-4
+#: Where along each leg of the displacements a held open finger is checked clear of
+#: the object (fractions of the leg; the start is checked too).
+HOLD_SAMPLES = (0.25, 0.5, 0.75, 1.0)
 #: Parking poses tried per open finger (its first contact candidates).
 PARKING_OPTIONS = 4
 #: Shortlists of one finger set gone through for pre-grasps before the next set is tried.
@@ -134,6 +137,7 @@ class _Ranked:
     quality: GraspQuality
     combo: tuple[_Candidate, ...]
     q: NDArray
+    held: tuple[int, ...] = ()  # open fingers holding still (``hold_open``), not following
 
 
 class _Batches:
@@ -339,8 +343,10 @@ class _Search:
         displacements: NDArray,
         pins: dict[int, ContactPin] | None = None,
         load_margin: float = 0.0,
+        hold_open: bool = False,
     ) -> None:
         self.hand, self.obj = hand, obj
+        self.hold_open = hold_open
         self.pins = pins or {}
         self.top = top
         self.displacements = displacements
@@ -664,7 +670,7 @@ class _Search:
         first: list[_Ranked],
         batches: _Batches,
         used: tuple[int, ...],
-        parked: dict[int, list[NDArray]],
+        parked: dict[int, list[tuple[NDArray, bool]]],
     ) -> list[tuple[_Ranked, NDArray, float]]:
         """Grasps of one finger set with a pre-grasp: ``top + 1`` at most, best key first.
 
@@ -676,13 +682,14 @@ class _Search:
         for _ in range(MAX_SHORTLISTS):
             for r in batch:
                 if parked:  # the open fingers at their parking poses
-                    q = self.with_parked(r.q, parked)
-                    if q is None:
+                    placed = self.with_parked(r.q, parked)
+                    if placed is None:
                         self.counts["collision"] += 1
                         self.no_pregrasp += 1
                         continue
-                    r.q = q
-                if not self.follows(r.q, list(used) + list(parked)):
+                    r.q, r.held = placed
+                moving = [k for k in parked if k not in r.held]
+                if not self.follows(r.q, list(used) + moving):
                     self.counts["reach"] += 1
                     self.unfollowed += 1
                     continue
@@ -729,8 +736,8 @@ class _Search:
 
     def park(
         self, found: dict[int, list[_Candidate]], used: tuple[int, ...]
-    ) -> dict[int, list[NDArray]] | None:
-        """Poses for the fingers left open: finger -> options, best first.
+    ) -> dict[int, list[tuple[NDArray, bool]]] | None:
+        """Poses for the fingers left open: finger -> ``(pose, holds)`` options, best first.
 
         Without ``displacements`` an open finger stays at the start
         configuration (out of the way). With them it must follow the object
@@ -739,17 +746,22 @@ class _Search:
         controller's least-squares IK cannot follow from: its options are
         then its contact poses lifted to the stand-off ``clearance``
         (collision-free with the object, able to follow), then the start
-        configuration if that can follow. None when an open finger has no
-        option.
+        configuration if that can follow. With ``hold_open``, the options
+        that follow come first, then poses that hold still while the object
+        moves (``holds``: the start configuration, then the lifted contact
+        poses), each clear of the object along its whole motion
+        (:meth:`clear_along`); the scenario parks those fingers
+        (``[grasp] parked``). None when an open finger has no option.
         """
-        options: dict[int, list[NDArray]] = {}
+        options: dict[int, list[tuple[NDArray, bool]]] = {}
         if not len(self.displacements):
             return options
         saved = self.scene.distal_allowance
         for k in (k for k in range(self.hand.n_fingers) if k not in used):
             sl = self.hand.finger_slices[k]
             offset = np.array([self.radii[k] + self.clearance])
-            poses = []
+            poses: list[tuple[NDArray, bool]] = []
+            lifted = []  # the lifted contact poses clear of the object at the start
             for cand in found.get(k, [])[:PARKING_OPTIONS]:
                 q = self.q_rest.copy()
                 q[sl] = cand.q
@@ -762,24 +774,69 @@ class _Search:
                     clear = self.scene.finger_penetration(q)[k].max() <= COLLISION_TOLERANCE
                 finally:
                     self.scene.set_distal_allowance(saved)
+                if clear:
+                    lifted.append(q[sl].copy())
                 if clear and self.follows(q, [k]):
-                    poses.append(q[sl].copy())
+                    poses.append((q[sl].copy(), False))
             if self.follows(self.q_rest, [k]):
-                poses.append(self.q_rest[sl].copy())
+                poses.append((self.q_rest[sl].copy(), False))
+            if self.hold_open:
+                for pose in [self.q_rest[sl].copy(), *lifted]:
+                    if self.clear_along(k, pose):
+                        poses.append((pose, True))
             if not poses:
                 return None
             options[k] = poses
         return options
 
-    def with_parked(self, q: NDArray, parked: dict[int, list[NDArray]]) -> NDArray | None:
-        """``q`` with the open fingers at the first poses that collide with no finger."""
+    def clear_along(self, finger: int, pose: NDArray) -> bool:
+        """Whether ``finger`` held at ``pose`` stays clear of the object along its motion.
+
+        The object is placed at its start and at :data:`HOLD_SAMPLES` points of
+        each leg of ``displacements``; no geometry of the finger, its distal
+        ones included, may be in it (:data:`COLLISION_TOLERANCE`).
+        """
+        q = self.q_rest.copy()
+        q[self.hand.finger_slices[finger]] = pose
+        saved = self.scene.distal_allowance
+        previous = np.zeros(3)
+        offsets = [previous]
+        for d in self.displacements:
+            offsets += [previous + s * (d - previous) for s in HOLD_SAMPLES]
+            previous = d
+        try:
+            self.scene.set_distal_allowance(0.0)
+            for offset in offsets:
+                with self.scene.object_moved(offset):
+                    if self.scene.finger_penetration(q)[finger, 0] > COLLISION_TOLERANCE:
+                        return False
+        finally:
+            self.scene.set_distal_allowance(saved)
+        return True
+
+    def with_parked(
+        self, q: NDArray, parked: dict[int, list[tuple[NDArray, bool]]]
+    ) -> tuple[NDArray, tuple[int, ...]] | None:
+        """``q`` with the open fingers at the first poses that collide with no finger.
+
+        Returns:
+            ``(q, held)``: the configuration and the open fingers whose pose
+            holds still (not following the object), or None.
+        """
         fingers = list(parked)
-        for choice in itertools.product(*[range(len(parked[k])) for k in fingers]):
+        following = [[i for i, (_, holds) in enumerate(parked[k]) if not holds] for k in fingers]
+        every = [range(len(parked[k])) for k in fingers]
+        # the choices where every open finger follows first (as without hold_open), in order
+        first = list(itertools.product(*following))
+        seen = set(first)
+        rest = (c for c in itertools.product(*every) if c not in seen)
+        for choice in itertools.chain(first, rest):
             trial = q.copy()
             for k, i in zip(fingers, choice):
-                trial[self.hand.finger_slices[k]] = parked[k][i]
+                trial[self.hand.finger_slices[k]] = parked[k][i][0]
             if self.scene.between_fingers(trial) <= COLLISION_TOLERANCE:
-                return trial
+                held = tuple(k for k, i in zip(fingers, choice) if parked[k][i][1])
+                return trial, held
         return None
 
     # -- 6: pre-grasp
@@ -846,6 +903,7 @@ def synthesize_ranked(
     contacts: Sequence[Any] | None = None,
     load_margin: float = 0.0,
     retries: int = 0,
+    hold_open: bool = False,
 ) -> list[Grasp]:
     """The best ``top`` grasps of ``hand`` on ``obj``, best first (see :func:`synthesize`).
 
@@ -861,8 +919,10 @@ def synthesize_ranked(
         wrenches=wrenches, top=top, facets=facets, depth=depth, clearance=clearance,
         samples=samples, tip_radius=tip_radius, ground=ground, q_start=q_start,
         displacements=displacements, urdf=urdf, package_dirs=package_dirs, contacts=contacts,
-        load_margin=load_margin,
+        load_margin=load_margin, hold_open=hold_open,
     )  # fmt: skip
+    if not isinstance(hold_open, bool):
+        raise ArgumentError("hold_open", hold_open, "True or False")
     more = _integer(retries, "retries", 0, MAX_RETRIES)
     seed_ = _integer(seed, "seed", 0, 2**63 - 1 - more)
     first: GraspNotFoundError | None = None
@@ -909,6 +969,7 @@ def _synthesize_once(
     package_dirs: Sequence[str | Path],
     contacts: Sequence[Any] | None,
     load_margin: float,
+    hold_open: bool,
 ) -> list[Grasp]:
     """One search of :func:`synthesize_ranked` with one seed."""
     t0 = time.perf_counter()
@@ -990,6 +1051,7 @@ def _synthesize_once(
         displacements=moves,
         pins=pins,
         load_margin=margin_,
+        hold_open=hold_open,
     )
     found = search.candidates()
     usable = search._usable(found)
@@ -1056,6 +1118,7 @@ def _synthesize_once(
                 friction=mu,
                 object_position=np.array(posed.position),
                 elapsed_s=elapsed,
+                parked=tuple(hand.tip_frames[k] for k in sorted(r.held)),
             )
         )
     return grasps
@@ -1115,7 +1178,12 @@ def synthesize(
             friction and force budget the load cases must leave unused: they
             are allocated with ``friction * (1 - m)`` and normal forces up to
             ``max_normal_force * (1 - m)``; ε and the friction margin are
-            still those of ``friction``).
+            still those of ``friction``), ``hold_open`` (False: with
+            ``displacements`` every open finger must follow the object, as
+            the grasp controller moves every fingertip; True: an open finger
+            that cannot follow may instead hold still, clear of the object
+            along its motion, listed in :attr:`Grasp.parked` for the
+            scenario's ``[grasp] parked``).
 
     Returns:
         The best :class:`~multifinger.synthesis.Grasp`.
