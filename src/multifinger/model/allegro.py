@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 import logging
 from pathlib import Path
@@ -18,12 +19,14 @@ _LOG = logging.getLogger("multifinger.model")
 ALLEGRO_TIP_FRAMES = ("link_3.0_tip", "link_7.0_tip", "link_11.0_tip", "link_15.0_tip")
 
 
+@functools.lru_cache(maxsize=64)
 def example_robot_data_file(relative: str) -> Path:
     """Locate a file installed by the ``example-robot-data`` package.
 
     The package ships no Python loader; its robots install under its cmeel
     prefix. The file is found from the installed distribution's file list,
-    not from a hard-coded path.
+    not from a hard-coded path. The answer is kept for the process (reading
+    the file list costs about 24 ms; a synthesis on the Allegro asked twice).
 
     Args:
         relative: Path below ``share/example-robot-data/robots/``, e.g.
