@@ -761,6 +761,44 @@ def _reused(path: Path, config: dict, todo: list[tuple[int, dict]]) -> dict[int,
     return out
 
 
+def mujoco_sample(name: str, path: Path, n: int) -> list[dict]:
+    """MuJoCo's verdicts on the first ``n`` returned grasps of a goals run's records.
+
+    Each grasp is synthesized again from its record's object (the synthesis
+    is deterministic: the record's fingers are checked), its scenario built
+    as :func:`run_object` builds it, and both engines judged by the
+    cross-check's rule (:func:`multifinger.crosscheck.our_grasp_run`,
+    :class:`multifinger.crosscheck.MujocoGrasp`: hold, slip or drop from
+    the object's path; the same controller, driver stages and pushes, the
+    hand-over's support included).
+    """
+    from multifinger.crosscheck import MujocoGrasp, our_grasp_run
+
+    case = HANDS[name]
+    hand = resolve_hand(case.hand, orientation=case.orientation)
+    up = -hand.gravity_vector / np.linalg.norm(hand.gravity_vector)
+    records = [json.loads(x) for x in path.read_text(encoding="utf-8").splitlines()[1:]]
+    latest = sorted({r["index"]: r for r in records}.values(), key=lambda r: r["index"])
+    out = []
+    for r in [r for r in latest if "refused" not in r][:n]:
+        obj = r["object"]
+        grasp = synthesize(
+            hand, body_of(obj), position=obj["position"], quaternion=obj["quaternion"],
+            friction=MU_BELIEF, min_normal_force=F_MIN, max_normal_force=F_MAX,
+            ground=case.ground, displacements=[obj["lift"] * up], load_margin=LOAD_MARGIN,
+            retries=r.get("retries", 0), hold_open=r.get("hold_open", False),
+        )  # fmt: skip
+        if list(grasp.tip_frames) != r["fingers"]:
+            raise SystemExit(f"{path}: object {r['index']}: another grasp than recorded")
+        sc, _ = _scenario(name, hand, obj, grasp, case.ground, obj["lift"])
+        ours = our_grasp_run(sc).outcome().verdict
+        theirs = MujocoGrasp(sc).run().outcome().verdict
+        out.append({"index": r["index"], "held": r["held"], "ours": str(ours),
+                    "mujoco": str(theirs), "agree": ours == theirs})  # fmt: skip
+        print(json.dumps(out[-1]), flush=True)
+    return out
+
+
 # ---------------------------------------------------------------- the earlier benchmark
 
 
@@ -932,6 +970,11 @@ def main(argv: list[str] | None = None) -> int:
         "--follow-open", action="store_true",
         help="every open finger must follow the object (synthesize(hold_open=False))",
     )  # fmt: skip
+    parser.add_argument(
+        "--mujoco-sample", type=int, default=0, metavar="N",
+        help="MuJoCo's verdicts on the first N returned grasps of --out's records "
+        "(writes HAND-mujoco.jsonl there)",
+    )  # fmt: skip
     parser.add_argument("--legacy", action="store_true", help="the earlier benchmark")
     parser.add_argument("--hold", action="store_true", help="--legacy: simulate each grasp")
     parser.add_argument("--lift", type=float, default=0.01, help="--legacy --hold: lift [m]")
@@ -949,6 +992,15 @@ def main(argv: list[str] | None = None) -> int:
     global LOAD_MARGIN, RETRIES, HANDOVER, HOLD_OPEN
     LOAD_MARGIN, RETRIES, HANDOVER = args.load_margin, args.retries, args.handover
     HOLD_OPEN = not args.follow_open
+    if args.mujoco_sample > 0:
+        for name in args.hand:
+            rows = mujoco_sample(name, Path(args.out) / f"{name}.jsonl", args.mujoco_sample)
+            agree = sum(r["agree"] for r in rows)
+            (Path(args.out) / f"{name}-mujoco.jsonl").write_text(
+                "".join(json.dumps(r) + "\n" for r in rows), encoding="utf-8"
+            )
+            print(f"{name}: MuJoCo agrees with {agree} of {len(rows)} verdicts")
+        return 0
     return legacy(args) if args.legacy else goals(args)
 
 
