@@ -51,7 +51,7 @@ import contextvars
 import logging
 import time
 from collections import deque
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -74,6 +74,7 @@ from multifinger.exceptions import InfeasibleGraspError, SpecError
 from multifinger.grasp import ForceAllocator
 from multifinger.grasp.closest_feasible import grasp_length as _lever_length
 from multifinger.grasp.closest_feasible import weights as closest_weights
+from multifinger.grasp.kernels import SOLVED
 from multifinger.objects import RigidObject
 from multifinger.objects.disturbance import Disturbance, disturbance_wrench
 from multifinger.trajectory.ik_kernels import LEAST_SQUARES, REACHED
@@ -84,6 +85,35 @@ log = logging.getLogger(__name__)
 _DIAGNOSE_FIRST: contextvars.ContextVar[bool] = contextvars.ContextVar(
     "multifinger_diagnose_first_failure", default=True
 )
+
+
+#: :attr:`GraspSteps.allocate`'s answers: no forces this step (tau as it is), the
+#: forces allocated (add J^T f), the batch is to call qp_solve_every then ``settle``.
+NOTHING_ALLOCATED, ALLOCATED, RUN_KERNEL = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class GraspSteps:
+    """:meth:`GraspController.bind`'s kernel in the pieces a lockstep batch calls.
+
+    One step of a run is ``tau = before(i, out)``; ``(outcome, touching) =
+    grasp_command(i, *head, stats.released, *tail)``; ``a = allocate(outcome,
+    touching)``; if ``a`` is :data:`RUN_KERNEL`, ``(o, flag) =
+    qp_solve_every(*every, *every_arguments())`` then ``settle(o, flag,
+    ns)`` (``ns`` the kernel's share of time [ns]); unless ``a`` is
+    :data:`NOTHING_ALLOCATED`, ``finish(tau)``. The same calls in the same
+    order as the kernel's, so the same numbers.
+    """
+
+    before: Callable[[int, np.ndarray], np.ndarray]
+    allocate: Callable[[int, int], int]
+    settle: Callable[[int, int, int], None]
+    finish: Callable[[np.ndarray], None]
+    stats: AllocationStats
+    every_arguments: Callable[[], tuple | None] | None
+    head: tuple
+    tail: tuple
+    every: tuple
 
 
 @contextlib.contextmanager
@@ -552,7 +582,77 @@ class GraspController(Controller):
             tau += jac_t @ forces_flat
             return tau
 
-        return kernel if phases is None else switching
+        if phases is not None:
+            return switching
+        # The same step cut where a lockstep batch calls the compiled parts for
+        # every run at once (multifinger.simulation.lockstep): ``before``, then
+        # grasp_command(i, *args[:2], released, *args[2:]), ``allocate``, then
+        # qp_solve_every(*every, *fixed) and ``settle`` (RUN_KERNEL), ``finish``.
+        rot_error = np.zeros(3)
+
+        def before(i: int, out: np.ndarray) -> np.ndarray:
+            tau = inner(i, out)
+            rot_error[:] = log3((rot_d[i] if turning else r_d) @ rot.T)
+            return tau
+
+        def allocate(outcome: int, touching: int) -> int:
+            if outcome >= TOO_FEW:
+                forces[:] = 0.0
+                if outcome == LEFT:
+                    stats.released = True
+                    log.warning(
+                        "the object left its target by more than %g m: the grasp lets go",
+                        release_distance,
+                    )
+                return NOTHING_ALLOCATED
+            if outcome == ALLOCATE_DROPPED:
+                stats.dropped_torque += 1
+            if touching == n_tips and every_arguments is not None:
+                if every_arguments() is not None:
+                    return RUN_KERNEL
+            t0 = clock()
+            try:
+                if touching == n_tips:
+                    allocator.solve_every(
+                        points, normals, wrench, pos, forces,
+                        diagnose=diagnosing and not stats.failures,
+                    )  # fmt: skip
+                else:
+                    forces[:] = allocator.solve(
+                        points, np.negative(normals, out=inward), wrench, center=pos,
+                        active=depth > 0.0, diagnose=diagnosing and not stats.failures,
+                    )  # fmt: skip
+            except InfeasibleGraspError as e:
+                failed(e, depth > 0.0)
+            stats.solve_ns.append(clock() - t0)
+            stats.solves += 1
+            return ALLOCATED
+
+        def settle(outcome: int, exitflag: int, ns: int) -> None:
+            t0 = clock()
+            if outcome != SOLVED:
+                try:
+                    allocator.every_unsolved(  # type: ignore[attr-defined]
+                        outcome, exitflag, points, normals, wrench, pos, forces,
+                        diagnosing and not stats.failures,
+                    )  # fmt: skip
+                except InfeasibleGraspError as e:
+                    failed(e, depth > 0.0)
+            stats.solve_ns.append(ns + clock() - t0)
+            stats.solves += 1
+
+        def finish(tau: np.ndarray) -> None:
+            tau += jac_t @ forces_flat
+
+        every_arguments = getattr(allocator, "every_arguments", None)
+        kernel.lockstep = GraspSteps(  # type: ignore[attr-defined]
+            before, allocate, settle, finish, stats, every_arguments,
+            (depth, min_contacts),
+            (pos, vel, rot, omega, p_d, release_sq, feed_force, inertia, gains, rot_error,
+             alpha_d, omega_d, known_torque, soft, points, wrench),
+            (points, normals, pos, wrench, forces),
+        )  # fmt: skip
+        return kernel
 
     def tracked(self, plan: ControlPlan) -> ControlPlan:
         """The hand reference actually tracked for ``plan``: moved with the object's target."""

@@ -266,22 +266,53 @@ class QPAllocator(ForceAllocator):
         (soft fingers, another backend, collinear contacts, invalid input,
         the first solve) goes through :meth:`solve`.
         """
-        fixed = self._every_bound if self._every_bound is not None else self._bind_every()
+        fixed = self.every_arguments()
         if fixed is not None:  # DAQP's C update and solve from the kernel
             outcome, exitflag = qp_solve_every(points, outward, center, wrench, out, *fixed)
-            if outcome == SOLVED:
-                return
-            if outcome == NOT_SOLVED:
-                self._backend.last_status = f"daqp exitflag {exitflag}"
-                raise self._failure(True, self._every[0], wrench, self._all, diagnose)
-            if outcome == CHECKS_FAILED:
-                raise self._failure(False, self._every[0], wrench, self._all, diagnose)
-            if outcome == UNBOUND:  # the problem moved to other buffers: bind again
-                self._every_bound = fixed = None
-            else:  # collinear contacts or invalid input: the checked path
-                fixed = ()
-        if fixed is None and self._wrapper_every(points, outward, wrench, center, out, diagnose):
+            if outcome != SOLVED:
+                self.every_unsolved(
+                    outcome, exitflag, points, outward, wrench, center, out, diagnose
+                )
             return
+        if self._wrapper_every(points, outward, wrench, center, out, diagnose):
+            return
+        out[:] = self.solve(points, -outward, wrench, center=center, diagnose=diagnose)
+
+    def every_arguments(self) -> tuple | None:
+        """:func:`~multifinger.grasp.kernels.qp_solve_every`'s arguments after ``out``, or None.
+
+        None while :meth:`solve_every` takes daqp's wrapper or the checked
+        path (see there); a lockstep batch calls the kernel itself with
+        these, then :meth:`every_unsolved` for an outcome other than SOLVED.
+        """
+        return self._every_bound if self._every_bound is not None else self._bind_every()
+
+    def every_unsolved(
+        self,
+        outcome: int,
+        exitflag: int,
+        points: NDArray,
+        outward: NDArray,
+        wrench: NDArray,
+        center: NDArray,
+        out: NDArray,
+        diagnose: bool,
+    ) -> None:
+        """:meth:`solve_every` after its kernel's ``outcome`` other than SOLVED.
+
+        Raises:
+            InfeasibleGraspError: DAQP found no answer or it failed the checks.
+        """
+        if outcome == NOT_SOLVED:
+            self._backend.last_status = f"daqp exitflag {exitflag}"
+            raise self._failure(True, self._every[0], wrench, self._all, diagnose)
+        if outcome == CHECKS_FAILED:
+            raise self._failure(False, self._every[0], wrench, self._all, diagnose)
+        if outcome == UNBOUND:  # the problem moved to other buffers: bind again
+            self._every_bound = None
+            if self._wrapper_every(points, outward, wrench, center, out, diagnose):
+                return
+        # collinear contacts or invalid input (or the wrapper declined): the checked path
         out[:] = self.solve(points, -outward, wrench, center=center, diagnose=diagnose)
 
     def _bind_every(self) -> tuple | None:

@@ -51,6 +51,27 @@ def reusing_models() -> Iterator[None]:
         _REUSE.reset(token)
 
 
+@contextlib.contextmanager
+def separate_models(slot: Hashable) -> Iterator[None]:
+    """Within :func:`reusing_models`, models built here belong to ``slot``.
+
+    A lockstep batch (:mod:`multifinger.simulation.lockstep`) steps P runs
+    at once, so they must not share a hand: run p of every batch builds in
+    slot p, and reuses only what slot p's earlier runs built (they are over
+    by then). Outside :func:`reusing_models` it does nothing (nothing is
+    shared there).
+    """
+    outer = _REUSE.get()
+    if outer is None:
+        yield
+        return
+    token = _REUSE.set(outer.setdefault(("separate slot", slot), {}))
+    try:
+        yield
+    finally:
+        _REUSE.reset(token)
+
+
 def reused(key: Hashable, build: Callable[[], T], *, owner: object = None) -> T:
     """``build()``, or inside :func:`reusing_models` the object built for ``key`` before.
 

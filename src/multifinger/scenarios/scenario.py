@@ -589,13 +589,7 @@ class Scenario:
         Raises:
             SpecError: ``stop_on_drop`` without an ``[object]``.
         """
-        if not isinstance(stop_on_drop, bool):
-            raise SpecError("stop_on_drop", stop_on_drop, "must be true or false")
-        if stop_on_drop and self.object is None:
-            raise SpecError(
-                "stop_on_drop", True, "needs an [object]: only a free object can be dropped"
-            )
-        stop = ObjectDropped(self.object_target()) if stop_on_drop else None
+        stop = self.run_stop(stop_on_drop)
         plant = self.plant()
         sim, q0 = self.build(plant)
         power = 1.0
@@ -615,6 +609,22 @@ class Scenario:
         result = sim.run(
             self.duration, q0, progress=progress, stop_when=stop, log_every=self.log_every
         )
+        return self.described(result, sim, plant)
+
+    def run_stop(self, stop_on_drop: bool) -> ObjectDropped | None:
+        """:meth:`run`'s stop condition (None: the whole duration)."""
+        if not isinstance(stop_on_drop, bool):
+            raise SpecError("stop_on_drop", stop_on_drop, "must be true or false")
+        if stop_on_drop and self.object is None:
+            raise SpecError(
+                "stop_on_drop", True, "needs an [object]: only a free object can be dropped"
+            )
+        return ObjectDropped(self.object_target()) if stop_on_drop else None
+
+    def described(
+        self, result: SimulationResult, sim: Simulator, plant: HandModel
+    ) -> SimulationResult:
+        """:meth:`run`'s metadata on a run of ``sim`` (built by :meth:`build` on ``plant``)."""
         result.metadata.update(scenario=self.name, hand=self.hand, **sim.controller.describe())
         result.metadata["substeps_auto"] = self.substeps is None
         result.metadata["gravity_vector"] = plant.gravity_vector.tolist()

@@ -51,6 +51,10 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
+#: :meth:`ClosedLoop.advance`'s logs: rows, commanded torques, measured forces,
+#: object rows, applied torques (the last three None where there are none).
+Logs = tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]
+
 #: How often the state is checked for divergence [steps].
 CHECK_EVERY = 64
 #: Steps of reference planned at once when stepping without a log.
@@ -361,12 +365,25 @@ class ClosedLoop:
         stop_when: StopCondition | None = None,
     ) -> SimulationResult:
         """Advance ``m`` steps and return them as a :class:`SimulationResult`."""
+        k0 = self.k
+        logs = self.advance(m, progress, exact_plan=True, stop_when=stop_when)
+        return self.result(k0, m, logs, stop_when)
+
+    def result(
+        self,
+        k0: int,
+        m: int,
+        logs: Logs,
+        stop_when: StopCondition | None,
+    ) -> SimulationResult:
+        """The :class:`SimulationResult` of :meth:`advance`'s ``logs`` of ``m`` steps from ``k0``.
+
+        Read with :attr:`stopped` as the advance left it (a lockstep batch
+        sets it the same way).
+        """
         sim, hand = self.sim, self.sim.plant
         n, nf, dt = self.n, self.nf, sim.dt
-        k0 = self.k
-        rows, tau_log, meas_log, object_log, applied_log = self.advance(
-            m, progress, exact_plan=True, stop_when=stop_when
-        )
+        rows, tau_log, meas_log, object_log, applied_log = logs
         plan = sim.controller.tracked(self.plan)  # type: ignore[arg-type]
         metadata: dict[str, object] = {"dt": dt, "substeps": sim.substeps}
         if self.physics.name != "pinocchio":

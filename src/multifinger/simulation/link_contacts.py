@@ -344,6 +344,15 @@ class LinkContacts:
                 b.jacobian,
             )
 
+        # the same call's arguments for the lockstep batch (None: placements copied from Python)
+        kernel.batch_args = (  # type: ignore[attr-defined]
+            None
+            if refresh is not None
+            else (
+                shape, bound, law, row, placements, jac, v, table, support, b.slip, h, b.depth,
+                b.points, b.normals, b.sliding, b.near, b.force, b.stiffness, b.damping, b.jacobian,
+            )
+        )  # fmt: skip
         return kernel
 
 

@@ -58,6 +58,24 @@ CONTACT_WIDTH = 11
 
 
 @dataclass(frozen=True)
+class AdvanceParts:
+    """What :meth:`ObjectWorld.advance_kernel`'s compiled call is made of, for a lockstep batch.
+
+    ``world_advance(*before, wrench, *after)`` is the call, with ``wrench``
+    the push acting at ``clock[0]`` (``pushes.wrench``) or zeros; then the
+    clock and the scene's time move by ``h`` [s].
+    """
+
+    scene: ObjectScene
+    clock: np.ndarray
+    pushes: PushStage
+    has_ground: bool
+    h: float
+    before: tuple
+    after: tuple
+
+
+@dataclass(frozen=True)
 class GraspIO:
     """Object and contact measurements a grasp controller reads (views, refreshed per step).
 
@@ -398,6 +416,11 @@ class ObjectWorld:
                 damping,
             )
 
+        # the same call's arguments, for the lockstep batch (one compiled loop over P runs)
+        kernel.batch_args = (  # type: ignore[attr-defined]
+            shape, law, patch, row, tip_positions, tip_velocities, radius, slip, torsion, moment,
+            h, force, stiffness, damping,
+        )  # fmt: skip
         return kernel
 
     def _python_law_kernel(
@@ -500,6 +523,16 @@ class ObjectWorld:
             clock[0] += h
             scene.time += h
 
+        # what the lockstep batch needs to make the same call (its wrench in a buffer of its own)
+        kernel.batch_parts = AdvanceParts(  # type: ignore[attr-defined]
+            scene,
+            clock,
+            pushes,
+            has_ground,
+            h,
+            (tip_force, moment, row),
+            (link_force, link_points, *buffers, h),
+        )
         return kernel
 
     def _python_law_advance(

@@ -366,6 +366,19 @@ class Simulator:
             MemoryLimitError: If the logs would not fit in the memory
                 available (checked before the run starts).
         """
+        steps = self.start_run(duration, q0, v0, stop_when, log_every)
+        result = self.record(steps, progress=progress, stop_when=stop_when, log_every=log_every)
+        return self.finish_run(result, duration)
+
+    def start_run(
+        self,
+        duration: float,
+        q0: np.ndarray | None,
+        v0: np.ndarray | None,
+        stop_when: StopCondition | None,
+        log_every: int = 1,
+    ) -> int:
+        """:meth:`run`'s checks and :meth:`reset`; the steps to record."""
         duration = v.in_range(duration, "duration", 0.0, 1e5, "s")
         steps = round(duration / self.dt) + 1
         every = self._log_every(log_every, steps)
@@ -380,7 +393,12 @@ class Simulator:
         self._check_stop(stop_when)
         self.check_memory(steps, every)
         self.reset(q0, v0)
-        result = self.record(steps, progress=progress, stop_when=stop_when, log_every=log_every)
+        return steps
+
+    @staticmethod
+    def finish_run(result: SimulationResult, duration: float) -> SimulationResult:
+        """:meth:`run`'s last words on its record: the duration as asked."""
+        duration = float(duration)
         stopped = result.metadata.get("stopped_early")
         if stopped is None:
             result.metadata["duration"] = duration

@@ -126,12 +126,16 @@ class PinocchioPlant:
         q, vel, tip, fresh = self.q, self.v, self.tip, self._fresh
         hand_kinematics = hand.kinematics_kernel(tip)
         forces: Callable[[], None] | None = None
+        #: The bound parts a lockstep batch calls itself (see :meth:`lockstep_parts`).
+        self._parts: dict[str, Any] = {"hand_kinematics": hand_kinematics, "h": h}
         if contact is not None:
             forces = contact.forces_kernel(tip[0], tip[1], tip[2])
         if world is not None:
             forces = world.contact_kernel(tip[0], tip[1], tip[2], h)
+            self._parts["tips"] = forces
             if world.links is not None and world.links.n_links:
                 tip_forces, link_forces = forces, world.link_kernel(hand, vel, h)
+                self._parts["links"] = link_forces
 
                 def forces() -> None:
                     tip_forces()
@@ -154,6 +158,17 @@ class PinocchioPlant:
             self.step = self._world_step(h, kinematics)
         else:
             self.step = self._explicit_step(h, kinematics, has_contact=forces is not None)
+
+    def lockstep_parts(self) -> dict[str, Any]:
+        """The parts of the bound step, as a lockstep batch makes the same calls.
+
+        ``hand_kinematics`` (``f(q, v)``), ``tips`` and ``links`` (the
+        contact kernels, their ``batch_args``), ``coupled`` (the coupled
+        step's kernel and its arguments after ``M, nle, tau``), ``advance``
+        (the object's, its ``batch_parts``) and ``h`` [s]; only what this
+        plant has (``coupled`` only with a coupled free object).
+        """
+        return self._parts
 
     def kinematics(self) -> None:  # replaced by the bound kernel at reset
         """Refresh the fingertips' positions, velocities, Jacobian and contact forces."""
@@ -192,6 +207,7 @@ class PinocchioPlant:
         coupled = self.world.coupled  # type: ignore[union-attr]  # read at each reset
         implicit = self._coupled_step(h) if coupled else self._implicit_step(h)
         advance = self.world.advance_kernel(h, self.tip[2])  # type: ignore[union-attr]
+        self._parts["advance"] = advance
         fresh = self._fresh
 
         def step(tau: np.ndarray) -> None:
@@ -234,6 +250,7 @@ class PinocchioPlant:
         def step(tau: np.ndarray) -> None:
             kernel(crba(model, data, q), nle(model, data, q, vel), tau, *fixed, *links)
 
+        self._parts["coupled"] = (kernel, (*fixed, *links))
         return step
 
     def _implicit_step(self, h: float) -> Callable[[np.ndarray], None]:
