@@ -32,6 +32,7 @@ from multifinger.exceptions import (
     DamagedFileError,
     FieldPathError,
     MultifingerError,
+    NotBatchableError,
     OutputPathError,
     SimulationDivergedError,
     SpecError,
@@ -56,6 +57,7 @@ from multifinger.robustness.sampling import (
     trial_values,
 )
 from multifinger.scenarios import Scenario
+from multifinger.simulation.lockstep import prepare_run, run_prepared
 
 log = logging.getLogger(__name__)
 
@@ -91,6 +93,10 @@ class Campaign:
         early_stop: End each run once its object is dropped
             (``Scenario.run(stop_on_drop=True)``): the ``dropped`` verdict is
             that of the full run, the metrics cover the samples up to the stop.
+        lockstep: Run a chunk's batchable cases together
+            (:func:`run_lockstep_cases`; the same entries but the timings);
+            False: one after the other. Not part of :meth:`config` (the
+            results do not depend on it).
     """
 
     scenario: Scenario
@@ -101,6 +107,7 @@ class Campaign:
     compare: tuple[Comparison, ...] = ()
     seeds: tuple[str, ...] = ()
     early_stop: bool = True
+    lockstep: bool = True
 
     @property
     def n_trials(self) -> int:
@@ -185,6 +192,12 @@ class Campaign:
     def run_case(self, case: int) -> dict[str, Any]:
         """Run one case: :func:`run_trial`."""
         return run_trial(self, case)
+
+    def run_cases(self, cases: Sequence[int]) -> list[dict[str, Any]]:
+        """Several cases: in lockstep (:func:`run_lockstep_cases`) unless ``lockstep`` is off."""
+        if not self.lockstep or len(cases) < 2:
+            return [self.run_case(c) for c in cases]
+        return run_lockstep_cases(self, cases)
 
     def check_entry(self, c: int, entry: dict[str, Any]) -> str | None:
         """Why a checkpointed entry of case ``c`` is damaged, or None (it may be reused)."""
@@ -428,7 +441,8 @@ def run_trial(campaign: Campaign, case: int) -> dict[str, Any]:
         return _run_trial(campaign, case)
 
 
-def _run_trial(campaign: Campaign, case: int) -> dict[str, Any]:
+def _entry_of(campaign: Campaign, case: int) -> dict[str, Any]:
+    """A case's entry before it runs: what identifies it, the fields at their defaults."""
     trial, setting = campaign.case(case)
     entry: dict[str, Any] = {"case": case, "trial": trial}
     if campaign.compare:
@@ -438,17 +452,20 @@ def _run_trial(campaign: Campaign, case: int) -> dict[str, Any]:
     entry.update(status="ok", success=False, error=None, diverged=False)
     entry.update(dict.fromkeys(METRICS))
     entry.update(stopped_early=None, simulated_s=None)
-    start, cpu = time.perf_counter(), time.thread_time()
+    return entry
+
+
+def _fill(entry: dict[str, Any], simulate: Callable[[], tuple[Scenario, Any]]) -> None:
+    """The entry's outcome: ``simulate()`` gives the variant and its result (or raises)."""
     try:
-        sc = campaign.variant(trial, setting)
-        result = sc.run(stop_on_drop=campaign.early_stop)
+        sc, result = simulate()
         summary = sc.summary(result)
     except SimulationDivergedError as e:
         entry.update(status="diverged", diverged=True, error=" ".join(str(e).split()))
     except MultifingerError as e:
         entry.update(status="error", error=" ".join(str(e).split()))
     except (ValueError, ArithmeticError) as e:  # numpy's LinAlgError is a ValueError
-        log.info("case %d: %s", case, e, exc_info=True)
+        log.info("case %d: %s", entry["case"], e, exc_info=True)
         entry.update(status="error", error=f"{type(e).__name__}: {' '.join(str(e).split())}")
     else:
         o, contacts = summary["object"], summary["contacts"]
@@ -463,6 +480,18 @@ def _run_trial(campaign: Campaign, case: int) -> dict[str, Any]:
         stopped = summary.get("stopped_early")
         entry["stopped_early"] = None if stopped is None else stopped["reason"]
         entry["simulated_s"] = float(result.t[-1])
+
+
+def _run_trial(campaign: Campaign, case: int) -> dict[str, Any]:
+    trial, setting = campaign.case(case)
+    entry = _entry_of(campaign, case)
+    start, cpu = time.perf_counter(), time.thread_time()
+
+    def simulate() -> tuple[Scenario, Any]:
+        sc = campaign.variant(trial, setting)
+        return sc, sc.run(stop_on_drop=campaign.early_stop)
+
+    _fill(entry, simulate)
     # Timings (the only fields that depend on where and how the case ran):
     # the wall time and the CPU time of the thread that ran it (which a shared,
     # oversubscribed machine inflates less).
@@ -471,10 +500,82 @@ def _run_trial(campaign: Campaign, case: int) -> dict[str, Any]:
     return entry
 
 
-def run_chunk(campaign: Any, cases: Sequence[int]) -> list[dict[str, Any]]:
-    """Run several cases (one task of a runner): ``campaign.run_case`` of each.
+def _raise(error: BaseException) -> Any:
+    raise error
 
-    The cases run one after the other, so they share their hand models
+
+def run_lockstep_cases(campaign: Campaign, cases: Sequence[int]) -> list[dict[str, Any]]:
+    """Run cases as one lockstep batch (:mod:`multifinger.simulation.lockstep`) where it can.
+
+    Each case's variant is built and its run prepared as ``Scenario.run``
+    does; the prepared runs step together; each entry is then filled from its
+    run's result exactly as :func:`run_trial` fills it (the same verdicts,
+    metrics, counts, stops and simulated times: the runs are the same bit
+    for bit). A case the batch refuses
+    (:class:`~multifinger.exceptions.NotBatchableError`: noise, sensor
+    faults, contact phases, another plant ...) runs alone after the batch,
+    by :func:`run_trial`. Timings: each entry's own building and summary plus
+    an equal share of the batch's.
+    """
+    with _quiet_library_warnings():
+        return _run_lockstep_cases(campaign, cases)
+
+
+def _run_lockstep_cases(campaign: Campaign, cases: Sequence[int]) -> list[dict[str, Any]]:
+    entries: dict[int, dict[str, Any]] = {}
+    prepared: list[tuple[int, Scenario, Any, float, float]] = []
+    alone: list[int] = []
+    for c in cases:
+        trial, setting = campaign.case(c)
+        entry = _entry_of(campaign, c)
+        start, cpu = time.perf_counter(), time.thread_time()
+        try:
+            sc = campaign.variant(trial, setting)
+            run = prepare_run(sc, campaign.early_stop, len(prepared))
+        except NotBatchableError as e:
+            log.info("case %d runs alone: %s", c, e)
+            alone.append(c)
+            continue
+        except Exception as e:  # the run's own error: its entry, as run_trial records it
+            _fill(entry, lambda e=e: _raise(e))
+            entry["wall_s"] = time.perf_counter() - start
+            entry["cpu_s"] = time.thread_time() - cpu
+            entries[c] = entry
+            continue
+        entries[c] = entry
+        prepared.append((c, sc, run, time.perf_counter() - start, time.thread_time() - cpu))
+    if prepared:
+        start, cpu = time.perf_counter(), time.thread_time()
+        try:
+            results = run_prepared([run for _, _, run, _, _ in prepared])
+        except NotBatchableError as e:
+            log.info("cases %s run alone: %s", [c for c, *_ in prepared], e)
+            alone.extend(c for c, *_ in prepared)
+            prepared = []
+            results = []
+        wall_share = (time.perf_counter() - start) / max(1, len(prepared))
+        cpu_share = (time.thread_time() - cpu) / max(1, len(prepared))
+        for (c, sc, _, wall, used), got in zip(prepared, results, strict=True):
+            entry = entries[c]
+            start, cpu = time.perf_counter(), time.thread_time()
+            if isinstance(got, BaseException):
+                _fill(entry, lambda got=got: _raise(got))
+            else:
+                _fill(entry, lambda sc=sc, got=got: (sc, got))
+            entry["wall_s"] = wall + wall_share + time.perf_counter() - start
+            entry["cpu_s"] = used + cpu_share + time.thread_time() - cpu
+    for c in alone:
+        entries[c] = _run_trial(campaign, c)
+    return [entries[c] for c in cases]
+
+
+def run_chunk(campaign: Any, cases: Sequence[int]) -> list[dict[str, Any]]:
+    """Run several cases (one task of a runner): ``campaign.run_cases``, else ``run_case`` of each.
+
+    A :class:`Campaign` runs the chunk's batchable cases as one lockstep
+    batch (:func:`run_lockstep_cases`: the same entries but the timings),
+    each run with a hand of its own (one per place in the batch, built once
+    per chunk). Cases run one after the other share their hand models
     (:func:`~multifinger.model.reuse.reusing_models`: each hand built once
     per chunk, not once per case; the same numbers), and allocation failures
     are counted, not diagnosed
@@ -482,6 +583,9 @@ def run_chunk(campaign: Any, cases: Sequence[int]) -> list[dict[str, Any]]:
     an entry records only ``allocation_failures``; the same runs).
     """
     with reusing_models(), counting_failures_only():
+        run_cases = getattr(campaign, "run_cases", None)
+        if run_cases is not None:
+            return run_cases(cases)  # type: ignore[no-any-return]
         return [campaign.run_case(c) for c in cases]
 
 
@@ -751,5 +855,6 @@ __all__ = [
     "prepare",
     "run_campaign",
     "run_chunk",
+    "run_lockstep_cases",
     "run_trial",
 ]
