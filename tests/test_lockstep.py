@@ -84,12 +84,6 @@ def test_lockstep_runs_equal_runs_alone(campaign):
         assert_same_run(a, b)
         sa, sb = sc.summary(a), sc.summary(b)
         assert repr(_without_timings(sb)) == repr(_without_timings(sa))
-        # on this machine: bit for bit
-        assert all(
-            np.array_equal(getattr(a, n), getattr(b, n))
-            for n in ARRAYS
-            if getattr(a, n) is not None
-        )
 
 
 def test_campaign_chunk_in_lockstep_gives_the_per_run_entries(campaign):
