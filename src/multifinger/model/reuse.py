@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import threading
 from collections.abc import Callable, Hashable, Iterator
 from typing import Any, TypeVar
 
@@ -51,6 +52,14 @@ def reusing_models() -> Iterator[None]:
         _REUSE.reset(token)
 
 
+#: Each thread's caches of :func:`separate_models`, by slot. Unlike
+#: :func:`reusing_models`' cache they outlive the block: a campaign worker's
+#: next chunk finds slot p's hand built (a hand and its link capsules cost
+#: ~8 ms, as much as a short run). At most :data:`SLOT_ENTRIES` per slot.
+_SLOTS = threading.local()
+SLOT_ENTRIES = 16
+
+
 @contextlib.contextmanager
 def separate_models(slot: Hashable) -> Iterator[None]:
     """Within :func:`reusing_models`, models built here belong to ``slot``.
@@ -58,14 +67,20 @@ def separate_models(slot: Hashable) -> Iterator[None]:
     A lockstep batch (:mod:`multifinger.simulation.lockstep`) steps P runs
     at once, so they must not share a hand: run p of every batch builds in
     slot p, and reuses only what slot p's earlier runs built (they are over
-    by then). Outside :func:`reusing_models` it does nothing (nothing is
-    shared there).
+    by then; the slots of a thread are kept from one block to the next, see
+    :data:`_SLOTS`). Outside :func:`reusing_models` it does nothing (nothing
+    is shared there).
     """
-    outer = _REUSE.get()
-    if outer is None:
+    if _REUSE.get() is None:
         yield
         return
-    token = _REUSE.set(outer.setdefault(("separate slot", slot), {}))
+    slots = getattr(_SLOTS, "caches", None)
+    if slots is None:
+        slots = _SLOTS.caches = {}
+    cache = slots.setdefault(slot, {})
+    while len(cache) > SLOT_ENTRIES:  # the oldest first: a long-lived worker stays bounded
+        cache.pop(next(iter(cache)))
+    token = _REUSE.set(cache)
     try:
         yield
     finally:
@@ -99,4 +114,4 @@ def reusing() -> bool:
     return _REUSE.get() is not None
 
 
-__all__ = ["reused", "reusing", "reusing_models"]
+__all__ = ["reused", "reusing", "reusing_models", "separate_models"]

@@ -141,13 +141,33 @@ class _Run:
         hand = plant.hand
         self.kinematics = parts["hand_kinematics"]
         self.model, self.data, self.q, self.v = hand.model, hand.data, plant.q, plant.v
-        n = hand.nq
-        self.mass, self.bias = np.zeros((n, n)), np.zeros(n)
+        # Pinocchio's own buffers, which crba and nonLinearEffects fill (and return copies of)
+        self.mass, self.bias = self.data.M, self.data.nle
+        mass = crba_view_check(hand)
+        if mass is not None:
+            raise NotBatchableError(mass)
         adv = parts["advance"].batch_parts
         self.advance = adv
         self.scene, self.clock, self.pushes = adv.scene, adv.clock, adv.pushes
         self.has_ground, self.h = adv.has_ground, adv.h
         self.push, self.wrench, self.pushed = adv.pushes.wrench, np.zeros(6), False
+
+
+def crba_view_check(hand: Any) -> str | None:
+    """Why ``hand.data.M`` / ``data.nle`` are not Pinocchio's live buffers here, or None.
+
+    Checked on the hand's own data: two reads share memory, and ``crba``'s
+    answer (a copy) lands in them.
+    """
+    model, data = hand.model, hand.data
+    q, v = pin.neutral(model) + 0.1, np.full(model.nv, 0.2)
+    mass, bias = data.M, data.nle
+    ok = np.shares_memory(mass, data.M) and np.shares_memory(bias, data.nle)
+    ok = ok and np.array_equal(pin.crba(model, data, q), mass)
+    ok = ok and np.array_equal(pin.nonLinearEffects(model, data, q, v), bias)
+    if ok:
+        return None
+    return "Pinocchio's data.M and data.nle are copies on this build, not its buffers"
 
 
 def refusal(plant: Any) -> str | None:
@@ -249,9 +269,9 @@ class BatchPinocchioPlant:
         for p in live:
             if go[p]:
                 r = runs[p]
-                try:
-                    r.mass[...] = crba(r.model, r.data, r.q)
-                    r.bias[...] = nle(r.model, r.data, r.q, r.v)
+                try:  # into r.mass, r.bias (the coupled step reads them there)
+                    crba(r.model, r.data, r.q)
+                    nle(r.model, r.data, r.q, r.v)
                 except Exception as e:
                     self.on_error(p, e)
         self._coupled_all(self.coupled, go)
