@@ -504,6 +504,10 @@ def _raise(error: BaseException) -> Any:
     raise error
 
 
+def _pair(sc: Scenario, result: Any) -> tuple[Scenario, Any]:
+    return sc, result
+
+
 def run_lockstep_cases(campaign: Campaign, cases: Sequence[int]) -> list[dict[str, Any]]:
     """Run cases as one lockstep batch (:mod:`multifinger.simulation.lockstep`) where it can.
 
@@ -537,7 +541,7 @@ def _run_lockstep_cases(campaign: Campaign, cases: Sequence[int]) -> list[dict[s
             alone.append(c)
             continue
         except Exception as e:  # the run's own error: its entry, as run_trial records it
-            _fill(entry, lambda e=e: _raise(e))
+            _fill(entry, functools.partial(_raise, e))
             entry["wall_s"] = time.perf_counter() - start
             entry["cpu_s"] = time.thread_time() - cpu
             entries[c] = entry
@@ -559,9 +563,9 @@ def _run_lockstep_cases(campaign: Campaign, cases: Sequence[int]) -> list[dict[s
             entry = entries[c]
             start, cpu = time.perf_counter(), time.thread_time()
             if isinstance(got, BaseException):
-                _fill(entry, lambda got=got: _raise(got))
+                _fill(entry, functools.partial(_raise, got))
             else:
-                _fill(entry, lambda sc=sc, got=got: (sc, got))
+                _fill(entry, functools.partial(_pair, sc, got))
             entry["wall_s"] = wall + wall_share + time.perf_counter() - start
             entry["cpu_s"] = used + cpu_share + time.thread_time() - cpu
     for c in alone:

@@ -227,7 +227,8 @@ class LockstepBatch:
         self.m = steps
         lanes = self.lanes
         plant_taus = [lane.total if self.has_limits else lane.tau for lane in lanes]
-        self.plant = BatchPinocchioPlant([lane.sim.physics for lane in lanes], plant_taus)
+        physics = [lane.sim.physics for lane in lanes]  # each checked by refusal()
+        self.plant = BatchPinocchioPlant(physics, plant_taus)  # type: ignore[arg-type]
         self.plant.on_error = self._fail  # type: ignore[method-assign]
         self.substeps = np.array([lane.sim.substeps for lane in lanes])
         self.log_rows = typed_list(
