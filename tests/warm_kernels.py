@@ -9,7 +9,8 @@ later process loads the kernels from the cache. Variants it misses compile
 where they are first called, as without it.
 
 Families, about equal in compile time: ``batch`` (the lockstep simulator and
-the GA's compiled fitness, then the finger links' contacts) and ``grasp`` (the
+the GA's compiled fitness, then the finger links' contacts and the grasps'
+lockstep batch, :mod:`multifinger.simulation.lockstep`) and ``grasp`` (the
 free-object worlds and the coupled step of the built-in grasp scenarios, every
 object shape, the soft contact).
 """
@@ -39,6 +40,10 @@ def batch() -> None:
     scenario("paper-test1-step", {"duration": 0.05}).run()
     _inverse_kinematics()
     scenario("tripod-hold", {"duration": 0.05}).run()  # by now ``grasp`` cached the world's
+    from multifinger.simulation.lockstep import run_scenarios
+
+    tripod = scenario("tripod-hold", {"duration": 0.05})
+    run_scenarios([tripod, tripod], stop_on_drop=True)  # the lockstep batch's P-run loops
 
 
 def _inverse_kinematics() -> None:
