@@ -169,3 +169,36 @@ def test_typed_lists_reference_the_runs_arrays():
     assert log[1].tolist() == [1.0, 2.0, 3.0] and not log[0].any()
     with pytest.raises(NotBatchableError, match="differ in type"):
         typed_list([(tau, log), (np.zeros(3, dtype=np.int64), log)], "test")
+
+
+def test_grasp_tuning_scores_in_lockstep_equal_the_runs_alone(monkeypatch):
+    """evaluate_objective's grasp individuals (held, dropped, refused) in one batch."""
+    from multifinger.tuning import GainSet, TuningObjective, evaluate_objective
+    from multifinger.tuning import objective as tuning_objective
+    from multifinger.tuning.fitness import GraspFitness
+
+    hold = scenario("tripod-hold", {"duration": 0.4, "contact.friction": 0.35})
+    gains = GainSet.create(
+        hold,
+        ["grasp.kp", "grasp.kv", "grasp.min_normal_force", "grasp.max_normal_force"],
+        {"grasp.kp": (1.0, 3000.0), "grasp.kv": (1.0, 300.0)},
+    )
+    x = np.array(
+        [
+            [500.0, 50.0, 0.5, 5.0],
+            [1500.0, 150.0, 2.0, 8.0],
+            [60.0, 5.0, 0.1, 3.0],  # soft: drops
+            [500.0, 50.0, 4.0, 3.5],  # refused: min above max
+            [2000.0, 10.0, 1.0, 6.0],
+        ]
+    )
+    objective = TuningObjective(gains, GraspFitness())
+    batched = evaluate_objective(hold, x, objective)
+
+    def alone(*args, **kwargs):
+        raise NotBatchableError("this test's runs alone")
+
+    monkeypatch.setattr(tuning_objective, "prepare_run", alone)
+    each = evaluate_objective(hold, x, objective)
+    np.testing.assert_allclose(batched[0], each[0], rtol=0.0, atol=TOLERANCE)
+    assert batched[1] == each[1]

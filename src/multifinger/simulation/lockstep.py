@@ -490,11 +490,18 @@ def prepare_run(sc: Scenario, stop_on_drop: bool, slot: int) -> PreparedRun:
     return PreparedRun(sc, plant, sim, steps, stop)
 
 
-def run_prepared(runs: Sequence[PreparedRun]) -> list[SimulationResult | BaseException]:
+def run_prepared(
+    runs: Sequence[PreparedRun], *, described: bool = True
+) -> list[SimulationResult | BaseException]:
     """Run prepared runs (of one length) as one :class:`LockstepBatch`.
 
+    Args:
+        runs: The prepared runs.
+        described: Give ``Scenario.run``'s results (its metadata added);
+            False: ``Simulator.run``'s (what tuning scores).
+
     Returns:
-        Per run, ``Scenario.run``'s result or the exception its run raised.
+        Per run, the result or the exception its run raised.
 
     Raises:
         NotBatchableError: Runs that cannot share a batch (other lengths,
@@ -510,7 +517,10 @@ def run_prepared(runs: Sequence[PreparedRun]) -> list[SimulationResult | BaseExc
             out.append(got)
             continue
         try:
-            out.append(run.finished(got))
+            if described:
+                out.append(run.finished(got))
+            else:
+                out.append(Simulator.finish_run(got, run.scenario.duration))
         except Exception as e:  # pragma: no cover - as the run alone would raise
             out.append(e)
     return out

@@ -30,15 +30,23 @@ from typing import Any
 
 import numpy as np
 
-from multifinger.exceptions import SpecError, UnreachableTargetError, UnstableGainsError
+from multifinger.exceptions import (
+    NotBatchableError,
+    SimulationDivergedError,
+    SpecError,
+    UnreachableTargetError,
+    UnstableGainsError,
+)
 from multifinger.model.reuse import reusing_models
 from multifinger.scenarios import Scenario
+from multifinger.simulation.lockstep import PreparedRun, prepare_run, run_prepared
 from multifinger.tuning.faults import RobustnessSet, robustness_set
 from multifinger.tuning.fitness import (
     REFUSED_PENALTY,
     Eq75Fitness,
     FitnessFunction,
     FitnessWeights,
+    divergence_penalty,
     fitness_function,
     unstable_penalty,
 )
@@ -69,28 +77,69 @@ class TuningObjective:
 def _evaluate_runs(
     scenario: Scenario, x: np.ndarray, objective: TuningObjective
 ) -> tuple[np.ndarray, int]:
-    """One single-run simulation per individual (any gain set).
+    """One simulation per individual (any gain set), the grasps' in lockstep.
 
     Impedance gains that break eq. (74) are refused by the variant's build
     (:class:`~multifinger.exceptions.UnstableGainsError`, with the variant's
-    own contact stiffness) before anything is simulated.
+    own contact stiffness) before anything is simulated. The individuals of a
+    grasp run as one lockstep batch (:mod:`multifinger.simulation.lockstep`:
+    each run's result that of :func:`~multifinger.tuning.evaluate.run_scored`,
+    so the same scores); what the batch refuses runs alone.
     """
     from multifinger.tuning import evaluate
 
     gains, fitness = objective.gains, objective.fitness
     out = np.empty(len(x))
     steps = 0
+    prepared: list[tuple[int, Scenario, PreparedRun]] = []
+    alone: list[tuple[int, Scenario]] = []
     for i, row in enumerate(x):
         try:
             variant = gains.apply(scenario, row)
+            if len(x) < 2:
+                raise NotBatchableError("a single run")
+            quiet = dataclasses.replace(variant, noise=None)  # as run_scored builds it
+            stop = fitness.stops_on_drop and variant.object is not None
+            prepared.append((i, variant, prepare_run(quiet, stop, len(prepared))))
+        except NotBatchableError:
+            alone.append((i, variant))
+        except Exception as e:  # as the run alone: a penalty, or raised
+            out[i], n = _failed(scenario, row, e)
+            steps += n
+    if prepared:
+        try:
+            results = run_prepared([p for _, _, p in prepared], described=False)
+        except NotBatchableError as e:
+            log.debug("%s: individuals alone (%s)", scenario.name, e)
+            alone = sorted(alone + [(i, v) for i, v, _ in prepared], key=lambda t: t[0])
+            results = []
+        for (i, variant, _), got in zip(prepared, results, strict=False):
+            if isinstance(got, SimulationDivergedError):
+                duration = variant.duration
+                out[i] = float(divergence_penalty(min(got.time, duration), duration))
+                n = int(got.step)
+            elif isinstance(got, BaseException):
+                out[i], n = _failed(scenario, x[i], got)
+            else:
+                out[i], n = float(fitness.score(variant, got)), len(got.t)
+            steps += n
+    for i, variant in alone:
+        try:
             out[i], n, _ = evaluate.run_scored(variant, fitness)
-        except UnstableGainsError:
-            out[i], n = unstable_penalty(0.0), 0
-        except (SpecError, UnreachableTargetError) as e:
-            log.debug("%s: values %s refused (%s)", scenario.name, row.tolist(), e)
-            out[i], n = REFUSED_PENALTY, 0
+        except Exception as e:
+            out[i], n = _failed(scenario, x[i], e)
         steps += n
     return out, steps
+
+
+def _failed(scenario: Scenario, row: np.ndarray, error: BaseException) -> tuple[float, int]:
+    """An individual's penalty for what its build or run raised, or the error raised again."""
+    if isinstance(error, UnstableGainsError):
+        return unstable_penalty(0.0), 0
+    if isinstance(error, (SpecError, UnreachableTargetError)):
+        log.debug("%s: values %s refused (%s)", scenario.name, row.tolist(), error)
+        return REFUSED_PENALTY, 0
+    raise error
 
 
 def evaluate_objective(
