@@ -363,6 +363,11 @@ class LockstepBatch:
         action = [NOTHING_ALLOCATED] * count
         substeps = self.substeps
         most = int(substeps.max())
+        taus = [lane.tau for lane in lanes]
+        befores = [lane.steps.before for lane in lanes]
+        allocates = [lane.steps.allocate for lane in lanes]
+        finishes = [lane.steps.finish for lane in lanes]
+        stats = [lane.steps.stats for lane in lanes]
         check_from = 0
         live = list(range(count))
         with np.errstate(all="ignore"):  # divergence is detected and reported by the checks
@@ -373,22 +378,20 @@ class LockstepBatch:
                 log_rows_all(j, self.log_rows, go)
                 for p in live:
                     if go[p]:
-                        lane = lanes[p]
                         try:
-                            lane.steps.before(i, lane.tau)
+                            befores[p](i, taus[p])
                         except Exception as e:
                             self._fail(p, e)
-                        released[p] = lane.steps.stats.released
+                        released[p] = stats[p].released
                 grasp_command_all(i, released, self.commands, go, outcome, touching)
                 want: list[int] = []
                 for p in live:
                     if go[p]:
-                        lane = lanes[p]
-                        steps = lane.steps
                         try:
-                            a = steps.allocate(int(outcome[p]), int(touching[p]))
+                            a = allocates[p](int(outcome[p]), int(touching[p]))
                             if a == RUN_KERNEL:
-                                fixed = steps.every_arguments()  # type: ignore[misc]
+                                lane = lanes[p]
+                                fixed = lane.steps.every_arguments()  # type: ignore[misc]
                                 if fixed is not lane.qp_fixed:
                                     lane.qp_fixed = fixed
                                     self._qp_stale = True
@@ -401,7 +404,10 @@ class LockstepBatch:
                     self._allocations(want)
                 for p in live:
                     if go[p] and action[p] != NOTHING_ALLOCATED:
-                        lanes[p].steps.finish(lanes[p].tau)
+                        try:
+                            finishes[p](taus[p])
+                        except Exception as e:
+                            self._fail(p, e)
                 if self.has_limits:
                     limit_torques_all(j, self.torques, go)
                 else:

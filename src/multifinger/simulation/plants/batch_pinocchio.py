@@ -72,10 +72,16 @@ def coupled_step_with_links_all(args, go):  # pragma: no cover - compiled
 
 @jit
 def world_advance_all(args, go):  # pragma: no cover - compiled
-    """:func:`~multifinger.objects.kernels.world_advance` of every run with ``go[p]``."""
+    """:func:`~multifinger.objects.kernels.world_advance` of every run with ``go[p]``.
+
+    ``args[p]`` is ``(clock, h, arguments)``: the advance, then ``clock[0] += h``
+    (the world's clock, as its bound advance moves it).
+    """
     for p in range(len(args)):
         if go[p]:
-            world_advance(*args[p])
+            clock, h, a = args[p]
+            world_advance(*a)
+            clock[0] += h
 
 
 @jit
@@ -123,9 +129,11 @@ class _Run:
         "bias",
         "clock",
         "data",
+        "early",
         "h",
         "has_ground",
         "kinematics",
+        "late",
         "mass",
         "model",
         "push",
@@ -151,6 +159,9 @@ class _Run:
         self.scene, self.clock, self.pushes = adv.scene, adv.clock, adv.pushes
         self.has_ground, self.h = adv.has_ground, adv.h
         self.push, self.wrench, self.pushed = adv.pushes.wrench, np.zeros(6), False
+        edges = adv.pushes._edges  # the push stage's windows [low, high) [s]
+        self.early = min((low for low, _ in edges), default=np.inf)
+        self.late = max((high for _, high in edges), default=-np.inf)
 
 
 def crba_view_check(hand: Any) -> str | None:
@@ -235,7 +246,11 @@ class BatchPinocchioPlant:
         self.coupled = typed_list(coupled, "coupled step")
         self._coupled_all = coupled_step_with_links_all if self.has_links else coupled_step_all
         self.advance = typed_list(
-            [(*r.advance.before, r.wrench, *r.advance.after) for r in self.runs], "object advance"
+            [
+                (r.clock, float(r.h), (*r.advance.before, r.wrench, *r.advance.after))
+                for r in self.runs
+            ],
+            "object advance",
         )
 
     def kinematics(self, live: Sequence[int], go: np.ndarray) -> None:
@@ -282,20 +297,18 @@ class BatchPinocchioPlant:
                     scene, h = r.scene, r.h
                     if r.has_ground and scene._checked_dt != h:  # ObjectScene.step's check
                         scene._check_stiffness(h)
-                    if r.pushes(r.clock[0]):
+                    t = r.clock[0]
+                    # outside every window's edges the stage answers False: not asked
+                    if r.early <= t < r.late and r.pushes(t):
                         r.wrench[:] = r.push
                         r.pushed = True
                     elif r.pushed:
                         r.wrench[:] = 0.0
                         r.pushed = False
+                    scene.time += h  # as the bound advance (the clock: in the kernel)
                 except Exception as e:
                     self.on_error(p, e)
         world_advance_all(self.advance, go)
-        for p in live:
-            if go[p]:
-                r = runs[p]
-                r.clock[0] += r.h
-                r.scene.time += r.h
 
     def on_error(self, p: int, error: BaseException) -> None:  # replaced by the driver
         """Called with a run whose Python part raised; the driver ends that run."""
