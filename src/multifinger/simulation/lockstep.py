@@ -44,6 +44,7 @@ import numpy as np
 from multifinger.control.grasp_controller import (
     NOTHING_ALLOCATED,
     RUN_KERNEL,
+    GraspController,
     GraspSteps,
 )
 from multifinger.control.kernels import grasp_command
@@ -153,8 +154,10 @@ class _Lane:
         loop.stopped = None
         loop._plan(k0, m)  # as a record: exactly these steps
         steps = getattr(loop.kernel, "lockstep", None)
-        if not isinstance(steps, GraspSteps):  # checked by refusal() first
-            raise NotBatchableError("the controller has no lockstep form")  # pragma: no cover
+        if not isinstance(steps, GraspSteps):  # a subclass with a kernel of its own
+            raise NotBatchableError(
+                f"{type(sim.controller).__name__}'s kernel has no lockstep form (GraspSteps)"
+            )
         self.steps: GraspSteps = steps
         self.rows = np.zeros((m + 1, len(loop.row)))
         self.tau_log = np.empty((m, n))
@@ -167,7 +170,6 @@ class _Lane:
         self.force3 = loop.force.reshape(nf, 3)  # a view, as the driver's
         self.force_start = 2 * n + 6 * nf
         self.qp_fixed: tuple | None = None  # the allocator's kernel arguments in the batch
-        self.done = 0  # steps taken when it left
         self.result: SimulationResult | None = None
         self.error: BaseException | None = None
 
@@ -188,7 +190,7 @@ def refusal(sim: Simulator) -> str | None:
     ctrl = sim.controller
     if getattr(ctrl, "phases", None) is not None:
         return "contact phases switch the contact set (the grasp's switching kernel)"
-    if type(ctrl).__name__ != "GraspController":
+    if not isinstance(ctrl, GraspController):
         return f"the controller is {type(ctrl).__name__}, not a grasp controller"
     return None
 
