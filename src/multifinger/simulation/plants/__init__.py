@@ -4,7 +4,11 @@
   contact, or with a free object and ground (the default of
   :class:`~multifinger.simulation.Simulator`);
 * :class:`~multifinger.crosscheck.mujoco_plant.MujocoPlant`: the same hand and
-  object in MuJoCo (the cross-check's second engine; needs ``mujoco``).
+  object in MuJoCo (the cross-check's second engine; needs ``mujoco``);
+* :class:`~multifinger.simulation.plants.batch_pinocchio.BatchPinocchioPlant`:
+  P bound Pinocchio plants with free objects stepped in lockstep, each
+  compiled kernel called once for all (the grasps' lockstep batch,
+  :mod:`multifinger.simulation.lockstep`).
 """
 
 from multifinger.simulation.plants.base import Plant
