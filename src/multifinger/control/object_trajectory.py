@@ -161,6 +161,9 @@ class ObjectTrajectory:
         for w in self.waypoints:
             goal = np.asarray(w.position)
             s = np.clip((t - (w.time - w.duration)) / w.duration, 0.0, 1.0)[:, None]
+            if not (s > 0.0).any():  # not begun at any of these times: nothing changes
+                start = goal
+                continue
             moving = (s > 0.0) & (s < 1.0)
             shape = 10 * s**3 - 15 * s**4 + 6 * s**5
             rate = (30 * s**2 - 60 * s**3 + 30 * s**4) / w.duration
