@@ -515,6 +515,25 @@ class GraspController(Controller):
                 stats.first_error = str(e)
             stats.last_error = str(e)
 
+        def solve_now(touching: int) -> None:
+            """Allocate the wrench's forces now (a failure answered by :func:`failed`), timed."""
+            t0 = clock()
+            try:
+                if touching == n_tips:  # every tip touching: no mask (the same solve, faster)
+                    allocator.solve_every(
+                        points, normals, wrench, pos, forces,
+                        diagnose=diagnosing and not stats.failures,
+                    )  # fmt: skip
+                else:
+                    forces[:] = allocator.solve(
+                        points, np.negative(normals, out=inward), wrench, center=pos,
+                        active=depth > 0.0, diagnose=diagnosing and not stats.failures,
+                    )  # fmt: skip
+            except InfeasibleGraspError as e:
+                failed(e, depth > 0.0)
+            stats.solve_ns.append(clock() - t0)
+            stats.solves += 1
+
         def kernel(i: int, out: np.ndarray) -> np.ndarray:
             """Every fingertip a contact of its own (no contact switching)."""
             tau = inner(i, out)
@@ -535,22 +554,7 @@ class GraspController(Controller):
                 return tau
             if outcome == ALLOCATE_DROPPED:
                 stats.dropped_torque += 1
-            t0 = clock()
-            try:
-                if touching == n_tips:  # every tip touching: no mask (the same solve, faster)
-                    allocator.solve_every(
-                        points, normals, wrench, pos, forces,
-                        diagnose=diagnosing and not stats.failures,
-                    )  # fmt: skip
-                else:
-                    forces[:] = allocator.solve(
-                        points, np.negative(normals, out=inward), wrench, center=pos,
-                        active=depth > 0.0, diagnose=diagnosing and not stats.failures,
-                    )  # fmt: skip
-            except InfeasibleGraspError as e:
-                failed(e, depth > 0.0)
-            stats.solve_ns.append(clock() - t0)
-            stats.solves += 1
+            solve_now(touching)
             tau += jac_t @ forces_flat
             return tau
 
@@ -621,22 +625,7 @@ class GraspController(Controller):
             if touching == n_tips and every_arguments is not None:
                 if every_arguments() is not None:
                     return RUN_KERNEL
-            t0 = clock()
-            try:
-                if touching == n_tips:
-                    allocator.solve_every(
-                        points, normals, wrench, pos, forces,
-                        diagnose=diagnosing and not stats.failures,
-                    )  # fmt: skip
-                else:
-                    forces[:] = allocator.solve(
-                        points, np.negative(normals, out=inward), wrench, center=pos,
-                        active=depth > 0.0, diagnose=diagnosing and not stats.failures,
-                    )  # fmt: skip
-            except InfeasibleGraspError as e:
-                failed(e, depth > 0.0)
-            stats.solve_ns.append(clock() - t0)
-            stats.solves += 1
+            solve_now(touching)
             return ALLOCATED
 
         def settle(outcome: int, exitflag: int, ns: int) -> None:
