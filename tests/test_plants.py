@@ -6,7 +6,9 @@ for any plant: the motors saturate and the joints stop (the limit stage), the
 sensor faults reach the controller (the sensing stage), pushes reach the object
 and the object's momentum balances the logged contact forces, a run in chunks
 or restored from a saved state equals the whole run bit for bit (one process),
-and a plant that blows up is reported as a divergence at its step.
+and a plant that blows up is reported as a divergence at its step. The
+lockstep batch of grasp runs (``BatchPinocchioPlant``) passes the checks that
+apply to whole runs (it refuses sensors and runs whole runs only).
 """
 
 from __future__ import annotations
@@ -185,3 +187,32 @@ def test_the_state_after_steps_is_the_recorded_sample(whole):
     state = sim.step(37)
     assert np.array_equal(state.q, full.q[37]) and np.array_equal(state.v, full.v[37])
     assert np.array_equal(state.objects[0, :3], full.objects.position[37])
+
+
+def test_the_lockstep_batch_passes_the_same_checks():
+    """``BatchPinocchioPlant`` (simulation/lockstep.py): each run of a batch is checked as above.
+
+    Three tripod-hold runs in one lockstep batch (the suite's push; a heavier
+    object; motors limited to 4 mN m): the first carries the weight and its
+    momentum balances the logged forces and the push; the third's logged
+    torque is its command clipped to the limit, which mattered; and each
+    equals its run alone to 1e-9.
+    """
+    from multifinger.simulation.lockstep import prepare_run, run_prepared
+
+    scenarios = [
+        scenario("tripod-hold", BASE),
+        scenario("tripod-hold", {**BASE, "object.mass": 0.07}),
+        scenario("tripod-hold", {**BASE, "limits.effort": 0.004}),
+    ]
+    batch = run_prepared([prepare_run(sc, False, k) for k, sc in enumerate(scenarios)])
+    first = ("lockstep", scenarios[0], batch[0])
+    test_the_grasp_holds_and_the_fingertips_carry_the_weight(first)
+    test_pushes_reach_the_object_and_its_momentum_balances_the_logged_forces(first)
+    limited = batch[2]
+    assert np.array_equal(limited.tau, np.clip(limited.tau_command, -0.004, 0.004))
+    assert (np.abs(limited.tau_command) > 0.004).any()
+    for sc, run in zip(scenarios, batch, strict=True):
+        alone = sc.run()
+        for name in ("q", "v", "tau", "contact_force"):
+            np.testing.assert_allclose(getattr(run, name), getattr(alone, name), rtol=0, atol=1e-9)
