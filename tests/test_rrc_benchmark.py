@@ -16,6 +16,7 @@ from multifinger.rrc import task
 from multifinger.rrc.benchmark import (
     ENTRY_TYPES,
     FAILURES,
+    HAND_JUMP,
     RRCCampaign,
     _failure,
     draw_trial,
@@ -100,6 +101,32 @@ def test_failure_categories_of_a_floor_goal_missed():
     assert "push tipped the cube" in FAILURES
 
 
+def test_a_hand_that_jumps_between_stages_is_not_a_success(monkeypatch):
+    """A stage followed by another that ends with the hand off its reference: no success.
+
+    The next stage starts on its own start configuration, so the hand would
+    jump there; the trial's cube ends on its goal and is still not a success
+    (the last stage's own error carries into nothing and does not count).
+    """
+    from multifinger.rrc import benchmark, execute
+
+    campaign = RRCCampaign(1, 1)
+    _, goal = draw_trial(campaign.seed, 1, 0)
+
+    def stage(jump: float) -> dict:
+        return {"kind": "push", "hand_jump_rad": jump, "duration_s": 1.0, "max_torque_Nm": 0.1,
+                "max_torque_command_Nm": 0.1, "saturated_fraction": 0.0}  # fmt: skip
+
+    for stages, success in (([stage(1e-9), stage(2.0)], True), ([stage(0.06), stage(0.0)], False)):
+        done = execute.Execution(stages=stages, final=goal.pose, pushes=2)
+        monkeypatch.setattr(execute, "execute_trial", lambda *a, done=done, **k: done)
+        entry = benchmark.run_rrc_trial(campaign, 0)
+        assert entry["success"] is success
+        assert entry["failure"] == (None if success else "hand left its reference")
+        assert entry["max_hand_jump_rad"] == stages[0]["hand_jump_rad"]
+    assert "hand left its reference" in FAILURES
+
+
 def _check_document(doc: dict, level: int, trials: int, episode: float, seed: int = 0) -> None:
     assert doc["config"]["level"] == level and doc["config"]["episode_s"] == episode
     assert doc["config"]["seed"] == seed
@@ -122,7 +149,11 @@ def _check_document(doc: dict, level: int, trials: int, episode: float, seed: in
         # the cost and verdict are the task's, recomputed here from the written poses
         score = goal.evaluate(final)
         assert e["cost"] == pytest.approx(score.cost, abs=1e-5)
-        assert e["success"] == (score.success and e["status"] in ("ok", "no grasp"))
+        jump = max((st["hand_jump_rad"] for st in e["stages"][:-1]), default=0.0)
+        assert e["max_hand_jump_rad"] == pytest.approx(jump, abs=1e-9)
+        assert e["success"] == (
+            score.success and e["status"] in ("ok", "no grasp") and jump <= HAND_JUMP
+        )
         assert (e["failure"] is None) == e["success"] and (e["failure"] in (None, *FAILURES))
         if e["status"] == "no grasp" and e["pushes"] == 0:  # nothing moved the cube
             assert e["final_position"] == e["initial_position"]

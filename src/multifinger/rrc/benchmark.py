@@ -59,9 +59,18 @@ FAILURES = (
     "rotation beyond the grasp",  # level 4: the turn needs a regrasp
     "position missed",  # planned to the goal, ended > 2 cm off
     "rotation missed",  # level 4: planned within 0.4 rad, ended beyond
+    "hand left its reference",  # a stage ended with the hand off its reference (HAND_JUMP)
     "diverged",
     "error",
 )
+
+#: The largest tracking error of the hand at the end of a stage that another stage
+#: follows [rad]. The next stage starts on its own start configuration, so a larger
+#: error would be a jump of the hand between stages, not physics: such a trial is
+#: not a success (``failure`` "hand left its reference"; ``max_hand_jump_rad``).
+#: Measured at level 4 (200 trials): the joint loop's error after a stage's settle
+#: is at most 6 mrad; a finger whose reference ran away ends 1.5-3.8 rad off.
+HAND_JUMP = 0.05
 
 #: Type of each field of an entry (checked when a checkpoint is resumed).
 ENTRY_TYPES: dict[str, tuple[type, ...]] = {
@@ -92,6 +101,7 @@ ENTRY_TYPES: dict[str, tuple[type, ...]] = {
     "max_torque_command_Nm": (int, float, type(None)),
     "saturated_fraction": (int, float, type(None)),
     "simulated_s": (int, float),
+    "max_hand_jump_rad": (int, float),
     "wall_s": (int, float),
     "cpu_s": (int, float),
 }
@@ -231,7 +241,11 @@ class RRCCampaign:
             "robot": self.robot,
             "hand": hand_name(self.robot),
             "torque_limit_Nm": TORQUE_LIMIT,
-            "success": {"position_m": SUCCESS_POSITION, "rotation_rad": SUCCESS_ROTATION},
+            "success": {
+                "position_m": SUCCESS_POSITION,
+                "rotation_rad": SUCCESS_ROTATION,
+                "hand_jump_rad": HAND_JUMP,
+            },
             "planning": planning,
             "planning_sha256": hashlib.sha256(
                 json.dumps(planning, sort_keys=True).encode()
@@ -357,18 +371,24 @@ def run_rrc_trial(campaign: RRCCampaign, case: int) -> dict[str, Any]:
         log.info("rrc trial %d: %s", case, e, exc_info=True)
         entry.update(status="error", error=f"{type(e).__name__}: {' '.join(str(e).split())}")
     score = goal.evaluate(actual)
+    jump = max((float(st["hand_jump_rad"]) for st in ex.stages[:-1]), default=0.0) if (
+        ex is not None) else 0.0  # fmt: skip
     entry.update(
         final_position=list(actual.position),
         final_quaternion=list(actual.quaternion),
         cost=score.cost,
         position_error=score.position_error,
         rotation_error=score.rotation_error,
+        max_hand_jump_rad=jump,
         # the task's verdict on where the cube ends, even if nothing moved it (a goal
-        # drawn within 2 cm of the start); a refused or diverged run never succeeds
-        success=bool(score.success and entry["status"] in ("ok", "no grasp")),
+        # drawn within 2 cm of the start); a refused or diverged run never succeeds,
+        # nor one whose hand had to jump between stages
+        success=bool(score.success and entry["status"] in ("ok", "no grasp") and jump <= HAND_JUMP),
     )
     if entry["status"] in ("diverged", "error"):
         entry["failure"] = entry["status"]
+    elif ex is not None and score.success and jump > HAND_JUMP:
+        entry["failure"] = "hand left its reference"
     elif ex is not None:
         entry["failure"] = (
             None if entry["success"] else _failure(campaign, plan, goal, actual, ex.tipped)
