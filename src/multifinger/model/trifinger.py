@@ -290,20 +290,37 @@ def trifinger(
         ModelError: If example-robot-data is missing.
     """
     radius = TIP_RADIUS if tip_radius is None else tip_radius
-    if not (isinstance(radius, (int, float)) and math.isfinite(radius) and 0.0 <= radius <= 0.1):
-        raise SpecError("tip_radius", tip_radius, "must be a finite number in [0, 0.1] [m]")
+    _check_tip_radius(radius, tip_radius)
     tree = _trifinger_tree(torque_limit, joint_limits)  # full precision, not the file's digits
+    return _hand_of_tree(tree, "trifinger", TRIFINGER_TIP_FRAMES, radius, orientation, gravity)
+
+
+def _check_tip_radius(radius: object, given: object) -> None:
+    """Refuse a fingertip radius that is not a finite number in [0, 0.1] m (naming ``given``)."""
+    if not (isinstance(radius, (int, float)) and math.isfinite(radius) and 0.0 <= radius <= 0.1):
+        raise SpecError("tip_radius", given, "must be a finite number in [0, 0.1] [m]")
+
+
+def _hand_of_tree(
+    tree: Any,
+    name: str,
+    tips: tuple[str, ...],
+    radius: float,
+    orientation: Orientation | None,
+    gravity: float,
+) -> HandModel:
+    """The :class:`HandModel` of a composed URDF tree (written to a temporary file, loaded)."""
     text = etree.tostring(tree, xml_declaration=True, encoding="utf-8").decode("utf-8")
-    with tempfile.TemporaryDirectory(prefix="multifinger-trifinger-") as tmp:
-        path = Path(tmp) / "trifinger.urdf"
+    with tempfile.TemporaryDirectory(prefix=f"multifinger-{name}-") as tmp:
+        path = Path(tmp) / f"{name}.urdf"
         path.write_text(text, encoding="utf-8")
         return HandModel.from_urdf(
             path,
-            TRIFINGER_TIP_FRAMES,
+            tips,
             orientation=orientation or TRIFINGER_UPRIGHT,
             gravity=gravity,
             implausible_inertia="error",
-            tip_radii=[float(radius)] * len(TRIFINGER_TIP_FRAMES),
+            tip_radii=[float(radius)] * len(tips),
         )
 
 
@@ -521,18 +538,8 @@ def trifingerpro(
         ModelError: If robot-properties-fingers is missing.
     """
     radius = trifingerpro_tip_radius() if tip_radius is None else tip_radius
-    if not (isinstance(radius, (int, float)) and math.isfinite(radius) and 0.0 <= radius <= 0.1):
-        raise SpecError("tip_radius", tip_radius, "must be a finite number in [0, 0.1] [m]")
+    _check_tip_radius(radius, tip_radius)
     tree = _trifingerpro_tree(torque_limit)
-    text = etree.tostring(tree, xml_declaration=True, encoding="utf-8").decode("utf-8")
-    with tempfile.TemporaryDirectory(prefix="multifinger-trifingerpro-") as tmp:
-        path = Path(tmp) / "trifingerpro.urdf"
-        path.write_text(text, encoding="utf-8")
-        return HandModel.from_urdf(
-            path,
-            TRIFINGERPRO_TIP_FRAMES,
-            orientation=orientation or TRIFINGER_UPRIGHT,
-            gravity=gravity,
-            implausible_inertia="error",
-            tip_radii=[float(radius)] * len(TRIFINGERPRO_TIP_FRAMES),
-        )
+    return _hand_of_tree(
+        tree, "trifingerpro", TRIFINGERPRO_TIP_FRAMES, radius, orientation, gravity
+    )

@@ -257,14 +257,18 @@ def _waypoints(
     return out
 
 
-def _synthesize(sc: Any, displacements: list[np.ndarray], seed: int, top: int = 1) -> list[Any]:
-    """The synthesis' best ``top`` grasps of the cube (best first; ``top = 1``: its grasp)."""
-    from multifinger.synthesis import synthesize_ranked
+def cube_synthesis_options(
+    sc: Any, displacements: list[np.ndarray], seed: int, q_start: np.ndarray
+) -> dict[str, Any]:
+    """The synthesis' keyword arguments for a stage's cube on the floor.
 
+    The cube's pose, the ``[grasp]`` section's friction and force budget, the
+    floor, the open hand ``q_start`` [rad] and the ``displacements`` [m] the
+    fingertips must follow (the regrasp stages of :mod:`multifinger.rrc.turn`
+    use the same).
+    """
     assert sc.object is not None and sc.grasp is not None and sc.ground is not None
-    return synthesize_ranked(
-        sc.plant(),
-        sc.object.body(),
+    return dict(
         position=sc.object.position,
         quaternion=sc.object.quaternion,
         friction=sc.grasp.friction,
@@ -272,10 +276,17 @@ def _synthesize(sc: Any, displacements: list[np.ndarray], seed: int, top: int = 
         max_normal_force=sc.grasp.max_force,
         seed=seed,
         ground=sc.ground.ground(),
-        q_start=np.array(INITIAL_JOINTS * 3),
+        q_start=q_start,
         displacements=displacements,
-        top=top,
     )
+
+
+def _synthesize(sc: Any, displacements: list[np.ndarray], seed: int, top: int = 1) -> list[Any]:
+    """The synthesis' best ``top`` grasps of the cube (best first; ``top = 1``: its grasp)."""
+    from multifinger.synthesis import synthesize_ranked
+
+    options = cube_synthesis_options(sc, displacements, seed, np.array(INITIAL_JOINTS * 3))
+    return synthesize_ranked(sc.plant(), sc.object.body(), top=top, **options)
 
 
 def _above(q: np.ndarray, robot: str = DEFAULT_ROBOT) -> np.ndarray:

@@ -550,21 +550,12 @@ def _grasps(
     from itertools import permutations
 
     from multifinger.exceptions import GraspNotFoundError
+    from multifinger.rrc.plan import cube_synthesis_options
     from multifinger.synthesis import synthesize, synthesize_ranked
 
     model, _ = _hand_tools(hand)
     body = sc.object.body()
-    common = dict(
-        position=sc.object.position,
-        quaternion=sc.object.quaternion,
-        friction=sc.grasp.friction,
-        min_normal_force=sc.grasp.min_normal_force,
-        max_normal_force=sc.grasp.max_force,
-        seed=seed,
-        ground=sc.ground.ground(),
-        q_start=raised(hand),
-        displacements=[np.array([0.0, 0.0, lift])],
-    )
+    common = cube_synthesis_options(sc, [np.array([0.0, 0.0, lift])], seed, raised(hand))
     if kind == "yaw":
         try:
             yield from synthesize_ranked(model, body, top=3, **common)
