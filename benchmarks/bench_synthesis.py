@@ -47,6 +47,18 @@ Markdown table of docs/synthesis.md from the files alone.
     python benchmarks/bench_synthesis.py --table --hand three five allegro trifinger trifingerpro
     python benchmarks/bench_synthesis.py --legacy --hands three five --hold --check-refusals
 
+The scenarios start an object without a ground on a support that hands its
+weight over in ``--handover`` seconds (0.3; 0: none), and the synthesis lets
+an open finger that cannot follow the lift hold still (``hold_open``;
+``--follow-open``: every open finger follows). ``--reuse DIR`` takes from
+``DIR/HAND.jsonl`` the records this run would reproduce (:func:`_reused`);
+``--retries K --redo-refused`` searches the refused objects again;
+``--mujoco-sample N`` writes MuJoCo's verdicts on the first N returned
+grasps of ``--out``'s records to ``HAND-mujoco.jsonl``.
+
+    python benchmarks/bench_synthesis.py --hand allegro --objects 200 --load-margin 0.1
+    python benchmarks/bench_synthesis.py --hand allegro --out DIR --mujoco-sample 30
+
 ``--legacy`` keeps the earlier benchmark (objects around the built-in
 scenario's object, sizes x0.8-1.2, a 1 cm lift; ``--hold``, ``--mujoco``,
 ``--check-refusals`` as before).
